@@ -1,0 +1,1 @@
+"""The vehicle: JSBSim set-up, identification, and the identified energy-state model."""

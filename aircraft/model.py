@@ -1,0 +1,195 @@
+"""The identified energy-state / point-mass model of one aircraft.
+
+One definition serves numpy arrays (planner grids, simulators) and CasADi MX symbols
+(collocation): every table is a `SmoothTable`, and the formulas below use only operations both
+accept. Queries outside the tables raise ValueError naming the variable (numpy path); symbolic
+callers keep their variables inside `altitude_range_m` / `mach_range` by bounds.
+
+Conventions (SI): altitude h in m, Mach M, thrust fraction tau in [0, 1] with
+T = T_idle + tau (T_mil - T_idle), load factor n = (aerodynamic lift + thrust lift) / W,
+forces in N, fuel flow as a weight flow in N/s, angles in rad.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .splines import SmoothTable, is_symbolic
+from .units import G0_M_PER_S2
+
+# Fixed-point passes for the thrust component of lift: T sin(alpha) is ~1 % of W at cruise, so
+# each pass shrinks the error ~100-fold; two passes reach 1e-4 relative, three 1e-6.
+_THRUST_LIFT_PASSES = 3
+
+
+def _cos(x):
+    return ca.cos(x) if is_symbolic(x) else np.cos(x)
+
+
+def _sin(x):
+    return ca.sin(x) if is_symbolic(x) else np.sin(x)
+
+
+def _sqrt(x):
+    return ca.sqrt(x) if is_symbolic(x) else np.sqrt(x)
+
+
+@dataclass
+class LevelFlight:
+    """Steady level flight (gamma = 0, thrust = drag along the path) at given altitude and Mach.
+
+    Arrays broadcast like the inputs. `feasible` is False where tau is outside [0, 1] or the lift
+    needed exceeds CL_max; the other fields are still filled so a caller can see by how much.
+    """
+
+    altitude_m: np.ndarray
+    mach: np.ndarray
+    speed_m_s: np.ndarray
+    thrust_fraction: np.ndarray
+    lever: np.ndarray
+    thrust_N: np.ndarray
+    drag_N: np.ndarray
+    fuel_flow_N_per_s: np.ndarray
+    alpha_rad: np.ndarray
+    lift_coefficient: np.ndarray
+    feasible: np.ndarray
+
+
+@dataclass
+class AircraftModel:
+    name: str
+    weight_N: float
+    wing_area_m2: float
+    tables: dict[str, SmoothTable]
+    lever_grid: np.ndarray          # JSBSim throttle lever, increasing
+    tau_of_lever_grid: np.ndarray   # thrust fraction at those levers, increasing from 0 to 1
+    provenance: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    # -- envelope ---------------------------------------------------------------------------
+    @property
+    def altitude_range_m(self) -> tuple[float, float]:
+        t = self.tables["thrust_mil_N"]
+        return t.lows[0], t.highs[0]
+
+    @property
+    def mach_range(self) -> tuple[float, float]:
+        t, a = self.tables["thrust_mil_N"], self.tables["cd"]
+        return max(t.lows[1], a.lows[0]), min(t.highs[1], a.highs[0])
+
+    @property
+    def cl_range(self) -> tuple[float, float]:
+        a = self.tables["cd"]
+        return a.lows[1], a.highs[1]
+
+    # -- atmosphere ---------------------------------------------------------------------------
+    def temperature_K(self, altitude_m):
+        return self.tables["temperature_K"](altitude_m)
+
+    def density_kg_m3(self, altitude_m):
+        return self.tables["density_kg_m3"](altitude_m)
+
+    def sound_speed_m_s(self, altitude_m):
+        return self.tables["sound_speed_m_s"](altitude_m)
+
+    @staticmethod
+    def speed_from_energy_m_s(energy_m, altitude_m):
+        """V = sqrt(2 g0 (E - h)); E below h raises (numpy) since no such state exists."""
+        if not is_symbolic(energy_m, altitude_m):
+            e = np.asarray(energy_m, float) - np.asarray(altitude_m, float)
+            if np.any(e < 0):
+                raise ValueError("altitude above the specific energy: no kinetic energy left "
+                                 f"(E - h min {np.min(e):.1f} m, must be >= 0)")
+        return _sqrt(2.0 * G0_M_PER_S2 * (energy_m - altitude_m))
+
+    def mach_from_speed(self, altitude_m, speed_m_s):
+        return speed_m_s / self.sound_speed_m_s(altitude_m)
+
+    def dynamic_pressure_Pa(self, altitude_m, mach):
+        a = self.sound_speed_m_s(altitude_m)
+        return 0.5 * self.density_kg_m3(altitude_m) * (mach * a) ** 2
+
+    # -- engine -----------------------------------------------------------------------------
+    def thrust_idle_N(self, altitude_m, mach):
+        return self.tables["thrust_idle_N"](altitude_m, mach)
+
+    def thrust_mil_N(self, altitude_m, mach):
+        return self.tables["thrust_mil_N"](altitude_m, mach)
+
+    def thrust_N(self, altitude_m, mach, thrust_fraction):
+        ti = self.thrust_idle_N(altitude_m, mach)
+        return ti + thrust_fraction * (self.thrust_mil_N(altitude_m, mach) - ti)
+
+    def fuel_flow_N_per_s(self, altitude_m, mach, thrust_fraction):
+        return self.tables["fuel_flow_N_per_s"](altitude_m, mach, thrust_fraction)
+
+    def lever(self, thrust_fraction):
+        """JSBSim throttle lever for a thrust fraction (monotone, piecewise linear, numeric)."""
+        tau = np.asarray(thrust_fraction, float)
+        if np.any((tau < -1e-9) | (tau > 1 + 1e-9)):
+            raise ValueError(f"thrust fraction {tau.min():.4g}..{tau.max():.4g} outside 0 to 1")
+        out = np.interp(tau, self.tau_of_lever_grid, self.lever_grid)
+        return out if out.shape else float(out)
+
+    def thrust_fraction(self, lever):
+        lv = np.asarray(lever, float)
+        lo, hi = self.lever_grid[0], self.lever_grid[-1]
+        if np.any((lv < lo - 1e-9) | (lv > hi + 1e-9)):
+            raise ValueError(f"lever {lv.min():.4g}..{lv.max():.4g} outside the dry range {lo:.3g} to {hi:.3g}")
+        out = np.interp(lv, self.lever_grid, self.tau_of_lever_grid)
+        return out if out.shape else float(out)
+
+    # -- aerodynamics -------------------------------------------------------------------------
+    def cl_max(self, mach):
+        return self.tables["cl_max"](mach)
+
+    def drag_coefficient(self, mach, lift_coefficient):
+        """Level-flight trimmed drag polar CD(M, CL) (elevator trimmed, thrust moment included)."""
+        return self.tables["cd"](mach, lift_coefficient)
+
+    def alpha_rad(self, mach, lift_coefficient):
+        return self.tables["alpha_rad"](mach, lift_coefficient)
+
+    def drag_N(self, altitude_m, mach, load_factor):
+        """D(h, M, n) = q S CD(n W / (q S), M): aerodynamic lift carries all of n W."""
+        qs = self.dynamic_pressure_Pa(altitude_m, mach) * self.wing_area_m2
+        return qs * self.drag_coefficient(mach, load_factor * self.weight_N / qs)
+
+    def forces(self, altitude_m, mach, thrust_fraction, load_factor):
+        """Thrust, drag and the net force along the path, with thrust along the body axis.
+
+        Returns (thrust_N, drag_N, excess_N, alpha_rad) where excess_N = T cos(alpha) - D is what
+        changes the energy (dE/dt = V * excess / W) and the aerodynamic lift is n W - T sin(alpha).
+        """
+        qs = self.dynamic_pressure_Pa(altitude_m, mach) * self.wing_area_m2
+        thrust = self.thrust_N(altitude_m, mach, thrust_fraction)
+        lift = load_factor * self.weight_N
+        cl = lift / qs
+        for _ in range(_THRUST_LIFT_PASSES):
+            alpha = self.alpha_rad(mach, cl)
+            cl = (lift - thrust * _sin(alpha)) / qs
+        alpha = self.alpha_rad(mach, cl)
+        drag = qs * self.drag_coefficient(mach, cl)
+        return thrust, drag, thrust * _cos(alpha) - drag, alpha
+
+    def level_flight(self, altitude_m, mach) -> LevelFlight:
+        """tau, lever, drag, fuel flow and alpha for gamma = 0, n = 1, T cos(alpha) = D."""
+        h, m = np.broadcast_arrays(np.asarray(altitude_m, float), np.asarray(mach, float))
+        qs = self.dynamic_pressure_Pa(h, m) * self.wing_area_m2
+        cl_top = self.cl_range[1]
+        cl = self.weight_N / qs
+        thrust = np.zeros_like(cl)
+        for _ in range(_THRUST_LIFT_PASSES + 1):
+            clq = np.minimum(cl, cl_top)
+            alpha = self.alpha_rad(m, clq)
+            drag = qs * self.drag_coefficient(m, clq)
+            thrust = drag / np.cos(alpha)
+            cl = (self.weight_N - thrust * np.sin(alpha)) / qs
+        ti, tm = self.thrust_idle_N(h, m), self.thrust_mil_N(h, m)
+        tau = (thrust - ti) / (tm - ti)
+        ok = (tau >= 0) & (tau <= 1) & (cl <= np.minimum(self.cl_max(m), cl_top))
+        tau_c = np.clip(tau, 0.0, 1.0)
+        return LevelFlight(h, m, m * self.sound_speed_m_s(h), tau, self.lever(tau_c), thrust, drag,
+                           self.fuel_flow_N_per_s(h, m, tau_c), alpha, cl, ok)

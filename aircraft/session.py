@@ -1,0 +1,213 @@
+"""One JSBSim session set-up for any aircraft folder (F4PM in this package, F4N in JSBSim's).
+
+Every trap of notes/jsbsim.md is handled here once: gear up before anything else, latitude and
+longitude before Mach, engines started at the commanded lever, tank refilled, and the airframe
+frozen for measurements. Callers never repeat this set-up.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jsbsim
+
+from .units import FT_TO_M, M_TO_FT
+
+PACKAGE_AIRCRAFT_DIR = Path(__file__).resolve().parent
+KNOWN_AIRCRAFT = ("F4PM", "F4N")
+DEFAULT_AIRCRAFT = "F4PM"
+DT_S = 1.0 / 120.0
+_FREEZE_PROPS = (
+    "simulation/integrator/rate/rotational",
+    "simulation/integrator/rate/translational",
+    "simulation/integrator/position/rotational",
+    "simulation/integrator/position/translational",
+)
+
+
+def aircraft_dir(name: str) -> Path:
+    """Folder holding `<name>/<name>.xml`: this package for F4PM, JSBSim's data root otherwise."""
+    if name not in KNOWN_AIRCRAFT:
+        raise ValueError(f"unknown aircraft {name!r}; allowed: {', '.join(KNOWN_AIRCRAFT)}")
+    local = PACKAGE_AIRCRAFT_DIR / name
+    if (local / f"{name}.xml").is_file():
+        return local
+    return Path(jsbsim.get_default_root_dir()) / "aircraft" / name
+
+
+def sha256_file(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@dataclass
+class AircraftFiles:
+    """The XML files JSBSim actually loads for an aircraft (the aircraft's own Engines/ first)."""
+
+    name: str
+    folder: Path
+    aircraft_xml: Path
+    engine_xmls: list[Path] = field(default_factory=list)
+    system_xmls: list[Path] = field(default_factory=list)
+
+    @classmethod
+    def find(cls, name: str) -> "AircraftFiles":
+        folder = aircraft_dir(name)
+        xml = folder / f"{name}.xml"
+        text = xml.read_text()
+        root = Path(jsbsim.get_default_root_dir())
+        engines: list[Path] = []
+        for ref in dict.fromkeys(re.findall(r'<engine\s+file="([^"]+)"', text)):
+            for cand in (folder / "Engines" / f"{ref}.xml", root / "engine" / f"{ref}.xml"):
+                if cand.is_file():
+                    engines.append(cand)
+                    break
+            else:
+                raise FileNotFoundError(f"engine file {ref!r} of {name} not found")
+        for ref in dict.fromkeys(re.findall(r'<thruster\s+file="([^"]+)"', text)):
+            for cand in (folder / "Engines" / f"{ref}.xml", root / "engine" / f"{ref}.xml"):
+                if cand.is_file():
+                    engines.append(cand)
+                    break
+        systems: list[Path] = []
+        for ref in dict.fromkeys(re.findall(r'<system\s+file="([^"]+)"', text)):
+            for cand in (folder / "Systems" / f"{ref}.xml", root / "systems" / f"{ref}.xml"):
+                if cand.is_file():
+                    systems.append(cand)
+                    break
+        return cls(name, folder, xml, engines, systems)
+
+    def hashes(self) -> dict[str, str]:
+        files = [self.aircraft_xml, *self.engine_xmls, *self.system_xmls]
+        return {f"{p.parent.name}/{p.name}": sha256_file(p) for p in files}
+
+
+class Session:
+    """A JSBSim FDM for one aircraft, set up for energy-state work.
+
+    Weight is held constant (tank refilled) unless `burn_fuel` is asked for; fuel flow is read
+    per engine and summed. All setters take SI.
+    """
+
+    def __init__(self, name: str = DEFAULT_AIRCRAFT, dt_s: float = DT_S) -> None:
+        self.files = AircraftFiles.find(name)
+        self.name = name
+        jsbsim.FGJSBBase().debug_lvl = 0  # silence the load banner and model dump
+        fdm = jsbsim.FGFDMExec(None)
+        fdm.set_debug_level(0)
+        folder = self.files.folder
+        fdm.set_aircraft_path(str(folder.parent))
+        if (folder / "Engines").is_dir():
+            fdm.set_engine_path(str(folder / "Engines"))
+        if (folder / "Systems").is_dir():
+            fdm.set_systems_path(str(folder / "Systems"))
+        if not fdm.load_model(name):
+            raise RuntimeError(f"JSBSim could not load aircraft {name} from {folder}")
+        fdm.set_dt(dt_s)
+        self.fdm = fdm
+        self.dt_s = dt_s
+        self.n_engines = int(fdm.get_propulsion().get_num_engines())
+        self._pm = fdm.get_property_manager()
+        self.n_tanks = 0
+        while self._pm.hasNode(f"propulsion/tank[{self.n_tanks}]/contents-lbs"):
+            self.n_tanks += 1
+        self.tank_full_lbs = [fdm[f"propulsion/tank[{i}]/contents-lbs"] for i in range(self.n_tanks)]
+        self._gear_up()
+
+    # -- property access --------------------------------------------------------------------
+    def node(self, name: str):
+        """A cached property node: several times cheaper than fdm[name] in a loop."""
+        n = self._pm.get_node(name, False)
+        if n is None:
+            raise KeyError(f"JSBSim property {name!r} does not exist for {self.name}")
+        return n
+
+    def __getitem__(self, name: str) -> float:
+        return self.fdm[name]
+
+    def __setitem__(self, name: str, value: float) -> None:
+        self.fdm[name] = value
+
+    # -- set-up -----------------------------------------------------------------------------
+    def _gear_up(self) -> None:
+        for p in ("gear/gear-cmd-norm", "gear/gear-pos-norm"):
+            self.fdm[p] = 0.0
+
+    def refill(self) -> None:
+        for i, lbs in enumerate(self.tank_full_lbs):
+            self.fdm[f"propulsion/tank[{i}]/contents-lbs"] = lbs
+
+    def set_lever(self, lever: float | list[float]) -> None:
+        levers = lever if isinstance(lever, (list, tuple)) else [lever] * self.n_engines
+        for i, x in enumerate(levers):
+            self.fdm[f"fcs/throttle-cmd-norm[{i}]"] = float(x)
+
+    def set_ic(self, altitude_m: float, mach: float, alpha_rad: float = 0.0,
+               gamma_rad: float = 0.0, lever: float | list[float] = 0.0,
+               elevator_cmd_norm: float | None = None) -> None:
+        """Initial conditions in the order JSBSim needs, engines running at `lever`, tank full."""
+        f = self.fdm
+        self._gear_up()
+        f["ic/lat-geod-deg"] = 0.0
+        f["ic/long-gc-deg"] = 0.0
+        f["ic/psi-true-deg"] = 0.0
+        f["ic/h-sl-ft"] = altitude_m * M_TO_FT
+        f["ic/mach"] = mach
+        f["ic/alpha-rad"] = alpha_rad
+        f["ic/beta-rad"] = 0.0
+        f["ic/gamma-rad"] = gamma_rad
+        f["ic/q-rad_sec"] = 0.0
+        f["ic/p-rad_sec"] = 0.0
+        f["ic/r-rad_sec"] = 0.0
+        self.set_lever(lever)
+        if elevator_cmd_norm is not None:
+            f["fcs/elevator-cmd-norm"] = elevator_cmd_norm
+        self.refill()
+        f["propulsion/set-running"] = -1
+        if not f.run_ic():
+            raise RuntimeError(f"JSBSim run_ic failed at h={altitude_m} m, M={mach}")
+        self._gear_up()
+
+    def freeze(self, frozen: bool = True) -> None:
+        """Hold the airframe's state still while engines and FCS keep running."""
+        for p in _FREEZE_PROPS:
+            self.fdm[p] = 0 if frozen else 1
+
+    def trim(self) -> None:
+        """Full trim; raises jsbsim.TrimFailureError (a RuntimeError) when it fails."""
+        self.fdm["simulation/do_simple_trim"] = 1
+
+    def run(self, steps: int = 1, hold_weight: bool = True) -> None:
+        f = self.fdm
+        for _ in range(steps):
+            f.run()
+        if hold_weight:
+            self.refill()
+
+    # -- readings (SI) ------------------------------------------------------------------------
+    def altitude_m(self) -> float:
+        return self.fdm["position/h-sl-ft"] * FT_TO_M
+
+    def thrust_lbf(self) -> float:
+        return sum(self.fdm[f"propulsion/engine[{i}]/thrust-lbs"] for i in range(self.n_engines))
+
+    def fuel_flow_pps(self) -> float:
+        return sum(self.fdm[f"propulsion/engine[{i}]/fuel-flow-rate-pps"] for i in range(self.n_engines))
+
+    def settle_engines(self, tol_rel: float = 2e-5, max_steps: int = 12000, chunk: int = 24) -> int:
+        """Step until thrust and fuel flow stop moving (spool and fuel-flow lags settled).
+
+        Returns the steps taken; raises RuntimeError if they never settle.
+        """
+        prev_t, prev_f = self.thrust_lbf(), self.fuel_flow_pps()
+        taken = 0
+        while taken < max_steps:
+            self.run(chunk)
+            taken += chunk
+            t, f = self.thrust_lbf(), self.fuel_flow_pps()
+            if abs(t - prev_t) <= tol_rel * max(abs(t), 1.0) and abs(f - prev_f) <= tol_rel * max(abs(f), 1e-3):
+                return taken
+            prev_t, prev_f = t, f
+        raise RuntimeError(f"{self.name}: engines did not settle in {max_steps} steps")

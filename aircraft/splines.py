@@ -1,0 +1,156 @@
+"""Shape-preserving smooth tables, evaluated identically on numpy arrays and CasADi symbols.
+
+A raw table (measured by JSBSim or published) is first read as its piecewise-multilinear
+interpolant. The smooth model is the cubic tensor-product B-spline whose coefficients are that
+interpolant sampled at the Greville abscissae of a fine uniform knot vector (Schoenberg's
+variation-diminishing spline). Such a spline never leaves the convex hull of nearby data: a
+monotone table stays monotone, a convex one convex, and nothing overshoots between breakpoints
+(an interpolating cubic through coarse tables invents low-drag holes the optimiser dives into,
+notes/numerics.md). It reproduces linear data exactly; near a kink it rounds the corner over
+about two knot spacings, so the spacing sets the worst error against the raw table.
+
+numpy side: scipy's B-spline evaluator. CasADi side: `casadi.bspline` with the same knots and
+coefficients, wrapped in a Function and mapped over vector arguments. Both evaluate the same
+piecewise polynomial, so they agree to rounding.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+from scipy.interpolate import BSpline, NdBSpline, RegularGridInterpolator
+
+DEGREE = 3
+
+
+def _uniform_knots(lo: float, hi: float, spacing: float) -> np.ndarray:
+    n = max(int(np.ceil((hi - lo) / spacing - 1e-9)), 1)
+    inner = np.linspace(lo, hi, n + 1)
+    return np.concatenate([[lo] * DEGREE, inner, [hi] * DEGREE])
+
+
+def _greville(knots: np.ndarray) -> np.ndarray:
+    n_basis = len(knots) - DEGREE - 1
+    return np.array([knots[i + 1:i + 1 + DEGREE].mean() for i in range(n_basis)])
+
+
+def is_symbolic(*args) -> bool:
+    return any(isinstance(a, (ca.SX, ca.MX, ca.DM)) for a in args)
+
+
+@dataclass(frozen=True)
+class SmoothTable:
+    """A smooth function of `len(names)` variables over a box.
+
+    `names` and `units` label the inputs so that out-of-range errors say what is wrong.
+    """
+
+    name: str
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    lows: tuple[float, ...]
+    highs: tuple[float, ...]
+    knots: tuple[np.ndarray, ...]
+    coeffs: np.ndarray  # shape (n_basis_0, n_basis_1, ...)
+
+    @classmethod
+    def from_grid(cls, name: str, names, units, grids, values, spacings) -> "SmoothTable":
+        """Fit to a raw table on a rectilinear grid; `spacings` are the fine knot spacings."""
+        grids = [np.asarray(g, float) for g in grids]
+        values = np.asarray(values, float)
+        if values.shape != tuple(len(g) for g in grids):
+            raise ValueError(f"{name}: table shape {values.shape} does not match grids")
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"{name}: table holds non-finite values")
+        knots = tuple(_uniform_knots(g[0], g[-1], s) for g, s in zip(grids, spacings))
+        if len(grids) == 1:
+            coeffs = np.interp(_greville(knots[0]), grids[0], values)
+        else:
+            lin = RegularGridInterpolator(grids, values, method="linear")
+            mesh = np.meshgrid(*[_greville(k) for k in knots], indexing="ij")
+            pts = np.stack([m.ravel() for m in mesh], axis=-1)
+            coeffs = lin(pts).reshape(mesh[0].shape)
+        return cls(name, tuple(names), tuple(units), tuple(float(g[0]) for g in grids),
+                   tuple(float(g[-1]) for g in grids), knots, coeffs)
+
+    # -- serialisation --------------------------------------------------------------------
+    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
+        out = {f"{prefix}/coeffs": self.coeffs}
+        for i, k in enumerate(self.knots):
+            out[f"{prefix}/knots{i}"] = k
+        return out
+
+    @classmethod
+    def from_arrays(cls, name, names, units, lows, highs, arrays, prefix) -> "SmoothTable":
+        knots = tuple(arrays[f"{prefix}/knots{i}"] for i in range(len(names)))
+        return cls(name, tuple(names), tuple(units), tuple(lows), tuple(highs), knots,
+                   np.asarray(arrays[f"{prefix}/coeffs"]))
+
+    # -- evaluation -------------------------------------------------------------------------
+    @cached_property
+    def _np(self):
+        if len(self.knots) == 1:
+            return BSpline(self.knots[0], self.coeffs, DEGREE, extrapolate=False)
+        return NdBSpline(self.knots, self.coeffs, DEGREE, extrapolate=False)
+
+    @cached_property
+    def function(self) -> ca.Function:
+        d = len(self.knots)
+        x = ca.MX.sym("x", d)
+        y = ca.bspline(x, ca.DM(self.coeffs.ravel(order="F")), [list(k) for k in self.knots],
+                       [DEGREE] * d, 1, {})
+        return ca.Function(self.name, [x], [y])
+
+    def check(self, *args) -> None:
+        """Raise ValueError naming the variable, its value and the valid range."""
+        for a, n, u, lo, hi in zip(args, self.names, self.units, self.lows, self.highs):
+            a = np.asarray(a, float)
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{self.name}: {n} is not finite")
+            bad = (a < lo - 1e-9 * max(1.0, abs(lo))) | (a > hi + 1e-9 * max(1.0, abs(hi)))
+            if np.any(bad):
+                v = a[bad].flat[0]
+                raise ValueError(f"{self.name}: {n} = {v:.6g} {u} is outside the table, "
+                                 f"valid range {lo:.6g} to {hi:.6g} {u}")
+
+    def __call__(self, *args):
+        if len(args) != len(self.knots):
+            raise TypeError(f"{self.name} takes {len(self.knots)} arguments")
+        if is_symbolic(*args):
+            return self._call_casadi(*args)
+        self.check(*args)
+        b = np.broadcast_arrays(*[np.asarray(a, float) for a in args])
+        shape = b[0].shape
+        # clip rounding-level excursions so the closed right end evaluates
+        cols = [np.clip(x.ravel(), lo, hi) for x, lo, hi in zip(b, self.lows, self.highs)]
+        if len(cols) == 1:
+            y = self._np(cols[0])
+        else:
+            y = self._np(np.stack(cols, axis=-1))
+        y = np.asarray(y, float).reshape(shape)
+        return y if shape else float(y)
+
+    def _call_casadi(self, *args):
+        if any(isinstance(a, ca.SX) for a in args):
+            # casadi's BSpline node has no SX evaluation; the planner's problems are MX (Opti).
+            raise TypeError(f"{self.name}: symbolic evaluation needs casadi.MX, not SX")
+        shapes = [a.shape if hasattr(a, "shape") else (1, 1) for a in args]
+        n = max(int(np.prod(s)) for s in shapes)
+        if n == 1:
+            return self.function(ca.vertcat(*args))
+        rows = []
+        for a, s in zip(args, shapes):
+            if int(np.prod(s)) == 1:
+                rows.append(ca.repmat(a, 1, n) if hasattr(a, "shape") else ca.DM.ones(1, n) * a)
+            else:
+                rows.append(ca.reshape(a, 1, n))
+        y = self.function.map(n)(ca.vertcat(*rows))
+        target = next(s for s in shapes if int(np.prod(s)) == n)
+        return ca.reshape(y, *target)
+
+    def max_error_against(self, grids, values) -> float:
+        """Max |smooth - raw| over the raw breakpoints (a cheap self-check, not the main test)."""
+        mesh = np.meshgrid(*grids, indexing="ij")
+        return float(np.max(np.abs(self(*mesh) - np.asarray(values))))
