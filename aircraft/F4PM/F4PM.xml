@@ -493,7 +493,7 @@
           <property>metrics/bw-ft</property>
           <property>aero/bi2vel</property>
           <property>velocities/r-aero-rad_sec</property>
-          <value> -0.3 </value>
+          <value> -1.0 </value>
        </product>
     </function>
     <function name="aero/coefficient/Cndr">
