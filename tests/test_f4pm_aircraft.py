@@ -1,0 +1,303 @@
+"""The F4PM JSBSim aircraft against the Bryson F-4 point-mass data it is meant to reproduce.
+
+Everything is checked with raw jsbsim (no project helper) and against the data file read at
+test time; the references are computed here with numpy, independently of the XML.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import jsbsim
+import numpy as np
+import pytest
+
+AIRCRAFT_DIR = Path(__file__).resolve().parents[1] / "aircraft"
+F4PM_DIR = AIRCRAFT_DIR / "F4PM"
+DATA_FILE = Path(__file__).resolve().parents[2] / "shared" / "data" / "f4-bryson-1969.json"
+
+FT = 0.3048
+G0 = 9.80665
+DT = 1.0 / 120.0
+ISP_S = 1600.0
+
+
+@pytest.fixture(scope="module")
+def data():
+    return json.loads(DATA_FILE.read_text())
+
+
+def load_f4pm():
+    fdm = jsbsim.FGFDMExec(None)
+    fdm.set_debug_level(0)
+    fdm.set_aircraft_path(str(AIRCRAFT_DIR))
+    fdm.set_engine_path(str(F4PM_DIR / "Engines"))
+    fdm.set_systems_path(str(F4PM_DIR / "Systems"))
+    assert fdm.load_model("F4PM")
+    fdm.set_dt(DT)
+    return fdm
+
+
+def init(fdm, h_ft, mach, alpha_deg=2.0, lever=0.5, elevator=0.0, gamma_deg=0.0):
+    """Gear up, lat/lon before Mach, engines running at `lever`, full tank, run_ic()."""
+    fdm["gear/gear-cmd-norm"] = 0.0
+    fdm["gear/gear-pos-norm"] = 0.0
+    fdm["ic/lat-geod-deg"] = 0.0
+    fdm["ic/long-gc-deg"] = 0.0
+    fdm["ic/psi-true-deg"] = 90.0
+    fdm["ic/h-sl-ft"] = h_ft
+    fdm["ic/mach"] = mach
+    fdm["ic/gamma-deg"] = gamma_deg
+    fdm["ic/alpha-deg"] = alpha_deg
+    fdm["propulsion/tank[0]/contents-lbs"] = 13000.0
+    for i in range(2):
+        fdm[f"fcs/throttle-cmd-norm[{i}]"] = lever
+    fdm["fcs/elevator-cmd-norm"] = elevator
+    fdm["propulsion/set-running"] = -1
+    fdm.run_ic()
+
+
+def freeze(fdm):
+    for k in ("rate/rotational", "rate/translational", "position/rotational", "position/translational"):
+        fdm["simulation/integrator/" + k] = 0
+
+
+def run(fdm, seconds, refill=True):
+    for _ in range(int(round(seconds / DT))):
+        fdm.run()
+        if refill:
+            fdm["propulsion/tank[0]/contents-lbs"] = 13000.0
+
+
+def total(fdm, prop):
+    return sum(fdm[f"propulsion/engine[{i}]/{prop}"] for i in range(2))
+
+
+def aero_coeffs(fdm):
+    qs = fdm["aero/qbar-psf"] * 530.0
+    return fdm["forces/fwz-aero-lbs"] / qs, fdm["forces/fwx-aero-lbs"] / qs
+
+
+def ref_aero(data, alpha_rad, mach):
+    a = data["aero"]
+    m = np.array(a["mach"])
+    cla = np.interp(mach, m, a["CLalpha_per_rad"])
+    cd0 = np.interp(mach, m, a["CD0"])
+    eta = np.interp(mach, m, a["eta"])
+    return cla * alpha_rad, cd0 + eta * cla * alpha_rad**2
+
+
+def ref_tmax_lbf(data, mach, h_ft):
+    """Bilinear interpolation of T_max (both engines) in lbf; rows Mach, columns altitude."""
+    t = data["max_thrust"]
+    assert t["rows_are"] == "mach"
+    m = np.array(t["mach"])
+    h = np.array(t["altitude_kft"]) * 1000.0
+    tab = np.array(t["table"])
+    along_h = np.array([np.interp(h_ft, h, row) for row in tab])
+    return 1000.0 * float(np.interp(mach, m, along_h))
+
+
+def isa(h_m):
+    """US76 below 20 km (geopotential layers), enough for energy heights."""
+    r_e = 6356766.0
+    hg = r_e * h_m / (r_e + h_m)
+    if hg < 11000.0:
+        t = 288.15 - 0.0065 * hg
+    else:
+        t = 216.65
+    return t
+
+
+def short_period(fdm):
+    """Damping ratio and frequency of the fast longitudinal pair of JSBSim's linearisation."""
+    lin = jsbsim.FGLinearization(fdm)
+    names = list(lin.x_names)
+    idx = [names.index(n) for n in ("Vt", "Alpha", "Theta", "Q")]
+    a = np.asarray(lin.system_matrix)[np.ix_(idx, idx)]
+    ev = np.linalg.eigvals(a)
+    ev = ev[np.argsort(-np.abs(ev))]
+    s1, s2 = ev[0], ev[1]
+    wn = math.sqrt((s1 * s2).real)
+    return -(s1 + s2).real / (2.0 * wn), wn
+
+
+# --------------------------------------------------------------------------------------
+
+def test_data_file_is_the_expected_one(data):
+    assert data["wing_area_ft2"] == 530.0
+    assert data["isp_s"] == 1600.0
+    assert len(data["max_thrust"]["table"]) == len(data["max_thrust"]["mach"])
+
+
+def test_mass_geometry_and_gear():
+    fdm = load_f4pm()
+    init(fdm, 30000.0, 0.8)
+    assert fdm["inertia/weight-lbs"] == pytest.approx(41000.0, abs=1e-6)
+    assert fdm["metrics/Sw-sqft"] == pytest.approx(530.0)
+    assert fdm["inertia/iyy-slugs_ft2"] == pytest.approx(132077.0)
+    assert fdm["gear/gear-pos-norm"] == 0.0
+    # thrust line on the CG: no pitching moment from the engines
+    freeze(fdm)
+    for i in range(2):
+        fdm[f"fcs/throttle-cmd-norm[{i}]"] = 1.0
+    run(fdm, 3.0)
+    assert total(fdm, "thrust-lbs") > 10000.0
+    assert abs(fdm["moments/m-prop-lbsft"]) < 1e-6
+    assert abs(fdm["moments/n-prop-lbsft"]) < 1e-6
+
+
+ALPHA_MACH = [(-8.3, 0.25), (-3.1, 0.63), (1.7, 0.85), (4.4, 0.87), (6.2, 0.93), (3.3, 0.97),
+              (9.5, 1.05), (12.7, 1.13), (17.9, 1.27), (2.2, 1.33), (7.7, 1.47), (14.1, 1.55),
+              (5.5, 1.71), (19.4, 1.79)]
+
+
+def test_lift_and_drag_match_the_table(data):
+    fdm = load_f4pm()
+    for alpha_deg, mach in ALPHA_MACH:
+        init(fdm, 30000.0, mach, alpha_deg=alpha_deg)
+        assert fdm["velocities/mach"] == pytest.approx(mach, abs=1e-9)
+        cl, cd = aero_coeffs(fdm)
+        cl_ref, cd_ref = ref_aero(data, math.radians(alpha_deg), mach)
+        assert cl == pytest.approx(cl_ref, rel=5e-3), (alpha_deg, mach)
+        assert cd == pytest.approx(cd_ref, rel=5e-3), (alpha_deg, mach)
+
+
+def test_elevator_and_gear_do_not_change_lift_or_drag():
+    fdm = load_f4pm()
+    for alpha_deg, mach in [(4.0, 0.85), (10.0, 1.3), (-5.0, 0.6)]:
+        init(fdm, 30000.0, mach, alpha_deg=alpha_deg, elevator=0.0)
+        cl0, cd0 = aero_coeffs(fdm)
+        for de in (-1.0, -0.4, 0.5, 1.0):
+            init(fdm, 30000.0, mach, alpha_deg=alpha_deg, elevator=de)
+            assert abs(fdm["fcs/elevator-pos-rad"]) > 0.1
+            cl, cd = aero_coeffs(fdm)
+            assert cl == pytest.approx(cl0, rel=1e-12, abs=1e-12)
+            assert cd == pytest.approx(cd0, rel=1e-12, abs=1e-12)
+        # gear position (in the air) has no drag term either
+        init(fdm, 30000.0, mach, alpha_deg=alpha_deg)
+        fdm["gear/gear-pos-norm"] = 1.0
+        fdm["gear/gear-cmd-norm"] = 1.0
+        fdm.run_ic()
+        cl, cd = aero_coeffs(fdm)
+        assert cd == pytest.approx(cd0, rel=1e-12, abs=1e-12)
+
+
+MACH_ALT = [(0.1, 2500.0), (0.33, 7300.0), (0.55, 12200.0), (0.71, 18800.0), (0.85, 32808.4),
+            (0.93, 27500.0), (1.07, 36000.0), (1.26, 44400.0), (1.38, 9100.0), (1.52, 23300.0),
+            (1.66, 57000.0), (1.75, 3900.0)]
+
+
+def test_max_thrust_matches_the_table(data):
+    fdm = load_f4pm()
+    for mach, h_ft in MACH_ALT:
+        init(fdm, h_ft, mach, lever=1.0)
+        freeze(fdm)
+        run(fdm, 2.0)
+        assert fdm["position/h-sl-ft"] == pytest.approx(h_ft, abs=1e-3)
+        assert fdm["velocities/mach"] == pytest.approx(mach, abs=1e-9)
+        assert fdm["propulsion/engine[0]/n2"] == pytest.approx(100.0)
+        ref = ref_tmax_lbf(data, mach, h_ft)
+        assert total(fdm, "thrust-lbs") == pytest.approx(ref, rel=5e-3), (mach, h_ft)
+        assert fdm["propulsion/engine[0]/thrust-lbs"] == pytest.approx(fdm["propulsion/engine[1]/thrust-lbs"])
+
+
+def test_spool_law_is_lever_squared(data):
+    fdm = load_f4pm()
+    mach, h_ft = 0.85, 10000.0 / FT
+    tmax = ref_tmax_lbf(data, mach, h_ft)
+    for lever in (0.2, 0.5, 0.8, 0.99):
+        init(fdm, h_ft, mach, lever=lever)
+        freeze(fdm)
+        run(fdm, 3.0)
+        assert total(fdm, "thrust-lbs") == pytest.approx(tmax * lever**2, rel=5e-3)
+
+
+@pytest.mark.parametrize("mach,h_ft,lever", [(0.85, 10000.0 / FT, 0.55), (0.5, 0.0, 0.4),
+                                             (1.5, 40000.0, 0.9), (1.2, 25000.0, 1.0),
+                                             (0.7, 20000.0, 0.2)])
+def test_fuel_flow_is_thrust_over_isp(mach, h_ft, lever):
+    fdm = load_f4pm()
+    init(fdm, h_ft, mach, lever=lever)
+    freeze(fdm)
+    run(fdm, 60.0)  # FGTurbine's fuel flow rises at 1000 pph/s per engine: let it settle
+    thrust = total(fdm, "thrust-lbs")
+    ff = total(fdm, "fuel-flow-rate-pps")
+    assert thrust > 500.0
+    assert ff / thrust == pytest.approx(1.0 / ISP_S, rel=5e-3)
+    assert total(fdm, "ideal-fuel-flow-pps") == pytest.approx(thrust / ISP_S, rel=1e-9)
+
+
+def test_zero_lever_fuel_flow_below_one_percent_of_cruise():
+    fdm = load_f4pm()
+    h_ft = 10000.0 / FT
+    init(fdm, h_ft, 0.85, alpha_deg=4.0, lever=0.5)
+    fdm["simulation/do_simple_trim"] = 1
+    run(fdm, 20.0)
+    cruise_thrust = total(fdm, "thrust-lbs")
+    cruise_ff = total(fdm, "fuel-flow-rate-pps")
+    assert 3000.0 < cruise_thrust < 7000.0
+    assert cruise_ff == pytest.approx(cruise_thrust / ISP_S, rel=5e-3)
+
+    init(fdm, h_ft, 0.85, lever=0.0)
+    freeze(fdm)
+    run(fdm, 5.0)
+    assert total(fdm, "thrust-lbs") == pytest.approx(0.0, abs=1e-9)
+    idle_ff = total(fdm, "fuel-flow-rate-pps")
+    assert idle_ff < 0.01 * cruise_ff
+    # the floor is FGTurbine's IdleFF = milthrust^0.2 * 107 pph with milthrust = 1e-5 lbf
+    assert idle_ff == pytest.approx(2 * 107.0 * 1e-5**0.2 / 3600.0, rel=1e-6)
+
+
+# (h [m], Mach): energy heights 7-17 km, subsonic and supersonic
+TRIM_POINTS = [(5000.0, 0.6), (8000.0, 0.8), (10000.0, 0.85), (12000.0, 0.9), (9000.0, 1.2),
+               (13000.0, 0.92), (11000.0, 1.1), (6000.0, 0.55)]
+
+
+def test_full_trim_succeeds_across_the_energy_range():
+    fdm = load_f4pm()
+    energies = []
+    for h_m, mach in TRIM_POINTS:
+        v = mach * math.sqrt(1.4 * 287.053 * isa(h_m))
+        energies.append(h_m + v * v / (2.0 * G0))
+        init(fdm, h_m / FT, mach, alpha_deg=3.0, lever=0.5)
+        fdm["simulation/do_simple_trim"] = 1  # raises on failure
+        lever = fdm["fcs/throttle-cmd-norm[0]"]
+        assert 0.0 < lever < 1.0
+        assert -20.0 < fdm["aero/alpha-deg"] < 20.0
+        assert abs(fdm["accelerations/qdot-rad_sec2"]) < 1e-3
+        # it stays trimmed for a while
+        h0 = fdm["position/h-sl-ft"]
+        run(fdm, 5.0)
+        assert abs(fdm["position/h-sl-ft"] - h0) < 20.0
+        assert fdm["velocities/mach"] == pytest.approx(mach, abs=2e-3)
+    assert min(energies) < 8000.0 and max(energies) > 16000.0
+    assert all(6000.0 <= e <= 17000.0 for e in energies)
+
+
+@pytest.mark.parametrize("h_m,mach,gamma_deg", [(3000.0, 0.6, 0.0), (10000.0, 0.85, 0.0),
+                                                (15000.0, 1.5, 0.0), (17000.0, 1.0, -5.0)])
+def test_short_period_is_well_damped(h_m, mach, gamma_deg):
+    fdm = load_f4pm()
+    init(fdm, h_m / FT, mach, alpha_deg=3.0, lever=0.5, gamma_deg=gamma_deg)
+    fdm["simulation/do_simple_trim"] = 1
+    zeta, wn = short_period(fdm)
+    assert zeta >= 0.5
+    assert 0.8 < wn < 15.0
+
+
+def test_long_straight_flight_does_not_diverge():
+    fdm = load_f4pm()
+    init(fdm, 10000.0 / FT, 0.85, alpha_deg=4.0, lever=0.5)
+    fdm["simulation/do_simple_trim"] = 1
+    # lateral kick: 1 s of aileron and rudder
+    fdm["fcs/aileron-cmd-norm"] = 0.1
+    fdm["fcs/rudder-cmd-norm"] = 0.1
+    run(fdm, 1.0)
+    fdm["fcs/aileron-cmd-norm"] = 0.0
+    fdm["fcs/rudder-cmd-norm"] = 0.0
+    run(fdm, 300.0)
+    assert abs(fdm["attitude/phi-deg"]) < 2.0
+    assert abs(fdm["aero/beta-deg"]) < 0.2
+    assert abs(fdm["velocities/p-rad_sec"]) < 1e-3
+    assert abs(fdm["velocities/r-rad_sec"]) < 1e-3
