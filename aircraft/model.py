@@ -104,6 +104,17 @@ class AircraftModel:
                                  f"(E - h min {np.min(e):.1f} m, must be >= 0)")
         return _sqrt(2.0 * G0_M_PER_S2 * (energy_m - altitude_m))
 
+    def apparent_weight_N(self, altitude_m, speed_m_s):
+        """What level flight must lift in JSBSim: m (g(h) - omega^2 r - V^2 / r).
+
+        JSBSim flies over a rotating WGS84 Earth (the harness flies north along the equator):
+        gravity falls with altitude and the centrifugal relief of Earth's rotation and of the
+        curved path take 0.4-0.8 % off the weight, which is a 1 % effect on induced drag.
+        The planner keeps the flat-earth equations; n is measured against this weight.
+        """
+        g = self.tables["gravity_m_s2"](altitude_m) - speed_m_s**2 / self.tables["radius_m"](altitude_m)
+        return self.weight_N * g / G0_M_PER_S2
+
     def mach_from_speed(self, altitude_m, speed_m_s):
         return speed_m_s / self.sound_speed_m_s(altitude_m)
 
@@ -153,9 +164,10 @@ class AircraftModel:
         return self.tables["alpha_rad"](mach, lift_coefficient)
 
     def drag_N(self, altitude_m, mach, load_factor):
-        """D(h, M, n) = q S CD(n W / (q S), M): aerodynamic lift carries all of n W."""
+        """D(h, M, n) = q S CD(n W_app / (q S), M): aerodynamic lift carries all of n W_app."""
         qs = self.dynamic_pressure_Pa(altitude_m, mach) * self.wing_area_m2
-        return qs * self.drag_coefficient(mach, load_factor * self.weight_N / qs)
+        w = self.apparent_weight_N(altitude_m, mach * self.sound_speed_m_s(altitude_m))
+        return qs * self.drag_coefficient(mach, load_factor * w / qs)
 
     def forces(self, altitude_m, mach, thrust_fraction, load_factor):
         """Thrust, drag and the net force along the path, with thrust along the body axis.
@@ -165,7 +177,7 @@ class AircraftModel:
         """
         qs = self.dynamic_pressure_Pa(altitude_m, mach) * self.wing_area_m2
         thrust = self.thrust_N(altitude_m, mach, thrust_fraction)
-        lift = load_factor * self.weight_N
+        lift = load_factor * self.apparent_weight_N(altitude_m, mach * self.sound_speed_m_s(altitude_m))
         cl = lift / qs
         for _ in range(_THRUST_LIFT_PASSES):
             alpha = self.alpha_rad(mach, cl)
@@ -178,15 +190,16 @@ class AircraftModel:
         """tau, lever, drag, fuel flow and alpha for gamma = 0, n = 1, T cos(alpha) = D."""
         h, m = np.broadcast_arrays(np.asarray(altitude_m, float), np.asarray(mach, float))
         qs = self.dynamic_pressure_Pa(h, m) * self.wing_area_m2
+        weight = self.apparent_weight_N(h, m * self.sound_speed_m_s(h))
         cl_top = self.cl_range[1]
-        cl = self.weight_N / qs
+        cl = weight / qs
         thrust = np.zeros_like(cl)
         for _ in range(_THRUST_LIFT_PASSES + 1):
             clq = np.minimum(cl, cl_top)
             alpha = self.alpha_rad(m, clq)
             drag = qs * self.drag_coefficient(m, clq)
             thrust = drag / np.cos(alpha)
-            cl = (self.weight_N - thrust * np.sin(alpha)) / qs
+            cl = (weight - thrust * np.sin(alpha)) / qs
         ti, tm = self.thrust_idle_N(h, m), self.thrust_mil_N(h, m)
         tau = (thrust - ti) / (tm - ti)
         ok = (tau >= 0) & (tau <= 1) & (cl <= np.minimum(self.cl_max(m), cl_top))

@@ -162,8 +162,12 @@ class Session:
         f["ic/p-rad_sec"] = 0.0
         f["ic/r-rad_sec"] = 0.0
         self.set_lever(lever)
-        if elevator_cmd_norm is not None:
-            f["fcs/elevator-cmd-norm"] = elevator_cmd_norm
+        # a previous trim leaves its solution in the trim channels; start every IC clean
+        for axis in ("pitch", "roll", "yaw"):
+            f[f"fcs/{axis}-trim-cmd-norm"] = 0.0
+        f["fcs/aileron-cmd-norm"] = 0.0
+        f["fcs/rudder-cmd-norm"] = 0.0
+        f["fcs/elevator-cmd-norm"] = 0.0 if elevator_cmd_norm is None else elevator_cmd_norm
         self.refill()
         f["propulsion/set-running"] = -1
         if not f.run_ic():

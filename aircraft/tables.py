@@ -18,6 +18,8 @@ import numpy as np
 from .model import AircraftModel
 from .splines import SmoothTable
 
+EARTH_ROTATION_RAD_S = 7.292115e-5  # JSBSim's (WGS84) rotation rate
+
 TABLES_DIR = Path(__file__).resolve().parent / "tables"
 
 # Fine knot spacings of the smooth model. Kinks of the raw tables are rounded over about two
@@ -31,7 +33,7 @@ SPACING = {
 }
 
 RAW_KEYS = (
-    "atm_altitude_m", "atm_temperature_K", "atm_density_kg_m3", "atm_sound_speed_m_s",
+    "atm_altitude_m", "atm_temperature_K", "atm_density_kg_m3", "atm_sound_speed_m_s", "atm_gravity_m_s2", "atm_radius_m",
     "aero_mach", "aero_cl", "aero_cd", "aero_alpha_rad", "aero_cl_max",
     "eng_altitude_m", "eng_mach", "eng_tau", "eng_thrust_idle_N", "eng_thrust_mil_N",
     "eng_fuel_flow_N_per_s", "eng_lever", "eng_tau_of_lever",
@@ -88,6 +90,12 @@ def build_model(raw: RawTables, name: str) -> AircraftModel:
                                                [a["atm_altitude_m"]], a["atm_density_kg_m3"], [hs])
     t["sound_speed_m_s"] = SmoothTable.from_grid("sound_speed_m_s", ("altitude_m",), ("m",),
                                                  [a["atm_altitude_m"]], a["atm_sound_speed_m_s"], [hs])
+    # gravity less the centrifugal relief of Earth's rotation at the flight latitude (equator)
+    g_eff = a["atm_gravity_m_s2"] - EARTH_ROTATION_RAD_S**2 * a["atm_radius_m"]
+    t["gravity_m_s2"] = SmoothTable.from_grid("gravity_m_s2", ("altitude_m",), ("m",),
+                                              [a["atm_altitude_m"]], g_eff, [hs])
+    t["radius_m"] = SmoothTable.from_grid("radius_m", ("altitude_m",), ("m",),
+                                          [a["atm_altitude_m"]], a["atm_radius_m"], [hs])
     am, acl = a["aero_mach"], a["aero_cl"]
     t["cd"] = SmoothTable.from_grid("drag_coefficient", ("mach", "lift_coefficient"), ("", ""),
                                     [am, acl], a["aero_cd"], [s["mach_aero"], s["cl"]])

@@ -1,0 +1,1 @@
+"""Flights, measurement, recordings and the command line of the cruise-dash harness."""

@@ -1,0 +1,85 @@
+"""Identify an aircraft's energy-state model from JSBSim (and check it against JSBSim trims)."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from aircraft.session import DEFAULT_AIRCRAFT, KNOWN_AIRCRAFT
+from aircraft.tables import TABLES_DIR, RawTables, build_model, load_model, provenance_mismatches
+
+from .progress import Progress
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=KNOWN_AIRCRAFT)
+    p.add_argument("--force", action="store_true", help="re-identify even if stored tables match")
+    p.add_argument("--check", action="store_true", help="compare the model with JSBSim trims")
+    p.add_argument("--points", type=int, default=25, help="random trim points for --check (>= 25)")
+    p.add_argument("--seed", type=int, default=20261212)
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+def run(args) -> int:
+    from aircraft.check import check_model, summarise
+    from aircraft.identification import identify
+
+    from .cli import UsageError
+
+    if args.points < 1:
+        raise UsageError(f"--points must be >= 1, got {args.points}")
+    name = args.aircraft
+    report: dict = {"aircraft": name}
+    stale = None
+    try:
+        raw = RawTables.load(name)
+        stale = provenance_mismatches(raw.provenance, name)
+    except FileNotFoundError:
+        raw = None
+    except ValueError as e:  # an older or damaged table file: identify anew
+        log(args, str(e))
+        raw = None
+    if raw is None or stale or args.force:
+        why = "forced" if args.force else ("no stored tables" if raw is None else "; ".join(stale))
+        log(args, f"identifying {name} from JSBSim ({why})")
+        bar = Progress(f"identify {name}", quiet=args.json)
+        t0 = time.perf_counter()
+        raw = identify(name, progress=bar.update)
+        bar.done()
+        raw.save(name)
+        report["identification_s"] = round(time.perf_counter() - t0, 2)
+        log(args, f"tables written to {TABLES_DIR}/{name}.npz ({report['identification_s']} s)")
+    else:
+        log(args, f"stored tables of {name} match the installed jsbsim and XML files")
+    t0 = time.perf_counter()
+    model = build_model(raw, name)
+    report["load_s"] = round(time.perf_counter() - t0, 3)
+    report["provenance"] = raw.provenance
+    if args.check:
+        log(args, f"checking against {args.points} JSBSim trims")
+        report.update(summarise(name, check_model(model, args.points, args.seed)))
+    if args.json:
+        print(json.dumps(report, indent=1))
+    else:
+        print_table(report)
+    return 0
+
+
+def log(args, msg: str) -> None:
+    if not args.json:
+        print(msg, file=sys.stderr)
+
+
+def print_table(r: dict) -> None:
+    if "points" not in r:
+        return
+    print(f"{'h [m]':>8} {'Mach':>6} {'fuel err %':>10} {'drag err %':>10} {'lever jsb':>9} {'lever mdl':>9}")
+    for c in r["comparisons"]:
+        if c["trimmed"]:
+            print(f"{c['altitude_m']:8.0f} {c['mach']:6.3f} {c['fuel_flow_err_pct']:10.3f} "
+                  f"{c['drag_err_pct']:10.3f} {c['lever_jsbsim']:9.4f} {c['lever_model']:9.4f}")
+        else:
+            print(f"{c['altitude_m']:8.0f} {c['mach']:6.3f}  {c['failure']}")
+    print(f"{r['aircraft']}: {r['points']} trims, fuel-flow error median {r['fuel_flow_err_median_pct']:.3f} %, "
+          f"max {r['fuel_flow_err_max_pct']:.3f} %; drag error max {r['drag_err_max_pct']:.3f} %; "
+          f"lever error max {r['lever_err_max']:.4f}; jsbsim {r['jsbsim_version']}")

@@ -1,0 +1,32 @@
+"""A small progress bar with ETA on stderr (no dependency); silent when asked or not a TTY-less CI."""
+from __future__ import annotations
+
+import sys
+import time
+
+
+class Progress:
+    def __init__(self, label: str, quiet: bool = False, stream=sys.stderr) -> None:
+        self.label, self.quiet, self.stream = label, quiet, stream
+        self.t0 = time.perf_counter()
+        self._last = 0.0
+
+    def update(self, done: int, total: int, note: str = "") -> None:
+        if self.quiet:
+            return
+        now = time.perf_counter()
+        if done < total and now - self._last < 0.2:
+            return
+        self._last = now
+        el = now - self.t0
+        eta = el / done * (total - done) if done else float("nan")
+        width = 28
+        fill = int(width * done / max(total, 1))
+        end = "\n" if (done >= total and not self.stream.isatty()) else ""
+        self.stream.write(f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{total} "
+                          f"{el:5.1f}s ETA {eta:5.1f}s {note}" + end)
+        self.stream.flush()
+
+    def done(self) -> None:
+        if not self.quiet and self.stream.isatty():
+            self.stream.write("\n")
