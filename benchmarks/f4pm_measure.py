@@ -1,0 +1,166 @@
+"""Measurements behind aircraft/F4PM/README.md (raw jsbsim; about 10 s).
+
+    .venv/bin/python benchmarks/f4pm_measure.py
+"""
+import math
+from pathlib import Path
+
+import jsbsim
+import numpy as np
+
+AC = Path(__file__).resolve().parents[1] / "aircraft"
+DT = 1.0 / 120.0
+FT = 0.3048
+
+
+def load():
+    fdm = jsbsim.FGFDMExec(None)
+    fdm.set_debug_level(0)
+    fdm.set_aircraft_path(str(AC))
+    fdm.set_engine_path(str(AC / "F4PM" / "Engines"))
+    fdm.set_systems_path(str(AC / "F4PM" / "Systems"))
+    assert fdm.load_model("F4PM")
+    fdm.set_dt(DT)
+    return fdm
+
+
+def init(fdm, h_ft, mach, alpha_deg=3.0, lever=0.5, gamma_deg=0.0):
+    fdm["gear/gear-cmd-norm"] = 0
+    fdm["gear/gear-pos-norm"] = 0
+    fdm["ic/lat-geod-deg"] = 0
+    fdm["ic/long-gc-deg"] = 0
+    fdm["ic/psi-true-deg"] = 90
+    fdm["ic/h-sl-ft"] = h_ft
+    fdm["ic/mach"] = mach
+    fdm["ic/gamma-deg"] = gamma_deg
+    fdm["ic/alpha-deg"] = alpha_deg
+    fdm["propulsion/tank[0]/contents-lbs"] = 13000
+    for i in range(2):
+        fdm[f"fcs/throttle-cmd-norm[{i}]"] = lever
+    fdm["propulsion/set-running"] = -1
+    fdm.run_ic()
+
+
+def freeze(fdm):
+    for k in ("rate/rotational", "rate/translational", "position/rotational", "position/translational"):
+        fdm["simulation/integrator/" + k] = 0
+
+
+def tot(fdm, prop):
+    return sum(fdm[f"propulsion/engine[{i}]/{prop}"] for i in range(2))
+
+
+def step(fdm, seconds, lever=None):
+    for _ in range(int(round(seconds / DT))):
+        if lever is not None:
+            for i in range(2):
+                fdm[f"fcs/throttle-cmd-norm[{i}]"] = lever
+        fdm.run()
+        fdm["propulsion/tank[0]/contents-lbs"] = 13000
+
+
+def idle_vs_cruise(fdm):
+    init(fdm, 10000 / FT, 0.85)
+    fdm["simulation/do_simple_trim"] = 1
+    step(fdm, 20)
+    t, ff = tot(fdm, "thrust-lbs"), tot(fdm, "fuel-flow-rate-pps")
+    init(fdm, 10000 / FT, 0.85, lever=0.0)
+    freeze(fdm)
+    step(fdm, 5)
+    ff0 = tot(fdm, "fuel-flow-rate-pps")
+    print(f"cruise 10 km M0.85 W 41000: T {t:.0f} lbf, fuel {ff:.4f} lbm/s; lever 0: T {tot(fdm, 'thrust-lbs'):.1f}, "
+          f"fuel {ff0:.5f} lbm/s = {100 * ff0 / ff:.3f} % of cruise")
+
+
+def lever_law(fdm):
+    for h_ft, mach in ((0, 0.5), (10000 / FT, 0.85), (12000 / FT, 1.5)):
+        rows = []
+        for lev in (0, 0.1, 0.25, 0.5, 0.75, 0.9, 0.99, 1.0):
+            init(fdm, h_ft, mach, lever=lev)
+            freeze(fdm)
+            step(fdm, 60)
+            rows.append((lev, tot(fdm, "thrust-lbs"), tot(fdm, "fuel-flow-rate-pps")))
+        tmax = rows[-1][1]
+        worst = max(abs(t / tmax - lev**2) for lev, t, _ in rows)
+        isp = [t / f for _, t, f in rows if t > 0]
+        print(f"h {h_ft * FT:.0f} m M {mach}: Tmax {tmax:.0f}; max |T/Tmax - lever^2| {worst:.1e}; "
+              f"T/fuel {min(isp):.3f}..{max(isp):.3f} s")
+
+
+def spool_steps(fdm):
+    for h_ft, mach, l0, l1 in ((10000 / FT, 0.85, 0, 1), (10000 / FT, 0.85, 1, 0), (10000 / FT, 0.85, 0.3, 0.7),
+                               (10000 / FT, 0.85, 0.5, 0.6), (0, 0.5, 0, 1)):
+        init(fdm, h_ft, mach, lever=l0)
+        freeze(fdm)
+        step(fdm, 60)
+        ts, th, ff, ide = [], [], [], []
+        for k in range(120 * 40):
+            step(fdm, DT, lever=l1)
+            ts.append((k + 1) * DT)
+            th.append(tot(fdm, "thrust-lbs"))
+            ff.append(tot(fdm, "fuel-flow-rate-pps"))
+            ide.append(tot(fdm, "ideal-fuel-flow-pps"))
+        ts, th, ff, ide = map(np.array, (ts, th, ff, ide))
+
+        def tc(x, frac, x0):
+            tgt = x0 + frac * (x[-1] - x0)
+            idx = np.where((x - tgt) * np.sign(x[-1] - x0) >= 0)[0]
+            return ts[idx[0]]
+        t0 = th[0] if l1 < l0 else 0.0
+        print(f"h {h_ft * FT:.0f} m M {mach} lever {l0}->{l1}: thrust t50/t90 {tc(th, .5, th[0]):.2f}/{tc(th, .9, th[0]):.2f} s, "
+              f"fuel t50/t90 {tc(ff, .5, ff[0]):.2f}/{tc(ff, .9, ff[0]):.2f} s; 40 s fuel {ff.sum() * DT:.1f} lb vs "
+              f"T/Isp {ide.sum() * DT:.1f} lb")
+
+
+def bang_bang(fdm):
+    for h_ft, mach in ((10000 / FT, 0.85), (0, 0.6)):
+        for period in (4, 10, 30, 60):
+            init(fdm, h_ft, mach, lever=0)
+            freeze(fdm)
+            step(fdm, 5)
+            fuel = ideal = 0.0
+            n = int(period * 120)
+            for _ in range(int(240 / period)):
+                for k in range(n):
+                    step(fdm, DT, lever=1.0 if k < n // 2 else 0.0)
+                    fuel += tot(fdm, "fuel-flow-rate-pps") * DT
+                    ideal += tot(fdm, "ideal-fuel-flow-pps") * DT
+            print(f"h {h_ft * FT:.0f} m M {mach} lever 0/1 square wave, period {period} s: FGTurbine fuel / (T/Isp) = "
+                  f"{fuel / ideal:.3f}")
+
+
+def short_period_sweep(fdm):
+    for h in (0, 3000, 6000, 9000, 12000, 15000, 17000):
+        line = []
+        for mach in (0.4, 0.6, 0.85, 1.0, 1.2, 1.5, 1.8):
+            for gamma in (0, -5, -10, -20):
+                try:
+                    init(fdm, h / FT, mach, gamma_deg=gamma)
+                    fdm["simulation/do_simple_trim"] = 1
+                    break
+                except RuntimeError:
+                    gamma = None
+            if gamma is None:
+                line.append("    --    ")
+                continue
+            lin = jsbsim.FGLinearization(fdm)
+            a = np.asarray(lin.system_matrix)
+            ev = np.linalg.eigvals(a[np.ix_([0, 1, 2, 3], [0, 1, 2, 3])])
+            ev = ev[np.argsort(-np.abs(ev))]
+            wn = math.sqrt((ev[0] * ev[1]).real)
+            zeta = -(ev[0] + ev[1]).real / (2 * wn)
+            lat = np.linalg.eigvals(a[np.ix_([4, 5, 6, 8], [4, 5, 6, 8])])
+            dr = [e for e in lat if e.imag > 1e-6]
+            dz = -dr[0].real / abs(dr[0]) if dr else float("nan")
+            line.append(f"{zeta:.2f}/{wn:4.1f}/{dz:.2f}{'*' if gamma else ' '}")
+        print(f"h {h:5d} m: " + " ".join(line))
+
+
+if __name__ == "__main__":
+    fdm = load()
+    idle_vs_cruise(fdm)
+    lever_law(fdm)
+    spool_steps(fdm)
+    bang_bang(fdm)
+    print("short period zeta / wn [rad/s] / Dutch-roll zeta; M 0.4 0.6 0.85 1.0 1.2 1.5 1.8; * = trimmed in a descent")
+    short_period_sweep(fdm)
