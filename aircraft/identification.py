@@ -32,11 +32,16 @@ from .units import (FT2_TO_M2, FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S, RANKINE_TO_K,
 ATM_ALTITUDE_FT = np.arange(0.0, 60000.0 + 1, 500.0)
 ENG_ALTITUDE_FT = np.arange(0.0, 60000.0 + 1, 2500.0)
 ENG_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.05), 4)
-ENG_TAU = np.round(np.linspace(0.0, 1.0, 21), 4)
+# dense at the bottom, where JSBSim's idle fuel floor meets T * TSFC and bends the curve
+ENG_TAU = np.round(np.concatenate([[0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.0625, 0.075, 0.0875],
+                                   np.arange(0.1, 1.0 + 1e-9, 0.05)]), 4)
 AERO_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.01), 4)
 AERO_ALPHA_DEG = np.arange(-6.0, 24.0 + 1e-9, 0.5)
 AERO_CL = np.round(np.arange(-0.3, 1.5 + 1e-9, 0.02), 4)
 AERO_ALTITUDE_M = 9000.0
+
+# Mach ceilings: F4PM's data (and so its JSBSim tables, which clamp beyond) end at M 1.8.
+MACH_MAX = {"F4PM": 1.8}
 
 DATA_FILE = Path(__file__).resolve().parents[2] / "shared" / "data" / "f4-bryson-1969.json"
 
@@ -121,10 +126,11 @@ def trimmed_point(s: Session, mach: float, alpha_rad: float, arm_ft: float):
 
 def sweep_aero(s: Session, arm_ft: float) -> dict[str, np.ndarray]:
     n_cl = len(AERO_CL)
-    cd_tab = np.full((len(AERO_MACH), n_cl), np.nan)
+    mach_grid = aero_mach(s.name)
+    cd_tab = np.full((len(mach_grid), n_cl), np.nan)
     al_tab = np.full_like(cd_tab, np.nan)
-    cl_max = np.zeros(len(AERO_MACH))
-    for i, mach in enumerate(AERO_MACH):
+    cl_max = np.zeros(len(mach_grid))
+    for i, mach in enumerate(mach_grid):
         cls, cds, als = [], [], []
         for a_deg in AERO_ALPHA_DEG:
             r = trimmed_point(s, float(mach), math.radians(a_deg), arm_ft)
@@ -145,7 +151,7 @@ def sweep_aero(s: Session, arm_ft: float) -> dict[str, np.ndarray]:
     if not full.any():
         raise RuntimeError(f"{s.name}: no lift-coefficient range is trimmable at every Mach number")
     j0, j1 = np.flatnonzero(full)[[0, -1]]
-    return {"aero_mach": AERO_MACH.astype(float), "aero_cl": AERO_CL[j0:j1 + 1].astype(float),
+    return {"aero_mach": mach_grid.astype(float), "aero_cl": AERO_CL[j0:j1 + 1].astype(float),
             "aero_cd": cd_tab[:, j0:j1 + 1], "aero_alpha_rad": al_tab[:, j0:j1 + 1],
             "aero_cl_max": cl_max}
 
@@ -159,15 +165,24 @@ class EngineRow:
     ab_fuel_pps: np.ndarray
 
 
+def engine_mach(name: str) -> np.ndarray:
+    return ENG_MACH[ENG_MACH <= MACH_MAX.get(name, ENG_MACH[-1]) + 1e-9]
+
+
+def aero_mach(name: str) -> np.ndarray:
+    return AERO_MACH[AERO_MACH <= MACH_MAX.get(name, AERO_MACH[-1]) + 1e-9]
+
+
 def _engine_row(args) -> EngineRow:
     name, h_ft, levers = args
+    mach_grid = engine_mach(name)
     s = Session(name)
     top = dry_lever_max(s)
-    thr = np.zeros((len(ENG_MACH), len(levers)))
+    thr = np.zeros((len(mach_grid), len(levers)))
     ff = np.zeros_like(thr)
-    ab_t = np.full(len(ENG_MACH), np.nan)
-    ab_f = np.full(len(ENG_MACH), np.nan)
-    for i, mach in enumerate(ENG_MACH):
+    ab_t = np.full(len(mach_grid), np.nan)
+    ab_f = np.full(len(mach_grid), np.nan)
+    for i, mach in enumerate(mach_grid):
         s.set_ic(h_ft * FT_TO_M, float(mach), lever=0.0)
         s.freeze()
         for j, lv in enumerate(levers):  # ascending: each step spools from the last one
@@ -211,7 +226,7 @@ def sweep_engines(name: str, workers: int = 2, progress=None) -> dict[str, np.nd
     tau_of_lever = tau_meas.reshape(-1, len(levers)).mean(axis=0)
     tau_of_lever[0], tau_of_lever[-1] = 0.0, 1.0
     out = {
-        "eng_altitude_m": ENG_ALTITUDE_FT * FT_TO_M, "eng_mach": ENG_MACH.astype(float),
+        "eng_altitude_m": ENG_ALTITUDE_FT * FT_TO_M, "eng_mach": engine_mach(name).astype(float),
         "eng_tau": ENG_TAU.astype(float), "eng_thrust_idle_N": t_idle, "eng_thrust_mil_N": t_mil,
         "eng_fuel_flow_N_per_s": ff_tau, "eng_lever": levers, "eng_tau_of_lever": tau_of_lever,
         "eng_tau_spread": tau_meas.reshape(-1, len(levers)).std(axis=0),
@@ -248,9 +263,9 @@ def identify(name: str, workers: int = 2, progress=None) -> RawTables:
         "grids": {
             "atmosphere_altitude_m": [float(ATM_ALTITUDE_FT[0] * FT_TO_M), float(ATM_ALTITUDE_FT[-1] * FT_TO_M), len(ATM_ALTITUDE_FT)],
             "engine_altitude_m": [float(ENG_ALTITUDE_FT[0] * FT_TO_M), float(ENG_ALTITUDE_FT[-1] * FT_TO_M), len(ENG_ALTITUDE_FT)],
-            "engine_mach": [float(ENG_MACH[0]), float(ENG_MACH[-1]), len(ENG_MACH)],
+            "engine_mach": [float(arrays["eng_mach"][0]), float(arrays["eng_mach"][-1]), len(arrays["eng_mach"])],
             "engine_thrust_fraction": [0.0, 1.0, len(ENG_TAU)],
-            "aero_mach": [float(AERO_MACH[0]), float(AERO_MACH[-1]), len(AERO_MACH)],
+            "aero_mach": [float(arrays["aero_mach"][0]), float(arrays["aero_mach"][-1]), len(arrays["aero_mach"])],
             "aero_alpha_deg": [float(AERO_ALPHA_DEG[0]), float(AERO_ALPHA_DEG[-1]), len(AERO_ALPHA_DEG)],
             "aero_cl": [float(arrays["aero_cl"][0]), float(arrays["aero_cl"][-1]), len(arrays["aero_cl"])],
             "aero_altitude_m": AERO_ALTITUDE_M,

@@ -137,11 +137,16 @@ class AircraftModel:
         return self.tables["fuel_flow_N_per_s"](altitude_m, mach, thrust_fraction)
 
     def lever(self, thrust_fraction):
-        """JSBSim throttle lever for a thrust fraction (monotone, piecewise linear, numeric)."""
+        """JSBSim throttle lever for a thrust fraction (monotone and invertible, numeric only).
+
+        Interpolated linearly in sqrt(tau): JSBSim's turbine spools N2 linearly with the lever
+        and makes thrust go with N2norm^2, so sqrt(tau) is linear in the lever and this map is
+        exact for it; for any other monotone law it is still monotone.
+        """
         tau = np.asarray(thrust_fraction, float)
         if np.any((tau < -1e-9) | (tau > 1 + 1e-9)):
             raise ValueError(f"thrust fraction {tau.min():.4g}..{tau.max():.4g} outside 0 to 1")
-        out = np.interp(tau, self.tau_of_lever_grid, self.lever_grid)
+        out = np.interp(np.sqrt(np.clip(tau, 0, 1)), np.sqrt(self.tau_of_lever_grid), self.lever_grid)
         return out if out.shape else float(out)
 
     def thrust_fraction(self, lever):
@@ -149,7 +154,7 @@ class AircraftModel:
         lo, hi = self.lever_grid[0], self.lever_grid[-1]
         if np.any((lv < lo - 1e-9) | (lv > hi + 1e-9)):
             raise ValueError(f"lever {lv.min():.4g}..{lv.max():.4g} outside the dry range {lo:.3g} to {hi:.3g}")
-        out = np.interp(lv, self.lever_grid, self.tau_of_lever_grid)
+        out = np.interp(lv, self.lever_grid, np.sqrt(self.tau_of_lever_grid)) ** 2
         return out if out.shape else float(out)
 
     # -- aerodynamics -------------------------------------------------------------------------

@@ -2,7 +2,7 @@
 
 A raw table (measured by JSBSim or published) is first read as its piecewise-multilinear
 interpolant. The smooth model is the cubic tensor-product B-spline whose coefficients are that
-interpolant sampled at the Greville abscissae of a fine uniform knot vector (Schoenberg's
+interpolant sampled at the Greville abscissae of a fine knot vector (the raw breakpoints, cut finer) (Schoenberg's
 variation-diminishing spline). Such a spline never leaves the convex hull of nearby data: a
 monotone table stays monotone, a convex one convex, and nothing overshoots between breakpoints
 (an interpolating cubic through coarse tables invents low-drag holes the optimiser dives into,
@@ -25,10 +25,18 @@ from scipy.interpolate import BSpline, NdBSpline, RegularGridInterpolator
 DEGREE = 3
 
 
-def _uniform_knots(lo: float, hi: float, spacing: float) -> np.ndarray:
-    n = max(int(np.ceil((hi - lo) / spacing - 1e-9)), 1)
-    inner = np.linspace(lo, hi, n + 1)
-    return np.concatenate([[lo] * DEGREE, inner, [hi] * DEGREE])
+def _knots(grid: np.ndarray, spacing: float) -> np.ndarray:
+    """The raw breakpoints, each interval cut into pieces no longer than `spacing`.
+
+    Keeping the raw breakpoints as knots lets a dense raw grid (e.g. the bottom of the
+    thrust-fraction range, where the idle fuel floor bends the curve) keep its resolution.
+    """
+    pieces = [grid[:1]]
+    for a, b in zip(grid[:-1], grid[1:]):
+        n = max(int(np.ceil((b - a) / spacing - 1e-9)), 1)
+        pieces.append(np.linspace(a, b, n + 1)[1:])
+    inner = np.concatenate(pieces)
+    return np.concatenate([[grid[0]] * DEGREE, inner, [grid[-1]] * DEGREE])
 
 
 def _greville(knots: np.ndarray) -> np.ndarray:
@@ -64,7 +72,7 @@ class SmoothTable:
             raise ValueError(f"{name}: table shape {values.shape} does not match grids")
         if not np.all(np.isfinite(values)):
             raise ValueError(f"{name}: table holds non-finite values")
-        knots = tuple(_uniform_knots(g[0], g[-1], s) for g, s in zip(grids, spacings))
+        knots = tuple(_knots(g, s) for g, s in zip(grids, spacings))
         if len(grids) == 1:
             coeffs = np.interp(_greville(knots[0]), grids[0], values)
         else:

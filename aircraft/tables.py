@@ -59,6 +59,8 @@ class RawTables:
             with open(tmp_npz, "wb") as f:
                 np.savez_compressed(f, **self.arrays)
             Path(tmp_json).write_text(json.dumps(self.provenance, indent=1, sort_keys=True) + "\n")
+            for t in (tmp_npz, tmp_json):
+                os.chmod(t, 0o644)  # mkstemp makes 0600; tables are shared data
             os.replace(tmp_npz, folder / f"{name}.npz")
             os.replace(tmp_json, folder / f"{name}.json")
         finally:

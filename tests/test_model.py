@@ -1,0 +1,152 @@
+"""The identified model against fresh JSBSim probes, and its numerics (numpy vs CasADi)."""
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from aircraft.session import Session
+from aircraft.units import LBF_TO_N, PPS_TO_N_PER_S
+from aircraft.identification import ENG_ALTITUDE_FT, ENG_MACH, trimmed_point, thrust_pitch_arm_ft
+from aircraft.units import FT_TO_M
+
+
+def _off_grid(rng, model, n):
+    """Random (h, M) points, each at least 20 % of a grid step away from the engine grid."""
+    h_grid, m_grid = ENG_ALTITUDE_FT * FT_TO_M, ENG_MACH
+    out = []
+    while len(out) < n:
+        h = rng.uniform(h_grid[0] + 100, h_grid[-1] - 100)
+        m = rng.uniform(m_grid[0] + 0.01, m_grid[-1] - 0.01)
+        dh = np.min(np.abs(h_grid - h)) / (h_grid[1] - h_grid[0])
+        dm = np.min(np.abs(m_grid - m)) / (m_grid[1] - m_grid[0])
+        if dh > 0.2 and dm > 0.2:
+            out.append((h, m))
+    return out
+
+
+def test_engine_against_fresh_jsbsim_probes(model):
+    """Steady thrust and fuel flow at off-grid (h, M, lever), frozen airframe, lags settled."""
+    rng = np.random.default_rng(7)
+    s = Session(model.name)
+    t_err, f_err, f_err_low = [], [], []
+    for h, m in _off_grid(rng, model, 30):
+        lever = rng.uniform(0.25, model.lever_grid[-1])
+        s.set_ic(h, m, lever=lever)
+        s.freeze()
+        s.settle_engines()
+        thrust = s.thrust_lbf() * LBF_TO_N
+        fuel = s.fuel_flow_pps() * PPS_TO_N_PER_S
+        tau = model.thrust_fraction(lever)
+        t_err.append(model.thrust_N(h, m, tau) / thrust - 1)
+        (f_err if tau >= 0.1 else f_err_low).append(model.fuel_flow_N_per_s(h, m, tau) / fuel - 1)
+    assert np.max(np.abs(t_err)) < 0.005, np.max(np.abs(t_err))
+    assert np.median(np.abs(f_err)) < 0.002
+    assert np.max(np.abs(f_err)) < 0.005, np.max(np.abs(f_err))
+    # below tau 0.1 the idle floor bends the curve between grid points: a looser bound
+    assert np.max(np.abs(f_err_low), initial=0) < 0.03
+
+
+def test_trimmed_polar_against_fresh_jsbsim_probes(model):
+    """CD at off-grid (M, alpha): JSBSim's trimmed drag vs the model's polar at JSBSim's CL."""
+    rng = np.random.default_rng(11)
+    s = Session(model.name)
+    arm = thrust_pitch_arm_ft(s)
+    errs = []
+    lo, hi = model.mach_range
+    while len(errs) < 20:
+        m = rng.uniform(lo + 0.003, hi - 0.003)
+        alpha = math.radians(rng.uniform(-1.0, 9.0))
+        r = trimmed_point(s, m, alpha, arm)
+        assert r is not None
+        cl, cd, _ = r
+        if not model.cl_range[0] < cl < model.cl_range[1]:
+            continue
+        errs.append(model.drag_coefficient(m, cl) / cd - 1)
+    assert np.max(np.abs(errs)) < 0.01, np.max(np.abs(errs))
+    assert np.median(np.abs(errs)) < 0.003
+
+
+def test_atmosphere_against_jsbsim(model):
+    s = Session(model.name)
+    for h in (137.0, 4321.0, 11000.0, 12345.0, 17001.0):
+        s.set_ic(h, 0.6)
+        a = s["atmosphere/a-fps"] * FT_TO_M
+        rho = s["atmosphere/rho-slugs_ft3"] * 515.378818
+        # the tropopause corner (11 km geopotential) is rounded over two 150 m knot spans
+        assert model.sound_speed_m_s(h) == pytest.approx(a, rel=5e-4)
+        assert model.density_kg_m3(h) == pytest.approx(rho, rel=2e-3)
+
+
+def _envelope_points(model, n=200, seed=3):
+    """Random (h, M, tau) where level flight needs a lift coefficient inside the table."""
+    rng = np.random.default_rng(seed)
+    (h0, h1), (m0, m1) = model.altitude_range_m, model.mach_range
+    h, m, tau = rng.uniform(h0, h1, 4 * n), rng.uniform(m0, m1, 4 * n), rng.uniform(0, 1, 4 * n)
+    cl = model.weight_N / (model.dynamic_pressure_Pa(h, m) * model.wing_area_m2)
+    ok = cl < 0.9 * model.cl_range[1]
+    return h[ok][:n], m[ok][:n], tau[ok][:n]
+
+
+def test_numpy_and_casadi_agree(model):
+    h, m, tau = _envelope_points(model)
+    thrust, drag, excess, alpha = model.forces(h, m, tau, 1.0)
+    H, M, TAU = (ca.MX.sym(s, 1, len(h)) for s in ("h", "M", "tau"))
+    f = ca.Function("f", [H, M, TAU], [*model.forces(H, M, TAU, 1.0),
+                                       model.fuel_flow_N_per_s(H, M, TAU)])
+    out = [np.array(o).ravel() for o in f(h, m, tau)]
+    for num, sym in zip((thrust, drag, excess, alpha, model.fuel_flow_N_per_s(h, m, tau)), out):
+        scale = np.maximum(np.abs(num), 1e-6 * np.max(np.abs(num)))
+        assert np.max(np.abs(sym - num) / scale) < 1e-9
+
+
+def test_casadi_gradients_finite_over_the_envelope(model):
+    """Derivatives of every model output are finite on a dense grid including the table edges."""
+    (h0, h1), (m0, m1) = model.altitude_range_m, model.mach_range
+    hh, mm, tt = np.meshgrid(np.linspace(h0, h1, 25), np.linspace(m0, m1, 25), np.linspace(0, 1, 5))
+    h, m, tau = hh.ravel(), mm.ravel(), tt.ravel()
+    n = len(h)
+    x = ca.MX.sym("x", 3, n)
+    outs = [model.forces(x[0, :], x[1, :], x[2, :], 0.7)[k] for k in (1, 2)]
+    outs.append(model.fuel_flow_N_per_s(x[0, :], x[1, :], x[2, :]))
+    # where the lift needed leaves the CL table the spline is zero there, not NaN; still finite
+    jac = ca.Function("j", [x], [ca.jacobian(ca.vertcat(*[ca.reshape(o, n, 1) for o in outs]), x)])
+    g = jac(np.vstack([h, m, tau]))
+    assert np.all(np.isfinite(np.array(g.nonzeros())))
+    assert g.nnz() > 0
+
+
+def test_out_of_range_query_names_variable_value_and_range(model):
+    h1 = model.altitude_range_m[1]
+    with pytest.raises(ValueError, match=r"altitude_m = 25000 m is outside the table, valid range 0 to \d+"):
+        model.thrust_N(25000.0, 0.8, 0.5)
+    with pytest.raises(ValueError, match=r"mach = 3.1 .*valid range"):
+        model.fuel_flow_N_per_s(h1 / 2, 3.1, 0.5)
+    with pytest.raises(ValueError, match=r"thrust_fraction = 1.2 .*valid range 0 to 1"):
+        model.fuel_flow_N_per_s(h1 / 2, 0.8, 1.2)
+    with pytest.raises(ValueError, match=r"lift_coefficient"):
+        model.drag_N(h1, 0.25, 3.0)
+
+
+def test_smooth_tables_do_not_overshoot(model):
+    """The smoothing is shape-preserving: between breakpoints it stays inside the raw values."""
+    from aircraft.tables import RawTables
+
+    raw = RawTables.load(model.name).arrays
+    m = raw["aero_mach"]
+    mm = np.linspace(m[0], m[-1], 4001)
+    for j in range(0, len(raw["aero_cl"]), 7):
+        cl = raw["aero_cl"][j]
+        smooth = model.drag_coefficient(mm, cl)
+        assert np.all(smooth >= raw["aero_cd"][:, j].min() - 1e-12)
+        assert np.all(smooth <= raw["aero_cd"][:, j].max() + 1e-12)
+
+
+def test_level_flight_balances_forces(model):
+    """T cos(alpha) = D and L + T sin(alpha) = apparent weight, to the fixed point's precision."""
+    h = np.array([3000.0, 8000.0, 11000.0])
+    m = np.array([0.7, 0.85, 0.9])
+    lf = model.level_flight(h, m)
+    thrust, drag, excess, alpha = model.forces(h, m, lf.thrust_fraction, 1.0)
+    assert np.all(np.abs(excess) / drag < 1e-4)
+    assert np.allclose(thrust, lf.thrust_N, rtol=1e-6)
