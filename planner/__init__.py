@@ -1,0 +1,1 @@
+"""Energy-state planner: steady state, hodograph and chattering, command altitudes."""

@@ -1,0 +1,129 @@
+"""Vectorised level-flight evaluations at given (E, h[, tau]) that never leave the tables.
+
+Points outside the model's altitude or Mach range, above the energy, or needing more lift than
+CL_max are returned infeasible (cost +inf, values NaN); the model is only queried at the rest.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aircraft.units import G0_M_PER_S2
+
+
+def altitude_bounds(model, energy_m):
+    """Altitude box at each energy: [h_lo, min(h_hi, E)] (Mach and CL are checked point-wise)."""
+    lo, hi = model.altitude_range_m
+    e = np.asarray(energy_m, float)
+    return np.full_like(e, lo), np.minimum(hi, e)
+
+
+def _cl_top(model, mach):
+    cmax = np.asarray(model.cl_max(mach), float)
+    rng = getattr(model, "cl_range", None)
+    return np.minimum(cmax, rng[1]) if rng is not None else cmax
+
+
+def envelope_mask(model, energy_m, altitude_m):
+    """(mask, mach, speed): inside altitude, Mach range, below E, and CL (without thrust lift) <= CL_max."""
+    e, h = np.broadcast_arrays(np.asarray(energy_m, float), np.asarray(altitude_m, float))
+    lo, hi = model.altitude_range_m
+    ok = (h >= lo) & (h <= hi) & (e - h > 0)
+    v = np.full(e.shape, np.nan)
+    mach = np.full(e.shape, np.nan)
+    if np.any(ok):
+        v[ok] = np.sqrt(2.0 * G0_M_PER_S2 * (e[ok] - h[ok]))
+        mach[ok] = v[ok] / model.sound_speed_m_s(h[ok])
+    mlo, mhi = model.mach_range
+    with np.errstate(invalid="ignore"):
+        ok &= (mach >= mlo) & (mach <= mhi)
+    if np.any(ok):
+        qs = model.dynamic_pressure_Pa(h[ok], mach[ok]) * model.wing_area_m2
+        cl = model.weight_N / qs
+        sub = cl <= _cl_top(model, mach[ok])
+        idx = np.flatnonzero(ok)
+        ok.flat[idx[~sub]] = False
+    return ok, mach, v
+
+
+@dataclass
+class LevelEval:
+    cost_N_per_m: np.ndarray     # (F + theta) / V, +inf where infeasible
+    feasible: np.ndarray
+    mach: np.ndarray
+    speed_m_s: np.ndarray
+    thrust_fraction: np.ndarray
+    fuel_flow_N_per_s: np.ndarray
+    lift_coefficient: np.ndarray
+
+
+def level_eval(model, energy_m, altitude_m, theta_N_per_s: float) -> LevelEval:
+    """Steady level flight (T cos(alpha) = D, n = 1) at (E, h): cost, thrust fraction, ..."""
+    ok, mach, v = envelope_mask(model, energy_m, altitude_m)
+    h = np.broadcast_to(np.asarray(altitude_m, float), ok.shape)
+    shape = ok.shape
+    nan = lambda: np.full(shape, np.nan)  # noqa: E731
+    cost, tau, ff, cl = np.full(shape, np.inf), nan(), nan(), nan()
+    feas = np.zeros(shape, bool)
+    if np.any(ok):
+        lf = model.level_flight(h[ok], mach[ok])
+        f_ok = np.asarray(lf.feasible, bool)
+        tau[ok], ff[ok], cl[ok] = lf.thrust_fraction, lf.fuel_flow_N_per_s, lf.lift_coefficient
+        c = (np.asarray(lf.fuel_flow_N_per_s) + theta_N_per_s) / v[ok]
+        cost[ok] = np.where(f_ok, c, np.inf)
+        feas[ok] = f_ok
+    return LevelEval(cost, feas, mach, v, tau, ff, cl)
+
+
+@dataclass
+class HodographEval:
+    energy_rate: np.ndarray      # r = dE/dR = excess / W (level flight, n = 1), NaN if infeasible
+    cost_N_per_m: np.ndarray     # c = (F + theta) / V, NaN if infeasible
+    feasible: np.ndarray
+    mach: np.ndarray
+    speed_m_s: np.ndarray
+
+
+def hodograph_eval(model, energy_m, altitude_m, thrust_fraction, theta_N_per_s: float) -> HodographEval:
+    """Hodograph points (r, c) of level flight (n = 1) at (E, h, tau), broadcast together."""
+    e, h, t = np.broadcast_arrays(np.asarray(energy_m, float), np.asarray(altitude_m, float),
+                                  np.asarray(thrust_fraction, float))
+    ok, mach, v = envelope_mask(model, e, h)
+    ok &= (t >= 0.0) & (t <= 1.0)
+    r = np.full(e.shape, np.nan)
+    c = np.full(e.shape, np.nan)
+    if np.any(ok):
+        hh, mm, tt = h[ok], mach[ok], t[ok]
+        _, _, excess, _ = model.forces(hh, mm, tt, 1.0)
+        r[ok] = np.asarray(excess) / model.weight_N
+        c[ok] = (np.asarray(model.fuel_flow_N_per_s(hh, mm, tt)) + theta_N_per_s) / v[ok]
+    return HodographEval(r, c, ok, mach, v)
+
+
+def zoom_search(fun, x0, lo, hi, width, levels: int = 30, points: int = 5, shrink: float = 0.5):
+    """Vectorised bounded local minimisation by a shrinking stencil (one call per level).
+
+    fun(x) takes arrays of shape (k, m, d) and returns (k, m) values (inf where infeasible);
+    x0, lo, hi, width have shape (k, d). The stencil is the tensor grid of `points` offsets in
+    [-width, width] per dimension; the best point becomes the centre and the width shrinks.
+    Returns (x, f) of shape (k, d), (k,).
+    """
+    x = np.array(x0, float)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    w = np.array(width, float)
+    k, d = x.shape
+    offs = np.linspace(-1.0, 1.0, points)
+    stencil = np.stack(np.meshgrid(*([offs] * d), indexing="ij"), axis=-1).reshape(-1, d)
+    f = np.full(k, np.inf)
+    for _ in range(levels):
+        cand = np.clip(x[:, None, :] + w[:, None, :] * stencil[None, :, :], lo[:, None, :], hi[:, None, :])
+        vals = fun(cand)
+        vals = np.where(np.isfinite(vals), vals, np.inf)
+        j = np.argmin(vals, axis=1)
+        fbest = vals[np.arange(k), j]
+        better = fbest <= f
+        x[better] = cand[np.arange(k), j][better]
+        f[better] = fbest[better]
+        w *= shrink
+    return x, f

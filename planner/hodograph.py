@@ -1,0 +1,332 @@
+"""Energy hodograph, its exact lower convex hull, and the chattering bound (DESIGN 5.2).
+
+At an energy E the hodograph is the set of level-flight (n = 1) points (r, c) over altitude h
+and thrust fraction tau: r = dE/dR = excess / W, c = (F + theta) / V. Its lower convex hull at
+r = 0 is the chattering cost c_ch(E) <= c_ss(E). Method:
+
+1. evaluate a fine (h, tau) grid (vectorised over all energies at once);
+2. lower convex hull of the grid points by Andrew's monotone chain; the hull edge that straddles
+   r = 0 gives the grid tangency points A (r < 0, coast) and B (r > 0, thrust) and the slope -lambda;
+3. polish: for fixed lambda minimise H = c + lambda r over (h, tau) locally around A and around B
+   (bounded shrinking-stencil search, vectorised over energies), then move lambda by Newton on
+   H_A - H_B = 0 (d min H / d lambda = r at the minimiser, so the step is exact to first order),
+   until both minimisers give the same H: that common tangent is the hull, exact to the
+   optimiser's tolerance, not to the grid's. A final check that no grid point lies below the
+   tangent line (else restart from that point) guards against a missed hull vertex.
+
+Where the hull at r = 0 is a hodograph point itself (convex case, both polished points merge
+into the steady-state point), c_ch = c_ss and A = B = the steady-state point.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aircraft.units import G0_M_PER_S2
+
+from ._eval import altitude_bounds, hodograph_eval, zoom_search
+from .steady_state import (DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES, SteadyStatePoint, _jsonable,
+                           best_energy, default_energies, steady_state_points)
+
+DEFAULT_N_ALT = 121
+DEFAULT_N_TAU = 21
+# relative tolerance under which chattering is said to gain nothing (convex at r = 0)
+CONVEX_REL_TOL = 1e-7
+
+
+@dataclass
+class HullPoint:
+    """A hodograph point: level flight at (h, tau) with its energy rate and cost."""
+    altitude_m: float
+    mach: float
+    speed_m_s: float
+    thrust_fraction: float
+    energy_rate: float          # r = dE/dR, m per m
+    cost_N_per_m: float
+
+    def to_json(self) -> dict:
+        return {k: _jsonable(v) for k, v in dict(
+            altitude_m=self.altitude_m, mach=self.mach, speed_m_s=self.speed_m_s,
+            thrust_fraction=self.thrust_fraction, energy_rate=self.energy_rate,
+            cost_N_per_km=self.cost_N_per_m * 1e3).items()}
+
+
+@dataclass
+class ChatteringPoint:
+    energy_m: float
+    feasible: bool
+    convex: bool                 # hull at r = 0 is a hodograph point: c_ch = c_ss, A = B
+    cost_N_per_m: float          # c_ch(E), NaN if infeasible
+    lambda_E: float              # hull slope at r = 0 is -lambda_E (N/m per m/m)
+    thrust_share: float          # share of range at B (NaN when convex or infeasible)
+    coast: HullPoint | None      # A: r < 0
+    thrust: HullPoint | None     # B: r > 0
+    steady_cost_N_per_m: float   # c_ss(E) at the same energy (NaN if no level flight)
+    tangent_residual_N_per_m: float = 0.0   # |H_A - H_B| after polishing (diagnostic)
+
+    @property
+    def cost_N_per_km(self) -> float:
+        return self.cost_N_per_m * 1e3
+
+    @property
+    def cost_kg_per_km(self) -> float:
+        return self.cost_N_per_m * 1e3 / G0_M_PER_S2
+
+    @property
+    def gain_fraction(self) -> float:
+        """(c_ss - c_ch) / c_ss: what chattering saves against steady state."""
+        return (self.steady_cost_N_per_m - self.cost_N_per_m) / self.steady_cost_N_per_m
+
+    def to_json(self) -> dict:
+        return {
+            "energy_m": self.energy_m, "feasible": bool(self.feasible), "convex": bool(self.convex),
+            "cost_N_per_km": _jsonable(self.cost_N_per_km), "cost_kg_per_km": _jsonable(self.cost_kg_per_km),
+            "steady_cost_N_per_km": _jsonable(self.steady_cost_N_per_m * 1e3),
+            "gain_fraction": _jsonable(self.gain_fraction),
+            "lambda_E_N_per_m": _jsonable(self.lambda_E),
+            "thrust_share": _jsonable(self.thrust_share),
+            "coast": self.coast.to_json() if self.coast else None,
+            "thrust": self.thrust.to_json() if self.thrust else None,
+            "tangent_residual_N_per_km": _jsonable(self.tangent_residual_N_per_m * 1e3),
+        }
+
+
+@dataclass
+class ChatteringCurve:
+    theta_N_per_s: float
+    weight_N: float
+    points: list[ChatteringPoint]
+    best: ChatteringPoint | None
+    n_altitudes: int = DEFAULT_N_ALT
+    n_thrust_fractions: int = DEFAULT_N_TAU
+    notes: list[str] = field(default_factory=list)
+
+    def array(self, name: str) -> np.ndarray:
+        return np.array([getattr(p, name) for p in self.points], float)
+
+    def side(self, which: str, name: str) -> np.ndarray:
+        return np.array([getattr(getattr(p, which), name) if getattr(p, which) else np.nan
+                         for p in self.points], float)
+
+
+@dataclass
+class Hodograph:
+    """The hodograph at one energy on its grid, with its lower hull and the chattering point."""
+    energy_m: float
+    theta_N_per_s: float
+    altitude_m: np.ndarray          # (n_alt,)
+    thrust_fraction: np.ndarray     # (n_tau,)
+    energy_rate: np.ndarray         # (n_alt, n_tau), NaN where infeasible
+    cost_N_per_m: np.ndarray        # (n_alt, n_tau)
+    hull_energy_rate: np.ndarray    # lower hull vertices of the grid points, increasing r
+    hull_cost_N_per_m: np.ndarray
+    chattering: ChatteringPoint
+    steady: SteadyStatePoint
+
+
+def lower_hull(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Indices of the lower convex hull of points (x, y), by increasing x (Andrew's monotone chain).
+
+    Collinear middle points are dropped; of equal-x points only the lowest can be a vertex."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    order = np.lexsort((y, x))
+    hull: list[int] = []
+    for i in order:
+        xi, yi = x[i], y[i]
+        if hull and x[hull[-1]] == xi:   # same x, higher y: never a lower-hull vertex
+            continue
+        while len(hull) >= 2:
+            o, a = hull[-2], hull[-1]
+            cross = (x[a] - x[o]) * (yi - y[o]) - (y[a] - y[o]) * (xi - x[o])
+            if cross <= 0:   # a is not strictly below the chord o-i
+                hull.pop()
+            else:
+                break
+        hull.append(int(i))
+    return np.array(hull, int)
+
+
+def _grid(model, energies, theta, n_alt, n_tau):
+    lo, hi = altitude_bounds(model, energies)
+    frac = np.linspace(0.0, 1.0, n_alt)
+    hgrid = lo[:, None] + (hi - lo)[:, None] * frac[None, :]             # (k, n_alt)
+    tgrid = np.linspace(0.0, 1.0, n_tau)
+    ev = hodograph_eval(model, energies[:, None, None], hgrid[:, :, None], tgrid[None, None, :], theta)
+    return lo, hi, hgrid, tgrid, ev
+
+
+def _edge_at_zero(r, c):
+    """Grid lower hull and the vertices (iA, iB) of its edge at r = 0 (flat indices), or None."""
+    ok = np.isfinite(r) & np.isfinite(c)
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return None, None
+    hv = idx[lower_hull(r.flat[idx], c.flat[idx])]
+    hr = r.flat[hv]
+    if hr[0] > 0 or hr[-1] < 0:
+        return hv, None
+    j = int(np.searchsorted(hr, 0.0, side="right"))  # hr[j-1] <= 0 < hr[j]
+    if j >= len(hv):          # last vertex exactly at r = 0
+        return hv, (hv[-1], hv[-1])
+    if hr[j - 1] == 0.0:
+        return hv, (hv[j - 1], hv[j - 1])
+    return hv, (hv[j - 1], hv[j])
+
+
+def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFAULT_N_ALT,
+                      n_tau: int = DEFAULT_N_TAU, steady: list[SteadyStatePoint] | None = None,
+                      newton_iterations: int = 12, return_grid: bool = False):
+    """Chattering bound at each energy (vectorised over energies)."""
+    e = np.atleast_1d(np.asarray(energies_m, float))
+    k = len(e)
+    if steady is None:
+        steady = steady_state_points(model, e, theta_N_per_s)
+    lo, hi, hgrid, tgrid, ev = _grid(model, e, theta_N_per_s, n_alt, n_tau)
+    dh = (hi - lo) / (n_alt - 1)
+    dt = 1.0 / (n_tau - 1)
+    H_shape = (n_alt, n_tau)
+
+    start = np.zeros((k, 2, 2))   # energy, A/B, (h, tau)
+    lam = np.zeros(k)
+    active = np.zeros(k, bool)
+    hulls = []
+    for i in range(k):
+        hv, edge = _edge_at_zero(ev.energy_rate[i], ev.cost_N_per_m[i])
+        hulls.append(hv)
+        if edge is None:
+            continue
+        active[i] = True
+        for s, f in enumerate(edge):
+            a, b = np.unravel_index(f, H_shape)
+            start[i, s] = hgrid[i, a], tgrid[b]
+        ra, rb = ev.energy_rate[i].flat[edge[0]], ev.energy_rate[i].flat[edge[1]]
+        ca, cb = ev.cost_N_per_m[i].flat[edge[0]], ev.cost_N_per_m[i].flat[edge[1]]
+        lam[i] = -(cb - ca) / (rb - ra) if rb > ra else 0.0
+
+    act = np.flatnonzero(active)
+    pts_state = {}
+    if act.size:
+        ea = e[act]
+        xs = start[act].copy()            # (m, 2, 2)
+        la = lam[act].copy()
+        lo2 = np.stack([np.repeat(lo[act], 2), np.zeros(2 * act.size)], -1)
+        hi2 = np.stack([np.repeat(hi[act], 2), np.ones(2 * act.size)], -1)
+        e2 = np.repeat(ea, 2)
+
+        def evaluate(x, lam2):
+            # x (n, m, 2), lam2 (n,)
+            he = hodograph_eval(model, e2[:, None], x[..., 0], x[..., 1], theta_N_per_s)
+            return he, he.cost_N_per_m + lam2[:, None] * he.energy_rate
+
+        width = np.stack([np.repeat(dh[act], 2), np.full(2 * act.size, dt)], -1)
+        for rnd in range(3):                       # restarts if the grid check finds a point below
+            for it in range(newton_iterations):
+                lam2 = np.repeat(la, 2)
+                x0 = xs.reshape(-1, 2)
+                w = width * (1.0 if it == 0 else 0.25)
+
+                def fun(x, lam2=lam2):
+                    return _finite(evaluate(x, lam2)[1])
+                x, _ = zoom_search(fun, x0, lo2, hi2, w, levels=18 if it == 0 else 12)
+                xs = x.reshape(-1, 2, 2)
+                he, _ = evaluate(x[:, None, :], lam2)
+                r = he.energy_rate[:, 0].reshape(-1, 2)
+                c = he.cost_N_per_m[:, 0].reshape(-1, 2)
+                H = c + la[:, None] * r
+                g = H[:, 0] - H[:, 1]
+                straddle = (r[:, 0] < 0) & (r[:, 1] > 0)
+                step = np.where(straddle, -g / np.where(straddle, r[:, 0] - r[:, 1], 1.0), 0.0)
+                la = la + step
+                if np.all(np.abs(g) <= 1e-13 * np.abs(c).max(axis=1) + 1e-300):
+                    break
+            # grid check: no grid point below the tangent line c = H* - lambda r
+            Hstar = np.minimum(H[:, 0], H[:, 1])
+            Hg = ev.cost_N_per_m[act] + la[:, None, None] * ev.energy_rate[act]
+            Hg = np.where(np.isfinite(Hg), Hg, np.inf).reshape(act.size, -1)
+            jmin = np.argmin(Hg, axis=1)
+            below = Hg[np.arange(act.size), jmin] < Hstar - 1e-9 * np.abs(Hstar)
+            if not np.any(below):
+                break
+            for m in np.flatnonzero(below):
+                a, b = np.unravel_index(jmin[m], H_shape)
+                side = 0 if ev.energy_rate[act[m]][a, b] <= 0 else 1
+                xs[m, side] = hgrid[act[m], a], tgrid[b]
+        pts_state = dict(xs=xs, la=la, r=r, c=c, H=H, g=g)
+
+    out = []
+    pos = {int(i): j for j, i in enumerate(act)}
+    for i in range(k):
+        ss = steady[i]
+        c_ss = ss.cost_N_per_m if ss.feasible else np.nan
+        if not active[i]:
+            out.append(ChatteringPoint(float(e[i]), False, False, np.nan, np.nan, np.nan, None, None, c_ss))
+            continue
+        j = pos[i]
+        xs, r, c, la = pts_state["xs"][j], pts_state["r"][j], pts_state["c"][j], pts_state["la"][j]
+        straddle = r[0] < 0 < r[1]
+        if straddle:
+            share = -r[0] / (r[1] - r[0])
+            c_int = c[0] + (c[1] - c[0]) * share
+        else:
+            share, c_int = np.nan, np.nan
+        convex = (not straddle) or (np.isfinite(c_ss) and c_int >= c_ss * (1 - CONVEX_REL_TOL))
+        if convex and ss.feasible:
+            hp = HullPoint(ss.altitude_m, ss.mach, ss.speed_m_s, ss.thrust_fraction, 0.0, ss.cost_N_per_m)
+            lam_ss = _local_slope(model, ss, theta_N_per_s)
+            out.append(ChatteringPoint(float(e[i]), True, True, c_ss, lam_ss, np.nan, hp, hp, c_ss, 0.0))
+            continue
+        if not straddle:   # merged without steady state (should not happen): report infeasible
+            out.append(ChatteringPoint(float(e[i]), False, False, np.nan, np.nan, np.nan, None, None, c_ss))
+            continue
+        he = hodograph_eval(model, e[i], xs[:, 0], xs[:, 1], theta_N_per_s)
+        pts = [HullPoint(float(xs[s, 0]), float(he.mach[s]), float(he.speed_m_s[s]), float(xs[s, 1]),
+                         float(r[s]), float(c[s])) for s in range(2)]
+        out.append(ChatteringPoint(float(e[i]), True, False, float(c_int), float(la), float(share),
+                                   pts[0], pts[1], c_ss, float(abs(pts_state["g"][j]))))
+    if return_grid:
+        return out, (hgrid, tgrid, ev, hulls)
+    return out
+
+
+def _finite(v):
+    return np.where(np.isfinite(v), v, np.inf)
+
+
+def _local_slope(model, ss: SteadyStatePoint, theta: float, d: float = 1e-4) -> float:
+    """-dc/dr along tau at the steady-state point: lambda_E where the hodograph is convex."""
+    t = np.clip(ss.thrust_fraction + np.array([-d, d]), 0.0, 1.0)
+    he = hodograph_eval(model, ss.energy_m, ss.altitude_m, t, theta)
+    dr = he.energy_rate[1] - he.energy_rate[0]
+    return float(-(he.cost_N_per_m[1] - he.cost_N_per_m[0]) / dr) if dr else float("nan")
+
+
+def hodograph(model, energy_m: float, theta_N_per_s: float, n_alt: int = DEFAULT_N_ALT,
+              n_tau: int = DEFAULT_N_TAU) -> Hodograph:
+    """Grid, lower hull and chattering point at one energy (for figures and inspection)."""
+    ss = steady_state_points(model, [energy_m], theta_N_per_s)
+    pts, (hgrid, tgrid, ev, hulls) = chattering_points(model, [energy_m], theta_N_per_s, n_alt, n_tau,
+                                                        steady=ss, return_grid=True)
+    hv = hulls[0] if hulls[0] is not None else np.array([], int)
+    r, c = ev.energy_rate[0], ev.cost_N_per_m[0]
+    return Hodograph(float(energy_m), theta_N_per_s, hgrid[0], tgrid, r, c, r.flat[hv], c.flat[hv], pts[0], ss[0])
+
+
+def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_m=DEFAULT_ENERGY_RANGE_M,
+                     n_energies: int = DEFAULT_N_ENERGIES, n_alt: int = DEFAULT_N_ALT, n_tau: int = DEFAULT_N_TAU,
+                     steady: list[SteadyStatePoint] | None = None) -> ChatteringCurve:
+    """c_ch(E) over the energy range (pass the steady-state points to reuse them)."""
+    e = default_energies(energy_range_m, n_energies) if energies_m is None else np.asarray(energies_m, float)
+    pts = chattering_points(model, e, theta_N_per_s, n_alt, n_tau, steady=steady)
+    costs = np.array([p.cost_N_per_m for p in pts])
+    best = best_energy(lambda ee: chattering_points(model, ee, theta_N_per_s, n_alt, n_tau), e, costs, levels=10)
+    notes = []
+    n_inf = sum(not p.feasible for p in pts)
+    if n_inf:
+        notes.append(f"chattering: {n_inf} of {len(pts)} energies have no hull at r = 0")
+    bad = [p.energy_m for p in pts if p.feasible and np.isfinite(p.steady_cost_N_per_m)
+           and p.cost_N_per_m > p.steady_cost_N_per_m * (1 + 1e-9)]
+    if bad:
+        notes.append(f"chattering above steady state at {len(bad)} energies (bug): {bad[:5]}")
+    return ChatteringCurve(theta_N_per_s, model.weight_N, pts, best, n_alt, n_tau, notes)
