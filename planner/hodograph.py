@@ -320,7 +320,7 @@ def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_
     e = default_energies(energy_range_m, n_energies) if energies_m is None else np.asarray(energies_m, float)
     pts = chattering_points(model, e, theta_N_per_s, n_alt, n_tau, steady=steady)
     costs = np.array([p.cost_N_per_m for p in pts])
-    best = best_energy(lambda ee: chattering_points(model, ee, theta_N_per_s, n_alt, n_tau), e, costs, levels=10)
+    best = best_energy(lambda ee: chattering_points(model, ee, theta_N_per_s, n_alt, n_tau), e, costs, levels=7)
     notes = []
     n_inf = sum(not p.feasible for p in pts)
     if n_inf:

@@ -116,7 +116,7 @@ def steady_state_points(model, energies_m, theta_N_per_s: float,
     return pts
 
 
-def best_energy(points_fn, energies_m: np.ndarray, costs: np.ndarray, levels: int = 12):
+def best_energy(points_fn, energies_m: np.ndarray, costs: np.ndarray, levels: int = 9):
     """Polish the best energy of a sampled curve: shrinking 5-point search in E around the
     best sample with `points_fn(E_array) -> list of points` (cost_N_per_m, NaN if infeasible)."""
     c = np.where(np.isfinite(costs), costs, np.inf)

@@ -1,0 +1,274 @@
+"""plan: steady-state and chattering cruise-dash costs over energy, with command altitudes."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from aircraft.units import G0_M_PER_S2
+
+AIRCRAFT_CHOICES = ("F4PM", "F4N")
+DEFAULT_AIRCRAFT = "F4PM"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--aircraft", choices=AIRCRAFT_CHOICES, default=DEFAULT_AIRCRAFT,
+                   help="identified aircraft model (default F4PM)")
+    p.add_argument("--theta", required=True,
+                   help="time weight: 0, a bare number (N/s), 15.7N/s or 1.6kg/s")
+    p.add_argument("--energy-range-km", default="6,17", metavar="A,B",
+                   help="specific-energy range in km (default 6,17)")
+    p.add_argument("--n-energies", type=int, default=111, help="energies sampled over the range (default 111)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--out", metavar="PATH", help="also write the JSON to PATH")
+    p.add_argument("--figures", metavar="DIR", help="write PNG figures into DIR")
+    p.add_argument("--hodograph-energy-km", type=float, default=None,
+                   help="energy of the hodograph figure (default: best chattering energy)")
+    # hooks for later work (profiles, relaxation, averaging) add their flags here
+
+
+@dataclass
+class PlanInputs:
+    aircraft: str
+    theta_N_per_s: float
+    energy_range_m: tuple[float, float]
+    n_energies: int
+    out: Path | None
+    figures: Path | None
+    hodograph_energy_m: float | None
+
+
+@dataclass
+class PlanResult:
+    aircraft: str
+    model: object
+    theta_N_per_s: float
+    energy_range_m: tuple[float, float]
+    steady: object            # planner.steady_state.SteadyStateCurve
+    chattering: object        # planner.hodograph.ChatteringCurve
+    command: object           # planner.command_altitudes.CommandAltitudes
+    timing_s: dict = field(default_factory=dict)
+    extras: dict = field(default_factory=dict)   # later methods put their JSON sections here
+
+
+def _usage(msg: str):
+    from sim_validation.cli import UsageError
+
+    return UsageError(msg)
+
+
+def parse_energy_range_km(text: str) -> tuple[float, float]:
+    parts = str(text).replace(" ", "").split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        a, b = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise _usage(f"--energy-range-km {text!r}: expected two numbers in km as A,B (e.g. 6,17)") from None
+    if not (np.isfinite(a) and np.isfinite(b)) or a >= b:
+        raise _usage(f"--energy-range-km {text!r}: need finite A < B")
+    return a * 1e3, b * 1e3
+
+
+def model_energy_range_m(model) -> tuple[float, float]:
+    """Energies at which the model's tables hold any state (lowest and highest Mach)."""
+    lo, hi = model.altitude_range_m
+    mlo, mhi = model.mach_range
+    e_lo = lo + (mlo * float(model.sound_speed_m_s(lo))) ** 2 / (2 * G0_M_PER_S2)
+    e_hi = hi + (mhi * float(model.sound_speed_m_s(hi))) ** 2 / (2 * G0_M_PER_S2)
+    return e_lo, e_hi
+
+
+def parse_inputs(args) -> tuple[PlanInputs, object]:
+    """Check every input before any work; returns the inputs and the loaded model."""
+    from planner.theta import parse_theta
+
+    try:
+        theta = parse_theta(args.theta)
+    except ValueError as e:
+        raise _usage(f"--theta: {e}") from None
+    e_range = parse_energy_range_km(args.energy_range_km)
+    if args.n_energies < 3:
+        raise _usage("--n-energies must be at least 3")
+    out = Path(args.out) if args.out else None
+    if out is not None and (out.is_dir() or not out.parent.is_dir()):
+        raise _usage(f"--out {args.out}: not a file in an existing folder")
+    figures = Path(args.figures) if args.figures else None
+    if figures is not None and figures.exists() and not figures.is_dir():
+        raise _usage(f"--figures {args.figures}: exists and is not a folder")
+    model = load_aircraft(args.aircraft)
+    m_lo, m_hi = model_energy_range_m(model)
+    if e_range[0] < m_lo or e_range[1] > m_hi:
+        raise _usage(f"--energy-range-km {args.energy_range_km}: outside the {args.aircraft} model, "
+                     f"valid {m_lo / 1e3:.3f} to {m_hi / 1e3:.3f} km")
+    he = args.hodograph_energy_km * 1e3 if args.hodograph_energy_km is not None else None
+    if he is not None and not (e_range[0] <= he <= e_range[1]):
+        raise _usage(f"--hodograph-energy-km {args.hodograph_energy_km}: outside the energy range")
+    return PlanInputs(args.aircraft, theta, e_range, args.n_energies, out, figures, he), model
+
+
+def load_aircraft(name: str):
+    from aircraft.tables import load_model
+
+    try:
+        return load_model(name)
+    except FileNotFoundError as e:
+        raise _usage(f"{name}: {e}") from None
+
+
+def compute_plan(inp: PlanInputs, model) -> PlanResult:
+    from planner.command_altitudes import command_altitudes_from_curve
+    from planner.hodograph import chattering_curve
+    from planner.steady_state import steady_state_curve
+
+    t0 = time.perf_counter()
+    ss = steady_state_curve(model, inp.theta_N_per_s, energy_range_m=inp.energy_range_m, n_energies=inp.n_energies)
+    t1 = time.perf_counter()
+    ch = chattering_curve(model, inp.theta_N_per_s, energies_m=ss.energy_m, steady=ss.points)
+    t2 = time.perf_counter()
+    cmd = command_altitudes_from_curve(ch)
+    timing = {"steady_state": t1 - t0, "chattering": t2 - t1, "command_altitudes": time.perf_counter() - t2}
+    return PlanResult(inp.aircraft, model, inp.theta_N_per_s, inp.energy_range_m, ss, ch, cmd, timing)
+
+
+def _f(v):
+    if v is None:
+        return None
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def _kg(n_per_km):
+    return None if n_per_km is None else n_per_km / G0_M_PER_S2
+
+
+def plan_to_json(res: PlanResult) -> dict:
+    """The whole plan as one JSON-ready dict (costs in N/km with kg/km beside them)."""
+    ss, ch, cmd = res.steady, res.chattering, res.command
+    ss_curve = [{"energy_m": p.energy_m, "feasible": p.feasible, "cost_N_per_km": _f(p.cost_N_per_km),
+                 "cost_kg_per_km": _f(p.cost_kg_per_km), "altitude_m": _f(p.altitude_m), "mach": _f(p.mach),
+                 "thrust_fraction": _f(p.thrust_fraction), "fuel_flow_N_per_s": _f(p.fuel_flow_N_per_s)}
+                for p in ss.points]
+    ch_curve = []
+    for p in ch.points:
+        a, b = p.coast, p.thrust
+        ch_curve.append({
+            "energy_m": p.energy_m, "feasible": p.feasible, "convex": p.convex,
+            "cost_N_per_km": _f(p.cost_N_per_km), "cost_kg_per_km": _f(p.cost_kg_per_km),
+            "steady_cost_N_per_km": _f(p.steady_cost_N_per_m * 1e3), "gain_fraction": _f(p.gain_fraction),
+            "coast_altitude_m": _f(a.altitude_m) if a else None, "thrust_altitude_m": _f(b.altitude_m) if b else None,
+            "coast_mach": _f(a.mach) if a else None, "thrust_mach": _f(b.mach) if b else None,
+            "coast_thrust_fraction": _f(a.thrust_fraction) if a else None,
+            "thrust_thrust_fraction": _f(b.thrust_fraction) if b else None,
+            "thrust_share": _f(p.thrust_share), "lambda_E_N_per_m": _f(p.lambda_E)})
+    gains = np.array([p.gain_fraction if p.feasible else np.nan for p in ch.points], float)
+    max_gain = None
+    if np.any(np.isfinite(gains)):
+        i = int(np.nanargmax(gains))
+        max_gain = {"energy_m": ch.points[i].energy_m, "gain_fraction": float(gains[i]),
+                    "cost_N_per_km": _f(ch.points[i].cost_N_per_km),
+                    "steady_cost_N_per_km": _f(ch.points[i].steady_cost_N_per_m * 1e3)}
+    doc = {
+        "aircraft": res.aircraft,
+        "theta_N_per_s": res.theta_N_per_s,
+        "theta_kg_per_s": res.theta_N_per_s / G0_M_PER_S2,
+        "weight_N": float(res.model.weight_N),
+        "energy_range_m": [float(res.energy_range_m[0]), float(res.energy_range_m[1])],
+        "units": "SI; costs in N/km (fuel weight + theta * time per km) and kg/km (= N/km / g0)",
+        "steady_state": {"best": ss.best.to_json() if ss.best else None, "curve": ss_curve, "notes": ss.notes},
+        "chattering": {"best": ch.best.to_json() if ch.best else None, "curve": ch_curve,
+                       "max_gain": max_gain, "notes": ch.notes},
+        "command_altitudes": {"points": cmd.raw_points(),
+                              "max_spline_deviation_m": _f(cmd.max_spline_error_m())},
+        "model_warnings": list(getattr(res.model, "warnings", [])),
+        "timing_s": res.timing_s,
+    }
+    doc.update(res.extras)
+    return doc
+
+
+def write_json_atomic(doc: dict, path: Path) -> None:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(doc, f, indent=1)
+            f.write("\n")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def format_table(doc: dict, every: int = 5) -> str:
+    def num(v, fmt):
+        return format(v, fmt) if v is not None else "-"
+
+    out = [f"cruise-dash plan: {doc['aircraft']}, theta = {doc['theta_N_per_s']:.4g} N/s "
+           f"({doc['theta_kg_per_s']:.4g} kg/s), W = {doc['weight_N']:.0f} N; costs in N/km (kg/km)"]
+    b = doc["steady_state"]["best"]
+    if b:
+        out.append(f"steady state best: E {b['energy_m'] / 1e3:.3f} km, h {b['altitude_m'] / 1e3:.3f} km, "
+                   f"M {b['mach']:.3f}, tau {b['thrust_fraction']:.3f}: {b['cost_N_per_km']:.3f} N/km "
+                   f"({b['cost_kg_per_km']:.4f} kg/km)")
+    c = doc["chattering"]["best"]
+    if c:
+        extra = (" (convex: same as steady state)" if c["convex"] else
+                 f", A h {c['coast']['altitude_m'] / 1e3:.3f} km M {c['coast']['mach']:.3f} "
+                 f"tau {c['coast']['thrust_fraction']:.2f} / B h {c['thrust']['altitude_m'] / 1e3:.3f} km "
+                 f"M {c['thrust']['mach']:.3f} tau {c['thrust']['thrust_fraction']:.2f}, share at B "
+                 f"{c['thrust_share']:.3f}")
+        out.append(f"chattering best:   E {c['energy_m'] / 1e3:.3f} km: {c['cost_N_per_km']:.3f} N/km "
+                   f"({c['cost_kg_per_km']:.4f} kg/km){extra}")
+    g = doc["chattering"]["max_gain"]
+    if g:
+        out.append(f"largest chattering gain: {100 * g['gain_fraction']:.2f} % at E {g['energy_m'] / 1e3:.3f} km")
+    out.append("")
+    out.append(f"{'E km':>7} | {'SS N/km':>8} {'kg/km':>7} {'h km':>6} {'M':>5} {'tau':>5} | "
+               f"{'CH N/km':>8} {'kg/km':>7} {'hA km':>6} {'hB km':>6} {'share':>5} {'gain%':>6}")
+    ss, ch = doc["steady_state"]["curve"], doc["chattering"]["curve"]
+    for i in list(range(0, len(ss), every)) + ([len(ss) - 1] if (len(ss) - 1) % every else []):
+        s, q = ss[i], ch[i]
+        h = s["altitude_m"] / 1e3 if s["altitude_m"] is not None else None
+        ha = q["coast_altitude_m"] / 1e3 if q["coast_altitude_m"] is not None else None
+        hb = q["thrust_altitude_m"] / 1e3 if q["thrust_altitude_m"] is not None else None
+        gain = 100 * q["gain_fraction"] if q["gain_fraction"] is not None else None
+        out.append(f"{s['energy_m'] / 1e3:7.2f} | {num(s['cost_N_per_km'], '8.3f')} {num(s['cost_kg_per_km'], '7.4f')} "
+                   f"{num(h, '6.2f')} {num(s['mach'], '5.3f')} {num(s['thrust_fraction'], '5.3f')} | "
+                   f"{num(q['cost_N_per_km'], '8.3f')} {num(q['cost_kg_per_km'], '7.4f')} {num(ha, '6.2f')} "
+                   f"{num(hb, '6.2f')} {num(q['thrust_share'], '5.3f')} {num(gain, '6.2f')}"
+                   + (" (no level flight)" if not s["feasible"] else ""))
+    notes = doc["steady_state"]["notes"] + doc["chattering"]["notes"] + doc["model_warnings"]
+    out += [f"note: {n}" for n in notes]
+    out.append(f"time: " + ", ".join(f"{k} {v:.2f} s" for k, v in doc["timing_s"].items()))
+    return "\n".join(out)
+
+
+def run(args) -> int:
+    inp, model = parse_inputs(args)
+    res = compute_plan(inp, model)
+    # hooks: profiles / relaxation / averaging add to res.extras here, before plan_to_json
+    doc = plan_to_json(res)
+    if inp.out is not None:
+        write_json_atomic(doc, inp.out)
+    if inp.figures is not None:
+        from planner.figures import write_figures
+
+        paths = write_figures(inp.figures, model, res.steady, res.chattering, inp.hodograph_energy_m)
+        doc.setdefault("figures", [str(p) for p in paths])
+    if args.json:
+        json.dump(doc, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(format_table(doc))
+        if inp.figures is not None:
+            print("figures: " + ", ".join(doc["figures"]))
+    return 0
