@@ -43,7 +43,9 @@ AERO_ALTITUDE_M = 9000.0
 # Mach ceilings: F4PM's data (and so its JSBSim tables, which clamp beyond) end at M 1.8.
 MACH_MAX = {"F4PM": 1.8}
 
-DATA_FILE = Path(__file__).resolve().parents[2] / "shared" / "data" / "f4-bryson-1969.json"
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+DATA_FILE_REL = "../shared/data/f4-bryson-1969.json"   # beside the project, as laid out for it
+DATA_FILE = (PROJECT_ROOT / DATA_FILE_REL).resolve()
 
 
 def dry_lever_max(session: Session) -> float:
@@ -273,5 +275,5 @@ def identify(name: str, workers: int = 2, progress=None) -> RawTables:
         "tau_of_lever_spread_max": float(np.max(arrays["eng_tau_spread"])),
     }
     if name == "F4PM" and DATA_FILE.is_file():
-        prov["data_file"] = {"path": str(DATA_FILE), "sha256": sha256_file(DATA_FILE)}
+        prov["data_file"] = {"path": DATA_FILE_REL, "sha256": sha256_file(DATA_FILE)}
     return RawTables(arrays, prov)

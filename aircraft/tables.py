@@ -136,8 +136,10 @@ def provenance_mismatches(provenance: dict, name: str) -> list[str]:
             out.append(f"{name}: {k} differs from the file the tables were identified from")
     data = provenance.get("data_file")
     if data:
-        path = Path(data["path"])
-        if path.is_file() and sha256_file(path) != data["sha256"]:
+        path = (Path(__file__).resolve().parents[1] / data["path"]).resolve()
+        if not path.is_file():
+            out.append(f"{name}: data file {data['path']} the tables were written from is missing")
+        elif sha256_file(path) != data["sha256"]:
             out.append(f"{name}: data file {path} changed since identification")
     return out
 

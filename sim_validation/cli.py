@@ -14,8 +14,7 @@ COMMANDS = {
 }
 
 
-class UsageError(Exception):
-    """Bad input: reported as one line on stderr, exit code 2, nothing written."""
+from sim_validation.errors import UsageError  # noqa: F401  (re-exported: commands raise it)
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -57,4 +56,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run as a module, this file is __main__: dispatch through the package's copy so that
+    # sub-commands and this entry point share one UsageError class
+    from sim_validation.cli import main as _main
+
+    sys.exit(_main())

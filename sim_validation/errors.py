@@ -1,0 +1,5 @@
+"""Errors the command line turns into one line and exit code 2."""
+
+
+class UsageError(Exception):
+    """Bad input: reported as one line on stderr, exit code 2, nothing written."""
