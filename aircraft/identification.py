@@ -44,7 +44,8 @@ AERO_ALTITUDE_M = 9000.0
 MACH_MAX = {"F4PM": 1.8}
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
-DATA_FILE_REL = "../shared/data/f4-bryson-1969.json"   # beside the project, as laid out for it
+# the data file F4PM was written from, kept beside its XML (a copy of ../shared/data/)
+DATA_FILE_REL = "aircraft/F4PM/f4-bryson-1969.json"
 DATA_FILE = (PROJECT_ROOT / DATA_FILE_REL).resolve()
 
 

@@ -14,7 +14,7 @@ import pytest
 
 AIRCRAFT_DIR = Path(__file__).resolve().parents[1] / "aircraft"
 F4PM_DIR = AIRCRAFT_DIR / "F4PM"
-DATA_FILE = Path(__file__).resolve().parents[2] / "shared" / "data" / "f4-bryson-1969.json"
+DATA_FILE = Path(__file__).resolve().parents[1] / "aircraft" / "F4PM" / "f4-bryson-1969.json"
 
 FT = 0.3048
 G0 = 9.80665

@@ -15,7 +15,15 @@ from conftest import ROOT
 
 pytestmark = pytest.mark.skipif(not (TABLES_DIR / "F4PM.npz").is_file(), reason="F4PM not identified")
 
-DATA = json.loads((ROOT / "../shared/data/f4-bryson-1969.json").resolve().read_text())
+DATA_FILE = ROOT / "aircraft" / "F4PM" / "f4-bryson-1969.json"
+DATA = json.loads(DATA_FILE.read_text())
+
+
+def test_data_copy_is_the_shared_data_file():
+    shared = (ROOT / "../shared/data/f4-bryson-1969.json").resolve()
+    if not shared.is_file():
+        pytest.skip("no ../shared beside this checkout")
+    assert shared.read_bytes() == DATA_FILE.read_bytes()
 
 
 def _aero(mach):
