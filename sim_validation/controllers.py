@@ -1,0 +1,176 @@
+"""Controllers: guidance commands -> load factor, thrust fraction, elevator and lever (DESIGN 6).
+
+Structure (both simulators share the first two loops, so the point-mass and the JSBSim flights
+differ only in what sits below the load-factor command):
+
+    altitude loop   hdot_c = V sin(gamma_ff) + K_h (h_c - h)             (clipped, gamma_c = asin(hdot_c / V))
+    gamma loop      n_c = cos(gamma) + n_ff' + (V / g0) (K_gamma (gamma_c - gamma) + gamma_rate_ff)
+    autothrottle    tau = PI on (M_c - M), gains from the model's thrust authority b = T_mil / (m a)
+    --- JSBSim only ---
+    load-factor loop  u = nose-up elevator (normalised) = I + s (Kp_n e_n - Kq q),  dI/dt = s Ki_n e_n,
+                      e_n = n_c - n_measured,  s = q_ref / qbar  (gain schedule on dynamic pressure)
+    lever           lever = model.lever(tau) (dry: tau in [0, 1] -> lever in [0, lever_grid[-1]])
+    wings leveller  aileron = -(K_phi phi + K_p p)
+
+n is measured against the model's apparent weight (`AircraftModel.apparent_weight_N`), as the
+model's `forces` and `level_flight` use it, so n = 1 is level flight in both simulators.
+
+All classes are scalar pure Python: they run inside the JSBSim loop every few steps.
+"""
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from dataclasses import dataclass
+
+from aircraft.units import G0_M_PER_S2
+
+
+@dataclass
+class PathGains:
+    """Altitude and flight-path loops (shared by both simulators)."""
+
+    k_h_per_s: float = 0.12          # altitude error -> climb rate (time constant ~8 s)
+    k_gamma_per_s: float = 0.8       # flight-path error -> d(gamma)/dt
+    hdot_max_m_s: float = 80.0       # climb-rate command limit
+    gamma_max_rad: float = 0.5       # flight-path command limit (~29 deg)
+    n_min: float = -0.5
+    n_max: float = 3.0
+
+
+class PathController:
+    """h_c, gamma_ff (and a planned n or d gamma/dt) -> load-factor command n_c."""
+
+    def __init__(self, gains: PathGains | None = None) -> None:
+        self.g = gains or PathGains()
+        self.gamma_cmd_rad = 0.0
+
+    def load_factor(self, h_cmd: float, gamma_ff: float, gamma_rate_ff: float, n_ff: float,
+                    h: float, gamma: float, v: float) -> float:
+        g = self.g
+        hdot = v * math.sin(gamma_ff) + g.k_h_per_s * (h_cmd - h)
+        if hdot > g.hdot_max_m_s:
+            hdot = g.hdot_max_m_s
+        elif hdot < -g.hdot_max_m_s:
+            hdot = -g.hdot_max_m_s
+        s = hdot / v
+        gm = g.gamma_max_rad
+        gc = math.asin(s) if -0.99 < s < 0.99 else math.copysign(1.4, s)
+        gc = gm if gc > gm else (-gm if gc < -gm else gc)
+        self.gamma_cmd_rad = gc
+        cos_g = math.cos(gamma)
+        curv = (n_ff - math.cos(gamma_ff)) if n_ff == n_ff else v / G0_M_PER_S2 * gamma_rate_ff
+        n = cos_g + curv + v / G0_M_PER_S2 * g.k_gamma_per_s * (gc - gamma)
+        return g.n_max if n > g.n_max else (g.n_min if n < g.n_min else n)
+
+
+class AutoThrottle:
+    """PI on Mach -> thrust fraction, with anti-windup; tuned from the thrust authority.
+
+    dM/dt ~ b tau with b = T_mil / (m a) [1/s]; the closed loop s^2 + b Kp s + b Ki has natural
+    frequency `omega_rad_s` and damping `zeta`.
+    """
+
+    def __init__(self, authority_per_s: float, tau0: float, omega_rad_s: float = 0.12,
+                 zeta: float = 1.0) -> None:
+        b = max(authority_per_s, 1e-6)
+        self.kp = 2.0 * zeta * omega_rad_s / b
+        self.ki = omega_rad_s**2 / b
+        self.integral = min(max(tau0, 0.0), 1.0)
+
+    def reset(self, tau0: float) -> None:
+        self.integral = min(max(tau0, 0.0), 1.0)
+
+    def update(self, mach_cmd: float, mach: float, dt: float) -> float:
+        e = mach_cmd - mach
+        tau = self.integral + self.kp * e
+        if 0.0 < tau < 1.0 or (tau >= 1.0 and e < 0) or (tau <= 0.0 and e > 0):
+            self.integral += self.ki * e * dt
+            self.integral = min(max(self.integral, 0.0), 1.0)
+        return 1.0 if tau > 1.0 else (0.0 if tau < 0.0 else tau)
+
+
+def autothrottle_authority(model, altitude_m: float, mach: float) -> float:
+    """b = (T_mil - T_idle) / (m a): dMach/dt per unit thrust fraction."""
+    a = float(model.sound_speed_m_s(altitude_m))
+    span = float(model.thrust_mil_N(altitude_m, mach) - model.thrust_idle_N(altitude_m, mach))
+    mass = model.weight_N / G0_M_PER_S2
+    return span / (mass * a)
+
+
+class LeverMap:
+    """tau -> JSBSim lever with the model's own map (linear in sqrt(tau)), scalar pure Python."""
+
+    def __init__(self, model) -> None:
+        import numpy as np
+
+        self.xs = [float(x) for x in np.sqrt(model.tau_of_lever_grid)]
+        self.ys = [float(y) for y in model.lever_grid]
+        self.max_lever = self.ys[-1]
+
+    def __call__(self, tau: float) -> float:
+        x = math.sqrt(tau) if tau > 0.0 else 0.0
+        xs, ys = self.xs, self.ys
+        if x <= xs[0]:
+            return ys[0]
+        if x >= xs[-1]:
+            return ys[-1]
+        i = bisect_right(xs, x)
+        return ys[i - 1] + (ys[i] - ys[i - 1]) * (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+
+    def inverse(self, lever: float) -> float:
+        """The thrust fraction JSBSim's steady engine gives at `lever` (for trim start-up)."""
+        xs, ys = self.ys, self.xs
+        if lever <= xs[0]:
+            return ys[0] ** 2
+        if lever >= xs[-1]:
+            return ys[-1] ** 2
+        i = bisect_right(xs, lever)
+        y = ys[i - 1] + (ys[i] - ys[i - 1]) * (lever - xs[i - 1]) / (xs[i] - xs[i - 1])
+        return y * y
+
+
+@dataclass
+class PitchGains:
+    """Load-factor loop through the elevator, per aircraft; scheduled by q_ref / qbar.
+
+    Chosen by hand on 300 m altitude steps and steady holds (tests/test_flights.py) from the
+    static gain elevator -> n: F4PM about 9 g per unit of normalised elevator at qbar 14 kPa
+    (-Cm_de / Cm_alpha = 2 rad / rad, elevator 0.35 rad), so Ki_n = 0.2 puts the n loop near
+    2 rad/s, above the gamma loop (0.8 rad/s) and below the 20-30 Hz control rate.
+    """
+
+    ki_n: float = 0.2             # normalised elevator per g per s
+    kp_n: float = 0.02            # normalised elevator per g
+    kq: float = 0.3               # normalised elevator per rad/s of pitch rate
+    q_ref_Pa: float = 14000.0
+    s_min: float = 0.25           # schedule limits (q_ref / qbar)
+    s_max: float = 4.0
+    k_phi: float = 1.0            # wings leveller: aileron per rad of bank
+    k_p: float = 0.3              # aileron per rad/s of roll rate
+
+
+PITCH_GAINS = {
+    "F4PM": PitchGains(),
+    "F4N": PitchGains(),
+}
+
+
+class ElevatorLoop:
+    """n_c -> elevator-cmd-norm (nose-up positive u, JSBSim elevator positive nose-down)."""
+
+    def __init__(self, gains: PitchGains, trim_norm: float = 0.0) -> None:
+        self.g = gains
+        self.integral = 0.0          # nose-up elevator on top of JSBSim's pitch trim
+        self.trim_norm = trim_norm   # fcs/pitch-trim-cmd-norm left by the trim (held fixed)
+
+    def update(self, n_cmd: float, n: float, q: float, qbar_Pa: float, dt: float) -> float:
+        g = self.g
+        s = g.q_ref_Pa / qbar_Pa if qbar_Pa > 1.0 else g.s_max
+        s = g.s_max if s > g.s_max else (g.s_min if s < g.s_min else s)
+        e = n_cmd - n
+        cmd = -(self.integral + s * (g.kp_n * e - g.kq * q))
+        lo, hi = -1.0 - self.trim_norm, 1.0 - self.trim_norm
+        if lo < cmd < hi or (cmd >= hi and e > 0) or (cmd <= lo and e < 0):
+            self.integral += s * g.ki_n * e * dt   # the integral is in elevator units
+        return hi if cmd > hi else (lo if cmd < lo else cmd)

@@ -1,0 +1,194 @@
+"""Guidance shared by both simulators: profile + aircraft state -> commands (DESIGN 5.6, 6).
+
+The guidance walks a `Profile`'s segments in order, switching on their end conditions, and
+counts cycles: pass 0 is the settling pass, passes 1..N are the measured cycles. For a profile
+with `notes["settling_range_m"]` (the steady-state profile) the settling pass is segment 0 flown
+for that range only instead of the whole profile.
+
+Commands (attributes of `Guidance`, updated by `update`):
+- `altitude_cmd_m`: the altitude to be at now;
+- `gamma_ff_rad`: the flight-path angle the command moves with (feed-forward);
+- `thrust_fraction_cmd`: the fixed thrust fraction, or NaN when `mach_cmd` is to be held
+  (autothrottle);
+- `mach_cmd`: the Mach to hold (NaN unless the segment is a "hold");
+- `load_factor_ff`: a track segment's planned load factor (NaN if the profile has none);
+- `gamma_rate_ff_rad_s`: a track segment's planned d(gamma)/dt = (d gamma / dR) V (0 otherwise).
+
+Per law:
+- "hold": altitude and Mach of the segment (autothrottle), gamma 0;
+- "command": h_c(E) interpolated in the segment's table at the current energy, tau fixed; the
+  feed-forward climb angle is asin((dh_c/dE) (dE/dt) / V) with the dE/dt the caller measures;
+- "track": h(R), gamma(R), tau(R) (and n(R)) interpolated at the range flown since the segment
+  started.
+
+Everything here is scalar pure Python (bisect on lists): it runs inside the 120 Hz flight loop.
+"""
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from dataclasses import dataclass
+
+from planner.profile import Profile, Segment
+
+NAN = float("nan")
+
+
+def interp(x: float, xs: list[float], ys: list[float]) -> float:
+    """numpy.interp for one float (clamped at the ends), without numpy's call overhead."""
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[-1]:
+        return ys[-1]
+    i = bisect_right(xs, x)
+    x0, x1 = xs[i - 1], xs[i]
+    return ys[i - 1] + (ys[i] - ys[i - 1]) * (x - x0) / (x1 - x0)
+
+
+def slope(x: float, xs: list[float], ys: list[float]) -> float:
+    """d(ys)/d(xs) of the linear interpolant at x (0 outside the table)."""
+    if x < xs[0] or x > xs[-1]:
+        return 0.0
+    i = min(max(bisect_right(xs, x), 1), len(xs) - 1)
+    return (ys[i] - ys[i - 1]) / (xs[i] - xs[i - 1])
+
+
+@dataclass
+class SwitchEvent:
+    """One segment switch (or the start of the flight / of a cycle).
+
+    `cycle` and `segment` are those being entered; cycle 0 is the settling pass.
+    """
+
+    cycle: int
+    segment: int
+    time_s: float
+    range_m: float
+    energy_m: float
+    altitude_m: float
+    fuel_N: float = NAN          # cumulative, filled in by the runner
+    ideal_fuel_N: float = NAN    # cumulative JSBSim ideal-fuel-flow (F4PM), filled in by the runner
+    row: int = -1                # history row recorded at the switch
+
+
+class Guidance:
+    """Profile -> commands. Call `start(...)` once, then `update(...)` at the guidance rate."""
+
+    def __init__(self, profile: Profile, cycles: int | None = None) -> None:
+        profile.validate()
+        self.profile = profile
+        self.cycles = int(profile.cycles_default if cycles is None else cycles)
+        if self.cycles < 1:
+            raise ValueError(f"cycles must be >= 1, got {self.cycles}")
+        self.settling_range_m = profile.notes.get("settling_range_m") if profile.notes else None
+        if self.settling_range_m is not None and profile.segments[0].law != "hold":
+            raise ValueError("settling_range_m needs a first segment with the hold law")
+        self.segments: list[Segment] = profile.segments
+        # per-segment tables as plain lists (fast scalar interpolation)
+        self._tables = []
+        for s in self.segments:
+            if s.law == "command":
+                self._tables.append((list(s.energy_table_m), list(s.altitude_table_m)))
+            elif s.law == "track":
+                nt = list(s.load_factor_track) if s.load_factor_track else None
+                self._tables.append((list(s.range_table_m), list(s.altitude_track_m),
+                                     list(s.gamma_track_rad), list(s.thrust_fraction_track), nt))
+            else:
+                self._tables.append(None)
+        self.cycle = 0
+        self.segment = 0
+        self.done = False
+        self.seg_start_range_m = 0.0
+        self.switches: list[SwitchEvent] = []
+        self.altitude_cmd_m = NAN
+        self.gamma_ff_rad = 0.0
+        self.thrust_fraction_cmd = NAN
+        self.mach_cmd = NAN
+        self.load_factor_ff = NAN
+        self.gamma_rate_ff_rad_s = 0.0
+
+    # -- segment bookkeeping --------------------------------------------------------------
+    def start(self, time_s: float, range_m: float, energy_m: float, altitude_m: float) -> None:
+        self.cycle, self.segment, self.done = 0, 0, False
+        self.seg_start_range_m = range_m
+        self.switches = [SwitchEvent(0, 0, time_s, range_m, energy_m, altitude_m)]
+        self._enter()
+
+    def _enter(self) -> None:
+        s = self.segments[self.segment]
+        self.mach_cmd = NAN
+        self.load_factor_ff = NAN
+        self.gamma_rate_ff_rad_s = 0.0
+        if s.law == "hold":
+            self.altitude_cmd_m = float(s.altitude_m)
+            self.gamma_ff_rad = 0.0
+            self.thrust_fraction_cmd = NAN
+            self.mach_cmd = float(s.mach)
+        elif s.law == "command":
+            self.thrust_fraction_cmd = float(s.thrust_fraction)
+        else:
+            self.thrust_fraction_cmd = float(s.thrust_fraction_track[0])
+
+    def _segment_range_end(self) -> float | None:
+        s = self.segments[self.segment]
+        if self.cycle == 0 and self.settling_range_m is not None:
+            return float(self.settling_range_m)
+        return s.end.range_m if s.end.type == "range" else None
+
+    def _ended(self, range_m: float, energy_m: float) -> bool:
+        s = self.segments[self.segment]
+        r_end = self._segment_range_end()
+        if r_end is not None:
+            return range_m - self.seg_start_range_m >= r_end
+        e = s.end
+        return energy_m >= e.energy_m if e.direction > 0 else energy_m <= e.energy_m
+
+    def _advance(self, time_s, range_m, energy_m, altitude_m) -> None:
+        settling_short = self.cycle == 0 and self.settling_range_m is not None
+        if settling_short or self.segment == len(self.segments) - 1:
+            self.cycle += 1
+            self.segment = 0
+            if self.cycle > self.cycles:
+                self.done = True
+        else:
+            self.segment += 1
+        self.seg_start_range_m = range_m
+        self.switches.append(SwitchEvent(self.cycle, self.segment, time_s, range_m, energy_m, altitude_m))
+        if not self.done:
+            self._enter()
+
+    # -- the commands -----------------------------------------------------------------------
+    def update(self, time_s: float, range_m: float, altitude_m: float, energy_m: float,
+               speed_m_s: float, energy_rate_m_s: float) -> bool:
+        """Switch segments if their end is reached, then set the commands. Returns `done`.
+
+        Several switches in one call are allowed (a segment that is already over on entry).
+        """
+        n_sw = 0
+        while not self.done and self._ended(range_m, energy_m):
+            self._advance(time_s, range_m, energy_m, altitude_m)
+            n_sw += 1
+            if n_sw > 2 * len(self.segments) + 2:
+                break  # a profile whose segments all end at once: let the runner's time limit act
+        if self.done:
+            return True
+        law = self.segments[self.segment].law
+        if law == "command":
+            es, hs = self._tables[self.segment]
+            self.altitude_cmd_m = interp(energy_m, es, hs)
+            s = slope(energy_m, es, hs) * energy_rate_m_s / max(speed_m_s, 1.0)
+            self.gamma_ff_rad = math.asin(-0.5 if s < -0.5 else (0.5 if s > 0.5 else s))
+        elif law == "track":
+            rs, hs, gs, ts, ns = self._tables[self.segment]
+            r = range_m - self.seg_start_range_m
+            self.altitude_cmd_m = interp(r, rs, hs)
+            self.gamma_ff_rad = interp(r, rs, gs)
+            self.thrust_fraction_cmd = interp(r, rs, ts)
+            self.gamma_rate_ff_rad_s = slope(r, rs, gs) * speed_m_s
+            if ns is not None:
+                self.load_factor_ff = interp(r, rs, ns)
+        return False
+
+    @property
+    def measuring(self) -> bool:
+        return 1 <= self.cycle <= self.cycles
