@@ -125,7 +125,7 @@ class Hodograph:
     steady: SteadyStatePoint
 
 
-def lower_hull(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def lower_hull_monotone(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Indices of the lower convex hull of points (x, y), by increasing x (Andrew's monotone chain).
 
     Collinear middle points are dropped; of equal-x points only the lowest can be a vertex."""
@@ -146,6 +146,31 @@ def lower_hull(x: np.ndarray, y: np.ndarray) -> np.ndarray:
                 break
         hull.append(int(i))
     return np.array(hull, int)
+
+
+def lower_hull(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Lower convex hull indices by increasing x: Qhull (fast), monotone chain if Qhull refuses
+    (fewer than three points, all collinear). Both give the same vertices; tests check it."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    if x.size < 3:
+        return lower_hull_monotone(x, y)
+    try:
+        from scipy.spatial import ConvexHull, QhullError
+
+        v = ConvexHull(np.column_stack([x, y])).vertices    # counter-clockwise in 2-D
+    except (QhullError, ValueError):
+        return lower_hull_monotone(x, y)
+    vx, vy = x[v], y[v]
+    i0 = int(np.lexsort((vy, vx))[0])                      # leftmost, lowest
+    v = np.roll(v, -i0)
+    xmax = x[v].max()
+    chain = []
+    for i in v:                                            # counter-clockwise: the lower chain first
+        chain.append(int(i))
+        if x[i] == xmax:
+            break
+    return np.array(chain, int)
 
 
 def _grid(model, energies, theta, n_alt, n_tau):
@@ -211,49 +236,57 @@ def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFA
         ea = e[act]
         xs = start[act].copy()            # (m, 2, 2)
         la = lam[act].copy()
-        lo2 = np.stack([np.repeat(lo[act], 2), np.zeros(2 * act.size)], -1)
-        hi2 = np.stack([np.repeat(hi[act], 2), np.ones(2 * act.size)], -1)
-        e2 = np.repeat(ea, 2)
 
-        def evaluate(x, lam2):
-            # x (n, m, 2), lam2 (n,)
-            he = hodograph_eval(model, e2[:, None], x[..., 0], x[..., 1], theta_N_per_s)
-            return he, he.cost_N_per_m + lam2[:, None] * he.energy_rate
+        width = np.stack([dh[act], np.full(act.size, dt)], -1)      # (m, 2)
+        m_all = act.size
+        r = np.full((m_all, 2), np.nan)
+        c = np.full((m_all, 2), np.nan)
+        g = np.zeros(m_all)
 
-        width = np.stack([np.repeat(dh[act], 2), np.full(2 * act.size, dt)], -1)
+        def polish(rows, first):
+            """Local minimisers of H = c + lambda r near A and B of `rows` at their lambda."""
+            e2 = np.repeat(ea[rows], 2)
+            lam2 = np.repeat(la[rows], 2)
+            lo2 = np.stack([np.repeat(lo[act][rows], 2), np.zeros(2 * rows.size)], -1)
+            hi2 = np.stack([np.repeat(hi[act][rows], 2), np.ones(2 * rows.size)], -1)
+            w = np.repeat(width[rows], 2, axis=0) * (1.0 if first else 0.25)
+
+            def fun(x):
+                he = hodograph_eval(model, e2[:, None], x[..., 0], x[..., 1], theta_N_per_s)
+                return _finite(he.cost_N_per_m + lam2[:, None] * he.energy_rate)
+
+            x, _ = zoom_search(fun, xs[rows].reshape(-1, 2), lo2, hi2, w, levels=18 if first else 12,
+                               points=3)
+            he = hodograph_eval(model, e2, x[:, 0], x[:, 1], theta_N_per_s)
+            return x.reshape(-1, 2, 2), he.energy_rate.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
+
+        todo = np.arange(m_all)
         for rnd in range(3):                       # restarts if the grid check finds a point below
             for it in range(newton_iterations):
-                lam2 = np.repeat(la, 2)
-                x0 = xs.reshape(-1, 2)
-                w = width * (1.0 if it == 0 else 0.25)
-
-                def fun(x, lam2=lam2):
-                    return _finite(evaluate(x, lam2)[1])
-                x, _ = zoom_search(fun, x0, lo2, hi2, w, levels=18 if it == 0 else 12)
-                xs = x.reshape(-1, 2, 2)
-                he, _ = evaluate(x[:, None, :], lam2)
-                r = he.energy_rate[:, 0].reshape(-1, 2)
-                c = he.cost_N_per_m[:, 0].reshape(-1, 2)
-                H = c + la[:, None] * r
-                g = H[:, 0] - H[:, 1]
-                straddle = (r[:, 0] < 0) & (r[:, 1] > 0)
-                step = np.where(straddle, -g / np.where(straddle, r[:, 0] - r[:, 1], 1.0), 0.0)
-                la = la + step
-                if np.all(np.abs(g) <= 1e-13 * np.abs(c).max(axis=1) + 1e-300):
+                if todo.size == 0:
                     break
+                xs[todo], r[todo], c[todo] = polish(todo, it == 0)
+                H = c[todo] + la[todo, None] * r[todo]
+                g[todo] = H[:, 0] - H[:, 1]
+                straddle = (r[todo, 0] < 0) & (r[todo, 1] > 0)
+                done = (np.abs(g[todo]) <= 1e-13 * np.abs(c[todo]).max(axis=1)) | ~straddle
+                move = todo[~done]
+                la[move] -= g[move] / (r[move, 0] - r[move, 1])
+                todo = move
             # grid check: no grid point below the tangent line c = H* - lambda r
-            Hstar = np.minimum(H[:, 0], H[:, 1])
+            Hstar = np.min(c + la[:, None] * r, axis=1)
             Hg = ev.cost_N_per_m[act] + la[:, None, None] * ev.energy_rate[act]
-            Hg = np.where(np.isfinite(Hg), Hg, np.inf).reshape(act.size, -1)
+            Hg = np.where(np.isfinite(Hg), Hg, np.inf).reshape(m_all, -1)
             jmin = np.argmin(Hg, axis=1)
-            below = Hg[np.arange(act.size), jmin] < Hstar - 1e-9 * np.abs(Hstar)
+            below = Hg[np.arange(m_all), jmin] < Hstar - 1e-9 * np.abs(Hstar)
             if not np.any(below):
                 break
-            for m in np.flatnonzero(below):
-                a, b = np.unravel_index(jmin[m], H_shape)
-                side = 0 if ev.energy_rate[act[m]][a, b] <= 0 else 1
-                xs[m, side] = hgrid[act[m], a], tgrid[b]
-        pts_state = dict(xs=xs, la=la, r=r, c=c, H=H, g=g)
+            for q in np.flatnonzero(below):
+                a, b = np.unravel_index(jmin[q], H_shape)
+                side = 0 if ev.energy_rate[act[q]][a, b] <= 0 else 1
+                xs[q, side] = hgrid[act[q], a], tgrid[b]
+            todo = np.flatnonzero(below)
+        pts_state = dict(xs=xs, la=la, r=r, c=c, g=g)
 
     out = []
     pos = {int(i): j for j, i in enumerate(act)}

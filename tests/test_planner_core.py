@@ -23,7 +23,8 @@ import synthetic_aircraft as syn  # noqa: E402
 from aircraft.tables import TABLES_DIR  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 from planner.command_altitudes import command_altitudes_from_curve  # noqa: E402
-from planner.hodograph import chattering_curve, chattering_points, hodograph, lower_hull  # noqa: E402
+from planner.hodograph import (chattering_curve, chattering_points, hodograph, lower_hull,  # noqa: E402
+                               lower_hull_monotone)
 from planner.steady_state import steady_state_curve, steady_state_points  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 
@@ -57,6 +58,7 @@ def test_lower_hull_against_brute_force():
         x, y = rng.normal(size=300), rng.normal(size=300)
         x[:20] = np.round(x[:20], 1)   # some equal abscissae
         hv = lower_hull(x, y)
+        assert np.array_equal(hv, lower_hull_monotone(x, y))
         assert np.all(np.diff(x[hv]) > 0)
         for a, b in zip(hv[:-1], hv[1:]):   # no point below any hull edge's line
             s = (y[b] - y[a]) / (x[b] - x[a])
