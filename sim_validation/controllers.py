@@ -4,7 +4,9 @@ Structure (both simulators share the first two loops, so the point-mass and the 
 differ only in what sits below the load-factor command):
 
     altitude loop   hdot_c = V sin(gamma_ff) + K_h (h_c - h)             (clipped, gamma_c = asin(hdot_c / V))
-    gamma loop      n_c = cos(gamma) + n_ff' + (V / g0) (K_gamma (gamma_c - gamma) + gamma_rate_ff)
+    gamma loop      n_c = cos(gamma) + (V / g0) gamma_rate_ff + clip((V / g0) K_gamma (gamma_c - gamma), +-dn_max)
+                    (a planned n replaces the curvature term), then n_c <= n_available, the
+                    load factor at 85 % of min(CL_max, CL table top) at the current q
     autothrottle    tau = PI on (M_c - M), gains from the model's thrust authority b = T_mil / (m a)
     --- JSBSim only ---
     load-factor loop  u = nose-up elevator (normalised) = I + s (Kp_n e_n - Kq q),  dI/dt = s Ki_n e_n,
@@ -34,8 +36,9 @@ class PathGains:
     k_gamma_per_s: float = 0.8       # flight-path error -> d(gamma)/dt
     hdot_max_m_s: float = 80.0       # climb-rate command limit
     gamma_max_rad: float = 0.5       # flight-path command limit (~29 deg)
+    dn_max: float = 0.6              # limit of the gamma loop's correction (g)
     n_min: float = -0.5
-    n_max: float = 3.0
+    n_max: float = 3.0               # further limited by the lift available (`n_available`)
 
 
 class PathController:
@@ -46,7 +49,7 @@ class PathController:
         self.gamma_cmd_rad = 0.0
 
     def load_factor(self, h_cmd: float, gamma_ff: float, gamma_rate_ff: float, n_ff: float,
-                    h: float, gamma: float, v: float) -> float:
+                    h: float, gamma: float, v: float, n_available: float = 3.0) -> float:
         g = self.g
         hdot = v * math.sin(gamma_ff) + g.k_h_per_s * (h_cmd - h)
         if hdot > g.hdot_max_m_s:
@@ -60,8 +63,11 @@ class PathController:
         self.gamma_cmd_rad = gc
         cos_g = math.cos(gamma)
         curv = (n_ff - math.cos(gamma_ff)) if n_ff == n_ff else v / G0_M_PER_S2 * gamma_rate_ff
-        n = cos_g + curv + v / G0_M_PER_S2 * g.k_gamma_per_s * (gc - gamma)
-        return g.n_max if n > g.n_max else (g.n_min if n < g.n_min else n)
+        dn = v / G0_M_PER_S2 * g.k_gamma_per_s * (gc - gamma)
+        dn = g.dn_max if dn > g.dn_max else (-g.dn_max if dn < -g.dn_max else dn)
+        n = cos_g + curv + dn
+        top = g.n_max if g.n_max < n_available else n_available
+        return top if n > top else (g.n_min if n < g.n_min else n)
 
 
 class AutoThrottle:
@@ -152,7 +158,7 @@ class PitchGains:
 
 PITCH_GAINS = {
     "F4PM": PitchGains(),
-    "F4N": PitchGains(),
+    "F4N": PitchGains(ki_n=0.1),
 }
 
 

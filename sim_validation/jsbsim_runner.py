@@ -48,6 +48,14 @@ def alpha_limits(model, n: int = 91):
     return [float(x) for x in mach], [float(x) for x in a_lo], [float(x) for x in a_hi]
 
 
+N_AVAILABLE_CL_SHARE = 0.85   # the load-factor command keeps 15 % of CL_max in reserve
+
+
+def cl_top_list(model, mach_list):
+    m = np.asarray(mach_list)
+    return [float(x) for x in np.minimum(model.cl_max(m), model.cl_range[1])]
+
+
 def time_limit_for(profile: Profile, cycles: int) -> float:
     """Three times the predicted time of the settling pass and the measured cycles, plus 300 s."""
     t_cycle = sum(s.predicted.time_s for s in profile.segments)
@@ -149,6 +157,8 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     tau0 = lever_of.inverse(lever0)
     at = AutoThrottle(autothrottle_authority(model, h0, m0), tau0)
     mach_l, alo_l, ahi_l = alpha_limits(model)
+    clt_l = cl_top_list(model, mach_l)
+    n_av_k = N_AVAILABLE_CL_SHARE * model.wing_area_m2 / model.weight_N
     alo_safe, ahi_safe = max(alo_l), min(ahi_l)    # inside these no interpolation is needed
 
     def weight_ratio(h, v):
@@ -161,7 +171,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     rng = 0.0
     vg_prev = g_vg() * FT_TO_M
     fuel = 0.0
-    ideal = 0.0
+    ideal = 0.0 if g_ideal else math.nan
     ideal_prev = sum(g() for g in g_ideal) * PPS_TO_N_PER_S if g_ideal else math.nan
     edot = 0.0
     steps = 0
@@ -171,7 +181,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     n_cmd = 1.0
     tau = tau0
     guid.start(0.0, 0.0, energy, h)
-    guid.switches[0].fuel_N, guid.switches[0].ideal_fuel_N = 0.0, 0.0
+    guid.switches[0].fuel_N, guid.switches[0].ideal_fuel_N = 0.0, ideal
     nsw = 1
     f_edot = dt_u / (1.0 + dt_u)      # 1 s low-pass on the measured energy rate
     max_steps = int(t_limit / dt)
@@ -262,7 +272,9 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
                       f"(segment {guid.segment}, cycle {guid.cycle})")
             break
         gam = g_gam()
-        n_cmd = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v)
+        qbar = g_qbar() * PSF_TO_PA
+        n_av = n_av_k * interp(mach, mach_l, clt_l) * qbar
+        n_cmd = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v, n_av)
         mc = guid.mach_cmd
         tau = at.update(mc, mach, dt_u) if mc == mc else guid.thrust_fraction_cmd
         lv = lever_of(tau)
@@ -270,7 +282,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
             lever_cmd = lv
             for s in s_thr:
                 s(lv)
-        elev_cmd = elev.update(n_cmd, g_nz() * wr, g_q(), g_qbar() * PSF_TO_PA, dt_u)
+        elev_cmd = elev.update(n_cmd, g_nz() * wr, g_q(), qbar, dt_u)
         s_elev(elev_cmd)
         s_ail(-(k_phi * g_phi() + k_p * g_p()))
         if k_upd % rec_every == 0:
