@@ -191,7 +191,22 @@ def plan_to_json(res: PlanResult) -> dict:
         "timing_s": res.timing_s,
     }
     doc.update(res.extras)
-    return doc
+    return _clean(doc)
+
+
+def _clean(v):
+    """Strict JSON: non-finite floats become null, numpy scalars plain Python."""
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if np.isfinite(v) else None
+    return v
 
 
 def write_json_atomic(doc: dict, path: Path) -> None:
@@ -199,7 +214,7 @@ def write_json_atomic(doc: dict, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w") as f:
-            json.dump(doc, f, indent=1)
+            json.dump(doc, f, indent=1, allow_nan=False)
             f.write("\n")
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
@@ -256,16 +271,16 @@ def run(args) -> int:
     inp, model = parse_inputs(args)
     res = compute_plan(inp, model)
     # hooks: profiles / relaxation / averaging add to res.extras here, before plan_to_json
-    doc = plan_to_json(res)
-    if inp.out is not None:
-        write_json_atomic(doc, inp.out)
     if inp.figures is not None:
         from planner.figures import write_figures
 
         paths = write_figures(inp.figures, model, res.steady, res.chattering, inp.hodograph_energy_m)
-        doc.setdefault("figures", [str(p) for p in paths])
+        res.extras["figures"] = [str(p) for p in paths]
+    doc = plan_to_json(res)
+    if inp.out is not None:
+        write_json_atomic(doc, inp.out)
     if args.json:
-        json.dump(doc, sys.stdout)
+        json.dump(doc, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
     else:
         print(format_table(doc))

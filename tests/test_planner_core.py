@@ -309,10 +309,8 @@ def test_cli_plan_json_out_and_figures(tmp_path):
     for row in doc["chattering"]["curve"]:
         assert {"energy_m", "cost_N_per_km", "coast_altitude_m", "thrust_altitude_m", "thrust_share"} <= set(row)
     assert c["cost_N_per_km"] <= b["cost_N_per_km"]
-    written = json.loads(out.read_text())
-    written.pop("figures", None)
-    doc.pop("figures", None)
-    assert written == doc
+    assert json.loads(out.read_text()) == doc
+    assert len(doc["figures"]) == 3
     pngs = sorted(p.name for p in figs.iterdir())
     assert pngs == ["command_altitudes.png", "cost_vs_energy.png", "hodograph.png"]
     assert all((figs / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
@@ -323,3 +321,16 @@ def test_cli_readable_table(capsys):
     code, stdout, stderr = _cli(["plan", "--aircraft", STORED[0], "--theta", "0", "--n-energies", "12"], capsys)
     assert code == 0, stderr
     assert "steady state best" in stdout and "chattering best" in stdout and "N/km" in stdout
+
+
+def test_cli_missing_tables_is_one_error_line(monkeypatch, capsys, tmp_path):
+    import aircraft.tables
+
+    def missing(name, *a, **k):
+        raise FileNotFoundError(f"no identified tables for {name}; run `cruise-dash identify --aircraft {name}`")
+
+    monkeypatch.setattr(aircraft.tables, "load_model", missing)
+    out = tmp_path / "p.json"
+    code, stdout, stderr = _cli(["plan", "--theta", "0", "--out", str(out)], capsys)
+    assert code == 2 and stdout == "" and not out.exists()
+    assert len(stderr.strip().splitlines()) == 1 and "identify" in stderr and "F4PM" in stderr
