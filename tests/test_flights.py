@@ -1,0 +1,244 @@
+"""Flights in both simulators: steady state, altitude steps, failures, relaxation-like cycles, CLI.
+
+Run from /work/main: `.venv/bin/python -m pytest -q tests/test_flights.py`.
+"""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aircraft.tables import load_model
+from aircraft.units import G0_M_PER_S2 as g0
+from planner.profile import EndCondition, Prediction, Profile, Segment
+from planner.steady_profile import steady_profile
+from sim_validation.jsbsim_runner import fly_jsbsim
+from sim_validation.measurement import measure, split_gap
+from sim_validation.pointmass_runner import fast_model, fly_pointmass
+
+ROOT = Path(__file__).resolve().parents[1]
+AIRCRAFT = [n for n in ("F4PM", "F4N") if (ROOT / "aircraft" / "tables" / f"{n}.npz").is_file()]
+# hand-made relaxation-like cycles (E1 = 11 km to E2 = 12.5 km): thrust line h_c1, coast line h_c0
+RELAX_LINES = {"F4PM": ((6000.0, 6500.0), (7500.0, 8000.0)), "F4N": ((8000.0, 8500.0), (9300.0, 10000.0))}
+
+
+@pytest.fixture(scope="module", params=AIRCRAFT)
+def ac(request):
+    return request.param, load_model(request.param)
+
+
+def best_steady_point(model, theta=0.0, energy_range=(6000.0, 17000.0)):
+    """min (F + theta)/V over a level-flight (h, M) grid, feasible points in the energy range only."""
+    H, M = np.meshgrid(np.arange(1000.0, 17001.0, 50.0), np.arange(0.3, 1.79, 0.0025), indexing="ij")
+    lf = model.level_flight(H, M)
+    E = H + lf.speed_m_s**2 / (2 * g0)
+    ok = lf.feasible & (E >= energy_range[0]) & (E <= energy_range[1])
+    c = np.where(ok, (lf.fuel_flow_N_per_s + theta) / lf.speed_m_s, np.inf)
+    i = np.unravel_index(np.argmin(c), c.shape)
+    return float(H[i]), float(M[i])
+
+
+def relaxation_like(model, e1=11000.0, e2=12500.0, h1=(6000.0, 6500.0), h0=(7500.0, 8000.0),
+                    track_range_m=15e3, n_track=41) -> Profile:
+    """D (tau=1 up along h_c1), A (track climb at E2), B (tau=0 down along h_c0), C (track descent at E1).
+
+    Straight-line command tables (extended 500 m of energy each side), cosine h(R) tracks with
+    gamma = atan(dh/dR) and the level-flight tau along them; predictions from the model
+    (transitions: dR/dE = W/|T - D| in level flight at the command altitude).
+    """
+    W = model.weight_N
+
+    def line(e, hs):
+        return hs[0] + (hs[1] - hs[0]) * (e - e1) / (e2 - e1)
+
+    def transition(hs_line, tau, direction):
+        es = np.linspace(e1, e2, 31)
+        hs = line(es, hs_line)
+        v = np.sqrt(2 * g0 * (es - hs))
+        mach = v / model.sound_speed_m_s(hs)
+        _, _, ex, _ = model.forces(hs, mach, np.full_like(hs, tau), np.ones_like(hs))
+        drde = W / np.abs(ex)
+        ff = model.fuel_flow_N_per_s(hs, mach, np.full_like(hs, tau))
+        et = [e1 - 500.0, e1, e2, e2 + 500.0]
+        return Segment(label="D" if direction > 0 else "B", law="command",
+                       end=EndCondition(type="energy", energy_m=e2 if direction > 0 else e1, direction=direction),
+                       predicted=Prediction(float(np.trapezoid(drde * ff / v, es)), float(np.trapezoid(drde / v, es)),
+                                            float(np.trapezoid(drde, es))),
+                       thrust_fraction=float(tau), energy_table_m=et, altitude_table_m=[float(line(e, hs_line)) for e in et])
+
+    def track(e, ha, hb, label):
+        r = np.linspace(0.0, track_range_m, n_track)
+        h = ha + (hb - ha) * 0.5 * (1 - np.cos(np.pi * r / track_range_m))
+        gam = np.arctan((hb - ha) * 0.5 * np.pi / track_range_m * np.sin(np.pi * r / track_range_m))
+        v = np.sqrt(2 * g0 * (e - h))
+        lf = model.level_flight(h, v / model.sound_speed_m_s(h))
+        tau = np.clip(lf.thrust_fraction, 0.0, 1.0)
+        ff = model.fuel_flow_N_per_s(h, lf.mach, tau)
+        return Segment(label=label, law="track", end=EndCondition(type="range", range_m=float(track_range_m)),
+                       predicted=Prediction(float(np.trapezoid(ff / v, r)), float(np.trapezoid(1 / v, r)), float(track_range_m)),
+                       range_table_m=r.tolist(), altitude_track_m=h.tolist(), gamma_track_rad=gam.tolist(),
+                       thrust_fraction_track=tau.tolist(), energy_m=float(e))
+
+    segs = [transition(h1, 1.0, +1), track(e2, h1[1], h0[1], "A"), transition(h0, 0.0, -1), track(e1, h0[0], h1[0], "C")]
+    v0 = math.sqrt(2 * g0 * (e1 - h1[0]))
+    p = Profile(aircraft=model.name, method="relaxation", theta_N_per_s=0.0, weight_N=float(W),
+                initial_altitude_m=float(h1[0]), initial_mach=float(v0 / model.sound_speed_m_s(h1[0])),
+                segments=segs, cycles_default=3, notes={"hand_made": True})
+    p.predicted_cost_N_per_m = p.cycle_cost_N_per_m()
+    return p.validate()
+
+
+def step_profile(model, h0, mach, dh):
+    """A hold at h0 + dh started at h0: the settling pass is the step (no settling distance)."""
+    p = steady_profile(model, 0.0, h0 + dh, mach, range_m=120.0 * mach * 300.0)
+    p.initial_altitude_m = h0
+    p.notes = {}
+    return p
+
+
+# -- steady state -----------------------------------------------------------------------------
+def test_steady_state_gap_and_pointmass_agreement(ac):
+    name, model = ac
+    h, mach = best_steady_point(model)
+    prof = steady_profile(model, 0.0, h, mach)
+    rj, rp = fly_jsbsim(prof, model=model), fly_pointmass(prof, model=model)
+    assert rj.ok, rj.failure_reason
+    assert rp.ok, rp.failure_reason
+    mj, mp = measure(rj), measure(rp)
+    assert mj.cycles == 1 and mj.range_m == pytest.approx(150e3, rel=1e-3)
+    assert abs(mj.gap_pct) <= 1.0, mj
+    assert abs(mp.gap_pct) <= 1.0, mp
+    assert abs(mj.cost_sim_N_per_km - mp.cost_sim_N_per_km) <= 0.01 * mp.cost_sim_N_per_km
+    assert mj.altitude_err_max_m < 5.0
+    split = split_gap(rp, rj)
+    assert split["total_pct"] == pytest.approx(split["pointmass_pct"] + split["sixdof_engine_pct"])
+
+
+# -- altitude step ----------------------------------------------------------------------------
+def test_altitude_step_settles(ac):
+    name, model = ac
+    h, mach = best_steady_point(model)
+    dh = 300.0
+    r = fly_jsbsim(step_profile(model, h, mach, dh), model=model)
+    assert r.ok, r.failure_reason
+    t, alt = r.history["time_s"], r.history["altitude_m"]
+    overshoot = (alt.max() - (h + dh)) / dh
+    outside = np.nonzero(np.abs(alt - (h + dh)) > 0.05 * dh)[0]
+    settle = t[outside[-1]] if outside.size else 0.0
+    assert overshoot <= 0.10
+    assert settle <= 60.0
+
+
+# -- failures ---------------------------------------------------------------------------------
+def test_into_the_ground_fails_with_reason(ac):
+    name, model = ac
+    p = steady_profile(model, 0.0, 1200.0, 0.5, range_m=60e3)
+    p.segments[0].altitude_m = 50.0   # the command itself is below the 100 m floor
+    p.notes = {}
+    for fly in (fly_jsbsim, fly_pointmass):
+        r = fly(p, model=model)
+        assert r.status == "failed"
+        assert "altitude below 100 m" in r.failure_reason
+        assert measure(r) is None
+
+
+def test_unreachable_energy_fails_on_time_limit(ac):
+    name, model = ac
+    p = relaxation_like(model, *(), h1=RELAX_LINES[name][0], h0=RELAX_LINES[name][1])
+    p.segments[0].thrust_fraction = 0.0          # D can never reach E2 coasting
+    r = fly_pointmass(p, model=model, time_limit_s=200.0)
+    assert r.status == "failed" and r.failure_reason
+
+
+# -- profiles ---------------------------------------------------------------------------------
+def test_profile_json_round_trip(ac, tmp_path):
+    name, model = ac
+    h, mach = best_steady_point(model)
+    for p in (steady_profile(model, 15.7, h, mach), relaxation_like(model, h1=RELAX_LINES[name][0], h0=RELAX_LINES[name][1])):
+        assert Profile.from_json(p.to_json()) == p
+        p.save(tmp_path / "p.json")
+        assert Profile.load(tmp_path / "p.json") == p
+
+
+# -- point mass -------------------------------------------------------------------------------
+def test_pointmass_conserves_energy_when_thrust_equals_drag(ac):
+    name, model = ac
+    fm = fast_model(model)
+    h, mach = best_steady_point(model)
+    lo, hi = 0.0, 1.0
+    for _ in range(60):   # tau with T cos(alpha) = D at n = 1 for the point mass's own forces
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fm.forces(h, mach, mid, 1.0)[2] < 0 else (lo, mid)
+    tau = 0.5 * (lo + hi)
+    v = mach * float(model.sound_speed_m_s(h))
+    e0 = h + v * v / (2 * g0)
+    r = np.linspace(0.0, 50e3, 5)
+    seg = Segment(label="level", law="track", end=EndCondition(type="range", range_m=50e3),
+                  predicted=Prediction(0.0, 50e3 / v, 50e3), range_table_m=r.tolist(),
+                  altitude_track_m=[h] * 5, gamma_track_rad=[0.0] * 5, thrust_fraction_track=[tau] * 5, energy_m=e0)
+    p = Profile(aircraft=name, method="steady", theta_N_per_s=0.0, weight_N=model.weight_N, initial_altitude_m=h,
+                initial_mach=mach, segments=[seg], cycles_default=1, predicted_cost_N_per_m=1.0)
+    res = fly_pointmass(p, model=model)
+    assert res.ok, res.failure_reason
+    e = res.history["energy_m"]
+    assert np.max(np.abs(e - e0)) < 0.05         # m, over ~400 s
+    assert np.max(np.abs(res.history["altitude_m"] - h)) < 0.05
+
+
+# -- relaxation-like cycles -------------------------------------------------------------------
+def test_relaxation_like_profile_flies_three_cycles(ac):
+    name, model = ac
+    p = relaxation_like(model, h1=RELAX_LINES[name][0], h0=RELAX_LINES[name][1])
+    rp, rj = fly_pointmass(p, model=model), fly_jsbsim(p, model=model)
+    for r in (rp, rj):
+        assert r.ok, r.failure_reason
+        assert r.cycles_completed == 3
+        m = measure(r)
+        assert m.cycles == 3 and m.range_m > 0
+        assert abs(m.energy_drift_per_cycle_m) < 5.0
+        assert m.altitude_err_max_m < 200.0
+        # each measured cycle costs the same (a periodic flight)
+        assert np.ptp(m.cycle_costs_N_per_km) < 0.01 * np.mean(m.cycle_costs_N_per_km)
+    s = split_gap(rp, rj)
+    assert s["available"]
+    assert s["sixdof_engine_pct"] == pytest.approx(s["fuel_lag_pct"] + s["sixdof_rest_pct"])
+    if name == "F4PM":   # FGTurbine's rate-limited fuel-flow rise under-counts the thrust bursts
+        assert s["fuel_lag_pct"] < -1.0
+
+
+# -- CLI --------------------------------------------------------------------------------------
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "sim_validation.cli", "simulate", *map(str, args)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+
+def test_cli_corrupt_profile_exits_2_one_line(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "cruise-dash-profile/1", "segments": [')
+    for args in ((bad,), (tmp_path / "missing.json",)):
+        r = _cli(*args)
+        assert r.returncode == 2, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and r.stdout == ""
+
+
+def test_cli_bad_cycles_and_json_output(tmp_path):
+    model = load_model(AIRCRAFT[0])
+    h, mach = best_steady_point(model)
+    path = tmp_path / "steady.json"
+    steady_profile(model, 0.0, h, mach, range_m=20e3, settling_range_m=5e3).save(path)
+    r = _cli(path, "--cycles", "0")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    r = _cli(path, "--cycles", "x")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    import json
+    r = _cli(path, "--sim", "pointmass", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    for k in ("status", "failure_reason", "fuel_N", "time_s", "range_m", "cost_sim_N_per_km",
+              "cost_pred_N_per_km", "gap_pct", "altitude_err_rms_m", "steps_per_s", "cost_sim_steady_fuel_N_per_km"):
+        assert k in d
+    assert d["status"] == "ok" and abs(d["gap_pct"]) < 1.0
