@@ -1,0 +1,395 @@
+"""Frozen-energy fast dynamics by Hermite-Simpson collocation (DESIGN 5.3, 5.4): the ONE transcription.
+
+At a fixed specific energy E, with range R as the independent variable:
+
+    states   h, gamma          controls  n (load factor), tau (thrust fraction)
+    dh/dR     = tan(gamma)
+    dgamma/dR = (g0 / V^2) (n / cos(gamma) - 1),       V = sqrt(2 g0 (E - h))
+    cost      = integral of (F + theta) / (V cos gamma) dR          (total, N; or / R_f: average, N/m)
+    balance   = integral of excess / (W cos gamma) dR = Delta E     (isoperimetric, Delta E = 0 here)
+
+Boundary conditions: "endpoints" (h(0) = h0, h(R_f) = hf, gamma = 0 at both ends: the
+constant-energy transients A and C) or "periodic" (h(R_f) = h(0), gamma(0) = gamma(R_f) = 0: the
+averaging oscillation). Transcription: separated Hermite-Simpson on a uniform mesh in the
+normalised range s = R / R_f, with states at the nodes and the interval midpoints and controls
+at the nodes, piecewise linear (the midpoint control is the mean of its nodes: free midpoint
+controls ring on the bang-bang and singular arcs of this problem and IPOPT then needs hundreds of
+iterations) -- that is what `reintegrate` assumes. Integrals (cost, fuel, time, energy balance) are Simpson's rule on the
+same points. The uniform mesh is exactly mirror-symmetric: the reversed, gamma-negated solution of
+A solves C with the same cost (paper, "Constant Energy Transient").
+
+One `FrozenEnergyOCP` is built per (model, boundary mode, objective, number of intervals) and then
+called many times with parameters (E, R_f, h0, hf, theta, Delta E) and warm starts;
+`CollocationSolver` keeps a cache of them and picks the number of intervals from R_f
+(`intervals_for_range`: the mesh grows with the range). Every IPOPT return status is kept; a
+failed solve yields `converged=False` and NaN cost, never a number.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from aircraft.units import G0_M_PER_S2
+
+BOUNDARY_MODES = ("endpoints", "periodic")
+OBJECTIVES = ("total", "average")
+
+# mesh: at least MIN_INTERVALS, about one interval per MESH_STEP_M, rounded up to MESH_ROUND
+MESH_STEP_M = 500.0
+MIN_INTERVALS = 40
+MAX_INTERVALS = 600
+MESH_ROUND = 20
+
+GAMMA_MAX_RAD = 0.7
+LOAD_FACTOR_RANGE = (-0.5, 3.0)
+_H_SCALE = 1000.0          # h is a decision variable in km
+_COST_SCALE = 1000.0       # objective in kN (total) -- IPOPT sees O(1) numbers
+_BAL_SCALE = 1000.0        # energy balance in km
+
+IPOPT_OPTIONS = {
+    "tol": 1e-8,
+    "acceptable_tol": 1e-6,
+    "acceptable_iter": 10,
+    "max_iter": 800,
+    "print_level": 0,
+    "sb": "yes",
+    "mu_strategy": "adaptive",
+    "bound_relax_factor": 0.0,     # tau = 1 + 1e-8 is outside the fuel table (zero there)
+}
+SUCCESS_STATUSES = ("Solve_Succeeded",)
+
+
+def intervals_for_range(final_range_m: float, step_m: float = MESH_STEP_M) -> int:
+    n = int(np.ceil(final_range_m / step_m / MESH_ROUND) * MESH_ROUND)
+    return int(min(max(n, MIN_INTERVALS), MAX_INTERVALS))
+
+
+@dataclass
+class CollocationSolution:
+    """One solve. Arrays are on the 2N+1 collocation points (nodes and midpoints interleaved)."""
+    converged: bool
+    status: str
+    boundary: str
+    energy_m: float
+    final_range_m: float
+    theta_N_per_s: float
+    h_start_m: float
+    h_end_m: float
+    n_intervals: int
+    iterations: int
+    solve_time_s: float
+    cost_N: float                   # total cost (fuel + theta time), NaN if not converged
+    fuel_N: float
+    time_s: float
+    energy_balance_m: float         # integral of excess / (W cos gamma) dR (should be Delta E)
+    abs_excess_integral_m: float    # integral of |excess| / W dR (scale of the balance)
+    energy_multiplier: float        # IPOPT multiplier of the (scaled) balance constraint
+    range_m: np.ndarray = field(repr=False, default=None)
+    altitude_m: np.ndarray = field(repr=False, default=None)
+    gamma_rad: np.ndarray = field(repr=False, default=None)
+    load_factor: np.ndarray = field(repr=False, default=None)
+    thrust_fraction: np.ndarray = field(repr=False, default=None)
+    mach: np.ndarray = field(repr=False, default=None)
+    x_raw: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def average_cost_N_per_m(self) -> float:
+        return self.cost_N / self.final_range_m if self.converged else float("nan")
+
+    def summary(self) -> dict:
+        f = lambda v: None if v is None or not np.isfinite(v) else float(v)  # noqa: E731
+        return {"converged": bool(self.converged), "status": self.status, "boundary": self.boundary,
+                "energy_m": float(self.energy_m), "final_range_m": float(self.final_range_m),
+                "h_start_m": float(self.h_start_m), "h_end_m": float(self.h_end_m),
+                "n_intervals": int(self.n_intervals), "iterations": int(self.iterations),
+                "solve_time_s": float(self.solve_time_s), "cost_N": f(self.cost_N),
+                "fuel_N": f(self.fuel_N), "time_s": f(self.time_s),
+                "energy_balance_m": f(self.energy_balance_m),
+                "abs_excess_integral_m": f(self.abs_excess_integral_m)}
+
+    def mirrored(self) -> "CollocationSolution":
+        """The paper's mirror: h(R) -> h(R_f - R), gamma -> -gamma(R_f - R), controls reversed."""
+        if self.range_m is None:
+            return CollocationSolution(**{**self.__dict__, "h_start_m": self.h_end_m, "h_end_m": self.h_start_m})
+        d = dict(self.__dict__)
+        d.update(h_start_m=self.h_end_m, h_end_m=self.h_start_m,
+                 altitude_m=self.altitude_m[::-1].copy(), gamma_rad=-self.gamma_rad[::-1],
+                 load_factor=self.load_factor[::-1].copy(), thrust_fraction=self.thrust_fraction[::-1].copy(),
+                 mach=self.mach[::-1].copy(), x_raw=None)
+        return CollocationSolution(**d)
+
+
+class FrozenEnergyOCP:
+    """The parametric NLP for one mesh size, built once (MX: the model's B-splines need MX)."""
+
+    def __init__(self, model, n_intervals: int, boundary: str = "endpoints", objective: str = "total",
+                 ipopt_options: dict | None = None):
+        if boundary not in BOUNDARY_MODES:
+            raise ValueError(f"boundary {boundary!r} unknown; allowed: {', '.join(BOUNDARY_MODES)}")
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective {objective!r} unknown; allowed: {', '.join(OBJECTIVES)}")
+        self.model, self.N, self.boundary, self.objective = model, int(n_intervals), boundary, objective
+        t0 = time.perf_counter()
+        self._build(ipopt_options or {})
+        self.build_time_s = time.perf_counter() - t0
+
+    # layout of x: [h_km (2N+1), gamma (2N+1), n (2N+1), tau (2N+1)] on interleaved points
+    def _build(self, extra_opts):
+        N, m = self.N, self.model
+        P = 2 * N + 1
+        K = N + 1
+        x = ca.MX.sym("x", 2 * P + 2 * K)
+        p = ca.MX.sym("p", 6)          # E, R_f, h0, hf, theta, Delta E
+        E, Rf, h0, hf, theta, dE = (p[i] for i in range(6))
+        hk, gam = x[:P], x[P:2 * P]
+        n = _linear_interp(x[2 * P:2 * P + K])        # node controls -> all points (piecewise linear)
+        tau = _linear_interp(x[2 * P + K:])
+        self.K = K
+        h = hk * _H_SCALE
+        V = ca.sqrt(2.0 * G0_M_PER_S2 * (E - h))
+        a = m.sound_speed_m_s(h.T).T
+        M = V / a
+        # The tables are zero outside their box; iterates may step a hair outside (bounds, and the
+        # Mach and CL constraints, hold only at convergence), where a zero fuel flow or drag would
+        # be a hole the optimiser dives into. The model is therefore queried at clamped values;
+        # at a solution every clamp is inactive (the constraints below hold).
+        mlo, mhi = m.mach_range
+        cllo, clhi = m.cl_range
+        Mq = ca.fmin(ca.fmax(M, mlo), mhi)
+        tauq = ca.fmin(ca.fmax(tau, 0.0), 1.0)
+        qs = m.dynamic_pressure_Pa(h.T, Mq.T).T * m.wing_area_m2
+        wapp = m.apparent_weight_N(h.T, V.T).T
+        cl = n * wapp / qs
+        nq = ca.fmin(ca.fmax(n, cllo * qs / wapp), clhi * qs / wapp)
+        thrust, drag, excess, alpha = m.forces(h.T, Mq.T, tauq.T, nq.T)
+        excess = ca.reshape(excess, P, 1)
+        ff = ca.reshape(m.fuel_flow_N_per_s(h.T, Mq.T, tauq.T), P, 1)
+        cg = ca.cos(gam)
+        dR = Rf / N
+        fh = ca.tan(gam)                                   # dh/dR
+        fg = G0_M_PER_S2 / V**2 * (n / cg - 1.0)            # dgamma/dR
+        cost_i = (ff + theta) / (V * cg)
+        fuel_i = ff / (V * cg)
+        time_i = 1.0 / (V * cg)
+        bal_i = excess / (m.weight_N * cg)
+        absx_i = ca.sqrt(excess**2 + 1e-6) / m.weight_N
+
+        k, mid, k1 = slice(0, P - 1, 2), slice(1, P - 1, 2), slice(2, P, 2)
+        simpson = lambda f: dR / 6.0 * ca.sum1(f[k] + 4.0 * f[mid] + f[k1])  # noqa: E731
+        g, lbg, ubg = [], [], []
+
+        def eq(expr):
+            g.append(expr)
+            lbg.extend([0.0] * expr.numel())
+            ubg.extend([0.0] * expr.numel())
+
+        for state, f, scale in ((h, fh, _H_SCALE), (gam, fg, 1.0)):
+            eq((state[k1] - state[k] - dR / 6.0 * (f[k] + 4.0 * f[mid] + f[k1])) / scale)
+            eq((state[mid] - 0.5 * (state[k] + state[k1]) - dR / 8.0 * (f[k] - f[k1])) / scale)
+        eq((simpson(bal_i) - dE) / _BAL_SCALE)
+        self._i_bal = sum(e.numel() for e in g) - 1
+        if self.boundary == "endpoints":
+            eq(ca.vertcat((h[0] - h0) / _H_SCALE, (h[-1] - hf) / _H_SCALE, gam[0], gam[-1]))
+        else:
+            eq(ca.vertcat((h[-1] - h[0]) / _H_SCALE, gam[0], gam[-1]))
+        # envelope: Mach range, lift coefficient inside the polar and below CL_max
+        g.append(M)
+        lbg.extend([mlo] * P)
+        ubg.extend([mhi] * P)
+        clmax = ca.reshape(m.cl_max(Mq.T), P, 1)
+        g.append(cl - ca.fmin(clmax, clhi))
+        lbg.extend([-np.inf] * P)
+        ubg.extend([0.0] * P)
+        g.append(cl)
+        lbg.extend([cllo] * P)
+        ubg.extend([np.inf] * P)
+
+        J = simpson(cost_i)
+        f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * 1e3 / 10.0
+        nlp = {"x": x, "p": p, "f": f_obj, "g": ca.vertcat(*g)}
+        opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False}
+        self.solver = ca.nlpsol("frozen_energy", "ipopt", nlp, opts)
+        self.lbg, self.ubg = np.array(lbg), np.array(ubg)
+        self._outputs = ca.Function("outputs", [x, p], [J, simpson(fuel_i), simpson(time_i), simpson(bal_i),
+                                                        simpson(absx_i), M, n, tau])
+        self.P = P
+
+    def bounds(self, energy_m: float):
+        m, P, K = self.model, self.P, self.K
+        hlo, hhi = m.altitude_range_m
+        hhi = min(hhi, energy_m - 150.0)
+        lo = np.concatenate([np.full(P, hlo / _H_SCALE), np.full(P, -GAMMA_MAX_RAD),
+                             np.full(K, LOAD_FACTOR_RANGE[0]), np.zeros(K)])
+        hi = np.concatenate([np.full(P, hhi / _H_SCALE), np.full(P, GAMMA_MAX_RAD),
+                             np.full(K, LOAD_FACTOR_RANGE[1]), np.ones(K)])
+        return lo, hi
+
+    def initial_guess(self, h0: float, hf: float, final_range_m: float, tau0=1.0, tauf=0.0) -> np.ndarray:
+        """Smooth (quintic smoothstep) altitude change, its gamma and n, tau switching at mid-range."""
+        s = np.linspace(0.0, 1.0, self.P)
+        w = 10 * s**3 - 15 * s**4 + 6 * s**5
+        dw = (30 * s**2 - 60 * s**3 + 30 * s**4) / final_range_m
+        h = h0 + (hf - h0) * w
+        gam = np.arctan((hf - h0) * dw)
+        sk = np.linspace(0.0, 1.0, self.K)
+        tau = np.where(sk < 0.5, tau0, tauf).astype(float)
+        if self.boundary == "periodic":
+            gam = 0.0 * gam
+        return np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau])
+
+    def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=None, energy_change_m=0.0,
+              lam_x0=None, lam_g0=None) -> CollocationSolution:
+        p = np.array([energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, energy_change_m], float)
+        lbx, ubx = self.bounds(energy_m)
+        if x0 is None:
+            x0 = self.initial_guess(h0_m, hf_m, final_range_m)
+        x0 = np.clip(np.asarray(x0, float), lbx, ubx)
+        args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        if lam_x0 is not None and lam_g0 is not None:
+            args.update(lam_x0=lam_x0, lam_g0=lam_g0)
+        t0 = time.perf_counter()
+        try:
+            res = self.solver(**args)
+            stats = self.solver.stats()
+            status = str(stats.get("return_status", "unknown"))
+            ok = bool(stats.get("success", False)) and status in SUCCESS_STATUSES
+            iters = int(stats.get("iter_count", -1))
+        except RuntimeError as e:          # evaluation errors at the start point, etc.
+            res, status, ok, iters = None, f"error: {str(e).splitlines()[0][:200]}", False, -1
+        dt = time.perf_counter() - t0
+        nan = float("nan")
+        base = dict(boundary=self.boundary, energy_m=float(energy_m), final_range_m=float(final_range_m),
+                    theta_N_per_s=float(theta_N_per_s), h_start_m=float(h0_m), h_end_m=float(hf_m),
+                    n_intervals=self.N, iterations=iters, solve_time_s=dt, status=status)
+        if res is None:
+            return CollocationSolution(converged=False, cost_N=nan, fuel_N=nan, time_s=nan,
+                                       energy_balance_m=nan, abs_excess_integral_m=nan,
+                                       energy_multiplier=nan, **base)
+        xs = np.asarray(res["x"]).ravel()
+        J, fuel, tim, bal, absx, M, n_all, tau_all = (np.asarray(v).ravel() for v in self._outputs(xs, p))
+        P = self.P
+        lam = float(np.asarray(res["lam_g"]).ravel()[self._i_bal])
+        sol = CollocationSolution(
+            converged=ok, cost_N=float(J[0]) if ok else nan, fuel_N=float(fuel[0]) if ok else nan,
+            time_s=float(tim[0]) if ok else nan, energy_balance_m=float(bal[0]),
+            abs_excess_integral_m=float(absx[0]), energy_multiplier=lam,
+            range_m=np.linspace(0.0, final_range_m, P), altitude_m=xs[:P] * _H_SCALE, gamma_rad=xs[P:2 * P],
+            load_factor=n_all, thrust_fraction=tau_all, mach=M, x_raw=xs, **base)
+        if self.boundary == "periodic":
+            sol.h_start_m = sol.h_end_m = float(sol.altitude_m[0])
+        sol._lam = (np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel())
+        return sol
+
+
+def _linear_interp(u):
+    """Node values (N+1) -> nodes and midpoints interleaved (2N+1), midpoint = mean of its nodes."""
+    mid = 0.5 * (u[:-1] + u[1:])
+    pairs = ca.reshape(ca.horzcat(u[:-1], mid).T, -1, 1)
+    return ca.vertcat(pairs, u[-1])
+
+
+def resample_guess(sol: CollocationSolution, n_intervals: int) -> np.ndarray:
+    """A solution's x on another mesh (same normalised range), for warm starts."""
+    P, K = 2 * n_intervals + 1, n_intervals + 1
+    s_old = np.linspace(0.0, 1.0, len(sol.altitude_m))
+    s, sk = np.linspace(0.0, 1.0, P), np.linspace(0.0, 1.0, K)
+    return np.concatenate([np.interp(s, s_old, sol.altitude_m / _H_SCALE), np.interp(s, s_old, sol.gamma_rad),
+                           np.interp(sk, s_old, sol.load_factor), np.interp(sk, s_old, sol.thrust_fraction)])
+
+
+class CollocationSolver:
+    """Cache of parametric NLPs by mesh size; the mesh grows with the final range."""
+
+    def __init__(self, model, boundary: str = "endpoints", objective: str = "total",
+                 mesh_step_m: float = MESH_STEP_M, ipopt_options: dict | None = None):
+        self.model, self.boundary, self.objective = model, boundary, objective
+        self.mesh_step_m = mesh_step_m
+        self.ipopt_options = ipopt_options or {}
+        self._ocps: dict[int, FrozenEnergyOCP] = {}
+        self.log: list[dict] = []        # every solve's summary, in order
+
+    def ocp(self, n_intervals: int) -> FrozenEnergyOCP:
+        if n_intervals not in self._ocps:
+            self._ocps[n_intervals] = FrozenEnergyOCP(self.model, n_intervals, self.boundary, self.objective,
+                                                      self.ipopt_options)
+        return self._ocps[n_intervals]
+
+    @property
+    def build_time_s(self) -> float:
+        return sum(o.build_time_s for o in self._ocps.values())
+
+    def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, guess: CollocationSolution | None = None,
+              n_intervals: int | None = None, energy_change_m: float = 0.0) -> CollocationSolution:
+        N = n_intervals or intervals_for_range(final_range_m, self.mesh_step_m)
+        ocp = self.ocp(N)
+        x0 = lam_x0 = lam_g0 = None
+        if guess is not None and guess.altitude_m is not None and np.all(np.isfinite(guess.altitude_m)):
+            x0 = resample_guess(guess, N)
+        sol = ocp.solve(energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=x0,
+                        energy_change_m=energy_change_m, lam_x0=lam_x0, lam_g0=lam_g0)
+        if not sol.converged and x0 is not None:
+            # one retry from the default guess: a bad warm start must not decide feasibility
+            retry = ocp.solve(energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=None,
+                              energy_change_m=energy_change_m)
+            retry.status = retry.status if retry.converged else f"{sol.status}; retry: {retry.status}"
+            retry.iterations += max(sol.iterations, 0)
+            retry.solve_time_s += sol.solve_time_s
+            sol = retry
+        self.log.append(sol.summary())
+        return sol
+
+
+# -- independent check ----------------------------------------------------------------------------
+@dataclass
+class Reintegration:
+    final_altitude_m: float
+    final_gamma_rad: float
+    altitude_error_m: float
+    gamma_error_rad: float
+    energy_balance_m: float
+    abs_excess_integral_m: float
+    cost_N: float
+
+    @property
+    def balance_ratio(self) -> float:
+        return abs(self.energy_balance_m) / self.abs_excess_integral_m
+
+
+def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float = 1e-9) -> Reintegration:
+    """Integrate the controls (linear per interval, as the transcription assumes) with solve_ivp.
+
+    From the solved initial state, interval by interval (the controls have kinks at the nodes),
+    with the numpy model. Returns the end state, its errors against the collocation solution, and the integrals.
+    """
+    from scipy.integrate import solve_ivp
+
+    W, E, th = model.weight_N, sol.energy_m, sol.theta_N_per_s
+    N = sol.n_intervals
+    dR = sol.final_range_m / N
+    y = np.array([sol.altitude_m[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
+    for i in range(N):
+        nn = sol.load_factor[2 * i:2 * i + 3:2]
+        tt = sol.thrust_fraction[2 * i:2 * i + 3:2]
+
+        def rhs(r, z, nn=nn, tt=tt):
+            t = r / dR
+            n = nn[0] + (nn[1] - nn[0]) * t
+            tau = tt[0] + (tt[1] - tt[0]) * t
+            h, g = z[0], z[1]
+            V = np.sqrt(2 * G0_M_PER_S2 * (E - h))
+            M = V / float(model.sound_speed_m_s(h))
+            _, _, ex, _ = model.forces(h, M, tau, n)
+            ex = float(ex)
+            ff = float(model.fuel_flow_N_per_s(h, M, tau))
+            cg = np.cos(g)
+            return [np.tan(g), G0_M_PER_S2 / V**2 * (n / cg - 1), ex / (W * cg), abs(ex) / W, (ff + th) / (V * cg)]
+
+        out = solve_ivp(rhs, (0.0, dR), y, method="DOP853", rtol=rtol, atol=atol)
+        if not out.success:
+            raise RuntimeError(f"re-integration failed in interval {i}: {out.message}")
+        y = out.y[:, -1]
+    return Reintegration(float(y[0]), float(y[1]), float(y[0] - sol.altitude_m[-1]), float(y[1] - sol.gamma_rad[-1]),
+                         float(y[2]), float(y[3]), float(y[4]))
