@@ -21,6 +21,7 @@ from pathlib import Path
 
 import jsbsim
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 
 from .session import Session, sha256_file
 from .tables import RawTables
@@ -37,7 +38,7 @@ ENG_TAU = np.round(np.concatenate([[0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0
                                    np.arange(0.1, 1.0 + 1e-9, 0.05)]), 4)
 AERO_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.01), 4)
 AERO_ALPHA_DEG = np.arange(-6.0, 24.0 + 1e-9, 0.5)
-AERO_CL = np.round(np.arange(-0.3, 1.5 + 1e-9, 0.02), 4)
+AERO_CL = np.round(np.arange(-0.3, 1.5 + 1e-9, 0.01), 4)
 AERO_ALTITUDE_M = 9000.0
 
 # Mach ceilings: F4PM's data (and so its JSBSim tables, which clamp beyond) end at M 1.8.
@@ -147,8 +148,10 @@ def sweep_aero(s: Session, arm_ft: float) -> dict[str, np.ndarray]:
         cls, cds, als = cls[:k + 1][rising], cds[:k + 1][rising], als[:k + 1][rising]
         cl_max[i] = cls[-1]
         inside = (AERO_CL >= cls[0]) & (AERO_CL <= cls[-1])
-        cd_tab[i, inside] = np.interp(AERO_CL[inside], cls, cds)
-        al_tab[i, inside] = np.interp(AERO_CL[inside], cls, als)
+        # shape-preserving cubic, not chords: CD is convex in CL, and chords over the alpha
+        # samples (CL steps of ~0.03) would put the polar 0.2 % high
+        cd_tab[i, inside] = PchipInterpolator(cls, cds)(AERO_CL[inside])
+        al_tab[i, inside] = PchipInterpolator(cls, als)(AERO_CL[inside])
     # rectangular table: CL range common to all Mach numbers
     full = ~np.any(np.isnan(cd_tab), axis=0)
     if not full.any():
