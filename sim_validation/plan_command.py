@@ -15,6 +15,7 @@ import numpy as np
 from aircraft.units import G0_M_PER_S2
 
 AIRCRAFT_CHOICES = ("F4PM", "F4N")
+PROFILE_KINDS = ("steady",)
 DEFAULT_AIRCRAFT = "F4PM"
 
 
@@ -31,7 +32,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--figures", metavar="DIR", help="write PNG figures into DIR")
     p.add_argument("--hodograph-energy-km", type=float, default=None,
                    help="energy of the hodograph figure (default: best chattering energy)")
-    # hooks for later work (profiles, relaxation, averaging) add their flags here
+    p.add_argument("--profile", choices=PROFILE_KINDS, default=None,
+                   help="write a flyable profile of this method to --out instead of the plan JSON")
+    p.add_argument("--steady-range-km", type=float, default=150.0,
+                   help="measured range of the steady-state profile (default 150 km, after 30 km settling)")
 
 
 @dataclass
@@ -108,6 +112,10 @@ def parse_inputs(args) -> tuple[PlanInputs, object]:
     if e_range[0] < m_lo or e_range[1] > m_hi:
         raise _usage(f"--energy-range-km {args.energy_range_km}: outside the {args.aircraft} model, "
                      f"valid {m_lo / 1e3:.3f} to {m_hi / 1e3:.3f} km")
+    if getattr(args, "profile", None) and out is None:
+        raise _usage(f"--profile {args.profile} needs --out PATH for the profile file")
+    if getattr(args, "profile", None) == "steady" and not (args.steady_range_km > 0):
+        raise _usage(f"--steady-range-km must be > 0, got {args.steady_range_km}")
     he = args.hodograph_energy_km * 1e3 if args.hodograph_energy_km is not None else None
     if he is not None and not (e_range[0] <= he <= e_range[1]):
         raise _usage(f"--hodograph-energy-km {args.hodograph_energy_km}: outside the energy range")
@@ -267,10 +275,36 @@ def format_table(doc: dict, every: int = 5) -> str:
     return "\n".join(out)
 
 
+def make_profile(kind: str, res: PlanResult, args):
+    """The flyable profile of one method from a computed plan (planner.profile.Profile)."""
+    if kind == "steady":
+        from planner.steady_profile import steady_profile
+
+        b = res.steady.best
+        if b is None:
+            raise _usage("no feasible steady state in the energy range: no steady profile")
+        return steady_profile(res.model, res.theta_N_per_s, b.altitude_m, b.mach,
+                              range_m=args.steady_range_km * 1e3)
+    raise _usage(f"--profile {kind}: not available")
+
+
 def run(args) -> int:
     inp, model = parse_inputs(args)
     res = compute_plan(inp, model)
     # hooks: profiles / relaxation / averaging add to res.extras here, before plan_to_json
+    if getattr(args, "profile", None):
+        prof = make_profile(args.profile, res, args)
+        prof.save(inp.out)
+        if args.json:
+            json.dump({"profile": str(inp.out), "method": prof.method, "aircraft": prof.aircraft,
+                       "theta_N_per_s": prof.theta_N_per_s,
+                       "predicted_cost_N_per_km": prof.predicted_cost_N_per_m * 1e3,
+                       "segments": [s.label for s in prof.segments]}, sys.stdout)
+            sys.stdout.write("\n")
+        else:
+            print(f"{prof.method} profile of {prof.aircraft} written to {inp.out}: predicted "
+                  f"{prof.predicted_cost_N_per_m * 1e3:.3f} N/km, segments {[s.label for s in prof.segments]}")
+        return 0
     if inp.figures is not None:
         from planner.figures import write_figures
 
