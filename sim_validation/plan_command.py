@@ -278,13 +278,17 @@ def format_table(doc: dict, every: int = 5) -> str:
 def make_profile(kind: str, res: PlanResult, args):
     """The flyable profile of one method from a computed plan (planner.profile.Profile)."""
     if kind == "steady":
-        from planner.steady_profile import steady_profile
+        from planner.steady_profile import flyable_steady_point, steady_profile
 
         b = res.steady.best
         if b is None:
             raise _usage("no feasible steady state in the energy range: no steady profile")
-        return steady_profile(res.model, res.theta_N_per_s, b.altitude_m, b.mach,
-                              range_m=args.steady_range_km * 1e3)
+        h, m, note = flyable_steady_point(res.model, res.theta_N_per_s, b.energy_m, b.altitude_m, b.mach)
+        prof = steady_profile(res.model, res.theta_N_per_s, h, m, range_m=args.steady_range_km * 1e3)
+        if note:
+            prof.notes["thrust_margin"] = note
+            print(f"note: {note}", file=sys.stderr)
+        return prof
     raise _usage(f"--profile {kind}: not available")
 
 

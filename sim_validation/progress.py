@@ -1,4 +1,4 @@
-"""A small progress bar with ETA on stderr (no dependency); silent when asked or not a TTY-less CI."""
+"""A small progress bar with ETA on stderr (no dependency); quiet when asked."""
 from __future__ import annotations
 
 import sys
@@ -15,15 +15,17 @@ class Progress:
         if self.quiet:
             return
         now = time.perf_counter()
-        if done < total and now - self._last < 0.2:
+        tty = self.stream.isatty()
+        # a terminal gets a bar redrawn in place; a log gets a line every few seconds
+        if done < total and now - self._last < (0.2 if tty else 5.0):
             return
         self._last = now
         el = now - self.t0
         eta = el / done * (total - done) if done else float("nan")
         width = 28
         fill = int(width * done / max(total, 1))
-        end = "\n" if (done >= total and not self.stream.isatty()) else ""
-        self.stream.write(f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{total} "
+        end = "" if tty else "\n"
+        self.stream.write(f"{chr(13) if tty else ''}{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{total} "
                           f"{el:5.1f}s ETA {eta:5.1f}s {note}" + end)
         self.stream.flush()
 

@@ -84,13 +84,16 @@ def write_flight(path: Path, recording_id: str, time_s: np.ndarray, range_m: np.
     groups = list(dict.fromkeys(s.entity.split("/")[0] for s in series))
     with _recording(path, recording_id, flight_blueprint(groups)) as rec:
         idx = [rr.TimeColumn("time", duration=time_s), rr.TimeColumn("range_m", sequence=rng)]
-        for s in series:
+        for s in series if len(time_s) else []:
             v = np.asarray(s.values, float)
             if v.shape != time_s.shape:
                 raise ValueError(f"series {s.entity}: {v.shape} samples for {time_s.shape} times")
             rec.log(s.entity, rr.SeriesLines(names=s.name, colors=[s.colour]), static=True)
             rec.send_columns(s.entity, indexes=idx, columns=rr.Scalars.columns(scalars=v))
-        km = np.asarray(position_m, float) / 1000.0
+        km = np.asarray(position_m, float).reshape(-1, 3) / 1000.0
+        if len(km) == 0:
+            km = np.zeros((1, 3))
+            idx = [rr.TimeColumn("time", duration=[0.0]), rr.TimeColumn("range_m", sequence=[0])]
         rec.log("/path/flown", rr.LineStrips3D([km], colors=[FLOWN_COLOUR]), static=True)
         rec.send_columns("/path/aircraft", indexes=idx,
                          columns=rr.Points3D.columns(positions=km).partition(np.ones(len(km), int)))

@@ -19,3 +19,16 @@ def model(request):
     from aircraft.tables import load_model
 
     return load_model(request.param)
+
+
+@pytest.fixture(scope="session")
+def quick_validation(tmp_path_factory):
+    """One quick validation of both aircraft, shared by the recording and regression tests."""
+    from sim_validation.cli import main
+
+    out = tmp_path_factory.mktemp("validate") / "run"
+    rc = main(["validate", "--quick", "--aircraft", "all", "--out", str(out)])
+    import json
+
+    rep = json.loads((out / "report.json").read_text())
+    return {"rc": rc, "out": out, "report": rep}

@@ -1,0 +1,58 @@
+"""Regression baselines of the predicted-versus-simulated cost gap.
+
+`cruise-dash validate --quick --aircraft all --record-baselines tests/baselines/validate_quick.json`
+re-records them on purpose; tests/test_regression.py re-runs the same validation and fails when a
+gap moves by more than the tolerance stored with the baseline.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+from pathlib import Path
+
+from planner.profile import write_atomic
+
+# percentage points a gap may move before the regression test fails, per method: steady flights
+# are deterministic to rounding; oscillating profiles switch on sampled energies and move more
+TOLERANCE_PCT = {"steady": 0.3, "relaxation": 1.5, "averaging": 1.5}
+
+
+def key(r: dict) -> str:
+    return f"{r['aircraft']}|{r['method']}|{r['label']}|{r['theta_N_per_s']:.4f}|{r['sim']}"
+
+
+def record(path: Path, rep: dict) -> None:
+    rows = {}
+    for r in rep["runs"]:
+        rows[key(r)] = {"status": r["status"], "cost_pred_N_per_km": r.get("cost_pred_N_per_km"),
+                        "cost_sim_N_per_km": r.get("cost_sim_N_per_km"), "gap_pct": r.get("gap_pct"),
+                        "tolerance_pct": TOLERANCE_PCT.get(r["method"], 1.5)}
+    doc = {"recorded_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+           "inputs": rep["inputs"], "runs": rows}
+    write_atomic(path, json.dumps(doc, indent=1) + "\n")
+
+
+def compare(baseline: dict, rep: dict) -> list[str]:
+    """What moved: one line per run whose status or gap left its tolerance, or went missing."""
+    now = {key(r): r for r in rep["runs"]}
+    bad = []
+    for k, b in baseline["runs"].items():
+        r = now.get(k)
+        if r is None:
+            bad.append(f"{k}: not flown any more")
+            continue
+        if r["status"] != b["status"]:
+            bad.append(f"{k}: status {b['status']} -> {r['status']} ({r.get('failure_reason')})")
+            continue
+        if b["gap_pct"] is None:
+            continue
+        if r.get("gap_pct") is None:
+            bad.append(f"{k}: no gap measured any more")
+        elif abs(r["gap_pct"] - b["gap_pct"]) > b["tolerance_pct"]:
+            bad.append(f"{k}: gap {b['gap_pct']:+.3f} % -> {r['gap_pct']:+.3f} % (tolerance {b['tolerance_pct']} pp)")
+        elif abs(r["cost_pred_N_per_km"] - b["cost_pred_N_per_km"]) > 1e-3 * abs(b["cost_pred_N_per_km"]):
+            bad.append(f"{k}: prediction {b['cost_pred_N_per_km']:.4f} -> {r['cost_pred_N_per_km']:.4f} N/km")
+    for k in now:
+        if k not in baseline["runs"]:
+            bad.append(f"{k}: new run without a baseline (re-record on purpose)")
+    return bad

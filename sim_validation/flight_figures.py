@@ -1,0 +1,94 @@
+"""Figures of flights: planned against flown altitude and thrust, and costs on the energy axis."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from aircraft.units import G0_M_PER_S2  # noqa: E402
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+def planned_vs_flown(path: Path, profile, res, meas) -> Path:
+    h = res.history
+    r_km = h["range_m"] / 1e3
+    fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    ax[0].plot(r_km, h["altitude_cmd_m"] / 1e3, color="tab:orange", lw=1.2, label="planned (command)")
+    ax[0].plot(r_km, h["altitude_m"] / 1e3, color="tab:blue", lw=0.9, label="flown")
+    ax[0].set_ylabel("altitude (km)")
+    ax[0].legend(loc="best", fontsize=8)
+    ax[1].plot(r_km, h["thrust_fraction_cmd"], color="tab:orange", lw=1.2, label="commanded")
+    ax[1].plot(r_km, h["thrust_fraction"], color="tab:blue", lw=0.9, label="produced")
+    ax[1].set_ylabel("thrust fraction (-)")
+    ax[1].set_ylim(-0.05, 1.05)
+    ax[1].legend(loc="best", fontsize=8)
+    ax[2].plot(r_km, h["energy_m"] / 1e3, color="tab:green", lw=1.0)
+    ax[2].set_ylabel("energy (km)")
+    ax[2].set_xlabel("range (km)")
+    for s in res.switches:
+        for a in ax:
+            a.axvline(s.range_m / 1e3, color="0.85", lw=0.6, zorder=0)
+    gap = f", gap {meas.gap_pct:+.2f} %" if meas is not None else ""
+    fig.suptitle(f"{profile.aircraft} {profile.method} on {res.simulator}, theta "
+                 f"{profile.theta_N_per_s:.2f} N/s: {res.status}{gap}")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], energies: dict) -> Path:
+    """After the paper's figures 15/16: planned costs against energy, simulated points on them.
+
+    `energies` maps (method, label) to the energy (m) the flown profile is drawn at (relaxation:
+    the mean of E1 and E2; its span is drawn as a bar).
+    """
+    ss = plan_doc["steady_state"]["curve"]
+    ch = plan_doc["chattering"]["curve"]
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    e = np.array([p["energy_m"] for p in ss]) / 1e3
+    c = np.array([np.nan if p["cost_N_per_km"] is None else p["cost_N_per_km"] for p in ss])
+    cc = np.array([np.nan if p["cost_N_per_km"] is None else p["cost_N_per_km"] for p in ch])
+    ax.plot(e, c, "k-", label="steady state (plan)")
+    ax.plot(e, cc, "k--", label="chattering bound (plan)")
+    marks = {"jsbsim": ("o", "tab:blue"), "pointmass": ("s", "tab:orange")}
+    seen = set()
+    for r in rows:
+        key = (r["method"], r["label"])
+        if key not in energies or r.get("cost_sim_N_per_km") is None:
+            continue
+        E, span = energies[key]
+        m, col = marks[r["sim"]]
+        lab = f"{r['sim']} flights"
+        ax.plot([E / 1e3], [r["cost_sim_N_per_km"]], m, color=col, ms=7, mfc="none",
+                label=None if lab in seen else lab)
+        seen.add(lab)
+        if span:
+            ax.plot([span[0] / 1e3, span[1] / 1e3], [r["cost_sim_N_per_km"]] * 2, "-", color=col, lw=0.8)
+        if r["sim"] == "jsbsim":
+            ax.plot([E / 1e3], [r["cost_pred_N_per_km"]], "x", color="tab:red", ms=8,
+                    label=None if "pred" in seen else "predicted (zeroth order)")
+            seen.add("pred")
+            ax.annotate(f"{r['method']}", (E / 1e3, r["cost_sim_N_per_km"]), fontsize=7,
+                        xytext=(4, 4), textcoords="offset points")
+    ax.set_xlabel("specific energy E (km)")
+    ax.set_ylabel("average cost (N/km)")
+    sec = ax.secondary_yaxis("right", functions=(lambda x: x / G0_M_PER_S2, lambda x: x * G0_M_PER_S2))
+    sec.set_ylabel("average cost (kg/km)")
+    ax.set_title(f"{plan_doc['aircraft']}, theta = {plan_doc['theta_N_per_s']:.2f} N/s "
+                 f"({plan_doc['theta_kg_per_s']:.2f} kg/s)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)

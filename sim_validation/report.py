@@ -1,0 +1,137 @@
+"""The validate report: report.json, report.md, the terminal summary, plan.rrd, summary figures."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from aircraft.units import G0_M_PER_S2
+from planner.profile import write_atomic
+
+from .pipeline import PAPER_TABLE1
+
+
+def _n(v, fmt="{:.3f}"):
+    return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else fmt.format(v)
+
+
+def _kg(v):
+    return None if v is None else v / G0_M_PER_S2
+
+
+def clean(v):
+    if isinstance(v, dict):
+        return {k: clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [clean(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if np.isfinite(v) else None
+    return v
+
+
+def build_report(result: dict, args_summary: dict) -> dict:
+    plans = []
+    for p in result["plans"]:
+        d = p.plan
+        plans.append({
+            "aircraft": p.aircraft, "theta_N_per_s": p.theta_N_per_s,
+            "steady_state_best": d["steady_state"]["best"], "chattering_best": d["chattering"]["best"],
+            "chattering_max_gain": d["chattering"]["max_gain"],
+            "relaxation": d.get("relaxation"), "averaging": d.get("averaging"),
+            "skipped": p.skipped, "figures": p.figures, "wall_s": p.wall_s,
+        })
+    runs = []
+    for r in result["runs"]:
+        r = dict(r)
+        r.pop("traceback", None)
+        for k in ("cost_pred_N_per_km", "cost_sim_N_per_km"):
+            r[k.replace("N_per_km", "kg_per_km")] = _kg(r.get(k))
+        runs.append(r)
+    return clean({"inputs": args_summary, "runs": runs, "plans": plans, "paper_table1": PAPER_TABLE1,
+                  "wall_s": result["wall_s"],
+                  "units": "costs in N/km (fuel weight + theta time per km) and kg/km = N/km / g0"})
+
+
+def markdown(rep: dict) -> str:
+    L = ["# cruise-dash validation report", "",
+         f"Aircraft {', '.join(rep['inputs']['aircraft'])}; theta {', '.join(f'{t:.2f}' for t in rep['inputs']['theta_N_per_s'])} N/s; "
+         f"{'quick' if rep['inputs']['quick'] else 'full'} run, {rep['wall_s']:.0f} s.", "",
+         "Costs: N/km is fuel weight plus theta times time per km; kg/km = N/km / g0. The gap is "
+         "(simulated - predicted) / predicted against the zeroth-order prediction; its split: "
+         "point mass (the energy-state approximations, flown on the model) + 6-DOF/engine "
+         "(JSBSim against the point mass), the latter = JSBSim's fuel-flow lag + the rest.", "",
+         "## Flights", "",
+         "| aircraft | method | profile | theta N/s | sim | status | predicted N/km (kg/km) | simulated N/km (kg/km) | gap % | finite-transient gap % | split: point mass / fuel lag / rest % | alt. err RMS / max m | energy drift m/cycle |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rep["runs"]:
+        sp = r.get("gap_split") or {}
+        split = (f"{_n(sp.get('pointmass_pct'), '{:+.2f}')} / {_n(sp.get('fuel_lag_pct'), '{:+.2f}')} / "
+                 f"{_n(sp.get('sixdof_rest_pct'), '{:+.2f}')}") if sp else "-"
+        status = r["status"] + (f": {r['failure_reason']}" if r.get("failure_reason") else "")
+        L.append(f"| {r['aircraft']} | {r['method']} | {r['label']} | {r['theta_N_per_s']:.2f} | {r['sim']} | {status} | "
+                 f"{_n(r.get('cost_pred_N_per_km'))} ({_n(r.get('cost_pred_kg_per_km'), '{:.4f}')}) | "
+                 f"{_n(r.get('cost_sim_N_per_km'))} ({_n(r.get('cost_sim_kg_per_km'), '{:.4f}')}) | "
+                 f"{_n(r.get('gap_pct'), '{:+.2f}')} | {_n(r.get('gap_finite_pct'), '{:+.2f}')} | {split} | "
+                 f"{_n(r.get('altitude_err_rms_m'), '{:.1f}')} / {_n(r.get('altitude_err_max_m'), '{:.1f}')} | "
+                 f"{_n(r.get('energy_drift_per_cycle_m'), '{:+.1f}')} |")
+    L += ["", "## Plans beside the paper's Table 1 (kg/km)", "",
+          "| aircraft | theta kg/s | steady state | chattering | relaxation (E1, dE km) | paper: relaxation (E1, dE km) |",
+          "|---|---|---|---|---|---|"]
+    for p in rep["plans"]:
+        th = p["theta_N_per_s"] / G0_M_PER_S2
+        paper = min(PAPER_TABLE1, key=lambda t: abs(t["theta_kg_per_s"] - th))
+        ss = p["steady_state_best"] or {}
+        ch = p["chattering_best"] or {}
+        rx = (p.get("relaxation") or {}).get("best") or {}
+        rx_s = (f"{_n(_kg(rx.get('cost_N_per_km')), '{:.4f}')} ({_n(rx.get('E1_m') and rx['E1_m'] / 1e3, '{:.2f}')}, "
+                f"{_n(rx.get('dE_m') and rx['dE_m'] / 1e3, '{:.3f}')})") if rx else "-"
+        L.append(f"| {p['aircraft']} | {th:.2f} | {_n(_kg(ss.get('cost_N_per_km')), '{:.4f}')} at E {_n(ss.get('energy_m') and ss['energy_m'] / 1e3, '{:.2f}')} km | "
+                 f"{_n(_kg(ch.get('cost_N_per_km')), '{:.4f}')} at E {_n(ch.get('energy_m') and ch['energy_m'] / 1e3, '{:.2f}')} km | {rx_s} | "
+                 f"{paper['cost_kg_per_km']} ({paper['E1_km']}, {paper['dE_km']}) |")
+        for s in p["skipped"]:
+            L.append(f"|  | | not flown: {s['method']} {s['label']}: {s['reason']} | | | |")
+    L += ["", "The paper's costs are read as kg/km (DESIGN 3); the literature F-4 data burn about twice "
+          "the paper's fuel (Isp 1600 s), so compare trends and ratios, not absolute values.", "",
+          "## Files", ""]
+    for r in rep["runs"]:
+        if r.get("rrd"):
+            L.append(f"- `{r['rrd']}`" + (f" (figure `{r['figure']}`)" if r.get("figure") else ""))
+    return "\n".join(L) + "\n"
+
+
+def summary_table(rep: dict) -> str:
+    L = [f"{'aircraft':8} {'method':10} {'profile':24} {'theta':>6} {'sim':9} {'status':7} {'pred N/km':>10} {'sim N/km':>10} {'gap %':>7}"]
+    for r in rep["runs"]:
+        L.append(f"{r['aircraft']:8} {r['method']:10} {r['label'][:24]:24} {r['theta_N_per_s']:6.2f} {r['sim']:9} "
+                 f"{r['status']:7} {_n(r.get('cost_pred_N_per_km'), '{:10.3f}'):>10} "
+                 f"{_n(r.get('cost_sim_N_per_km'), '{:10.3f}'):>10} {_n(r.get('gap_pct'), '{:+7.2f}'):>7}"
+                 + (f"  {r['failure_reason']}" if r.get("failure_reason") else ""))
+    return "\n".join(L)
+
+
+def write_plan_recording(path: Path, plans) -> None:
+    """plan.rrd of the first plan (default aircraft, first theta) plus the others' curves."""
+    from .recording import write_plan
+
+    first = plans[0]
+    curves, cmds = {}, {}
+    for p in plans:
+        tag = f"{p.aircraft}_theta{p.theta_N_per_s:.2f}"
+        if p.aircraft != first.aircraft:
+            continue
+        for k, v in p.plan_series["curves"].items():
+            curves[f"{tag}/{k}"] = v
+        for k, v in p.plan_series["command_altitudes"].items():
+            cmds[f"{tag}/{k}"] = v
+    write_plan(path, f"plan-{first.aircraft}", first.plan_series["energy_m"], curves, cmds,
+               first.plan_series["hodographs"])
+
+
+def write_report(out: Path, rep: dict) -> None:
+    write_atomic(out / "report.md", markdown(rep))
+    write_atomic(out / "report.json", json.dumps(rep, indent=1, allow_nan=False) + "\n")

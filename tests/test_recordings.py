@@ -1,0 +1,64 @@
+"""Rerun recordings read back: entities, row counts, and the logged physics against the report."""
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+FLOWN = ["altitude/flown", "altitude/planned", "energy/flown", "mach/flown", "flight_path_angle/flown",
+         "thrust_fraction/flown", "thrust_fraction/planned", "lever/flown", "fuel_flow/flown",
+         "cumulative_cost/flown", "tracking_error/altitude", "speed/flown"]
+
+
+def _scalars(path, entity):
+    """(time_s, values) of one scalar entity, concatenated over its chunks."""
+    ts, vs = [], []
+    for ch in RrdReader(str(path)).stream().filter(content="/" + entity, is_static=False,
+                                                   components="Scalars:scalars"):
+        b = ch.to_record_batch()
+        t = b.column("time").to_numpy().astype("int64") / 1e9
+        v = np.concatenate([np.asarray(x, float) for x in b.column("Scalars:scalars").to_pylist()])
+        ts.append(t)
+        vs.append(v)
+    t, v = np.concatenate(ts), np.concatenate(vs)
+    o = np.argsort(t, kind="stable")
+    return t[o], v[o]
+
+
+def test_every_flight_has_a_complete_recording(quick_validation):
+    runs = quick_validation["report"]["runs"]
+    assert runs
+    for r in runs:
+        assert r["status"] == "ok", r
+        summary = RrdReader(r["rrd"]).store().summary()
+        for e in FLOWN + ["path/flown", "path/aircraft", "events"]:
+            assert f"/{e} " in summary, (r["rrd"], e)
+        t, _ = _scalars(r["rrd"], "altitude/flown")
+        rows = [line for line in summary.splitlines() if line.startswith("/altitude/flown ") and "static=False" in line]
+        assert sum(int(line.split("rows=")[1].split()[0]) for line in rows) == len(t)
+        # 10 Hz records over the whole flight
+        assert len(t) == pytest.approx(r["flight_time_s"] * 10, rel=0.02)
+
+
+def test_logged_fuel_flow_and_speed_integrate_to_the_report(quick_validation):
+    """Trapezoids of the logged 10 Hz fuel flow and V cos(gamma) over the measured window give
+    the fuel and range the report measured (from the runners' exact switch records)."""
+    for r in quick_validation["report"]["runs"]:
+        t, ff = _scalars(r["rrd"], "fuel_flow/flown")
+        _, v = _scalars(r["rrd"], "speed/flown")
+        _, g = _scalars(r["rrd"], "flight_path_angle/flown")
+        w = (t >= r["measured_from_s"]) & (t <= r["measured_to_s"])
+        fuel = np.trapezoid(ff[w], t[w])
+        rng = np.trapezoid(v[w] * np.cos(np.radians(g[w])), t[w])
+        assert fuel == pytest.approx(r["fuel_N"], rel=5e-3), r["rrd"]
+        assert rng == pytest.approx(r["range_m"], rel=2e-3), r["rrd"]
+
+
+def test_plan_recording(quick_validation):
+    s = RrdReader(str(quick_validation["out"] / "plan.rrd")).store().summary()
+    for e in ("/hodograph/points", "/hodograph/hull"):
+        assert e in s
+    assert s.count("/cost/") >= 4 and s.count("/command_altitude/") >= 4
+
+
+def test_no_temporary_files_left(quick_validation):
+    left = [p for p in quick_validation["out"].rglob("*") if ".tmp" in p.name]
+    assert left == []
