@@ -4,7 +4,7 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 
-.PHONY: validate test install clean
+.PHONY: validate test install clean baselines
 
 $(VPY):
 	$(PY) -m venv $(VENV)
@@ -22,6 +22,11 @@ validate: $(STAMP)
 
 test: $(STAMP)
 	$(VPY) -m pytest -q
+
+# Re-record the regression baselines of the predicted-vs-simulated gaps, on purpose.
+baselines: $(STAMP)
+	$(VENV)/bin/cruise-dash validate --quick --aircraft all --out logs/baselines \
+		--record-baselines tests/baselines/validate_quick.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info
