@@ -114,7 +114,7 @@ class CollocationSolution:
         """The paper's mirror: h(R) -> h(R_f - R), gamma -> -gamma(R_f - R), controls reversed."""
         if self.range_m is None:
             return CollocationSolution(**{**self.__dict__, "h_start_m": self.h_end_m, "h_end_m": self.h_start_m})
-        d = dict(self.__dict__)
+        d = {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
         d.update(h_start_m=self.h_end_m, h_end_m=self.h_start_m,
                  altitude_m=self.altitude_m[::-1].copy(), gamma_rad=-self.gamma_rad[::-1],
                  load_factor=self.load_factor[::-1].copy(), thrust_fraction=self.thrust_fraction[::-1].copy(),
@@ -280,7 +280,6 @@ class FrozenEnergyOCP:
             load_factor=n_all, thrust_fraction=tau_all, mach=M, x_raw=xs, **base)
         if self.boundary == "periodic":
             sol.h_start_m = sol.h_end_m = float(sol.altitude_m[0])
-        sol._lam = (np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel())
         return sol
 
 

@@ -1,0 +1,306 @@
+"""Relaxation oscillations: the splice of A, B, C, D and its best cycle (DESIGN 5.4, paper "The Best Relaxation Maneuver").
+
+    J(E1, dE) = (J_A(E2) + J_B(E2 -> E1) + J_C(E1) + J_D(E1 -> E2)) / (R_B + R_D),  E2 = E1 + dE
+
+with J_A = J_C the zero-range transient cost (`transients`), and B, D from the cumulative
+transition tables (`transitions`). The cost map is evaluated on an (E1, dE) grid (NaN where
+infeasible); the best cycle is the grid minimum polished by bounded L-BFGS-B from the three best
+grid points (dE >= `MIN_DELTA_E_M`). The finite-transient prediction of the same cycle keeps A
+(at E2) and C (at E1) at a finite final range R_f, with their range and cost in the average:
+
+    J_fin = (J_A(E2; R_f) + J_B + J_C(E1; R_f) + J_D) / (R_B + R_D + 2 R_f)
+
+`plan_relaxation` runs it all for one theta and returns a `RelaxationResult` (JSON for
+`plan --json`, the flyable `Profile` D-A-B-C).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize
+
+from aircraft.units import G0_M_PER_S2
+
+from .collocation import CollocationSolution
+from .profile import EndCondition, Prediction, Profile, Segment
+from .transients import (DEFAULT_EXTRA_RANGES_M, DEFAULT_FIT_RANGES_M, DEFAULT_N_TRANSIENT_ENERGIES,
+                         TransientSolver, TransientTable, transient_table)
+from .transitions import Transitions, energy_transitions
+
+MIN_DELTA_E_M = 50.0
+DEFAULT_FINITE_RANGE_M = 20e3
+MAP_E1_STEP_M = 100.0
+MAP_DE_STEP_M = 50.0
+
+
+def feasible_span(transitions: Transitions) -> tuple[float, float] | None:
+    """Longest run of energies where both transitions are possible."""
+    ok = transitions.coast.feasible & transitions.thrust.feasible
+    e = transitions.coast.energy_m
+    best, start = None, None
+    for i, v in enumerate(np.append(ok, False)):
+        if v and start is None:
+            start = i
+        elif not v and start is not None:
+            if best is None or i - start > best[1] - best[0]:
+                best = (start, i)
+            start = None
+    if best is None or best[1] - best[0] < 2:
+        return None
+    return float(e[best[0]]), float(e[best[1] - 1])
+
+
+def splice_cost(transitions: Transitions, transients: TransientTable, E1, dE) -> np.ndarray:
+    """Zeroth-order J(E1, dE) in N/m, vectorised; NaN where any part is infeasible."""
+    E1, dE = np.broadcast_arrays(np.asarray(E1, float), np.asarray(dE, float))
+    E2 = E1 + dE
+    b = transitions.coast.interval_arrays(E1, E2)
+    d = transitions.thrust.interval_arrays(E1, E2)
+    ja, jc = transients.cost_N(E2), transients.cost_N(E1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        j = (ja + b["cost_N"] + jc + d["cost_N"]) / (b["range_m"] + d["range_m"])
+    return np.where(dE > 0, j, np.nan)
+
+
+@dataclass
+class CostMap:
+    E1_m: np.ndarray
+    dE_m: np.ndarray
+    cost_N_per_m: np.ndarray      # [len(E1), len(dE)], NaN where infeasible
+
+    def to_json(self) -> dict:
+        return {"E1_m": self.E1_m.tolist(), "dE_m": self.dE_m.tolist(),
+                "cost_N_per_km": [[None if not np.isfinite(v) else float(v * 1e3) for v in row]
+                                  for row in self.cost_N_per_m]}
+
+
+def cost_map(transitions, transients, span, e1_step=MAP_E1_STEP_M, de_step=MAP_DE_STEP_M,
+             dE_min=MIN_DELTA_E_M) -> CostMap:
+    lo, hi = span
+    e1 = np.arange(lo, hi - dE_min + 1e-9, e1_step)
+    de = np.arange(dE_min, hi - lo + 1e-9, de_step)
+    E1, DE = np.meshgrid(e1, de, indexing="ij")
+    J = splice_cost(transitions, transients, E1, DE)
+    J = np.where(E1 + DE <= hi + 1e-9, J, np.nan)
+    return CostMap(e1, de, J)
+
+
+def best_cycle(transitions, transients, span, dE_min=MIN_DELTA_E_M, E1_m=None, dE_m=None, cmap=None):
+    """(E1, dE, J) minimising the zeroth-order cost (E1 and/or dE may be fixed); None if nothing is feasible."""
+    lo, hi = span
+    if E1_m is not None and dE_m is not None:
+        j = float(splice_cost(transitions, transients, E1_m, dE_m))
+        return (float(E1_m), float(dE_m), j) if np.isfinite(j) else None
+    cmap = cmap or cost_map(transitions, transients, span, dE_min=dE_min)
+    J = cmap.cost_N_per_m.copy()
+    E1g, DEg = np.meshgrid(cmap.E1_m, cmap.dE_m, indexing="ij")
+    if E1_m is not None:
+        e1 = np.full_like(cmap.dE_m, float(E1_m))
+        J, E1g, DEg = splice_cost(transitions, transients, e1, cmap.dE_m)[None, :], e1[None, :], cmap.dE_m[None, :]
+        J = np.where(E1g + DEg <= hi + 1e-9, J, np.nan)
+    elif dE_m is not None:
+        de = np.full_like(cmap.E1_m, float(dE_m))
+        J, E1g, DEg = splice_cost(transitions, transients, cmap.E1_m, de)[:, None], cmap.E1_m[:, None], de[:, None]
+        J = np.where(E1g + DEg <= hi + 1e-9, J, np.nan)
+    if not np.any(np.isfinite(J)):
+        return None
+    order = np.argsort(np.where(np.isfinite(J), J, np.inf), axis=None)[:3]
+    best = None
+    free = [E1_m is None, dE_m is None]
+
+    def f(z):
+        e1 = z[0] if free[0] else E1_m
+        de = (z[1] if free[0] else z[0]) if free[1] else dE_m
+        if e1 + de > hi + 1e-9:
+            return 1e3
+        v = float(splice_cost(transitions, transients, e1, de))
+        return v * 1e3 if np.isfinite(v) else 1e3     # N/km for the optimiser
+    for k in order:
+        e1, de = float(E1g.flat[k]), float(DEg.flat[k])
+        z0 = [v for v, fr in zip((e1, de), free) if fr]
+        bounds = [b for b, fr in zip(((lo, hi - dE_min), (dE_min, hi - lo)), free) if fr]
+        r = minimize(f, z0, method="L-BFGS-B", bounds=bounds, options={"eps": 1.0, "maxiter": 200})
+        cand = list(r.x) if r.fun <= f(z0) else z0
+        e1c = cand[0] if free[0] else float(E1_m)
+        dec = (cand[1] if free[0] else cand[0]) if free[1] else float(dE_m)
+        jc = float(splice_cost(transitions, transients, e1c, dec))
+        if np.isfinite(jc) and (best is None or jc < best[2]):
+            best = (float(e1c), float(dec), jc)
+    return best
+
+
+# -- result -----------------------------------------------------------------------------------
+@dataclass
+class RelaxationResult:
+    aircraft: str
+    theta_N_per_s: float
+    span_m: tuple | None
+    E1_m: float
+    dE_m: float
+    cost_N_per_m: float                   # zeroth order (NaN when infeasible)
+    finite_range_m: float
+    finite_cost_N_per_m: float
+    chattering_min_N_per_m: float         # min of the chattering cost over [E1, E2]
+    transitions: Transitions = field(repr=False)
+    transients: TransientTable = field(repr=False)
+    cost_map: CostMap | None = field(repr=False, default=None)
+    finite_A: CollocationSolution | None = field(repr=False, default=None)
+    finite_C: CollocationSolution | None = field(repr=False, default=None)
+    profile: Profile | None = field(repr=False, default=None)
+    timings_s: dict = field(default_factory=dict)
+    solve_log: list = field(default_factory=list, repr=False)
+    notes: list = field(default_factory=list)
+
+    @property
+    def feasible(self) -> bool:
+        return bool(np.isfinite(self.cost_N_per_m))
+
+    def to_json(self) -> dict:
+        f = lambda v, k=1.0: None if v is None or not np.isfinite(v) else float(v) * k  # noqa: E731
+        statuses = {}
+        for s in self.solve_log:
+            statuses[s["status"]] = statuses.get(s["status"], 0) + 1
+        return {
+            "aircraft": self.aircraft, "theta_N_per_s": self.theta_N_per_s,
+            "feasible": self.feasible,
+            "energy_span_m": list(self.span_m) if self.span_m else None,
+            "best": {"E1_m": f(self.E1_m), "dE_m": f(self.dE_m), "E2_m": f(self.E1_m + self.dE_m),
+                     "cost_N_per_km": f(self.cost_N_per_m, 1e3),
+                     "cost_kg_per_km": f(self.cost_N_per_m, 1e3 / G0_M_PER_S2)},
+            "finite_transient": {"final_range_m": f(self.finite_range_m),
+                                 "cost_N_per_km": f(self.finite_cost_N_per_m, 1e3),
+                                 "cost_kg_per_km": f(self.finite_cost_N_per_m, 1e3 / G0_M_PER_S2),
+                                 "A": self.finite_A.summary() if self.finite_A is not None else None,
+                                 "C": self.finite_C.summary() if self.finite_C is not None else None},
+            "chattering_min_over_cycle_N_per_km": f(self.chattering_min_N_per_m, 1e3),
+            "transients": [{"energy_m": s.energy_m, "zero_range_cost_N": f(s.intercept_N),
+                            "fit_residual_N": f(s.residual_N), "fit_sensitivity_N": f(s.sensitivity_N),
+                            "slope_N_per_km": f(s.slope_N_per_m, 1e3), "converged": s.converged,
+                            "fit_ranges_m": list(s.fit_ranges_m),
+                            "statuses": s.statuses} for s in self.transients.sweeps],
+            "solve_statuses": statuses,
+            "n_solves": len(self.solve_log),
+            "timings_s": self.timings_s,
+            "notes": self.notes,
+        }
+
+
+def _tau_mean(fn, e1, e2):
+    return float(np.clip(np.mean(fn(np.linspace(e1, e2, 21))), 0.0, 1.0))
+
+
+def _track_segment(label, sol: CollocationSolution) -> Segment:
+    return Segment(label=label, law="track", end=EndCondition("range", range_m=float(sol.final_range_m)),
+                   predicted=Prediction(float(sol.fuel_N), float(sol.time_s), float(sol.final_range_m)),
+                   range_table_m=[float(v) for v in sol.range_m],
+                   altitude_track_m=[float(v) for v in sol.altitude_m],
+                   gamma_track_rad=[float(v) for v in sol.gamma_rad],
+                   thrust_fraction_track=[float(v) for v in np.clip(sol.thrust_fraction, 0.0, 1.0)],
+                   load_factor_track=[float(v) for v in sol.load_factor], energy_m=float(sol.energy_m))
+
+
+def relaxation_profile(model, theta_N_per_s, command_altitudes, transitions: Transitions, E1_m, dE_m,
+                       sol_A: CollocationSolution, sol_C: CollocationSolution, cost_N_per_m,
+                       finite_cost_N_per_m, n_table: int = 41) -> Profile:
+    """The best cycle as D (command, rising along h_c1), A (track at E2), B (command, falling along
+    h_c0), C (track at E1), with predicted fuel, time and range per segment."""
+    E1, E2 = float(E1_m), float(E1_m + dE_m)
+    e = np.linspace(E1, E2, n_table)
+    d = transitions.thrust.interval(E1, E2)
+    b = transitions.coast.interval(E1, E2)
+    if not (d.feasible and b.feasible):
+        raise ValueError(f"no relaxation profile: {d.reason or b.reason}")
+    seg_d = Segment(label="D", law="command", end=EndCondition("energy", energy_m=E2, direction=1),
+                    predicted=Prediction(d.fuel_N, d.time_s, d.range_m),
+                    thrust_fraction=_tau_mean(command_altitudes.tau_c1, E1, E2),
+                    energy_table_m=[float(v) for v in e],
+                    altitude_table_m=[float(v) for v in command_altitudes.h_c1(e)])
+    seg_b = Segment(label="B", law="command", end=EndCondition("energy", energy_m=E1, direction=-1),
+                    predicted=Prediction(b.fuel_N, b.time_s, b.range_m),
+                    thrust_fraction=_tau_mean(command_altitudes.tau_c0, E1, E2),
+                    energy_table_m=[float(v) for v in e],
+                    altitude_table_m=[float(v) for v in command_altitudes.h_c0(e)])
+    h0 = float(command_altitudes.h_c1(E1))
+    v0 = float(np.sqrt(2 * G0_M_PER_S2 * (E1 - h0)))
+    prof = Profile(aircraft=model.name, method="relaxation", theta_N_per_s=float(theta_N_per_s),
+                   weight_N=float(model.weight_N), initial_altitude_m=h0,
+                   initial_mach=float(v0 / model.sound_speed_m_s(h0)),
+                   segments=[seg_d, _track_segment("A", sol_A), seg_b, _track_segment("C", sol_C)],
+                   predicted_cost_N_per_m=float(cost_N_per_m),
+                   predicted_finite_cost_N_per_m=float(finite_cost_N_per_m),
+                   notes={"E1_m": E1, "dE_m": float(dE_m), "E2_m": E2,
+                          "finite_range_m": float(sol_A.final_range_m),
+                          "zeroth_order": "transients A and C get no range and their zero-range cost",
+                          "command_thrust_fraction": "mean of tau_c(E) over the segment's energies"})
+    return prof.validate()
+
+
+def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitudes, E1_m=None, dE_m=None,
+                    n_transient_energies: int = DEFAULT_N_TRANSIENT_ENERGIES, fit_ranges_m=DEFAULT_FIT_RANGES_M,
+                    extra_ranges_m=DEFAULT_EXTRA_RANGES_M, finite_range_m: float = DEFAULT_FINITE_RANGE_M,
+                    dE_min_m: float = MIN_DELTA_E_M, solver: TransientSolver | None = None,
+                    progress=None) -> RelaxationResult:
+    """Relaxation oscillation at one theta: transitions, transients, cost map, best cycle, finite
+    prediction and profile. Infeasible everywhere -> a result with NaN costs and a note, no profile."""
+    t0 = time.perf_counter()
+    timings = {}
+    solver = solver or TransientSolver(model)
+    n_log0 = len(solver.collocation.log)
+    tr = energy_transitions(model, theta_N_per_s, command_altitudes, energy_range_m)
+    timings["transitions"] = time.perf_counter() - t0
+    span = feasible_span(tr)
+    nan = float("nan")
+    notes = []
+    if span is None:
+        notes.append("no energy interval where both transitions are possible")
+        return RelaxationResult(model.name, float(theta_N_per_s), None, nan, nan, nan, float(finite_range_m), nan,
+                                nan, tr, TransientTable(float(theta_N_per_s), []), timings_s=timings, notes=notes)
+    if span != tr.energy_range_m:
+        notes.append(f"transitions possible only on {span[0]:.0f}..{span[1]:.0f} m of "
+                     f"{tr.energy_range_m[0]:.0f}..{tr.energy_range_m[1]:.0f} m")
+    t1 = time.perf_counter()
+    energies = np.linspace(span[0], span[1], n_transient_energies)
+    tt = transient_table(model, theta_N_per_s, command_altitudes, energies, fit_ranges_m, extra_ranges_m,
+                         solver, progress)
+    timings["transients"] = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    cmap = cost_map(tr, tt, span, dE_min=dE_min_m)
+    best = best_cycle(tr, tt, span, dE_min_m, E1_m, dE_m, cmap)
+    timings["splice"] = time.perf_counter() - t2
+    res = RelaxationResult(model.name, float(theta_N_per_s), span, nan, nan, nan, float(finite_range_m), nan, nan,
+                           tr, tt, cmap, timings_s=timings, notes=notes)
+    if best is None:
+        notes.append("no feasible (E1, dE): every splice has an infeasible part")
+        res.solve_log = solver.collocation.log[n_log0:]
+        timings["total"] = time.perf_counter() - t0
+        return res
+    E1, dE, J = best
+    E2 = E1 + dE
+    res.E1_m, res.dE_m, res.cost_N_per_m = E1, dE, J
+    ech = np.linspace(E1, E2, 51)
+    res.chattering_min_N_per_m = float(np.nanmin(tr.chattering_cost_N_per_m(ech)))
+    # finite transients at the cycle's energies, warm-started from the nearest sweep
+    t3 = time.perf_counter()
+
+    def nearest_guess(e):
+        sw = min(tt.sweeps, key=lambda s: abs(s.energy_m - e))
+        cands = [s for s in sw.solutions if s.converged]
+        return min(cands, key=lambda s: abs(s.final_range_m - finite_range_m)) if cands else None
+    sol_a = solver.solve_a(E2, finite_range_m, command_altitudes, theta_N_per_s, guess=nearest_guess(E2))
+    sol_a1 = solver.solve_a(E1, finite_range_m, command_altitudes, theta_N_per_s, guess=nearest_guess(E1))
+    sol_c = sol_a1.mirrored()
+    timings["finite"] = time.perf_counter() - t3
+    res.finite_A, res.finite_C = sol_a, sol_c
+    b, d = tr.coast.interval(E1, E2), tr.thrust.interval(E1, E2)
+    if sol_a.converged and sol_c.converged:
+        res.finite_cost_N_per_m = (sol_a.cost_N + b.cost_N + sol_c.cost_N + d.cost_N) / \
+            (b.range_m + d.range_m + 2 * finite_range_m)
+        res.profile = relaxation_profile(model, theta_N_per_s, command_altitudes, tr, E1, dE, sol_a, sol_c, J,
+                                         res.finite_cost_N_per_m)
+    else:
+        notes.append(f"finite transients did not converge (A: {sol_a.status}; C: {sol_c.status}): no profile")
+    res.solve_log = solver.collocation.log[n_log0:]
+    timings["total"] = time.perf_counter() - t0
+    return res

@@ -1,0 +1,248 @@
+"""Constant-energy transients A and C (DESIGN 5.4, paper "Constant Energy Transient").
+
+A at energy E: h(0) = h_c1(E) (thrust point) to h(R_f) = h_c0(E) (coast point), gamma = 0 at both
+ends, energy balance zero, minimum total cost, by `collocation` (endpoints mode). C is A mirrored
+(h(R) -> h(R_f - R), gamma -> -gamma), with the same cost; `solve_c_direct` solves it as its own
+problem for verification.
+
+Zeroth order: the total cost is linear in R_f from about 20 km on (its slope is the chattering
+cost -- a long transient is itself an averaging oscillation); the least-squares line over the
+fit ranges, extrapolated to R_f = 0, is the transition cost J_A(E). The intercept depends on
+which ranges are fitted, so every sweep reports the fit residual (RMS) and a sensitivity (the
+largest change of the intercept when the shortest or the longest fit range is dropped). Any
+failed solve among the fit ranges leaves the intercept NaN (never a number from a partial fit).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from .collocation import CollocationSolution, CollocationSolver
+
+DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)
+DEFAULT_EXTRA_RANGES_M = ()     # e.g. (10e3,): solved and reported, not fitted (below the linear part)
+DEFAULT_N_TRANSIENT_ENERGIES = 12
+
+
+@dataclass
+class TransientSweep:
+    energy_m: float
+    h_start_m: float
+    h_end_m: float
+    final_ranges_m: np.ndarray
+    solutions: list[CollocationSolution] = field(repr=False)
+    fit_ranges_m: tuple
+    intercept_N: float               # J_A(E): zero-range cost, NaN unless every fit solve converged
+    slope_N_per_m: float
+    residual_N: float                # RMS of the fit
+    sensitivity_N: float             # max |intercept change| dropping the first or last fit range
+
+    @property
+    def costs_N(self) -> np.ndarray:
+        return np.array([s.cost_N for s in self.solutions])
+
+    @property
+    def statuses(self) -> list[str]:
+        return [s.status for s in self.solutions]
+
+    @property
+    def converged(self) -> bool:
+        return bool(np.isfinite(self.intercept_N))
+
+    @property
+    def shortest_converged_range_m(self) -> float:
+        ok = [s.final_range_m for s in self.solutions if s.converged]
+        return float(min(ok)) if ok else float("nan")
+
+    def solution_at(self, final_range_m: float) -> CollocationSolution | None:
+        for s in self.solutions:
+            if abs(s.final_range_m - final_range_m) < 1e-6:
+                return s
+        return None
+
+    def to_json(self) -> dict:
+        f = lambda v: float(v) if np.isfinite(v) else None  # noqa: E731
+        return {"energy_m": self.energy_m, "h_start_m": self.h_start_m, "h_end_m": self.h_end_m,
+                "zero_range_cost_N": f(self.intercept_N), "fit_residual_N": f(self.residual_N),
+                "fit_sensitivity_N": f(self.sensitivity_N), "slope_N_per_km": f(self.slope_N_per_m * 1e3),
+                "fit_ranges_m": [float(r) for r in self.fit_ranges_m], "converged": self.converged,
+                "shortest_converged_range_m": f(self.shortest_converged_range_m),
+                "solves": [{"final_range_m": s.final_range_m, "cost_N": f(s.cost_N), "status": s.status,
+                            "converged": s.converged, "iterations": s.iterations,
+                            "n_intervals": s.n_intervals} for s in self.solutions]}
+
+
+def linear_fit(ranges_m, costs_N):
+    """Least-squares cost = intercept + slope * R_f: (intercept, slope, rms residual)."""
+    r, c = np.asarray(ranges_m, float), np.asarray(costs_N, float)
+    A = np.vstack([np.ones_like(r), r]).T
+    coef, *_ = np.linalg.lstsq(A, c, rcond=None)
+    res = c - A @ coef
+    return float(coef[0]), float(coef[1]), float(np.sqrt(np.mean(res**2)))
+
+
+def _rescaled_guess(sol: CollocationSolution | None, h0: float, hf: float) -> CollocationSolution | None:
+    """A neighbour's solution with its altitude profile mapped onto new end altitudes."""
+    if sol is None or not sol.converged or abs(sol.h_end_m - sol.h_start_m) < 1.0:
+        return None
+    k = (hf - h0) / (sol.h_end_m - sol.h_start_m)
+    g = CollocationSolution(**{k: v for k, v in sol.__dict__.items() if not k.startswith("_")})
+    g.altitude_m = h0 + (sol.altitude_m - sol.h_start_m) * k
+    g.gamma_rad = np.arctan(np.tan(sol.gamma_rad) * k)
+    return g
+
+
+class TransientSolver:
+    """Constant-energy transients with one parametric collocation solver (built once per mesh)."""
+
+    def __init__(self, model, collocation: CollocationSolver | None = None):
+        self.model = model
+        self.collocation = collocation or CollocationSolver(model, boundary="endpoints", objective="total")
+
+    def solve(self, energy_m, final_range_m, h_start_m, h_end_m, theta_N_per_s, guess=None) -> CollocationSolution:
+        return self.collocation.solve(energy_m, final_range_m, h_start_m, h_end_m, theta_N_per_s,
+                                      guess=_rescaled_guess(guess, h_start_m, h_end_m) if guess is not None else None)
+
+    def solve_a(self, energy_m, final_range_m, command_altitudes, theta_N_per_s, guess=None):
+        """A: thrust point h_c1(E) up to the coast point h_c0(E)."""
+        return self.solve(energy_m, final_range_m, float(command_altitudes.h_c1(energy_m)),
+                          float(command_altitudes.h_c0(energy_m)), theta_N_per_s, guess)
+
+    def solve_c_direct(self, energy_m, final_range_m, command_altitudes, theta_N_per_s, guess=None):
+        """C solved as its own problem: coast point h_c0(E) down to the thrust point h_c1(E)."""
+        return self.solve(energy_m, final_range_m, float(command_altitudes.h_c0(energy_m)),
+                          float(command_altitudes.h_c1(energy_m)), theta_N_per_s, guess)
+
+    def sweep(self, energy_m, h_start_m, h_end_m, theta_N_per_s, fit_ranges_m=DEFAULT_FIT_RANGES_M,
+              extra_ranges_m=DEFAULT_EXTRA_RANGES_M, guesses: dict | None = None) -> TransientSweep:
+        """Solve every range (longest first, each warm-started from the last or from `guesses`)."""
+        ranges = sorted(set(float(r) for r in (*fit_ranges_m, *extra_ranges_m)), reverse=True)
+        sols, prev = [], None
+        for rf in ranges:
+            g = (guesses or {}).get(rf) or prev
+            s = self.solve(energy_m, rf, h_start_m, h_end_m, theta_N_per_s, guess=g)
+            sols.append(s)
+            if s.converged:
+                prev = s
+        sols = sols[::-1]
+        by_range = {s.final_range_m: s for s in sols}
+        self._polish_outliers(by_range, sorted(float(r) for r in fit_ranges_m), energy_m, h_start_m, h_end_m,
+                              theta_N_per_s)
+        sols = [by_range[r] for r in sorted(by_range)]
+        fit = [by_range[float(r)] for r in sorted(fit_ranges_m)]
+        nan = float("nan")
+        if len(fit) >= 2 and all(s.converged for s in fit):
+            r = np.array([s.final_range_m for s in fit])
+            c = np.array([s.cost_N for s in fit])
+            j0, slope, rms = linear_fit(r, c)
+            sens = 0.0
+            if len(fit) >= 4:
+                for sub in (slice(1, None), slice(None, -1)):
+                    sens = max(sens, abs(linear_fit(r[sub], c[sub])[0] - j0))
+            else:
+                sens = nan
+        else:
+            j0 = slope = rms = sens = nan
+        return TransientSweep(float(energy_m), float(h_start_m), float(h_end_m),
+                              np.array([s.final_range_m for s in sols]), sols, tuple(sorted(fit_ranges_m)),
+                              j0, slope, rms, sens)
+
+    def _polish_outliers(self, by_range, fit_ranges, energy_m, h0, hf, theta):
+        """IPOPT finds local optima: a fit point well above the line through the others is re-solved
+        from the default guess and from its neighbours' solutions; the lowest converged cost is kept."""
+        if len(fit_ranges) < 4:
+            return
+        for _ in range(2):
+            changed = False
+            for i, rf in enumerate(fit_ranges):
+                others = [r for r in fit_ranges if r != rf and by_range[r].converged]
+                if not by_range[rf].converged or len(others) < 3:
+                    continue
+                j0, k, rms = linear_fit(others, [by_range[r].cost_N for r in others])
+                excess = by_range[rf].cost_N - (j0 + k * rf)
+                if excess <= max(1.0, 3.0 * rms, 2e-4 * by_range[rf].cost_N):
+                    continue
+                cands = [None] + [by_range[fit_ranges[j]] for j in (i - 1, i + 1) if 0 <= j < len(fit_ranges)]
+                for g in cands:
+                    s = self.solve(energy_m, rf, h0, hf, theta, guess=g)
+                    if s.converged and s.cost_N < by_range[rf].cost_N - 1e-9:
+                        by_range[rf] = s
+                        changed = True
+            if not changed:
+                return
+
+    def minimum_feasible_range(self, energy_m, h_start_m, h_end_m, theta_N_per_s, feasible_m: float,
+                               infeasible_m: float = 500.0, tol_m: float = 250.0):
+        """Bisection between a converged and a failing final range: (shortest converged, log)."""
+        lo, hi, log = float(infeasible_m), float(feasible_m), []
+        s = self.solve(energy_m, lo, h_start_m, h_end_m, theta_N_per_s)
+        log.append((lo, s.status))
+        if s.converged:
+            return lo, log
+        while hi - lo > tol_m:
+            mid = 0.5 * (lo + hi)
+            s = self.solve(energy_m, mid, h_start_m, h_end_m, theta_N_per_s)
+            log.append((mid, s.status))
+            lo, hi = (lo, mid) if s.converged else (mid, hi)
+        return hi, log
+
+
+@dataclass
+class TransientTable:
+    """Zero-range transient costs J_A(E) = J_C(E) over energy, splined over the converged sweeps."""
+    theta_N_per_s: float
+    sweeps: list[TransientSweep]
+    _spline: object = field(default=None, repr=False)
+
+    def __post_init__(self):
+        e, j = self.energies_m, self.intercepts_N
+        ok = np.isfinite(j)
+        if ok.sum() >= 2:
+            self._spline = CubicSpline(e[ok], j[ok]) if ok.sum() >= 4 else (lambda x: np.interp(x, e[ok], j[ok]))
+            self._span = (float(e[ok][0]), float(e[ok][-1]))
+            # energies between two failed sweeps stay NaN: only spline across converged neighbours
+            self._ok = ok
+        else:
+            self._spline, self._span, self._ok = None, (np.nan, np.nan), ok
+
+    @property
+    def energies_m(self) -> np.ndarray:
+        return np.array([s.energy_m for s in self.sweeps])
+
+    @property
+    def intercepts_N(self) -> np.ndarray:
+        return np.array([s.intercept_N for s in self.sweeps])
+
+    def cost_N(self, energy_m):
+        """J_A(E) (= J_C(E)); NaN outside the converged energies or next to a failed sweep."""
+        e = np.asarray(energy_m, float)
+        if self._spline is None:
+            return np.full(e.shape, np.nan) if e.shape else float("nan")
+        out = np.asarray(self._spline(e), float)
+        grid = self.energies_m
+        i = np.clip(np.searchsorted(grid, e), 1, len(grid) - 1)
+        valid = (e >= self._span[0] - 1e-6) & (e <= self._span[1] + 1e-6) & self._ok[i] & self._ok[i - 1]
+        out = np.where(valid, out, np.nan)
+        return out if out.shape else float(out)
+
+    def to_json(self) -> list[dict]:
+        return [s.to_json() for s in self.sweeps]
+
+
+def transient_table(model, theta_N_per_s: float, command_altitudes, energies_m,
+                    fit_ranges_m=DEFAULT_FIT_RANGES_M, extra_ranges_m=DEFAULT_EXTRA_RANGES_M,
+                    solver: TransientSolver | None = None, progress=None) -> TransientTable:
+    """Sweeps of A at each energy (warm-started from the neighbouring energy), splined."""
+    solver = solver or TransientSolver(model)
+    sweeps, prev = [], None
+    for i, e in enumerate(energies_m):
+        guesses = {s.final_range_m: s for s in prev.solutions if s.converged} if prev is not None else None
+        sw = solver.sweep(float(e), float(command_altitudes.h_c1(e)), float(command_altitudes.h_c0(e)),
+                          theta_N_per_s, fit_ranges_m, extra_ranges_m, guesses)
+        sweeps.append(sw)
+        prev = sw
+        if progress is not None:
+            progress(i + 1, len(energies_m))
+    return TransientTable(float(theta_N_per_s), sweeps)
