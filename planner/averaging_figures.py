@@ -1,0 +1,91 @@
+"""Figures of the averaging oscillations after the paper's figures 2, 3 and 4 (matplotlib Agg, PNG).
+
+- altitude against normalised range R / R_f for several wavelengths, with h_c0 and h_c1 (fig. 2);
+- flight-path angle against normalised range (fig. 3);
+- average cost J and Hamiltonian H against wavelength, with the chattering and steady-state
+  costs c_ch(E), c_ss(E) (fig. 4).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .averaging import AveragingResult  # noqa: E402
+from .figures import _kg_axis, _save  # noqa: E402
+
+
+def _title(res: AveragingResult, what: str) -> str:
+    return f"{res.aircraft}: averaging oscillations, {what} (E = {res.energy_m / 1e3:.2f} km, θ = {res.theta_N_per_s:.3g} N/s)"
+
+
+def _colours(n):
+    cmap = plt.get_cmap("viridis")
+    return [cmap(i / max(n - 1, 1)) for i in range(n)]
+
+
+def figure_altitude(res: AveragingResult, path) -> Path:
+    ok = res.converged()
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for w, col in zip(ok, _colours(len(ok))):
+        s = w.solution
+        ax.plot(s.range_m / s.final_range_m, s.altitude_m / 1e3, color=col, lw=1.3,
+                label=f"{w.wavelength_m / 1e3:.0f} km")
+    ax.axhline(res.h_c0_m / 1e3, color="tab:blue", ls="--", lw=0.9, label="h_c0 (coast, A)")
+    ax.axhline(res.h_c1_m / 1e3, color="tab:red", ls="--", lw=0.9, label="h_c1 (thrust, B)")
+    ax.set_xlabel("normalised range R / R_f (-)")
+    ax.set_ylabel("altitude (km)")
+    ax.set_title(_title(res, "altitude"), fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(title="wavelength R_f", fontsize=7, ncol=2)
+    return _save(fig, Path(path))
+
+
+def figure_flight_path_angle(res: AveragingResult, path) -> Path:
+    ok = res.converged()
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for w, col in zip(ok, _colours(len(ok))):
+        s = w.solution
+        ax.plot(s.range_m / s.final_range_m, np.degrees(s.gamma_rad), color=col, lw=1.3,
+                label=f"{w.wavelength_m / 1e3:.0f} km")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("normalised range R / R_f (-)")
+    ax.set_ylabel("flight-path angle γ (deg)")
+    ax.set_title(_title(res, "flight-path angle"), fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(title="wavelength R_f", fontsize=7, ncol=2)
+    return _save(fig, Path(path))
+
+
+def figure_cost(res: AveragingResult, path) -> Path:
+    ok = res.converged()
+    r = np.array([w.wavelength_m for w in ok]) / 1e3
+    J = np.array([w.cost_N_per_km for w in ok])
+    H = np.array([w.hamiltonian_N_per_km for w in ok])
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    ax.semilogx(r, J, "o-", color="k", label="average cost J")
+    ax.semilogx(r, H, "s--", color="tab:purple", label="Hamiltonian H (mean, from multipliers)")
+    ax.axhline(res.chattering_cost_N_per_m * 1e3, color="tab:green", ls=":", label="chattering c_ch(E)")
+    ax.axhline(res.steady_cost_N_per_m * 1e3, color="tab:orange", ls=":", label="steady state c_ss(E)")
+    failed = [w.wavelength_m / 1e3 for w in res.wavelengths if not w.converged]
+    for i, f in enumerate(failed):
+        ax.axvline(f, color="tab:red", lw=0.6, alpha=0.6, label="not converged" if i == 0 else None)
+    ax.set_xlabel("wavelength R_f (km)")
+    ax.set_ylabel("cost (N/km)")
+    _kg_axis(ax)
+    ax.set_title(_title(res, "cost and Hamiltonian"), fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, Path(path))
+
+
+def averaging_figures(res: AveragingResult, out_dir, prefix: str = "averaging") -> dict[str, Path]:
+    """The three figures under out_dir: {prefix}_altitude.png, _gamma.png, _cost.png."""
+    d = Path(out_dir)
+    return {"altitude": figure_altitude(res, d / f"{prefix}_altitude.png"),
+            "flight_path_angle": figure_flight_path_angle(res, d / f"{prefix}_gamma.png"),
+            "cost": figure_cost(res, d / f"{prefix}_cost.png")}

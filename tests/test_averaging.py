@@ -1,0 +1,136 @@
+"""Averaging oscillations at frozen energy (planner.averaging on planner.collocation).
+
+F4PM at theta = 0 and E = 6 km (the largest chattering gain, 23.8 %): one sweep shared by the tests.
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from aircraft.tables import TABLES_DIR
+
+pytestmark = pytest.mark.skipif(not (TABLES_DIR / "F4PM.npz").is_file(), reason="F4PM tables missing")
+
+E_M = 6000.0
+SOLVER_TOL_N_PER_M = 1e-6      # 1e-3 N/km: what "does not increase within solver tolerance" allows
+
+
+@pytest.fixture(scope="module")
+def f4pm():
+    from aircraft.tables import load_model
+    return load_model("F4PM")
+
+
+@pytest.fixture(scope="module")
+def solver(f4pm):
+    from planner.averaging import AveragingSolver
+    return AveragingSolver(f4pm)
+
+
+@pytest.fixture(scope="module")
+def result(f4pm, solver):
+    from planner.averaging import plan_averaging
+    return plan_averaging(f4pm, 0.0, energy_m=E_M, solver=solver)
+
+
+def test_all_converged(result):
+    assert len(result.wavelengths) >= 8
+    bad = [(w.wavelength_m, w.status) for w in result.wavelengths if not w.converged]
+    assert not bad, bad
+
+
+def test_cost_monotone_and_above_chattering(result):
+    j = np.array([w.cost_N_per_m for w in result.wavelengths])
+    assert np.all(np.diff(j) <= SOLVER_TOL_N_PER_M), j * 1e3
+    c_ch, c_ss = result.chattering_cost_N_per_m, result.steady_cost_N_per_m
+    assert np.all(j >= c_ch * (1 - 1e-6)), (j * 1e3, c_ch * 1e3)
+    assert np.all(j <= c_ss * (1 + 1e-6))
+    assert j[-1] <= c_ch * 1.01, f"longest wavelength {j[-1] * 1e3:.3f} N/km vs c_ch {c_ch * 1e3:.3f}"
+
+
+def test_dwell_at_chattering_altitudes(result):
+    w = result.wavelengths[-1]
+    assert w.share_near_h_c0 + w.share_near_h_c1 > 0.8
+    # shares approach the hull's split: thrust share at B
+    assert abs(w.share_near_h_c1 - result.chattering.thrust_share) < 0.05
+
+
+def test_hamiltonian_consistent(result):
+    """mu -> lambda_E of the hull; H < J; H - J = R_f dJ/dR_f across the sweep; H -> J at long waves."""
+    for w in result.wavelengths[3:]:       # from 40 km on: the oscillation reaches the hull's altitudes
+        assert w.hamiltonian.mu == pytest.approx(result.chattering.lambda_E, rel=0.05)
+        assert w.hamiltonian.mean_N_per_m < w.cost_N_per_m
+        fd = w.wavelength_m * w.dJ_dR_finite_difference
+        assert (w.hamiltonian.mean_N_per_m - w.cost_N_per_m) == pytest.approx(fd, rel=0.5, abs=2e-4)
+    gaps = [abs(w.free_wavelength_gap) for w in result.wavelengths[2:]]
+    assert gaps[-1] < 0.01 and gaps[-1] == min(gaps)
+    assert result.free_wavelength()["holds"] is False
+
+
+def test_hamiltonian_spread(result, solver):
+    """<= 1 % where the throttle switches are resolved: short waves on the default mesh; at 40 km the
+    spread is the switch-placement error of the uniform mesh and falls with refinement (see report)."""
+    assert result.wavelengths[0].hamiltonian.spread_pct <= 1.0
+    w40 = next(w for w in result.wavelengths if w.wavelength_m == 40e3)
+    fine = solver.solve(result.chattering, 40e3, 0.0, w40.solution, n_intervals=480)
+    assert fine.converged
+    assert fine.hamiltonian.spread_pct < w40.hamiltonian.spread_pct
+    assert fine.hamiltonian.spread_pct <= 1.5
+
+
+@pytest.mark.parametrize("index", [0, 2, 4])
+def test_reintegration(f4pm, result, index):
+    from planner.averaging import check_solution
+    w = result.wavelengths[index]
+    c = check_solution(f4pm, w)
+    assert abs(c["altitude_closure_m"]) <= 1.0, c
+    assert abs(c["gamma_closure_rad"]) <= 1e-3, c
+    assert c["balance_ratio"] <= 1e-3, c
+    assert c["reintegrated_cost_N_per_km"] == pytest.approx(c["collocation_cost_N_per_km"], rel=1e-3)
+
+
+def test_failed_solve_reported(f4pm, result):
+    from planner.averaging import AveragingSolver
+    s = AveragingSolver(f4pm, ipopt_options={"max_iter": 2})
+    w = s.solve(result.chattering, 20e3, 0.0, None)
+    assert not w.converged
+    assert "Maximum_Iterations_Exceeded" in w.status
+    assert math.isnan(w.cost_N_per_m)
+    d = w.to_json()
+    assert d["converged"] is False and d["cost_N_per_km"] is None and d["hamiltonian_N_per_km"] is None
+    assert d["status"] == w.status
+
+
+def test_json(result):
+    d = result.to_json()
+    text = json.dumps(d, allow_nan=False)
+    back = json.loads(text)
+    assert back["energy_m"] == E_M
+    keys = {"wavelength_m", "cost_N_per_km", "hamiltonian_N_per_km", "hamiltonian_spread_pct", "converged",
+            "status", "share_near_h_c0", "share_near_h_c1"}
+    assert all(keys <= set(w) for w in back["wavelengths"])
+    assert back["chattering_cost_N_per_km"] < back["steady_cost_N_per_km"]
+
+
+def test_profile_round_trip(f4pm, result, tmp_path):
+    from planner.averaging import averaging_profile
+    from planner.profile import Profile
+    w = result.wavelengths[3]
+    p = averaging_profile(f4pm, result, w.wavelength_m, periods=4)
+    assert p.cycles_default == 4 and p.method == "averaging" and len(p.segments) == 1
+    seg = p.segments[0]
+    assert seg.law == "track" and seg.end.range_m == w.wavelength_m
+    assert p.predicted_cost_N_per_m == pytest.approx(w.cost_N_per_m)
+    assert p.cycle_cost_N_per_m() == pytest.approx(w.cost_N_per_m, rel=1e-9)
+    back = Profile.from_json(p.to_json())
+    assert back == p
+    p.save(tmp_path / "avg.json")
+    assert Profile.load(tmp_path / "avg.json") == p
+
+
+def test_figures(result, tmp_path):
+    from planner.averaging_figures import averaging_figures
+    out = averaging_figures(result, tmp_path)
+    for path in out.values():
+        assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
