@@ -237,6 +237,53 @@ def relaxation_profile(model, theta_N_per_s, command_altitudes, transitions: Tra
     return prof.validate()
 
 
+@dataclass
+class Cycle:
+    """One relaxation cycle (E1, dE): zeroth-order and finite-transient costs and its profile."""
+
+    E1_m: float
+    dE_m: float
+    cost_N_per_m: float
+    finite_cost_N_per_m: float
+    chattering_min_N_per_m: float
+    finite_A: CollocationSolution | None
+    finite_C: CollocationSolution | None
+    profile: Profile | None
+    reason: str | None = None        # why there is no profile (None when there is one)
+
+
+def cycle_at(model, theta_N_per_s, command_altitudes, tr: Transitions, tt: TransientTable,
+             solver: TransientSolver, E1_m: float, dE_m: float, finite_range_m: float,
+             cost_N_per_m: float | None = None) -> Cycle:
+    """The cycle at a given (E1, dE) from the plan's tables: finite transients A at E2 and C at
+    E1 (warm-started from the nearest sweep), the finite-transient cost and the flyable profile.
+    Infeasible parts give NaN costs with the reason, never a number."""
+    nan = float("nan")
+    E1, dE = float(E1_m), float(dE_m)
+    E2 = E1 + dE
+    J = float(splice_cost(tr, tt, E1, dE)) if cost_N_per_m is None else float(cost_N_per_m)
+    ech = np.linspace(E1, E2, 51)
+    chat = float(np.nanmin(tr.chattering_cost_N_per_m(ech)))
+    if not np.isfinite(J):
+        return Cycle(E1, dE, nan, nan, chat, None, None, None,
+                     f"(E1, dE) = ({E1:.0f}, {dE:.0f}) m: the splice has an infeasible part")
+
+    def nearest_guess(e):
+        sw = min(tt.sweeps, key=lambda s: abs(s.energy_m - e))
+        cands = [s for s in sw.solutions if s.converged]
+        return min(cands, key=lambda s: abs(s.final_range_m - finite_range_m)) if cands else None
+    sol_a = solver.solve_a(E2, finite_range_m, command_altitudes, theta_N_per_s, guess=nearest_guess(E2))
+    sol_a1 = solver.solve_a(E1, finite_range_m, command_altitudes, theta_N_per_s, guess=nearest_guess(E1))
+    sol_c = sol_a1.mirrored()
+    if not (sol_a.converged and sol_c.converged):
+        return Cycle(E1, dE, J, nan, chat, sol_a, sol_c, None,
+                     f"finite transients did not converge (A: {sol_a.status}; C: {sol_c.status}): no profile")
+    b, d = tr.coast.interval(E1, E2), tr.thrust.interval(E1, E2)
+    jf = (sol_a.cost_N + b.cost_N + sol_c.cost_N + d.cost_N) / (b.range_m + d.range_m + 2 * finite_range_m)
+    prof = relaxation_profile(model, theta_N_per_s, command_altitudes, tr, E1, dE, sol_a, sol_c, J, jf)
+    return Cycle(E1, dE, J, float(jf), chat, sol_a, sol_c, prof)
+
+
 def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitudes, E1_m=None, dE_m=None,
                     n_transient_energies: int = DEFAULT_N_TRANSIENT_ENERGIES, fit_ranges_m=DEFAULT_FIT_RANGES_M,
                     extra_ranges_m=DEFAULT_EXTRA_RANGES_M, finite_range_m: float = DEFAULT_FINITE_RANGE_M,
@@ -277,30 +324,16 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
         timings["total"] = time.perf_counter() - t0
         return res
     E1, dE, J = best
-    E2 = E1 + dE
     res.E1_m, res.dE_m, res.cost_N_per_m = E1, dE, J
-    ech = np.linspace(E1, E2, 51)
-    res.chattering_min_N_per_m = float(np.nanmin(tr.chattering_cost_N_per_m(ech)))
-    # finite transients at the cycle's energies, warm-started from the nearest sweep
     t3 = time.perf_counter()
-
-    def nearest_guess(e):
-        sw = min(tt.sweeps, key=lambda s: abs(s.energy_m - e))
-        cands = [s for s in sw.solutions if s.converged]
-        return min(cands, key=lambda s: abs(s.final_range_m - finite_range_m)) if cands else None
-    sol_a = solver.solve_a(E2, finite_range_m, command_altitudes, theta_N_per_s, guess=nearest_guess(E2))
-    sol_a1 = solver.solve_a(E1, finite_range_m, command_altitudes, theta_N_per_s, guess=nearest_guess(E1))
-    sol_c = sol_a1.mirrored()
+    cyc = cycle_at(model, theta_N_per_s, command_altitudes, tr, tt, solver, E1, dE, finite_range_m, J)
     timings["finite"] = time.perf_counter() - t3
-    res.finite_A, res.finite_C = sol_a, sol_c
-    b, d = tr.coast.interval(E1, E2), tr.thrust.interval(E1, E2)
-    if sol_a.converged and sol_c.converged:
-        res.finite_cost_N_per_m = (sol_a.cost_N + b.cost_N + sol_c.cost_N + d.cost_N) / \
-            (b.range_m + d.range_m + 2 * finite_range_m)
-        res.profile = relaxation_profile(model, theta_N_per_s, command_altitudes, tr, E1, dE, sol_a, sol_c, J,
-                                         res.finite_cost_N_per_m)
-    else:
-        notes.append(f"finite transients did not converge (A: {sol_a.status}; C: {sol_c.status}): no profile")
+    res.chattering_min_N_per_m = cyc.chattering_min_N_per_m
+    res.finite_A, res.finite_C = cyc.finite_A, cyc.finite_C
+    res.finite_cost_N_per_m = cyc.finite_cost_N_per_m
+    res.profile = cyc.profile
+    if cyc.reason:
+        notes.append(cyc.reason)
     res.solve_log = solver.collocation.log[n_log0:]
     timings["total"] = time.perf_counter() - t0
     return res
