@@ -44,9 +44,9 @@ from .steady_state import _jsonable
 
 DEFAULT_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3, 160e3, 320e3, 500e3)
 NEAR_BAND_M = 100.0            # "near h_c0 / h_c1": within this altitude band
-MESH_STEP_M = 800.0            # averaging mesh: about one interval per MESH_STEP_M ...
+MESH_STEP_M = 700.0            # averaging mesh: about one interval per MESH_STEP_M ...
 MIN_INTERVALS = 40             # ... but at least this many
-MAX_INTERVALS = 600
+MAX_INTERVALS = 800
 HAMILTONIAN_SPREAD_LIMIT_PCT = 1.0
 FREE_WAVELENGTH_TOL = 0.005    # |H - J| / J under which H = J is said to hold
 # the objective of collocation's "average" mode is J / R_f * 1e3 / 10 (J total, N): N/km / 10
@@ -166,15 +166,18 @@ class AveragingResult:
         if not ok:
             return {"holds": False, "wavelength_m": None, "note": "no converged wavelength"}
         gaps = [(w.wavelength_m, w.free_wavelength_gap) for w in ok]
-        hits = [r for r, g in gaps if abs(g) < FREE_WAVELENGTH_TOL]
+        j = [w.cost_N_per_m for w in ok]
+        # H = J is the stationarity of J(R_f): it holds at an interior minimum of J with |H - J| small
+        hits = [ok[i].wavelength_m for i in range(1, len(ok) - 1)
+                if j[i] <= j[i - 1] and j[i] <= j[i + 1] and abs(gaps[i][1]) < FREE_WAVELENGTH_TOL]
         last_r, last_g = gaps[-1]
-        if hits and hits[0] != last_r:
+        if hits:
             return {"holds": True, "wavelength_m": float(hits[0]),
-                    "note": f"H = J within {FREE_WAVELENGTH_TOL:.1%} from {hits[0] / 1e3:.0f} km on"}
+                    "note": f"J has an interior minimum at {hits[0] / 1e3:.0f} km with |H - J| / J < {FREE_WAVELENGTH_TOL:.1%}"}
         return {"holds": False, "wavelength_m": None,
-                "note": (f"H < J at every wavelength; (H - J)/J = {last_g:+.2%} at the longest "
-                         f"({last_r / 1e3:.0f} km), shrinking toward 0 as R_f grows: H = J only at "
-                         "R_f -> infinity (paper, figure 4)")}
+                "note": (f"J falls with R_f over the whole sweep; (H - J)/J = {last_g:+.2%} at the longest "
+                         f"({last_r / 1e3:.0f} km), toward 0 as R_f grows: H = J only at R_f -> infinity "
+                         "(paper, figure 4)")}
 
     def to_json(self) -> dict:
         b = self.best()
