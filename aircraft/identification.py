@@ -37,8 +37,8 @@ ENG_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.05), 4)
 ENG_TAU = np.round(np.concatenate([[0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.0625, 0.075, 0.0875],
                                    np.arange(0.1, 1.0 + 1e-9, 0.05)]), 4)
 AERO_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.01), 4)
-AERO_ALPHA_DEG = np.arange(-6.0, 24.0 + 1e-9, 0.5)
-AERO_CL = np.round(np.arange(-0.3, 1.5 + 1e-9, 0.01), 4)
+AERO_ALPHA_DEG = np.arange(-12.0, 30.0 + 1e-9, 0.5)
+AERO_CL = np.round(np.arange(-0.8, 1.6 + 1e-9, 0.01), 4)
 AERO_ALTITUDE_M = 9000.0
 
 # Mach ceilings: F4PM's data (and so its JSBSim tables, which clamp beyond) end at M 1.8.

@@ -32,13 +32,17 @@ from aircraft.units import G0_M_PER_S2
 class PathGains:
     """Altitude and flight-path loops (shared by both simulators)."""
 
+    # The relaxation cycles need steep climbs: following h_c1(E) at full thrust is a ~35 deg
+    # zoom on F4PM (dE/dt ~160 m/s, dh_c1/dE ~1.1), so the climb-rate and path-angle limits are
+    # wide; the gamma loop is kept slow (0.65 rad/s) and its correction small (1 g) so that, with
+    # the JSBSim runner's slew limit on n_c, large manoeuvres do not excite the pitch loop.
     k_h_per_s: float = 0.12          # altitude error -> climb rate (time constant ~8 s)
-    k_gamma_per_s: float = 0.8       # flight-path error -> d(gamma)/dt
-    hdot_max_m_s: float = 80.0       # climb-rate command limit
-    gamma_max_rad: float = 0.5       # flight-path command limit (~29 deg)
-    dn_max: float = 0.6              # limit of the gamma loop's correction (g)
+    k_gamma_per_s: float = 0.65      # flight-path error -> d(gamma)/dt
+    hdot_max_m_s: float = 250.0      # climb-rate command limit
+    gamma_max_rad: float = 0.8       # flight-path command limit (~46 deg)
+    dn_max: float = 1.0              # limit of the gamma loop's correction (g)
     n_min: float = -0.5
-    n_max: float = 3.0               # further limited by the lift available (`n_available`)
+    n_max: float = 4.0               # further limited by the lift available (`n_available`)
 
 
 class PathController:

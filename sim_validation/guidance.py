@@ -17,7 +17,8 @@ Commands (attributes of `Guidance`, updated by `update`):
 Per law:
 - "hold": altitude and Mach of the segment (autothrottle), gamma 0;
 - "command": h_c(E) interpolated in the segment's table at the current energy, tau fixed; the
-  feed-forward climb angle is asin((dh_c/dE) (dE/dt) / V) with the dE/dt the caller measures;
+  feed-forward climb angle is atan((dh_c/dE) (dE/dR)_plan), the slope of the planned path, with
+  the segment's planned mean energy change per metre (not the measured rate: see `_enter`);
 - "track": h(R), gamma(R), tau(R) (and n(R)) interpolated at the range flown since the segment
   started.
 
@@ -32,6 +33,8 @@ from dataclasses import dataclass
 from planner.profile import Profile, Segment
 
 NAN = float("nan")
+BLEND_S = 15.0          # shortest fade of a switch's step in the altitude command (s)
+BLEND_RATE_M_S = 15.0   # mean climb rate of the fade (the peak is 1.5 times this)
 
 
 def interp(x: float, xs: list[float], ys: list[float]) -> float:
@@ -106,6 +109,10 @@ class Guidance:
         self.mach_cmd = NAN
         self.load_factor_ff = NAN
         self.gamma_rate_ff_rad_s = 0.0
+        self._dEdR_plan = 0.0
+        self._blend_pending = True
+        self._blend_offset_m = 0.0
+        self._blend_t0_s = 0.0
 
     # -- segment bookkeeping --------------------------------------------------------------
     def start(self, time_s: float, range_m: float, energy_m: float, altitude_m: float) -> None:
@@ -126,6 +133,14 @@ class Guidance:
             self.mach_cmd = float(s.mach)
         elif s.law == "command":
             self.thrust_fraction_cmd = float(s.thrust_fraction)
+            # the planned mean energy change per metre of range: the zeroth-order path's
+            # slope is dh_c/dE * dE/dR. Using the MEASURED energy rate here instead closes a
+            # runaway loop: a push-over adds induced drag, E falls faster, the command falls
+            # faster, and the aircraft is pushed harder (seen on F4PM coasting at n = -0.5).
+            es = self._tables[self.segment][0]
+            e_from = es[0] if s.end.direction > 0 else es[-1]
+            self._dEdR_plan = ((s.end.energy_m - e_from) / s.predicted.range_m
+                               if s.predicted.range_m > 0 else 0.0)
         else:
             self.thrust_fraction_cmd = float(s.thrust_fraction_track[0])
 
@@ -156,6 +171,7 @@ class Guidance:
         self.switches.append(SwitchEvent(self.cycle, self.segment, time_s, range_m, energy_m, altitude_m))
         if not self.done:
             self._enter()
+            self._blend_pending = True
 
     # -- the commands -----------------------------------------------------------------------
     def update(self, time_s: float, range_m: float, altitude_m: float, energy_m: float,
@@ -172,12 +188,15 @@ class Guidance:
                 break  # a profile whose segments all end at once: let the runner's time limit act
         if self.done:
             return True
-        law = self.segments[self.segment].law
-        if law == "command":
+        seg = self.segments[self.segment]
+        law = seg.law
+        if law == "hold":
+            self.altitude_cmd_m = float(seg.altitude_m)
+            self.gamma_ff_rad = 0.0
+        elif law == "command":
             es, hs = self._tables[self.segment]
             self.altitude_cmd_m = interp(energy_m, es, hs)
-            s = slope(energy_m, es, hs) * energy_rate_m_s / max(speed_m_s, 1.0)
-            self.gamma_ff_rad = math.asin(-0.5 if s < -0.5 else (0.5 if s > 0.5 else s))
+            self.gamma_ff_rad = math.atan(slope(energy_m, es, hs) * self._dEdR_plan)
         elif law == "track":
             rs, hs, gs, ts, ns = self._tables[self.segment]
             r = range_m - self.seg_start_range_m
@@ -187,7 +206,33 @@ class Guidance:
             self.gamma_rate_ff_rad_s = slope(r, rs, gs) * speed_m_s
             if ns is not None:
                 self.load_factor_ff = interp(r, rs, ns)
+        self._blend(time_s, altitude_m, speed_m_s)
         return False
+
+    def _blend(self, time_s: float, altitude_m: float, speed_m_s: float) -> None:
+        """Fade the step a switch makes in the altitude command (smoothstep, >= BLEND_S).
+
+        The zeroth-order cycle has corners: a transient ends where its energy drifted to, and
+        the next segment's h_c(E) starts elsewhere (hundreds of metres on F4PM). A step that size
+        drives the path loops into saturation; the command starts at the aircraft's altitude and
+        joins the segment's law smoothly, with the matching climb-rate feed-forward.
+        """
+        if self._blend_pending:
+            self._blend_pending = False
+            self._blend_offset_m = altitude_m - self.altitude_cmd_m
+            self._blend_t0_s = time_s
+            self._blend_s = max(BLEND_S, abs(self._blend_offset_m) / BLEND_RATE_M_S)
+        if self._blend_offset_m == 0.0:
+            return
+        u = (time_s - self._blend_t0_s) / self._blend_s
+        if u >= 1.0:
+            self._blend_offset_m = 0.0
+            return
+        # smoothstep: the faded offset and its rate both start and end continuously
+        self.altitude_cmd_m += self._blend_offset_m * (1.0 - u * u * (3.0 - 2.0 * u))
+        rate = -self._blend_offset_m * 6.0 * u * (1.0 - u) / self._blend_s
+        s = math.sin(self.gamma_ff_rad) + rate / max(speed_m_s, 1.0)
+        self.gamma_ff_rad = math.asin(-0.9 if s < -0.9 else (0.9 if s > 0.9 else s))
 
     @property
     def measuring(self) -> bool:

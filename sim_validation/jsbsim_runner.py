@@ -32,6 +32,7 @@ from .controllers import (PITCH_GAINS, AutoThrottle, ElevatorLoop, LeverMap, Pat
 from .guidance import Guidance, interp
 from .measurement import FlightResult, Recorder, derive_model_channels
 
+N_SLEW_PER_S = 1.0   # load-factor command slew limit (g/s)
 DEFAULT_CONTROL_EVERY = 6     # JSBSim steps per guidance/control update (20 Hz at 120 Hz)
 DEFAULT_RECORD_HZ = 10.0
 DEFAULT_MAX_ALTITUDE_ERROR_M = 1500.0
@@ -179,6 +180,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     lever_cmd = lever0
     elev_cmd = 0.0
     n_cmd = 1.0
+    n_slew = N_SLEW_PER_S
     tau = tau0
     guid.start(0.0, 0.0, energy, h)
     guid.switches[0].fuel_N, guid.switches[0].ideal_fuel_N = 0.0, ideal
@@ -274,7 +276,11 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
         gam = g_gam()
         qbar = g_qbar() * PSF_TO_PA
         n_av = n_av_k * interp(mach, mach_l, clt_l) * qbar
-        n_cmd = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v, n_av)
+        n_new = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v, n_av)
+        # slew-limit the load-factor command: steps in n_c excite the airframe's pitch loop into
+        # a growing oscillation at low dynamic pressure (F4PM at 11 km, M 0.75)
+        dn_step = n_slew * dt_u
+        n_cmd = n_cmd + (dn_step if n_new - n_cmd > dn_step else (-dn_step if n_new - n_cmd < -dn_step else n_new - n_cmd))
         mc = guid.mach_cmd
         tau = at.update(mc, mach, dt_u) if mc == mc else guid.thrust_fraction_cmd
         lv = lever_of(tau)
