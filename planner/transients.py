@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import PchipInterpolator
 
 from .collocation import CollocationSolution, CollocationSolver
 
@@ -200,7 +200,13 @@ class TransientTable:
         e, j = self.energies_m, self.intercepts_N
         ok = np.isfinite(j)
         if ok.sum() >= 2:
-            self._spline = CubicSpline(e[ok], j[ok]) if ok.sum() >= 4 else (lambda x: np.interp(x, e[ok], j[ok]))
+            # shape-preserving: an interpolating cubic through F4N's intercepts (15.3 N at
+            # 10.35 km, 0.19 N at 11.8 km, 0.21 N at 13.25 km) dips to about -3 N between them,
+            # and the splice then "finds" a relaxation cycle 14 % below the chattering bound.
+            # A transient's zero-range cost is not negative (its average cost is bounded below by
+            # the hull), so fit noise below zero is clipped to zero.
+            self._spline = PchipInterpolator(e[ok], np.maximum(j[ok], 0.0)) if ok.sum() >= 3 else \
+                (lambda x: np.interp(x, e[ok], np.maximum(j[ok], 0.0)))
             self._span = (float(e[ok][0]), float(e[ok][-1]))
             # energies between two failed sweeps stay NaN: only spline across converged neighbours
             self._ok = ok

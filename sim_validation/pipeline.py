@@ -70,13 +70,15 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     from planner.figures import write_figures
     from planner.hodograph import hodograph
     from planner.steady_profile import flyable_steady_point, steady_profile
-    from sim_validation.plan_command import PlanInputs, compute_plan, plan_to_json
+    from sim_validation.plan_command import (METHODS, PlanInputs, compute_oscillations, compute_plan,
+                                             method_figures, plan_to_json)
 
     t0 = time.perf_counter()
     model = load_model(job.aircraft)
     inp = PlanInputs(job.aircraft, job.theta_N_per_s, tuple(job.energy_range_m),
                      45 if job.quick else 111, None, None, None)
     res = compute_plan(inp, model)
+    compute_oscillations(res, METHODS, job.quick)
     profiles: list[PlannedProfile] = []
     skipped: list[dict] = []
     b = res.steady.best
@@ -88,16 +90,16 @@ def plan_one(job: PlanJob) -> PlanOutcome:
         profiles.append(PlannedProfile(job.aircraft, "steady", "best energy", job.theta_N_per_s, p.to_dict(), 1))
     else:
         skipped.append({"method": "steady", "label": "best energy", "reason": "no feasible steady state"})
-    for method in extra_methods():
+    for method in (relaxation_profiles, averaging_profiles):
         try:
             method(res, model, job, profiles, skipped)
         except Exception as e:  # a method's failure is a named outcome in the report
-            skipped.append({"method": getattr(method, "__name__", "?"), "label": "all",
+            skipped.append({"method": method.__name__.split("_")[0], "label": "all",
                             "reason": f"{type(e).__name__}: {e}".splitlines()[0]})
     tag = f"{job.aircraft}_theta{job.theta_N_per_s:.2f}"
     fig_dir = Path(job.out_dir) / "figures" / tag
     figures = [str(p) for p in write_figures(fig_dir, model, res.steady, res.chattering)]
-    figures += res.extras.pop("_figures", [])
+    figures += [str(p) for p in method_figures(res, fig_dir)]
     doc = plan_to_json(res)
     # plan.rrd data: cost curves, command altitudes, hodographs at a few energies
     e = res.steady.energy_m
@@ -123,9 +125,54 @@ def plan_one(job: PlanJob) -> PlanOutcome:
                        time.perf_counter() - t0)
 
 
-def extra_methods() -> list:
-    """Planner methods beyond steady state that add profiles (relaxation, averaging)."""
-    return []
+def relaxation_profiles(res, model, job: PlanJob, profiles: list, skipped: list) -> None:
+    """The planner's optimum cycle and the paper's (E1, dE) pairs where they lie in the envelope."""
+    from planner.relaxation import DEFAULT_FINITE_RANGE_M, cycle_at
+
+    rel = res.relaxation
+    if rel is None:
+        skipped.append({"method": "relaxation", "label": "all",
+                        "reason": (res.extras.get("relaxation") or {}).get("error", "not planned")})
+        return
+    if rel.profile is not None:
+        profiles.append(PlannedProfile(job.aircraft, "relaxation", "optimum", job.theta_N_per_s,
+                                       rel.profile.to_dict(), 3))
+    else:
+        skipped.append({"method": "relaxation", "label": "optimum", "reason": "; ".join(rel.notes) or "infeasible"})
+    span = rel.span_m
+    for e1, de in PAPER_PAIRS_M:
+        label = f"paper ({e1 / 1e3:.2f}, {de / 1e3:.3f}) km"
+        if span is None or e1 < span[0] or e1 + de > span[1]:
+            skipped.append({"method": "relaxation", "label": label,
+                            "reason": f"outside the energies where both transitions exist "
+                                      f"({'none' if span is None else f'{span[0] / 1e3:.2f}-{span[1] / 1e3:.2f} km'})"})
+            continue
+        cyc = cycle_at(model, job.theta_N_per_s, res.command, rel.transitions, rel.transients,
+                       res.relaxation_solver, e1, de, DEFAULT_FINITE_RANGE_M)
+        if cyc.profile is None:
+            skipped.append({"method": "relaxation", "label": label, "reason": cyc.reason})
+            continue
+        profiles.append(PlannedProfile(job.aircraft, "relaxation", label, job.theta_N_per_s,
+                                       cyc.profile.to_dict(), 3))
+
+
+def averaging_profiles(res, model, job: PlanJob, profiles: list, skipped: list) -> None:
+    """One averaging profile: three periods at the longest wavelength whose frozen-energy
+    excursion is flyable (see plan_command.flown_wavelength)."""
+    from planner.averaging import averaging_profile
+    from sim_validation.plan_command import energy_excursion_m, flown_wavelength
+
+    avg = res.averaging
+    if avg is None or not avg.converged():
+        skipped.append({"method": "averaging", "label": "all",
+                        "reason": (res.extras.get("averaging") or {}).get("error", "no converged wavelength")})
+        return
+    wl = flown_wavelength(avg, model)
+    p = averaging_profile(model, avg, wl, periods=3)
+    w = min(avg.converged(), key=lambda x: abs(x.wavelength_m - wl))
+    p.notes["energy_excursion_m"] = energy_excursion_m(model, w.solution)
+    profiles.append(PlannedProfile(job.aircraft, "averaging", f"wavelength {wl / 1e3:.0f} km", job.theta_N_per_s,
+                                   p.to_dict(), 3))
 
 
 # -- flights ------------------------------------------------------------------------------------
@@ -148,6 +195,10 @@ def fly_one(job: FlightJob) -> dict:
            "theta_kg_per_s": pp.theta_N_per_s / G0_M_PER_S2, "sim": job.sim, "rrd": None}
     try:
         prof = Profile.from_dict(pp.profile)
+        ppath = Path(job.rrd_path).parent.parent / "profiles" / Path(job.rrd_path).name.replace(f"_{job.sim}.rrd", ".json")
+        if job.sim == "jsbsim":  # one file per profile, flown by both simulators
+            prof.save(ppath)
+        row["profile"] = str(ppath)
         row["cost_pred_N_per_km"] = prof.predicted_cost_N_per_m * 1e3
         row["cost_pred_finite_N_per_km"] = (prof.predicted_finite_cost_N_per_m * 1e3
                                             if prof.predicted_finite_cost_N_per_m else None)

@@ -15,7 +15,12 @@ import numpy as np
 from aircraft.units import G0_M_PER_S2
 
 AIRCRAFT_CHOICES = ("F4PM", "F4N")
-PROFILE_KINDS = ("steady",)
+PROFILE_KINDS = ("steady", "relaxation", "averaging")
+METHODS = ("relaxation", "averaging")
+# quick mode (tests, `validate --quick`): coarser transient tables and a short wavelength sweep
+QUICK_RELAXATION = {"n_transient_energies": 6, "fit_ranges_m": (20e3, 30e3, 40e3, 60e3)}
+QUICK_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3)
+DEFAULT_FLOWN_WAVELENGTH_M = 80e3
 DEFAULT_AIRCRAFT = "F4PM"
 
 
@@ -36,6 +41,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write a flyable profile of this method to --out instead of the plan JSON")
     p.add_argument("--steady-range-km", type=float, default=150.0,
                    help="measured range of the steady-state profile (default 150 km, after 30 km settling)")
+    p.add_argument("--methods", default="relaxation,averaging",
+                   help="oscillation methods to plan beside steady state and chattering: "
+                        "relaxation, averaging, both (default) or none")
+    p.add_argument("--E1-km", type=float, default=None, dest="E1_km",
+                   help="relaxation: evaluate this lower energy (with --dE-km) instead of the optimum")
+    p.add_argument("--dE-km", type=float, default=None, dest="dE_km",
+                   help="relaxation: energy increase of the evaluated cycle (km, > 0)")
+    p.add_argument("--averaging-energy-km", type=float, default=None,
+                   help="averaging: the frozen energy (default: where chattering gains most)")
+    p.add_argument("--wavelength-km", type=float, default=None,
+                   help="averaging: wavelength of the --profile averaging (default 80 km)")
+    p.add_argument("--periods", type=int, default=3, help="averaging profile: periods flown (default 3)")
+    p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
 
 
 @dataclass
@@ -60,6 +78,9 @@ class PlanResult:
     command: object           # planner.command_altitudes.CommandAltitudes
     timing_s: dict = field(default_factory=dict)
     extras: dict = field(default_factory=dict)   # later methods put their JSON sections here
+    relaxation: object = None     # planner.relaxation.RelaxationResult
+    relaxation_solver: object = None
+    averaging: object = None      # planner.averaging.AveragingResult
 
 
 def _usage(msg: str):
@@ -116,6 +137,26 @@ def parse_inputs(args) -> tuple[PlanInputs, object]:
         raise _usage(f"--profile {args.profile} needs --out PATH for the profile file")
     if getattr(args, "profile", None) == "steady" and not (args.steady_range_km > 0):
         raise _usage(f"--steady-range-km must be > 0, got {args.steady_range_km}")
+    methods = [] if args.methods == "none" else [m.strip() for m in args.methods.split(",") if m.strip()]
+    for m in methods:
+        if m not in METHODS:
+            raise _usage(f"--methods {args.methods!r}: {m!r} unknown; allowed: relaxation, averaging, none")
+    args.methods_list = methods
+    if (args.E1_km is None) != (args.dE_km is None):
+        raise _usage("--E1-km and --dE-km go together")
+    if args.dE_km is not None and not args.dE_km > 0:
+        raise _usage(f"--dE-km must be > 0, got {args.dE_km}")
+    if args.E1_km is not None and not (e_range[0] <= args.E1_km * 1e3 and (args.E1_km + args.dE_km) * 1e3 <= e_range[1]):
+        raise _usage(f"--E1-km {args.E1_km} --dE-km {args.dE_km}: the cycle leaves the energy range "
+                     f"{e_range[0] / 1e3:g} to {e_range[1] / 1e3:g} km")
+    if args.averaging_energy_km is not None and not (e_range[0] <= args.averaging_energy_km * 1e3 <= e_range[1]):
+        raise _usage(f"--averaging-energy-km {args.averaging_energy_km}: outside the energy range")
+    if args.wavelength_km is not None and not args.wavelength_km > 0:
+        raise _usage(f"--wavelength-km must be > 0, got {args.wavelength_km}")
+    if args.periods < 1:
+        raise _usage(f"--periods must be >= 1, got {args.periods}")
+    if getattr(args, "profile", None) in METHODS and args.profile not in methods:
+        raise _usage(f"--profile {args.profile} needs --methods to include {args.profile}")
     he = args.hodograph_energy_km * 1e3 if args.hodograph_energy_km is not None else None
     if he is not None and not (e_range[0] <= he <= e_range[1]):
         raise _usage(f"--hodograph-energy-km {args.hodograph_energy_km}: outside the energy range")
@@ -144,6 +185,44 @@ def compute_plan(inp: PlanInputs, model) -> PlanResult:
     cmd = command_altitudes_from_curve(ch)
     timing = {"steady_state": t1 - t0, "chattering": t2 - t1, "command_altitudes": time.perf_counter() - t2}
     return PlanResult(inp.aircraft, model, inp.theta_N_per_s, inp.energy_range_m, ss, ch, cmd, timing)
+
+
+def compute_oscillations(res: PlanResult, methods, quick: bool = False, E1_m=None, dE_m=None,
+                         averaging_energy_m=None, wavelength_m=None) -> None:
+    """Relaxation and averaging oscillations of a plan, into res (objects) and res.extras (JSON).
+
+    A method that cannot be planned is a named outcome in its section, never a number."""
+    model, th = res.model, res.theta_N_per_s
+    if "relaxation" in methods:
+        from planner.relaxation import plan_relaxation
+        from planner.transients import TransientSolver
+
+        t0 = time.perf_counter()
+        solver = TransientSolver(model)
+        kw = QUICK_RELAXATION if quick else {}
+        try:
+            rel = plan_relaxation(model, th, res.energy_range_m, res.command, E1_m=E1_m, dE_m=dE_m,
+                                  solver=solver, **kw)
+            res.relaxation, res.relaxation_solver = rel, solver
+            res.extras["relaxation"] = rel.to_json()
+        except (ValueError, RuntimeError) as e:
+            res.extras["relaxation"] = {"feasible": False, "error": str(e).splitlines()[0]}
+        res.timing_s["relaxation"] = time.perf_counter() - t0
+    if "averaging" in methods:
+        from planner.averaging import plan_averaging
+
+        t0 = time.perf_counter()
+        wl = QUICK_WAVELENGTHS_M if quick else None
+        if wavelength_m is not None:
+            wl = tuple(sorted(set((wl or __import__("planner.averaging", fromlist=["x"]).DEFAULT_WAVELENGTHS_M)
+                                  + (float(wavelength_m),))))
+        try:
+            avg = plan_averaging(model, th, energy_m=averaging_energy_m, wavelengths_m=wl)
+            res.averaging = avg
+            res.extras["averaging"] = avg.to_json()
+        except (ValueError, RuntimeError) as e:
+            res.extras["averaging"] = {"error": str(e).splitlines()[0], "wavelengths": []}
+        res.timing_s["averaging"] = time.perf_counter() - t0
 
 
 def _f(v):
@@ -269,6 +348,28 @@ def format_table(doc: dict, every: int = 5) -> str:
                    f"{num(q['cost_N_per_km'], '8.3f')} {num(q['cost_kg_per_km'], '7.4f')} {num(ha, '6.2f')} "
                    f"{num(hb, '6.2f')} {num(q['thrust_share'], '5.3f')} {num(gain, '6.2f')}"
                    + (" (no level flight)" if not s["feasible"] else ""))
+    rx = doc.get("relaxation")
+    if rx:
+        b = rx.get("best") or {}
+        if rx.get("feasible") and b.get("cost_N_per_km") is not None:
+            ft = rx.get("finite_transient") or {}
+            out.append("")
+            out.append(f"relaxation best: E1 {b['E1_m'] / 1e3:.3f} km, dE {b['dE_m'] / 1e3:.3f} km: "
+                       f"{b['cost_N_per_km']:.3f} N/km ({b['cost_kg_per_km']:.4f} kg/km); with "
+                       f"{(ft.get('final_range_m') or 0) / 1e3:.0f} km transients "
+                       f"{num(ft.get('cost_N_per_km'), '.3f')} N/km; solves {rx.get('solve_statuses')}")
+        else:
+            out.append(f"relaxation: none ({rx.get('error') or '; '.join(rx.get('notes', []))})")
+    av = doc.get("averaging")
+    if av:
+        if av.get("wavelengths"):
+            out.append(f"averaging at E {av['energy_m'] / 1e3:.3f} km (c_ch {num(av.get('chattering_cost_N_per_km'), '.3f')}, "
+                       f"c_ss {num(av.get('steady_cost_N_per_km'), '.3f')} N/km):")
+            for w in av["wavelengths"]:
+                out.append(f"  wavelength {w['wavelength_m'] / 1e3:7.1f} km: {num(w.get('cost_N_per_km'), '8.3f')} N/km, "
+                           f"H {num(w.get('hamiltonian_N_per_km'), '8.3f')} N/km, {w.get('status')}")
+        else:
+            out.append(f"averaging: none ({av.get('error')})")
     notes = doc["steady_state"]["notes"] + doc["chattering"]["notes"] + doc["model_warnings"]
     out += [f"note: {n}" for n in notes]
     out.append(f"time: " + ", ".join(f"{k} {v:.2f} s" for k, v in doc["timing_s"].items()))
@@ -289,13 +390,84 @@ def make_profile(kind: str, res: PlanResult, args):
             prof.notes["thrust_margin"] = note
             print(f"note: {note}", file=sys.stderr)
         return prof
+    if kind == "relaxation":
+        rel = res.relaxation
+        if rel is None or rel.profile is None:
+            why = (res.extras.get("relaxation") or {}).get("error") or "; ".join(getattr(rel, "notes", []) or [])
+            raise _usage(f"no flyable relaxation cycle: {why or 'infeasible'}")
+        return rel.profile
+    if kind == "averaging":
+        from planner.averaging import averaging_profile
+
+        if res.averaging is None:
+            raise _usage(f"no averaging oscillation: {(res.extras.get('averaging') or {}).get('error')}")
+        wl = args.wavelength_km * 1e3 if args.wavelength_km is not None else None
+        try:
+            prof = averaging_profile(res.model, res.averaging, wl or flown_wavelength(res.averaging, res.model),
+                                     args.periods)
+            w = min(res.averaging.converged(), key=lambda x: abs(x.wavelength_m - prof.notes["wavelength_m"]))
+            prof.notes["energy_excursion_m"] = energy_excursion_m(res.model, w.solution)
+            return prof
+        except ValueError as e:
+            raise _usage(f"--profile averaging: {e}") from None
     raise _usage(f"--profile {kind}: not available")
+
+
+def method_figures(res: PlanResult, folder: Path) -> list:
+    """Figures of the oscillation methods (after the paper's 2-4 and 6-14)."""
+    out = []
+    if res.relaxation is not None and res.relaxation.feasible:
+        from planner.relaxation_figures import write_relaxation_figures
+
+        out += list(write_relaxation_figures(res.relaxation, folder, model=res.model,
+                                             command_altitudes=res.command))
+    if res.averaging is not None:
+        from planner.averaging_figures import averaging_figures
+
+        out += list(averaging_figures(res.averaging, folder).values())
+    return out
+
+
+def energy_excursion_m(model, sol) -> float:
+    """Peak-to-peak of the energy a real flight would gain and lose along a frozen-energy period:
+    the cumulative integral of excess / (W cos gamma) dR. The averaging problem freezes E and
+    balances it only over the period; a flight cannot, so a long coast arc (70 km at tau = 0 on
+    F4PM at 80 km wavelength loses ~6 km of energy) is not flyable as planned."""
+    from aircraft.units import G0_M_PER_S2 as g0
+
+    h, gam, tau, n = (np.asarray(a, float) for a in (sol.altitude_m, sol.gamma_rad, sol.thrust_fraction, sol.load_factor))
+    v = np.sqrt(2 * g0 * (sol.energy_m - h))
+    mach = v / model.sound_speed_m_s(h)
+    excess = model.forces(h, mach, np.clip(tau, 0, 1), n)[2]
+    rate = excess / (model.weight_N * np.cos(gam))
+    r = np.asarray(sol.range_m, float)
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(r))])
+    return float(cum.max() - cum.min())
+
+
+MAX_FLOWN_EXCURSION_M = 1500.0
+
+
+def flown_wavelength(avg, model=None) -> float:
+    """The wavelength flown by default: the longest converged one whose energy excursion stays
+    under MAX_FLOWN_EXCURSION_M (the frozen-energy assumption holds there), else the shortest."""
+    ok = sorted(avg.converged(), key=lambda w: w.wavelength_m)
+    if not ok:
+        raise _usage("averaging: no converged wavelength")
+    if model is None:
+        return min(ok, key=lambda w: abs(np.log(w.wavelength_m / DEFAULT_FLOWN_WAVELENGTH_M))).wavelength_m
+    good = [w for w in ok if energy_excursion_m(model, w.solution) <= MAX_FLOWN_EXCURSION_M]
+    return (good[-1] if good else ok[0]).wavelength_m
 
 
 def run(args) -> int:
     inp, model = parse_inputs(args)
     res = compute_plan(inp, model)
-    # hooks: profiles / relaxation / averaging add to res.extras here, before plan_to_json
+    compute_oscillations(res, args.methods_list, args.quick,
+                         None if args.E1_km is None else args.E1_km * 1e3,
+                         None if args.dE_km is None else args.dE_km * 1e3,
+                         None if args.averaging_energy_km is None else args.averaging_energy_km * 1e3,
+                         None if args.wavelength_km is None else args.wavelength_km * 1e3)
     if getattr(args, "profile", None):
         prof = make_profile(args.profile, res, args)
         prof.save(inp.out)
@@ -313,6 +485,7 @@ def run(args) -> int:
         from planner.figures import write_figures
 
         paths = write_figures(inp.figures, model, res.steady, res.chattering, inp.hodograph_energy_m)
+        paths += method_figures(res, inp.figures)
         res.extras["figures"] = [str(p) for p in paths]
     doc = plan_to_json(res)
     if inp.out is not None:

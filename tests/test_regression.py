@@ -54,3 +54,11 @@ def test_compare_flags_a_moved_gap():
                             "gap_pct": None if b["gap_pct"] is None else b["gap_pct"] + 2 * b["tolerance_pct"]})
     moved = compare(baseline, rep)
     assert len(moved) == sum(1 for b in baseline["runs"].values() if b["gap_pct"] is not None)
+
+
+def test_relaxation_never_below_chattering(quick_validation):
+    """Relaxation pays for its transients: its cost is >= the chattering bound over its energies."""
+    for p in quick_validation["report"]["plans"]:
+        rx = p["relaxation"]
+        if rx and rx.get("feasible"):
+            assert rx["best"]["cost_N_per_km"] >= rx["chattering_min_over_cycle_N_per_km"] - 1e-9, p["aircraft"]
