@@ -53,9 +53,11 @@ class PathController:
         self.gamma_cmd_rad = 0.0
 
     def load_factor(self, h_cmd: float, gamma_ff: float, gamma_rate_ff: float, n_ff: float,
-                    h: float, gamma: float, v: float, n_available: float = 3.0) -> float:
+                    h: float, gamma: float, v: float, n_available: float = 3.0,
+                    gain_scale: float = 1.0) -> float:
+        """`gain_scale` (<= 1) slows the altitude and gamma loops together (JSBSim at low qbar)."""
         g = self.g
-        hdot = v * math.sin(gamma_ff) + g.k_h_per_s * (h_cmd - h)
+        hdot = v * math.sin(gamma_ff) + gain_scale * g.k_h_per_s * (h_cmd - h)
         if hdot > g.hdot_max_m_s:
             hdot = g.hdot_max_m_s
         elif hdot < -g.hdot_max_m_s:
@@ -67,7 +69,7 @@ class PathController:
         self.gamma_cmd_rad = gc
         cos_g = math.cos(gamma)
         curv = (n_ff - math.cos(gamma_ff)) if n_ff == n_ff else v / G0_M_PER_S2 * gamma_rate_ff
-        dn = v / G0_M_PER_S2 * g.k_gamma_per_s * (gc - gamma)
+        dn = v / G0_M_PER_S2 * gain_scale * g.k_gamma_per_s * (gc - gamma)
         dn = g.dn_max if dn > g.dn_max else (-g.dn_max if dn < -g.dn_max else dn)
         n = cos_g + curv + dn
         top = g.n_max if g.n_max < n_available else n_available
@@ -154,6 +156,7 @@ class PitchGains:
     kp_n: float = 0.02            # normalised elevator per g
     kq: float = 0.3               # normalised elevator per rad/s of pitch rate
     q_ref_Pa: float = 14000.0
+    path_q_ref_Pa: float = 14000.0  # below this qbar the path loops slow with sqrt(qbar) (JSBSim)
     s_min: float = 0.25           # schedule limits (q_ref / qbar)
     s_max: float = 4.0
     k_phi: float = 1.0            # wings leveller: aileron per rad of bank
@@ -162,7 +165,8 @@ class PitchGains:
 
 PITCH_GAINS = {
     "F4PM": PitchGains(),
-    "F4N": PitchGains(ki_n=0.1),
+    # F4N cruises at 13.5 km (qbar ~8 kPa) and was tuned there
+    "F4N": PitchGains(ki_n=0.1, path_q_ref_Pa=8000.0),
 }
 
 

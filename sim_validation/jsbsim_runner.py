@@ -181,6 +181,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     elev_cmd = 0.0
     n_cmd = 1.0
     n_slew = N_SLEW_PER_S
+    q_ref = pg.path_q_ref_Pa
     tau = tau0
     guid.start(0.0, 0.0, energy, h)
     guid.switches[0].fuel_N, guid.switches[0].ideal_fuel_N = 0.0, ideal
@@ -276,7 +277,11 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
         gam = g_gam()
         qbar = g_qbar() * PSF_TO_PA
         n_av = n_av_k * interp(mach, mach_l, clt_l) * qbar
-        n_new = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v, n_av)
+        # the airframe's pitch response slows with sqrt(qbar): below q_ref the path loops slow
+        # with it, or they outrun the inner loop (a growing 5 s oscillation at 13 km on F4PM)
+        gs = (qbar / q_ref) ** 0.5 if qbar < q_ref else 1.0
+        n_new = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v,
+                                 n_av, gs if gs > 0.4 else 0.4)
         # slew-limit the load-factor command: steps in n_c excite the airframe's pitch loop into
         # a growing oscillation at low dynamic pressure (F4PM at 11 km, M 0.75)
         dn_step = n_slew * dt_u
