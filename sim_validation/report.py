@@ -66,8 +66,13 @@ def markdown(rep: dict) -> str:
          "point mass (the energy-state approximations, flown on the model) + 6-DOF/engine "
          "(JSBSim against the point mass), the latter = JSBSim's fuel-flow lag + the rest.", "",
          "## Flights", "",
-         "| aircraft | method | profile | theta N/s | sim | status | predicted N/km (kg/km) | simulated N/km (kg/km) | gap % | finite-transient gap % | split: point mass / fuel lag / rest % | alt. err RMS / max m | energy drift m/cycle |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "The simulated cost uses each simulator's own fuel flow (JSBSim: what left its tank). "
+         "JSBSim's turbine model lets fuel flow rise at no more than 1000 pph/s, so under a "
+         "switching throttle it burns far less than its steady fuel flow; the column 'with steady "
+         "F' integrates the model's steady fuel flow along the flown states instead (the fuel-lag "
+         "share of the split is the difference).", "",
+         "| aircraft | method | profile | theta N/s | sim | status | predicted N/km (kg/km) | simulated N/km (kg/km) | with steady F N/km | gap % | finite-transient gap % | split: point mass / fuel lag / rest % | alt. err RMS / max m | energy drift m/cycle |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rep["runs"]:
         sp = r.get("gap_split") or {}
         split = (f"{_n(sp.get('pointmass_pct'), '{:+.2f}')} / {_n(sp.get('fuel_lag_pct'), '{:+.2f}')} / "
@@ -76,6 +81,7 @@ def markdown(rep: dict) -> str:
         L.append(f"| {r['aircraft']} | {r['method']} | {r['label']} | {r['theta_N_per_s']:.2f} | {r['sim']} | {status} | "
                  f"{_n(r.get('cost_pred_N_per_km'))} ({_n(r.get('cost_pred_kg_per_km'), '{:.4f}')}) | "
                  f"{_n(r.get('cost_sim_N_per_km'))} ({_n(r.get('cost_sim_kg_per_km'), '{:.4f}')}) | "
+                 f"{_n(r.get('cost_sim_steady_fuel_N_per_km'))} | "
                  f"{_n(r.get('gap_pct'), '{:+.2f}')} | {_n(r.get('gap_finite_pct'), '{:+.2f}')} | {split} | "
                  f"{_n(r.get('altitude_err_rms_m'), '{:.1f}')} / {_n(r.get('altitude_err_max_m'), '{:.1f}')} | "
                  f"{_n(r.get('energy_drift_per_cycle_m'), '{:+.1f}')} |")
