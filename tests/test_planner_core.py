@@ -290,7 +290,7 @@ def test_cli_plan_json_out_and_figures(tmp_path):
     out, figs = tmp_path / "plan.json", tmp_path / "figs"
     proc = subprocess.run(
         [sys.executable, "-m", "sim_validation.cli", "plan", "--aircraft", name, "--theta", "1.6kg/s",
-         "--n-energies", "23", "--json", "--out", str(out), "--figures", str(figs)],
+         "--n-energies", "23", "--methods", "none", "--json", "--out", str(out), "--figures", str(figs)],
         cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)            # exactly one JSON object
@@ -318,7 +318,8 @@ def test_cli_plan_json_out_and_figures(tmp_path):
 
 @pytest.mark.skipif(not STORED, reason="no stored tables")
 def test_cli_readable_table(capsys):
-    code, stdout, stderr = _cli(["plan", "--aircraft", STORED[0], "--theta", "0", "--n-energies", "12"], capsys)
+    code, stdout, stderr = _cli(["plan", "--aircraft", STORED[0], "--theta", "0", "--n-energies", "12",
+                                 "--methods", "none"], capsys)
     assert code == 0, stderr
     assert "steady state best" in stdout and "chattering best" in stdout and "N/km" in stdout
 
