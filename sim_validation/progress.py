@@ -6,8 +6,9 @@ import time
 
 
 class Progress:
-    def __init__(self, label: str, quiet: bool = False, stream=sys.stderr) -> None:
-        self.label, self.quiet, self.stream = label, quiet, stream
+    def __init__(self, label: str, quiet: bool = False, stream=None) -> None:
+        # sys.stderr looked up now, not at import: test runners swap it
+        self.label, self.quiet, self.stream = label, quiet, stream or sys.stderr
         self.t0 = time.perf_counter()
         self._last = 0.0
 
