@@ -70,7 +70,7 @@ def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], en
             continue
         E, span = energies[key]
         m, col = marks[r["sim"]]
-        lab = f"{r['sim']} flights"
+        lab = f"{r['sim']} flights" + (" (own fuel flow)" if r["sim"] == "jsbsim" else "")
         ax.plot([E / 1e3], [r["cost_sim_N_per_km"]], m, color=col, ms=7, mfc="none",
                 label=None if lab in seen else lab)
         seen.add(lab)
@@ -80,6 +80,12 @@ def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], en
             ax.plot([E / 1e3], [r["cost_pred_N_per_km"]], "x", color="tab:red", ms=8,
                     label=None if "pred" in seen else "predicted (zeroth order)")
             seen.add("pred")
+            if r.get("cost_sim_steady_fuel_N_per_km") is not None:
+                # JSBSim's turbine lags its fuel flow by tens of seconds under a switching
+                # throttle; the same flight costed with the model's steady fuel flow
+                ax.plot([E / 1e3], [r["cost_sim_steady_fuel_N_per_km"]], "^", color="tab:green", ms=7,
+                        mfc="none", label=None if "steadyF" in seen else "jsbsim flights, steady fuel flow")
+                seen.add("steadyF")
             ax.annotate(f"{r['method']}", (E / 1e3, r["cost_sim_N_per_km"]), fontsize=7,
                         xytext=(4, 4), textcoords="offset points")
     ax.set_xlabel("specific energy E (km)")
