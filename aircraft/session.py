@@ -58,25 +58,20 @@ class AircraftFiles:
         xml = folder / f"{name}.xml"
         text = xml.read_text()
         root = Path(jsbsim.get_default_root_dir())
-        engines: list[Path] = []
-        for ref in dict.fromkeys(re.findall(r'<engine\s+file="([^"]+)"', text)):
-            for cand in (folder / "Engines" / f"{ref}.xml", root / "engine" / f"{ref}.xml"):
-                if cand.is_file():
-                    engines.append(cand)
-                    break
-            else:
-                raise FileNotFoundError(f"engine file {ref!r} of {name} not found")
-        for ref in dict.fromkeys(re.findall(r'<thruster\s+file="([^"]+)"', text)):
-            for cand in (folder / "Engines" / f"{ref}.xml", root / "engine" / f"{ref}.xml"):
-                if cand.is_file():
-                    engines.append(cand)
-                    break
-        systems: list[Path] = []
-        for ref in dict.fromkeys(re.findall(r'<system\s+file="([^"]+)"', text)):
-            for cand in (folder / "Systems" / f"{ref}.xml", root / "systems" / f"{ref}.xml"):
-                if cand.is_file():
-                    systems.append(cand)
-                    break
+
+        def referenced(tag: str, own: str, shared: str, required: bool) -> list[Path]:
+            """Files JSBSim loads for <tag file="...">: the aircraft's own folder first."""
+            out = []
+            for ref in dict.fromkeys(re.findall(rf'<{tag}\s+file="([^"]+)"', text)):
+                cands = [p for p in (folder / own / f"{ref}.xml", root / shared / f"{ref}.xml") if p.is_file()]
+                if cands:
+                    out.append(cands[0])
+                elif required:
+                    raise FileNotFoundError(f"{tag} file {ref!r} of {name} not found")
+            return out
+
+        engines = referenced("engine", "Engines", "engine", True) + referenced("thruster", "Engines", "engine", False)
+        systems = referenced("system", "Systems", "systems", False)
         return cls(name, folder, xml, engines, systems)
 
     def hashes(self) -> dict[str, str]:

@@ -10,6 +10,7 @@ from aircraft.units import G0_M_PER_S2
 from planner.profile import write_atomic
 
 from .pipeline import PAPER_TABLE1
+from .plan_command import _clean as clean  # strict JSON: one implementation
 
 
 def _n(v, fmt="{:.3f}"):
@@ -18,20 +19,6 @@ def _n(v, fmt="{:.3f}"):
 
 def _kg(v):
     return None if v is None else v / G0_M_PER_S2
-
-
-def clean(v):
-    if isinstance(v, dict):
-        return {k: clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [clean(x) for x in v]
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        return float(v) if np.isfinite(v) else None
-    return v
 
 
 def build_report(result: dict, args_summary: dict) -> dict:
