@@ -22,7 +22,8 @@ from .hodograph import ChatteringCurve, hodograph  # noqa: E402
 from .steady_state import SteadyStateCurve  # noqa: E402
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """PNG under a temporary name, renamed when complete; the figure is closed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png.tmp")
@@ -76,7 +77,7 @@ def figure_hodograph(model, energy_m: float, theta_N_per_s: float, path, title: 
                  f"theta = {theta_N_per_s:.3g} N/s")
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def figure_costs(steady: SteadyStateCurve, chatter: ChatteringCurve, path, title: str = "") -> Path:
@@ -100,7 +101,7 @@ def figure_costs(steady: SteadyStateCurve, chatter: ChatteringCurve, path, title
     ax.set_title(title or f"cost against energy, theta = {steady.theta_N_per_s:.3g} N/s")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def figure_command_altitudes(model, steady: SteadyStateCurve, chatter: ChatteringCurve, path,
@@ -131,7 +132,7 @@ def figure_command_altitudes(model, steady: SteadyStateCurve, chatter: Chatterin
     ax.set_title(title or f"command altitudes, theta = {steady.theta_N_per_s:.3g} N/s (grey: constant E, km)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def write_figures(folder, model, steady: SteadyStateCurve, chatter: ChatteringCurve,
@@ -145,3 +146,6 @@ def write_figures(folder, model, steady: SteadyStateCurve, chatter: ChatteringCu
         figure_costs(steady, chatter, folder / f"{prefix}cost_vs_energy.png"),
         figure_command_altitudes(model, steady, chatter, folder / f"{prefix}command_altitudes.png"),
     ]
+
+
+_save = save_figure  # the name the other figure modules import

@@ -14,14 +14,13 @@ import numpy as np  # noqa: E402
 
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 
+from .figures import save_figure  # noqa: E402
 from .transients import linear_fit  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def fig_transitions(result, out: Path, tag: str) -> list[Path]:

@@ -308,7 +308,8 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
     jobs = [PlanJob(a, th, energy_range_m, str(out_dir), quick) for a in aircraft for th in thetas]
     plans: list[PlanOutcome] = []
     n_steps = [0, len(jobs)]
-    with executor(workers) as ex:
+    ex = executor(workers)
+    try:
         futs = [ex.submit(plan_one, j) for j in jobs]
         for f in as_completed(futs):
             plans.append(f.result())
@@ -329,6 +330,20 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
             n_steps[0] += 1
             if progress:
                 progress(n_steps[0], n_steps[1], f"flew {rows[-1]['method']} {rows[-1]['sim']}")
+    except BaseException:
+        # Ctrl-C (or a crash): drop queued work and stop the workers. Ctrl-C reaches the workers
+        # too; each unwinds its recording's temporary file. Give them a moment, then terminate.
+        procs = list((getattr(ex, "_processes", None) or {}).values())
+        ex.shutdown(wait=False, cancel_futures=True)
+        deadline = time.time() + 10.0
+        for proc in procs:
+            proc.join(max(0.0, deadline - time.time()))
+            if proc.is_alive():
+                proc.terminate()
+        for tmp in Path(out_dir).rglob("*.tmp*"):   # whatever a terminated worker left behind
+            tmp.unlink(missing_ok=True)
+        raise
+    ex.shutdown(wait=True)
     key = {(j.planned.aircraft, j.planned.method, j.planned.label, j.planned.theta_N_per_s, j.sim): i
            for i, j in enumerate(fjobs)}
     rows.sort(key=lambda r: key.get((r["aircraft"], r["method"], r["label"], r["theta_N_per_s"], r["sim"]), 1e9))

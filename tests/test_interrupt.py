@@ -1,0 +1,33 @@
+"""Ctrl-C in the middle of a validation leaves nothing half-written under a final name."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from rerun.chunk import RrdReader
+
+from conftest import ROOT
+
+
+def test_interrupted_validate_leaves_no_partial_outputs(tmp_path):
+    out = tmp_path / "run"
+    p = subprocess.Popen([sys.executable, "-m", "sim_validation.cli", "validate", "--quick", "--out", str(out)],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    # wait until the first flights have written recordings, then interrupt mid-run
+    t0 = time.time()
+    while time.time() - t0 < 120 and p.poll() is None:
+        rec = out / "recordings"
+        if rec.is_dir() and any(rec.glob("*.rrd")):
+            break
+        time.sleep(0.2)
+    assert p.poll() is None, "validate finished before it could be interrupted"
+    os.killpg(p.pid, signal.SIGINT)   # what Ctrl-C sends to the terminal's process group
+    p.wait(timeout=120)
+    assert p.returncode != 0
+    assert not (out / "report.json").exists() and not (out / "report.md").exists()
+    assert not (out / "plan.rrd").exists()
+    assert [f for f in out.rglob("*") if ".tmp" in f.name] == []
+    for rrd in out.rglob("*.rrd"):       # what is there is complete and readable
+        assert "/altitude/flown" in RrdReader(str(rrd)).store().summary()
