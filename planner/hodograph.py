@@ -26,7 +26,7 @@ import numpy as np
 from aircraft.units import G0_M_PER_S2
 
 from ._eval import altitude_bounds, hodograph_eval, zoom_search
-from .steady_state import (DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES, SteadyStatePoint, _jsonable,
+from .steady_state import (DEFAULT_ENERGY_RANGE_M, CostUnits, DEFAULT_N_ENERGIES, SteadyStatePoint, _jsonable,
                            best_energy, default_energies, steady_state_points)
 
 DEFAULT_N_ALT = 121
@@ -53,7 +53,7 @@ class HullPoint:
 
 
 @dataclass
-class ChatteringPoint:
+class ChatteringPoint(CostUnits):
     energy_m: float
     feasible: bool
     convex: bool                 # hull at r = 0 is a hodograph point: c_ch = c_ss, A = B
@@ -65,13 +65,6 @@ class ChatteringPoint:
     steady_cost_N_per_m: float   # c_ss(E) at the same energy (NaN if no level flight)
     tangent_residual_N_per_m: float = 0.0   # |H_A - H_B| after polishing (diagnostic)
 
-    @property
-    def cost_N_per_km(self) -> float:
-        return self.cost_N_per_m * 1e3
-
-    @property
-    def cost_kg_per_km(self) -> float:
-        return self.cost_N_per_m * 1e3 / G0_M_PER_S2
 
     @property
     def gain_fraction(self) -> float:

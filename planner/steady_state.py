@@ -23,8 +23,20 @@ def default_energies(energy_range_m=DEFAULT_ENERGY_RANGE_M, n: int = DEFAULT_N_E
     return np.linspace(float(energy_range_m[0]), float(energy_range_m[1]), n)
 
 
+class CostUnits:
+    """cost_N_per_m of a planner point shown in N/km and kg/km."""
+
+    @property
+    def cost_N_per_km(self) -> float:
+        return self.cost_N_per_m * 1e3
+
+    @property
+    def cost_kg_per_km(self) -> float:
+        return self.cost_N_per_m * 1e3 / G0_M_PER_S2
+
+
 @dataclass
-class SteadyStatePoint:
+class SteadyStatePoint(CostUnits):
     energy_m: float
     feasible: bool
     cost_N_per_m: float          # NaN where infeasible
@@ -35,13 +47,6 @@ class SteadyStatePoint:
     fuel_flow_N_per_s: float
     lift_coefficient: float
 
-    @property
-    def cost_N_per_km(self) -> float:
-        return self.cost_N_per_m * 1e3
-
-    @property
-    def cost_kg_per_km(self) -> float:
-        return self.cost_N_per_m * 1e3 / G0_M_PER_S2
 
     def to_json(self) -> dict:
         d = asdict(self)
