@@ -65,7 +65,6 @@ class ChatteringPoint(CostUnits):
     steady_cost_N_per_m: float   # c_ss(E) at the same energy (NaN if no level flight)
     tangent_residual_N_per_m: float = 0.0   # |H_A - H_B| after polishing (diagnostic)
 
-
     @property
     def gain_fraction(self) -> float:
         """(c_ss - c_ch) / c_ss: what chattering saves against steady state."""
