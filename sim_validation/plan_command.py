@@ -1,4 +1,4 @@
-"""plan: steady-state and chattering cruise-dash costs over energy, with command altitudes."""
+"""Plan cruise-dash: steady state, chattering bound, relaxation and averaging oscillations, profiles."""
 from __future__ import annotations
 
 import argparse
