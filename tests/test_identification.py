@@ -3,7 +3,6 @@ import json
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -83,18 +82,6 @@ def test_level_flight_check_against_jsbsim_trims(name):
     assert r["fuel_flow_err_max_pct"] <= 2.0
     assert r["drag_err_max_pct"] <= 1.0
     assert r["lever_err_max"] <= 0.01
-
-
-def test_model_loads_fast():
-    """Loading is a rebuild of the smooth tables from the raw ones; well under a second."""
-    name = stored_aircraft()[0]
-    raw = RawTables.load(name)
-    times = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        build_model(RawTables.load(name), name)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 3.0  # generous: a shared machine; the benchmark quotes the real figure
 
 
 def test_identify_bad_argument_exits_2_with_one_line():

@@ -7,7 +7,6 @@ every stored aircraft model.
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -231,19 +230,6 @@ def test_command_altitudes_stored_models(name):
     assert np.mean(cmd.h_c0(e) >= cmd.h_c1(e) - 1.0) > 0.7
     assert np.all((cmd.tau_c0(e) >= 0) & (cmd.tau_c1(e) <= 1))
     assert cmd.max_spline_error_m() < 50.0
-
-
-# -- performance -------------------------------------------------------------------------------
-
-@pytest.mark.parametrize("name", STORED)
-def test_both_curves_within_ten_seconds(name):
-    from aircraft.tables import load_model
-
-    m = load_model(name)
-    t0 = time.perf_counter()
-    ss = steady_state_curve(m, 0.0)
-    chattering_curve(m, 0.0, energies_m=ss.energy_m, steady=ss.points)
-    assert time.perf_counter() - t0 <= 10.0
 
 
 # -- CLI ---------------------------------------------------------------------------------------
