@@ -8,7 +8,7 @@ import numpy as np
 
 from .model import AircraftModel
 from .session import Session
-from .units import FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S, G0_M_PER_S2
+from .units import FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S
 
 
 @dataclass

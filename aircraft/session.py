@@ -7,7 +7,6 @@ frozen for measurements. Callers never repeat this set-up.
 from __future__ import annotations
 
 import hashlib
-import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path

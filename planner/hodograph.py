@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aircraft.units import G0_M_PER_S2
 
 from ._eval import altitude_bounds, hodograph_eval, zoom_search
 from .steady_state import (DEFAULT_ENERGY_RANGE_M, CostUnits, DEFAULT_N_ENERGIES, SteadyStatePoint, _jsonable,

@@ -6,7 +6,7 @@ import sys
 import time
 
 from aircraft.session import DEFAULT_AIRCRAFT, KNOWN_AIRCRAFT
-from aircraft.tables import TABLES_DIR, RawTables, build_model, load_model, provenance_mismatches
+from aircraft.tables import TABLES_DIR, RawTables, build_model, provenance_mismatches
 
 from .progress import Progress
 

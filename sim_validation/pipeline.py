@@ -12,7 +12,7 @@ import os
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -234,8 +234,6 @@ def fly_one(job: FlightJob) -> dict:
 def planned_energy(profile, history) -> np.ndarray:
     """The energy the profile plans at each recorded row (NaN on command segments: there the
     law follows the flown energy down or up its table)."""
-    from aircraft.model import AircraftModel
-
     seg = np.nan_to_num(history["segment"], nan=-1).astype(int)
     out = np.full(len(seg), np.nan)
     for i, s in enumerate(profile.segments):

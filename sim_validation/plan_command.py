@@ -372,7 +372,7 @@ def format_table(doc: dict, every: int = 5) -> str:
             out.append(f"averaging: none ({av.get('error')})")
     notes = doc["steady_state"]["notes"] + doc["chattering"]["notes"] + doc["model_warnings"]
     out += [f"note: {n}" for n in notes]
-    out.append(f"time: " + ", ".join(f"{k} {v:.2f} s" for k, v in doc["timing_s"].items()))
+    out.append("time: " + ", ".join(f"{k} {v:.2f} s" for k, v in doc["timing_s"].items()))
     return "\n".join(out)
 
 

@@ -1,9 +1,7 @@
 """Stored tables: provenance, atomic writes, and the model's level flight against JSBSim trims."""
 import json
-import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +11,7 @@ from aircraft import tables as tables_mod
 from aircraft.check import check_model, summarise
 from aircraft.identification import sweep_atmosphere
 from aircraft.session import AircraftFiles, Session
-from aircraft.tables import RawTables, build_model, provenance_mismatches
+from aircraft.tables import RawTables, provenance_mismatches
 
 from conftest import ROOT, stored_aircraft
 
