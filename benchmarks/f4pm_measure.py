@@ -1,49 +1,34 @@
-"""Measurements behind aircraft/F4PM/README.md (raw jsbsim; about 10 s).
+"""Measurements behind aircraft/F4PM/README.md (JSBSim through aircraft.session; about 10 s).
 
     .venv/bin/python benchmarks/f4pm_measure.py
 """
 import math
+import sys
 from pathlib import Path
 
 import jsbsim
 import numpy as np
 
-AC = Path(__file__).resolve().parents[1] / "aircraft"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from aircraft.session import Session  # noqa: E402
+
 DT = 1.0 / 120.0
 FT = 0.3048
 
 
 def load():
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.set_aircraft_path(str(AC))
-    fdm.set_engine_path(str(AC / "F4PM" / "Engines"))
-    fdm.set_systems_path(str(AC / "F4PM" / "Systems"))
-    assert fdm.load_model("F4PM")
-    fdm.set_dt(DT)
-    return fdm
+    """F4PM through the project's one JSBSim set-up (gear up, lat/lon before Mach, engines
+    running, tank refilled): the raw JSBSim properties are then read through it."""
+    return Session("F4PM", dt_s=DT)
 
 
-def init(fdm, h_ft, mach, alpha_deg=3.0, lever=0.5, gamma_deg=0.0):
-    fdm["gear/gear-cmd-norm"] = 0
-    fdm["gear/gear-pos-norm"] = 0
-    fdm["ic/lat-geod-deg"] = 0
-    fdm["ic/long-gc-deg"] = 0
-    fdm["ic/psi-true-deg"] = 90
-    fdm["ic/h-sl-ft"] = h_ft
-    fdm["ic/mach"] = mach
-    fdm["ic/gamma-deg"] = gamma_deg
-    fdm["ic/alpha-deg"] = alpha_deg
-    fdm["propulsion/tank[0]/contents-lbs"] = 13000
-    for i in range(2):
-        fdm[f"fcs/throttle-cmd-norm[{i}]"] = lever
-    fdm["propulsion/set-running"] = -1
-    fdm.run_ic()
+def init(fdm, h_ft, mach, alpha_deg=3.0, lever=0.5, elevator=0.0, gamma_deg=0.0):
+    fdm.set_ic(h_ft * FT, mach, alpha_rad=math.radians(alpha_deg), gamma_rad=math.radians(gamma_deg),
+               lever=lever, elevator_cmd_norm=elevator)
 
 
 def freeze(fdm):
-    for k in ("rate/rotational", "rate/translational", "position/rotational", "position/translational"):
-        fdm["simulation/integrator/" + k] = 0
+    fdm.freeze()
 
 
 def tot(fdm, prop):
@@ -55,7 +40,7 @@ def step(fdm, seconds, lever=None):
         if lever is not None:
             for i in range(2):
                 fdm[f"fcs/throttle-cmd-norm[{i}]"] = lever
-        fdm.run()
+        fdm.fdm.run()
         fdm["propulsion/tank[0]/contents-lbs"] = 13000
 
 
@@ -106,7 +91,6 @@ def spool_steps(fdm):
             tgt = x0 + frac * (x[-1] - x0)
             idx = np.where((x - tgt) * np.sign(x[-1] - x0) >= 0)[0]
             return ts[idx[0]]
-        t0 = th[0] if l1 < l0 else 0.0
         print(f"h {h_ft * FT:.0f} m M {mach} lever {l0}->{l1}: thrust t50/t90 {tc(th, .5, th[0]):.2f}/{tc(th, .9, th[0]):.2f} s, "
               f"fuel t50/t90 {tc(ff, .5, ff[0]):.2f}/{tc(ff, .9, ff[0]):.2f} s; 40 s fuel {ff.sum() * DT:.1f} lb vs "
               f"T/Isp {ide.sum() * DT:.1f} lb")
@@ -143,7 +127,7 @@ def short_period_sweep(fdm):
             if gamma is None:
                 line.append("    --    ")
                 continue
-            lin = jsbsim.FGLinearization(fdm)
+            lin = jsbsim.FGLinearization(fdm.fdm)
             a = np.asarray(lin.system_matrix)
             ev = np.linalg.eigvals(a[np.ix_([0, 1, 2, 3], [0, 1, 2, 3])])
             ev = ev[np.argsort(-np.abs(ev))]

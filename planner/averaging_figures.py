@@ -28,37 +28,35 @@ def _colours(n):
     return [cmap(i / max(n - 1, 1)) for i in range(n)]
 
 
-def figure_altitude(res: AveragingResult, path) -> Path:
+def _against_normalised_range(res: AveragingResult, path, value, ylabel: str, what: str, refs) -> Path:
+    """One curve per converged wavelength of `value(solution)` against R / R_f (figures 2, 3).
+
+    `refs`: (y, colour, style, label) reference lines."""
     ok = res.converged()
     fig, ax = plt.subplots(figsize=(7.5, 5))
     for w, col in zip(ok, _colours(len(ok))):
         s = w.solution
-        ax.plot(s.range_m / s.final_range_m, s.altitude_m / 1e3, color=col, lw=1.3,
-                label=f"{w.wavelength_m / 1e3:.0f} km")
-    ax.axhline(res.h_c0_m / 1e3, color="tab:blue", ls="--", lw=0.9, label="h_c0 (coast, A)")
-    ax.axhline(res.h_c1_m / 1e3, color="tab:red", ls="--", lw=0.9, label="h_c1 (thrust, B)")
+        ax.plot(s.range_m / s.final_range_m, value(s), color=col, lw=1.3, label=f"{w.wavelength_m / 1e3:.0f} km")
+    for y, col, ls, label in refs:
+        ax.axhline(y, color=col, ls=ls, lw=0.9 if label else 0.6, label=label)
     ax.set_xlabel("normalised range R / R_f (-)")
-    ax.set_ylabel("altitude (km)")
-    ax.set_title(_title(res, "altitude"), fontsize=9)
+    ax.set_ylabel(ylabel)
+    ax.set_title(_title(res, what), fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(title="wavelength R_f", fontsize=7, ncol=2)
     return _save(fig, Path(path))
+
+
+def figure_altitude(res: AveragingResult, path) -> Path:
+    return _against_normalised_range(
+        res, path, lambda s: s.altitude_m / 1e3, "altitude (km)", "altitude",
+        [(res.h_c0_m / 1e3, "tab:blue", "--", "h_c0 (coast, A)"),
+         (res.h_c1_m / 1e3, "tab:red", "--", "h_c1 (thrust, B)")])
 
 
 def figure_flight_path_angle(res: AveragingResult, path) -> Path:
-    ok = res.converged()
-    fig, ax = plt.subplots(figsize=(7.5, 5))
-    for w, col in zip(ok, _colours(len(ok))):
-        s = w.solution
-        ax.plot(s.range_m / s.final_range_m, np.degrees(s.gamma_rad), color=col, lw=1.3,
-                label=f"{w.wavelength_m / 1e3:.0f} km")
-    ax.axhline(0.0, color="k", lw=0.6)
-    ax.set_xlabel("normalised range R / R_f (-)")
-    ax.set_ylabel("flight-path angle γ (deg)")
-    ax.set_title(_title(res, "flight-path angle"), fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(title="wavelength R_f", fontsize=7, ncol=2)
-    return _save(fig, Path(path))
+    return _against_normalised_range(res, path, lambda s: np.degrees(s.gamma_rad), "flight-path angle γ (deg)",
+                                     "flight-path angle", [(0.0, "k", "-", None)])
 
 
 def figure_cost(res: AveragingResult, path) -> Path:

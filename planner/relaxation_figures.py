@@ -78,7 +78,7 @@ def fig_transients(result, out: Path, tag: str) -> list[Path]:
     e = result.transients.energies_m
     ax.plot(e / 1e3, result.transients.intercepts_N, "o", label="zero-range intercept")
     ee = np.linspace(e.min(), e.max(), 200)
-    ax.plot(ee / 1e3, result.transients.cost_N(ee), "-", label="cubic spline")
+    ax.plot(ee / 1e3, result.transients.cost_N(ee), "-", label="shape-preserving spline (PCHIP)")
     ax.errorbar(e / 1e3, result.transients.intercepts_N, yerr=[s.sensitivity_N for s in sweeps], fmt="none",
                 ecolor="gray", capsize=3, label="sensitivity to fit ranges")
     ax.set_xlabel("specific energy E (km)")

@@ -1,7 +1,7 @@
 """The F4PM JSBSim aircraft against the Bryson F-4 point-mass data it is meant to reproduce.
 
-Everything is checked with raw jsbsim (no project helper) and against the data file read at
-test time; the references are computed here with numpy, independently of the XML.
+JSBSim is set up through the project's one session helper (aircraft.session); the references
+are computed here with numpy from the data file read at test time, independently of the XML.
 """
 
 import json
@@ -12,8 +12,8 @@ import jsbsim
 import numpy as np
 import pytest
 
-AIRCRAFT_DIR = Path(__file__).resolve().parents[1] / "aircraft"
-F4PM_DIR = AIRCRAFT_DIR / "F4PM"
+from aircraft.session import Session
+
 DATA_FILE = Path(__file__).resolve().parents[1] / "aircraft" / "F4PM" / "f4-bryson-1969.json"
 
 FT = 0.3048
@@ -28,43 +28,23 @@ def data():
 
 
 def load_f4pm():
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.set_aircraft_path(str(AIRCRAFT_DIR))
-    fdm.set_engine_path(str(F4PM_DIR / "Engines"))
-    fdm.set_systems_path(str(F4PM_DIR / "Systems"))
-    assert fdm.load_model("F4PM")
-    fdm.set_dt(DT)
-    return fdm
+    """F4PM through the project's one JSBSim set-up (gear up, lat/lon before Mach, engines
+    running, tank refilled): the raw JSBSim properties are then read through it."""
+    return Session("F4PM", dt_s=DT)
 
 
 def init(fdm, h_ft, mach, alpha_deg=2.0, lever=0.5, elevator=0.0, gamma_deg=0.0):
-    """Gear up, lat/lon before Mach, engines running at `lever`, full tank, run_ic()."""
-    fdm["gear/gear-cmd-norm"] = 0.0
-    fdm["gear/gear-pos-norm"] = 0.0
-    fdm["ic/lat-geod-deg"] = 0.0
-    fdm["ic/long-gc-deg"] = 0.0
-    fdm["ic/psi-true-deg"] = 90.0
-    fdm["ic/h-sl-ft"] = h_ft
-    fdm["ic/mach"] = mach
-    fdm["ic/gamma-deg"] = gamma_deg
-    fdm["ic/alpha-deg"] = alpha_deg
-    fdm["propulsion/tank[0]/contents-lbs"] = 13000.0
-    for i in range(2):
-        fdm[f"fcs/throttle-cmd-norm[{i}]"] = lever
-    fdm["fcs/elevator-cmd-norm"] = elevator
-    fdm["propulsion/set-running"] = -1
-    fdm.run_ic()
+    fdm.set_ic(h_ft * FT, mach, alpha_rad=math.radians(alpha_deg), gamma_rad=math.radians(gamma_deg),
+               lever=lever, elevator_cmd_norm=elevator)
 
 
 def freeze(fdm):
-    for k in ("rate/rotational", "rate/translational", "position/rotational", "position/translational"):
-        fdm["simulation/integrator/" + k] = 0
+    fdm.freeze()
 
 
 def run(fdm, seconds, refill=True):
     for _ in range(int(round(seconds / DT))):
-        fdm.run()
+        fdm.fdm.run()
         if refill:
             fdm["propulsion/tank[0]/contents-lbs"] = 13000.0
 
@@ -111,7 +91,7 @@ def isa(h_m):
 
 def short_period(fdm):
     """Damping ratio and frequency of the fast longitudinal pair of JSBSim's linearisation."""
-    lin = jsbsim.FGLinearization(fdm)
+    lin = jsbsim.FGLinearization(fdm.fdm)
     names = list(lin.x_names)
     idx = [names.index(n) for n in ("Vt", "Alpha", "Theta", "Q")]
     a = np.asarray(lin.system_matrix)[np.ix_(idx, idx)]
@@ -178,7 +158,7 @@ def test_elevator_and_gear_do_not_change_lift_or_drag():
         init(fdm, 30000.0, mach, alpha_deg=alpha_deg)
         fdm["gear/gear-pos-norm"] = 1.0
         fdm["gear/gear-cmd-norm"] = 1.0
-        fdm.run_ic()
+        fdm.fdm.run_ic()
         cl, cd = aero_coeffs(fdm)
         assert cd == pytest.approx(cd0, rel=1e-12, abs=1e-12)
 
