@@ -10,6 +10,13 @@ made periodic over a wavelength R_f:
 The transcription is `planner.collocation` (boundary "periodic", objective "average"); nothing here
 writes another one. This module adds what is specific to the averaging oscillation:
 
+- the phase mesh (`planner.switching`): thrust, coast, thrust (R = 0 in the thrust dwell, where
+  gamma = 0 fixes the phase), the throttle bounded above / below the split between the hull's
+  two vertices, free phase lengths, nodes graded toward the phase ends. The switches are then
+  phase boundaries, not smeared over a mesh interval: on one uniform mesh H jumped there by
+  4-18 % of its mean; here its spread is below 0.3 % (F4PM, E = 6 km, 5-500 km). Each solution
+  is checked against the minimum principle for the throttle (`hamiltonian`); one that fails is
+  re-solved on a refined structure or a finer mesh (`AveragingSolver.solve`);
 - the sweep over wavelengths, from the shortest up, each solve warm-started from the previous
   solution rescaled to the new wavelength (h(s) kept on the normalised range s = R / R_f,
   tan(gamma) scaled by R_old / R_new, n - 1 by its square), the first from a smooth oscillation
@@ -22,9 +29,9 @@ writes another one. This module adds what is specific to the averaging oscillati
 - the share of range near h_c0 and h_c1, the default energy (largest chattering gain at which the
   periodic problem is solvable), the JSON for `plan --json` and the flyable `Profile`.
 
-Sweeping down from long wavelengths was tried and is worse: it keeps the long-wave dwell shape
-where it no longer pays and lands in poorer local minima (F4PM, E = 6 km: 41.04 N/km at 240 km
-against 40.32 sweeping up).
+Sweeping down from long wavelengths was tried (on the earlier uniform mesh) and is worse: it keeps
+the long-wave dwell shape where it no longer pays and lands in poorer local minima (F4PM,
+E = 6 km: 41.04 N/km at 240 km against 40.32 sweeping up).
 """
 from __future__ import annotations
 
@@ -36,7 +43,7 @@ import numpy as np
 
 from aircraft.units import G0_M_PER_S2
 
-from . import collocation as col
+from . import switching
 from .collocation import CollocationSolution, CollocationSolver, reintegrate
 from .hodograph import ChatteringPoint, chattering_curve, chattering_points
 from .profile import EndCondition, Prediction, Profile, Segment
@@ -48,9 +55,11 @@ MESH_STEP_M = 700.0            # averaging mesh: about one interval per MESH_STE
 MIN_INTERVALS = 40             # ... but at least this many
 MAX_INTERVALS = 800
 HAMILTONIAN_SPREAD_LIMIT_PCT = 1.0
+TAU_CHECK_POINTS = 51          # throttle grid of the minimum-principle check
+TAU_VIOLATION_LIMIT_PCT = 0.1  # above it the switching structure is refined (planner.switching)
+MAX_STRUCTURE_CHANGES = 3
+PROFILE_STEP_M = 0.01          # a throttle switch in the flown table: a step over 1 cm
 FREE_WAVELENGTH_TOL = 0.005    # |H - J| / J under which H = J is said to hold
-# the objective of collocation's "average" mode is J / R_f * 1e3 / 10 (J total, N): N/km / 10
-_AVERAGE_OBJECTIVE_FACTOR = 1e3 / 10.0
 SUCCESS = ("Solve_Succeeded",)
 
 
@@ -72,6 +81,10 @@ class HamiltonianEstimate:
     mean_N_per_m: float
     spread_pct: float             # (max - min) / |mean| * 100 over the midpoints
     std_pct: float
+    # minimum principle for the throttle, at the same midpoints and costates:
+    # min of H over tau above the split minus min below it: < 0 where thrust is optimal
+    switching_N_per_m: np.ndarray = field(default_factory=lambda: np.array([]))
+    tau_violation_pct: float = math.nan   # max of H(tau_sol) - min over tau in [0, 1] of H, % of |mean H|
 
     @classmethod
     def nan(cls) -> "HamiltonianEstimate":
@@ -96,6 +109,17 @@ class WavelengthSolution:
     mach_max: float
     solution: CollocationSolution | None = field(default=None, repr=False)
     dJ_dR_finite_difference: float = math.nan   # from the sweep, N/m per m
+    attempts: list[str] = field(default_factory=list)     # every (mesh, switching structure) solved
+
+    @property
+    def structure(self) -> str | None:
+        return "-".join(self.solution.phase_labels) if self.solution is not None else None
+
+    @property
+    def minimum_principle_ok(self) -> bool:
+        """The throttle minimises H within TAU_VIOLATION_LIMIT_PCT and H is flat within the spread limit."""
+        return bool(self.converged and self.hamiltonian.tau_violation_pct <= TAU_VIOLATION_LIMIT_PCT
+                    and self.hamiltonian.spread_pct <= HAMILTONIAN_SPREAD_LIMIT_PCT)
 
     @property
     def cost_N_per_km(self) -> float:
@@ -117,6 +141,11 @@ class WavelengthSolution:
                 "cost_N_per_km": f(self.cost_N_per_km),
                 "hamiltonian_N_per_km": f(self.hamiltonian_N_per_km),
                 "hamiltonian_spread_pct": f(self.hamiltonian.spread_pct),
+                "tau_minimum_principle_violation_pct": f(self.hamiltonian.tau_violation_pct),
+                "switch_ranges_m": [float(v) for v in self.solution.switch_ranges_m] if ok else None,
+                "structure": self.structure,
+                "minimum_principle_ok": self.minimum_principle_ok,
+                "attempts": list(self.attempts),
                 "free_wavelength_gap": f(self.free_wavelength_gap),
                 "energy_multiplier_mu": f(self.hamiltonian.mu),
                 "converged": bool(ok), "status": self.status,
@@ -201,18 +230,26 @@ class AveragingResult:
 
 
 # -- guesses ----------------------------------------------------------------------------------
-def _guess_solution(energy_m, theta, final_range_m, h, gam, n, tau) -> CollocationSolution:
-    """Arrays on 2N+1 points wrapped as a CollocationSolution: what collocation's warm start takes."""
+def _guess_solution(energy_m, theta, final_range_m, h, gam, n, tau, like: CollocationSolution | None = None
+                    ) -> CollocationSolution:
+    """Arrays wrapped as a CollocationSolution: what collocation's warm start takes. Without `like`
+    they are on 2N+1 uniform points; with it, on `like`'s points (and phases)."""
     P = len(h)
     nan = math.nan
+    extra = {} if like is None else dict(range_m=np.asarray(like.range_m) / like.final_range_m * final_range_m,
+                                         interval_start=like.interval_start, phase_labels=like.phase_labels,
+                                         phase_shares=like.phase_shares, phase_intervals=like.phase_intervals,
+                                         n_intervals=like.n_intervals)
+    base = dict(n_intervals=(P - 1) // 2, range_m=np.linspace(0.0, final_range_m, P))
+    base.update(extra)
     return CollocationSolution(
         converged=False, status="guess", boundary="periodic", energy_m=float(energy_m),
         final_range_m=float(final_range_m), theta_N_per_s=float(theta), h_start_m=float(h[0]),
-        h_end_m=float(h[-1]), n_intervals=(P - 1) // 2, iterations=0, solve_time_s=0.0, cost_N=nan,
+        h_end_m=float(h[-1]), iterations=0, solve_time_s=0.0, cost_N=nan,
         fuel_N=nan, time_s=nan, energy_balance_m=nan, abs_excess_integral_m=nan, energy_multiplier=nan,
-        range_m=np.linspace(0.0, final_range_m, P), altitude_m=np.asarray(h, float),
+        altitude_m=np.asarray(h, float),
         gamma_rad=np.asarray(gam, float), load_factor=np.asarray(n, float),
-        thrust_fraction=np.clip(np.asarray(tau, float), 0.0, 1.0), mach=None)
+        thrust_fraction=np.clip(np.asarray(tau, float), 0.0, 1.0), mach=None, **base)
 
 
 def chattering_guess(cp: ChatteringPoint, final_range_m: float, n_intervals: int,
@@ -248,22 +285,29 @@ def chattering_guess(cp: ChatteringPoint, final_range_m: float, n_intervals: int
     return _guess_solution(E, theta_N_per_s, final_range_m, h, gam, n, tau)
 
 
+def cp_split(cp: ChatteringPoint) -> float:
+    """The throttle split between the hull's thrust and coast vertices."""
+    return switching.throttle_split(cp.thrust.thrust_fraction, cp.coast.thrust_fraction)
+
+
 def rescaled_guess(sol: CollocationSolution, final_range_m: float) -> CollocationSolution:
     """A solution stretched to another wavelength: h(s) kept, tan(gamma) * k, n - 1 * k^2 (k = R_old / R_new)."""
     k = sol.final_range_m / final_range_m
     gam = np.arctan(np.tan(sol.gamma_rad) * k)
     n = 1.0 + (sol.load_factor - 1.0) * k * k
     return _guess_solution(sol.energy_m, sol.theta_N_per_s, final_range_m, sol.altitude_m, gam, n,
-                           sol.thrust_fraction)
+                           sol.thrust_fraction, like=sol)
 
 
 # -- Hamiltonian from the multipliers ------------------------------------------------------------
-def _pointwise(model, sol: CollocationSolution):
-    """c, tan(gamma), dgamma/dR, r = excess / (W cos gamma) on all 2N+1 points (numpy model)."""
+def _pointwise(model, sol: CollocationSolution, tau=None):
+    """c, tan(gamma), dgamma/dR, r = excess / (W cos gamma) on all points (numpy model), at the
+    solution's throttle or at `tau` (a number or an array on the points)."""
     E, h, g = sol.energy_m, sol.altitude_m, sol.gamma_rad
     V = np.sqrt(2.0 * G0_M_PER_S2 * (E - h))
     M = V / np.asarray(model.sound_speed_m_s(h), float)
-    tau, n = sol.thrust_fraction, sol.load_factor
+    tau = sol.thrust_fraction if tau is None else np.broadcast_to(np.asarray(tau, float), h.shape)
+    n = sol.load_factor
     _, _, excess, _ = model.forces(h, M, tau, n)
     ff = np.asarray(model.fuel_flow_N_per_s(h, M, tau), float)
     cg = np.cos(g)
@@ -273,71 +317,49 @@ def _pointwise(model, sol: CollocationSolution):
     return c, np.tan(g), fg, r
 
 
-class _RecordingNlpsol:
-    """Stands in for one FrozenEnergyOCP's `solver` and keeps the last call's full result.
+def hamiltonian(model, sol: CollocationSolution, split: float | None = None) -> HamiltonianEstimate:
+    """H of the paper's eq. (7) along a converged periodic solution, from the NLP's multipliers.
 
-    planner.collocation returns only the balance multiplier (`energy_multiplier`); the costates
-    need every defect multiplier, so the averaging solver wraps the nlpsol of the OCPs it owns
-    (call and stats pass through unchanged) and reads lam_g here.
-    """
-
-    def __init__(self, inner):
-        self.inner = inner
-        self.last = None
-
-    def __call__(self, *args, **kwargs):
-        self.last = None
-        res = self.inner(*args, **kwargs)
-        self.last = {k: np.asarray(res[k]).ravel().copy() for k in ("x", "lam_g", "lam_x")}
-        return res
-
-    def stats(self):
-        return self.inner.stats()
-
-
-def hamiltonian(model, sol: CollocationSolution, lam_g: np.ndarray | None = None) -> HamiltonianEstimate:
-    """H of the paper's eq. (7) along a converged periodic solution, from IPOPT's multipliers.
-
-    The NLP Lagrangian is f + nu^T g with f = (100 / R_f) * I (I the total cost in N, collocation's
-    "average" objective), the Simpson defect of a state x scaled by 1/s_x (s_h = 1000 m, s_gamma =
-    1) and the balance by 1/1000. A Simpson defect approximates -integral (x' - f) over its
-    interval with the opposite sign, so against the continuous Lagrangian of the total cost,
-    I + integral lambda (f - x') dR + mu integral r dR:
-
-        lambda_x (interval k) = -(R_f / 100) nu_k / s_x,     mu = (R_f / 100) nu_balance / 1000.
-
-    The costates are constant per interval to this order, so H is evaluated at the interval
-    midpoints (states and the mean of the node controls there). It is the Hamiltonian of the
+    planner.collocation gives the costates of the total-cost problem (constant per interval to
+    the order of Hermite-Simpson) and the balance multiplier mu, so H is evaluated at the interval
+    midpoints (states there and the mean of the node controls). It is the Hamiltonian of the
     total-cost problem, so the free-wavelength condition reads H = J (paper).
+
+    The same costates check the throttle against the minimum principle: at each midpoint H is
+    evaluated over a grid of tau in [0, 1] (n and the states held), giving how far the solved tau
+    is from minimising H, and the switching function (least H above the split minus least H
+    below it), which must be < 0 on the thrust phases, > 0 on the coast and cross 0 at the
+    phase boundaries if the thrust-coast-thrust structure the mesh imposes is the optimal one.
     """
-    if lam_g is None:
-        lam = getattr(sol, "_lam", None)
-        lam_g = None if lam is None else lam[1]
-    if not sol.converged or lam_g is None:
+    if not sol.converged or sol.lambda_h is None:
         return HamiltonianEstimate.nan()
-    N = sol.n_intervals
-    # collocation's constraint layout: [h Simpson N, h midpoint N, gamma Simpson N, gamma midpoint N,
-    # balance, boundary, path]; the balance index is what it records, which pins the layout
-    i_bal = 4 * N
-    if not np.isclose(lam_g[i_bal], sol.energy_multiplier, rtol=0, atol=1e-14 + 1e-12 * abs(sol.energy_multiplier)):
-        raise RuntimeError("planner.collocation's constraint layout changed: defects are not the first 4N rows")
-    k = sol.final_range_m / _AVERAGE_OBJECTIVE_FACTOR
-    lam_h = -k * lam_g[0:N] / col._H_SCALE
-    lam_gam = -k * lam_g[2 * N:3 * N]
-    mu = k * lam_g[i_bal] / col._BAL_SCALE
+    mid = np.asarray(sol.interval_start) + 1
     c, th, fg, r = _pointwise(model, sol)
-    mid = slice(1, 2 * N, 2)
-    Hm = c[mid] + lam_h * th[mid] + lam_gam * fg[mid] + mu * r[mid]
+    Hm = c[mid] + sol.lambda_h * th[mid] + sol.lambda_gamma * fg[mid] + sol.mu_balance * r[mid]
     mean = float(np.mean(Hm))
     spread = float((np.max(Hm) - np.min(Hm)) / abs(mean) * 100.0)
-    return HamiltonianEstimate(sol.range_m[mid], Hm, lam_h, lam_gam, float(mu), mean, spread,
-                               float(np.std(Hm) / abs(mean) * 100.0))
+
+    # only c and mu r depend on tau (n, the states and the costates held)
+    def h_tau(t):
+        ct, _, _, rt = _pointwise(model, sol, t)
+        return ct[mid] + sol.mu_balance * rt[mid]
+
+    h_sol = c[mid] + sol.mu_balance * r[mid]
+    grid = np.linspace(0.0, 1.0, TAU_CHECK_POINTS)
+    h_grid = np.array([h_tau(t) for t in grid])
+    h_min = np.min(np.vstack([h_grid, h_sol]), axis=0)
+    split = 0.5 if split is None else split
+    switching = np.min(h_grid[grid > split], axis=0) - np.min(h_grid[grid <= split], axis=0)
+    return HamiltonianEstimate(sol.range_m[mid], Hm, sol.lambda_h, sol.lambda_gamma, float(sol.mu_balance),
+                               mean, spread, float(np.std(Hm) / abs(mean) * 100.0),
+                               switching_N_per_m=switching,
+                               tau_violation_pct=float(np.max(h_sol - h_min) / abs(mean) * 100.0))
 
 
 def share_near(sol: CollocationSolution, altitude_m: float, band_m: float = NEAR_BAND_M) -> float:
     """Share of the range with |h - altitude| <= band (h piecewise linear between the points, fine grid)."""
-    s = np.linspace(0.0, 1.0, 20 * len(sol.altitude_m))
-    h = np.interp(s, np.linspace(0.0, 1.0, len(sol.altitude_m)), sol.altitude_m)
+    s = np.linspace(0.0, sol.final_range_m, 20 * len(sol.altitude_m))
+    h = np.interp(s, sol.range_m, sol.altitude_m)
     return float(np.mean(np.abs(h - altitude_m) <= band_m))
 
 
@@ -353,25 +375,53 @@ class AveragingSolver:
 
     def solve(self, cp: ChatteringPoint, final_range_m: float, theta_N_per_s: float,
               guess: CollocationSolution | None, n_intervals: int | None = None) -> WavelengthSolution:
-        N = n_intervals or averaging_intervals(final_range_m, self.mesh_step_m)
-        g = rescaled_guess(guess, final_range_m) if guess is not None else chattering_guess(
-            cp, final_range_m, N, theta_N_per_s)
-        h0 = float(g.altitude_m[0])
-        ocp = self.collocation.ocp(N)
-        if not isinstance(ocp.solver, _RecordingNlpsol):
-            ocp.solver = _RecordingNlpsol(ocp.solver)
-        sol = self.collocation.solve(cp.energy_m, final_range_m, h0, h0, theta_N_per_s, guess=g, n_intervals=N)
-        last = ocp.solver.last
-        lam_g = None
-        if last is not None and sol.x_raw is not None and np.array_equal(last["x"], sol.x_raw):
-            lam_g = last["lam_g"]
-        return self._evaluate(cp, sol, lam_g)
+        """One wavelength on a phase mesh (`planner.switching`), warm-started from `guess`
+        (rescaled) or from the chattering guess (thrust-coast-thrust).
 
-    def _evaluate(self, cp: ChatteringPoint, sol: CollocationSolution, lam_g=None) -> WavelengthSolution:
+        A converged solution is accepted when its throttle passes the minimum-principle check
+        (`hamiltonian`). If it does not, the switching structure is refined from the switching
+        function and solved again; if no refinement is indicated (a spurious KKT point: throttle
+        spikes pinned at the split that the switching function does not support, seen on F4N's
+        5-10 km waves), the mesh is doubled from the chattering guess. Every attempt is listed in
+        `attempts`; the accepted one, or else the least-violating, is returned.
+        """
+        N0 = n_intervals or averaging_intervals(final_range_m, self.mesh_step_m)
+        split = cp_split(cp)
+        start = rescaled_guess(guess, final_range_m) if guess is not None else chattering_guess(
+            cp, final_range_m, N0, theta_N_per_s)
+        plans = [(N0, start), (2 * N0, chattering_guess(cp, final_range_m, 2 * N0, theta_N_per_s))]
+        attempts, iters, t_solve, results = [], 0, 0.0, []
+        for N, g in plans:
+            structure = switching.from_guess(g, split)
+            for _ in range(MAX_STRUCTURE_CHANGES + 1):
+                h0 = float(g.altitude_m[0])
+                sol = self.collocation.solve(cp.energy_m, final_range_m, h0, h0, theta_N_per_s, guess=g,
+                                             phases=switching.phases(structure, N, split),
+                                             phase_shares=structure.shares)
+                iters += max(sol.iterations, 0)
+                t_solve += sol.solve_time_s
+                w = self._evaluate(cp, sol)
+                attempts.append(f"N={sol.n_intervals} {structure.name}: " + (
+                    f"tau violation {w.hamiltonian.tau_violation_pct:.3g} %" if w.converged else sol.status))
+                results.append(w)
+                if not w.converged or w.minimum_principle_ok:
+                    break
+                better = switching.refine(sol, w.hamiltonian.switching_N_per_m, w.hamiltonian.mean_N_per_m)
+                if better is None:
+                    break
+                structure, g = better, sol
+            if w.converged and w.minimum_principle_ok:
+                break
+        ok = [r for r in results if r.converged]
+        w = min(ok, key=lambda r: (not r.minimum_principle_ok, r.hamiltonian.tau_violation_pct)) if ok else results[0]
+        w.iterations, w.solve_time_s, w.attempts = iters, t_solve, attempts
+        return w
+
+    def _evaluate(self, cp: ChatteringPoint, sol: CollocationSolution) -> WavelengthSolution:
         ok = bool(sol.converged) and sol.status in SUCCESS
         nan = math.nan
         if ok:
-            H = hamiltonian(self.model, sol, lam_g)
+            H = hamiltonian(self.model, sol, cp_split(cp))
             s0, s1 = share_near(sol, cp.coast.altitude_m), share_near(sol, cp.thrust.altitude_m)
             hmin, hmax, mmax = float(sol.altitude_m.min()), float(sol.altitude_m.max()), float(np.max(sol.mach))
         else:
@@ -513,10 +563,15 @@ def averaging_profile(model, result: AveragingResult, wavelength_m: float | None
     sol = w.solution
     h0 = float(sol.altitude_m[0])
     m0 = float(sol.mach[0])
+    # a phase boundary is one range with the controls of either side: the table steps there over
+    # STEP_M (it must increase strictly)
+    rng = np.asarray(sol.range_m, float).copy()
+    dup = np.nonzero(np.diff(rng) <= 0.0)[0] + 1
+    rng[dup] += PROFILE_STEP_M
     seg = Segment(label="period", law="track", end=EndCondition(type="range", range_m=float(sol.final_range_m)),
                   predicted=Prediction(fuel_N=float(sol.fuel_N), time_s=float(sol.time_s),
                                        range_m=float(sol.final_range_m)),
-                  range_table_m=[float(v) for v in sol.range_m],
+                  range_table_m=[float(v) for v in rng],
                   altitude_track_m=[float(v) for v in sol.altitude_m],
                   gamma_track_rad=[float(v) for v in sol.gamma_rad],
                   thrust_fraction_track=[float(min(max(v, 0.0), 1.0)) for v in sol.thrust_fraction],

@@ -81,9 +81,36 @@ def figure_cost(res: AveragingResult, path) -> Path:
     return _save(fig, Path(path))
 
 
+def figure_hamiltonian(res: AveragingResult, path) -> Path:
+    """The optimality checks along each solution: H against its mean (constant on an optimal arc)
+    and the switching function (least H on thrust minus least H on coast: < 0 where the solution
+    thrusts, zero at its switches), both from the collocation multipliers."""
+    ok = res.converged()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True)
+    for w, col in zip(ok, _colours(len(ok))):
+        H = w.hamiltonian
+        s = H.range_m / w.wavelength_m
+        a1.plot(s, (H.value_N_per_m / H.mean_N_per_m - 1.0) * 100.0, color=col, lw=1.1,
+                label=f"{w.wavelength_m / 1e3:.0f} km ({H.spread_pct:.2f} %)")
+        a2.plot(s, H.switching_N_per_m * 1e3, color=col, lw=1.1)
+        for r in w.solution.switch_ranges_m:
+            a2.axvline(r / w.wavelength_m, color=col, lw=0.5, ls=":")
+    a1.axhspan(-0.5, 0.5, color="tab:green", alpha=0.08, label="±0.5 % (1 % spread)")
+    a1.set_ylabel("H / mean(H) − 1 (%)")
+    a1.legend(title="R_f (spread)", fontsize=7, ncol=2)
+    a1.grid(alpha=0.3)
+    a2.axhline(0.0, color="k", lw=0.8)
+    a2.set_ylabel("switching function (N/km)\n< 0: thrust minimises H")
+    a2.set_xlabel("normalised range R / R_f (-); dotted: phase boundaries (throttle switches)")
+    a2.grid(alpha=0.3)
+    a1.set_title(_title(res, "Hamiltonian and switching function along the solutions"), fontsize=9)
+    return _save(fig, Path(path))
+
+
 def averaging_figures(res: AveragingResult, out_dir, prefix: str = "averaging") -> dict[str, Path]:
-    """The three figures under out_dir: {prefix}_altitude.png, _gamma.png, _cost.png."""
+    """The four figures under out_dir: {prefix}_altitude.png, _gamma.png, _cost.png, _hamiltonian.png."""
     d = Path(out_dir)
     return {"altitude": figure_altitude(res, d / f"{prefix}_altitude.png"),
             "flight_path_angle": figure_flight_path_angle(res, d / f"{prefix}_gamma.png"),
-            "cost": figure_cost(res, d / f"{prefix}_cost.png")}
+            "cost": figure_cost(res, d / f"{prefix}_cost.png"),
+            "hamiltonian": figure_hamiltonian(res, d / f"{prefix}_hamiltonian.png")}

@@ -10,19 +10,31 @@ At a fixed specific energy E, with range R as the independent variable:
 
 Boundary conditions: "endpoints" (h(0) = h0, h(R_f) = hf, gamma = 0 at both ends: the
 constant-energy transients A and C) or "periodic" (h(R_f) = h(0), gamma(0) = gamma(R_f) = 0: the
-averaging oscillation). Transcription: separated Hermite-Simpson on a uniform mesh in the
-normalised range s = R / R_f, with states at the nodes and the interval midpoints and controls
-at the nodes, piecewise linear (the midpoint control is the mean of its nodes: free midpoint
-controls ring on the bang-bang and singular arcs of this problem and IPOPT then needs hundreds of
-iterations) -- that is what `reintegrate` assumes. Integrals (cost, fuel, time, energy balance) are Simpson's rule on the
-same points. The uniform mesh is exactly mirror-symmetric: the reversed, gamma-negated solution of
-A solves C with the same cost (paper, "Constant Energy Transient").
+averaging oscillation).
 
-One `FrozenEnergyOCP` is built per (model, boundary mode, objective, number of intervals) and then
-called many times with parameters (E, R_f, h0, hf, theta, Delta E) and warm starts;
-`CollocationSolver` keeps a cache of them and picks the number of intervals from R_f
-(`intervals_for_range`: the mesh grows with the range). Every IPOPT return status is kept; a
-failed solve yields `converged=False` and NaN cost, never a number.
+Transcription: separated Hermite-Simpson in the normalised range s = R / R_f, with states at the
+nodes and the interval midpoints and controls at the nodes, piecewise linear (the midpoint
+control is the mean of its nodes: free midpoint controls ring on the bang-bang and singular arcs
+of this problem and IPOPT then needs hundreds of iterations) -- that is what `reintegrate`
+assumes. Integrals (cost, fuel, time, energy balance) are Simpson's rule on the same points.
+
+The range may be split into PHASES (`Phase`): each has its own uniform mesh, its own bounds on
+tau, and a free share of R_f (a decision variable); the states are linked across phase
+boundaries and the controls may jump there. A bang-bang throttle then switches exactly where a
+phase ends instead of being smeared over the mesh interval that holds the switch (on one uniform
+mesh the Hamiltonian of the averaging oscillation jumps by 4-18 % at the switches; see
+`planner.averaging`). One phase (the default) is the plain uniform mesh, which is exactly
+mirror-symmetric: the reversed, gamma-negated solution of A solves C with the same cost (paper,
+"Constant Energy Transient").
+
+Solutions carry the costates of the total-cost problem (from the defect multipliers) and the
+multiplier of the energy balance, so the Hamiltonian can be evaluated outside (`costates`).
+
+One `FrozenEnergyOCP` is built per (model, boundary mode, objective, phases) and then called many
+times with parameters (E, R_f, h0, hf, theta, Delta E) and warm starts; `CollocationSolver` keeps
+a cache of them and picks the number of intervals from R_f (`intervals_for_range`: the mesh grows
+with the range). Every IPOPT return status is kept; a failed solve yields `converged=False` and
+NaN cost, never a number.
 """
 from __future__ import annotations
 
@@ -42,12 +54,14 @@ MESH_STEP_M = 500.0
 MIN_INTERVALS = 40
 MAX_INTERVALS = 600
 MESH_ROUND = 20
+MIN_PHASE_SHARE = 0.002       # a phase keeps at least this share of R_f
 
 GAMMA_MAX_RAD = 0.7
 LOAD_FACTOR_RANGE = (-0.5, 3.0)
 _H_SCALE = 1000.0          # h is a decision variable in km
 _COST_SCALE = 1000.0       # objective in kN (total) -- IPOPT sees O(1) numbers
 _BAL_SCALE = 1000.0        # energy balance in km
+_AVERAGE_SCALE = 1e3 / 10.0  # "average" objective: J / R_f * 1e3 / 10, N/km / 10
 
 IPOPT_OPTIONS = {
     "tol": 1e-8,
@@ -67,9 +81,40 @@ def intervals_for_range(final_range_m: float, step_m: float = MESH_STEP_M) -> in
     return int(min(max(n, MIN_INTERVALS), MAX_INTERVALS))
 
 
+@dataclass(frozen=True)
+class Phase:
+    """A stretch of the range with its own mesh and throttle bounds (its length is free).
+
+    grading a in [0, 1): the nodes sit at s(u) = u - a sin(2 pi u) / (2 pi) of the phase for
+    uniform u, so the intervals at both ends are (1 - a) times the mean and those in the middle
+    (1 + a) times: where a switch ends a phase the costates have a kink and the states a jump in
+    curvature, and the local error grows with the interval there. a = 0 is the uniform mesh.
+    """
+    n_intervals: int
+    tau_range: tuple[float, float] = (0.0, 1.0)
+    label: str = ""
+    grading: float = 0.0
+
+    def local_points(self) -> np.ndarray:
+        """Nodes and midpoints (2 N + 1) of this phase on its own normalised range [0, 1]."""
+        u = np.linspace(0.0, 1.0, self.n_intervals + 1)
+        s = u - self.grading * np.sin(2.0 * np.pi * u) / (2.0 * np.pi)
+        s[0], s[-1] = 0.0, 1.0
+        pts = np.empty(2 * self.n_intervals + 1)
+        pts[0::2] = s
+        pts[1::2] = 0.5 * (s[:-1] + s[1:])
+        return pts
+
+    def interval_weights(self) -> np.ndarray:
+        """Each interval's share of the phase (sums to 1)."""
+        return np.diff(self.local_points()[0::2])
+
+
 @dataclass
 class CollocationSolution:
-    """One solve. Arrays are on the 2N+1 collocation points (nodes and midpoints interleaved)."""
+    """One solve. Arrays are on the collocation points: per phase its 2 N_p + 1 nodes and midpoints
+    interleaved, phases one after the other (a phase boundary appears twice, at one range, with the
+    controls of either side). `interval_start` indexes each interval's first point."""
     converged: bool
     status: str
     boundary: str
@@ -94,60 +139,124 @@ class CollocationSolution:
     thrust_fraction: np.ndarray = field(repr=False, default=None)
     mach: np.ndarray = field(repr=False, default=None)
     x_raw: np.ndarray = field(repr=False, default=None)
+    interval_start: np.ndarray = field(repr=False, default=None)
+    phase_labels: tuple = ()
+    phase_shares: np.ndarray = field(repr=False, default=None)     # of R_f, per phase
+    phase_intervals: tuple = ()
+    # costates of the TOTAL-cost problem, constant per interval to the order of the scheme:
+    lambda_h: np.ndarray = field(repr=False, default=None)         # N per m of altitude
+    lambda_gamma: np.ndarray = field(repr=False, default=None)     # N per rad
+    mu_balance: float = float("nan")                               # N per m of energy balance
+
+    def __post_init__(self):
+        if self.interval_start is None and self.altitude_m is not None:
+            self.interval_start = np.arange(0, 2 * self.n_intervals, 2)
 
     @property
     def average_cost_N_per_m(self) -> float:
         return self.cost_N / self.final_range_m if self.converged else float("nan")
 
+    @property
+    def switch_ranges_m(self) -> np.ndarray:
+        """Ranges of the inner phase boundaries (where the controls may jump)."""
+        if self.phase_shares is None or len(self.phase_shares) < 2:
+            return np.array([])
+        return np.cumsum(self.phase_shares)[:-1] * self.final_range_m
+
     def summary(self) -> dict:
         f = lambda v: None if v is None or not np.isfinite(v) else float(v)  # noqa: E731
-        return {"converged": bool(self.converged), "status": self.status, "boundary": self.boundary,
-                "energy_m": float(self.energy_m), "final_range_m": float(self.final_range_m),
-                "h_start_m": float(self.h_start_m), "h_end_m": float(self.h_end_m),
-                "n_intervals": int(self.n_intervals), "iterations": int(self.iterations),
-                "solve_time_s": float(self.solve_time_s), "cost_N": f(self.cost_N),
-                "fuel_N": f(self.fuel_N), "time_s": f(self.time_s),
-                "energy_balance_m": f(self.energy_balance_m),
-                "abs_excess_integral_m": f(self.abs_excess_integral_m)}
+        d = {"converged": bool(self.converged), "status": self.status, "boundary": self.boundary,
+             "energy_m": float(self.energy_m), "final_range_m": float(self.final_range_m),
+             "h_start_m": float(self.h_start_m), "h_end_m": float(self.h_end_m),
+             "n_intervals": int(self.n_intervals), "iterations": int(self.iterations),
+             "solve_time_s": float(self.solve_time_s), "cost_N": f(self.cost_N),
+             "fuel_N": f(self.fuel_N), "time_s": f(self.time_s),
+             "energy_balance_m": f(self.energy_balance_m),
+             "abs_excess_integral_m": f(self.abs_excess_integral_m)}
+        if self.phase_shares is not None and len(self.phase_shares) > 1:
+            d["phases"] = [{"label": lab, "n_intervals": int(n), "share": f(s)}
+                           for lab, n, s in zip(self.phase_labels, self.phase_intervals, self.phase_shares)]
+        return d
 
     def mirrored(self) -> "CollocationSolution":
         """The paper's mirror: h(R) -> h(R_f - R), gamma -> -gamma(R_f - R), controls reversed."""
+        if self.phase_shares is not None and len(self.phase_shares) > 1:
+            raise ValueError("mirrored(): single-phase solutions only")
         if self.range_m is None:
             return CollocationSolution(**{**self.__dict__, "h_start_m": self.h_end_m, "h_end_m": self.h_start_m})
         d = {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
         d.update(h_start_m=self.h_end_m, h_end_m=self.h_start_m,
                  altitude_m=self.altitude_m[::-1].copy(), gamma_rad=-self.gamma_rad[::-1],
                  load_factor=self.load_factor[::-1].copy(), thrust_fraction=self.thrust_fraction[::-1].copy(),
-                 mach=self.mach[::-1].copy(), x_raw=None)
+                 mach=self.mach[::-1].copy(), x_raw=None, lambda_h=None, lambda_gamma=None)
         return CollocationSolution(**d)
 
 
 class FrozenEnergyOCP:
-    """The parametric NLP for one mesh size, built once (MX: the model's B-splines need MX)."""
+    """The parametric NLP for one mesh (one or more phases), built once (MX: the model's B-splines need MX)."""
 
-    def __init__(self, model, n_intervals: int, boundary: str = "endpoints", objective: str = "total",
-                 ipopt_options: dict | None = None):
+    def __init__(self, model, n_intervals: int | None = None, boundary: str = "endpoints",
+                 objective: str = "total", ipopt_options: dict | None = None,
+                 phases: tuple[Phase, ...] | None = None):
         if boundary not in BOUNDARY_MODES:
             raise ValueError(f"boundary {boundary!r} unknown; allowed: {', '.join(BOUNDARY_MODES)}")
         if objective not in OBJECTIVES:
             raise ValueError(f"objective {objective!r} unknown; allowed: {', '.join(OBJECTIVES)}")
-        self.model, self.N, self.boundary, self.objective = model, int(n_intervals), boundary, objective
+        if phases is None:
+            if n_intervals is None:
+                raise ValueError("give n_intervals or phases")
+            phases = (Phase(int(n_intervals)),)
+        phases = tuple(phases)
+        for ph in phases:
+            lo, hi = ph.tau_range
+            if ph.n_intervals < 1 or not 0.0 <= lo < hi <= 1.0 or not 0.0 <= ph.grading < 1.0:
+                raise ValueError(f"phase {ph}: needs n_intervals >= 1, 0 <= tau_min < tau_max <= 1 "
+                                 "and 0 <= grading < 1")
+        self.model, self.boundary, self.objective, self.phases = model, boundary, objective, phases
+        self.N = sum(ph.n_intervals for ph in phases)
         t0 = time.perf_counter()
         self._build(ipopt_options or {})
         self.build_time_s = time.perf_counter() - t0
 
-    # layout of x: [h_km (2N+1), gamma (2N+1), n (2N+1), tau (2N+1)] on interleaved points
+    # layout of x: [h_km (P), gamma (P), n (K), tau (K), z (N, if > 1 phase)]; P = sum(2 N_p + 1)
+    # points, K = sum(N_p + 1) nodes, z the share of R_f of each interval's phase. Constraints:
+    # [h Simpson (N), h midpoint (N), gamma Simpson (N), gamma midpoint (N), balance, boundary,
+    # phase links, z equal within each phase, shares sum to 1, path].
+    # z is one variable per interval, chained, rather than one per phase: a phase share that
+    # entered every defect of its phase would be a dense Jacobian column beside the dense balance
+    # row, and CasADi's colouring then needs a sweep per variable (2 s per Jacobian at N = 464).
     def _build(self, extra_opts):
-        N, m = self.N, self.model
-        P = 2 * N + 1
-        K = N + 1
-        x = ca.MX.sym("x", 2 * P + 2 * K)
+        m, phases = self.model, self.phases
+        Np = len(phases)
+        P = sum(2 * ph.n_intervals + 1 for ph in phases)
+        K = sum(ph.n_intervals + 1 for ph in phases)
+        N = self.N
+        x = ca.MX.sym("x", 2 * P + 2 * K + (N if Np > 1 else 0))
         p = ca.MX.sym("p", 6)          # E, R_f, h0, hf, theta, Delta E
         E, Rf, h0, hf, theta, dE = (p[i] for i in range(6))
         hk, gam = x[:P], x[P:2 * P]
-        n = _linear_interp(x[2 * P:2 * P + K])        # node controls -> all points (piecewise linear)
-        tau = _linear_interp(x[2 * P + K:])
-        self.K = K
+        un, ut = x[2 * P:2 * P + K], x[2 * P + K:2 * P + 2 * K]
+        z = x[2 * P + 2 * K:] if Np > 1 else None
+        # per phase: node controls -> its points; interval lengths; point indices of each interval
+        n_parts, t_parts, dR_parts, k_idx = [], [], [], []
+        po = ko = 0
+        self.phase_points, self.phase_nodes = [], []
+        for i, ph in enumerate(phases):
+            Ni = ph.n_intervals
+            n_parts.append(_linear_interp(un[ko:ko + Ni + 1]))
+            t_parts.append(_linear_interp(ut[ko:ko + Ni + 1]))
+            j0 = len(k_idx)
+            wts = ca.DM(ph.interval_weights())
+            dR_parts.append(Rf * z[j0:j0 + Ni] * wts if z is not None else Rf * wts)
+            k_idx.extend(range(po, po + 2 * Ni, 2))
+            self.phase_points.append(slice(po, po + 2 * Ni + 1))
+            self.phase_nodes.append(slice(ko, ko + Ni + 1))
+            po += 2 * Ni + 1
+            ko += Ni + 1
+        n, tau, dR = ca.vertcat(*n_parts), ca.vertcat(*t_parts), ca.vertcat(*dR_parts)
+        self.K, self.P = K, P
+        self.interval_start = np.array(k_idx, int)
+        self.first_interval = np.cumsum([0] + [ph.n_intervals for ph in phases[:-1]])
         h = hk * _H_SCALE
         V = ca.sqrt(2.0 * G0_M_PER_S2 * (E - h))
         a = m.sound_speed_m_s(h.T).T
@@ -168,7 +277,6 @@ class FrozenEnergyOCP:
         excess = ca.reshape(excess, P, 1)
         ff = ca.reshape(m.fuel_flow_N_per_s(h.T, Mq.T, tauq.T), P, 1)
         cg = ca.cos(gam)
-        dR = Rf / N
         fh = ca.tan(gam)                                   # dh/dR
         fg = G0_M_PER_S2 / V**2 * (n / cg - 1.0)            # dgamma/dR
         cost_i = (ff + theta) / (V * cg)
@@ -177,8 +285,10 @@ class FrozenEnergyOCP:
         bal_i = excess / (m.weight_N * cg)
         absx_i = ca.sqrt(excess**2 + 1e-6) / m.weight_N
 
-        k, mid, k1 = slice(0, P - 1, 2), slice(1, P - 1, 2), slice(2, P, 2)
-        simpson = lambda f: dR / 6.0 * ca.sum1(f[k] + 4.0 * f[mid] + f[k1])  # noqa: E731
+        k = list(self.interval_start)
+        mid = [i + 1 for i in k]
+        k1 = [i + 2 for i in k]
+        simpson = lambda f: ca.sum1(dR / 6.0 * (f[k] + 4.0 * f[mid] + f[k1]))  # noqa: E731
         g, lbg, ubg = [], [], []
 
         def eq(expr):
@@ -195,6 +305,14 @@ class FrozenEnergyOCP:
             eq(ca.vertcat((h[0] - h0) / _H_SCALE, (h[-1] - hf) / _H_SCALE, gam[0], gam[-1]))
         else:
             eq(ca.vertcat((h[-1] - h[0]) / _H_SCALE, gam[0], gam[-1]))
+        if Np > 1:
+            ends = [sl.stop - 1 for sl in self.phase_points[:-1]]
+            starts = [sl.start for sl in self.phase_points[1:]]
+            eq(ca.vertcat((hk[ends] - hk[starts]), gam[ends] - gam[starts]))
+            first = list(self.first_interval)
+            chain = [i for i in range(N - 1) if i + 1 not in first]
+            eq(z[chain] - z[[i + 1 for i in chain]])
+            eq(ca.sum1(z[first]) - 1.0)
         # envelope: Mach range, lift coefficient inside the polar and below CL_max
         g.append(M)
         lbg.extend([mlo] * P)
@@ -208,37 +326,92 @@ class FrozenEnergyOCP:
         ubg.extend([np.inf] * P)
 
         J = simpson(cost_i)
-        f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * 1e3 / 10.0
+        self._objective_scale = (lambda Rf_: 1.0 / _COST_SCALE) if self.objective == "total" else (
+            lambda Rf_: _AVERAGE_SCALE / Rf_)
+        f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * _AVERAGE_SCALE
         nlp = {"x": x, "p": p, "f": f_obj, "g": ca.vertcat(*g)}
         opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False}
         self.solver = ca.nlpsol("frozen_energy", "ipopt", nlp, opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self._outputs = ca.Function("outputs", [x, p], [J, simpson(fuel_i), simpson(time_i), simpson(bal_i),
                                                         simpson(absx_i), M, n, tau])
-        self.P = P
 
     def bounds(self, energy_m: float):
         m, P, K = self.model, self.P, self.K
         hlo, hhi = m.altitude_range_m
         hhi = min(hhi, energy_m - 150.0)
-        lo = np.concatenate([np.full(P, hlo / _H_SCALE), np.full(P, -GAMMA_MAX_RAD),
-                             np.full(K, LOAD_FACTOR_RANGE[0]), np.zeros(K)])
-        hi = np.concatenate([np.full(P, hhi / _H_SCALE), np.full(P, GAMMA_MAX_RAD),
-                             np.full(K, LOAD_FACTOR_RANGE[1]), np.ones(K)])
-        return lo, hi
+        tlo, thi = np.zeros(K), np.ones(K)
+        for ph, sl in zip(self.phases, self.phase_nodes):
+            tlo[sl], thi[sl] = ph.tau_range
+        lo = [np.full(P, hlo / _H_SCALE), np.full(P, -GAMMA_MAX_RAD), np.full(K, LOAD_FACTOR_RANGE[0]), tlo]
+        hi = [np.full(P, hhi / _H_SCALE), np.full(P, GAMMA_MAX_RAD), np.full(K, LOAD_FACTOR_RANGE[1]), thi]
+        if len(self.phases) > 1:
+            lo.append(np.full(self.N, MIN_PHASE_SHARE))
+            hi.append(np.ones(self.N))
+        return np.concatenate(lo), np.concatenate(hi)
+
+    def point_shares(self, shares) -> np.ndarray:
+        """Normalised range s = R / R_f of every point, for given phase shares."""
+        edges = np.concatenate([[0.0], np.cumsum(shares)])
+        edges /= edges[-1]
+        return np.concatenate([edges[i] + (edges[i + 1] - edges[i]) * ph.local_points()
+                               for i, ph in enumerate(self.phases)])
 
     def initial_guess(self, h0: float, hf: float, final_range_m: float, tau0=1.0, tauf=0.0) -> np.ndarray:
-        """Smooth (quintic smoothstep) altitude change, its gamma and n, tau switching at mid-range."""
-        s = np.linspace(0.0, 1.0, self.P)
+        """Smooth (quintic smoothstep) altitude change, its gamma and n, tau switching at mid-range
+        (several phases: equal shares, tau in the middle of each phase's range)."""
+        shares = np.full(len(self.phases), 1.0 / len(self.phases))
+        s = self.point_shares(shares)
         w = 10 * s**3 - 15 * s**4 + 6 * s**5
         dw = (30 * s**2 - 60 * s**3 + 30 * s**4) / final_range_m
         h = h0 + (hf - h0) * w
         gam = np.arctan((hf - h0) * dw)
-        sk = np.linspace(0.0, 1.0, self.K)
-        tau = np.where(sk < 0.5, tau0, tauf).astype(float)
         if self.boundary == "periodic":
             gam = 0.0 * gam
-        return np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau])
+        if len(self.phases) == 1:
+            sk = np.linspace(0.0, 1.0, self.K)
+            tau = np.where(sk < 0.5, tau0, tauf).astype(float)
+            return np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau])
+        tau = np.concatenate([np.full(ph.n_intervals + 1, 0.5 * sum(ph.tau_range)) for ph in self.phases])
+        return np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau, self._z(shares)])
+
+    def _z(self, shares) -> np.ndarray:
+        return np.repeat(np.asarray(shares, float), [ph.n_intervals for ph in self.phases])
+
+    def guess_from(self, sol: CollocationSolution, shares=None) -> np.ndarray:
+        """x for this mesh from any solution or guess (its arrays on the normalised range).
+
+        Phase shares: `shares` if given, else the source's if it has as many phases, else equal.
+        A source with the same number of phases is sampled phase by phase (its switches land on
+        this mesh's phase boundaries); any other is sampled on the whole range.
+        """
+        Np = len(self.phases)
+        src_sh = None if sol.phase_shares is None else np.asarray(sol.phase_shares, float)
+        same = src_sh is not None and len(src_sh) == Np
+        if shares is None:
+            shares = src_sh if same else np.full(Np, 1.0 / Np)
+        shares = np.asarray(shares, float) / np.sum(shares)
+        s_src = np.asarray(sol.range_m, float) / sol.final_range_m
+        cols = (sol.altitude_m / _H_SCALE, sol.gamma_rad, sol.load_factor, sol.thrust_fraction)
+        if same and Np > 1:
+            src_pts = _phase_slices(sol.phase_intervals)
+            e_src = np.concatenate([[0.0], np.cumsum(src_sh)])
+            parts = [[], [], [], []]
+            for i, ph in enumerate(self.phases):
+                sl = src_pts[i]
+                u_src = (s_src[sl] - e_src[i]) / max(e_src[i + 1] - e_src[i], 1e-12)
+                u_pts = ph.local_points()
+                u_nodes = u_pts[::2]
+                for j, c in enumerate(cols):
+                    parts[j].append(np.interp(u_pts if j < 2 else u_nodes, u_src, c[sl]))
+            h, g, n, t = (np.concatenate(c) for c in parts)
+        else:
+            s = self.point_shares(shares)
+            nodes = np.concatenate([s[sl][::2] for sl in self.phase_points])
+            h, g = np.interp(s, s_src, cols[0]), np.interp(s, s_src, cols[1])
+            n, t = np.interp(nodes, s_src, cols[2]), np.interp(nodes, s_src, cols[3])
+        x = [h, g, n, t] + ([self._z(shares)] if Np > 1 else [])
+        return np.concatenate(x)
 
     def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=None, energy_change_m=0.0,
               lam_x0=None, lam_g0=None) -> CollocationSolution:
@@ -261,26 +434,45 @@ class FrozenEnergyOCP:
             res, status, ok, iters = None, f"error: {str(e).splitlines()[0][:200]}", False, -1
         dt = time.perf_counter() - t0
         nan = float("nan")
+        Np = len(self.phases)
         base = dict(boundary=self.boundary, energy_m=float(energy_m), final_range_m=float(final_range_m),
                     theta_N_per_s=float(theta_N_per_s), h_start_m=float(h0_m), h_end_m=float(hf_m),
-                    n_intervals=self.N, iterations=iters, solve_time_s=dt, status=status)
+                    n_intervals=self.N, iterations=iters, solve_time_s=dt, status=status,
+                    phase_labels=tuple(ph.label for ph in self.phases),
+                    phase_intervals=tuple(ph.n_intervals for ph in self.phases))
         if res is None:
             return CollocationSolution(converged=False, cost_N=nan, fuel_N=nan, time_s=nan,
                                        energy_balance_m=nan, abs_excess_integral_m=nan,
                                        energy_multiplier=nan, **base)
         xs = np.asarray(res["x"]).ravel()
         J, fuel, tim, bal, absx, M, n_all, tau_all = (np.asarray(v).ravel() for v in self._outputs(xs, p))
-        P = self.P
-        lam = float(np.asarray(res["lam_g"]).ravel()[self._i_bal])
+        P, N = self.P, self.N
+        lam_g = np.asarray(res["lam_g"]).ravel()
+        shares = xs[2 * P + 2 * self.K:][self.first_interval] if Np > 1 else np.ones(1)
+        # costates of the total-cost problem: the Lagrangian is s_f * cost + nu^T g, and a Simpson
+        # defect (divided by the state scale s_x) is -integral (f - x') over its interval, so
+        # lambda_x = -nu / (s_f s_x) and the balance multiplier mu = nu_bal / (s_f s_bal)
+        sf = self._objective_scale(final_range_m)
         sol = CollocationSolution(
             converged=ok, cost_N=float(J[0]) if ok else nan, fuel_N=float(fuel[0]) if ok else nan,
             time_s=float(tim[0]) if ok else nan, energy_balance_m=float(bal[0]),
-            abs_excess_integral_m=float(absx[0]), energy_multiplier=lam,
-            range_m=np.linspace(0.0, final_range_m, P), altitude_m=xs[:P] * _H_SCALE, gamma_rad=xs[P:2 * P],
-            load_factor=n_all, thrust_fraction=tau_all, mach=M, x_raw=xs, **base)
+            abs_excess_integral_m=float(absx[0]), energy_multiplier=float(lam_g[self._i_bal]),
+            range_m=self.point_shares(shares) * final_range_m, altitude_m=xs[:P] * _H_SCALE,
+            gamma_rad=xs[P:2 * P], load_factor=n_all, thrust_fraction=tau_all, mach=M, x_raw=xs,
+            interval_start=self.interval_start.copy(), phase_shares=np.asarray(shares, float).copy(),
+            lambda_h=-lam_g[0:N] / (sf * _H_SCALE), lambda_gamma=-lam_g[2 * N:3 * N] / sf,
+            mu_balance=float(lam_g[self._i_bal] / (sf * _BAL_SCALE)), **base)
         if self.boundary == "periodic":
             sol.h_start_m = sol.h_end_m = float(sol.altitude_m[0])
         return sol
+
+
+def _phase_slices(phase_intervals) -> list[slice]:
+    out, po = [], 0
+    for n in phase_intervals:
+        out.append(slice(po, po + 2 * n + 1))
+        po += 2 * n + 1
+    return out
 
 
 def _linear_interp(u):
@@ -291,44 +483,49 @@ def _linear_interp(u):
 
 
 def resample_guess(sol: CollocationSolution, n_intervals: int) -> np.ndarray:
-    """A solution's x on another mesh (same normalised range), for warm starts."""
+    """A single-phase solution's x on another single-phase mesh (same normalised range), for warm starts."""
     P, K = 2 * n_intervals + 1, n_intervals + 1
-    s_old = np.linspace(0.0, 1.0, len(sol.altitude_m))
+    s_old = np.asarray(sol.range_m, float) / sol.final_range_m
     s, sk = np.linspace(0.0, 1.0, P), np.linspace(0.0, 1.0, K)
     return np.concatenate([np.interp(s, s_old, sol.altitude_m / _H_SCALE), np.interp(s, s_old, sol.gamma_rad),
                            np.interp(sk, s_old, sol.load_factor), np.interp(sk, s_old, sol.thrust_fraction)])
 
 
 class CollocationSolver:
-    """Cache of parametric NLPs by mesh size; the mesh grows with the final range."""
+    """Cache of parametric NLPs by mesh (phases); the mesh grows with the final range."""
 
     def __init__(self, model, boundary: str = "endpoints", objective: str = "total",
                  mesh_step_m: float = MESH_STEP_M, ipopt_options: dict | None = None):
         self.model, self.boundary, self.objective = model, boundary, objective
         self.mesh_step_m = mesh_step_m
         self.ipopt_options = ipopt_options or {}
-        self._ocps: dict[int, FrozenEnergyOCP] = {}
+        self._ocps: dict[tuple, FrozenEnergyOCP] = {}
         self.log: list[dict] = []        # every solve's summary, in order
 
-    def ocp(self, n_intervals: int) -> FrozenEnergyOCP:
-        if n_intervals not in self._ocps:
-            self._ocps[n_intervals] = FrozenEnergyOCP(self.model, n_intervals, self.boundary, self.objective,
-                                                      self.ipopt_options)
-        return self._ocps[n_intervals]
+    def ocp(self, n_intervals: int | None = None, phases: tuple[Phase, ...] | None = None) -> FrozenEnergyOCP:
+        phases = tuple(phases) if phases is not None else (Phase(int(n_intervals)),)
+        if phases not in self._ocps:
+            self._ocps[phases] = FrozenEnergyOCP(self.model, boundary=self.boundary, objective=self.objective,
+                                                 ipopt_options=self.ipopt_options, phases=phases)
+        return self._ocps[phases]
 
     @property
     def build_time_s(self) -> float:
         return sum(o.build_time_s for o in self._ocps.values())
 
     def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, guess: CollocationSolution | None = None,
-              n_intervals: int | None = None, energy_change_m: float = 0.0) -> CollocationSolution:
-        N = n_intervals or intervals_for_range(final_range_m, self.mesh_step_m)
-        ocp = self.ocp(N)
-        x0 = lam_x0 = lam_g0 = None
+              n_intervals: int | None = None, energy_change_m: float = 0.0,
+              phases: tuple[Phase, ...] | None = None, phase_shares=None) -> CollocationSolution:
+        """One solve; `phases` (with `phase_shares` for the guess) for a multi-phase mesh, else
+        `n_intervals` (default from the range) uniform intervals."""
+        if phases is None:
+            phases = (Phase(n_intervals or intervals_for_range(final_range_m, self.mesh_step_m)),)
+        ocp = self.ocp(phases=phases)
+        x0 = None
         if guess is not None and guess.altitude_m is not None and np.all(np.isfinite(guess.altitude_m)):
-            x0 = resample_guess(guess, N)
+            x0 = ocp.guess_from(guess, phase_shares)
         sol = ocp.solve(energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=x0,
-                        energy_change_m=energy_change_m, lam_x0=lam_x0, lam_g0=lam_g0)
+                        energy_change_m=energy_change_m)
         if not sol.converged and x0 is not None:
             # one retry from the default guess: a bad warm start must not decide feasibility
             retry = ocp.solve(energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=None,
@@ -360,20 +557,20 @@ class Reintegration:
 def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float = 1e-9) -> Reintegration:
     """Integrate the controls (linear per interval, as the transcription assumes) with solve_ivp.
 
-    From the solved initial state, interval by interval (the controls have kinks at the nodes),
-    with the numpy model. Returns the end state, its errors against the collocation solution, and the integrals.
+    From the solved initial state, interval by interval (the controls have kinks at the nodes and
+    may jump at phase boundaries), with the numpy model. Returns the end state, its errors against
+    the collocation solution, and the integrals.
     """
     from scipy.integrate import solve_ivp
 
     W, E, th = model.weight_N, sol.energy_m, sol.theta_N_per_s
-    N = sol.n_intervals
-    dR = sol.final_range_m / N
     y = np.array([sol.altitude_m[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
-    for i in range(N):
-        nn = sol.load_factor[2 * i:2 * i + 3:2]
-        tt = sol.thrust_fraction[2 * i:2 * i + 3:2]
+    for i, k in enumerate(sol.interval_start):
+        dR = float(sol.range_m[k + 2] - sol.range_m[k])
+        nn = sol.load_factor[k:k + 3:2]
+        tt = sol.thrust_fraction[k:k + 3:2]
 
-        def rhs(r, z, nn=nn, tt=tt):
+        def rhs(r, z, nn=nn, tt=tt, dR=dR):
             t = r / dR
             n = nn[0] + (nn[1] - nn[0]) * t
             tau = tt[0] + (tt[1] - tt[0]) * t
@@ -386,6 +583,8 @@ def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float
             cg = np.cos(g)
             return [np.tan(g), G0_M_PER_S2 / V**2 * (n / cg - 1), ex / (W * cg), abs(ex) / W, (ff + th) / (V * cg)]
 
+        if dR <= 0.0:
+            continue
         out = solve_ivp(rhs, (0.0, dR), y, method="DOP853", rtol=rtol, atol=atol)
         if not out.success:
             raise RuntimeError(f"re-integration failed in interval {i}: {out.message}")

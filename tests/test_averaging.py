@@ -68,18 +68,57 @@ def test_hamiltonian_consistent(result):
     assert result.free_wavelength()["holds"] is False
 
 
-def test_hamiltonian_spread(result, solver):
-    """<= 1 % where the throttle switches are resolved: short waves on the default mesh; at 40 km the
-    spread is the switch-placement error of the uniform mesh and falls with refinement (see report)."""
-    assert result.wavelengths[0].hamiltonian.spread_pct <= 1.0
+def test_hamiltonian_spread(result):
+    """H is constant along an optimal arc of this autonomous problem: <= 1 % of its mean."""
+    for w in result.wavelengths:
+        assert w.hamiltonian.spread_pct <= 1.0, (w.wavelength_m, w.hamiltonian.spread_pct)
+
+
+def test_throttle_minimum_principle(result):
+    """The thrust-coast-thrust structure the phase mesh imposes is the optimal one: at every midpoint
+    the solved tau minimises H over tau in [0, 1] (costates from the multipliers), the switching
+    function is < 0 on the thrust phases and > 0 on the coast, and it vanishes at the switches
+    (linear interpolation between the midpoints either side puts its zero within a quarter of
+    the adjacent interval of the phase boundary)."""
+    for w in result.wavelengths:
+        H, sol = w.hamiltonian, w.solution
+        assert w.minimum_principle_ok and w.structure == "thrust-coast-thrust", (w.wavelength_m, w.attempts)
+        assert H.tau_violation_pct <= 0.01, (w.wavelength_m, H.tau_violation_pct)
+        mid = sol.interval_start + 1
+        thrust = sol.thrust_fraction[mid] > 0.5
+        assert thrust.sum() > 0 and (~thrust).sum() > 0
+        assert np.all(H.switching_N_per_m[thrust] < 0) and np.all(H.switching_N_per_m[~thrust] > 0), w.wavelength_m
+        for r_sw in sol.switch_ranges_m:
+            j = int(np.searchsorted(H.range_m, r_sw))
+            r0, r1 = H.range_m[j - 1], H.range_m[j]
+            s0, s1 = H.switching_N_per_m[j - 1], H.switching_N_per_m[j]
+            zero = r0 - s0 * (r1 - r0) / (s1 - s0)
+            assert abs(zero - r_sw) <= 0.25 * (r1 - r0), (w.wavelength_m, zero, r_sw)
+
+
+def test_mesh_converged(f4pm, result, solver):
+    """Doubling the mesh at 40 km moves the cost by < 1e-4 of itself and keeps H flat."""
     w40 = next(w for w in result.wavelengths if w.wavelength_m == 40e3)
-    fine = solver.solve(result.chattering, 40e3, 0.0, w40.solution, n_intervals=480)
-    assert fine.converged
-    assert fine.hamiltonian.spread_pct < w40.hamiltonian.spread_pct
-    assert fine.hamiltonian.spread_pct <= 1.5
+    fine = solver.solve(result.chattering, 40e3, 0.0, w40.solution, n_intervals=2 * w40.n_intervals)
+    assert fine.converged and fine.n_intervals > w40.n_intervals
+    assert fine.cost_N_per_m == pytest.approx(w40.cost_N_per_m, rel=1e-4)
+    assert fine.hamiltonian.spread_pct <= 1.0
 
 
-@pytest.mark.parametrize("index", [0, 2, 4])
+def test_profile_steps_at_switches(f4pm, result):
+    """The flown table increases strictly and the throttle steps at the planned switches."""
+    from planner.averaging import averaging_profile
+    w = result.wavelengths[3]
+    seg = averaging_profile(f4pm, result, w.wavelength_m).segments[0]
+    r = np.array(seg.range_table_m)
+    assert np.all(np.diff(r) > 0)
+    tau = np.array(seg.thrust_fraction_track)
+    steps = np.nonzero(np.abs(np.diff(tau)) > 0.5)[0]
+    assert len(steps) == 2
+    np.testing.assert_allclose(r[steps], w.solution.switch_ranges_m, atol=0.02)
+
+
+@pytest.mark.parametrize("index", [0, 2, 4, 7])
 def test_reintegration(f4pm, result, index):
     from planner.averaging import check_solution
     w = result.wavelengths[index]
@@ -108,7 +147,8 @@ def test_json(result):
     back = json.loads(text)
     assert back["energy_m"] == E_M
     keys = {"wavelength_m", "cost_N_per_km", "hamiltonian_N_per_km", "hamiltonian_spread_pct", "converged",
-            "status", "share_near_h_c0", "share_near_h_c1"}
+            "status", "share_near_h_c0", "share_near_h_c1", "tau_minimum_principle_violation_pct",
+            "minimum_principle_ok", "structure", "switch_ranges_m", "attempts"}
     assert all(keys <= set(w) for w in back["wavelengths"])
     assert back["chattering_cost_N_per_km"] < back["steady_cost_N_per_km"]
 
