@@ -16,19 +16,10 @@ DT = 1.0 / 120.0
 FT = 0.3048
 
 
-def load():
-    """F4PM through the project's one JSBSim set-up (gear up, lat/lon before Mach, engines
-    running, tank refilled): the raw JSBSim properties are then read through it."""
-    return Session("F4PM", dt_s=DT)
-
-
 def init(fdm, h_ft, mach, alpha_deg=3.0, lever=0.5, elevator=0.0, gamma_deg=0.0):
     fdm.set_ic(h_ft * FT, mach, alpha_rad=math.radians(alpha_deg), gamma_rad=math.radians(gamma_deg),
                lever=lever, elevator_cmd_norm=elevator)
 
-
-def freeze(fdm):
-    fdm.freeze()
 
 
 def tot(fdm, prop):
@@ -50,7 +41,7 @@ def idle_vs_cruise(fdm):
     step(fdm, 20)
     t, ff = tot(fdm, "thrust-lbs"), tot(fdm, "fuel-flow-rate-pps")
     init(fdm, 10000 / FT, 0.85, lever=0.0)
-    freeze(fdm)
+    fdm.freeze()
     step(fdm, 5)
     ff0 = tot(fdm, "fuel-flow-rate-pps")
     print(f"cruise 10 km M0.85 W 41000: T {t:.0f} lbf, fuel {ff:.4f} lbm/s; lever 0: T {tot(fdm, 'thrust-lbs'):.1f}, "
@@ -62,7 +53,7 @@ def lever_law(fdm):
         rows = []
         for lev in (0, 0.1, 0.25, 0.5, 0.75, 0.9, 0.99, 1.0):
             init(fdm, h_ft, mach, lever=lev)
-            freeze(fdm)
+            fdm.freeze()
             step(fdm, 60)
             rows.append((lev, tot(fdm, "thrust-lbs"), tot(fdm, "fuel-flow-rate-pps")))
         tmax = rows[-1][1]
@@ -76,7 +67,7 @@ def spool_steps(fdm):
     for h_ft, mach, l0, l1 in ((10000 / FT, 0.85, 0, 1), (10000 / FT, 0.85, 1, 0), (10000 / FT, 0.85, 0.3, 0.7),
                                (10000 / FT, 0.85, 0.5, 0.6), (0, 0.5, 0, 1)):
         init(fdm, h_ft, mach, lever=l0)
-        freeze(fdm)
+        fdm.freeze()
         step(fdm, 60)
         ts, th, ff, ide = [], [], [], []
         for k in range(120 * 40):
@@ -100,7 +91,7 @@ def bang_bang(fdm):
     for h_ft, mach in ((10000 / FT, 0.85), (0, 0.6)):
         for period in (4, 10, 30, 60):
             init(fdm, h_ft, mach, lever=0)
-            freeze(fdm)
+            fdm.freeze()
             step(fdm, 5)
             fuel = ideal = 0.0
             n = int(period * 120)
@@ -141,7 +132,7 @@ def short_period_sweep(fdm):
 
 
 if __name__ == "__main__":
-    fdm = load()
+    fdm = Session("F4PM", dt_s=DT)
     idle_vs_cruise(fdm)
     lever_law(fdm)
     spool_steps(fdm)

@@ -27,19 +27,10 @@ def data():
     return json.loads(DATA_FILE.read_text())
 
 
-def load_f4pm():
-    """F4PM through the project's one JSBSim set-up (gear up, lat/lon before Mach, engines
-    running, tank refilled): the raw JSBSim properties are then read through it."""
-    return Session("F4PM", dt_s=DT)
-
-
 def init(fdm, h_ft, mach, alpha_deg=2.0, lever=0.5, elevator=0.0, gamma_deg=0.0):
     fdm.set_ic(h_ft * FT, mach, alpha_rad=math.radians(alpha_deg), gamma_rad=math.radians(gamma_deg),
                lever=lever, elevator_cmd_norm=elevator)
 
-
-def freeze(fdm):
-    fdm.freeze()
 
 
 def run(fdm, seconds, refill=True):
@@ -111,14 +102,14 @@ def test_data_file_is_the_expected_one(data):
 
 
 def test_mass_geometry_and_gear():
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     init(fdm, 30000.0, 0.8)
     assert fdm["inertia/weight-lbs"] == pytest.approx(41000.0, abs=1e-6)
     assert fdm["metrics/Sw-sqft"] == pytest.approx(530.0)
     assert fdm["inertia/iyy-slugs_ft2"] == pytest.approx(132077.0)
     assert fdm["gear/gear-pos-norm"] == 0.0
     # thrust line on the CG: no pitching moment from the engines
-    freeze(fdm)
+    fdm.freeze()
     for i in range(2):
         fdm[f"fcs/throttle-cmd-norm[{i}]"] = 1.0
     run(fdm, 3.0)
@@ -133,7 +124,7 @@ ALPHA_MACH = [(-8.3, 0.25), (-3.1, 0.63), (1.7, 0.85), (4.4, 0.87), (6.2, 0.93),
 
 
 def test_lift_and_drag_match_the_table(data):
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     for alpha_deg, mach in ALPHA_MACH:
         init(fdm, 30000.0, mach, alpha_deg=alpha_deg)
         assert fdm["velocities/mach"] == pytest.approx(mach, abs=1e-9)
@@ -144,7 +135,7 @@ def test_lift_and_drag_match_the_table(data):
 
 
 def test_elevator_and_gear_do_not_change_lift_or_drag():
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     for alpha_deg, mach in [(4.0, 0.85), (10.0, 1.3), (-5.0, 0.6)]:
         init(fdm, 30000.0, mach, alpha_deg=alpha_deg, elevator=0.0)
         cl0, cd0 = aero_coeffs(fdm)
@@ -169,10 +160,10 @@ MACH_ALT = [(0.1, 2500.0), (0.33, 7300.0), (0.55, 12200.0), (0.71, 18800.0), (0.
 
 
 def test_max_thrust_matches_the_table(data):
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     for mach, h_ft in MACH_ALT:
         init(fdm, h_ft, mach, lever=1.0)
-        freeze(fdm)
+        fdm.freeze()
         run(fdm, 2.0)
         assert fdm["position/h-sl-ft"] == pytest.approx(h_ft, abs=1e-3)
         assert fdm["velocities/mach"] == pytest.approx(mach, abs=1e-9)
@@ -183,12 +174,12 @@ def test_max_thrust_matches_the_table(data):
 
 
 def test_spool_law_is_lever_squared(data):
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     mach, h_ft = 0.85, 10000.0 / FT
     tmax = ref_tmax_lbf(data, mach, h_ft)
     for lever in (0.2, 0.5, 0.8, 0.99):
         init(fdm, h_ft, mach, lever=lever)
-        freeze(fdm)
+        fdm.freeze()
         run(fdm, 3.0)
         assert total(fdm, "thrust-lbs") == pytest.approx(tmax * lever**2, rel=5e-3)
 
@@ -197,9 +188,9 @@ def test_spool_law_is_lever_squared(data):
                                              (1.5, 40000.0, 0.9), (1.2, 25000.0, 1.0),
                                              (0.7, 20000.0, 0.2)])
 def test_fuel_flow_is_thrust_over_isp(mach, h_ft, lever):
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     init(fdm, h_ft, mach, lever=lever)
-    freeze(fdm)
+    fdm.freeze()
     run(fdm, 60.0)  # FGTurbine's fuel flow rises at 1000 pph/s per engine: let it settle
     thrust = total(fdm, "thrust-lbs")
     ff = total(fdm, "fuel-flow-rate-pps")
@@ -209,7 +200,7 @@ def test_fuel_flow_is_thrust_over_isp(mach, h_ft, lever):
 
 
 def test_zero_lever_fuel_flow_below_one_percent_of_cruise():
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     h_ft = 10000.0 / FT
     init(fdm, h_ft, 0.85, alpha_deg=4.0, lever=0.5)
     fdm["simulation/do_simple_trim"] = 1
@@ -220,7 +211,7 @@ def test_zero_lever_fuel_flow_below_one_percent_of_cruise():
     assert cruise_ff == pytest.approx(cruise_thrust / ISP_S, rel=5e-3)
 
     init(fdm, h_ft, 0.85, lever=0.0)
-    freeze(fdm)
+    fdm.freeze()
     run(fdm, 5.0)
     assert total(fdm, "thrust-lbs") == pytest.approx(0.0, abs=1e-9)
     idle_ff = total(fdm, "fuel-flow-rate-pps")
@@ -235,7 +226,7 @@ TRIM_POINTS = [(5000.0, 0.6), (8000.0, 0.8), (10000.0, 0.85), (12000.0, 0.9), (9
 
 
 def test_full_trim_succeeds_across_the_energy_range():
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     energies = []
     for h_m, mach in TRIM_POINTS:
         v = mach * math.sqrt(1.4 * 287.053 * isa(h_m))
@@ -258,7 +249,7 @@ def test_full_trim_succeeds_across_the_energy_range():
 @pytest.mark.parametrize("h_m,mach,gamma_deg", [(3000.0, 0.6, 0.0), (10000.0, 0.85, 0.0),
                                                 (15000.0, 1.5, 0.0), (17000.0, 1.0, -5.0)])
 def test_short_period_is_well_damped(h_m, mach, gamma_deg):
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     init(fdm, h_m / FT, mach, alpha_deg=3.0, lever=0.5, gamma_deg=gamma_deg)
     fdm["simulation/do_simple_trim"] = 1
     zeta, wn = short_period(fdm)
@@ -267,7 +258,7 @@ def test_short_period_is_well_damped(h_m, mach, gamma_deg):
 
 
 def test_long_straight_flight_does_not_diverge():
-    fdm = load_f4pm()
+    fdm = Session("F4PM", dt_s=DT)
     init(fdm, 10000.0 / FT, 0.85, alpha_deg=4.0, lever=0.5)
     fdm["simulation/do_simple_trim"] = 1
     # lateral kick: 1 s of aileron and rudder
