@@ -57,6 +57,31 @@ class LevelFlight:
     feasible: np.ndarray
 
 
+def solve_level_flight(model, h, m, qs, weight_N, drag_of_cl, passes: int = _THRUST_LIFT_PASSES + 1
+                       ) -> LevelFlight:
+    """Level flight by fixed point on the thrust lift: L + T sin(alpha) = W, T cos(alpha) = D(CL).
+
+    Shared by every object with the model's interface (alpha_rad, thrust_idle_N, thrust_mil_N,
+    cl_max, cl_range, lever, fuel_flow_N_per_s, sound_speed_m_s); `drag_of_cl(CL)` gives the drag
+    in N at the flight's dynamic pressure. Arrays h, m, qs (q S, N), weight_N broadcast.
+    """
+    cl_top = model.cl_range[1]
+    cl = weight_N / qs
+    thrust = drag = alpha = np.zeros_like(cl)
+    for _ in range(passes):
+        clq = np.minimum(cl, cl_top)
+        alpha = model.alpha_rad(m, clq)
+        drag = drag_of_cl(clq)
+        thrust = drag / np.cos(alpha)
+        cl = (weight_N - thrust * np.sin(alpha)) / qs
+    ti, tm = model.thrust_idle_N(h, m), model.thrust_mil_N(h, m)
+    tau = (thrust - ti) / (tm - ti)
+    ok = (tau >= 0) & (tau <= 1) & (cl <= np.minimum(model.cl_max(m), cl_top))
+    tau_c = np.clip(tau, 0.0, 1.0)
+    return LevelFlight(h, m, m * model.sound_speed_m_s(h), tau, model.lever(tau_c), thrust, drag,
+                       model.fuel_flow_N_per_s(h, m, tau_c), alpha, cl, ok)
+
+
 @dataclass
 class AircraftModel:
     name: str
@@ -196,18 +221,4 @@ class AircraftModel:
         h, m = np.broadcast_arrays(np.asarray(altitude_m, float), np.asarray(mach, float))
         qs = self.dynamic_pressure_Pa(h, m) * self.wing_area_m2
         weight = self.apparent_weight_N(h, m * self.sound_speed_m_s(h))
-        cl_top = self.cl_range[1]
-        cl = weight / qs
-        thrust = np.zeros_like(cl)
-        for _ in range(_THRUST_LIFT_PASSES + 1):
-            clq = np.minimum(cl, cl_top)
-            alpha = self.alpha_rad(m, clq)
-            drag = qs * self.drag_coefficient(m, clq)
-            thrust = drag / np.cos(alpha)
-            cl = (weight - thrust * np.sin(alpha)) / qs
-        ti, tm = self.thrust_idle_N(h, m), self.thrust_mil_N(h, m)
-        tau = (thrust - ti) / (tm - ti)
-        ok = (tau >= 0) & (tau <= 1) & (cl <= np.minimum(self.cl_max(m), cl_top))
-        tau_c = np.clip(tau, 0.0, 1.0)
-        return LevelFlight(h, m, m * self.sound_speed_m_s(h), tau, self.lever(tau_c), thrust, drag,
-                           self.fuel_flow_N_per_s(h, m, tau_c), alpha, cl, ok)
+        return solve_level_flight(self, h, m, qs, weight, lambda cl: qs * self.drag_coefficient(m, cl))

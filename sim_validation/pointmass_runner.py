@@ -41,19 +41,24 @@ DEFAULT_DT_S = 0.1
 _THRUST_LIFT_PASSES = 3
 
 
+def _cell(x, x0, dx, n):
+    """Cell index and fraction of x on a regular grid, clamped to the grid's ends."""
+    f = (x - x0) / dx
+    i = int(f)
+    if i < 0:
+        return 0, 0.0
+    if i >= n - 1:
+        return n - 2, 1.0
+    return i, f - i
+
+
 class _Grid1:
     def __init__(self, x0, x1, n, values):
         self.x0, self.dx, self.n = x0, (x1 - x0) / (n - 1), n
         self.v = [float(v) for v in values]
 
     def __call__(self, x):
-        f = (x - self.x0) / self.dx
-        i = int(f)
-        if i < 0:
-            i, f = 0, 0.0
-        elif i >= self.n - 1:
-            i, f = self.n - 2, float(self.n - 1)
-        t = f - i
+        i, t = _cell(x, self.x0, self.dx, self.n)
         v = self.v
         return v[i] + (v[i + 1] - v[i]) * t
 
@@ -65,19 +70,8 @@ class _Grid2:
         self.v = np.asarray(values, float).tolist()
 
     def __call__(self, x, y):
-        fx = (x - self.x0) / self.dx
-        i = int(fx)
-        if i < 0:
-            i, fx = 0, 0.0
-        elif i >= self.nx - 1:
-            i, fx = self.nx - 2, float(self.nx - 1)
-        fy = (y - self.y0) / self.dy
-        j = int(fy)
-        if j < 0:
-            j, fy = 0, 0.0
-        elif j >= self.ny - 1:
-            j, fy = self.ny - 2, float(self.ny - 1)
-        tx, ty = fx - i, fy - j
+        i, tx = _cell(x, self.x0, self.dx, self.nx)
+        j, ty = _cell(y, self.y0, self.dy, self.ny)
         r0, r1 = self.v[i], self.v[i + 1]
         a = r0[j] + (r0[j + 1] - r0[j]) * ty
         b = r1[j] + (r1[j + 1] - r1[j]) * ty

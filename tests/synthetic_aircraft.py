@@ -28,7 +28,7 @@ from typing import Callable
 import numpy as np
 from scipy.special import lambertw
 
-from aircraft.model import LevelFlight
+from aircraft.model import LevelFlight, solve_level_flight
 from aircraft.units import G0_M_PER_S2
 
 
@@ -173,21 +173,9 @@ class SyntheticAircraft:
     def level_flight(self, h, mach) -> LevelFlight:
         h, m = np.broadcast_arrays(np.asarray(h, float), np.asarray(mach, float))
         qs = self.dynamic_pressure_Pa(h, m) * self.wing_area_m2
-        cl = self.weight_N / qs
-        thrust = np.zeros_like(cl)
-        top = self.cl_range[1]
-        for _ in range(5):
-            clq = np.minimum(cl, top)
-            alpha = self.alpha_rad(m, clq)
-            drag = (self.drag_constant_N + 0 * qs) if self.drag == "constant" else self._drag_cl(qs, m, clq)
-            thrust = drag / np.cos(alpha)
-            cl = (self.weight_N - thrust * np.sin(alpha)) / qs
-        ti, tm = self.thrust_idle_N(h, m), self.thrust_mil_N(h, m)
-        tau = (thrust - ti) / (tm - ti)
-        ok = (tau >= 0) & (tau <= 1) & (cl <= np.minimum(self.cl_max(m), top))
-        tc = np.clip(tau, 0, 1)
-        return LevelFlight(h, m, m * self.sound_speed_m_s(h), tau, self.lever(tc), thrust, drag,
-                           self.fuel_flow_N_per_s(h, m, tc), alpha, cl, ok)
+        drag = ((lambda cl: self.drag_constant_N + 0 * qs) if self.drag == "constant"
+                else (lambda cl: self._drag_cl(qs, m, cl)))
+        return solve_level_flight(self, h, m, qs, self.weight_N, drag, passes=5)
 
 
 # -- factories with hand-worked answers -------------------------------------------------------
