@@ -23,6 +23,7 @@ import jsbsim
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from .registry import facts
 from .session import Session, sha256_file
 from .tables import RawTables
 from .units import (FT2_TO_M2, FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S, RANKINE_TO_K,
@@ -41,8 +42,6 @@ AERO_ALPHA_DEG = np.arange(-12.0, 30.0 + 1e-9, 0.5)
 AERO_CL = np.round(np.arange(-0.8, 1.6 + 1e-9, 0.01), 4)
 AERO_ALTITUDE_M = 9000.0
 
-# Mach ceilings: F4PM's data (and so its JSBSim tables, which clamp beyond) end at M 1.8.
-MACH_MAX = {"F4PM": 1.8}
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 # the data file F4PM was written from, kept beside its XML (a copy of ../shared/data/)
@@ -171,12 +170,18 @@ class EngineRow:
     ab_fuel_pps: np.ndarray
 
 
+def _mach_cap(name: str, table_end: float) -> float:
+    """Highest Mach identified: the registry's cap (where the data end), else the grid's end."""
+    cap = facts(name).mach_cap
+    return table_end if cap is None else cap
+
+
 def engine_mach(name: str) -> np.ndarray:
-    return ENG_MACH[ENG_MACH <= MACH_MAX.get(name, ENG_MACH[-1]) + 1e-9]
+    return ENG_MACH[ENG_MACH <= _mach_cap(name, ENG_MACH[-1]) + 1e-9]
 
 
 def aero_mach(name: str) -> np.ndarray:
-    return AERO_MACH[AERO_MACH <= MACH_MAX.get(name, AERO_MACH[-1]) + 1e-9]
+    return AERO_MACH[AERO_MACH <= _mach_cap(name, AERO_MACH[-1]) + 1e-9]
 
 
 def _engine_row(args) -> EngineRow:

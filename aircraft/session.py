@@ -13,11 +13,12 @@ from pathlib import Path
 
 import jsbsim
 
+from .registry import (AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, FLIGHT_HEADING_DEG, FLIGHT_LATITUDE_DEG,
+                       FLIGHT_LONGITUDE_DEG, facts)
 from .units import FT_TO_M, M_TO_FT
 
 PACKAGE_AIRCRAFT_DIR = Path(__file__).resolve().parent
-KNOWN_AIRCRAFT = ("F4PM", "F4N")
-DEFAULT_AIRCRAFT = "F4PM"
+KNOWN_AIRCRAFT = AIRCRAFT_NAMES  # re-exported for callers of the session
 DT_S = 1.0 / 120.0
 _FREEZE_PROPS = (
     "simulation/integrator/rate/rotational",
@@ -29,11 +30,8 @@ _FREEZE_PROPS = (
 
 def aircraft_dir(name: str) -> Path:
     """Folder holding `<name>/<name>.xml`: this package for F4PM, JSBSim's data root otherwise."""
-    if name not in KNOWN_AIRCRAFT:
-        raise ValueError(f"unknown aircraft {name!r}; allowed: {', '.join(KNOWN_AIRCRAFT)}")
-    local = PACKAGE_AIRCRAFT_DIR / name
-    if (local / f"{name}.xml").is_file():
-        return local
+    if facts(name).in_package:
+        return PACKAGE_AIRCRAFT_DIR / name
     return Path(jsbsim.get_default_root_dir()) / "aircraft" / name
 
 
@@ -144,9 +142,9 @@ class Session:
         """Initial conditions in the order JSBSim needs, engines running at `lever`, tank full."""
         f = self.fdm
         self._gear_up()
-        f["ic/lat-geod-deg"] = 0.0
-        f["ic/long-gc-deg"] = 0.0
-        f["ic/psi-true-deg"] = 0.0
+        f["ic/lat-geod-deg"] = FLIGHT_LATITUDE_DEG
+        f["ic/long-gc-deg"] = FLIGHT_LONGITUDE_DEG
+        f["ic/psi-true-deg"] = FLIGHT_HEADING_DEG
         f["ic/h-sl-ft"] = altitude_m * M_TO_FT
         f["ic/mach"] = mach
         f["ic/alpha-rad"] = alpha_rad

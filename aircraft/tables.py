@@ -7,15 +7,16 @@ raw tables at load time (a fraction of a second), so the stored data stay small 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
+import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .fileio import atomic_path, write_atomic
 from .model import AircraftModel
+from .registry import DEFAULT_AIRCRAFT, FLIGHT_LATITUDE_DEG, facts
 from .splines import SmoothTable
 
 EARTH_ROTATION_RAD_S = 7.292115e-5  # JSBSim's (WGS84) rotation rate
@@ -51,22 +52,10 @@ class RawTables:
         missing = [k for k in RAW_KEYS if k not in self.arrays]
         if missing:
             raise ValueError(f"raw tables lack {missing}")
-        fd, tmp_npz = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
-        os.close(fd)
-        fd, tmp_json = tempfile.mkstemp(dir=folder, suffix=".json.tmp")
-        os.close(fd)
-        try:
-            with open(tmp_npz, "wb") as f:
+        with atomic_path(folder / f"{name}.npz", ".npz.tmp") as tmp:
+            with open(tmp, "wb") as f:
                 np.savez_compressed(f, **self.arrays)
-            Path(tmp_json).write_text(json.dumps(self.provenance, indent=1, sort_keys=True) + "\n")
-            for t in (tmp_npz, tmp_json):
-                os.chmod(t, 0o644)  # mkstemp makes 0600; tables are shared data
-            os.replace(tmp_npz, folder / f"{name}.npz")
-            os.replace(tmp_json, folder / f"{name}.json")
-        finally:
-            for t in (tmp_npz, tmp_json):
-                if os.path.exists(t):
-                    os.unlink(t)
+        write_atomic(folder / f"{name}.json", json.dumps(self.provenance, indent=1, sort_keys=True) + "\n")
 
     @classmethod
     def load(cls, name: str, folder: Path = TABLES_DIR) -> "RawTables":
@@ -92,8 +81,10 @@ def build_model(raw: RawTables, name: str) -> AircraftModel:
                                                [a["atm_altitude_m"]], a["atm_density_kg_m3"], [hs])
     t["sound_speed_m_s"] = SmoothTable.from_grid("sound_speed_m_s", ("altitude_m",), ("m",),
                                                  [a["atm_altitude_m"]], a["atm_sound_speed_m_s"], [hs])
-    # gravity less the centrifugal relief of Earth's rotation at the flight latitude (equator)
-    g_eff = a["atm_gravity_m_s2"] - EARTH_ROTATION_RAD_S**2 * a["atm_radius_m"]
+    # gravity less the centrifugal relief of Earth's rotation at the latitude flights start at
+    # (registry.FLIGHT_LATITUDE_DEG, where the JSBSim session puts them)
+    coslat2 = math.cos(math.radians(FLIGHT_LATITUDE_DEG)) ** 2
+    g_eff = a["atm_gravity_m_s2"] - EARTH_ROTATION_RAD_S**2 * a["atm_radius_m"] * coslat2
     t["gravity_m_s2"] = SmoothTable.from_grid("gravity_m_s2", ("altitude_m",), ("m",),
                                               [a["atm_altitude_m"]], g_eff, [hs])
     t["radius_m"] = SmoothTable.from_grid("radius_m", ("altitude_m",), ("m",),
@@ -147,14 +138,11 @@ def provenance_mismatches(provenance: dict, name: str) -> list[str]:
 _CACHE: dict[str, AircraftModel] = {}
 
 
-def load_model(name: str = "F4PM", check_provenance: bool = True) -> AircraftModel:
+def load_model(name: str = DEFAULT_AIRCRAFT, check_provenance: bool = True) -> AircraftModel:
     """The stored model of an aircraft; mismatched provenance is reported, loudly, not hidden."""
     if name in _CACHE:
         return _CACHE[name]
-    from .session import KNOWN_AIRCRAFT
-
-    if name not in KNOWN_AIRCRAFT:
-        raise ValueError(f"unknown aircraft {name!r}; allowed: {', '.join(KNOWN_AIRCRAFT)}")
+    facts(name)  # an unknown name raises here, naming the allowed ones
     raw = RawTables.load(name)
     model = build_model(raw, name)
     if check_provenance:

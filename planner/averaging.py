@@ -42,12 +42,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aircraft.units import G0_M_PER_S2
+from aircraft.fileio import finite_or_none
 
 from . import switching
 from .collocation import CollocationSolution, CollocationSolver, reintegrate
 from .hodograph import ChatteringPoint, chattering_curve, chattering_points
 from .profile import EndCondition, Prediction, Profile, Segment
-from .steady_state import _jsonable
 
 DEFAULT_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3, 160e3, 320e3, 500e3)
 NEAR_BAND_M = 100.0            # "near h_c0 / h_c1": within this altitude band
@@ -136,7 +136,10 @@ class WavelengthSolution:
 
     def to_json(self) -> dict:
         ok = self.converged
-        f = (lambda v: _jsonable(v) if ok else None)  # noqa: E731
+
+        def f(v):  # a failed solve's numbers are not results
+            return finite_or_none(v) if ok else None
+
         return {"wavelength_m": float(self.wavelength_m),
                 "cost_N_per_km": f(self.cost_N_per_km),
                 "hamiltonian_N_per_km": f(self.hamiltonian_N_per_km),
@@ -215,17 +218,17 @@ class AveragingResult:
                 "aircraft": self.aircraft,
                 "energy_choice": self.energy_choice,
                 "wavelengths": [w.to_json() for w in self.wavelengths],
-                "chattering_cost_N_per_km": _jsonable(self.chattering_cost_N_per_m * 1e3),
-                "steady_cost_N_per_km": _jsonable(self.steady_cost_N_per_m * 1e3),
-                "h_c0_m": _jsonable(self.h_c0_m), "h_c1_m": _jsonable(self.h_c1_m),
-                "chattering_lambda_E": _jsonable(self.chattering.lambda_E),
-                "thrust_share": _jsonable(self.chattering.thrust_share),
+                "chattering_cost_N_per_km": finite_or_none(self.chattering_cost_N_per_m * 1e3),
+                "steady_cost_N_per_km": finite_or_none(self.steady_cost_N_per_m * 1e3),
+                "h_c0_m": finite_or_none(self.h_c0_m), "h_c1_m": finite_or_none(self.h_c1_m),
+                "chattering_lambda_E": finite_or_none(self.chattering.lambda_E),
+                "thrust_share": finite_or_none(self.chattering.thrust_share),
                 "best_wavelength_m": None if b is None else float(b.wavelength_m),
-                "best_cost_N_per_km": None if b is None else _jsonable(b.cost_N_per_km),
-                "gap_to_chattering_pct": None if b is None else _jsonable(
+                "best_cost_N_per_km": None if b is None else finite_or_none(b.cost_N_per_km),
+                "gap_to_chattering_pct": None if b is None else finite_or_none(
                     (b.cost_N_per_m / self.chattering_cost_N_per_m - 1.0) * 100.0),
                 "free_wavelength": self.free_wavelength(),
-                "sweep_time_s": _jsonable(self.sweep_time_s),
+                "sweep_time_s": finite_or_none(self.sweep_time_s),
                 "notes": list(self.notes)}
 
 

@@ -45,6 +45,7 @@ import casadi as ca
 import numpy as np
 
 from aircraft.units import G0_M_PER_S2
+from aircraft.fileio import finite_or_none
 
 BOUNDARY_MODES = ("endpoints", "periodic")
 OBJECTIVES = ("total", "average")
@@ -164,17 +165,16 @@ class CollocationSolution:
         return np.cumsum(self.phase_shares)[:-1] * self.final_range_m
 
     def summary(self) -> dict:
-        f = lambda v: None if v is None or not np.isfinite(v) else float(v)  # noqa: E731
         d = {"converged": bool(self.converged), "status": self.status, "boundary": self.boundary,
              "energy_m": float(self.energy_m), "final_range_m": float(self.final_range_m),
              "h_start_m": float(self.h_start_m), "h_end_m": float(self.h_end_m),
              "n_intervals": int(self.n_intervals), "iterations": int(self.iterations),
-             "solve_time_s": float(self.solve_time_s), "cost_N": f(self.cost_N),
-             "fuel_N": f(self.fuel_N), "time_s": f(self.time_s),
-             "energy_balance_m": f(self.energy_balance_m),
-             "abs_excess_integral_m": f(self.abs_excess_integral_m)}
+             "solve_time_s": float(self.solve_time_s), "cost_N": finite_or_none(self.cost_N),
+             "fuel_N": finite_or_none(self.fuel_N), "time_s": finite_or_none(self.time_s),
+             "energy_balance_m": finite_or_none(self.energy_balance_m),
+             "abs_excess_integral_m": finite_or_none(self.abs_excess_integral_m)}
         if self.phase_shares is not None and len(self.phase_shares) > 1:
-            d["phases"] = [{"label": lab, "n_intervals": int(n), "share": f(s)}
+            d["phases"] = [{"label": lab, "n_intervals": int(n), "share": finite_or_none(s)}
                            for lab, n, s in zip(self.phase_labels, self.phase_intervals, self.phase_shares)]
         return d
 

@@ -5,8 +5,6 @@ Every file is written under a temporary name and renamed, so a reader never sees
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -15,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from aircraft.fileio import write_with  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 
 from ._eval import envelope_mask  # noqa: E402
@@ -23,20 +22,12 @@ from .steady_state import SteadyStateCurve  # noqa: E402
 
 
 def save_figure(fig, path: Path) -> Path:
-    """PNG under a temporary name, renamed when complete; the figure is closed."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png.tmp")
-    os.close(fd)
+    """PNG written atomically (aircraft.fileio); the figure is closed either way."""
     try:
-        fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
+        return write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight"),
+                          suffix=".png.tmp")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
 
 
 def _kg_axis(ax):

@@ -23,9 +23,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from aircraft.fileio import strict_json
 
 from ._eval import altitude_bounds, hodograph_eval, zoom_search
-from .steady_state import (DEFAULT_ENERGY_RANGE_M, CostUnits, DEFAULT_N_ENERGIES, SteadyStatePoint, _jsonable,
+from .steady_state import (DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES, CostUnits, SteadyStatePoint,
                            best_energy, default_energies, steady_state_points)
 
 DEFAULT_N_ALT = 121
@@ -45,7 +46,7 @@ class HullPoint:
     cost_N_per_m: float
 
     def to_json(self) -> dict:
-        return {k: _jsonable(v) for k, v in dict(
+        return {k: strict_json(v) for k, v in dict(
             altitude_m=self.altitude_m, mach=self.mach, speed_m_s=self.speed_m_s,
             thrust_fraction=self.thrust_fraction, energy_rate=self.energy_rate,
             cost_N_per_km=self.cost_N_per_m * 1e3).items()}
@@ -72,14 +73,14 @@ class ChatteringPoint(CostUnits):
     def to_json(self) -> dict:
         return {
             "energy_m": self.energy_m, "feasible": bool(self.feasible), "convex": bool(self.convex),
-            "cost_N_per_km": _jsonable(self.cost_N_per_km), "cost_kg_per_km": _jsonable(self.cost_kg_per_km),
-            "steady_cost_N_per_km": _jsonable(self.steady_cost_N_per_m * 1e3),
-            "gain_fraction": _jsonable(self.gain_fraction),
-            "lambda_E_N_per_m": _jsonable(self.lambda_E),
-            "thrust_share": _jsonable(self.thrust_share),
+            "cost_N_per_km": strict_json(self.cost_N_per_km), "cost_kg_per_km": strict_json(self.cost_kg_per_km),
+            "steady_cost_N_per_km": strict_json(self.steady_cost_N_per_m * 1e3),
+            "gain_fraction": strict_json(self.gain_fraction),
+            "lambda_E_N_per_m": strict_json(self.lambda_E),
+            "thrust_share": strict_json(self.thrust_share),
             "coast": self.coast.to_json() if self.coast else None,
             "thrust": self.thrust.to_json() if self.thrust else None,
-            "tangent_residual_N_per_km": _jsonable(self.tangent_residual_N_per_m * 1e3),
+            "tangent_residual_N_per_km": strict_json(self.tangent_residual_N_per_m * 1e3),
         }
 
 

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+
+from aircraft.fileio import write_atomic
 
 LAWS = ("hold", "command", "track")
 END_TYPES = ("range", "energy")
@@ -190,19 +190,6 @@ class Profile:
         """Validated, then written under a temporary name and renamed when complete."""
         self.validate()
         write_atomic(Path(path), self.to_json() + "\n")
-
-
-def write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _finite(v) -> bool:

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from aircraft.units import G0_M_PER_S2
+from aircraft.fileio import finite_or_none
 
 from .collocation import CollocationSolution
 from .profile import EndCondition, Prediction, Profile, Segment
@@ -158,7 +159,6 @@ class RelaxationResult:
         return bool(np.isfinite(self.cost_N_per_m))
 
     def to_json(self) -> dict:
-        f = lambda v, k=1.0: None if v is None or not np.isfinite(v) else float(v) * k  # noqa: E731
         statuses = {}
         for s in self.solve_log:
             statuses[s["status"]] = statuses.get(s["status"], 0) + 1
@@ -166,18 +166,18 @@ class RelaxationResult:
             "aircraft": self.aircraft, "theta_N_per_s": self.theta_N_per_s,
             "feasible": self.feasible,
             "energy_span_m": list(self.span_m) if self.span_m else None,
-            "best": {"E1_m": f(self.E1_m), "dE_m": f(self.dE_m), "E2_m": f(self.E1_m + self.dE_m),
-                     "cost_N_per_km": f(self.cost_N_per_m, 1e3),
-                     "cost_kg_per_km": f(self.cost_N_per_m, 1e3 / G0_M_PER_S2)},
-            "finite_transient": {"final_range_m": f(self.finite_range_m),
-                                 "cost_N_per_km": f(self.finite_cost_N_per_m, 1e3),
-                                 "cost_kg_per_km": f(self.finite_cost_N_per_m, 1e3 / G0_M_PER_S2),
+            "best": {"E1_m": finite_or_none(self.E1_m), "dE_m": finite_or_none(self.dE_m), "E2_m": finite_or_none(self.E1_m + self.dE_m),
+                     "cost_N_per_km": finite_or_none(self.cost_N_per_m, 1e3),
+                     "cost_kg_per_km": finite_or_none(self.cost_N_per_m, 1e3 / G0_M_PER_S2)},
+            "finite_transient": {"final_range_m": finite_or_none(self.finite_range_m),
+                                 "cost_N_per_km": finite_or_none(self.finite_cost_N_per_m, 1e3),
+                                 "cost_kg_per_km": finite_or_none(self.finite_cost_N_per_m, 1e3 / G0_M_PER_S2),
                                  "A": self.finite_A.summary() if self.finite_A is not None else None,
                                  "C": self.finite_C.summary() if self.finite_C is not None else None},
-            "chattering_min_over_cycle_N_per_km": f(self.chattering_min_N_per_m, 1e3),
-            "transients": [{"energy_m": s.energy_m, "zero_range_cost_N": f(s.intercept_N),
-                            "fit_residual_N": f(s.residual_N), "fit_sensitivity_N": f(s.sensitivity_N),
-                            "slope_N_per_km": f(s.slope_N_per_m, 1e3), "converged": s.converged,
+            "chattering_min_over_cycle_N_per_km": finite_or_none(self.chattering_min_N_per_m, 1e3),
+            "transients": [{"energy_m": s.energy_m, "zero_range_cost_N": finite_or_none(s.intercept_N),
+                            "fit_residual_N": finite_or_none(s.residual_N), "fit_sensitivity_N": finite_or_none(s.sensitivity_N),
+                            "slope_N_per_km": finite_or_none(s.slope_N_per_m, 1e3), "converged": s.converged,
                             "fit_ranges_m": list(s.fit_ranges_m),
                             "statuses": s.statuses} for s in self.transients.sweeps],
             "solve_statuses": statuses,

@@ -11,10 +11,11 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from aircraft.units import G0_M_PER_S2
+from aircraft.fileio import strict_json
+from aircraft.registry import DEFAULT_ENERGY_RANGE_M
 
 from ._eval import altitude_bounds, level_eval, zoom_search
 
-DEFAULT_ENERGY_RANGE_M = (6000.0, 17000.0)
 DEFAULT_N_ENERGIES = 111
 DEFAULT_N_ALTITUDES = 241
 
@@ -53,7 +54,7 @@ class SteadyStatePoint(CostUnits):
         d.pop("cost_N_per_m")
         d["cost_N_per_km"] = self.cost_N_per_km
         d["cost_kg_per_km"] = self.cost_kg_per_km
-        return {k: _jsonable(v) for k, v in d.items()}
+        return {k: strict_json(v) for k, v in d.items()}
 
 
 @dataclass
@@ -79,17 +80,6 @@ class SteadyStateCurve:
     @property
     def feasible(self) -> np.ndarray:
         return np.array([p.feasible for p in self.points], bool)
-
-
-def _jsonable(v):
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        v = float(v)
-        return v if np.isfinite(v) else None
-    return v
 
 
 def steady_state_points(model, energies_m, theta_N_per_s: float,

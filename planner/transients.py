@@ -21,6 +21,8 @@ from scipy.interpolate import PchipInterpolator
 
 from .collocation import CollocationSolution, CollocationSolver
 
+from aircraft.fileio import finite_or_none
+
 DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)
 DEFAULT_EXTRA_RANGES_M = ()     # e.g. (10e3,): solved and reported, not fitted (below the linear part)
 DEFAULT_N_TRANSIENT_ENERGIES = 12
@@ -63,13 +65,12 @@ class TransientSweep:
         return None
 
     def to_json(self) -> dict:
-        f = lambda v: float(v) if np.isfinite(v) else None  # noqa: E731
         return {"energy_m": self.energy_m, "h_start_m": self.h_start_m, "h_end_m": self.h_end_m,
-                "zero_range_cost_N": f(self.intercept_N), "fit_residual_N": f(self.residual_N),
-                "fit_sensitivity_N": f(self.sensitivity_N), "slope_N_per_km": f(self.slope_N_per_m * 1e3),
+                "zero_range_cost_N": finite_or_none(self.intercept_N), "fit_residual_N": finite_or_none(self.residual_N),
+                "fit_sensitivity_N": finite_or_none(self.sensitivity_N), "slope_N_per_km": finite_or_none(self.slope_N_per_m * 1e3),
                 "fit_ranges_m": [float(r) for r in self.fit_ranges_m], "converged": self.converged,
-                "shortest_converged_range_m": f(self.shortest_converged_range_m),
-                "solves": [{"final_range_m": s.final_range_m, "cost_N": f(s.cost_N), "status": s.status,
+                "shortest_converged_range_m": finite_or_none(self.shortest_converged_range_m),
+                "solves": [{"final_range_m": s.final_range_m, "cost_N": finite_or_none(s.cost_N), "status": s.status,
                             "converged": s.converged, "iterations": s.iterations,
                             "n_intervals": s.n_intervals} for s in self.solutions]}
 

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from aircraft.units import G0_M_PER_S2
+from aircraft.fileio import finite_or_none, strict_json
 
 from ._eval import envelope_mask
 
@@ -42,10 +43,9 @@ class TransitionInterval:
     reason: str = ""
 
     def to_json(self) -> dict:
-        f = lambda v: float(v) if np.isfinite(v) else None  # noqa: E731
         return {"kind": self.kind, "energy_low_m": self.energy_low_m, "energy_high_m": self.energy_high_m,
-                "feasible": self.feasible, "range_m": f(self.range_m), "fuel_N": f(self.fuel_N),
-                "time_s": f(self.time_s), "cost_N": f(self.cost_N), "reason": self.reason}
+                "feasible": self.feasible, "range_m": finite_or_none(self.range_m), "fuel_N": finite_or_none(self.fuel_N),
+                "time_s": finite_or_none(self.time_s), "cost_N": finite_or_none(self.cost_N), "reason": self.reason}
 
 
 @dataclass
@@ -120,11 +120,10 @@ class TransitionTable:
                                   float(d["time_s"]), float(d["cost_N"]))
 
     def to_json(self) -> dict:
-        f = lambda a: [None if not np.isfinite(v) else float(v) for v in a]  # noqa: E731
-        return {"kind": self.kind, "energy_m": f(self.energy_m), "altitude_m": f(self.altitude_m),
-                "thrust_fraction": f(self.thrust_fraction), "energy_rate": f(self.energy_rate),
-                "cumulative_range_m": f(self.cumulative_at("range", self.energy_m)),
-                "cumulative_cost_N": f(self.cumulative_at("cost", self.energy_m)),
+        return {"kind": self.kind, "energy_m": strict_json(self.energy_m), "altitude_m": strict_json(self.altitude_m),
+                "thrust_fraction": strict_json(self.thrust_fraction), "energy_rate": strict_json(self.energy_rate),
+                "cumulative_range_m": strict_json(self.cumulative_at("range", self.energy_m)),
+                "cumulative_cost_N": strict_json(self.cumulative_at("cost", self.energy_m)),
                 "feasible": [bool(v) for v in self.feasible],
                 "infeasible_reasons": sorted({r for r in self.reasons if r})}
 
@@ -188,8 +187,10 @@ class Transitions:
             ib, idd = b.integrand("range"), d.integrand("range")
             cb, cd = b.integrand("cost"), d.integrand("cost")
         else:
-            f = lambda t, k: np.interp(energy_m, t.energy_m, t.integrand(k))  # noqa: E731
-            ib, idd, cb, cd = f(b, "range"), f(d, "range"), f(b, "cost"), f(d, "cost")
+            def at(t, k):
+                return np.interp(energy_m, t.energy_m, t.integrand(k))
+
+            ib, idd, cb, cd = at(b, "range"), at(d, "range"), at(b, "cost"), at(d, "cost")
         return (cb + cd) / (ib + idd)
 
     def to_json(self) -> dict:

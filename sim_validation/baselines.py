@@ -10,7 +10,7 @@ import datetime as _dt
 import json
 from pathlib import Path
 
-from planner.profile import write_atomic
+from aircraft.fileio import write_json_atomic
 
 # percentage points a gap may move before the regression test fails, per method: steady flights
 # are deterministic to rounding; oscillating profiles switch on sampled energies and move more
@@ -29,7 +29,7 @@ def record(path: Path, rep: dict) -> None:
                         "tolerance_pct": TOLERANCE_PCT.get(r["method"], 1.5)}
     doc = {"recorded_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
            "inputs": rep["inputs"], "runs": rows}
-    write_atomic(path, json.dumps(doc, indent=1) + "\n")
+    write_json_atomic(path, doc)
 
 
 def compare(baseline: dict, rep: dict) -> list[str]:

@@ -25,6 +25,7 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass
 
+from aircraft.registry import PitchGains
 from aircraft.units import G0_M_PER_S2
 
 
@@ -140,34 +141,6 @@ class LeverMap:
         i = bisect_right(xs, lever)
         y = ys[i - 1] + (ys[i] - ys[i - 1]) * (lever - xs[i - 1]) / (xs[i] - xs[i - 1])
         return y * y
-
-
-@dataclass
-class PitchGains:
-    """Load-factor loop through the elevator, per aircraft; scheduled by q_ref / qbar.
-
-    Chosen by hand on 300 m altitude steps and steady holds (tests/test_flights.py) from the
-    static gain elevator -> n: F4PM about 9 g per unit of normalised elevator at qbar 14 kPa
-    (-Cm_de / Cm_alpha = 2 rad / rad, elevator 0.35 rad), so Ki_n = 0.2 puts the n loop near
-    2 rad/s, above the gamma loop (0.8 rad/s) and below the 20-30 Hz control rate.
-    """
-
-    ki_n: float = 0.2             # normalised elevator per g per s
-    kp_n: float = 0.02            # normalised elevator per g
-    kq: float = 0.3               # normalised elevator per rad/s of pitch rate
-    q_ref_Pa: float = 14000.0
-    path_q_ref_Pa: float = 14000.0  # below this qbar the path loops slow with sqrt(qbar) (JSBSim)
-    s_min: float = 0.25           # schedule limits (q_ref / qbar)
-    s_max: float = 4.0
-    k_phi: float = 1.0            # wings leveller: aileron per rad of bank
-    k_p: float = 0.3              # aileron per rad/s of roll rate
-
-
-PITCH_GAINS = {
-    "F4PM": PitchGains(),
-    # F4N cruises at 13.5 km (qbar ~8 kPa) and was tuned there
-    "F4N": PitchGains(ki_n=0.1, path_q_ref_Pa=8000.0),
-}
 
 
 class ElevatorLoop:

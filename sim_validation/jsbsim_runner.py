@@ -22,13 +22,13 @@ import time
 
 import numpy as np
 
+from aircraft.registry import PitchGains, facts
 from aircraft.session import Session
 from aircraft.tables import load_model
 from aircraft.units import FT_TO_M, G0_M_PER_S2, LBF_TO_N, PPS_TO_N_PER_S, PSF_TO_PA
 from planner.profile import Profile
 
-from .controllers import (PITCH_GAINS, AutoThrottle, ElevatorLoop, LeverMap, PathController, PathGains,
-                          PitchGains, autothrottle_authority)
+from .controllers import AutoThrottle, ElevatorLoop, LeverMap, PathController, PathGains, autothrottle_authority
 from .guidance import Guidance, interp
 from .measurement import FlightResult, Recorder, derive_model_channels
 
@@ -151,7 +151,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
 
     lever_of = LeverMap(model)
     path = PathController(path_gains)
-    pg = pitch_gains or PITCH_GAINS.get(name, PitchGains())
+    pg = pitch_gains or facts(name).pitch_gains
     elev = ElevatorLoop(pg, trim_norm)
     k_phi, k_p = pg.k_phi, pg.k_p
     lever0 = nd("fcs/throttle-cmd-norm[0]").get_double_value()

@@ -32,6 +32,8 @@ import numpy as np
 
 from .guidance import SwitchEvent
 
+from aircraft.fileio import strict_json
+
 # history channels, in column order of the recorder
 CHANNELS = (
     "time_s", "range_m", "altitude_m", "energy_m", "mach", "speed_m_s", "gamma_rad", "alpha_rad",
@@ -122,7 +124,7 @@ class Measurement:
     cycle_costs_N_per_km: list[float]
 
     def to_json(self) -> dict:
-        return {k: _jsonable(v) for k, v in asdict(self).items()}
+        return strict_json(asdict(self))
 
 
 def measure(result: FlightResult) -> Measurement | None:
@@ -210,11 +212,3 @@ def derive_model_channels(history: dict, model) -> None:
     history["model_fuel_N"] = cum
 
 
-def _jsonable(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, (np.floating,)):
-        return _jsonable(float(v))
-    if isinstance(v, list):
-        return [_jsonable(x) for x in v]
-    return v

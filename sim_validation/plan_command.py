@@ -5,7 +5,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from aircraft.units import G0_M_PER_S2
+from aircraft.fileio import strict_json, write_json_atomic
 
 AIRCRAFT_CHOICES = ("F4PM", "F4N")
 PROFILE_KINDS = ("steady", "relaxation", "averaging")
@@ -278,36 +278,7 @@ def plan_to_json(res: PlanResult) -> dict:
         "timing_s": res.timing_s,
     }
     doc.update(res.extras)
-    return _clean(doc)
-
-
-def _clean(v):
-    """Strict JSON: non-finite floats become null, numpy scalars plain Python."""
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        return float(v) if np.isfinite(v) else None
-    return v
-
-
-def write_json_atomic(doc: dict, path: Path) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(doc, f, indent=1, allow_nan=False)
-            f.write("\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    return strict_json(doc)
 
 
 def format_table(doc: dict, every: int = 5) -> str:
@@ -489,7 +460,7 @@ def run(args) -> int:
         res.extras["figures"] = [str(p) for p in paths]
     doc = plan_to_json(res)
     if inp.out is not None:
-        write_json_atomic(doc, inp.out)
+        write_json_atomic(inp.out, doc)
     if args.json:
         json.dump(doc, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")

@@ -32,104 +32,13 @@ from aircraft.units import G0_M_PER_S2
 from planner.profile import Profile
 
 from .controllers import AutoThrottle, PathController, PathGains, autothrottle_authority
+from .fast_model import fast_model
 from .guidance import Guidance, interp
 from .jsbsim_runner import (DEFAULT_MAX_ALTITUDE_ERROR_M, N_AVAILABLE_CL_SHARE, alpha_limits, cl_top_list,
                             time_limit_for)
 from .measurement import FlightResult, Recorder, derive_model_channels
 
 DEFAULT_DT_S = 0.1
-_THRUST_LIFT_PASSES = 3
-
-
-def _cell(x, x0, dx, n):
-    """Cell index and fraction of x on a regular grid, clamped to the grid's ends."""
-    f = (x - x0) / dx
-    i = int(f)
-    if i < 0:
-        return 0, 0.0
-    if i >= n - 1:
-        return n - 2, 1.0
-    return i, f - i
-
-
-class _Grid1:
-    def __init__(self, x0, x1, n, values):
-        self.x0, self.dx, self.n = x0, (x1 - x0) / (n - 1), n
-        self.v = [float(v) for v in values]
-
-    def __call__(self, x):
-        i, t = _cell(x, self.x0, self.dx, self.n)
-        v = self.v
-        return v[i] + (v[i + 1] - v[i]) * t
-
-
-class _Grid2:
-    def __init__(self, x0, x1, nx, y0, y1, ny, values):
-        self.x0, self.dx, self.nx = x0, (x1 - x0) / (nx - 1), nx
-        self.y0, self.dy, self.ny = y0, (y1 - y0) / (ny - 1), ny
-        self.v = np.asarray(values, float).tolist()
-
-    def __call__(self, x, y):
-        i, tx = _cell(x, self.x0, self.dx, self.nx)
-        j, ty = _cell(y, self.y0, self.dy, self.ny)
-        r0, r1 = self.v[i], self.v[i + 1]
-        a = r0[j] + (r0[j + 1] - r0[j]) * ty
-        b = r1[j] + (r1[j + 1] - r1[j]) * ty
-        return a + (b - a) * tx
-
-
-class FastModel:
-    """The model's forces on fine regular grids, scalar pure Python (see module docstring)."""
-
-    def __init__(self, model) -> None:
-        self.model = model
-        h0, h1 = model.altitude_range_m
-        m0, m1 = model.mach_range
-        c0, c1 = model.cl_range
-        nh1 = int(round((h1 - h0) / 10.0)) + 1
-        hs = np.linspace(h0, h1, nh1)
-        self.a = _Grid1(h0, h1, nh1, model.sound_speed_m_s(hs))
-        self.rho = _Grid1(h0, h1, nh1, model.density_kg_m3(hs))
-        self.g = _Grid1(h0, h1, nh1, model.tables["gravity_m_s2"](hs))
-        self.r = _Grid1(h0, h1, nh1, model.tables["radius_m"](hs))
-        nh, nm = int(round((h1 - h0) / 50.0)) + 1, int(round((m1 - m0) / 0.0025)) + 1
-        H, M = np.meshgrid(np.linspace(h0, h1, nh), np.linspace(m0, m1, nm), indexing="ij")
-        self.ti = _Grid2(h0, h1, nh, m0, m1, nm, model.thrust_idle_N(H, M))
-        self.tm = _Grid2(h0, h1, nh, m0, m1, nm, model.thrust_mil_N(H, M))
-        nc = int(round((c1 - c0) / 0.0025)) + 1
-        Mc, C = np.meshgrid(np.linspace(m0, m1, nm), np.linspace(c0, c1, nc), indexing="ij")
-        self.alpha = _Grid2(m0, m1, nm, c0, c1, nc, model.alpha_rad(Mc, C))
-        self.cd = _Grid2(m0, m1, nm, c0, c1, nc, model.drag_coefficient(Mc, C))
-        self.weight_N = float(model.weight_N)
-        self.S = float(model.wing_area_m2)
-
-    def forces(self, h, mach, tau, n):
-        """(thrust, drag, excess, alpha, apparent weight) as AircraftModel.forces."""
-        a = self.a(h)
-        v = mach * a
-        qs = 0.5 * self.rho(h) * v * v * self.S
-        ti = self.ti(h, mach)
-        thrust = ti + tau * (self.tm(h, mach) - ti)
-        w_app = self.weight_N * (self.g(h) - v * v / self.r(h)) / G0_M_PER_S2
-        lift = n * w_app
-        cl = lift / qs
-        for _ in range(_THRUST_LIFT_PASSES):
-            alpha = self.alpha(mach, cl)
-            cl = (lift - thrust * math.sin(alpha)) / qs
-        alpha = self.alpha(mach, cl)
-        drag = qs * self.cd(mach, cl)
-        return thrust, drag, thrust * math.cos(alpha) - drag, alpha, w_app
-
-
-_FAST: dict[int, tuple[object, FastModel]] = {}
-
-
-def fast_model(model) -> FastModel:
-    hit = _FAST.get(id(model))
-    if hit is None or hit[0] is not model:
-        hit = (model, FastModel(model))
-        _FAST[id(model)] = hit
-    return hit[1]
 
 
 def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | None = None,

@@ -7,7 +7,6 @@ leaves no half-written recording under the final name.
 """
 from __future__ import annotations
 
-import os
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+
+from aircraft.fileio import atomic_path
 
 APP_ID = "cruise-dash"
 
@@ -42,24 +43,17 @@ class Event:
 
 @contextmanager
 def _recording(path: Path, recording_id: str, blueprint):
-    """A recording stream saved to `path` via a temporary name, renamed when closed."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
-    rec.save(str(tmp), default_blueprint=blueprint)
-    ok = False
-    try:
-        with rec:
-            yield rec
-        ok = True
-    finally:
-        rec.flush()
-        del rec
-        if ok:
-            os.replace(tmp, path)
-        elif tmp.exists():
-            tmp.unlink()
+    """A recording stream saved to `path` through aircraft.fileio's temporary name; renamed only
+    once the stream is closed (Rerun writes the footer then), deleted if the block raises."""
+    with atomic_path(path, ".rrd.tmp") as tmp:
+        rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        rec.save(str(tmp), default_blueprint=blueprint)
+        try:
+            with rec:
+                yield rec
+        finally:
+            rec.flush()
+            del rec
 
 
 def flight_blueprint(groups: list[str]) -> rrb.Blueprint:

@@ -7,10 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from aircraft.units import G0_M_PER_S2
-from planner.profile import write_atomic
+from aircraft.fileio import strict_json, write_atomic, write_json_atomic
 
 from .pipeline import PAPER_TABLE1
-from .plan_command import _clean as clean  # strict JSON: one implementation
 
 
 def _n(v, fmt="{:.3f}"):
@@ -39,7 +38,7 @@ def build_report(result: dict, args_summary: dict) -> dict:
         for k in ("cost_pred_N_per_km", "cost_sim_N_per_km"):
             r[k.replace("N_per_km", "kg_per_km")] = _kg(r.get(k))
         runs.append(r)
-    return clean({"inputs": args_summary, "runs": runs, "plans": plans, "paper_table1": PAPER_TABLE1,
+    return strict_json({"inputs": args_summary, "runs": runs, "plans": plans, "paper_table1": PAPER_TABLE1,
                   "wall_s": result["wall_s"],
                   "units": "costs in N/km (fuel weight + theta time per km) and kg/km = N/km / g0"})
 
@@ -127,4 +126,4 @@ def write_plan_recording(path: Path, plans) -> None:
 
 def write_report(out: Path, rep: dict) -> None:
     write_atomic(out / "report.md", markdown(rep))
-    write_atomic(out / "report.json", json.dumps(rep, indent=1, allow_nan=False) + "\n")
+    write_json_atomic(out / "report.json", rep)

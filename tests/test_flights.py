@@ -18,7 +18,8 @@ from planner.profile import EndCondition, Prediction, Profile, Segment
 from planner.steady_profile import steady_profile
 from sim_validation.jsbsim_runner import fly_jsbsim
 from sim_validation.measurement import measure, split_gap
-from sim_validation.pointmass_runner import fast_model, fly_pointmass
+from sim_validation.fast_model import fast_model
+from sim_validation.pointmass_runner import fly_pointmass
 
 ROOT = Path(__file__).resolve().parents[1]
 AIRCRAFT = [n for n in ("F4PM", "F4N") if (ROOT / "aircraft" / "tables" / f"{n}.npz").is_file()]
