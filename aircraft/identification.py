@@ -22,6 +22,7 @@ from pathlib import Path
 import jsbsim
 import numpy as np
 from scipy.interpolate import PchipInterpolator
+from scipy.optimize import root_scalar
 
 from .registry import facts
 from .session import Session, sha256_file
@@ -102,29 +103,35 @@ def _aero_point(s: Session, mach: float, alpha_rad: float, elevator: float, adot
     return (s["forces/fwz-aero-lbs"] / qs, s["forces/fwx-aero-lbs"] / qs, m, s["forces/fwx-aero-lbs"])
 
 
+class TrimError(RuntimeError):
+    """The elevator trim of an identification point did not converge (not the same as
+    untrimmable: that is a fact of the airframe and gives None)."""
+
+
+ELEVATOR_LIMIT_NORM = 1.0   # JSBSim's normalised elevator command range is [-1, 1]
+ELEVATOR_XTOL_NORM = 1e-7   # elevator resolution of the trim: CL moves ~1e-8 per step this small
+
+
 def trimmed_point(s: Session, mach: float, alpha_rad: float, arm_ft: float):
-    """(CL, CD, elevator) with total pitching moment zero in level flight, or None if untrimmable."""
+    """(CL, CD, elevator) with total pitching moment zero in level flight, or None where the
+    trimming elevator lies outside its range (the airframe cannot hold this alpha).
+
+    The moment is linear in the elevator up to its |de| drag term, so a secant from 0 and 0.2
+    converges in 3-4 evaluations; a secant that does not converge raises TrimError."""
     adot = alphadot_moment_props(s)
 
-    def moment(e):
+    def moment(e: float) -> float:
         cl, cd, m, d = _aero_point(s, mach, alpha_rad, e, adot)
-        return m + arm_ft * d / math.cos(alpha_rad), cl, cd
+        return m + arm_ft * d / math.cos(alpha_rad)
 
-    e0, e1 = 0.0, 0.2
-    m0, m1 = moment(e0)[0], moment(e1)[0]
-    for _ in range(6):  # secant: the moment is linear in the elevator up to its |de| drag term
-        if m1 == m0:
-            break
-        e2 = e1 - m1 * (e1 - e0) / (m1 - m0)
-        e0, m0 = e1, m1
-        e1 = e2
-        if abs(e1) > 1.0:
-            return None
-        m1, cl, cd = moment(e1)
-        if abs(m1) < 1e-3 * max(1.0, abs(m0)):
-            break
-    m1, cl, cd = moment(e1)
-    return (cl, cd, e1) if abs(e1) <= 1.0 else None
+    sol = root_scalar(moment, method="secant", x0=0.0, x1=0.2, xtol=ELEVATOR_XTOL_NORM, maxiter=30)
+    if abs(sol.root) > ELEVATOR_LIMIT_NORM and sol.converged:
+        return None
+    if not sol.converged:
+        raise TrimError(f"{s.name}: elevator trim at M {mach:.3f}, alpha {math.degrees(alpha_rad):.2f} deg "
+                        f"did not converge: {sol.flag}")
+    cl, cd, _, _ = _aero_point(s, mach, alpha_rad, sol.root, adot)
+    return cl, cd, sol.root
 
 
 def sweep_aero(s: Session, arm_ft: float) -> dict[str, np.ndarray]:

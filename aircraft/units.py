@@ -4,7 +4,6 @@ G0_M_PER_S2 = 9.80665          # standard gravity, m/s^2
 FT_TO_M = 0.3048
 M_TO_FT = 1.0 / FT_TO_M
 LBF_TO_N = 4.4482216152605
-N_TO_LBF = 1.0 / LBF_TO_N
 SLUG_FT3_TO_KG_M3 = 515.378818
 RANKINE_TO_K = 5.0 / 9.0
 FT2_TO_M2 = FT_TO_M**2

@@ -26,6 +26,7 @@ import numpy as np
 from aircraft.fileio import strict_json
 
 from ._eval import altitude_bounds, hodograph_eval, zoom_search
+from .errors import SolverError
 from .steady_state import (DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES, CostUnits, SteadyStatePoint,
                            best_energy, default_energies, steady_state_points)
 
@@ -302,9 +303,11 @@ def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFA
             lam_ss = _local_slope(model, ss, theta_N_per_s)
             out.append(ChatteringPoint(float(e[i]), True, True, c_ss, lam_ss, np.nan, hp, hp, c_ss, 0.0))
             continue
-        if not straddle:   # merged without steady state (should not happen): report infeasible
-            out.append(ChatteringPoint(float(e[i]), False, False, np.nan, np.nan, np.nan, None, None, c_ss))
-            continue
+        if not straddle:
+            # the grid's hull crossed r = 0 (the energy is active) and there is no steady state
+            # to fall back on, yet the polished tangent points no longer straddle it
+            raise SolverError(f"hodograph at E = {e[i]:.1f} m: the polished tangent points do not straddle "
+                              f"r = 0 (r = {r[0]:.3g}, {r[1]:.3g}) and no level flight exists there")
         he = hodograph_eval(model, e[i], xs[:, 0], xs[:, 1], theta_N_per_s)
         pts = [HullPoint(float(xs[s, 0]), float(he.mach[s]), float(he.speed_m_s[s]), float(xs[s, 1]),
                          float(r[s]), float(c[s])) for s in range(2)]
@@ -352,6 +355,7 @@ def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_
         notes.append(f"chattering: {n_inf} of {len(pts)} energies have no hull at r = 0")
     bad = [p.energy_m for p in pts if p.feasible and np.isfinite(p.steady_cost_N_per_m)
            and p.cost_N_per_m > p.steady_cost_N_per_m * (1 + 1e-9)]
-    if bad:
-        notes.append(f"chattering above steady state at {len(bad)} energies (bug): {bad[:5]}")
+    if bad:  # a lower convex hull cannot lie above one of its own points
+        raise SolverError(f"chattering cost above the steady-state cost at {len(bad)} energies "
+                          f"(first {[round(b, 1) for b in bad[:5]]} m): the hull is wrong there")
     return ChatteringCurve(theta_N_per_s, model.weight_N, pts, best, n_alt, n_tau, notes)

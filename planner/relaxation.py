@@ -4,7 +4,7 @@
 
 with J_A = J_C the zero-range transient cost (`transients`), and B, D from the cumulative
 transition tables (`transitions`). The cost map is evaluated on an (E1, dE) grid (NaN where
-infeasible); the best cycle is the grid minimum polished by bounded L-BFGS-B from the three best
+infeasible); the best cycle is the grid minimum polished by bounded Nelder-Mead from the three best
 grid points (dE >= `MIN_DELTA_E_M`). The finite-transient prediction of the same cycle keeps A
 (at E2) and C (at E1) at a finite final range R_f, with their range and cost in the average:
 
@@ -21,10 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
-from aircraft.units import G0_M_PER_S2
 from aircraft.fileio import finite_or_none
+from aircraft.units import G0_M_PER_S2
 
 from .collocation import CollocationSolution
+from .errors import SolverError
 from .profile import EndCondition, Prediction, Profile, Segment
 from .transients import (DEFAULT_EXTRA_RANGES_M, DEFAULT_FIT_RANGES_M, DEFAULT_N_TRANSIENT_ENERGIES,
                          TransientSolver, TransientTable, transient_table)
@@ -88,48 +89,85 @@ def cost_map(transitions, transients, span, e1_step=MAP_E1_STEP_M, de_step=MAP_D
     return CostMap(e1, de, J)
 
 
-def best_cycle(transitions, transients, span, dE_min=MIN_DELTA_E_M, E1_m=None, dE_m=None, cmap=None):
-    """(E1, dE, J) minimising the zeroth-order cost (E1 and/or dE may be fixed); None if nothing is feasible."""
-    lo, hi = span
-    if E1_m is not None and dE_m is not None:
-        j = float(splice_cost(transitions, transients, E1_m, dE_m))
-        return (float(E1_m), float(dE_m), j) if np.isfinite(j) else None
-    cmap = cmap or cost_map(transitions, transients, span, dE_min=dE_min)
-    J = cmap.cost_N_per_m.copy()
-    E1g, DEg = np.meshgrid(cmap.E1_m, cmap.dE_m, indexing="ij")
+@dataclass
+class CycleOptimum:
+    """The best (E1, dE) found and how: the grid minimum, polished by a checked local search."""
+
+    E1_m: float
+    dE_m: float
+    cost_N_per_m: float
+    grid_cost_N_per_m: float      # the cost map's own minimum, before polishing
+    polish: str                   # what the local search reported (method, success, message)
+
+
+def _fixed_cost_line(transitions, transients, cmap: CostMap, hi: float, E1_m, dE_m):
+    """Grid of candidates (J, E1, dE) when one of E1 / dE is fixed, or the whole map."""
     if E1_m is not None:
         e1 = np.full_like(cmap.dE_m, float(E1_m))
         J, E1g, DEg = splice_cost(transitions, transients, e1, cmap.dE_m)[None, :], e1[None, :], cmap.dE_m[None, :]
-        J = np.where(E1g + DEg <= hi + 1e-9, J, np.nan)
     elif dE_m is not None:
         de = np.full_like(cmap.E1_m, float(dE_m))
         J, E1g, DEg = splice_cost(transitions, transients, cmap.E1_m, de)[:, None], cmap.E1_m[:, None], de[:, None]
-        J = np.where(E1g + DEg <= hi + 1e-9, J, np.nan)
+    else:
+        E1g, DEg = np.meshgrid(cmap.E1_m, cmap.dE_m, indexing="ij")
+        return cmap.cost_N_per_m, E1g, DEg
+    return np.where(E1g + DEg <= hi + 1e-9, J, np.nan), E1g, DEg
+
+
+POLISH_XATOL_M = 1.0            # the polish resolves E1 and dE to 1 m
+POLISH_FATOL_N_PER_KM = 1e-6
+POLISH_STARTS = 3               # the best grid points the polish starts from
+
+
+def best_cycle(transitions, transients, span, dE_min=MIN_DELTA_E_M, E1_m=None, dE_m=None,
+               cmap=None) -> CycleOptimum | None:
+    """(E1, dE) minimising the zeroth-order cost, E1 and/or dE optionally fixed; None if nothing
+    is feasible.
+
+    The map is piecewise smooth (PCHIP transient costs, interpolated transition tables) and
+    infeasible outside a triangle, so the polish is bounded Nelder-Mead, derivative-free, with
+    infeasible points at +inf (a simplex simply rejects them), in km so that its tolerances are
+    1 m. A polish that reports failure is not used; if none succeeds that is a SolverError."""
+    lo, hi = span
+    if E1_m is not None and dE_m is not None:
+        j = float(splice_cost(transitions, transients, E1_m, dE_m))
+        return CycleOptimum(float(E1_m), float(dE_m), j, j, "fixed (E1, dE)") if np.isfinite(j) else None
+    cmap = cmap or cost_map(transitions, transients, span, dE_min=dE_min)
+    J, E1g, DEg = _fixed_cost_line(transitions, transients, cmap, hi, E1_m, dE_m)
     if not np.any(np.isfinite(J)):
         return None
-    order = np.argsort(np.where(np.isfinite(J), J, np.inf), axis=None)[:3]
-    best = None
-    free = [E1_m is None, dE_m is None]
+    free = (E1_m is None, dE_m is None)
 
-    def f(z):
-        e1 = z[0] if free[0] else E1_m
-        de = (z[1] if free[0] else z[0]) if free[1] else dE_m
+    def pair(z_km):
+        it = iter(z_km)
+        return (next(it) * 1e3 if free[0] else float(E1_m)), (next(it) * 1e3 if free[1] else float(dE_m))
+
+    def cost_N_per_km(z_km) -> float:
+        e1, de = pair(z_km)
         if e1 + de > hi + 1e-9:
-            return 1e3
-        v = float(splice_cost(transitions, transients, e1, de))
-        return v * 1e3 if np.isfinite(v) else 1e3     # N/km for the optimiser
-    for k in order:
-        e1, de = float(E1g.flat[k]), float(DEg.flat[k])
-        z0 = [v for v, fr in zip((e1, de), free) if fr]
-        bounds = [b for b, fr in zip(((lo, hi - dE_min), (dE_min, hi - lo)), free) if fr]
-        r = minimize(f, z0, method="L-BFGS-B", bounds=bounds, options={"eps": 1.0, "maxiter": 200})
-        cand = list(r.x) if r.fun <= f(z0) else z0
-        e1c = cand[0] if free[0] else float(E1_m)
-        dec = (cand[1] if free[0] else cand[0]) if free[1] else float(dE_m)
-        jc = float(splice_cost(transitions, transients, e1c, dec))
-        if np.isfinite(jc) and (best is None or jc < best[2]):
-            best = (float(e1c), float(dec), jc)
-    return best
+            return np.inf
+        v = float(splice_cost(transitions, transients, e1, de)) * 1e3
+        return v if np.isfinite(v) else np.inf
+
+    bounds_km = [(b0 / 1e3, b1 / 1e3) for (b0, b1), fr in zip(((lo, hi - dE_min), (dE_min, hi - lo)), free) if fr]
+    best, failures = None, []
+    for k in np.argsort(np.where(np.isfinite(J), J, np.inf), axis=None)[:POLISH_STARTS]:
+        if not np.isfinite(J.flat[k]):
+            break
+        z0 = [v / 1e3 for v, fr in zip((E1g.flat[k], DEg.flat[k]), free) if fr]
+        r = minimize(cost_N_per_km, z0, method="Nelder-Mead", bounds=bounds_km,
+                     options={"xatol": POLISH_XATOL_M / 1e3, "fatol": POLISH_FATOL_N_PER_KM, "maxiter": 400})
+        if not (r.success and np.isfinite(r.fun)):
+            failures.append(f"from ({E1g.flat[k]:.0f}, {DEg.flat[k]:.0f}) m: {r.message}")
+            continue
+        if best is None or r.fun < best[1]:
+            best = (pair(r.x), float(r.fun), r.nit)
+    if best is None:
+        raise SolverError("relaxation: the (E1, dE) polish failed from every start: " + "; ".join(failures))
+    (e1, de), j_km, nit = best
+    return CycleOptimum(e1, de, j_km / 1e3, float(np.nanmin(J)),
+                        f"Nelder-Mead converged in {nit} iterations"
+                        + (f"; {len(failures)} start(s) failed: {'; '.join(failures)}" if failures else ""))
 
 
 # -- result -----------------------------------------------------------------------------------
@@ -153,6 +191,7 @@ class RelaxationResult:
     timings_s: dict = field(default_factory=dict)
     solve_log: list = field(default_factory=list, repr=False)
     notes: list = field(default_factory=list)
+    optimum_search: str = ""              # how the best (E1, dE) was found (CycleOptimum.polish)
 
     @property
     def feasible(self) -> bool:
@@ -182,6 +221,7 @@ class RelaxationResult:
                             "statuses": s.statuses} for s in self.transients.sweeps],
             "solve_statuses": statuses,
             "n_solves": len(self.solve_log),
+            "optimum_search": self.optimum_search,
             "timings_s": self.timings_s,
             "notes": self.notes,
         }
@@ -312,6 +352,7 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
     tt = transient_table(model, theta_N_per_s, command_altitudes, energies, fit_ranges_m, extra_ranges_m,
                          solver, progress)
     timings["transients"] = time.perf_counter() - t1
+    notes += tt.notes
     t2 = time.perf_counter()
     cmap = cost_map(tr, tt, span, dE_min=dE_min_m)
     best = best_cycle(tr, tt, span, dE_min_m, E1_m, dE_m, cmap)
@@ -323,8 +364,9 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
         res.solve_log = solver.collocation.log[n_log0:]
         timings["total"] = time.perf_counter() - t0
         return res
-    E1, dE, J = best
+    E1, dE, J = best.E1_m, best.dE_m, best.cost_N_per_m
     res.E1_m, res.dE_m, res.cost_N_per_m = E1, dE, J
+    res.optimum_search = best.polish
     t3 = time.perf_counter()
     cyc = cycle_at(model, theta_N_per_s, command_altitudes, tr, tt, solver, E1, dE, finite_range_m, J)
     timings["finite"] = time.perf_counter() - t3

@@ -108,34 +108,37 @@ def fig_cost_map(result, out: Path, tag: str) -> list[Path]:
     return [_save(fig, out / f"fig{num}_cost_map_{tag}.png")]
 
 
-def fig_best_cycle(result, command_altitudes, out: Path, tag: str) -> list[Path]:
+def _speed_axis(model, energy_m, altitude_m):
+    """Mach where the model's atmosphere is at hand, else true airspeed (m/s)."""
+    v = np.sqrt(2 * G0_M_PER_S2 * np.maximum(np.asarray(energy_m) - altitude_m, 0.0))
+    return v if model is None else v / np.asarray(model.sound_speed_m_s(altitude_m), float)
+
+
+def fig_best_cycle(result, out: Path, tag: str, model=None, command_altitudes=None) -> list[Path]:
+    """Paper figure 14: the best cycle D-A-B-C in altitude against Mach (or airspeed without a
+    model), over the loci of the command altitudes h_c0(E) (coast) and h_c1(E) (thrust)."""
     p = result.profile
     if p is None:
         return []
     fig, ax = plt.subplots(figsize=(6, 4))
-    # the loci of the command points and the cycle in altitude vs Mach
-    e = np.linspace(*result.transitions.energy_range_m, 200)
-    from .transitions import G0_M_PER_S2 as g  # noqa: F401
-    m = None
+    if command_altitudes is not None:
+        e = np.linspace(result.E1_m, result.E1_m + result.dE_m, 100)
+        for fn, name in ((command_altitudes.h_c0, "h_c0(E), coast"), (command_altitudes.h_c1, "h_c1(E), thrust")):
+            h = np.asarray(fn(e), float)
+            ax.plot(_speed_axis(model, e, h), h / 1e3, "k--", lw=0.8, alpha=0.6, label=name)
     for seg in p.segments:
         if seg.law == "command":
-            E = np.array(seg.energy_table_m)
-            h = np.array(seg.altitude_table_m)
+            E, h = np.array(seg.energy_table_m), np.array(seg.altitude_table_m)
         else:
-            E = np.full(len(seg.range_table_m), seg.energy_m)
-            h = np.array(seg.altitude_track_m)
-        v = np.sqrt(2 * G0_M_PER_S2 * (E - h))
-        a = result._sound_speed(h) if hasattr(result, "_sound_speed") else None
-        m = v / a if a is not None else v
-        ax.plot(m, h / 1e3, "-", lw=2, label=seg.label)
-    ax.set_xlabel("Mach (-)" if hasattr(result, "_sound_speed") else "airspeed V (m/s)")
+            E, h = np.full(len(seg.range_table_m), seg.energy_m), np.array(seg.altitude_track_m)
+        ax.plot(_speed_axis(model, E, h), h / 1e3, "-", lw=2, label=seg.label)
+    ax.set_xlabel("airspeed V (m/s)" if model is None else "Mach (-)")
     ax.set_ylabel("altitude h (km)")
     ax.set_title(f"Best relaxation cycle, {result.aircraft}, theta = {result.theta_N_per_s:.4g} N/s\n"
                  f"E1 = {result.E1_m / 1e3:.2f} km, dE = {result.dE_m / 1e3:.2f} km, "
                  f"J = {result.cost_N_per_m * 1e3:.2f} N/km")
     ax.grid(True, alpha=0.3)
-    ax.legend()
-    del e
+    ax.legend(fontsize=7)
     return [_save(fig, out / f"fig14_best_cycle_{tag}.png")]
 
 
@@ -144,10 +147,8 @@ def write_relaxation_figures(result, out_dir, tag: str | None = None, model=None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tag = tag or f"{result.aircraft}_theta{result.theta_N_per_s / G0_M_PER_S2:.2g}kgs".replace(".", "p")
-    if model is not None:
-        result._sound_speed = lambda h: np.asarray(model.sound_speed_m_s(h), float)
     paths = fig_transitions(result, out, tag) + fig_transients(result, out, tag) + fig_cost_map(result, out, tag)
-    paths += fig_best_cycle(result, command_altitudes, out, tag)
+    paths += fig_best_cycle(result, out, tag, model=model, command_altitudes=command_altitudes)
     return paths
 
 

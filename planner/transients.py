@@ -58,12 +58,6 @@ class TransientSweep:
         ok = [s.final_range_m for s in self.solutions if s.converged]
         return float(min(ok)) if ok else float("nan")
 
-    def solution_at(self, final_range_m: float) -> CollocationSolution | None:
-        for s in self.solutions:
-            if abs(s.final_range_m - final_range_m) < 1e-6:
-                return s
-        return None
-
     def to_json(self) -> dict:
         return {"energy_m": self.energy_m, "h_start_m": self.h_start_m, "h_end_m": self.h_end_m,
                 "zero_range_cost_N": finite_or_none(self.intercept_N), "fit_residual_N": finite_or_none(self.residual_N),
@@ -174,21 +168,6 @@ class TransientSolver:
             if not changed:
                 return
 
-    def minimum_feasible_range(self, energy_m, h_start_m, h_end_m, theta_N_per_s, feasible_m: float,
-                               infeasible_m: float = 500.0, tol_m: float = 250.0):
-        """Bisection between a converged and a failing final range: (shortest converged, log)."""
-        lo, hi, log = float(infeasible_m), float(feasible_m), []
-        s = self.solve(energy_m, lo, h_start_m, h_end_m, theta_N_per_s)
-        log.append((lo, s.status))
-        if s.converged:
-            return lo, log
-        while hi - lo > tol_m:
-            mid = 0.5 * (lo + hi)
-            s = self.solve(energy_m, mid, h_start_m, h_end_m, theta_N_per_s)
-            log.append((mid, s.status))
-            lo, hi = (lo, mid) if s.converged else (mid, hi)
-        return hi, log
-
 
 @dataclass
 class TransientTable:
@@ -196,23 +175,34 @@ class TransientTable:
     theta_N_per_s: float
     sweeps: list[TransientSweep]
     _spline: object = field(default=None, repr=False)
+    notes: list[str] = field(default_factory=list)
 
     def __post_init__(self):
         e, j = self.energies_m, self.intercepts_N
         ok = np.isfinite(j)
+        self.notes = self._clip_notes(e, j, ok)
         if ok.sum() >= 2:
             # shape-preserving: an interpolating cubic through F4N's intercepts (15.3 N at
             # 10.35 km, 0.19 N at 11.8 km, 0.21 N at 13.25 km) dips to about -3 N between them,
             # and the splice then "finds" a relaxation cycle 14 % below the chattering bound.
-            # A transient's zero-range cost is not negative (its average cost is bounded below by
-            # the hull), so fit noise below zero is clipped to zero.
-            self._spline = PchipInterpolator(e[ok], np.maximum(j[ok], 0.0)) if ok.sum() >= 3 else \
-                (lambda x: np.interp(x, e[ok], np.maximum(j[ok], 0.0)))
+            jc = np.maximum(j[ok], 0.0)
+            self._spline = PchipInterpolator(e[ok], jc) if ok.sum() >= 3 else (lambda x: np.interp(x, e[ok], jc))
             self._span = (float(e[ok][0]), float(e[ok][-1]))
             # energies between two failed sweeps stay NaN: only spline across converged neighbours
             self._ok = ok
         else:
             self._spline, self._span, self._ok = None, (np.nan, np.nan), ok
+
+    def _clip_notes(self, e, j, ok) -> list[str]:
+        """A transient's zero-range cost is not negative (its average cost is bounded below by the
+        hull), so a negative intercept is fit error and is clipped to zero: said here, with how far
+        below zero it was against the fit's own uncertainty (residual + sensitivity, N)."""
+        notes = []
+        for s in (s for s, k in zip(self.sweeps, ok) if k and s.intercept_N < 0):
+            unc = abs(s.residual_N) + abs(s.sensitivity_N)
+            notes.append(f"transient at E {s.energy_m:.0f} m: zero-range cost {s.intercept_N:.2f} N clipped to 0 "
+                         f"({'within' if -s.intercept_N <= unc else 'beyond'} the fit's uncertainty {unc:.2f} N)")
+        return notes
 
     @property
     def energies_m(self) -> np.ndarray:

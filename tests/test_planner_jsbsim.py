@@ -47,6 +47,17 @@ def _jsbsim_level_point(session, model, energy_m, altitude_m):
     return session.fuel_flow_pps() * PPS_TO_N_PER_S, session["velocities/vt-fps"] * FT_TO_M
 
 
+def _scan_altitudes(planned_altitudes_m, energy_m, altitude_range_m):
+    """One altitude scan serving every theta at this energy: a 250 m grid over +-1.5 km around
+    the planned altitudes, plus the planned altitudes themselves (each theta's own optimum)."""
+    lo, hi = altitude_range_m
+    a, b = min(planned_altitudes_m) + OFFSETS_M[0], max(planned_altitudes_m) + OFFSETS_M[-1]
+    step = OFFSETS_M[1] - OFFSETS_M[0]
+    grid = np.arange(np.floor(a / step) * step, b + 1.0, step)
+    hs = np.unique(np.concatenate([grid, planned_altitudes_m]))
+    return [float(h) for h in hs if lo <= h <= hi and h < energy_m - 100.0]
+
+
 @pytest.mark.parametrize("name", _stored() or [pytest.param("none", marks=pytest.mark.skip("no tables"))])
 def test_steady_state_cost_matches_jsbsim_trims(name):
     from aircraft.session import Session
@@ -55,25 +66,19 @@ def test_steady_state_cost_matches_jsbsim_trims(name):
 
     model = load_model(name)
     session = Session(name)
-    lo, hi = model.altitude_range_m
+    planned = {theta: steady_state_points(model, ENERGIES_M, theta) for theta in THETAS_N_PER_S}
     report = []
-    for theta in THETAS_N_PER_S:
-        planned = steady_state_points(model, ENERGIES_M, theta)
-        compared = 0
-        for p in planned:
-            assert p.feasible, (name, theta, p.energy_m)
-            best = np.inf
-            for dh in OFFSETS_M:
-                h = p.altitude_m + dh
-                if not (lo <= h <= hi and h < p.energy_m - 100.0):
-                    continue
-                r = _jsbsim_level_point(session, model, p.energy_m, h)
-                if r is not None:
-                    best = min(best, (r[0] + theta) / r[1])
-            assert np.isfinite(best), f"{name}: no JSBSim trim near E = {p.energy_m} m"
+    for k, energy in enumerate(ENERGIES_M):
+        points = [planned[theta][k] for theta in THETAS_N_PER_S]
+        assert all(p.feasible for p in points), (name, energy)
+        # a trim does not depend on theta: trim once, judge every theta on the same flights
+        trims = [_jsbsim_level_point(session, model, energy, h)
+                 for h in _scan_altitudes([p.altitude_m for p in points], energy, model.altitude_range_m)]
+        trims = [t for t in trims if t is not None]
+        assert trims, f"{name}: no JSBSim trim near E = {energy} m"
+        for theta, p in zip(THETAS_N_PER_S, points):
+            best = min((fuel + theta) / v for fuel, v in trims)
             err = p.cost_N_per_m / best - 1.0
-            report.append((theta, p.energy_m, p.cost_N_per_km, best * 1e3, err))
-            assert abs(err) < 0.01, (name, theta, p.energy_m, p.cost_N_per_km, best * 1e3)
-            compared += 1
-        assert compared >= 5
+            report.append((theta, energy, p.cost_N_per_km, best * 1e3, err))
+            assert abs(err) < 0.01, (name, theta, energy, p.cost_N_per_km, best * 1e3)
     print(name, [(f"{t:.3g}", e, f"{c:.3f}", f"{j:.3f}", f"{100 * x:+.3f}%") for t, e, c, j, x in report])

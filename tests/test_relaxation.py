@@ -76,13 +76,17 @@ def test_transient_converges_and_reintegrates(f4pm, transient_a):
     assert abs(ri.cost_N - s.cost_N) <= 1e-3 * s.cost_N
 
 
-def test_mirror_c_equals_a(solver, cmd0, transient_a):
+def test_mirror_c_equals_a(f4pm, solver, cmd0, transient_a):
     a = transient_a
     c = solver.solve_c_direct(E_TEST, 20e3, cmd0, 0.0, guess=a.mirrored())
     assert c.converged, c.status
     assert abs(c.cost_N - a.cost_N) <= 1e-4 * a.cost_N
     m = a.mirrored()
-    assert m.cost_N == a.cost_N
+    # the mirror flown forward under its own (reversed) controls: it must descend from A's top to
+    # A's bottom and cost what A costs, by the symmetry R -> R_f - R, gamma -> -gamma of the ODE
+    ri = reintegrate(f4pm, m)
+    assert abs(ri.final_altitude_m - a.h_start_m) < 1.0
+    assert abs(ri.cost_N - a.cost_N) <= 1e-3 * a.cost_N
     assert np.max(np.abs(m.altitude_m - c.altitude_m)) < 20.0
     assert m.h_start_m == pytest.approx(c.h_start_m) and m.h_end_m == pytest.approx(c.h_end_m)
 
