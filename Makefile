@@ -4,7 +4,7 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 
-.PHONY: validate test install clean baselines
+.PHONY: validate test lint install clean baselines
 
 $(VPY):
 	$(PY) -m venv $(VENV)
@@ -20,8 +20,13 @@ install: $(STAMP)
 validate: $(STAMP)
 	$(VENV)/bin/cruise-dash validate
 
-test: $(STAMP)
-	$(VPY) -m pytest -q
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+# Two workers (this machine has 2 cores); the consumers of the shared quick validation share one
+# worker (xdist_group "quick_validation"), so it is computed once.
+test: lint
+	$(VPY) -m pytest -q -n 2 --dist loadgroup --durations=15
 
 # Re-record the regression baselines of the predicted-vs-simulated gaps, on purpose.
 baselines: $(STAMP)
