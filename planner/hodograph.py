@@ -27,8 +27,15 @@ from aircraft.fileio import strict_json
 
 from ._eval import altitude_bounds, hodograph_eval, zoom_search
 from .errors import SolverError
-from .steady_state import (DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES, CostUnits, SteadyStatePoint,
-                           best_energy, default_energies, steady_state_points)
+from .steady_state import (
+    DEFAULT_ENERGY_RANGE_M,
+    DEFAULT_N_ENERGIES,
+    CostUnits,
+    SteadyStatePoint,
+    best_energy,
+    default_energies,
+    steady_state_points,
+)
 
 DEFAULT_N_ALT = 121
 DEFAULT_N_TAU = 21

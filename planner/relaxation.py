@@ -27,8 +27,14 @@ from aircraft.units import G0_M_PER_S2
 from .collocation import CollocationSolution
 from .errors import SolverError
 from .profile import EndCondition, Prediction, Profile, Segment
-from .transients import (DEFAULT_EXTRA_RANGES_M, DEFAULT_FIT_RANGES_M, DEFAULT_N_TRANSIENT_ENERGIES,
-                         TransientSolver, TransientTable, transient_table)
+from .transients import (
+    DEFAULT_EXTRA_RANGES_M,
+    DEFAULT_FIT_RANGES_M,
+    DEFAULT_N_TRANSIENT_ENERGIES,
+    TransientSolver,
+    TransientTable,
+    transient_table,
+)
 from .transitions import Transitions, energy_transitions
 
 MIN_DELTA_E_M = 50.0

@@ -10,9 +10,9 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from aircraft.units import G0_M_PER_S2
 from aircraft.fileio import strict_json
 from aircraft.registry import DEFAULT_ENERGY_RANGE_M
+from aircraft.units import G0_M_PER_S2
 
 from ._eval import altitude_bounds, level_eval, zoom_search
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .collocation import CollocationSolution, MIN_PHASE_SHARE, Phase
+from .collocation import MIN_PHASE_SHARE, CollocationSolution, Phase
 
 THRUST, COAST = "thrust", "coast"
 MIN_PHASE_INTERVALS = 12

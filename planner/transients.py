@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from .collocation import CollocationSolution, CollocationSolver
-
 from aircraft.fileio import finite_or_none
+
+from .collocation import CollocationSolution, CollocationSolver
 
 DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)
 DEFAULT_EXTRA_RANGES_M = ()     # e.g. (10e3,): solved and reported, not fitted (below the linear part)

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from aircraft.units import G0_M_PER_S2
 from aircraft.fileio import finite_or_none, strict_json
+from aircraft.units import G0_M_PER_S2
 
 from ._eval import envelope_mask
 
