@@ -20,7 +20,8 @@ from .figures import _kg_axis, _save  # noqa: E402
 
 
 def _title(res: AveragingResult, what: str) -> str:
-    return f"{res.aircraft}: averaging oscillations, {what} (E = {res.energy_m / 1e3:.2f} km, θ = {res.theta_N_per_s:.3g} N/s)"
+    return (f"{res.aircraft}: averaging oscillations, {what} "
+            f"(E = {res.energy_m / 1e3:.2f} km, θ = {res.theta_N_per_s:.3g} N/s)")
 
 
 def _colours(n):
@@ -34,7 +35,7 @@ def _against_normalised_range(res: AveragingResult, path, value, ylabel: str, wh
     `refs`: (y, colour, style, label) reference lines."""
     ok = res.converged()
     fig, ax = plt.subplots(figsize=(7.5, 5))
-    for w, col in zip(ok, _colours(len(ok))):
+    for w, col in zip(ok, _colours(len(ok)), strict=True):
         s = w.solution
         ax.plot(s.range_m / s.final_range_m, value(s), color=col, lw=1.3, label=f"{w.wavelength_m / 1e3:.0f} km")
     for y, col, ls, label in refs:
@@ -87,7 +88,7 @@ def figure_hamiltonian(res: AveragingResult, path) -> Path:
     thrusts, zero at its switches), both from the collocation multipliers."""
     ok = res.converged()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True)
-    for w, col in zip(ok, _colours(len(ok))):
+    for w, col in zip(ok, _colours(len(ok)), strict=True):
         H = w.hamiltonian
         s = H.range_m / w.wavelength_m
         a1.plot(s, (H.value_N_per_m / H.mean_N_per_m - 1.0) * 100.0, color=col, lw=1.1,

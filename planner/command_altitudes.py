@@ -87,7 +87,7 @@ class CommandAltitudes:
                      mach_c1=float(mb), convex=bool(cv), lambda_E=float(lm))
                 for e, a, b, ta, tb, ma, mb, cv, lm in zip(
                     self.energy_m, self.altitude_c0_m, self.altitude_c1_m, self.thrust_fraction_c0,
-                    self.thrust_fraction_c1, self.mach_c0, self.mach_c1, self.convex, self.lambda_E)]
+                    self.thrust_fraction_c1, self.mach_c0, self.mach_c1, self.convex, self.lambda_E, strict=True)]
 
     def max_spline_error_m(self) -> float:
         """Largest |spline - raw| in altitude (how much the smoothing moved the points)."""

@@ -52,7 +52,8 @@ def figure_hodograph(model, energy_m: float, theta_N_per_s: float, path, title: 
     ax.plot(hg.hull_energy_rate * 1e3, hg.hull_cost_N_per_m * 1e3, "k-", lw=1.8, label="lower convex hull")
     ch, ss = hg.chattering, hg.steady
     if ss.feasible:
-        ax.plot([0], [ss.cost_N_per_km], "s", color="tab:orange", ms=8, label=f"steady state {ss.cost_N_per_km:.2f} N/km")
+        ax.plot([0], [ss.cost_N_per_km], "s", color="tab:orange", ms=8,
+                label=f"steady state {ss.cost_N_per_km:.2f} N/km")
     if ch.feasible and not ch.convex:
         for p, lab, mk in ((ch.coast, "A coast", "o"), (ch.thrust, "B thrust", "^")):
             ax.plot([p.energy_rate * 1e3], [p.cost_N_per_m * 1e3], mk, color="tab:red", ms=9,

@@ -261,7 +261,7 @@ def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFA
             return x.reshape(-1, 2, 2), he.energy_rate.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
 
         todo = np.arange(m_all)
-        for rnd in range(3):                       # restarts if the grid check finds a point below
+        for _ in range(3):                         # restarts if the grid check finds a point below
             for it in range(newton_iterations):
                 if todo.size == 0:
                     break

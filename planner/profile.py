@@ -157,7 +157,8 @@ class Profile:
     @classmethod
     def from_dict(cls, d: dict) -> "Profile":
         if not isinstance(d, dict) or d.get("format") != FORMAT:
-            raise ProfileError(f"not a cruise-dash profile (format {d.get('format') if isinstance(d, dict) else None!r}, expected {FORMAT!r})")
+            found = d.get("format") if isinstance(d, dict) else None
+            raise ProfileError(f"not a cruise-dash profile (format {found!r}, expected {FORMAT!r})")
         d = dict(d)
         d.pop("format")
         try:
@@ -201,5 +202,5 @@ def _check_table(where, name, values, increasing=False, n=None) -> None:
         raise ProfileError(f"{where}: {name} must be a list of >= 2 finite numbers")
     if n is not None and len(values) != n:
         raise ProfileError(f"{where}: {name} has {len(values)} entries, expected {n}")
-    if increasing and any(b <= a for a, b in zip(values, values[1:])):
+    if increasing and any(b <= a for a, b in zip(values, values[1:], strict=False)):
         raise ProfileError(f"{where}: {name} must be strictly increasing")

@@ -155,12 +155,13 @@ def best_cycle(transitions, transients, span, dE_min=MIN_DELTA_E_M, E1_m=None, d
         v = float(splice_cost(transitions, transients, e1, de)) * 1e3
         return v if np.isfinite(v) else np.inf
 
-    bounds_km = [(b0 / 1e3, b1 / 1e3) for (b0, b1), fr in zip(((lo, hi - dE_min), (dE_min, hi - lo)), free) if fr]
+    bounds_km = [(b0 / 1e3, b1 / 1e3)
+                 for (b0, b1), fr in zip(((lo, hi - dE_min), (dE_min, hi - lo)), free, strict=True) if fr]
     best, failures = None, []
     for k in np.argsort(np.where(np.isfinite(J), J, np.inf), axis=None)[:POLISH_STARTS]:
         if not np.isfinite(J.flat[k]):
             break
-        z0 = [v / 1e3 for v, fr in zip((E1g.flat[k], DEg.flat[k]), free) if fr]
+        z0 = [v / 1e3 for v, fr in zip((E1g.flat[k], DEg.flat[k]), free, strict=True) if fr]
         r = minimize(cost_N_per_km, z0, method="Nelder-Mead", bounds=bounds_km,
                      options={"xatol": POLISH_XATOL_M / 1e3, "fatol": POLISH_FATOL_N_PER_KM, "maxiter": 400})
         if not (r.success and np.isfinite(r.fun)):
@@ -211,7 +212,8 @@ class RelaxationResult:
             "aircraft": self.aircraft, "theta_N_per_s": self.theta_N_per_s,
             "feasible": self.feasible,
             "energy_span_m": list(self.span_m) if self.span_m else None,
-            "best": {"E1_m": finite_or_none(self.E1_m), "dE_m": finite_or_none(self.dE_m), "E2_m": finite_or_none(self.E1_m + self.dE_m),
+            "best": {"E1_m": finite_or_none(self.E1_m), "dE_m": finite_or_none(self.dE_m),
+                     "E2_m": finite_or_none(self.E1_m + self.dE_m),
                      "cost_N_per_km": finite_or_none(self.cost_N_per_m, 1e3),
                      "cost_kg_per_km": finite_or_none(self.cost_N_per_m, 1e3 / G0_M_PER_S2)},
             "finite_transient": {"final_range_m": finite_or_none(self.finite_range_m),
@@ -221,7 +223,8 @@ class RelaxationResult:
                                  "C": self.finite_C.summary() if self.finite_C is not None else None},
             "chattering_min_over_cycle_N_per_km": finite_or_none(self.chattering_min_N_per_m, 1e3),
             "transients": [{"energy_m": s.energy_m, "zero_range_cost_N": finite_or_none(s.intercept_N),
-                            "fit_residual_N": finite_or_none(s.residual_N), "fit_sensitivity_N": finite_or_none(s.sensitivity_N),
+                            "fit_residual_N": finite_or_none(s.residual_N),
+                            "fit_sensitivity_N": finite_or_none(s.sensitivity_N),
                             "slope_N_per_km": finite_or_none(s.slope_N_per_m, 1e3), "converged": s.converged,
                             "fit_ranges_m": list(s.fit_ranges_m),
                             "statuses": s.statuses} for s in self.transients.sweeps],

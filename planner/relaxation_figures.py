@@ -60,7 +60,8 @@ def fig_transients(result, out: Path, tag: str) -> list[Path]:
     for s in sw.solutions:
         if s.converged:
             ax.plot(s.range_m / s.final_range_m, s.altitude_m / 1e3, label=f"R_f = {s.final_range_m / 1e3:.0f} km")
-    _label(ax, "normalised range R / R_f (-)", "altitude h (km)", f"Transient A at E = {sw.energy_m / 1e3:.2f} km ({result.aircraft})")
+    _label(ax, "normalised range R / R_f (-)", "altitude h (km)",
+           f"Transient A at E = {sw.energy_m / 1e3:.2f} km ({result.aircraft})")
     paths = [_save(fig, out / f"fig08_transient_altitude_{tag}.png")]
 
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -72,7 +73,8 @@ def fig_transients(result, out: Path, tag: str) -> list[Path]:
         ax.plot(rr / 1e3, sw.intercept_N + sw.slope_N_per_m * rr, "-",
                 label=f"LS fit {min(sw.fit_ranges_m) / 1e3:.0f}-{max(sw.fit_ranges_m) / 1e3:.0f} km: "
                       f"J0 = {sw.intercept_N:.1f} N, rms {sw.residual_N:.2f} N")
-    _label(ax, "final range R_f (km)", "total transient cost (N)", f"Transient cost vs final range, E = {sw.energy_m / 1e3:.2f} km")
+    _label(ax, "final range R_f (km)", "total transient cost (N)",
+           f"Transient cost vs final range, E = {sw.energy_m / 1e3:.2f} km")
     paths.append(_save(fig, out / f"fig10_transient_cost_vs_range_{tag}.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -82,7 +84,8 @@ def fig_transients(result, out: Path, tag: str) -> list[Path]:
     ax.plot(ee / 1e3, result.transients.cost_N(ee), "-", label="shape-preserving spline (PCHIP)")
     ax.errorbar(e / 1e3, result.transients.intercepts_N, yerr=[s.sensitivity_N for s in sweeps], fmt="none",
                 ecolor="gray", capsize=3, label="sensitivity to fit ranges")
-    _label(ax, "specific energy E (km)", "zero-range transient cost J_A (N)", f"Transient costs, {result.aircraft}, theta = {result.theta_N_per_s:.4g} N/s")
+    _label(ax, "specific energy E (km)", "zero-range transient cost J_A (N)",
+           f"Transient costs, {result.aircraft}, theta = {result.theta_N_per_s:.4g} N/s")
     paths.append(_save(fig, out / f"fig11_transient_cost_vs_energy_{tag}.png"))
     return paths
 

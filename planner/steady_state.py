@@ -104,7 +104,7 @@ def steady_state_points(model, energies_m, theta_N_per_s: float,
     pts = []
     for i in range(len(e)):
         f = bool(feasible[i] and out.feasible[i])
-        g = (lambda a: float(a[i]) if f else float("nan"))  # noqa: E731
+        g = (lambda a, i=i, f=f: float(a[i]) if f else float("nan"))  # noqa: E731
         pts.append(SteadyStatePoint(float(e[i]), f, g(out.cost_N_per_m), g(hbest), g(out.mach),
                                     g(out.speed_m_s), g(out.thrust_fraction),
                                     g(out.fuel_flow_N_per_s), g(out.lift_coefficient)))

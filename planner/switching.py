@@ -35,7 +35,7 @@ class Structure:
         if len(self.kinds) != len(self.shares) or len(self.kinds) % 2 == 0:
             raise ValueError(f"structure: an odd number of phases with a share each, got {self}")
         if any(k not in (THRUST, COAST) for k in self.kinds) or self.kinds[0] != THRUST or any(
-                a == b for a, b in zip(self.kinds, self.kinds[1:])):
+                a == b for a, b in zip(self.kinds, self.kinds[1:], strict=False)):
             raise ValueError(f"structure: phases alternate, thrust first and last, got {self.kinds}")
 
     @property
@@ -74,7 +74,7 @@ def phases(structure: Structure, n_intervals: int, split: float, grading: float 
     sh = np.asarray(structure.shares, float) / np.sum(structure.shares)
     n = [max(MIN_PHASE_INTERVALS, int(4 * round(n_intervals * s / 4))) for s in sh]
     bounds = {THRUST: (split, 1.0), COAST: (0.0, split)}
-    return tuple(Phase(ni, bounds[k], k, grading) for ni, k in zip(n, structure.kinds))
+    return tuple(Phase(ni, bounds[k], k, grading) for ni, k in zip(n, structure.kinds, strict=True))
 
 
 def wrong_sign(kind: str, switching: np.ndarray, tol: float) -> np.ndarray:
@@ -118,7 +118,7 @@ def refine(sol: CollocationSolution, switching_N_per_m: np.ndarray, mean_H_N_per
         return None            # thrust-coast-thrust is the least structure of an oscillation
     # a merge drops a phase and the next one's entry: rebuild kinds as alternation, merging repeats
     k2, e2 = [], [0.0]
-    for k, e in zip(new_kinds, new_edges[1:]):
+    for k, e in zip(new_kinds, new_edges[1:], strict=True):
         if k2 and k2[-1] == k:
             e2[-1] = e
         else:
@@ -131,4 +131,4 @@ def refine(sol: CollocationSolution, switching_N_per_m: np.ndarray, mean_H_N_per
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """[start, stop) of the runs of True."""
     d = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
-    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0], strict=True))

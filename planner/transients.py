@@ -60,8 +60,10 @@ class TransientSweep:
 
     def to_json(self) -> dict:
         return {"energy_m": self.energy_m, "h_start_m": self.h_start_m, "h_end_m": self.h_end_m,
-                "zero_range_cost_N": finite_or_none(self.intercept_N), "fit_residual_N": finite_or_none(self.residual_N),
-                "fit_sensitivity_N": finite_or_none(self.sensitivity_N), "slope_N_per_km": finite_or_none(self.slope_N_per_m * 1e3),
+                "zero_range_cost_N": finite_or_none(self.intercept_N),
+                "fit_residual_N": finite_or_none(self.residual_N),
+                "fit_sensitivity_N": finite_or_none(self.sensitivity_N),
+                "slope_N_per_km": finite_or_none(self.slope_N_per_m * 1e3),
                 "fit_ranges_m": [float(r) for r in self.fit_ranges_m], "converged": self.converged,
                 "shortest_converged_range_m": finite_or_none(self.shortest_converged_range_m),
                 "solves": [{"final_range_m": s.final_range_m, "cost_N": finite_or_none(s.cost_N), "status": s.status,
@@ -198,7 +200,7 @@ class TransientTable:
         hull), so a negative intercept is fit error and is clipped to zero: said here, with how far
         below zero it was against the fit's own uncertainty (residual + sensitivity, N)."""
         notes = []
-        for s in (s for s, k in zip(self.sweeps, ok) if k and s.intercept_N < 0):
+        for s in (s for s, k in zip(self.sweeps, ok, strict=True) if k and s.intercept_N < 0):
             unc = abs(s.residual_N) + abs(s.sensitivity_N)
             notes.append(f"transient at E {s.energy_m:.0f} m: zero-range cost {s.intercept_N:.2f} N clipped to 0 "
                          f"({'within' if -s.intercept_N <= unc else 'beyond'} the fit's uncertainty {unc:.2f} N)")

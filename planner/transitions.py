@@ -44,7 +44,8 @@ class TransitionInterval:
 
     def to_json(self) -> dict:
         return {"kind": self.kind, "energy_low_m": self.energy_low_m, "energy_high_m": self.energy_high_m,
-                "feasible": self.feasible, "range_m": finite_or_none(self.range_m), "fuel_N": finite_or_none(self.fuel_N),
+                "feasible": self.feasible, "range_m": finite_or_none(self.range_m),
+                "fuel_N": finite_or_none(self.fuel_N),
                 "time_s": finite_or_none(self.time_s), "cost_N": finite_or_none(self.cost_N), "reason": self.reason}
 
 
