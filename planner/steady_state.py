@@ -1,8 +1,21 @@
-"""Steady-state cruise-dash (DESIGN 5.1): c_ss(E) = min over h of (F + theta) / V in level flight.
+"""Steady-state cruise (DESIGN 5.1): the best level flight at each specific energy.
 
-Feasible only where 0 <= tau <= 1, CL <= CL_max and (h, M) inside the model's tables. Energies
-without any level flight stay in the curve with feasible=False. A fine altitude grid, then a
-bounded local polish (vectorised shrinking-stencil search) of each energy's best grid point.
+Units are SI throughout (DESIGN 3): specific energy E = h + V^2 / (2 g0) in m, g0 = 9.80665 m/s^2,
+so at an altitude h the speed is fixed, V = sqrt(2 g0 (E - h)). Fuel flow F is a weight flow in
+N/s and the time weight theta is in N/s as well, so that (F + theta) / V is a cost per metre of
+range in N/m (reports show N/km and kg/km = N/km / g0). Steady state is level, unaccelerated
+flight (gamma = 0, n = 1, T cos(alpha) = D, so dE/dR = 0), and at each energy
+
+    c_ss(E) = min over h of (F(h, M, tau_level) + theta) / V,    M = V / a(h),
+
+where tau_level(h, M) is the thrust fraction that balances drag. A point is feasible only where
+0 <= tau_level <= 1, CL <= CL_max and (h, M) lies inside the model's tables. Energies without any
+level flight stay in the curve with feasible=False and NaN values; they are not dropped, so the
+curve keeps the energy grid it was asked for.
+
+Method: a fine altitude grid per energy, then a bounded local polish (a vectorised
+shrinking-stencil search, `_eval.zoom_search`) of each energy's best grid point. The best energy
+of the curve is polished the same way in E (`best_energy`).
 """
 from __future__ import annotations
 
@@ -16,40 +29,47 @@ from aircraft.units import G0_M_PER_S2
 
 from ._eval import altitude_bounds, level_eval, zoom_search
 
-DEFAULT_N_ENERGIES = 111
-DEFAULT_N_ALTITUDES = 241
+DEFAULT_N_ENERGIES = 111      # 100 m steps over the default 6-17 km energy range
+DEFAULT_N_ALTITUDES = 241     # altitude grid per energy before the polish
 
 
 def default_energies(energy_range_m=DEFAULT_ENERGY_RANGE_M, n: int = DEFAULT_N_ENERGIES) -> np.ndarray:
+    """`n` evenly spaced specific energies (m) over `energy_range_m` = (E_low, E_high), ends included."""
     return np.linspace(float(energy_range_m[0]), float(energy_range_m[1]), n)
 
 
 class CostUnits:
-    """cost_N_per_m of a planner point shown in N/km and kg/km."""
+    """Mixin for planner points with a `cost_N_per_m` field: the same cost in report units.
+
+    kg/km is the fuel-mass reading of a weight cost: N/km divided by g0 (DESIGN 3)."""
 
     @property
     def cost_N_per_km(self) -> float:
+        """The cost in N/km."""
         return self.cost_N_per_m * 1e3
 
     @property
     def cost_kg_per_km(self) -> float:
+        """The cost in kg/km (N/km / g0)."""
         return self.cost_N_per_m * 1e3 / G0_M_PER_S2
 
 
 @dataclass
 class SteadyStatePoint(CostUnits):
-    energy_m: float
-    feasible: bool
-    cost_N_per_m: float          # NaN where infeasible
-    altitude_m: float
-    mach: float
-    speed_m_s: float
-    thrust_fraction: float
-    fuel_flow_N_per_s: float
-    lift_coefficient: float
+    """The best level flight at one specific energy; if infeasible, every quantity but E is NaN."""
 
+    energy_m: float              # specific energy E (m)
+    feasible: bool               # some altitude has level flight inside the envelope
+    cost_N_per_m: float          # c_ss(E) = (F + theta) / V; NaN where infeasible
+    altitude_m: float            # the minimising altitude h
+    mach: float
+    speed_m_s: float             # V = sqrt(2 g0 (E - h))
+    thrust_fraction: float       # tau in [0, 1] that balances drag
+    fuel_flow_N_per_s: float     # F, weight flow
+    lift_coefficient: float      # CL of the trimmed level flight (-)
 
     def to_json(self) -> dict:
+        """The point as a JSON-safe dict, costs in N/km and kg/km (non-finite values as null)."""
         d = asdict(self)
         d.pop("cost_N_per_m")
         d["cost_N_per_km"] = self.cost_N_per_km
@@ -59,32 +79,43 @@ class SteadyStatePoint(CostUnits):
 
 @dataclass
 class SteadyStateCurve:
-    theta_N_per_s: float
-    weight_N: float
-    points: list[SteadyStatePoint]
-    best: SteadyStatePoint | None        # None when no energy has level flight
+    """c_ss(E) over an energy grid at one theta and weight, with its polished best energy."""
+
+    theta_N_per_s: float                 # time weight theta (N/s)
+    weight_N: float                      # aircraft weight W (N), held constant
+    points: list[SteadyStatePoint]       # one per energy, increasing E, infeasible ones included
+    best: SteadyStatePoint | None        # minimum over E (polished); None when no energy has level flight
     n_altitudes: int = DEFAULT_N_ALTITUDES
-    notes: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)   # what a reader of the report should know
 
     def array(self, name: str) -> np.ndarray:
+        """Field `name` of every point as a float array (in the field's own unit)."""
         return np.array([getattr(p, name) for p in self.points], float)
 
     @property
     def energy_m(self) -> np.ndarray:
+        """Specific energies E of the points (m)."""
         return self.array("energy_m")
 
     @property
     def cost_N_per_m(self) -> np.ndarray:
+        """c_ss(E) at the points (N/m), NaN where infeasible."""
         return self.array("cost_N_per_m")
 
     @property
     def feasible(self) -> np.ndarray:
+        """Boolean mask of the energies with level flight."""
         return np.array([p.feasible for p in self.points], bool)
 
 
 def steady_state_points(model, energies_m, theta_N_per_s: float,
                         n_altitudes: int = DEFAULT_N_ALTITUDES, polish_levels: int = 40) -> list[SteadyStatePoint]:
-    """The steady-state optimum at each energy (vectorised over energies)."""
+    """The steady-state optimum c_ss(E) at each energy in `energies_m` (m), vectorised over energies.
+
+    theta in N/s. `n_altitudes` grid points per energy between the model's lowest altitude and
+    min(ceiling, E), then `polish_levels` halvings of a 5-point stencil, one grid step wide at
+    first, around the best grid point. The polish is local: the grid decides which altitude
+    branch wins, the polish only refines the altitude within it."""
     e = np.atleast_1d(np.asarray(energies_m, float))
     lo, hi = altitude_bounds(model, e)
     frac = np.linspace(0.0, 1.0, n_altitudes)
@@ -112,8 +143,13 @@ def steady_state_points(model, energies_m, theta_N_per_s: float,
 
 
 def best_energy(points_fn, energies_m: np.ndarray, costs: np.ndarray, levels: int = 9):
-    """Polish the best energy of a sampled curve: shrinking 5-point search in E around the
-    best sample with `points_fn(E_array) -> list of points` (cost_N_per_m, NaN if infeasible)."""
+    """The best point of a sampled cost curve, polished in energy; None if no sample is feasible.
+
+    `energies_m` (m, evenly spaced, increasing) and `costs` (N/m, NaN where infeasible) are the
+    samples; `points_fn(E_array) -> list of points` evaluates points with `feasible`, `energy_m`
+    and `cost_N_per_m`. A 5-point stencil, first one grid step wide, is centred on the best point
+    found so far and halved `levels` times, clipped to the sampled range. The cost curves are not
+    smooth where the optimum jumps between altitude branches, hence no derivatives."""
     c = np.where(np.isfinite(costs), costs, np.inf)
     if not np.any(np.isfinite(c)):
         return None
@@ -137,7 +173,8 @@ def best_energy(points_fn, energies_m: np.ndarray, costs: np.ndarray, levels: in
 def steady_state_curve(model, theta_N_per_s: float, energies_m=None,
                        energy_range_m=DEFAULT_ENERGY_RANGE_M, n_energies: int = DEFAULT_N_ENERGIES,
                        n_altitudes: int = DEFAULT_N_ALTITUDES) -> SteadyStateCurve:
-    """c_ss(E) over the energy range, with the best energy polished."""
+    """c_ss(E) at one theta (N/s) over `energies_m` (m), or `n_energies` evenly spaced energies
+    over `energy_range_m`, with the best energy polished (`best_energy`)."""
     e = default_energies(energy_range_m, n_energies) if energies_m is None else np.asarray(energies_m, float)
     pts = steady_state_points(model, e, theta_N_per_s, n_altitudes)
     costs = np.array([p.cost_N_per_m for p in pts])
