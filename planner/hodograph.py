@@ -1,12 +1,36 @@
 """Energy hodograph, its exact lower convex hull, and the chattering bound (DESIGN 5.2).
 
-At an energy E the hodograph is the set of level-flight (n = 1) points (r, c) over altitude h
-and thrust fraction tau: r = dE/dR = excess / W, c = (F + theta) / V. Its lower convex hull at
-r = 0 is the chattering cost c_ch(E) <= c_ss(E). Method:
+At a specific energy E (m) the hodograph is the set of level-flight (gamma = 0, n = 1) points
+
+    r = dE/dR = (T cos(alpha) - D) / W    (m/m),        c = (F + theta) / V    (N/m)
+
+over altitude h (which fixes V = sqrt(2 g0 (E - h))) and thrust fraction tau in [0, 1]. r is the
+energy gained per metre of range, c the cost per metre (fuel weight flow F and time weight theta
+in N/s). Steady state is the hodograph's points with r = 0, so c_ss(E) = min c over them.
+
+Flying a share s of the range at a point B with r_B > 0 and 1 - s at a point A with r_A < 0, in
+the limit of fast switching (chattering), holds the energy when (1 - s) r_A + s r_B = 0 and
+costs (1 - s) c_A + s c_B per metre. The cheapest such mixture is the lower convex hull of the
+hodograph (the greatest convex function below all its points) evaluated at r = 0:
+
+    c_ch(E) = hull(0) <= c_ss(E),    s = -r_A / (r_B - r_A)  (range share at B, `thrust_share`).
+
+A (r < 0) is the coasting point, higher and slower; B (r > 0) the thrusting point, lower and
+faster; they are the command altitudes h_c0(E), h_c1(E) of the relaxation oscillation
+(`command_altitudes`). The hull edge A-B has slope dc/dr = -lambda_E, so lambda_E (N/m per m/m,
+i.e. N/m) is the energy costate of the energy-state problem. It is normally negative (B costs
+more than A and gains energy): -lambda_E is what an energy rate of one metre per metre of range
+is worth in cost per metre. Equivalently lambda_E is the value for which
+
+    H(h, tau) = c + lambda_E r
+
+has its minimum over (h, tau) at two points with r of opposite sign; that minimum is c_ch(E).
+Method:
 
 1. evaluate a fine (h, tau) grid (vectorised over all energies at once);
-2. lower convex hull of the grid points by Andrew's monotone chain; the hull edge that straddles
-   r = 0 gives the grid tangency points A (r < 0, coast) and B (r > 0, thrust) and the slope -lambda;
+2. lower convex hull of the grid points (Qhull; Andrew's monotone chain where Qhull refuses the
+   points); the hull edge that straddles r = 0 gives the grid tangency points A (r < 0, coast)
+   and B (r > 0, thrust) and the slope -lambda;
 3. polish: for fixed lambda minimise H = c + lambda r over (h, tau) locally around A and around B
    (bounded shrinking-stencil search, vectorised over energies), then move lambda by Newton on
    H_A - H_B = 0 (d min H / d lambda = r at the minimiser, so the step is exact to first order),
@@ -37,8 +61,8 @@ from .steady_state import (
     steady_state_points,
 )
 
-DEFAULT_N_ALT = 121
-DEFAULT_N_TAU = 21
+DEFAULT_N_ALT = 121     # altitude grid points per energy (from the lowest altitude to min(ceiling, E))
+DEFAULT_N_TAU = 21      # thrust-fraction grid points on [0, 1]
 # relative tolerance under which chattering is said to gain nothing (convex at r = 0)
 CONVEX_REL_TOL = 1e-7
 
@@ -49,11 +73,12 @@ class HullPoint:
     altitude_m: float
     mach: float
     speed_m_s: float
-    thrust_fraction: float
+    thrust_fraction: float      # tau in [0, 1]
     energy_rate: float          # r = dE/dR, m per m
-    cost_N_per_m: float
+    cost_N_per_m: float         # c = (F + theta) / V
 
     def to_json(self) -> dict:
+        """JSON-safe dict, cost in N/km."""
         return {k: strict_json(v) for k, v in dict(
             altitude_m=self.altitude_m, mach=self.mach, speed_m_s=self.speed_m_s,
             thrust_fraction=self.thrust_fraction, energy_rate=self.energy_rate,
@@ -62,7 +87,12 @@ class HullPoint:
 
 @dataclass
 class ChatteringPoint(CostUnits):
-    energy_m: float
+    """The chattering bound at one energy: hull value at r = 0, its tangency points and lambda_E.
+
+    feasible=False (all values NaN, no points) where the grid's hull does not reach r = 0, i.e.
+    no (h, tau) both gains and loses energy in level flight at this E."""
+
+    energy_m: float              # specific energy E (m)
     feasible: bool
     convex: bool                 # hull at r = 0 is a hodograph point: c_ch = c_ss, A = B
     cost_N_per_m: float          # c_ch(E), NaN if infeasible
@@ -79,6 +109,7 @@ class ChatteringPoint(CostUnits):
         return (self.steady_cost_N_per_m - self.cost_N_per_m) / self.steady_cost_N_per_m
 
     def to_json(self) -> dict:
+        """JSON-safe dict, costs in N/km (and kg/km), lambda_E in N/m."""
         return {
             "energy_m": self.energy_m, "feasible": bool(self.feasible), "convex": bool(self.convex),
             "cost_N_per_km": strict_json(self.cost_N_per_km), "cost_kg_per_km": strict_json(self.cost_kg_per_km),
@@ -94,18 +125,23 @@ class ChatteringPoint(CostUnits):
 
 @dataclass
 class ChatteringCurve:
-    theta_N_per_s: float
-    weight_N: float
-    points: list[ChatteringPoint]
-    best: ChatteringPoint | None
+    """c_ch(E) over an energy grid at one theta and weight, with its polished best energy."""
+
+    theta_N_per_s: float                 # time weight theta (N/s)
+    weight_N: float                      # aircraft weight W (N)
+    points: list[ChatteringPoint]        # one per energy, increasing E, infeasible ones included
+    best: ChatteringPoint | None         # minimum of c_ch over E (polished); None if none feasible
     n_altitudes: int = DEFAULT_N_ALT
     n_thrust_fractions: int = DEFAULT_N_TAU
     notes: list[str] = field(default_factory=list)
 
     def array(self, name: str) -> np.ndarray:
+        """Field `name` of every point as a float array (in the field's own unit)."""
         return np.array([getattr(p, name) for p in self.points], float)
 
     def side(self, which: str, name: str) -> np.ndarray:
+        """Field `name` of the `which` ("coast" = A or "thrust" = B) hull point at every energy,
+        NaN where there is none."""
         return np.array([getattr(getattr(p, which), name) if getattr(p, which) else np.nan
                          for p in self.points], float)
 
@@ -115,12 +151,12 @@ class Hodograph:
     """The hodograph at one energy on its grid, with its lower hull and the chattering point."""
     energy_m: float
     theta_N_per_s: float
-    altitude_m: np.ndarray          # (n_alt,)
-    thrust_fraction: np.ndarray     # (n_tau,)
-    energy_rate: np.ndarray         # (n_alt, n_tau), NaN where infeasible
-    cost_N_per_m: np.ndarray        # (n_alt, n_tau)
-    hull_energy_rate: np.ndarray    # lower hull vertices of the grid points, increasing r
-    hull_cost_N_per_m: np.ndarray
+    altitude_m: np.ndarray          # (n_alt,) grid altitudes h (m)
+    thrust_fraction: np.ndarray     # (n_tau,) grid thrust fractions tau
+    energy_rate: np.ndarray         # (n_alt, n_tau) r (m/m), NaN where infeasible
+    cost_N_per_m: np.ndarray        # (n_alt, n_tau) c (N/m), NaN where infeasible
+    hull_energy_rate: np.ndarray    # r of the grid points' lower hull vertices, increasing
+    hull_cost_N_per_m: np.ndarray   # c of the same vertices (N/m)
     chattering: ChatteringPoint
     steady: SteadyStatePoint
 
@@ -203,7 +239,16 @@ def _edge_at_zero(r, c):
 def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFAULT_N_ALT,
                       n_tau: int = DEFAULT_N_TAU, steady: list[SteadyStatePoint] | None = None,
                       newton_iterations: int = 12, return_grid: bool = False):
-    """Chattering bound at each energy (vectorised over energies)."""
+    """The chattering bound at each energy of `energies_m` (m), vectorised over energies.
+
+    theta in N/s. `steady` (the steady-state points at the same energies) is computed if not
+    given: it decides the convex case and gives c_ss beside c_ch. The grid hull is exact on the
+    (n_alt x n_tau) grid; the Newton polish on lambda (at most `newton_iterations` steps, up to
+    three restarts when a grid point falls below the polished tangent) makes it exact to the
+    local optimiser's tolerance. Returns a list of ChatteringPoint, and with `return_grid` also
+    (altitude grid (k, n_alt), tau grid (n_tau,), the grid's HodographEval, hull vertex indices).
+    Raises SolverError if an energy's grid tangency points straddle r = 0 but the polished ones
+    do not while there is no steady state to fall back on."""
     e = np.atleast_1d(np.asarray(energies_m, float))
     k = len(e)
     if steady is None:
@@ -339,7 +384,8 @@ def _local_slope(model, ss: SteadyStatePoint, theta: float, d: float = 1e-4) -> 
 
 def hodograph(model, energy_m: float, theta_N_per_s: float, n_alt: int = DEFAULT_N_ALT,
               n_tau: int = DEFAULT_N_TAU) -> Hodograph:
-    """Grid, lower hull and chattering point at one energy (for figures and inspection)."""
+    """Grid, lower hull and chattering point at one energy E (m), theta (N/s), for figures and
+    inspection."""
     ss = steady_state_points(model, [energy_m], theta_N_per_s)
     pts, (hgrid, tgrid, ev, hulls) = chattering_points(model, [energy_m], theta_N_per_s, n_alt, n_tau,
                                                         steady=ss, return_grid=True)
@@ -351,7 +397,10 @@ def hodograph(model, energy_m: float, theta_N_per_s: float, n_alt: int = DEFAULT
 def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_m=DEFAULT_ENERGY_RANGE_M,
                      n_energies: int = DEFAULT_N_ENERGIES, n_alt: int = DEFAULT_N_ALT, n_tau: int = DEFAULT_N_TAU,
                      steady: list[SteadyStatePoint] | None = None) -> ChatteringCurve:
-    """c_ch(E) over the energy range (pass the steady-state points to reuse them)."""
+    """c_ch(E) at one theta (N/s) over `energies_m` (m), or `n_energies` evenly spaced energies
+    over `energy_range_m`, best energy polished. Pass the steady-state points at the same
+    energies as `steady` to reuse them. Raises SolverError where the hull value came out above
+    c_ss, which a lower convex hull cannot do: the hull is wrong there."""
     e = default_energies(energy_range_m, n_energies) if energies_m is None else np.asarray(energies_m, float)
     pts = chattering_points(model, e, theta_N_per_s, n_alt, n_tau, steady=steady)
     costs = np.array([p.cost_N_per_m for p in pts])
