@@ -1,7 +1,11 @@
 """Vectorised level-flight evaluations at given (E, h[, tau]) that never leave the tables.
 
-Points outside the model's altitude or Mach range, above the energy, or needing more lift than
-CL_max are returned infeasible (cost +inf, values NaN); the model is only queried at the rest.
+Specific energy E and altitude h in m; the speed follows from them, V = sqrt(2 g0 (E - h)) in
+m/s, and M = V / a(h). Costs are (F + theta) / V in N/m with the fuel weight flow F and the time
+weight theta in N/s; energy rates r = dE/dR are in m/m. Points outside the model's altitude or
+Mach range, at or above the energy (V = 0), or needing more lift than CL_max are returned
+infeasible (cost +inf or NaN, values NaN); the model is only queried at the rest, because it
+refuses queries outside its tables.
 """
 from __future__ import annotations
 
@@ -13,7 +17,9 @@ from aircraft.units import G0_M_PER_S2
 
 
 def altitude_bounds(model, energy_m):
-    """Altitude box at each energy: [h_lo, min(h_hi, E)] (Mach and CL are checked point-wise)."""
+    """Altitude box (m) at each energy E (m): ([h_lo], [min(h_hi, E)]) as two arrays shaped like E.
+
+    h_lo, h_hi are the model's table limits; Mach and CL are checked point-wise elsewhere."""
     lo, hi = model.altitude_range_m
     e = np.asarray(energy_m, float)
     return np.full_like(e, lo), np.minimum(hi, e)
@@ -26,7 +32,11 @@ def _cl_top(model, mach):
 
 
 def envelope_mask(model, energy_m, altitude_m):
-    """(mask, mach, speed): inside altitude, Mach range, below E, and CL (without thrust lift) <= CL_max."""
+    """(mask, mach, speed_m_s) at (E, h) in m, broadcast together.
+
+    mask: inside the altitude and Mach tables, h < E, and the level-flight lift coefficient
+    W / (q S) without thrust lift at most CL_max (and the CL table's top). mach and speed are
+    NaN where h >= E or h is outside the altitude tables."""
     e, h = np.broadcast_arrays(np.asarray(energy_m, float), np.asarray(altitude_m, float))
     lo, hi = model.altitude_range_m
     ok = (h >= lo) & (h <= hi) & (e - h > 0)
@@ -49,17 +59,22 @@ def envelope_mask(model, energy_m, altitude_m):
 
 @dataclass
 class LevelEval:
+    """Steady level flight (T cos(alpha) = D, n = 1) evaluated at an array of (E, h) points."""
     cost_N_per_m: np.ndarray     # (F + theta) / V, +inf where infeasible
-    feasible: np.ndarray
+    feasible: np.ndarray         # bool: in the envelope, 0 <= tau <= 1 and CL <= CL_max
     mach: np.ndarray
     speed_m_s: np.ndarray
-    thrust_fraction: np.ndarray
+    thrust_fraction: np.ndarray  # tau that balances drag (-), unclipped
     fuel_flow_N_per_s: np.ndarray
-    lift_coefficient: np.ndarray
+    lift_coefficient: np.ndarray  # CL (-)
 
 
 def level_eval(model, energy_m, altitude_m, theta_N_per_s: float) -> LevelEval:
-    """Steady level flight (T cos(alpha) = D, n = 1) at (E, h): cost, thrust fraction, ..."""
+    """Steady level flight (T cos(alpha) = D, n = 1) at (E, h) in m, theta in N/s (see LevelEval).
+
+    Points inside the envelope where level flight fails (tau outside [0, 1], CL above CL_max)
+    have cost +inf and feasible False but keep the model's unclipped tau and its CL, so a caller
+    can see by how much it fails; outside the envelope they are NaN."""
     ok, mach, v = envelope_mask(model, energy_m, altitude_m)
     h = np.broadcast_to(np.asarray(altitude_m, float), ok.shape)
     shape = ok.shape
@@ -78,15 +93,18 @@ def level_eval(model, energy_m, altitude_m, theta_N_per_s: float) -> LevelEval:
 
 @dataclass
 class HodographEval:
-    energy_rate: np.ndarray      # r = dE/dR = excess / W (level flight, n = 1), NaN if infeasible
+    """Hodograph points (r, c) of level flight (gamma = 0, n = 1) at an array of (E, h, tau)."""
+    energy_rate: np.ndarray      # r = dE/dR = (T cos(alpha) - D) / W (m/m), NaN if infeasible
     cost_N_per_m: np.ndarray     # c = (F + theta) / V, NaN if infeasible
-    feasible: np.ndarray
+    feasible: np.ndarray         # bool: envelope_mask and 0 <= tau <= 1
     mach: np.ndarray
     speed_m_s: np.ndarray
 
 
 def hodograph_eval(model, energy_m, altitude_m, thrust_fraction, theta_N_per_s: float) -> HodographEval:
-    """Hodograph points (r, c) of level flight (n = 1) at (E, h, tau), broadcast together."""
+    """Hodograph points (r, c) of level flight (n = 1) at (E, h, tau), broadcast together.
+
+    E and h in m, tau in [0, 1], theta in N/s; see HodographEval for the units."""
     e, h, t = np.broadcast_arrays(np.asarray(energy_m, float), np.asarray(altitude_m, float),
                                   np.asarray(thrust_fraction, float))
     ok, mach, v = envelope_mask(model, e, h)
