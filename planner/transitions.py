@@ -1,9 +1,19 @@
-"""Energy transitions B (coast) and D (thrust) of the relaxation oscillation (DESIGN 5.4, paper "Energy Transition").
+"""Energy transitions B (coast) and D (thrust) of the relaxation oscillation.
 
-Level flight (gamma = 0, n = 1) at the command altitude h_c(E) with the fixed thrust fraction of
-that command point; energy is the independent variable:
+(DESIGN 5.4, paper "Energy Transition".) Level flight (gamma = 0, n = 1) at the command altitude
+h_c(E) with the fixed thrust fraction of that command point; specific energy E (m) is the
+independent variable. With excess = T cos(alpha) - D (N; DESIGN writes T - D), weight W (N),
+V = sqrt(2 g0 (E - h_c(E))) (m/s), fuel weight flow F and time weight theta (N/s), the energy
+rate per metre of range is r = dE/dR = excess / W (m/m) and
 
-    dR/dE = W / excess,    dt/dE = W / (excess V),    dJ/dE = (F + theta) / V * W / excess
+    dR/dE = W / excess                      (m of range per m of energy)
+    dt/dE = W / (excess V)                  (s/m)
+    dfuel/dE = F / V * W / excess           (N/m)
+    dJ/dE = (F + theta) / V * W / excess    (N/m; J = fuel + theta t, the total cost in N)
+
+The integrals over an energy interval are taken with |excess|, so range, fuel, time and cost are
+positive for both directions. The zeroth-order relaxation cycle spends all its range here:
+R_B + R_D is the denominator of the splice (`relaxation`).
 
 D follows the thrusting point h_c1(E), tau_c1 (energy rising, excess > 0); B follows the coasting
 point h_c0(E), tau_c0 (energy falling, excess < 0). Each is tabulated once as cumulative range,
@@ -26,23 +36,25 @@ from aircraft.units import G0_M_PER_S2
 
 from ._eval import envelope_mask
 
-R_MIN = 1e-4                 # |dE/dR| below this is no transition (range per metre of energy > 10 km)
+R_MIN = 1e-4                 # |dE/dR| (m/m) below this is no transition (range per metre of energy > 10 km)
 DEFAULT_N_ENERGIES = 1101    # 10 m steps over the default 6-17 km
 
 
 @dataclass
 class TransitionInterval:
-    kind: str
+    """One transition between two energies: its range, fuel, time and total cost (NaN if infeasible)."""
+    kind: str                # "B" (from energy_high_m down to energy_low_m) or "D" (up)
     energy_low_m: float
     energy_high_m: float
     feasible: bool
     range_m: float
-    fuel_N: float
+    fuel_N: float            # fuel burnt, as weight
     time_s: float
-    cost_N: float
-    reason: str = ""
+    cost_N: float            # fuel_N + theta * time_s
+    reason: str = ""         # why it is infeasible ("" when feasible)
 
     def to_json(self) -> dict:
+        """JSON-safe dict (non-finite values as null)."""
         return {"kind": self.kind, "energy_low_m": self.energy_low_m, "energy_high_m": self.energy_high_m,
                 "feasible": self.feasible, "range_m": finite_or_none(self.range_m),
                 "fuel_N": finite_or_none(self.fuel_N),
@@ -54,31 +66,35 @@ class TransitionTable:
     """One transition (B or D) tabulated over energy."""
     kind: str                        # "B" (coast, energy falling) or "D" (thrust, energy rising)
     theta_N_per_s: float
-    energy_m: np.ndarray
-    altitude_m: np.ndarray
-    thrust_fraction: np.ndarray
+    energy_m: np.ndarray             # table energies E (m), increasing
+    altitude_m: np.ndarray           # the command altitude h_c(E) (m)
+    thrust_fraction: np.ndarray      # the command tau_c(E), clipped to [0, 1]
     mach: np.ndarray
     speed_m_s: np.ndarray
-    energy_rate: np.ndarray          # dE/dR = excess / W (signed), NaN outside the envelope
+    energy_rate: np.ndarray          # dE/dR = excess / W (m/m, signed), NaN outside the envelope
     fuel_flow_N_per_s: np.ndarray
-    feasible: np.ndarray
-    reasons: list[str]
+    feasible: np.ndarray             # bool per table energy
+    reasons: list[str]               # why each infeasible energy is ("" where feasible)
     cumulative: dict = field(default_factory=dict, repr=False)   # name -> PchipInterpolator antiderivative
     weight_N: float = 1.0
 
     @property
     def direction(self) -> int:
+        """Sign of dE along the transition: -1 for B (coast), +1 for D (thrust)."""
         return -1 if self.kind == "B" else 1
 
     def integrand(self, name: str) -> np.ndarray:
-        """Per metre of energy: range (m/m), fuel (N/m), time (s/m), cost (N/m); NaN where infeasible."""
+        """d(name)/|dE| at the table energies, per metre of energy: "range" (m/m), "fuel" (N/m),
+        "time" (s/m), "cost" (N/m); NaN where infeasible."""
         w = 1.0 / np.abs(self.energy_rate)            # dR/dE = W / |excess|
         v = {"range": w, "time": w / self.speed_m_s, "fuel": w * self.fuel_flow_N_per_s / self.speed_m_s,
              "cost": w * (self.fuel_flow_N_per_s + self.theta_N_per_s) / self.speed_m_s}[name]
         return np.where(self.feasible, v, np.nan)
 
     def cumulative_at(self, name: str, energy_m):
-        """Integral from the first table energy to E (NaN-free; check feasibility separately)."""
+        """Integral of integrand `name` from the first table energy to E (m): range in m, fuel and
+        cost in N, time in s. NaN-free, since infeasible energies carry their nearest feasible
+        neighbour's integrand; check feasibility separately (`interval` does)."""
         return self.cumulative[name](np.asarray(energy_m, float))
 
     def _feasible_between(self, e_lo, e_hi):
@@ -90,7 +106,8 @@ class TransitionTable:
         return inside & (bad[hi + 1] - bad[lo] == 0), lo, hi
 
     def interval_arrays(self, e_lo, e_hi) -> dict:
-        """Vectorised intervals: dict of range_m, fuel_N, time_s, cost_N arrays, NaN where infeasible."""
+        """Vectorised intervals between energies e_lo <= e_hi (m), broadcast: dict of range_m,
+        fuel_N, time_s, cost_N arrays (NaN where infeasible) and the boolean `feasible`."""
         e_lo, e_hi = np.broadcast_arrays(np.asarray(e_lo, float), np.asarray(e_hi, float))
         ok, _, _ = self._feasible_between(e_lo, e_hi)
         out = {}
@@ -121,6 +138,7 @@ class TransitionTable:
                                   float(d["time_s"]), float(d["cost_N"]))
 
     def to_json(self) -> dict:
+        """JSON-safe dict of the table with cumulative range (m) and cost (N)."""
         return {"kind": self.kind, "energy_m": strict_json(self.energy_m), "altitude_m": strict_json(self.altitude_m),
                 "thrust_fraction": strict_json(self.thrust_fraction), "energy_rate": strict_json(self.energy_rate),
                 "cumulative_range_m": strict_json(self.cumulative_at("range", self.energy_m)),
@@ -131,7 +149,10 @@ class TransitionTable:
 
 def transition_table(model, theta_N_per_s: float, kind: str, energy_m, altitude_m, thrust_fraction,
                      convex=None) -> TransitionTable:
-    """Tabulate one transition at given energies along the given command altitudes."""
+    """Tabulate transition `kind` ("B" or "D") at theta (N/s) on the energies `energy_m` (m,
+    increasing) along the command altitudes `altitude_m` (m) at the thrust fractions
+    `thrust_fraction`. `convex` (bool per energy, optional) marks energies where the hodograph
+    is convex, which no transition may cross."""
     if kind not in ("B", "D"):
         raise ValueError(f"transition kind {kind!r} unknown; allowed: B (coast), D (thrust)")
     e = np.asarray(energy_m, float)
@@ -174,15 +195,19 @@ def transition_table(model, theta_N_per_s: float, kind: str, energy_m, altitude_
 
 @dataclass
 class Transitions:
+    """Both energy transitions of the relaxation oscillation on one energy grid."""
     coast: TransitionTable     # B
     thrust: TransitionTable    # D
 
     @property
     def energy_range_m(self) -> tuple[float, float]:
+        """(first, last) table energy (m)."""
         return float(self.coast.energy_m[0]), float(self.coast.energy_m[-1])
 
     def chattering_cost_N_per_m(self, energy_m=None) -> np.ndarray:
-        """Cost of time-sharing the two command points at E: the hull value the transitions imply."""
+        """Cost (N/m of range) of time-sharing the two command points at E: the hull value the
+        transitions imply, (dJ_B/dE + dJ_D/dE) / (dR_B/dE + dR_D/dE). At the table energies if
+        `energy_m` (m) is None, else linearly interpolated to it."""
         b, d = self.coast, self.thrust
         if energy_m is None:
             ib, idd = b.integrand("range"), d.integrand("range")
@@ -195,12 +220,15 @@ class Transitions:
         return (cb + cd) / (ib + idd)
 
     def to_json(self) -> dict:
+        """{"B": ..., "D": ...}, each as TransitionTable.to_json."""
         return {"B": self.coast.to_json(), "D": self.thrust.to_json()}
 
 
 def energy_transitions(model, theta_N_per_s: float, command_altitudes, energy_range_m=None,
                        n_energies: int = DEFAULT_N_ENERGIES) -> Transitions:
-    """Both transitions on a fine energy grid inside the command altitudes' energy range."""
+    """Both transitions at theta (N/s) on `n_energies` evenly spaced energies inside the command
+    altitudes' energy range, narrowed to `energy_range_m` (m) if given. An energy counts as
+    convex (no transition) where either raw command point around it is convex."""
     lo, hi = command_altitudes.energy_range_m
     if energy_range_m is not None:
         lo, hi = max(lo, float(energy_range_m[0])), min(hi, float(energy_range_m[1]))
