@@ -1,16 +1,30 @@
 """Constant-energy transients A and C (DESIGN 5.4, paper "Constant Energy Transient").
 
-A at energy E: h(0) = h_c1(E) (thrust point) to h(R_f) = h_c0(E) (coast point), gamma = 0 at both
-ends, energy balance zero, minimum total cost, by `collocation` (endpoints mode). C is A mirrored
-(h(R) -> h(R_f - R), gamma -> -gamma), with the same cost; `solve_c_direct` solves it as its own
-problem for verification.
+A at a frozen specific energy E (m): states h (m) and gamma (rad), controls load factor n and
+thrust fraction tau, range R (m) the independent variable, V = sqrt(2 g0 (E - h)):
 
-Zeroth order: the total cost is linear in R_f from about 20 km on (its slope is the chattering
-cost -- a long transient is itself an averaging oscillation); the least-squares line over the
-fit ranges, extrapolated to R_f = 0, is the transition cost J_A(E). The intercept depends on
-which ranges are fitted, so every sweep reports the fit residual (RMS) and a sensitivity (the
-largest change of the intercept when the shortest or the longest fit range is dropped). Any
-failed solve among the fit ranges leaves the intercept NaN (never a number from a partial fit).
+    dh/dR = tan(gamma),    dgamma/dR = (g0 / V^2) (n / cos(gamma) - 1)
+    minimise  J(E; R_f) = integral over [0, R_f] of (F + theta) / (V cos(gamma)) dR    (N)
+    subject to  integral of (T cos(alpha) - D) / (W cos(gamma)) dR = 0    (no net energy change)
+                h(0) = h_c1(E) (thrust point),  h(R_f) = h_c0(E) (coast point),  gamma = 0 at both ends
+
+solved by `collocation` (endpoints mode, total cost). C is A mirrored (h(R) -> h(R_f - R),
+gamma -> -gamma), with the same cost; `solve_c_direct` solves it as its own problem for
+verification.
+
+Zeroth order: the total cost is linear in R_f from about 20 km on, its slope the chattering
+cost (a long transient is itself an averaging oscillation). The least-squares line over the
+fit ranges R_f,i (default 20 to 60 km),
+
+    J(E; R_f,i) ~ J_A(E) + k(E) R_f,i      (J_A in N, k in N/m),
+
+extrapolated to R_f = 0 gives the zero-range transition cost J_A(E) = J_C(E) that the splice
+(`relaxation`) adds per cycle. The intercept depends on which ranges are fitted, so every sweep
+reports the fit residual (RMS, N) and a sensitivity (the largest change of the intercept when
+the shortest or the longest fit range is dropped, N). Any failed solve among the fit ranges
+leaves the intercept NaN (never a number from a partial fit). A negative intercept is fit error
+(the average cost of a transient is not below the hull) and is clipped to zero in the
+`TransientTable`, with a note.
 """
 from __future__ import annotations
 
@@ -23,19 +37,20 @@ from aircraft.fileio import finite_or_none
 
 from .collocation import CollocationSolution, CollocationSolver
 
-DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)
+DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)   # final ranges R_f the line is fitted to
 DEFAULT_EXTRA_RANGES_M = ()     # e.g. (10e3,): solved and reported, not fitted (below the linear part)
-DEFAULT_N_TRANSIENT_ENERGIES = 12
+DEFAULT_N_TRANSIENT_ENERGIES = 12   # energies swept across the transitions' feasible span
 
 
 @dataclass
 class TransientSweep:
+    """One transient at one energy solved over several final ranges R_f, and its linear fit."""
     energy_m: float
     h_start_m: float
     h_end_m: float
-    final_ranges_m: np.ndarray
-    solutions: list[CollocationSolution] = field(repr=False)
-    fit_ranges_m: tuple
+    final_ranges_m: np.ndarray       # every R_f solved, increasing (fitted and extra)
+    solutions: list[CollocationSolution] = field(repr=False)   # parallel to final_ranges_m
+    fit_ranges_m: tuple              # the R_f (m) the line is fitted to
     intercept_N: float               # J_A(E): zero-range cost, NaN unless every fit solve converged
     slope_N_per_m: float
     residual_N: float                # RMS of the fit
@@ -43,22 +58,27 @@ class TransientSweep:
 
     @property
     def costs_N(self) -> np.ndarray:
+        """Total cost (N) of each solve, NaN where it did not converge."""
         return np.array([s.cost_N for s in self.solutions])
 
     @property
     def statuses(self) -> list[str]:
+        """The solver's status of each solve."""
         return [s.status for s in self.solutions]
 
     @property
     def converged(self) -> bool:
+        """True when every fit range converged, so the intercept is a number."""
         return bool(np.isfinite(self.intercept_N))
 
     @property
     def shortest_converged_range_m(self) -> float:
+        """The shortest R_f (m) that converged, NaN if none did."""
         ok = [s.final_range_m for s in self.solutions if s.converged]
         return float(min(ok)) if ok else float("nan")
 
     def to_json(self) -> dict:
+        """JSON-safe dict: the fit (N, slope in N/km) and every solve."""
         return {"energy_m": self.energy_m, "h_start_m": self.h_start_m, "h_end_m": self.h_end_m,
                 "zero_range_cost_N": finite_or_none(self.intercept_N),
                 "fit_residual_N": finite_or_none(self.residual_N),
@@ -72,7 +92,8 @@ class TransientSweep:
 
 
 def linear_fit(ranges_m, costs_N):
-    """Least-squares cost = intercept + slope * R_f: (intercept, slope, rms residual)."""
+    """Least-squares cost = intercept + slope * R_f: (intercept (N), slope (N/m), rms residual (N))
+    for ranges in m and costs in N."""
     r, c = np.asarray(ranges_m, float), np.asarray(costs_N, float)
     A = np.vstack([np.ones_like(r), r]).T
     coef, *_ = np.linalg.lstsq(A, c, rcond=None)
@@ -99,11 +120,13 @@ class TransientSolver:
         self.collocation = collocation or CollocationSolver(model, boundary="endpoints", objective="total")
 
     def solve(self, energy_m, final_range_m, h_start_m, h_end_m, theta_N_per_s, guess=None) -> CollocationSolution:
+        """One transient at E (m) over R_f (m) from h_start_m to h_end_m, theta in N/s; `guess`,
+        a neighbouring solution, is rescaled onto the new end altitudes first."""
         return self.collocation.solve(energy_m, final_range_m, h_start_m, h_end_m, theta_N_per_s,
                                       guess=_rescaled_guess(guess, h_start_m, h_end_m) if guess is not None else None)
 
     def solve_a(self, energy_m, final_range_m, command_altitudes, theta_N_per_s, guess=None):
-        """A: thrust point h_c1(E) up to the coast point h_c0(E)."""
+        """A: thrust point h_c1(E) up to the coast point h_c0(E), over R_f = final_range_m (m)."""
         return self.solve(energy_m, final_range_m, float(command_altitudes.h_c1(energy_m)),
                           float(command_altitudes.h_c0(energy_m)), theta_N_per_s, guess)
 
@@ -173,7 +196,8 @@ class TransientSolver:
 
 @dataclass
 class TransientTable:
-    """Zero-range transient costs J_A(E) = J_C(E) over energy, splined over the converged sweeps."""
+    """Zero-range transient costs J_A(E) = J_C(E) (N) over energy, splined (PCHIP) over the
+    converged sweeps, negative intercepts clipped to zero (see `notes`)."""
     theta_N_per_s: float
     sweeps: list[TransientSweep]
     _spline: object = field(default=None, repr=False)
@@ -208,14 +232,17 @@ class TransientTable:
 
     @property
     def energies_m(self) -> np.ndarray:
+        """Energies E of the sweeps (m)."""
         return np.array([s.energy_m for s in self.sweeps])
 
     @property
     def intercepts_N(self) -> np.ndarray:
+        """Fitted J_A(E) of the sweeps (N), before clipping, NaN where a sweep failed."""
         return np.array([s.intercept_N for s in self.sweeps])
 
     def cost_N(self, energy_m):
-        """J_A(E) (= J_C(E)); NaN outside the converged energies or next to a failed sweep."""
+        """J_A(E) (= J_C(E)) in N at E (m); NaN outside the converged energies or next to a failed
+        sweep."""
         e = np.asarray(energy_m, float)
         if self._spline is None:
             return np.full(e.shape, np.nan) if e.shape else float("nan")
@@ -227,13 +254,16 @@ class TransientTable:
         return out if out.shape else float(out)
 
     def to_json(self) -> list[dict]:
+        """The sweeps as TransientSweep.to_json."""
         return [s.to_json() for s in self.sweeps]
 
 
 def transient_table(model, theta_N_per_s: float, command_altitudes, energies_m,
                     fit_ranges_m=DEFAULT_FIT_RANGES_M, extra_ranges_m=DEFAULT_EXTRA_RANGES_M,
                     solver: TransientSolver | None = None, progress=None) -> TransientTable:
-    """Sweeps of A at each energy (warm-started from the neighbouring energy), splined."""
+    """Sweeps of A at each energy of `energies_m` (m), theta in N/s, each warm-started from the
+    previous energy's solutions, splined into a TransientTable. `progress(done, total)` is called
+    after each energy."""
     solver = solver or TransientSolver(model)
     sweeps, prev = [], None
     for i, e in enumerate(energies_m):
