@@ -1,14 +1,28 @@
-"""Relaxation oscillations: the splice of A, B, C, D and its best cycle (DESIGN 5.4, paper "The Best Relaxation Maneuver").
+"""Relaxation oscillations: the splice of A, B, C, D and its best cycle.
 
-    J(E1, dE) = (J_A(E2) + J_B(E2 -> E1) + J_C(E1) + J_D(E1 -> E2)) / (R_B + R_D),  E2 = E1 + dE
+(DESIGN 5.4, paper "The Best Relaxation Maneuver".) A zeroth-order relaxation cycle between two
+specific energies E1 < E2 = E1 + dE (m) is four segments, flown in the order D, A, B, C:
 
-with J_A = J_C the zero-range transient cost (`transients`), and B, D from the cumulative
-transition tables (`transitions`). The cost map is evaluated on an (E1, dE) grid (NaN where
-infeasible); the best cycle is the grid minimum polished by bounded Nelder-Mead from the three best
-grid points (dE >= `MIN_DELTA_E_M`). The finite-transient prediction of the same cycle keeps A
-(at E2) and C (at E1) at a finite final range R_f, with their range and cost in the average:
+- D, thrust: level flight along the thrusting command altitude h_c1(E) at tau_c1, E1 up to E2;
+- A, constant-energy transient at E2 from h_c1(E2) to h_c0(E2);
+- B, coast: level flight along the coasting command altitude h_c0(E) at tau_c0, E2 down to E1;
+- C, constant-energy transient at E1 from h_c0(E1) to h_c1(E1) (A mirrored).
 
-    J_fin = (J_A(E2; R_f) + J_B + J_C(E1; R_f) + J_D) / (R_B + R_D + 2 R_f)
+At zeroth order (the energy-state limit) the transients take no range but cost their
+zero-range transition cost, so the average cost per metre of range is
+
+    J(E1, dE) = (J_A(E2) + J_B(E2 -> E1) + J_C(E1) + J_D(E1 -> E2)) / (R_B + R_D)    (N/m)
+
+with J_A = J_C the zero-range transient cost in N (`transients`), and the total costs
+J_B, J_D (N, fuel + theta time) and ranges R_B, R_D (m) from the cumulative transition tables
+(`transitions`). The cost map is evaluated on an (E1, dE) grid (NaN where infeasible); the
+best cycle is the grid minimum polished by bounded Nelder-Mead from the three best grid points
+(dE >= `MIN_DELTA_E_M`). The finite-transient prediction of the same cycle keeps A (at E2) and
+C (at E1) at a finite final range R_f, with their range and total cost (N) in the average:
+
+    J_fin = (J_A(E2; R_f) + J_B + J_C(E1; R_f) + J_D) / (R_B + R_D + 2 R_f)    (N/m)
+
+It is what a flight of the profile should be compared with, since a flown transient has range.
 
 `plan_relaxation` runs it all for one theta and returns a `RelaxationResult` (JSON for
 `plan --json`, the flyable `Profile` D-A-B-C).
@@ -37,14 +51,15 @@ from .transients import (
 )
 from .transitions import Transitions, energy_transitions
 
-MIN_DELTA_E_M = 50.0
-DEFAULT_FINITE_RANGE_M = 20e3
-MAP_E1_STEP_M = 100.0
+MIN_DELTA_E_M = 50.0            # smallest energy swing dE of a cycle (m)
+DEFAULT_FINITE_RANGE_M = 20e3   # R_f of each transient in the finite-transient prediction (m)
+MAP_E1_STEP_M = 100.0           # cost-map grid steps (m)
 MAP_DE_STEP_M = 50.0
 
 
 def feasible_span(transitions: Transitions) -> tuple[float, float] | None:
-    """Longest run of energies where both transitions are possible."""
+    """(E_low, E_high) in m: the longest run of table energies where both transitions are
+    possible, or None if it has fewer than two energies. Cycles are only sought inside it."""
     ok = transitions.coast.feasible & transitions.thrust.feasible
     e = transitions.coast.energy_m
     best, start = None, None
@@ -61,7 +76,8 @@ def feasible_span(transitions: Transitions) -> tuple[float, float] | None:
 
 
 def splice_cost(transitions: Transitions, transients: TransientTable, E1, dE) -> np.ndarray:
-    """Zeroth-order J(E1, dE) in N/m, vectorised; NaN where any part is infeasible."""
+    """Zeroth-order J(E1, dE) in N/m for E1, dE in m (broadcast); NaN where any part is
+    infeasible or dE <= 0."""
     E1, dE = np.broadcast_arrays(np.asarray(E1, float), np.asarray(dE, float))
     E2 = E1 + dE
     b = transitions.coast.interval_arrays(E1, E2)
@@ -74,11 +90,13 @@ def splice_cost(transitions: Transitions, transients: TransientTable, E1, dE) ->
 
 @dataclass
 class CostMap:
+    """The zeroth-order cost J(E1, dE) on a grid (paper figures 12, 13)."""
     E1_m: np.ndarray
     dE_m: np.ndarray
     cost_N_per_m: np.ndarray      # [len(E1), len(dE)], NaN where infeasible
 
     def to_json(self) -> dict:
+        """JSON-safe dict, costs in N/km (null where infeasible)."""
         return {"E1_m": self.E1_m.tolist(), "dE_m": self.dE_m.tolist(),
                 "cost_N_per_km": [[None if not np.isfinite(v) else float(v * 1e3) for v in row]
                                   for row in self.cost_N_per_m]}
@@ -86,6 +104,8 @@ class CostMap:
 
 def cost_map(transitions, transients, span, e1_step=MAP_E1_STEP_M, de_step=MAP_DE_STEP_M,
              dE_min=MIN_DELTA_E_M) -> CostMap:
+    """J(E1, dE) on the grid E1 = lo, lo + e1_step, ... and dE = dE_min, dE_min + de_step, ... (m)
+    inside `span` = (lo, hi); NaN where E2 = E1 + dE leaves the span."""
     lo, hi = span
     e1 = np.arange(lo, hi - dE_min + 1e-9, e1_step)
     de = np.arange(dE_min, hi - lo + 1e-9, de_step)
@@ -101,7 +121,7 @@ class CycleOptimum:
 
     E1_m: float
     dE_m: float
-    cost_N_per_m: float
+    cost_N_per_m: float           # zeroth-order J at (E1, dE)
     grid_cost_N_per_m: float      # the cost map's own minimum, before polishing
     polish: str                   # what the local search reported (method, success, message)
 
@@ -180,14 +200,15 @@ def best_cycle(transitions, transients, span, dE_min=MIN_DELTA_E_M, E1_m=None, d
 # -- result -----------------------------------------------------------------------------------
 @dataclass
 class RelaxationResult:
+    """The relaxation oscillation at one theta: its tables, cost map, best cycle and profile."""
     aircraft: str
-    theta_N_per_s: float
-    span_m: tuple | None
-    E1_m: float
-    dE_m: float
+    theta_N_per_s: float                  # time weight theta (N/s)
+    span_m: tuple | None                  # feasible_span of the transitions (m), None if there is none
+    E1_m: float                           # best cycle's lower energy (m), NaN when infeasible
+    dE_m: float                           # its energy swing, E2 = E1 + dE (m)
     cost_N_per_m: float                   # zeroth order (NaN when infeasible)
-    finite_range_m: float
-    finite_cost_N_per_m: float
+    finite_range_m: float                 # R_f of each transient in the finite-transient prediction (m)
+    finite_cost_N_per_m: float            # J_fin of the best cycle
     chattering_min_N_per_m: float         # min of the chattering cost over [E1, E2]
     transitions: Transitions = field(repr=False)
     transients: TransientTable = field(repr=False)
@@ -195,16 +216,18 @@ class RelaxationResult:
     finite_A: CollocationSolution | None = field(repr=False, default=None)
     finite_C: CollocationSolution | None = field(repr=False, default=None)
     profile: Profile | None = field(repr=False, default=None)
-    timings_s: dict = field(default_factory=dict)
-    solve_log: list = field(default_factory=list, repr=False)
+    timings_s: dict = field(default_factory=dict)          # wall time per stage (s)
+    solve_log: list = field(default_factory=list, repr=False)   # the collocation solver's log entries
     notes: list = field(default_factory=list)
     optimum_search: str = ""              # how the best (E1, dE) was found (CycleOptimum.polish)
 
     @property
     def feasible(self) -> bool:
+        """True when a best cycle with a finite zeroth-order cost was found."""
         return bool(np.isfinite(self.cost_N_per_m))
 
     def to_json(self) -> dict:
+        """The result for `plan --json`: costs in N/km and kg/km, energies in m, the transient fits."""
         statuses = {}
         for s in self.solve_log:
             statuses[s["status"]] = statuses.get(s["status"], 0) + 1
@@ -292,9 +315,9 @@ class Cycle:
 
     E1_m: float
     dE_m: float
-    cost_N_per_m: float
-    finite_cost_N_per_m: float
-    chattering_min_N_per_m: float
+    cost_N_per_m: float              # zeroth order J (N/m)
+    finite_cost_N_per_m: float       # J_fin (N/m)
+    chattering_min_N_per_m: float    # least chattering cost over [E1, E2] (N/m), for comparison
     finite_A: CollocationSolution | None
     finite_C: CollocationSolution | None
     profile: Profile | None
