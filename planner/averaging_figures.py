@@ -49,6 +49,7 @@ def _against_normalised_range(res: AveragingResult, path, value, ylabel: str, wh
 
 
 def figure_altitude(res: AveragingResult, path) -> Path:
+    """Paper figure 2: altitude (km) against R / R_f per wavelength, with h_c0 and h_c1."""
     return _against_normalised_range(
         res, path, lambda s: s.altitude_m / 1e3, "altitude (km)", "altitude",
         [(res.h_c0_m / 1e3, "tab:blue", "--", "h_c0 (coast, A)"),
@@ -56,11 +57,15 @@ def figure_altitude(res: AveragingResult, path) -> Path:
 
 
 def figure_flight_path_angle(res: AveragingResult, path) -> Path:
+    """Paper figure 3: flight-path angle (deg) against R / R_f per wavelength."""
     return _against_normalised_range(res, path, lambda s: np.degrees(s.gamma_rad), "flight-path angle γ (deg)",
                                      "flight-path angle", [(0.0, "k", "-", None)])
 
 
 def figure_cost(res: AveragingResult, path) -> Path:
+    """Paper figure 4: average cost J and mean Hamiltonian H (N/km) against wavelength R_f (km,
+    log axis), with c_ch(E) and c_ss(E); J should fall toward c_ch and meet H (the
+    free-wavelength condition H = J) as R_f grows."""
     ok = res.converged()
     r = np.array([w.wavelength_m for w in ok]) / 1e3
     J = np.array([w.cost_N_per_km for w in ok])

@@ -1,7 +1,9 @@
 """Planner figures (matplotlib, Agg, PNG): hodograph (paper fig. 1), cost against energy, and
 command altitudes on the altitude-Mach chart with lines of constant energy (paper fig. 5).
 
-Every file is written under a temporary name and renamed, so a reader never sees half a PNG.
+Axes show the planner's SI quantities in reading units: energies and altitudes in km, costs in
+N/km with a kg/km axis beside them (N/km / g0), energy rates r = dE/dR in m/km. Every file is
+written under a temporary name and renamed, so a reader never sees half a PNG.
 """
 from __future__ import annotations
 
@@ -37,7 +39,9 @@ def _kg_axis(ax):
 
 
 def figure_hodograph(model, energy_m: float, theta_N_per_s: float, path, title: str = "") -> Path:
-    """Hodograph at one energy: one curve per altitude over tau, the lower hull, A, B, D, SS."""
+    """Hodograph at one energy E (m), theta (N/s) (paper fig. 1): one curve over tau for every
+    second grid altitude, the lower hull, A, B, the chattering point D (here D is the paper's
+    label for the hull value at r = 0, not the thrust segment) and the steady state SS."""
     hg = hodograph(model, energy_m, theta_N_per_s)
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     cmap = plt.get_cmap("viridis")
@@ -73,6 +77,8 @@ def figure_hodograph(model, energy_m: float, theta_N_per_s: float, path, title: 
 
 
 def figure_costs(steady: SteadyStateCurve, chatter: ChatteringCurve, path, title: str = "") -> Path:
+    """c_ss(E) and c_ch(E) (N/km) against energy (km), with both best energies and the energies
+    without level flight."""
     fig, ax = plt.subplots(figsize=(7.5, 5))
     e = steady.energy_m / 1e3
     ax.plot(e, steady.cost_N_per_m * 1e3, "-", color="tab:orange", label="steady state")
@@ -129,6 +135,8 @@ def figure_command_altitudes(model, steady: SteadyStateCurve, chatter: Chatterin
 
 def write_figures(folder, model, steady: SteadyStateCurve, chatter: ChatteringCurve,
                   hodograph_energy_m: float | None = None, prefix: str = "") -> list[Path]:
+    """The three planner figures under `folder`; the hodograph at `hodograph_energy_m` (m), by
+    default the best chattering energy (else the best steady one, else the middle energy)."""
     folder = Path(folder)
     if hodograph_energy_m is None:
         best = chatter.best or steady.best

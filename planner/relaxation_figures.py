@@ -33,6 +33,8 @@ def _label(ax, xlabel: str, ylabel: str, title: str, legend: bool = True) -> Non
 
 
 def fig_transitions(result, out: Path, tag: str) -> list[Path]:
+    """Paper figures 6 and 7: cumulative range (km) and total cost (N) of the transitions B and D
+    against energy (km), from the first table energy."""
     tr = result.transitions
     paths = []
     for name, ylabel, scale, fname in (("range", "range (km)", 1e-3, "fig06_transition_range"),
@@ -52,6 +54,9 @@ def fig_transitions(result, out: Path, tag: str) -> list[Path]:
 
 
 def fig_transients(result, out: Path, tag: str) -> list[Path]:
+    """Paper figures 8, 10 and 11 for the sweep nearest E = 10 km: altitude against R / R_f per
+    final range, total cost (N) against R_f (km) with the fitted line, and the zero-range costs
+    J_A(E) (N) over energy with their spline and fit sensitivity."""
     sweeps = result.transients.sweeps
     if not sweeps:
         return []
@@ -91,6 +96,8 @@ def fig_transients(result, out: Path, tag: str) -> list[Path]:
 
 
 def fig_cost_map(result, out: Path, tag: str) -> list[Path]:
+    """Paper figure 12 (theta = 0) or 13: J(E1, dE) (N/km) against dE (km) for about ten E1,
+    with the best cycle."""
     cm = result.cost_map
     if cm is None:
         return []

@@ -10,6 +10,11 @@ and returns a better one: a phase holding a run of midpoints where the other thr
 lower H gets that run cut out as a phase of the other kind; a phase squeezed to nothing, or
 wrong over its whole length, is merged away. This is the structure detection of the
 arc-parametrisation method (Maurer et al.), done on the collocation's own costates.
+
+Units: the Hamiltonian H of the frozen-energy problem is a cost per metre of range (N/m), and so
+is the switching function, (least H with tau above the split) - (least H with tau below it) at
+each collocation midpoint: negative where thrust minimises H. Phase lengths are shares of the
+wavelength R_f (dimensionless, summing to 1).
 """
 from __future__ import annotations
 
@@ -27,9 +32,10 @@ WRONG_SIGN_TOL = 1e-4          # of |mean H|: below it the switching function co
 
 @dataclass(frozen=True)
 class Structure:
-    """Kinds and shares of R_f of the phases, in order."""
-    kinds: tuple[str, ...]
-    shares: tuple[float, ...]
+    """Kinds and shares of R_f of the phases, in order: an odd number, alternating, thrust first
+    and last (ValueError otherwise)."""
+    kinds: tuple[str, ...]        # THRUST or COAST
+    shares: tuple[float, ...]     # fraction of R_f per phase (-)
 
     def __post_init__(self):
         if len(self.kinds) != len(self.shares) or len(self.kinds) % 2 == 0:
@@ -40,6 +46,7 @@ class Structure:
 
     @property
     def name(self) -> str:
+        """The kinds joined by '-', e.g. "thrust-coast-thrust"."""
         return "-".join(self.kinds)
 
 
@@ -79,13 +86,16 @@ def phases(structure: Structure, n_intervals: int, split: float, grading: float 
 
 def wrong_sign(kind: str, switching: np.ndarray, tol: float) -> np.ndarray:
     """Midpoints where the other throttle would lower H (switching = least H on thrust minus least
-    H on coast)."""
+    H on coast, N/m); |switching| <= tol (N/m) counts as zero."""
     return switching > tol if kind == THRUST else switching < -tol
 
 
 def refine(sol: CollocationSolution, switching_N_per_m: np.ndarray, mean_H_N_per_m: float) -> Structure | None:
     """A better structure from a solution's switching function, or None if it has no run of
-    wrong-signed midpoints away from a phase boundary and no phase to merge away."""
+    wrong-signed midpoints away from a phase boundary and no phase to merge away.
+
+    `switching_N_per_m` has one value per collocation interval (its midpoint), in the solution's
+    phase order; `mean_H_N_per_m` scales the zero tolerance (WRONG_SIGN_TOL * |mean H|)."""
     s_nodes_l = np.asarray(sol.range_m)[np.asarray(sol.interval_start)] / sol.final_range_m
     s_nodes_r = np.asarray(sol.range_m)[np.asarray(sol.interval_start) + 2] / sol.final_range_m
     tol = WRONG_SIGN_TOL * abs(mean_H_N_per_m)
