@@ -5,11 +5,30 @@ the measured cycles. Each segment carries its guidance law, its end condition an
 predicted fuel, time and range, so the predicted cost of the whole profile follows from its
 segments. JSON round-trips without loss (floats are written with repr precision).
 
-Guidance laws (`Segment.law`):
-- "hold": hold `altitude_m` and `mach` (autothrottle) for `end.range_m`;
-- "command": follow the command altitude table h_c(E) (`energy_table_m` -> `altitude_table_m`) at
-  the fixed thrust fraction `thrust_fraction` until `end.energy_m` is crossed;
-- "track": follow h(R), gamma(R), tau(R) tables over `end.range_m` (a transient or a period).
+Units are SI (DESIGN 3): altitudes, specific energies E = h + V^2 / (2 g0) and ranges in m,
+flight-path angle in rad, fuel as weight in N, time in s, the time weight theta in N/s, costs
+per metre of range in N/m; thrust fraction tau and load factor n are dimensionless.
+
+Guidance laws (`Segment.law`) and the end condition each must have:
+- "hold": hold `altitude_m` and `mach` (autothrottle) until `end.range_m` (m) has been flown
+  in the segment (end type "range");
+- "command": follow the command altitude table h_c(E) (`energy_table_m` -> `altitude_table_m`,
+  interpolated in E) at the fixed thrust fraction `thrust_fraction` until the energy reaches
+  `end.energy_m`, rising (`end.direction` = +1) or falling (-1) (end type "energy");
+- "track": follow h(R), gamma(R), tau(R) and optionally n(R) tables, R measured from the
+  segment's start (`range_table_m`, strictly increasing), until `end.range_m` (m) has been flown
+  (end type "range"); a transient or a whole averaging period, at the frozen energy `energy_m`.
+
+Predicted cost of one cycle, from the segments' predicted fuel F_i (N), time t_i (s) and range
+R_i (m):
+
+    J_pred = sum_i (F_i + theta t_i) / sum_i R_i    (N/m)    (`Profile.cycle_cost_N_per_m`)
+
+`predicted_cost_N_per_m` is the planner's own (zeroth-order) figure, which for a relaxation
+cycle is not this sum: its transient segments carry a finite range, while the zeroth order
+gives them none, so the sum is the finite-transient estimate `predicted_finite_cost_N_per_m`.
+`validate` refuses a profile that breaks any of these rules, with a `ProfileError` that names
+the segment.
 """
 from __future__ import annotations
 
@@ -22,7 +41,7 @@ from aircraft.fileio import write_atomic
 
 LAWS = ("hold", "command", "track")
 END_TYPES = ("range", "energy")
-FORMAT = "cruise-dash-profile/1"
+FORMAT = "cruise-dash-profile/1"    # the JSON's "format" tag; from_dict refuses any other
 
 
 class ProfileError(ValueError):
@@ -31,12 +50,14 @@ class ProfileError(ValueError):
 
 @dataclass
 class EndCondition:
+    """When a segment ends: after a range flown in it, or when the energy crosses a value."""
     type: str                       # "range" (m flown in the segment) or "energy" (m reached)
-    range_m: float | None = None
-    energy_m: float | None = None
+    range_m: float | None = None    # for "range" (m, > 0)
+    energy_m: float | None = None   # for "energy" (m)
     direction: int = 0              # +1 energy rising to energy_m, -1 falling
 
     def validate(self, where: str) -> None:
+        """Raise ProfileError (prefixed with `where`) unless the fields fit the type."""
         if self.type not in END_TYPES:
             raise ProfileError(f"{where}: end type {self.type!r} unknown; allowed: {', '.join(END_TYPES)}")
         if self.type == "range" and not (_finite(self.range_m) and self.range_m > 0):
@@ -50,16 +71,21 @@ class EndCondition:
 
 @dataclass
 class Prediction:
-    fuel_N: float
+    """The planner's prediction for a segment or a cycle."""
+    fuel_N: float                   # fuel burnt, as weight
     time_s: float
     range_m: float
 
     def cost_N(self, theta_N_per_s: float) -> float:
+        """Total cost fuel + theta * time (N) at theta (N/s)."""
         return self.fuel_N + theta_N_per_s * self.time_s
 
 
 @dataclass
 class Segment:
+    """One segment of a profile: its guidance law, the law's data, its end and its prediction.
+
+    Only the fields of its own law are used (see the module docstring); the others stay empty."""
     label: str                       # "steady", "A", "B", "C", "D", "period"
     law: str
     end: EndCondition
@@ -68,15 +94,17 @@ class Segment:
     mach: float | None = None        # hold
     thrust_fraction: float | None = None       # command: fixed tau
     energy_table_m: list[float] = field(default_factory=list)    # command: h_c(E)
-    altitude_table_m: list[float] = field(default_factory=list)
+    altitude_table_m: list[float] = field(default_factory=list)  # command: h_c at energy_table_m
     range_table_m: list[float] = field(default_factory=list)     # track: from segment start
-    altitude_track_m: list[float] = field(default_factory=list)
-    gamma_track_rad: list[float] = field(default_factory=list)
-    thrust_fraction_track: list[float] = field(default_factory=list)
-    load_factor_track: list[float] = field(default_factory=list)
+    altitude_track_m: list[float] = field(default_factory=list)  # track: h at range_table_m
+    gamma_track_rad: list[float] = field(default_factory=list)   # track: gamma
+    thrust_fraction_track: list[float] = field(default_factory=list)   # track: tau in [0, 1]
+    load_factor_track: list[float] = field(default_factory=list)       # track: n (optional)
     energy_m: float | None = None    # the (frozen) energy of a track segment
 
     def validate(self, where: str) -> None:
+        """Raise ProfileError (prefixed with `where`) unless the law, its data, its end condition
+        and a finite, non-negative prediction fit together."""
         if self.law not in LAWS:
             raise ProfileError(f"{where}: guidance law {self.law!r} unknown; allowed: {', '.join(LAWS)}")
         self.end.validate(where)
@@ -111,11 +139,12 @@ class Segment:
 
 @dataclass
 class Profile:
+    """A flyable plan: the aircraft state to start from and the ordered segments of one cycle."""
     aircraft: str
     method: str                      # "steady", "relaxation", "averaging"
-    theta_N_per_s: float
-    weight_N: float
-    initial_altitude_m: float
+    theta_N_per_s: float             # time weight theta (N/s) the plan was made for
+    weight_N: float                  # aircraft weight W (N) the plan was made for
+    initial_altitude_m: float        # where the first segment starts
     initial_mach: float
     segments: list[Segment]
     cycles_default: int = 3          # measured cycles after one settling pass
@@ -125,6 +154,7 @@ class Profile:
 
     # -- predictions --------------------------------------------------------------------
     def cycle_prediction(self) -> Prediction:
+        """Fuel (N), time (s) and range (m) of one cycle: the segments' predictions summed."""
         return Prediction(sum(s.predicted.fuel_N for s in self.segments),
                           sum(s.predicted.time_s for s in self.segments),
                           sum(s.predicted.range_m for s in self.segments))
@@ -136,6 +166,7 @@ class Profile:
 
     # -- validation and JSON ------------------------------------------------------------
     def validate(self) -> "Profile":
+        """The profile itself if it can be flown, else ProfileError naming what is wrong."""
         if not self.segments:
             raise ProfileError("profile has no segments")
         for k in ("theta_N_per_s", "weight_N", "initial_altitude_m", "initial_mach"):
@@ -149,13 +180,16 @@ class Profile:
         return self
 
     def to_dict(self) -> dict:
+        """Plain dict with the "format" tag, as written to JSON."""
         return {"format": FORMAT, **asdict(self)}
 
     def to_json(self) -> str:
+        """JSON text (NaN allowed, for a missing predicted cost)."""
         return json.dumps(self.to_dict(), indent=1, allow_nan=True)
 
     @classmethod
     def from_dict(cls, d: dict) -> "Profile":
+        """The validated profile from `to_dict`'s form; ProfileError if malformed or invalid."""
         if not isinstance(d, dict) or d.get("format") != FORMAT:
             found = d.get("format") if isinstance(d, dict) else None
             raise ProfileError(f"not a cruise-dash profile (format {found!r}, expected {FORMAT!r})")
@@ -174,6 +208,7 @@ class Profile:
 
     @classmethod
     def from_json(cls, text: str) -> "Profile":
+        """The validated profile from `to_json`'s text; ProfileError if it is not one."""
         try:
             d = json.loads(text)
         except json.JSONDecodeError as e:
@@ -182,6 +217,7 @@ class Profile:
 
     @classmethod
     def load(cls, path: str | Path) -> "Profile":
+        """The validated profile from a JSON file; ProfileError if missing or invalid."""
         p = Path(path)
         if not p.is_file():
             raise ProfileError(f"profile file {p} does not exist")
