@@ -19,10 +19,10 @@ Guidance laws (`Segment.law`) and the end condition each must have:
   segment's start (`range_table_m`, strictly increasing), until `end.range_m` (m) has been flown
   (end type "range"); a transient or a whole averaging period, at the frozen energy `energy_m`.
 
-Predicted cost of one cycle, from the segments' predicted fuel F_i (N), time t_i (s) and range
-R_i (m):
+Predicted cost of one cycle, from the segments' predicted fuel fuel_i (N, as weight), time t_i (s)
+and range R_i (m):
 
-    J_pred = sum_i (F_i + theta t_i) / sum_i R_i    (N/m)    (`Profile.cycle_cost_N_per_m`)
+    J_pred = sum_i (fuel_i + theta t_i) / sum_i R_i    (N/m)    (`Profile.cycle_cost_N_per_m`)
 
 `predicted_cost_N_per_m` is the planner's own (zeroth-order) figure, which for a relaxation
 cycle is not this sum: its transient segments carry a finite range, while the zeroth order
