@@ -20,7 +20,8 @@ from .figures import _kg_axis, _save  # noqa: E402
 
 
 def _title(res: AveragingResult, what: str) -> str:
-    return f"{res.aircraft}: averaging oscillations, {what} (E = {res.energy_m / 1e3:.2f} km, θ = {res.theta_N_per_s:.3g} N/s)"
+    return (f"{res.aircraft}: averaging oscillations, {what} "
+            f"(E = {res.energy_m / 1e3:.2f} km, θ = {res.theta_N_per_s:.3g} N/s)")
 
 
 def _colours(n):
@@ -34,7 +35,7 @@ def _against_normalised_range(res: AveragingResult, path, value, ylabel: str, wh
     `refs`: (y, colour, style, label) reference lines."""
     ok = res.converged()
     fig, ax = plt.subplots(figsize=(7.5, 5))
-    for w, col in zip(ok, _colours(len(ok))):
+    for w, col in zip(ok, _colours(len(ok)), strict=True):
         s = w.solution
         ax.plot(s.range_m / s.final_range_m, value(s), color=col, lw=1.3, label=f"{w.wavelength_m / 1e3:.0f} km")
     for y, col, ls, label in refs:
@@ -48,6 +49,7 @@ def _against_normalised_range(res: AveragingResult, path, value, ylabel: str, wh
 
 
 def figure_altitude(res: AveragingResult, path) -> Path:
+    """Paper figure 2: altitude (km) against R / R_f per wavelength, with h_c0 and h_c1."""
     return _against_normalised_range(
         res, path, lambda s: s.altitude_m / 1e3, "altitude (km)", "altitude",
         [(res.h_c0_m / 1e3, "tab:blue", "--", "h_c0 (coast, A)"),
@@ -55,11 +57,15 @@ def figure_altitude(res: AveragingResult, path) -> Path:
 
 
 def figure_flight_path_angle(res: AveragingResult, path) -> Path:
+    """Paper figure 3: flight-path angle (deg) against R / R_f per wavelength."""
     return _against_normalised_range(res, path, lambda s: np.degrees(s.gamma_rad), "flight-path angle γ (deg)",
                                      "flight-path angle", [(0.0, "k", "-", None)])
 
 
 def figure_cost(res: AveragingResult, path) -> Path:
+    """Paper figure 4: average cost J and mean Hamiltonian H (N/km) against wavelength R_f (km,
+    log axis), with c_ch(E) and c_ss(E); J should fall toward c_ch and meet H (the
+    free-wavelength condition H = J) as R_f grows."""
     ok = res.converged()
     r = np.array([w.wavelength_m for w in ok]) / 1e3
     J = np.array([w.cost_N_per_km for w in ok])
@@ -87,7 +93,7 @@ def figure_hamiltonian(res: AveragingResult, path) -> Path:
     thrusts, zero at its switches), both from the collocation multipliers."""
     ok = res.converged()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True)
-    for w, col in zip(ok, _colours(len(ok))):
+    for w, col in zip(ok, _colours(len(ok)), strict=True):
         H = w.hamiltonian
         s = H.range_m / w.wavelength_m
         a1.plot(s, (H.value_N_per_m / H.mean_N_per_m - 1.0) * 100.0, color=col, lw=1.1,

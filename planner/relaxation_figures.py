@@ -33,6 +33,8 @@ def _label(ax, xlabel: str, ylabel: str, title: str, legend: bool = True) -> Non
 
 
 def fig_transitions(result, out: Path, tag: str) -> list[Path]:
+    """Paper figures 6 and 7: cumulative range (km) and total cost (N) of the transitions B and D
+    against energy (km), from the first table energy."""
     tr = result.transitions
     paths = []
     for name, ylabel, scale, fname in (("range", "range (km)", 1e-3, "fig06_transition_range"),
@@ -52,6 +54,9 @@ def fig_transitions(result, out: Path, tag: str) -> list[Path]:
 
 
 def fig_transients(result, out: Path, tag: str) -> list[Path]:
+    """Paper figures 8, 10 and 11 for the sweep nearest E = 10 km: altitude against R / R_f per
+    final range, total cost (N) against R_f (km) with the fitted line, and the zero-range costs
+    J_A(E) (N) over energy with their spline and fit sensitivity."""
     sweeps = result.transients.sweeps
     if not sweeps:
         return []
@@ -60,7 +65,8 @@ def fig_transients(result, out: Path, tag: str) -> list[Path]:
     for s in sw.solutions:
         if s.converged:
             ax.plot(s.range_m / s.final_range_m, s.altitude_m / 1e3, label=f"R_f = {s.final_range_m / 1e3:.0f} km")
-    _label(ax, "normalised range R / R_f (-)", "altitude h (km)", f"Transient A at E = {sw.energy_m / 1e3:.2f} km ({result.aircraft})")
+    _label(ax, "normalised range R / R_f (-)", "altitude h (km)",
+           f"Transient A at E = {sw.energy_m / 1e3:.2f} km ({result.aircraft})")
     paths = [_save(fig, out / f"fig08_transient_altitude_{tag}.png")]
 
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -72,7 +78,8 @@ def fig_transients(result, out: Path, tag: str) -> list[Path]:
         ax.plot(rr / 1e3, sw.intercept_N + sw.slope_N_per_m * rr, "-",
                 label=f"LS fit {min(sw.fit_ranges_m) / 1e3:.0f}-{max(sw.fit_ranges_m) / 1e3:.0f} km: "
                       f"J0 = {sw.intercept_N:.1f} N, rms {sw.residual_N:.2f} N")
-    _label(ax, "final range R_f (km)", "total transient cost (N)", f"Transient cost vs final range, E = {sw.energy_m / 1e3:.2f} km")
+    _label(ax, "final range R_f (km)", "total transient cost (N)",
+           f"Transient cost vs final range, E = {sw.energy_m / 1e3:.2f} km")
     paths.append(_save(fig, out / f"fig10_transient_cost_vs_range_{tag}.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -82,12 +89,15 @@ def fig_transients(result, out: Path, tag: str) -> list[Path]:
     ax.plot(ee / 1e3, result.transients.cost_N(ee), "-", label="shape-preserving spline (PCHIP)")
     ax.errorbar(e / 1e3, result.transients.intercepts_N, yerr=[s.sensitivity_N for s in sweeps], fmt="none",
                 ecolor="gray", capsize=3, label="sensitivity to fit ranges")
-    _label(ax, "specific energy E (km)", "zero-range transient cost J_A (N)", f"Transient costs, {result.aircraft}, theta = {result.theta_N_per_s:.4g} N/s")
+    _label(ax, "specific energy E (km)", "zero-range transient cost J_A (N)",
+           f"Transient costs, {result.aircraft}, theta = {result.theta_N_per_s:.4g} N/s")
     paths.append(_save(fig, out / f"fig11_transient_cost_vs_energy_{tag}.png"))
     return paths
 
 
 def fig_cost_map(result, out: Path, tag: str) -> list[Path]:
+    """Paper figure 12 (theta = 0) or 13: J(E1, dE) (N/km) against dE (km) for about ten E1,
+    with the best cycle."""
     cm = result.cost_map
     if cm is None:
         return []

@@ -10,6 +10,11 @@ and returns a better one: a phase holding a run of midpoints where the other thr
 lower H gets that run cut out as a phase of the other kind; a phase squeezed to nothing, or
 wrong over its whole length, is merged away. This is the structure detection of the
 arc-parametrisation method (Maurer et al.), done on the collocation's own costates.
+
+Units: the Hamiltonian H of the frozen-energy problem is a cost per metre of range (N/m), and so
+is the switching function, (least H with tau above the split) - (least H with tau below it) at
+each collocation midpoint: negative where thrust minimises H. Phase lengths are shares of the
+wavelength R_f (dimensionless, summing to 1).
 """
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .collocation import CollocationSolution, MIN_PHASE_SHARE, Phase
+from .collocation import MIN_PHASE_SHARE, CollocationSolution, Phase
 
 THRUST, COAST = "thrust", "coast"
 MIN_PHASE_INTERVALS = 12
@@ -27,19 +32,21 @@ WRONG_SIGN_TOL = 1e-4          # of |mean H|: below it the switching function co
 
 @dataclass(frozen=True)
 class Structure:
-    """Kinds and shares of R_f of the phases, in order."""
-    kinds: tuple[str, ...]
-    shares: tuple[float, ...]
+    """Kinds and shares of R_f of the phases, in order: an odd number, alternating, thrust first
+    and last (ValueError otherwise)."""
+    kinds: tuple[str, ...]        # THRUST or COAST
+    shares: tuple[float, ...]     # fraction of R_f per phase (-)
 
     def __post_init__(self):
         if len(self.kinds) != len(self.shares) or len(self.kinds) % 2 == 0:
             raise ValueError(f"structure: an odd number of phases with a share each, got {self}")
         if any(k not in (THRUST, COAST) for k in self.kinds) or self.kinds[0] != THRUST or any(
-                a == b for a, b in zip(self.kinds, self.kinds[1:])):
+                a == b for a, b in zip(self.kinds, self.kinds[1:], strict=False)):
             raise ValueError(f"structure: phases alternate, thrust first and last, got {self.kinds}")
 
     @property
     def name(self) -> str:
+        """The kinds joined by '-', e.g. "thrust-coast-thrust"."""
         return "-".join(self.kinds)
 
 
@@ -74,18 +81,21 @@ def phases(structure: Structure, n_intervals: int, split: float, grading: float 
     sh = np.asarray(structure.shares, float) / np.sum(structure.shares)
     n = [max(MIN_PHASE_INTERVALS, int(4 * round(n_intervals * s / 4))) for s in sh]
     bounds = {THRUST: (split, 1.0), COAST: (0.0, split)}
-    return tuple(Phase(ni, bounds[k], k, grading) for ni, k in zip(n, structure.kinds))
+    return tuple(Phase(ni, bounds[k], k, grading) for ni, k in zip(n, structure.kinds, strict=True))
 
 
 def wrong_sign(kind: str, switching: np.ndarray, tol: float) -> np.ndarray:
     """Midpoints where the other throttle would lower H (switching = least H on thrust minus least
-    H on coast)."""
+    H on coast, N/m); |switching| <= tol (N/m) counts as zero."""
     return switching > tol if kind == THRUST else switching < -tol
 
 
 def refine(sol: CollocationSolution, switching_N_per_m: np.ndarray, mean_H_N_per_m: float) -> Structure | None:
     """A better structure from a solution's switching function, or None if it has no run of
-    wrong-signed midpoints away from a phase boundary and no phase to merge away."""
+    wrong-signed midpoints away from a phase boundary and no phase to merge away.
+
+    `switching_N_per_m` has one value per collocation interval (its midpoint), in the solution's
+    phase order; `mean_H_N_per_m` scales the zero tolerance (WRONG_SIGN_TOL * |mean H|)."""
     s_nodes_l = np.asarray(sol.range_m)[np.asarray(sol.interval_start)] / sol.final_range_m
     s_nodes_r = np.asarray(sol.range_m)[np.asarray(sol.interval_start) + 2] / sol.final_range_m
     tol = WRONG_SIGN_TOL * abs(mean_H_N_per_m)
@@ -118,7 +128,7 @@ def refine(sol: CollocationSolution, switching_N_per_m: np.ndarray, mean_H_N_per
         return None            # thrust-coast-thrust is the least structure of an oscillation
     # a merge drops a phase and the next one's entry: rebuild kinds as alternation, merging repeats
     k2, e2 = [], [0.0]
-    for k, e in zip(new_kinds, new_edges[1:]):
+    for k, e in zip(new_kinds, new_edges[1:], strict=True):
         if k2 and k2[-1] == k:
             e2[-1] = e
         else:
@@ -131,4 +141,4 @@ def refine(sol: CollocationSolution, switching_N_per_m: np.ndarray, mean_H_N_per
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """[start, stop) of the runs of True."""
     d = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
-    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]))
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0], strict=True))
