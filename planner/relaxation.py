@@ -158,7 +158,8 @@ def best_cycle(transitions, transients, span, dE_min=MIN_DELTA_E_M, E1_m=None, d
     if E1_m is not None and dE_m is not None:
         j = float(splice_cost(transitions, transients, E1_m, dE_m))
         return CycleOptimum(float(E1_m), float(dE_m), j, j, "fixed (E1, dE)") if np.isfinite(j) else None
-    cmap = cmap or cost_map(transitions, transients, span, dE_min=dE_min)
+    if cmap is None:
+        cmap = cost_map(transitions, transients, span, dE_min=dE_min)
     J, E1g, DEg = _fixed_cost_line(transitions, transients, cmap, hi, E1_m, dE_m)
     if not np.any(np.isfinite(J)):
         return None

@@ -247,4 +247,4 @@ def energy_transitions(model, theta_N_per_s: float, command_altitudes, energy_ra
 
 
 __all__ = ["R_MIN", "TransitionInterval", "TransitionTable", "Transitions", "energy_transitions",
-           "transition_table", "G0_M_PER_S2"]
+           "transition_table"]
