@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
 
+from .errors import InfeasibleError
 from .hodograph import ChatteringCurve, chattering_curve
 from .steady_state import DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES
 
@@ -54,7 +55,7 @@ class CommandAltitudes:
 
     def _eval(self, key, energy_m, clip=None):
         if not self._splines:
-            raise ValueError("no command altitudes: chattering is infeasible at every energy")
+            raise InfeasibleError("no command altitudes: chattering is infeasible at every energy")
         e = np.asarray(energy_m, float)
         lo, hi = self.energy_range_m
         if np.any((e < lo - 1e-6) | (e > hi + 1e-6)):

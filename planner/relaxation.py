@@ -25,6 +25,7 @@ from aircraft.units import G0_M_PER_S2
 from aircraft.fileio import finite_or_none
 
 from .collocation import CollocationSolution
+from .errors import InfeasibleError
 from .profile import EndCondition, Prediction, Profile, Segment
 from .transients import (DEFAULT_EXTRA_RANGES_M, DEFAULT_FIT_RANGES_M, DEFAULT_N_TRANSIENT_ENERGIES,
                          TransientSolver, TransientTable, transient_table)
@@ -211,7 +212,7 @@ def relaxation_profile(model, theta_N_per_s, command_altitudes, transitions: Tra
     d = transitions.thrust.interval(E1, E2)
     b = transitions.coast.interval(E1, E2)
     if not (d.feasible and b.feasible):
-        raise ValueError(f"no relaxation profile: {d.reason or b.reason}")
+        raise InfeasibleError(f"no relaxation profile: {d.reason or b.reason}")
     seg_d = Segment(label="D", law="command", end=EndCondition("energy", energy_m=E2, direction=1),
                     predicted=Prediction(d.fuel_N, d.time_s, d.range_m),
                     thrust_fraction=_tau_mean(command_altitudes.tau_c1, E1, E2),

@@ -10,13 +10,16 @@ from aircraft.model import AircraftModel
 
 from .profile import EndCondition, Prediction, Profile, ProfileError, Segment
 
-DEFAULT_RANGE_M = 150e3
-DEFAULT_SETTLING_RANGE_M = 30e3
+DEFAULT_RANGE_M = 150e3          # measured range of a steady profile (m)
+DEFAULT_SETTLING_RANGE_M = 30e3  # hold flown before it so that the trim transient has settled (m)
 
 
 def steady_profile(model: AircraftModel, theta_N_per_s: float, altitude_m: float, mach: float,
                    range_m: float = DEFAULT_RANGE_M,
                    settling_range_m: float = DEFAULT_SETTLING_RANGE_M) -> Profile:
+    """Level flight at (altitude m, Mach) held for `range_m` (m) after `settling_range_m` (m) of
+    the same hold, theta in N/s. Raises ProfileError where the model has no level flight there.
+    Where the thrust margin moves the point flown: `planner.flyable.flyable_steady_point`."""
     lf = model.level_flight(altitude_m, mach)
     if not bool(lf.feasible):
         raise ProfileError(f"no level flight at h={altitude_m:.0f} m, M={mach:.3f} "
@@ -33,40 +36,3 @@ def steady_profile(model: AircraftModel, theta_N_per_s: float, altitude_m: float
                    initial_mach=float(mach), segments=[seg], cycles_default=1,
                    predicted_cost_N_per_m=(ff + theta_N_per_s) / v,
                    notes={"settling_range_m": float(settling_range_m)}).validate()
-
-
-# Thrust margin of a flown steady state: the autothrottle needs room above the level-flight
-# thrust to hold Mach through disturbances, and JSBSim cannot trim a point that needs all of the
-# dry thrust (F4N at theta = 1.6 kg/s: the cost optimum sits on tau = 1).
-FLYABLE_TAU_MAX = 0.97
-
-
-def flyable_steady_point(model: AircraftModel, theta_N_per_s: float, energy_m: float,
-                         altitude_m: float, mach: float, tau_max: float = FLYABLE_TAU_MAX,
-                         n_altitudes: int = 801) -> tuple[float, float, str | None]:
-    """(altitude, Mach, note): the planned point if its thrust fraction is <= tau_max, else the
-    cheapest level flight at the same energy with tau <= tau_max (the note says how much that
-    costs). Raises ProfileError if no such point exists."""
-    lf = model.level_flight(altitude_m, mach)
-    if float(lf.thrust_fraction) <= tau_max:
-        return altitude_m, mach, None
-    import numpy as np
-
-    h0, h1 = model.altitude_range_m
-    hs = np.linspace(h0, min(h1, energy_m - 1.0), n_altitudes)
-    v = model.speed_from_energy_m_s(energy_m, hs)
-    m = v / model.sound_speed_m_s(hs)
-    lo, hi = model.mach_range
-    ok = (m >= lo) & (m <= hi)
-    hs, v, m = hs[ok], v[ok], m[ok]
-    cand = model.level_flight(hs, m)
-    good = cand.feasible & (cand.thrust_fraction <= tau_max)
-    if not good.any():
-        raise ProfileError(f"no level flight with thrust fraction <= {tau_max} at E = {energy_m:.0f} m")
-    cost = np.where(good, (cand.fuel_flow_N_per_s + theta_N_per_s) / v, np.inf)
-    i = int(np.argmin(cost))
-    base = (float(lf.fuel_flow_N_per_s) + theta_N_per_s) / float(lf.speed_m_s)
-    note = (f"planned optimum needs thrust fraction {float(lf.thrust_fraction):.3f}; flown at the best "
-            f"point with <= {tau_max} at the same energy (h {hs[i]:.0f} m, M {m[i]:.3f}), "
-            f"{100 * (cost[i] / base - 1):+.2f} % cost")
-    return float(hs[i]), float(m[i]), note

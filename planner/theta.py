@@ -31,11 +31,3 @@ def parse_theta(text: str | float | int) -> float:
     if not math.isfinite(value) or value < 0:
         raise ValueError(f"theta {text!r} must be finite and >= 0; allowed: {ALLOWED}")
     return value * THETA_UNITS.get(unit, 1.0)
-
-
-def theta_kg_per_s(theta_N_per_s: float) -> float:
-    return theta_N_per_s / G0_M_PER_S2
-
-
-def format_theta(theta_N_per_s: float) -> str:
-    return f"{theta_N_per_s:.4g} N/s ({theta_kg_per_s(theta_N_per_s):.4g} kg/s)"

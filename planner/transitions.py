@@ -25,6 +25,7 @@ from aircraft.units import G0_M_PER_S2
 from aircraft.fileio import finite_or_none, strict_json
 
 from ._eval import envelope_mask
+from .errors import InfeasibleError
 
 R_MIN = 1e-4                 # |dE/dR| below this is no transition (range per metre of energy > 10 km)
 DEFAULT_N_ENERGIES = 1101    # 10 m steps over the default 6-17 km
@@ -204,7 +205,7 @@ def energy_transitions(model, theta_N_per_s: float, command_altitudes, energy_ra
     if energy_range_m is not None:
         lo, hi = max(lo, float(energy_range_m[0])), min(hi, float(energy_range_m[1]))
     if not hi > lo:
-        raise ValueError(f"energy range {lo:.1f}..{hi:.1f} m is empty inside the command altitude tables")
+        raise InfeasibleError(f"energy range {lo:.1f}..{hi:.1f} m is empty inside the command altitude tables")
     e = np.linspace(lo, hi, n_energies)
     convex = None
     if hasattr(command_altitudes, "convex") and len(command_altitudes.energy_m):

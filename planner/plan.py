@@ -1,0 +1,232 @@
+"""A whole plan at one theta: steady state, chattering, command altitudes, the oscillations, and
+its JSON (DESIGN 5, 7).
+
+`compute_plan` runs every method from explicit inputs; it is what `cruise-dash plan` prints and
+what `validate` flies (through `planner.flyable`). A method that cannot be planned raises one of
+the planner's named errors (`planner.errors.PlanningError`); the plan records it as that method's
+outcome (`Plan.failures`, and in the JSON an "error" in the method's section, never a number).
+Any other exception is a programming error and propagates.
+
+Units: SI inside (energies and altitudes in m, theta in N/s, costs in N/m); the JSON gives costs
+in N/km with kg/km (= N/km / g0) beside them.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from aircraft.fileio import finite_or_none, strict_json
+from aircraft.model import AircraftModel
+from aircraft.registry import DEFAULT_ENERGY_RANGE_M
+from aircraft.units import G0_M_PER_S2
+
+from .averaging import DEFAULT_WAVELENGTHS_M, AveragingResult, plan_averaging
+from .command_altitudes import CommandAltitudes, command_altitudes_from_curve
+from .errors import PlanningError
+from .hodograph import ChatteringCurve, chattering_curve
+from .relaxation import RelaxationResult, plan_relaxation
+from .steady_state import SteadyStateCurve, steady_state_curve
+from .transients import TransientSolver
+
+METHODS = ("relaxation", "averaging")
+DEFAULT_N_ENERGIES = 111
+# The quick preset (tests, `validate --quick`): a coarser energy grid for validate, coarser
+# transient tables and a short wavelength sweep.
+QUICK_N_ENERGIES = 45
+QUICK_RELAXATION = {"n_transient_energies": 6, "fit_ranges_m": (20e3, 30e3, 40e3, 60e3)}
+QUICK_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3)
+
+
+@dataclass(frozen=True)
+class MethodFailure:
+    """Why a method has no result: the planner's named error and its first line."""
+
+    error: str       # class name: InfeasibleError, SolverError, ...
+    message: str
+
+    @classmethod
+    def of(cls, e: PlanningError) -> MethodFailure:
+        """The failure recorded for a raised planning error."""
+        return cls(error=type(e).__name__, message=(str(e).splitlines() or [""])[0])
+
+
+@dataclass
+class Plan:
+    """Every method's result at one theta (N/s) over one energy range (m)."""
+
+    aircraft: str
+    theta_N_per_s: float
+    weight_N: float
+    energy_range_m: tuple[float, float]
+    steady: SteadyStateCurve
+    chattering: ChatteringCurve
+    command: CommandAltitudes
+    methods: tuple[str, ...] = ()                     # the oscillation methods asked for
+    relaxation: RelaxationResult | None = None
+    averaging: AveragingResult | None = None
+    failures: dict[str, MethodFailure] = field(default_factory=dict)
+    timings_s: dict[str, float] = field(default_factory=dict)
+    model_warnings: list[str] = field(default_factory=list)
+    # the transient solver of the relaxation tables, kept to solve further cycles (the paper's)
+    relaxation_solver: TransientSolver | None = field(default=None, repr=False)
+
+    def failure_reason(self, method: str) -> str:
+        """One line: why `method` has no result ("not planned" if it was not asked for)."""
+        f = self.failures.get(method)
+        if f is not None:
+            return f.message
+        return "not planned" if method not in self.methods else "no result"
+
+    def to_json(self) -> dict:
+        """The whole plan as one strict-JSON dict (costs in N/km with kg/km beside them)."""
+        ss, ch, cmd = self.steady, self.chattering, self.command
+        doc = {
+            "aircraft": self.aircraft,
+            "theta_N_per_s": self.theta_N_per_s,
+            "theta_kg_per_s": self.theta_N_per_s / G0_M_PER_S2,
+            "weight_N": float(self.weight_N),
+            "energy_range_m": [float(self.energy_range_m[0]), float(self.energy_range_m[1])],
+            "units": "SI; costs in N/km (fuel weight + theta * time per km) and kg/km (= N/km / g0)",
+            "steady_state": {"best": ss.best.to_json() if ss.best else None,
+                             "curve": [_steady_row(p) for p in ss.points], "notes": ss.notes},
+            "chattering": {"best": ch.best.to_json() if ch.best else None,
+                           "curve": [_chattering_row(p) for p in ch.points],
+                           "max_gain": _max_gain(ch), "notes": ch.notes},
+            "command_altitudes": {"points": cmd.raw_points(),
+                                  "max_spline_deviation_m": finite_or_none(cmd.max_spline_error_m())},
+            "model_warnings": list(self.model_warnings),
+            "timing_s": self.timings_s,
+        }
+        if "relaxation" in self.methods:
+            doc["relaxation"] = (self.relaxation.to_json() if self.relaxation is not None else
+                                 {"feasible": False, "error": self.failure_reason("relaxation")})
+        if "averaging" in self.methods:
+            doc["averaging"] = (self.averaging.to_json() if self.averaging is not None else
+                                {"error": self.failure_reason("averaging"), "wavelengths": []})
+        return strict_json(doc)
+
+
+def _steady_row(p) -> dict:
+    f = finite_or_none
+    return {"energy_m": p.energy_m, "feasible": p.feasible, "cost_N_per_km": f(p.cost_N_per_km),
+            "cost_kg_per_km": f(p.cost_kg_per_km), "altitude_m": f(p.altitude_m), "mach": f(p.mach),
+            "thrust_fraction": f(p.thrust_fraction), "fuel_flow_N_per_s": f(p.fuel_flow_N_per_s)}
+
+
+def _chattering_row(p) -> dict:
+    f = finite_or_none
+    a, b = p.coast, p.thrust
+    return {"energy_m": p.energy_m, "feasible": p.feasible, "convex": p.convex,
+            "cost_N_per_km": f(p.cost_N_per_km), "cost_kg_per_km": f(p.cost_kg_per_km),
+            "steady_cost_N_per_km": f(p.steady_cost_N_per_m, 1e3), "gain_fraction": f(p.gain_fraction),
+            "coast_altitude_m": f(a.altitude_m) if a else None, "thrust_altitude_m": f(b.altitude_m) if b else None,
+            "coast_mach": f(a.mach) if a else None, "thrust_mach": f(b.mach) if b else None,
+            "coast_thrust_fraction": f(a.thrust_fraction) if a else None,
+            "thrust_thrust_fraction": f(b.thrust_fraction) if b else None,
+            "thrust_share": f(p.thrust_share), "lambda_E_N_per_m": f(p.lambda_E)}
+
+
+def _max_gain(ch: ChatteringCurve) -> dict | None:
+    """Where chattering gains most over steady state (gain as a fraction of the steady cost)."""
+    gains = np.array([p.gain_fraction if p.feasible else np.nan for p in ch.points], float)
+    if not np.any(np.isfinite(gains)):
+        return None
+    p = ch.points[int(np.nanargmax(gains))]
+    return {"energy_m": p.energy_m, "gain_fraction": float(p.gain_fraction),
+            "cost_N_per_km": finite_or_none(p.cost_N_per_km),
+            "steady_cost_N_per_km": finite_or_none(p.steady_cost_N_per_m, 1e3)}
+
+
+def model_energy_range_m(model: AircraftModel) -> tuple[float, float]:
+    """Energies (m) at which the model's tables hold any state (lowest and highest Mach)."""
+    lo, hi = model.altitude_range_m
+    mlo, mhi = model.mach_range
+    e_lo = lo + (mlo * float(model.sound_speed_m_s(lo))) ** 2 / (2 * G0_M_PER_S2)
+    e_hi = hi + (mhi * float(model.sound_speed_m_s(hi))) ** 2 / (2 * G0_M_PER_S2)
+    return e_lo, e_hi
+
+
+def compute_plan(model: AircraftModel, theta_N_per_s: float,
+                 energy_range_m: tuple[float, float] = DEFAULT_ENERGY_RANGE_M,
+                 n_energies: int = DEFAULT_N_ENERGIES, methods: Sequence[str] = METHODS, quick: bool = False,
+                 E1_m: float | None = None, dE_m: float | None = None,
+                 averaging_energy_m: float | None = None, wavelength_m: float | None = None) -> Plan:
+    """Plan every method at theta (N/s) over `energy_range_m` (m) sampled at `n_energies`.
+
+    `methods`: the oscillations beside steady state and chattering (a subset of METHODS).
+    `quick`: the quick preset (QUICK_RELAXATION, QUICK_WAVELENGTHS_M). Relaxation: E1_m and dE_m
+    (m) evaluate that cycle instead of the optimum. Averaging: the frozen energy (m; default
+    where chattering gains most) and an extra wavelength (m) added to the sweep."""
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
+    t0 = time.perf_counter()
+    ss = steady_state_curve(model, theta_N_per_s, energy_range_m=energy_range_m, n_energies=n_energies)
+    t1 = time.perf_counter()
+    ch = chattering_curve(model, theta_N_per_s, energies_m=ss.energy_m, steady=ss.points)
+    t2 = time.perf_counter()
+    cmd = command_altitudes_from_curve(ch)
+    plan = Plan(aircraft=model.name, theta_N_per_s=theta_N_per_s, weight_N=float(model.weight_N),
+                energy_range_m=(float(energy_range_m[0]), float(energy_range_m[1])), steady=ss,
+                chattering=ch, command=cmd, methods=tuple(methods),
+                timings_s={"steady_state": t1 - t0, "chattering": t2 - t1,
+                           "command_altitudes": time.perf_counter() - t2},
+                model_warnings=list(getattr(model, "warnings", [])))
+    if "relaxation" in methods:
+        _plan_relaxation(model, plan, quick, E1_m, dE_m)
+    if "averaging" in methods:
+        _plan_averaging(model, plan, quick, averaging_energy_m, wavelength_m)
+    return plan
+
+
+def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float | None,
+                     dE_m: float | None) -> None:
+    t0 = time.perf_counter()
+    solver = TransientSolver(model)
+    try:
+        plan.relaxation = plan_relaxation(model, plan.theta_N_per_s, plan.energy_range_m, plan.command,
+                                          E1_m=E1_m, dE_m=dE_m, solver=solver,
+                                          **(QUICK_RELAXATION if quick else {}))
+        plan.relaxation_solver = solver
+    except PlanningError as e:
+        plan.failures["relaxation"] = MethodFailure.of(e)
+    plan.timings_s["relaxation"] = time.perf_counter() - t0
+
+
+def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> tuple[float, ...] | None:
+    """The wavelength sweep (m): the quick preset or None (the planner's default), with
+    `wavelength_m` added when given."""
+    wl = QUICK_WAVELENGTHS_M if quick else None
+    if wavelength_m is not None:
+        wl = tuple(sorted(set((wl or DEFAULT_WAVELENGTHS_M) + (float(wavelength_m),))))
+    return wl
+
+
+def _plan_averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None,
+                    wavelength_m: float | None) -> None:
+    t0 = time.perf_counter()
+    try:
+        plan.averaging = plan_averaging(model, plan.theta_N_per_s, energy_m=energy_m,
+                                        wavelengths_m=averaging_wavelengths_m(quick, wavelength_m))
+    except PlanningError as e:
+        plan.failures["averaging"] = MethodFailure.of(e)
+    plan.timings_s["averaging"] = time.perf_counter() - t0
+
+
+def method_figures(plan: Plan, model: AircraftModel, folder: Path) -> list[Path]:
+    """PNG figures of the oscillation methods into `folder` (after the paper's 2-4 and 6-14)."""
+    out: list[Path] = []
+    if plan.relaxation is not None and plan.relaxation.feasible:
+        from .relaxation_figures import write_relaxation_figures  # matplotlib only when drawing
+
+        out += list(write_relaxation_figures(plan.relaxation, folder, model=model,
+                                             command_altitudes=plan.command))
+    if plan.averaging is not None:
+        from .averaging_figures import averaging_figures
+
+        out += list(averaging_figures(plan.averaging, folder).values())
+    return out
