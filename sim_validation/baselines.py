@@ -18,10 +18,13 @@ TOLERANCE_PCT = {"steady": 0.3, "relaxation": 1.5, "averaging": 1.5}
 
 
 def key(r: dict) -> str:
+    """The baseline key of a report row: aircraft|method|label|theta (N/s)|simulator."""
     return f"{r['aircraft']}|{r['method']}|{r['label']}|{r['theta_N_per_s']:.4f}|{r['sim']}"
 
 
 def record(path: Path, rep: dict) -> None:
+    """Write the baselines of a validate report to `path`: status, costs (N/km), gap and its
+    tolerance (percentage points) per run."""
     rows = {}
     for r in rep["runs"]:
         rows[key(r)] = {"status": r["status"], "cost_pred_N_per_km": r.get("cost_pred_N_per_km"),

@@ -18,6 +18,7 @@ def _save(fig, path: Path) -> Path:
 
 
 def planned_vs_flown(path: Path, profile, res, meas) -> Path:
+    """Planned against flown altitude (km), thrust fraction and energy (km) over range (km)."""
     h = res.history
     r_km = h["range_m"] / 1e3
     fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)

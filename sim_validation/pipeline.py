@@ -7,25 +7,33 @@ lost when the pool ends its processes.
 """
 from __future__ import annotations
 
-import math
 import os
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from aircraft.registry import DEFAULT_ENERGY_RANGE_M
+from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
+from planner.figures import write_figures
+from planner.flyable import QUICK_STEADY_RANGE_M, flyable_profiles
+from planner.hodograph import hodograph
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, compute_plan, method_figures
+from planner.profile import Profile
+from planner.steady_profile import DEFAULT_RANGE_M
+
+from .measurement import measure
+from .recording import PLANNED_COLOUR, Event, Series, write_flight
 
 SIMULATORS = ("jsbsim", "pointmass")
-# the paper's Table 1 (costs read as kg/km, DESIGN 3) and its (E1, dE) pairs
-PAPER_TABLE1 = [
-    {"theta_kg_per_s": 0.0, "E1_km": 11.8425, "dE_km": 3.155, "cost_kg_per_km": 2.3545},
-    {"theta_kg_per_s": 1.6, "E1_km": 15.5376, "dE_km": 0.8274, "cost_kg_per_km": 8.3775},
-]
-PAPER_PAIRS_M = [(11840.0, 3155.0), (15540.0, 830.0)]
+# hodographs drawn into plan.rrd per plan, spread over the energy range
+PLAN_RRD_HODOGRAPHS = 12
+QUICK_PLAN_RRD_HODOGRAPHS = 6
+HODOGRAPH_LINES = 24       # altitude lines drawn per hodograph
 
 
 def executor(workers: int):
@@ -35,6 +43,8 @@ def executor(workers: int):
 
 @dataclass
 class PlanJob:
+    """One (aircraft, theta) to plan: theta in N/s, energies in m."""
+
     aircraft: str
     theta_N_per_s: float
     energy_range_m: tuple[float, float]
@@ -44,6 +54,8 @@ class PlanJob:
 
 @dataclass
 class PlannedProfile:
+    """A profile to fly, as plain data for the worker processes."""
+
     aircraft: str
     method: str          # steady | relaxation | averaging
     label: str           # e.g. "optimum", "paper (11.84, 3.155) km", "wavelength 80 km"
@@ -54,142 +66,100 @@ class PlannedProfile:
 
 @dataclass
 class PlanOutcome:
+    """What one plan job returns: the plan JSON, the profiles to fly and what is not flown."""
+
     aircraft: str
     theta_N_per_s: float
-    plan: dict                               # plan_to_json(...) with the method sections
+    plan: dict                               # Plan.to_json()
     profiles: list[PlannedProfile]
     skipped: list[dict]                      # methods/pairs not flown, with the reason
     plan_series: dict                        # for plan.rrd (energies, curves, hodographs)
     figures: list[str]
     wall_s: float
+    # (method, label) -> (energy drawn at in m, (E_lo, E_hi) span in m or None), for the figure
+    flown_energies: dict = field(default_factory=dict)
 
 
 def plan_one(job: PlanJob) -> PlanOutcome:
-    """Plan one (aircraft, theta) with every method and make the profiles to fly."""
-    from aircraft.tables import load_model
-    from planner.figures import write_figures
-    from planner.hodograph import hodograph
-    from planner.steady_profile import flyable_steady_point, steady_profile
-    from sim_validation.plan_command import (METHODS, PlanInputs, compute_oscillations, compute_plan,
-                                             method_figures, plan_to_json)
+    """Plan one (aircraft, theta) with every method and make the profiles to fly.
 
+    Only the planner's named errors become a "not flown" line; anything else propagates out of
+    the worker and fails the run."""
     t0 = time.perf_counter()
     model = load_model(job.aircraft)
-    inp = PlanInputs(job.aircraft, job.theta_N_per_s, tuple(job.energy_range_m),
-                     45 if job.quick else 111, None, None, None)
-    res = compute_plan(inp, model)
-    compute_oscillations(res, METHODS, job.quick)
-    profiles: list[PlannedProfile] = []
-    skipped: list[dict] = []
-    b = res.steady.best
-    if b is not None:
-        h, m, note = flyable_steady_point(model, job.theta_N_per_s, b.energy_m, b.altitude_m, b.mach)
-        p = steady_profile(model, job.theta_N_per_s, h, m, range_m=60e3 if job.quick else 150e3)
-        if note:
-            p.notes["thrust_margin"] = note
-        profiles.append(PlannedProfile(job.aircraft, "steady", "best energy", job.theta_N_per_s, p.to_dict(), 1))
-    else:
-        skipped.append({"method": "steady", "label": "best energy", "reason": "no feasible steady state"})
-    for method in (relaxation_profiles, averaging_profiles):
-        try:
-            method(res, model, job, profiles, skipped)
-        except Exception as e:  # a method's failure is a named outcome in the report
-            skipped.append({"method": method.__name__.split("_")[0], "label": "all",
-                            "reason": f"{type(e).__name__}: {e}".splitlines()[0]})
+    plan = compute_plan(model, job.theta_N_per_s, tuple(job.energy_range_m),
+                        QUICK_N_ENERGIES if job.quick else DEFAULT_N_ENERGIES, METHODS, job.quick)
+    flights, not_flown = flyable_profiles(model, plan, QUICK_STEADY_RANGE_M if job.quick else DEFAULT_RANGE_M)
+    profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles)
+                for f in flights]
+    skipped = [{"method": n.method, "label": n.label, "reason": n.reason} for n in not_flown]
     tag = f"{job.aircraft}_theta{job.theta_N_per_s:.2f}"
     fig_dir = Path(job.out_dir) / "figures" / tag
-    figures = [str(p) for p in write_figures(fig_dir, model, res.steady, res.chattering)]
-    figures += [str(p) for p in method_figures(res, fig_dir)]
-    doc = plan_to_json(res)
-    # plan.rrd data: cost curves, command altitudes, hodographs at a few energies
-    e = res.steady.energy_m
-    ch = res.chattering.points
+    figures = [str(p) for p in write_figures(fig_dir, model, plan.steady, plan.chattering)]
+    figures += [str(p) for p in method_figures(plan, model, fig_dir)]
+    energies = {(f.method, f.label): flown_energy(model, f.profile) for f in flights}
+    return PlanOutcome(job.aircraft, job.theta_N_per_s, plan.to_json(), profiles, skipped,
+                       plan_series(model, plan, job.quick), figures, time.perf_counter() - t0,
+                       {k: v for k, v in energies.items() if v is not None})
+
+
+def plan_series(model, plan: Plan, quick: bool) -> dict:
+    """The arrays of plan.rrd: cost curves (N/km), command altitudes (m) and hodographs at a few
+    energies (rate dE/dR dimensionless, cost N/km)."""
+    ch = plan.chattering.points
     hods = []
-    for E in np.linspace(job.energy_range_m[0], job.energy_range_m[1], 6 if job.quick else 12):
-        hg = hodograph(model, float(E), job.theta_N_per_s)
+    lo, hi = plan.energy_range_m
+    for E in np.linspace(lo, hi, QUICK_PLAN_RRD_HODOGRAPHS if quick else PLAN_RRD_HODOGRAPHS):
+        hg = hodograph(model, float(E), plan.theta_N_per_s)
         lines = [np.column_stack([hg.energy_rate[i], hg.cost_N_per_m[i] * 1e3])
-                 for i in range(0, len(hg.altitude_m), max(1, len(hg.altitude_m) // 24))]
-        lines = [l[np.all(np.isfinite(l), axis=1)] for l in lines]
+                 for i in range(0, len(hg.altitude_m), max(1, len(hg.altitude_m) // HODOGRAPH_LINES))]
+        lines = [line[np.all(np.isfinite(line), axis=1)] for line in lines]
         hull = np.column_stack([hg.hull_energy_rate, hg.hull_cost_N_per_m * 1e3])
-        hods.append((float(E), [l for l in lines if len(l) >= 2], hull))
-    series = {
-        "energy_m": np.asarray(e, float),
-        "curves": {"steady_state": np.array([p.cost_N_per_m * 1e3 if p.feasible else np.nan for p in res.steady.points]),
+        hods.append((float(E), [line for line in lines if len(line) >= 2], hull))
+    return {
+        "energy_m": np.asarray(plan.steady.energy_m, float),
+        "curves": {"steady_state": np.array([p.cost_N_per_m * 1e3 if p.feasible else np.nan
+                                             for p in plan.steady.points]),
                    "chattering": np.array([p.cost_N_per_m * 1e3 if p.feasible else np.nan for p in ch])},
         "command_altitudes": {
             "h_c0_coast": np.array([p.coast.altitude_m if p.feasible and p.coast else np.nan for p in ch]),
             "h_c1_thrust": np.array([p.thrust.altitude_m if p.feasible and p.thrust else np.nan for p in ch])},
         "hodographs": hods,
     }
-    return PlanOutcome(job.aircraft, job.theta_N_per_s, doc, profiles, skipped, series, figures,
-                       time.perf_counter() - t0)
 
 
-def relaxation_profiles(res, model, job: PlanJob, profiles: list, skipped: list) -> None:
-    """The planner's optimum cycle and the paper's (E1, dE) pairs where they lie in the envelope."""
-    from planner.relaxation import DEFAULT_FINITE_RANGE_M, cycle_at
-
-    rel = res.relaxation
-    if rel is None:
-        skipped.append({"method": "relaxation", "label": "all",
-                        "reason": (res.extras.get("relaxation") or {}).get("error", "not planned")})
-        return
-    if rel.profile is not None:
-        profiles.append(PlannedProfile(job.aircraft, "relaxation", "optimum", job.theta_N_per_s,
-                                       rel.profile.to_dict(), 3))
-    else:
-        skipped.append({"method": "relaxation", "label": "optimum", "reason": "; ".join(rel.notes) or "infeasible"})
-    span = rel.span_m
-    for e1, de in PAPER_PAIRS_M:
-        label = f"paper ({e1 / 1e3:.2f}, {de / 1e3:.3f}) km"
-        if span is None or e1 < span[0] or e1 + de > span[1]:
-            skipped.append({"method": "relaxation", "label": label,
-                            "reason": f"outside the energies where both transitions exist "
-                                      f"({'none' if span is None else f'{span[0] / 1e3:.2f}-{span[1] / 1e3:.2f} km'})"})
-            continue
-        cyc = cycle_at(model, job.theta_N_per_s, res.command, rel.transitions, rel.transients,
-                       res.relaxation_solver, e1, de, DEFAULT_FINITE_RANGE_M)
-        if cyc.profile is None:
-            skipped.append({"method": "relaxation", "label": label, "reason": cyc.reason})
-            continue
-        profiles.append(PlannedProfile(job.aircraft, "relaxation", label, job.theta_N_per_s,
-                                       cyc.profile.to_dict(), 3))
+def flown_energy(model, profile: Profile) -> tuple[float, tuple[float, float] | None] | None:
+    """Where a flown profile sits on the energy axis (m) and the span (m) it cycles over, if any:
+    relaxation the mean of E1 and E2; a hold its energy in the model's atmosphere; a track its
+    frozen energy; None for a profile with neither."""
+    e1, e2 = profile.notes.get("E1_m"), profile.notes.get("E2_m")
+    if profile.method == "relaxation" and e1 is not None and e2 is not None:
+        return 0.5 * (e1 + e2), (e1, e2)
+    s = profile.segments[0]
+    if s.law == "hold":
+        return hold_energy_m(model, s.altitude_m, s.mach), None
+    return (s.energy_m, None) if s.energy_m is not None else None
 
 
-def averaging_profiles(res, model, job: PlanJob, profiles: list, skipped: list) -> None:
-    """One averaging profile: three periods at the longest wavelength whose frozen-energy
-    excursion is flyable (see plan_command.flown_wavelength)."""
-    from planner.averaging import averaging_profile
-    from sim_validation.plan_command import energy_excursion_m, flown_wavelength
-
-    avg = res.averaging
-    if avg is None or not avg.converged():
-        skipped.append({"method": "averaging", "label": "all",
-                        "reason": (res.extras.get("averaging") or {}).get("error", "no converged wavelength")})
-        return
-    wl = flown_wavelength(avg, model)
-    p = averaging_profile(model, avg, wl, periods=3)
-    w = min(avg.converged(), key=lambda x: abs(x.wavelength_m - wl))
-    p.notes["energy_excursion_m"] = energy_excursion_m(model, w.solution)
-    profiles.append(PlannedProfile(job.aircraft, "averaging", f"wavelength {wl / 1e3:.0f} km", job.theta_N_per_s,
-                                   p.to_dict(), 3))
+def hold_energy_m(model, altitude_m: float, mach: float) -> float:
+    """Specific energy (m) of flight at (altitude m, Mach) in the model's atmosphere."""
+    v = mach * float(model.sound_speed_m_s(altitude_m))
+    return altitude_m + v**2 / (2 * G0_M_PER_S2)
 
 
 # -- flights ------------------------------------------------------------------------------------
 @dataclass
 class FlightJob:
+    """One profile to fly in one simulator, with where its recording and figure go."""
+
     planned: PlannedProfile
     sim: str
     rrd_path: str
-    quick: bool
     figure_path: str | None = None
 
 
 def fly_one(job: FlightJob) -> dict:
     """Fly, measure and record one profile; the row of the report (no big arrays)."""
-    from planner.profile import Profile
-    from sim_validation.measurement import measure
-
     pp = job.planned
     row = {"aircraft": pp.aircraft, "method": pp.method, "label": pp.label, "theta_N_per_s": pp.theta_N_per_s,
            "theta_kg_per_s": pp.theta_N_per_s / G0_M_PER_S2, "sim": job.sim, "rrd": None}
@@ -219,7 +189,7 @@ def fly_one(job: FlightJob) -> dict:
             row.update(cost_sim_N_per_km=None, gap_pct=None)
             if res.ok:
                 row.update(status="failed", failure_reason="no measured cycle completed")
-        write_flight_recording(Path(job.rrd_path), prof, res, m)
+        write_flight_recording(Path(job.rrd_path), prof, res, load_model(prof.aircraft))
         row["rrd"] = job.rrd_path
         if job.figure_path:
             from sim_validation.flight_figures import planned_vs_flown
@@ -231,30 +201,22 @@ def fly_one(job: FlightJob) -> dict:
     return row
 
 
-def planned_energy(profile, history) -> np.ndarray:
-    """The energy the profile plans at each recorded row (NaN on command segments: there the
-    law follows the flown energy down or up its table)."""
+def planned_energy(profile: Profile, history: dict, model) -> np.ndarray:
+    """The energy (m) the profile plans at each recorded row: a hold's energy in the model's
+    atmosphere, a track's frozen energy; NaN on command segments (there the law follows the
+    flown energy down or up its table)."""
     seg = np.nan_to_num(history["segment"], nan=-1).astype(int)
     out = np.full(len(seg), np.nan)
     for i, s in enumerate(profile.segments):
         if s.law == "hold":
-            v = s.mach * _sound_speed_guess(history, seg == i)
-            out[seg == i] = s.altitude_m + v**2 / (2 * G0_M_PER_S2)
+            out[seg == i] = hold_energy_m(model, s.altitude_m, s.mach)
         elif s.law == "track" and s.energy_m is not None:
             out[seg == i] = s.energy_m
     return out
 
 
-def _sound_speed_guess(history, mask):
-    """Speed of sound where the aircraft flew (V / M of the record)."""
-    v, m = history["speed_m_s"][mask], history["mach"][mask]
-    ok = np.isfinite(v) & np.isfinite(m) & (m > 0)
-    return float(np.median(v[ok] / m[ok])) if ok.any() else np.nan
-
-
-def write_flight_recording(path: Path, profile, res, meas) -> None:
-    from sim_validation.recording import PLANNED_COLOUR, Event, Series, write_flight
-
+def write_flight_recording(path: Path, profile: Profile, res, model) -> None:
+    """The flight's Rerun recording: planned and flown channels, the path, switches as events."""
     h = res.history
     t = h["time_s"]
     if len(t) < 2:  # failed before it flew: a recording that says why
@@ -264,7 +226,7 @@ def write_flight_recording(path: Path, profile, res, meas) -> None:
     cost = h["fuel_N"] + th * t
     planned = {"altitude": h["altitude_cmd_m"], "flight_path_angle": np.degrees(h["gamma_cmd_rad"]),
                "thrust_fraction": h["thrust_fraction_cmd"], "mach": h["mach_cmd"],
-               "energy": planned_energy(profile, h)}
+               "energy": planned_energy(profile, h, model)}
     series = [
         Series("altitude/flown", "flown altitude (m)", h["altitude_m"]),
         Series("altitude/planned", "planned altitude (m)", planned["altitude"], PLANNED_COLOUR),
@@ -295,12 +257,13 @@ def write_flight_recording(path: Path, profile, res, meas) -> None:
 
 
 def rrd_name(pp: PlannedProfile, sim: str) -> str:
+    """The recording's file name: aircraft, method, label, theta (N/s) and simulator."""
     label = "".join(c if c.isalnum() else "_" for c in pp.label).strip("_")
     return f"{pp.aircraft}_{pp.method}_{label}_theta{pp.theta_N_per_s:.2f}_{sim}.rrd"
 
 
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
-                 energy_range_m=(6000.0, 17000.0), workers: int = 2, progress=None) -> dict:
+                 energy_range_m=DEFAULT_ENERGY_RANGE_M, workers: int = 2, progress=None) -> dict:
     """Everything `validate` does short of writing the report files."""
     t0 = time.perf_counter()
     jobs = [PlanJob(a, th, energy_range_m, str(out_dir), quick) for a in aircraft for th in thetas]
@@ -315,7 +278,7 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
             if progress:
                 progress(n_steps[0], n_steps[1], "planning")
         plans.sort(key=lambda p: (aircraft.index(p.aircraft), p.theta_N_per_s))
-        fjobs = [FlightJob(pp, sim, str(out_dir / "recordings" / rrd_name(pp, sim)), quick,
+        fjobs = [FlightJob(pp, sim, str(out_dir / "recordings" / rrd_name(pp, sim)),
                            str(out_dir / "figures" / "flights" / rrd_name(pp, sim).replace(".rrd", ".png")))
                  for p in plans for pp in p.profiles for sim in SIMULATORS]
         n_steps[1] += len(fjobs)
@@ -365,30 +328,3 @@ def add_splits(rows: list[dict]) -> None:
             split["fuel_lag_pct"] = 100 * (j["cost_sim_N_per_km"] - j["cost_sim_steady_fuel_N_per_km"]) / jp
             split["sixdof_rest_pct"] = split["sixdof_engine_pct"] - split["fuel_lag_pct"]
         j["gap_split"] = split
-
-
-def flown_energies(plan: PlanOutcome) -> dict:
-    """(method, label) -> (energy drawn at, (E_lo, E_hi) span or None) for the cost figure."""
-    from planner.profile import Profile
-
-    out = {}
-    for pp in plan.profiles:
-        prof = Profile.from_dict(pp.profile)
-        if pp.method == "relaxation":
-            e1, e2 = prof.notes.get("E1_m"), prof.notes.get("E2_m")
-            if e1 is not None and e2 is not None:
-                out[(pp.method, pp.label)] = (0.5 * (e1 + e2), (e1, e2))
-                continue
-        s = prof.segments[0]
-        if s.law == "hold":
-            a = prof.initial_mach and (s.mach * _isa_sound_speed(s.altitude_m))
-            out[(pp.method, pp.label)] = (s.altitude_m + a**2 / (2 * G0_M_PER_S2), None)
-        elif s.energy_m is not None:
-            out[(pp.method, pp.label)] = (s.energy_m, None)
-    return out
-
-
-def _isa_sound_speed(h_m: float) -> float:
-    """ISA speed of sound (m/s), for placing a point on the energy axis only."""
-    t = 288.15 - 0.0065 * min(h_m, 11000.0)
-    return math.sqrt(1.4 * 287.05287 * t)

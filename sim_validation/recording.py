@@ -36,6 +36,8 @@ class Series:
 
 @dataclass
 class Event:
+    """A text event at a time (s) and range (m): a segment switch or a failure."""
+
     time_s: float
     range_m: float
     text: str
@@ -57,6 +59,8 @@ def _recording(path: Path, recording_id: str, blueprint):
 
 
 def flight_blueprint(groups: list[str]) -> rrb.Blueprint:
+    """The default layout of a flight recording: the 3-D path and the switches beside one
+    time-series view per channel group."""
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(rrb.Spatial3DView(origin="/path", name="3-D path (km)"),
@@ -98,6 +102,7 @@ def write_flight(path: Path, recording_id: str, time_s: np.ndarray, range_m: np.
 
 
 def plan_blueprint() -> rrb.Blueprint:
+    """The default layout of plan.rrd: costs and command altitudes over energy, the hodographs."""
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(origin="/hodograph", name="hodograph (r, cost N/km)"),

@@ -1,15 +1,16 @@
 """The validate report: report.json, report.md, the terminal summary, plan.rrd, summary figures."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from aircraft.units import G0_M_PER_S2
 from aircraft.fileio import strict_json, write_atomic, write_json_atomic
+from aircraft.units import G0_M_PER_S2
+from planner.paper import PAPER_TABLE1, table1_row
 
-from .pipeline import PAPER_TABLE1
+from .flight_figures import cost_vs_energy_with_flights
+from .recording import write_plan
 
 
 def _n(v, fmt="{:.3f}"):
@@ -21,6 +22,8 @@ def _kg(v):
 
 
 def build_report(result: dict, args_summary: dict) -> dict:
+    """report.json from `run_pipeline`'s result: the runs (costs in N/km and kg/km), the plans'
+    best points and methods, the paper's Table 1."""
     plans = []
     for p in result["plans"]:
         d = p.plan
@@ -38,12 +41,13 @@ def build_report(result: dict, args_summary: dict) -> dict:
         for k in ("cost_pred_N_per_km", "cost_sim_N_per_km"):
             r[k.replace("N_per_km", "kg_per_km")] = _kg(r.get(k))
         runs.append(r)
-    return strict_json({"inputs": args_summary, "runs": runs, "plans": plans, "paper_table1": PAPER_TABLE1,
+    return strict_json({"inputs": args_summary, "runs": runs, "plans": plans, "paper_table1": [r.to_json() for r in PAPER_TABLE1],
                   "wall_s": result["wall_s"],
                   "units": "costs in N/km (fuel weight + theta time per km) and kg/km = N/km / g0"})
 
 
 def markdown(rep: dict) -> str:
+    """report.md: the flights table and the plans beside the paper's Table 1 (kg/km)."""
     L = ["# cruise-dash validation report", "",
          f"Aircraft {', '.join(rep['inputs']['aircraft'])}; theta {', '.join(f'{t:.2f}' for t in rep['inputs']['theta_N_per_s'])} N/s; "
          f"{'quick' if rep['inputs']['quick'] else 'full'} run, {rep['wall_s']:.0f} s.", "",
@@ -76,7 +80,7 @@ def markdown(rep: dict) -> str:
           "|---|---|---|---|---|---|"]
     for p in rep["plans"]:
         th = p["theta_N_per_s"] / G0_M_PER_S2
-        paper = min(PAPER_TABLE1, key=lambda t: abs(t["theta_kg_per_s"] - th))
+        paper = table1_row(th)
         ss = p["steady_state_best"] or {}
         ch = p["chattering_best"] or {}
         rx = (p.get("relaxation") or {}).get("best") or {}
@@ -84,7 +88,7 @@ def markdown(rep: dict) -> str:
                 f"{_n(rx.get('dE_m') and rx['dE_m'] / 1e3, '{:.3f}')})") if rx else "-"
         L.append(f"| {p['aircraft']} | {th:.2f} | {_n(_kg(ss.get('cost_N_per_km')), '{:.4f}')} at E {_n(ss.get('energy_m') and ss['energy_m'] / 1e3, '{:.2f}')} km | "
                  f"{_n(_kg(ch.get('cost_N_per_km')), '{:.4f}')} at E {_n(ch.get('energy_m') and ch['energy_m'] / 1e3, '{:.2f}')} km | {rx_s} | "
-                 f"{paper['cost_kg_per_km']} ({paper['E1_km']}, {paper['dE_km']}) |")
+                 f"{paper.cost_kg_per_km} ({paper.E1_km}, {paper.dE_km}) |")
         for s in p["skipped"]:
             L.append(f"|  | | not flown: {s['method']} {s['label']}: {s['reason']} | | | |")
     L += ["", "The paper's costs are read as kg/km (DESIGN 3); the literature F-4 data burn about twice "
@@ -97,6 +101,7 @@ def markdown(rep: dict) -> str:
 
 
 def summary_table(rep: dict) -> str:
+    """The terminal summary: one line per flight (costs in N/km, gap in %)."""
     L = [f"{'aircraft':8} {'method':10} {'profile':24} {'theta':>6} {'sim':9} {'status':7} {'pred N/km':>10} {'sim N/km':>10} {'gap %':>7}"]
     for r in rep["runs"]:
         L.append(f"{r['aircraft']:8} {r['method']:10} {r['label'][:24]:24} {r['theta_N_per_s']:6.2f} {r['sim']:9} "
@@ -108,8 +113,6 @@ def summary_table(rep: dict) -> str:
 
 def write_plan_recording(path: Path, plans) -> None:
     """plan.rrd of the first plan (default aircraft, first theta) plus the others' curves."""
-    from .recording import write_plan
-
     first = plans[0]
     curves, cmds = {}, {}
     for p in plans:
@@ -125,5 +128,22 @@ def write_plan_recording(path: Path, plans) -> None:
 
 
 def write_report(out: Path, rep: dict) -> None:
+    """report.md and report.json into the folder `out`."""
     write_atomic(out / "report.md", markdown(rep))
     write_json_atomic(out / "report.json", rep)
+
+
+def write_validation(out: Path, result: dict, inputs: dict) -> dict:
+    """Everything `validate` writes after the flights, into the folder `out`: plan.rrd, the cost
+    figure of each plan with its flights, report.md and report.json (written last, so that a
+    report on disk means a complete run). Returns the report."""
+    rep = build_report(result, inputs)
+    write_plan_recording(out / "plan.rrd", result["plans"])
+    rep["plan_rrd"] = str(out / "plan.rrd")
+    for p in result["plans"]:
+        rows = [r for r in rep["runs"] if r["aircraft"] == p.aircraft and r["theta_N_per_s"] == p.theta_N_per_s]
+        f = cost_vs_energy_with_flights(out / "figures" / f"{p.aircraft}_theta{p.theta_N_per_s:.2f}" /
+                                        "cost_vs_energy_flown.png", p.plan, rows, p.flown_energies)
+        rep.setdefault("figures", []).append(str(f))
+    write_report(out, rep)
+    return rep

@@ -5,14 +5,17 @@ import json
 import sys
 import time
 
-from aircraft.session import DEFAULT_AIRCRAFT, KNOWN_AIRCRAFT
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from aircraft.tables import TABLES_DIR, RawTables, build_model, provenance_mismatches
 
-from .progress import Progress
+from sim_validation.progress import Progress
+
+from .errors import UsageError
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=KNOWN_AIRCRAFT)
+    """The options of `cruise-dash identify`."""
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=AIRCRAFT_NAMES)
     p.add_argument("--force", action="store_true", help="re-identify even if stored tables match")
     p.add_argument("--check", action="store_true", help="compare the model with JSBSim trims")
     p.add_argument("--points", type=int, default=25, help="random trim points for --check (>= 25)")
@@ -21,10 +24,9 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from aircraft.check import check_model, summarise
+    """Identify (when the stored tables are missing, stale or --force), load, optionally check."""
+    from aircraft.check import check_model, summarise  # JSBSim only when identifying or checking
     from aircraft.identification import identify
-
-    from .cli import UsageError
 
     if args.points < 1:
         raise UsageError(f"--points must be >= 1, got {args.points}")
@@ -66,11 +68,13 @@ def run(args) -> int:
 
 
 def log(args, msg: str) -> None:
+    """Progress text on stderr unless --json."""
     if not args.json:
         print(msg, file=sys.stderr)
 
 
 def print_table(r: dict) -> None:
+    """The --check comparison as a table (errors in %, altitude in m)."""
     if "points" not in r:
         return
     print(f"{'h [m]':>8} {'Mach':>6} {'fuel err %':>10} {'drag err %':>10} {'lever jsb':>9} {'lever mdl':>9}")

@@ -4,10 +4,15 @@ from __future__ import annotations
 import json
 import sys
 
-from aircraft.session import KNOWN_AIRCRAFT
+from aircraft.registry import AIRCRAFT_NAMES
+from planner.profile import Profile, ProfileError
+from sim_validation.measurement import measure
+
+from .errors import UsageError
 
 
 def add_arguments(p) -> None:
+    """The options of `cruise-dash simulate`."""
     p.add_argument("profile", help="profile JSON file (cruise-dash-profile/1)")
     p.add_argument("--sim", choices=("jsbsim", "pointmass"), default="jsbsim")
     p.add_argument("--cycles", default=None, help="measured cycles after the settling pass (default: the profile's)")
@@ -16,10 +21,7 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from planner.profile import Profile, ProfileError
-
-    from .cli import UsageError
-
+    """Fly the profile, measure it, print; exit code 1 when the flight failed."""
     try:
         profile = Profile.load(args.profile)
     except ProfileError as e:
@@ -34,16 +36,14 @@ def run(args) -> int:
             raise UsageError(f"--cycles must be an integer >= 1, got {args.cycles!r}") from None
         if cycles < 1:
             raise UsageError(f"--cycles must be an integer >= 1, got {cycles}")
-    if profile.aircraft not in KNOWN_AIRCRAFT:
-        raise UsageError(f"profile aircraft {profile.aircraft!r} unknown; allowed: {', '.join(KNOWN_AIRCRAFT)}")
+    if profile.aircraft not in AIRCRAFT_NAMES:
+        raise UsageError(f"profile aircraft {profile.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
 
-    from .measurement import measure
-
-    if args.sim == "jsbsim":
-        from .jsbsim_runner import fly_jsbsim
+    if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
+        from sim_validation.jsbsim_runner import fly_jsbsim
         result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel)
     else:
-        from .pointmass_runner import fly_pointmass
+        from sim_validation.pointmass_runner import fly_pointmass
         result = fly_pointmass(profile, cycles=cycles, burn_fuel=args.burn_fuel)
     m = measure(result)
     report = {

@@ -1,4 +1,4 @@
-"""Errors the command line turns into one line and exit code 2."""
+"""The error the command line turns into one line on stderr and exit code 2."""
 
 
 class UsageError(Exception):

@@ -1,0 +1,185 @@
+"""Plan cruise-dash: steady state, chattering bound, relaxation and averaging oscillations, profiles."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from aircraft.fileio import write_json_atomic
+from aircraft.model import AircraftModel
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
+from planner import flyable
+from planner.errors import PlanningError
+from planner.figures import write_figures
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, Plan, compute_plan, method_figures, model_energy_range_m
+from planner.profile import Profile
+from planner.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
+
+from . import args as checks
+from .errors import UsageError
+from .plan_table import format_table
+
+PROFILE_KINDS = ("steady", "relaxation", "averaging")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of `cruise-dash plan`."""
+    p.add_argument("--aircraft", choices=AIRCRAFT_NAMES, default=DEFAULT_AIRCRAFT,
+                   help=f"identified aircraft model (default {DEFAULT_AIRCRAFT})")
+    p.add_argument("--theta", required=True,
+                   help="time weight: 0, a bare number (N/s), 15.7N/s or 1.6kg/s")
+    p.add_argument("--energy-range-km", default=checks.DEFAULT_ENERGY_RANGE_KM, metavar="A,B",
+                   help=f"specific-energy range in km (default {checks.DEFAULT_ENERGY_RANGE_KM})")
+    p.add_argument("--n-energies", type=int, default=DEFAULT_N_ENERGIES,
+                   help=f"energies sampled over the range (default {DEFAULT_N_ENERGIES})")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--out", metavar="PATH", help="also write the JSON to PATH")
+    p.add_argument("--figures", metavar="DIR", help="write PNG figures into DIR")
+    p.add_argument("--hodograph-energy-km", type=float, default=None,
+                   help="energy of the hodograph figure (default: best chattering energy)")
+    p.add_argument("--profile", choices=PROFILE_KINDS, default=None,
+                   help="write a flyable profile of this method to --out instead of the plan JSON")
+    p.add_argument("--steady-range-km", type=float, default=DEFAULT_RANGE_M / 1e3,
+                   help=f"measured range of the steady-state profile (default {DEFAULT_RANGE_M / 1e3:g} km, "
+                        f"after {DEFAULT_SETTLING_RANGE_M / 1e3:g} km settling)")
+    p.add_argument("--methods", default="relaxation,averaging",
+                   help="oscillation methods to plan beside steady state and chattering: "
+                        "relaxation, averaging, both (default) or none")
+    p.add_argument("--E1-km", type=float, default=None, dest="E1_km",
+                   help="relaxation: evaluate this lower energy (with --dE-km) instead of the optimum")
+    p.add_argument("--dE-km", type=float, default=None, dest="dE_km",
+                   help="relaxation: energy increase of the evaluated cycle (km, > 0)")
+    p.add_argument("--averaging-energy-km", type=float, default=None,
+                   help="averaging: the frozen energy (default: where chattering gains most)")
+    p.add_argument("--wavelength-km", type=float, default=None,
+                   help="averaging: wavelength of the --profile averaging (default: the longest "
+                        f"whose energy excursion stays under {flyable.MAX_FLOWN_EXCURSION_M / 1e3:g} km)")
+    p.add_argument("--periods", type=int, default=flyable.OSCILLATION_CYCLES,
+                   help=f"averaging profile: periods flown (default {flyable.OSCILLATION_CYCLES})")
+    p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
+
+
+@dataclass(frozen=True)
+class PlanInputs:
+    """The checked inputs of one `plan`: SI units (m, N/s), paths, the methods."""
+
+    theta_N_per_s: float
+    energy_range_m: tuple[float, float]
+    methods: tuple[str, ...]
+    E1_m: float | None
+    dE_m: float | None
+    averaging_energy_m: float | None
+    wavelength_m: float | None
+    hodograph_energy_m: float | None
+    out: Path | None
+    figures: Path | None
+
+
+def _km(v: float | None) -> float | None:
+    return None if v is None else v * 1e3
+
+
+def check(args) -> tuple[PlanInputs, AircraftModel]:
+    """Every input checked before any work (UsageError); the inputs and the loaded model."""
+    theta = checks.theta_N_per_s(args.theta)
+    e_range = checks.energy_range_m(args.energy_range_km)
+    if args.n_energies < 3:
+        raise UsageError("--n-energies must be at least 3")
+    out = checks.output_file(args.out)
+    figures = checks.output_folder(args.figures, "--figures")
+    model = checks.load_aircraft(args.aircraft)
+    m_lo, m_hi = model_energy_range_m(model)
+    if e_range[0] < m_lo or e_range[1] > m_hi:
+        raise UsageError(f"--energy-range-km {args.energy_range_km}: outside the {args.aircraft} model, "
+                         f"valid {m_lo / 1e3:.3f} to {m_hi / 1e3:.3f} km")
+    if args.profile and out is None:
+        raise UsageError(f"--profile {args.profile} needs --out PATH for the profile file")
+    if args.profile == "steady" and not (args.steady_range_km > 0):
+        raise UsageError(f"--steady-range-km must be > 0, got {args.steady_range_km}")
+    methods = _check_methods(args, e_range)
+    he = _km(args.hodograph_energy_km)
+    if he is not None and not (e_range[0] <= he <= e_range[1]):
+        raise UsageError(f"--hodograph-energy-km {args.hodograph_energy_km}: outside the energy range")
+    return PlanInputs(theta_N_per_s=theta, energy_range_m=e_range, methods=methods, E1_m=_km(args.E1_km),
+                      dE_m=_km(args.dE_km), averaging_energy_m=_km(args.averaging_energy_km),
+                      wavelength_m=_km(args.wavelength_km), hodograph_energy_m=he, out=out,
+                      figures=figures), model
+
+
+def _check_methods(args, e_range: tuple[float, float]) -> tuple[str, ...]:
+    methods = () if args.methods == "none" else tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    for m in methods:
+        if m not in METHODS:
+            raise UsageError(f"--methods {args.methods!r}: {m!r} unknown; allowed: relaxation, averaging, none")
+    if (args.E1_km is None) != (args.dE_km is None):
+        raise UsageError("--E1-km and --dE-km go together")
+    if args.dE_km is not None and not args.dE_km > 0:
+        raise UsageError(f"--dE-km must be > 0, got {args.dE_km}")
+    if args.E1_km is not None and not (e_range[0] <= args.E1_km * 1e3
+                                       and (args.E1_km + args.dE_km) * 1e3 <= e_range[1]):
+        raise UsageError(f"--E1-km {args.E1_km} --dE-km {args.dE_km}: the cycle leaves the energy range "
+                         f"{e_range[0] / 1e3:g} to {e_range[1] / 1e3:g} km")
+    if args.averaging_energy_km is not None and not (e_range[0] <= args.averaging_energy_km * 1e3 <= e_range[1]):
+        raise UsageError(f"--averaging-energy-km {args.averaging_energy_km}: outside the energy range")
+    if args.wavelength_km is not None and not args.wavelength_km > 0:
+        raise UsageError(f"--wavelength-km must be > 0, got {args.wavelength_km}")
+    if args.periods < 1:
+        raise UsageError(f"--periods must be >= 1, got {args.periods}")
+    if args.profile in METHODS and args.profile not in methods:
+        raise UsageError(f"--profile {args.profile} needs --methods to include {args.profile}")
+    return methods
+
+
+def run(args) -> int:
+    """Plan, then print the plan (table or JSON) or write the asked profile."""
+    inp, model = check(args)
+    plan = compute_plan(model, inp.theta_N_per_s, inp.energy_range_m, args.n_energies, inp.methods, args.quick,
+                        E1_m=inp.E1_m, dE_m=inp.dE_m, averaging_energy_m=inp.averaging_energy_m,
+                        wavelength_m=inp.wavelength_m)
+    if args.profile:
+        _write_profile(_profile(args, inp, plan, model), inp.out, args.json)
+        return 0
+    doc = plan.to_json()
+    if inp.figures is not None:
+        paths = write_figures(inp.figures, model, plan.steady, plan.chattering, inp.hodograph_energy_m)
+        doc["figures"] = [str(p) for p in paths + method_figures(plan, model, inp.figures)]
+    if inp.out is not None:
+        write_json_atomic(inp.out, doc)
+    if args.json:
+        json.dump(doc, sys.stdout, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        print(format_table(doc))
+        if inp.figures is not None:
+            print("figures: " + ", ".join(doc["figures"]))
+    return 0
+
+
+def _profile(args, inp: PlanInputs, plan: Plan, model: AircraftModel) -> Profile:
+    """The flyable profile of --profile; a planning outcome without one is a one-line error."""
+    try:
+        if args.profile == "steady":
+            prof = flyable.steady_flyable(model, plan, range_m=args.steady_range_km * 1e3)
+            if "thrust_margin" in prof.notes:
+                print(f"note: {prof.notes['thrust_margin']}", file=sys.stderr)
+            return prof
+        if args.profile == "relaxation":
+            return flyable.relaxation_flyable(plan)
+        return flyable.averaging_flyable(model, plan, inp.wavelength_m, args.periods)
+    except PlanningError as e:
+        raise UsageError(f"--profile {args.profile}: no flyable profile: {e}") from None
+
+
+def _write_profile(prof: Profile, path: Path, as_json: bool) -> None:
+    prof.save(path)
+    labels = [s.label for s in prof.segments]
+    if as_json:
+        json.dump({"profile": str(path), "method": prof.method, "aircraft": prof.aircraft,
+                   "theta_N_per_s": prof.theta_N_per_s,
+                   "predicted_cost_N_per_km": prof.predicted_cost_N_per_m * 1e3, "segments": labels}, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(f"{prof.method} profile of {prof.aircraft} written to {path}: predicted "
+              f"{prof.predicted_cost_N_per_m * 1e3:.3f} N/km, segments {labels}")

@@ -1,0 +1,57 @@
+"""Validate: plan every aircraft and theta, fly every profile in JSBSim and on the point mass, report."""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+from pathlib import Path
+
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
+from sim_validation.baselines import record
+from sim_validation.pipeline import run_pipeline
+from sim_validation.progress import Progress
+from sim_validation.report import summary_table, write_validation
+
+from . import args as checks
+from .errors import UsageError
+
+DEFAULT_THETAS = ("0", "1.6kg/s")
+
+
+def add_arguments(p) -> None:
+    """The options of `cruise-dash validate`."""
+    others = ", ".join(n for n in AIRCRAFT_NAMES if n != DEFAULT_AIRCRAFT)
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, help=f"{DEFAULT_AIRCRAFT} (default), {others} or all")
+    p.add_argument("--theta", action="append", default=None,
+                   help="time weight with unit, repeatable (default: 0 and 1.6kg/s)")
+    p.add_argument("--out", default=None, help="output folder (default logs/<timestamp>)")
+    p.add_argument("--quick", action="store_true", help="coarser plans, shorter flights (<= 90 s)")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--json", action="store_true", help="print report.json on stdout")
+    p.add_argument("--record-baselines", metavar="PATH", default=None,
+                   help="re-record the regression baselines (tests/baselines/*.json) from this run")
+
+
+def run(args) -> int:
+    """Check the inputs, run the pipeline, write and print the report; 1 if any flight failed."""
+    names = list(AIRCRAFT_NAMES) if args.aircraft == "all" else [args.aircraft]
+    for n in names:
+        if n not in AIRCRAFT_NAMES:
+            raise UsageError(f"--aircraft {n!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}, all")
+    thetas = [checks.theta_N_per_s(t) for t in args.theta or DEFAULT_THETAS]
+    if args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    out = checks.output_folder(args.out, "--out") or Path(f"logs/{_dt.datetime.now():%Y%m%d-%H%M%S}")
+    bar = Progress("validate", quiet=args.json)
+    result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update)
+    bar.done()
+    rep = write_validation(out, result, {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick,
+                                         "out": str(out)})
+    if args.record_baselines:
+        record(Path(args.record_baselines), rep)
+    if args.json:
+        print(json.dumps(rep, indent=1))
+    else:
+        print(summary_table(rep))
+        print(f"report: {out / 'report.md'}; recordings: {out / 'recordings'}; open with "
+              f".venv/bin/rerun {out / 'plan.rrd'}")
+    return 1 if any(r["status"] != "ok" for r in rep["runs"]) else 0
