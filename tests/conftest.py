@@ -7,11 +7,13 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from aircraft.registry import AIRCRAFT_NAMES  # noqa: E402
 from aircraft.tables import TABLES_DIR  # noqa: E402
 
 
 def stored_aircraft() -> list[str]:
-    return [n for n in ("F4PM", "F4N") if (TABLES_DIR / f"{n}.npz").is_file()]
+    """The registry's aircraft whose identified tables are stored."""
+    return [n for n in AIRCRAFT_NAMES if (TABLES_DIR / f"{n}.npz").is_file()]
 
 
 @pytest.fixture(scope="session", params=stored_aircraft())

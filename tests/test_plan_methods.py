@@ -1,55 +1,94 @@
-"""`plan` with the oscillation methods: JSON sections, a given (E1, dE), and profile files."""
+"""Plans with the oscillation methods (on the quick validation's plans), the flyable profiles made
+from them, the plan command's bad arguments (in process), and the command line's structure:
+its entry point, no import cycle from the planner into the CLI, no swallowed import errors."""
+import importlib
 import json
 import subprocess
 import sys
+import tomllib
 
 import pytest
 
-from conftest import ROOT
+from aircraft.registry import DEFAULT_AIRCRAFT
+from conftest import ROOT, stored_aircraft
+from planner.flyable import MAX_FLOWN_EXCURSION_M
+from planner.paper import PAPER_PAIRS_M
 from planner.profile import Profile
 
 
-def _plan(*args, timeout=240):
-    p = subprocess.run([sys.executable, "-m", "sim_validation.cli", "plan", "--aircraft", "F4PM", *args],
-                       cwd=ROOT, capture_output=True, text=True, timeout=timeout)
-    return p
+def _plan(quick_validation, aircraft: str, theta_N_per_s: float) -> dict:
+    plans = [p for p in quick_validation["report"]["plans"]
+             if p["aircraft"] == aircraft and abs(p["theta_N_per_s"] - theta_N_per_s) < 1e-9]
+    assert len(plans) == 1
+    return plans[0]
 
 
-def test_plan_json_has_relaxation_and_averaging_sections():
-    p = _plan("--theta", "0", "--quick", "--json")
-    assert p.returncode == 0, p.stderr
-    doc = json.loads(p.stdout)
-    rx, av = doc["relaxation"], doc["averaging"]
+def _profiles(quick_validation) -> list[Profile]:
+    return [Profile.load(f) for f in sorted((quick_validation["out"] / "profiles").glob("*.json"))]
+
+
+def test_plan_json_has_relaxation_and_averaging_sections(quick_validation):
+    p = _plan(quick_validation, DEFAULT_AIRCRAFT, 0.0)
+    rx, av = p["relaxation"], p["averaging"]
     assert set(rx["best"]) >= {"E1_m", "dE_m", "cost_N_per_km"}
     assert set(rx["finite_transient"]) >= {"final_range_m", "cost_N_per_km"}
     assert rx["transients"] and all({"energy_m", "zero_range_cost_N", "fit_residual_N", "converged"} <= set(t)
                                     for t in rx["transients"])
     assert all(t["converged"] for t in rx["transients"])
     # the paper's ordering at theta = 0: chattering < relaxation < steady state
-    assert doc["chattering"]["best"]["cost_N_per_km"] < rx["best"]["cost_N_per_km"] \
-        < doc["steady_state"]["best"]["cost_N_per_km"]
+    assert p["chattering_best"]["cost_N_per_km"] < rx["best"]["cost_N_per_km"] \
+        < p["steady_state_best"]["cost_N_per_km"]
     assert av["energy_m"] > 0 and av["wavelengths"]
     for w in av["wavelengths"]:
         assert {"wavelength_m", "cost_N_per_km", "hamiltonian_N_per_km", "converged"} <= set(w)
         assert w["cost_N_per_km"] >= av["chattering_cost_N_per_km"] - 1e-9
 
 
-def test_given_pair_and_profile_files(tmp_path):
-    out = tmp_path / "relax.json"
-    p = _plan("--theta", "0", "--quick", "--methods", "relaxation", "--E1-km", "11.84", "--dE-km", "3.155",
-              "--profile", "relaxation", "--out", str(out), "--json")
-    assert p.returncode == 0, p.stderr
-    prof = Profile.load(out)
+def test_paper_pair_profile(quick_validation):
+    """The paper's theta = 0 cycle, flown from the plan's tables, as the four-segment profile."""
+    e1, de = PAPER_PAIRS_M[0]
+    profs = [q for q in _profiles(quick_validation) if q.method == "relaxation" and q.aircraft == DEFAULT_AIRCRAFT
+             and q.theta_N_per_s == 0.0 and q.notes.get("E1_m") == pytest.approx(e1)]
+    assert len(profs) == 1
+    prof = profs[0]
     assert [s.label for s in prof.segments] == ["D", "A", "B", "C"]
     assert prof.notes["E1_m"] == pytest.approx(11840.0) and prof.notes["dE_m"] == pytest.approx(3155.0)
+    # the finite-transient prediction is the cycle's fuel + theta time over its range, segment by segment
     assert prof.predicted_finite_cost_N_per_m == pytest.approx(prof.cycle_cost_N_per_m(), rel=1e-9)
-    out2 = tmp_path / "avg.json"
-    p = _plan("--theta", "0", "--quick", "--methods", "averaging", "--profile", "averaging",
-              "--wavelength-km", "10", "--out", str(out2))
-    assert p.returncode == 0, p.stderr
-    prof = Profile.load(out2)
-    assert prof.method == "averaging" and prof.segments[0].end.range_m == pytest.approx(10e3)
-    assert Profile.from_json(prof.to_json()) == prof
+
+
+def test_averaging_profile_is_flown_within_the_excursion_limit(quick_validation):
+    for prof in (q for q in _profiles(quick_validation) if q.method == "averaging"):
+        p = _plan(quick_validation, prof.aircraft, prof.theta_N_per_s)
+        converged = [w["wavelength_m"] for w in p["averaging"]["wavelengths"] if w["converged"]]
+        assert prof.notes["wavelength_m"] in converged
+        assert prof.segments[0].end.range_m == pytest.approx(prof.notes["wavelength_m"])
+        # the longest converged wavelength under the limit, or the shortest if none is
+        assert prof.notes["energy_excursion_m"] <= MAX_FLOWN_EXCURSION_M or prof.notes["wavelength_m"] == min(converged)
+        assert Profile.from_json(prof.to_json()) == prof
+
+
+def _main(argv, capsys):
+    from sim_validation.cli import main
+
+    code = main(argv)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.skipif(not stored_aircraft(), reason="no stored tables")
+def test_steady_profile_file(tmp_path, capsys):
+    out = tmp_path / "steady.json"
+    code, stdout, stderr = _main(["plan", "--aircraft", stored_aircraft()[0], "--theta", "0", "--n-energies", "23",
+                                  "--methods", "none",
+                                  "--profile", "steady", "--steady-range-km", "40", "--out", str(out), "--json"],
+                                 capsys)
+    assert code == 0, stderr
+    summary = json.loads(stdout)
+    prof = Profile.load(out)
+    assert summary["method"] == prof.method == "steady" and summary["segments"] == ["steady"]
+    assert prof.segments[0].end.range_m == pytest.approx(40e3)
+    assert summary["predicted_cost_N_per_km"] == pytest.approx(prof.predicted_cost_N_per_m * 1e3)
 
 
 @pytest.mark.parametrize("args", [
@@ -61,8 +100,42 @@ def test_given_pair_and_profile_files(tmp_path):
     ["--theta", "0", "--methods", "none", "--profile", "averaging", "--out", "x.json"],
     ["--theta", "0", "--wavelength-km", "0"],
 ])
-def test_bad_method_arguments_exit_2(args, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "sim_validation.cli", "plan", *args], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=60)
-    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and p.stdout == ""
+def test_bad_method_arguments_exit_2(args, tmp_path, capsys, monkeypatch):
+    if not stored_aircraft():
+        pytest.skip("no stored tables")
+    monkeypatch.chdir(tmp_path)
+    code, stdout, stderr = _main(["plan", *args], capsys)
+    assert code == 2 and len(stderr.strip().splitlines()) == 1 and stdout == ""
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(not stored_aircraft(), reason="no stored tables")
+def test_console_entry_point_end_to_end(tmp_path):
+    """The console script of pyproject.toml, run as a process: one JSON object on stdout."""
+    spec = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]["cruise-dash"]
+    module, func = spec.split(":")
+    p = subprocess.run([sys.executable, "-c", f"import sys; from {module} import {func}; sys.exit({func}())",
+                        "plan", "--aircraft", stored_aircraft()[0], "--theta", "0", "--n-energies", "12",
+                        "--methods", "none", "--json"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["aircraft"] == stored_aircraft()[0]
+
+
+def test_planner_imports_no_command_line():
+    """The planner is a library: importing the plan loads nothing of sim_validation (the CLI)."""
+    p = subprocess.run([sys.executable, "-c", "import sys, planner.plan, planner.flyable; "
+                        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'sim_validation'))"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "[]"
+
+
+def test_a_missing_command_module_is_not_swallowed(monkeypatch):
+    """A renamed or broken command module fails the command line, it does not vanish from it."""
+    import sim_validation.cli  # noqa: F401  (the real package, restored after the test)
+
+    monkeypatch.delitem(sys.modules, "sim_validation.cli")
+    monkeypatch.setitem(sys.modules, "sim_validation.cli.plan", None)   # import of it fails
+    with pytest.raises(ModuleNotFoundError, match="sim_validation.cli.plan"):
+        importlib.import_module("sim_validation.cli")

@@ -5,7 +5,6 @@ out by hand there (closed form); property tests run on the generic synthetic air
 every stored aircraft model.
 """
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -19,6 +18,7 @@ for p in (str(ROOT), str(HERE)):
         sys.path.insert(0, p)
 
 import synthetic_aircraft as syn  # noqa: E402
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M  # noqa: E402
 from aircraft.tables import TABLES_DIR  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 from planner.command_altitudes import command_altitudes_from_curve  # noqa: E402
@@ -27,7 +27,7 @@ from planner.hodograph import (chattering_curve, chattering_points, hodograph, l
 from planner.steady_state import steady_state_curve, steady_state_points  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 
-STORED = [n for n in ("F4PM", "F4N") if (TABLES_DIR / f"{n}.npz").is_file()]
+STORED = [n for n in AIRCRAFT_NAMES if (TABLES_DIR / f"{n}.npz").is_file()]
 THETA_16 = 1.6 * G0_M_PER_S2
 
 
@@ -271,18 +271,16 @@ def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(argv, capsys, tm
 
 
 @pytest.mark.skipif(not STORED, reason="no stored tables")
-def test_cli_plan_json_out_and_figures(tmp_path):
+def test_cli_plan_json_out_and_figures(tmp_path, capsys):
     name = STORED[-1]
     out, figs = tmp_path / "plan.json", tmp_path / "figs"
-    proc = subprocess.run(
-        [sys.executable, "-m", "sim_validation.cli", "plan", "--aircraft", name, "--theta", "1.6kg/s",
-         "--n-energies", "23", "--methods", "none", "--json", "--out", str(out), "--figures", str(figs)],
-        cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    doc = json.loads(proc.stdout)            # exactly one JSON object
+    code, stdout, stderr = _cli(["plan", "--aircraft", name, "--theta", "1.6kg/s", "--n-energies", "23",
+                                 "--methods", "none", "--json", "--out", str(out), "--figures", str(figs)], capsys)
+    assert code == 0, stderr
+    doc = json.loads(stdout)                 # exactly one JSON object
     assert doc["aircraft"] == name
     assert doc["theta_N_per_s"] == pytest.approx(1.6 * G0_M_PER_S2)
-    assert doc["energy_range_m"] == [6000.0, 17000.0] and doc["weight_N"] > 0
+    assert doc["energy_range_m"] == list(DEFAULT_ENERGY_RANGE_M) == [6000.0, 17000.0] and doc["weight_N"] > 0
     b = doc["steady_state"]["best"]
     for k in ("energy_m", "altitude_m", "mach", "thrust_fraction", "cost_N_per_km", "cost_kg_per_km"):
         assert isinstance(b[k], float), k

@@ -10,6 +10,7 @@ import json
 
 import pytest
 
+from aircraft.registry import AIRCRAFT_NAMES
 from conftest import ROOT
 from sim_validation.baselines import compare
 
@@ -25,7 +26,7 @@ def test_gaps_match_the_baselines(quick_validation):
 def test_baselines_cover_both_aircraft_and_both_thetas():
     runs = json.loads(BASELINE.read_text())["runs"]
     keys = [k.split("|") for k in runs]
-    assert {k[0] for k in keys} == {"F4PM", "F4N"}
+    assert {k[0] for k in keys} == set(AIRCRAFT_NAMES)
     assert {round(float(k[3]), 2) for k in keys} == {0.0, 15.69}
     assert {k[4] for k in keys} == {"jsbsim", "pointmass"}
 
@@ -37,7 +38,7 @@ def test_steady_state_gap_within_one_percent(quick_validation):
     for r in rows:
         assert r["status"] == "ok", r
         assert abs(r["gap_pct"]) <= 1.0, r
-    for a in ("F4PM", "F4N"):
+    for a in AIRCRAFT_NAMES:
         for th in (0.0, 15.69064):
             pair = {r["sim"]: r["cost_sim_N_per_km"] for r in rows
                     if r["aircraft"] == a and abs(r["theta_N_per_s"] - th) < 1e-3}
