@@ -139,3 +139,30 @@ def test_a_missing_command_module_is_not_swallowed(monkeypatch):
     monkeypatch.setitem(sys.modules, "sim_validation.cli.plan", None)   # import of it fails
     with pytest.raises(ModuleNotFoundError, match="sim_validation.cli.plan"):
         importlib.import_module("sim_validation.cli")
+
+
+@pytest.mark.skipif(not stored_aircraft(), reason="no stored tables")
+def test_only_named_planning_errors_become_outcomes(monkeypatch):
+    """A planning outcome (InfeasibleError) is recorded in the plan's JSON; a programming error
+    (here a TypeError) propagates instead of becoming a skipped method."""
+    import planner.plan as plan_mod
+    from aircraft.tables import load_model
+    from planner.errors import InfeasibleError
+
+    model = load_model(stored_aircraft()[0])
+
+    def infeasible(*a, **k):
+        raise InfeasibleError("no energy interval where both transitions are possible")
+
+    monkeypatch.setattr(plan_mod, "plan_relaxation", infeasible)
+    plan = plan_mod.compute_plan(model, 0.0, n_energies=12, methods=("relaxation",))
+    assert plan.failures["relaxation"].error == "InfeasibleError"
+    assert plan.to_json()["relaxation"] == {"feasible": False,
+                                            "error": "no energy interval where both transitions are possible"}
+
+    def bug(*a, **k):
+        raise TypeError("a programming error")
+
+    monkeypatch.setattr(plan_mod, "plan_relaxation", bug)
+    with pytest.raises(TypeError):
+        plan_mod.compute_plan(model, 0.0, n_energies=12, methods=("relaxation",))
