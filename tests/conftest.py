@@ -34,3 +34,10 @@ def quick_validation(tmp_path_factory):
 
     rep = json.loads((out / "report.json").read_text())
     return {"rc": rc, "out": out, "report": rep}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every consumer of the shared quick validation runs on one xdist worker, so it is computed once."""
+    for item in items:
+        if "quick_validation" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("quick_validation"))
