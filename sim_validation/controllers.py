@@ -25,13 +25,21 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass
 
+import numpy as np
+
 from aircraft.registry import PitchGains
 from aircraft.units import G0_M_PER_S2
+
+# hdot_c / V beyond this is a near-vertical command: asin is replaced by the saturated angle
+_SIN_GAMMA_SATURATION = 0.99
+_GAMMA_SATURATED_RAD = 1.4
+_MIN_AUTHORITY_PER_S = 1e-6   # keeps the autothrottle gains finite for an engine without span
+_MIN_QBAR_PA = 1.0            # below this dynamic pressure the elevator schedule sits at s_max
 
 
 @dataclass
 class PathGains:
-    """Altitude and flight-path loops (shared by both simulators)."""
+    """Altitude and flight-path loops (shared by both simulators); units as suffixed, n in g."""
 
     # The relaxation cycles need steep climbs: following h_c1(E) at full thrust is a ~35 deg
     # zoom on F4PM (dE/dt ~160 m/s, dh_c1/dE ~1.1), so the climb-rate and path-angle limits are
@@ -42,12 +50,15 @@ class PathGains:
     hdot_max_m_s: float = 250.0      # climb-rate command limit
     gamma_max_rad: float = 0.8       # flight-path command limit (~46 deg)
     dn_max: float = 1.0              # limit of the gamma loop's correction (g)
-    n_min: float = -0.5
+    n_min: float = -0.5              # load-factor command limits (g)
     n_max: float = 4.0               # further limited by the lift available (`n_available`)
 
 
 class PathController:
-    """h_c, gamma_ff (and a planned n or d gamma/dt) -> load-factor command n_c."""
+    """h_c, gamma_ff (and a planned n or d gamma/dt) -> load-factor command n_c (g).
+
+    `gamma_cmd_rad` holds the last flight-path command (rad), for the records.
+    """
 
     def __init__(self, gains: PathGains | None = None) -> None:
         self.g = gains or PathGains()
@@ -56,7 +67,12 @@ class PathController:
     def load_factor(self, h_cmd: float, gamma_ff: float, gamma_rate_ff: float, n_ff: float,
                     h: float, gamma: float, v: float, n_available: float = 3.0,
                     gain_scale: float = 1.0) -> float:
-        """`gain_scale` (<= 1) slows the altitude and gamma loops together (JSBSim at low qbar)."""
+        """The load-factor command (g) from the altitude command and altitude (m), the feed-forward
+        path angle and path angle (rad), its rate (rad/s), a planned load factor (g, NaN if none),
+        the airspeed (m/s) and the load factor the lift allows (g).
+
+        `gain_scale` (<= 1) slows the altitude and gamma loops together (JSBSim at low qbar).
+        """
         g = self.g
         hdot = v * math.sin(gamma_ff) + gain_scale * g.k_h_per_s * (h_cmd - h)
         if hdot > g.hdot_max_m_s:
@@ -65,7 +81,8 @@ class PathController:
             hdot = -g.hdot_max_m_s
         s = hdot / v
         gm = g.gamma_max_rad
-        gc = math.asin(s) if -0.99 < s < 0.99 else math.copysign(1.4, s)
+        gc = (math.asin(s) if -_SIN_GAMMA_SATURATION < s < _SIN_GAMMA_SATURATION
+              else math.copysign(_GAMMA_SATURATED_RAD, s))
         gc = gm if gc > gm else (-gm if gc < -gm else gc)
         self.gamma_cmd_rad = gc
         cos_g = math.cos(gamma)
@@ -81,20 +98,23 @@ class AutoThrottle:
     """PI on Mach -> thrust fraction, with anti-windup; tuned from the thrust authority.
 
     dM/dt ~ b tau with b = T_mil / (m a) [1/s]; the closed loop s^2 + b Kp s + b Ki has natural
-    frequency `omega_rad_s` and damping `zeta`.
+    frequency `omega_rad_s` (rad/s) and damping `zeta` (-). `authority_per_s` is b (1/s), `tau0`
+    the thrust fraction to start from (-).
     """
 
     def __init__(self, authority_per_s: float, tau0: float, omega_rad_s: float = 0.12,
                  zeta: float = 1.0) -> None:
-        b = max(authority_per_s, 1e-6)
+        b = max(authority_per_s, _MIN_AUTHORITY_PER_S)
         self.kp = 2.0 * zeta * omega_rad_s / b
         self.ki = omega_rad_s**2 / b
         self.integral = min(max(tau0, 0.0), 1.0)
 
     def reset(self, tau0: float) -> None:
+        """Restart the integrator at thrust fraction `tau0` (-), clipped to [0, 1]."""
         self.integral = min(max(tau0, 0.0), 1.0)
 
     def update(self, mach_cmd: float, mach: float, dt: float) -> float:
+        """The thrust fraction in [0, 1] after a step of `dt` (s) with Mach error mach_cmd - mach."""
         e = mach_cmd - mach
         tau = self.integral + self.kp * e
         if 0.0 < tau < 1.0 or (tau >= 1.0 and e < 0) or (tau <= 0.0 and e > 0):
@@ -104,7 +124,7 @@ class AutoThrottle:
 
 
 def autothrottle_authority(model, altitude_m: float, mach: float) -> float:
-    """b = (T_mil - T_idle) / (m a): dMach/dt per unit thrust fraction."""
+    """b = (T_mil - T_idle) / (m a) (1/s): dMach/dt per unit thrust fraction, at altitude (m), Mach."""
     a = float(model.sound_speed_m_s(altitude_m))
     span = float(model.thrust_mil_N(altitude_m, mach) - model.thrust_idle_N(altitude_m, mach))
     mass = model.weight_N / G0_M_PER_S2
@@ -112,16 +132,18 @@ def autothrottle_authority(model, altitude_m: float, mach: float) -> float:
 
 
 class LeverMap:
-    """tau -> JSBSim lever with the model's own map (linear in sqrt(tau)), scalar pure Python."""
+    """tau -> JSBSim lever with the model's own map (linear in sqrt(tau)), scalar pure Python.
+
+    Both thrust fraction and lever are dimensionless; `max_lever` is the top of the dry range.
+    """
 
     def __init__(self, model) -> None:
-        import numpy as np
-
         self.xs = [float(x) for x in np.sqrt(model.tau_of_lever_grid)]
         self.ys = [float(y) for y in model.lever_grid]
         self.max_lever = self.ys[-1]
 
     def __call__(self, tau: float) -> float:
+        """The lever (-) that gives thrust fraction `tau` (-)."""
         x = math.sqrt(tau) if tau > 0.0 else 0.0
         xs, ys = self.xs, self.ys
         if x <= xs[0]:
@@ -144,7 +166,11 @@ class LeverMap:
 
 
 class ElevatorLoop:
-    """n_c -> elevator-cmd-norm (nose-up positive u, JSBSim elevator positive nose-down)."""
+    """n_c -> elevator-cmd-norm (nose-up positive u, JSBSim elevator positive nose-down).
+
+    `trim_norm` is JSBSim's pitch trim (normalised, -) left by the trim; the command stays within
+    [-1, 1] together with it.
+    """
 
     def __init__(self, gains: PitchGains, trim_norm: float = 0.0) -> None:
         self.g = gains
@@ -152,8 +178,10 @@ class ElevatorLoop:
         self.trim_norm = trim_norm   # fcs/pitch-trim-cmd-norm left by the trim (held fixed)
 
     def update(self, n_cmd: float, n: float, q: float, qbar_Pa: float, dt: float) -> float:
+        """The elevator command (normalised) from the load-factor command and measurement (g),
+        the pitch rate `q` (rad/s), the dynamic pressure (Pa) and the step `dt` (s)."""
         g = self.g
-        s = g.q_ref_Pa / qbar_Pa if qbar_Pa > 1.0 else g.s_max
+        s = g.q_ref_Pa / qbar_Pa if qbar_Pa > _MIN_QBAR_PA else g.s_max
         s = g.s_max if s > g.s_max else (g.s_min if s < g.s_min else s)
         e = n_cmd - n
         cmd = -(self.integral + s * (g.kp_n * e - g.kq * q))

@@ -18,7 +18,8 @@ Per law:
 - "hold": altitude and Mach of the segment (autothrottle), gamma 0;
 - "command": h_c(E) interpolated in the segment's table at the current energy, tau fixed; the
   feed-forward climb angle is atan((dh_c/dE) (dE/dR)_plan), the slope of the planned path, with
-  the segment's planned mean energy change per metre (not the measured rate: see `_enter`);
+  the segment's planned mean energy change per metre of range, dE/dR (not a measured energy
+  rate: see `_enter`);
 - "track": h(R), gamma(R), tau(R) (and n(R)) interpolated at the range flown since the segment
   started.
 
@@ -33,8 +34,10 @@ from dataclasses import dataclass
 from planner.profile import Profile, Segment
 
 NAN = float("nan")
+_MIN_SPEED_M_S = 1.0   # guards the climb-angle division at (unflyable) zero speed
 BLEND_S = 15.0          # shortest fade of a switch's step in the altitude command (s)
 BLEND_RATE_M_S = 15.0   # mean climb rate of the fade (the peak is 1.5 times this)
+BLEND_MAX_SIN_GAMMA = 0.9   # the faded feed-forward path angle stays within +-64 deg
 
 
 def interp(x: float, xs: list[float], ys: list[float]) -> float:
@@ -60,7 +63,8 @@ def slope(x: float, xs: list[float], ys: list[float]) -> float:
 class SwitchEvent:
     """One segment switch (or the start of the flight / of a cycle).
 
-    `cycle` and `segment` are those being entered; cycle 0 is the settling pass.
+    `cycle` and `segment` are those being entered; cycle 0 is the settling pass. Time in s,
+    range, energy and altitude in m, cumulative fuel in N (weight).
     """
 
     cycle: int
@@ -75,7 +79,11 @@ class SwitchEvent:
 
 
 class Guidance:
-    """Profile -> commands. Call `start(...)` once, then `update(...)` at the guidance rate."""
+    """Profile -> commands. Call `start(...)` once, then `update(...)` at the guidance rate.
+
+    The commands are the attributes listed in the module docstring (altitude in m, angles in
+    rad, their rate in rad/s, thrust fraction, Mach and load factor dimensionless).
+    """
 
     def __init__(self, profile: Profile, cycles: int | None = None) -> None:
         profile.validate()
@@ -109,13 +117,14 @@ class Guidance:
         self.mach_cmd = NAN
         self.load_factor_ff = NAN
         self.gamma_rate_ff_rad_s = 0.0
-        self._dEdR_plan = 0.0
+        self._planned_dE_dR = 0.0   # command law: planned energy change per metre of range (m/m)
         self._blend_pending = True
         self._blend_offset_m = 0.0
         self._blend_t0_s = 0.0
 
     # -- segment bookkeeping --------------------------------------------------------------
     def start(self, time_s: float, range_m: float, energy_m: float, altitude_m: float) -> None:
+        """Begin the settling pass at time (s), range, energy and altitude (m)."""
         self.cycle, self.segment, self.done = 0, 0, False
         self.seg_start_range_m = range_m
         self.switches = [SwitchEvent(0, 0, time_s, range_m, energy_m, altitude_m)]
@@ -139,8 +148,8 @@ class Guidance:
             # faster, and the aircraft is pushed harder (seen on F4PM coasting at n = -0.5).
             es = self._tables[self.segment][0]
             e_from = es[0] if s.end.direction > 0 else es[-1]
-            self._dEdR_plan = ((s.end.energy_m - e_from) / s.predicted.range_m
-                               if s.predicted.range_m > 0 else 0.0)
+            self._planned_dE_dR = ((s.end.energy_m - e_from) / s.predicted.range_m
+                                  if s.predicted.range_m > 0 else 0.0)
         else:
             self.thrust_fraction_cmd = float(s.thrust_fraction_track[0])
 
@@ -158,7 +167,7 @@ class Guidance:
         e = s.end
         return energy_m >= e.energy_m if e.direction > 0 else energy_m <= e.energy_m
 
-    def _advance(self, time_s, range_m, energy_m, altitude_m) -> None:
+    def _advance(self, time_s: float, range_m: float, energy_m: float, altitude_m: float) -> None:
         settling_short = self.cycle == 0 and self.settling_range_m is not None
         if settling_short or self.segment == len(self.segments) - 1:
             self.cycle += 1
@@ -175,8 +184,10 @@ class Guidance:
 
     # -- the commands -----------------------------------------------------------------------
     def update(self, time_s: float, range_m: float, altitude_m: float, energy_m: float,
-               speed_m_s: float, energy_rate_m_s: float) -> bool:
+               speed_m_s: float) -> bool:
         """Switch segments if their end is reached, then set the commands. Returns `done`.
+
+        Time in s; range, altitude and specific energy in m; airspeed in m/s.
 
         Several switches in one call are allowed (a segment that is already over on entry).
         """
@@ -196,7 +207,7 @@ class Guidance:
         elif law == "command":
             es, hs = self._tables[self.segment]
             self.altitude_cmd_m = interp(energy_m, es, hs)
-            self.gamma_ff_rad = math.atan(slope(energy_m, es, hs) * self._dEdR_plan)
+            self.gamma_ff_rad = math.atan(slope(energy_m, es, hs) * self._planned_dE_dR)
         elif law == "track":
             rs, hs, gs, ts, ns = self._tables[self.segment]
             r = range_m - self.seg_start_range_m
@@ -231,9 +242,6 @@ class Guidance:
         # smoothstep: the faded offset and its rate both start and end continuously
         self.altitude_cmd_m += self._blend_offset_m * (1.0 - u * u * (3.0 - 2.0 * u))
         rate = -self._blend_offset_m * 6.0 * u * (1.0 - u) / self._blend_s
-        s = math.sin(self.gamma_ff_rad) + rate / max(speed_m_s, 1.0)
-        self.gamma_ff_rad = math.asin(-0.9 if s < -0.9 else (0.9 if s > 0.9 else s))
-
-    @property
-    def measuring(self) -> bool:
-        return 1 <= self.cycle <= self.cycles
+        s = math.sin(self.gamma_ff_rad) + rate / max(speed_m_s, _MIN_SPEED_M_S)
+        lim = BLEND_MAX_SIN_GAMMA
+        self.gamma_ff_rad = math.asin(-lim if s < -lim else (lim if s > lim else s))

@@ -20,8 +20,8 @@ exact cumulative fuel, time and range at each, and the loop's speed.
 - tracking: RMS and max altitude error over the measured cycles, the energy at each switch and
   the energy drift per cycle.
 
-`split_gap(pointmass, jsbsim, prediction)` splits the JSBSim gap into the point-mass part
-(zeroth-order approximations and tracking of the planned path) and the 6-DOF/engine part.
+`build_flight_result(...)` is the one place both runners assemble their `FlightResult`. The
+split of a JSBSim gap into its point-mass and 6-DOF/engine parts is `pipeline.add_splits`.
 """
 from __future__ import annotations
 
@@ -30,9 +30,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .guidance import SwitchEvent
-
 from aircraft.fileio import strict_json
+from planner.profile import Profile
+
+from .envelope import Failure
+from .guidance import Guidance, SwitchEvent
+
+# a long flight's rows are preallocated for at most this long; the recorder grows beyond it
+PREALLOCATED_FLIGHT_S = 2e4
+PREALLOCATED_ROWS_MAX = 400_000
 
 # history channels, in column order of the recorder
 CHANNELS = (
@@ -47,13 +53,21 @@ DERIVED = ("thrust_fraction", "model_fuel_flow_N_per_s", "model_fuel_N")
 
 
 class Recorder:
-    """Rows into a preallocated array (grown by doubling only if the estimate was short)."""
+    """History rows (`CHANNELS`, SI units as named) into a preallocated array, grown by doubling
+    only if the estimate was short."""
 
     def __init__(self, capacity: int) -> None:
         self.data = np.full((max(int(capacity), 16), len(CHANNELS)), np.nan)
         self.n = 0
 
+    @classmethod
+    def for_flight(cls, time_limit_s: float, rows_per_s: float) -> Recorder:
+        """A recorder sized for a flight of up to `time_limit_s` (s) at `rows_per_s` (1/s)."""
+        rows = int(min(time_limit_s, PREALLOCATED_FLIGHT_S) * rows_per_s) + 64
+        return cls(min(rows, PREALLOCATED_ROWS_MAX))
+
     def add(self, row: tuple) -> int:
+        """Append one row (values in `CHANNELS` order); returns its index."""
         if self.n >= self.data.shape[0]:
             grown = np.full((2 * self.data.shape[0], len(CHANNELS)), np.nan)
             grown[: self.n] = self.data
@@ -63,14 +77,18 @@ class Recorder:
         return self.n - 1
 
     def history(self) -> dict[str, np.ndarray]:
+        """The rows so far as {channel: array}, copies."""
         d = self.data[: self.n]
         return {k: d[:, i].copy() for i, k in enumerate(CHANNELS)}
 
 
 @dataclass
 class FlightResult:
+    """One flight: status, failure, histories (SI units as named), switches and loop speed."""
+
     status: str                       # "ok" or "failed"
-    failure_reason: str | None
+    failure_reason: str | None        # the human text of the failure
+    failure_kind: str | None          # one of envelope.FAILURE_KINDS (None when ok)
     simulator: str                    # "jsbsim" or "pointmass"
     aircraft: str
     theta_N_per_s: float
@@ -91,16 +109,42 @@ class FlightResult:
 
     @property
     def ok(self) -> bool:
+        """True when the flight flew all its cycles inside the envelope."""
         return self.status == "ok"
 
 
-def _cum_at(history, key, t):
+def build_flight_result(*, simulator: str, aircraft: str, profile: Profile, guidance: Guidance, model,
+                        history: dict[str, np.ndarray], failure: Failure | None, burn_fuel: bool, steps: int,
+                        dt_s: float, wall_s: float, control_hz: float, record_hz: float,
+                        notes: dict | None = None) -> FlightResult:
+    """The `FlightResult` of a flight of `steps` steps of `dt_s` (s), loop wall time `wall_s` (s),
+    with the model's channels derived into `history` (`derive_model_channels`)."""
+    derive_model_channels(history, model)
+    cycles = guidance.cycles
+    return FlightResult(
+        status="ok" if failure is None else "failed",
+        failure_reason=None if failure is None else failure.reason,
+        failure_kind=None if failure is None else failure.kind,
+        simulator=simulator, aircraft=aircraft, theta_N_per_s=profile.theta_N_per_s, cycles=cycles,
+        cycles_completed=max(0, min(guidance.cycle - 1, cycles)), burn_fuel=burn_fuel,
+        predicted_cost_N_per_m=profile.predicted_cost_N_per_m,
+        predicted_finite_cost_N_per_m=profile.predicted_finite_cost_N_per_m,
+        history=history, switches=guidance.switches, time_s=steps * dt_s, steps=steps, wall_s=wall_s,
+        steps_per_s=steps / wall_s if wall_s > 0 else math.nan, record_hz=record_hz, control_hz=control_hz,
+        notes=notes or {})
+
+
+def _cum_at(history: dict[str, np.ndarray], key: str, t: float) -> float:
     return float(np.interp(t, history["time_s"], history[key]))
 
 
 @dataclass
 class Measurement:
-    """Over measured cycles 1..cycles_completed (the settling pass, cycle 0, left out)."""
+    """Over measured cycles 1..cycles_completed (the settling pass, cycle 0, left out).
+
+    Fuel in N (weight), time in s, range in m, costs in N/km, gaps and shares in % of the
+    prediction, altitude errors and energies in m.
+    """
 
     cycles: int
     fuel_N: float                     # simulator's own fuel (JSBSim: its tank)
@@ -124,11 +168,13 @@ class Measurement:
     cycle_costs_N_per_km: list[float]
 
     def to_json(self) -> dict:
+        """A JSON-ready dict (NaN as null)."""
         return strict_json(asdict(self))
 
 
 def measure(result: FlightResult) -> Measurement | None:
-    """None when no measured cycle was completed (a failed flight before cycle 1 ended)."""
+    """The flight's `Measurement` (units there); None when no measured cycle was completed
+    (a failed flight before cycle 1 ended)."""
     h = result.history
     starts = [s for s in result.switches if s.segment == 0 and s.cycle >= 1]
     n = min(result.cycles_completed, len(starts) - 1)
@@ -165,34 +211,9 @@ def measure(result: FlightResult) -> Measurement | None:
         switch_energies_m=sw, energy_drift_per_cycle_m=drift, cycle_costs_N_per_km=cyc)
 
 
-def split_gap(pointmass: FlightResult, jsbsim: FlightResult, prediction_N_per_m: float | None = None) -> dict:
-    """Split the JSBSim gap against the prediction (all in % of the prediction).
-
-    total = pointmass_pct + sixdof_engine_pct, where pointmass_pct = (J_pm - J_pred) / J_pred
-    (zeroth-order approximations, tracking the plan) and sixdof_engine_pct = (J_jsb - J_pm) / J_pred,
-    itself = fuel_lag_pct (JSBSim's own fuel against the model's steady fuel along its flown
-    states) + sixdof_rest_pct (6-DOF dynamics, spool, trim and the rest).
-    """
-    mp, mj = measure(pointmass), measure(jsbsim)
-    if mp is None or mj is None:
-        return {"available": False}
-    jp = (prediction_N_per_m * 1e3) if prediction_N_per_m is not None else mj.cost_pred_N_per_km
-    return {
-        "available": True,
-        "cost_pred_N_per_km": jp,
-        "cost_pointmass_N_per_km": mp.cost_sim_N_per_km,
-        "cost_jsbsim_N_per_km": mj.cost_sim_N_per_km,
-        "cost_jsbsim_steady_fuel_N_per_km": mj.cost_sim_steady_fuel_N_per_km,
-        "total_pct": 100 * (mj.cost_sim_N_per_km - jp) / jp,
-        "pointmass_pct": 100 * (mp.cost_sim_N_per_km - jp) / jp,
-        "sixdof_engine_pct": 100 * (mj.cost_sim_N_per_km - mp.cost_sim_N_per_km) / jp,
-        "fuel_lag_pct": 100 * (mj.cost_sim_N_per_km - mj.cost_sim_steady_fuel_N_per_km) / jp,
-        "sixdof_rest_pct": 100 * (mj.cost_sim_steady_fuel_N_per_km - mp.cost_sim_N_per_km) / jp,
-    }
-
-
 def derive_model_channels(history: dict, model) -> None:
-    """Fill thrust_fraction, model_fuel_flow_N_per_s and model_fuel_N (trapezoid) in place."""
+    """Fill thrust_fraction (-), model_fuel_flow_N_per_s (N/s) and model_fuel_N (N, cumulative
+    trapezoid) in place, from the recorded altitude, Mach and thrust through the model."""
     n = len(history["time_s"])
     if n == 0:
         for k in DERIVED:
@@ -210,5 +231,3 @@ def derive_model_channels(history: dict, model) -> None:
     history["thrust_fraction"] = tau
     history["model_fuel_flow_N_per_s"] = ff
     history["model_fuel_N"] = cum
-
-

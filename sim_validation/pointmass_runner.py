@@ -15,10 +15,11 @@ The guidance and the altitude/flight-path loops are those of the JSBSim flight
 (`sim_validation.controllers`); below them the point mass takes n and tau directly (no pitch
 dynamics, no spool, no fuel-flow lag). RK4 with the commands held over each step of `dt_s`.
 Fuel is the model's steady fuel flow F(h, M, tau) integrated (trapezoid) along the flown states.
+The envelope (`sim_validation.envelope`) is the JSBSim flight's; nothing here imports JSBSim.
 
 For speed the model's smooth tables are sampled once per aircraft on fine regular grids and
-read by pure-Python bilinear interpolation (relative error ~1e-5 against the splines); the
-fuel flow is evaluated by the model itself, vectorised, after the flight.
+read by pure-Python bilinear interpolation (`fast_model`, relative error ~1e-5 against the
+splines); the fuel flow is evaluated by the model itself, vectorised, after the flight.
 """
 from __future__ import annotations
 
@@ -32,157 +33,162 @@ from aircraft.units import G0_M_PER_S2
 from planner.profile import Profile
 
 from .controllers import AutoThrottle, PathController, PathGains, autothrottle_authority
-from .fast_model import fast_model
+from .envelope import (DEFAULT_MAX_ALTITUDE_ERROR_M, N_AVAILABLE_CL_SHARE, Envelope, Failure, initial_state_failure,
+                       time_limit_for)
+from .fast_model import FastModel, fast_model
 from .guidance import Guidance, interp
-from .jsbsim_runner import (DEFAULT_MAX_ALTITUDE_ERROR_M, N_AVAILABLE_CL_SHARE, alpha_limits, cl_top_list,
-                            time_limit_for)
-from .measurement import FlightResult, Recorder, derive_model_channels
+from .measurement import FlightResult, Recorder, build_flight_result
 
 DEFAULT_DT_S = 0.1
+
+Rates = tuple[float, float, float, float]   # dR/dt, dh/dt (m/s), dgamma/dt (rad/s), dE/dt (m/s)
+
+
+class _Diverged(Exception):
+    """The energy fell to the altitude inside an RK4 stage: no speed left (altitude, energy in m)."""
+
+    def __init__(self, altitude_m: float, energy_m: float) -> None:
+        super().__init__(altitude_m, energy_m)
+        self.altitude_m, self.energy_m = altitude_m, energy_m
+
+
+class _PointMass:
+    """The ODE of the module docstring on the fast model's forces, and its RK4 step."""
+
+    def __init__(self, fm: FastModel) -> None:
+        self.fm = fm
+        self.weight_N = fm.weight_N
+
+    def rates(self, h: float, gamma: float, energy: float, n: float, tau: float) -> tuple[Rates, float, float, float]:
+        """(rates, V in m/s, Mach, alpha in rad) at (h, gamma, E) under load factor n and thrust fraction tau."""
+        ke = energy - h
+        if not ke > 0.0:
+            raise _Diverged(h, energy)
+        g0, W = G0_M_PER_S2, self.weight_N
+        v = math.sqrt(2 * g0 * ke)
+        mach = v / self.fm.a(h)
+        _, _, excess, alpha, w_app = self.fm.forces(h, mach, tau, n)
+        return (v * math.cos(gamma), v * math.sin(gamma), (w_app / W) * g0 / v * (n - math.cos(gamma)),
+                v * excess / W), v, mach, alpha
+
+    def rk4(self, h: float, gamma: float, energy: float, k1: Rates, n: float, tau: float,
+            dt_s: float) -> tuple[float, float, float, float]:
+        """One RK4 step of `dt_s` (s) with (n, tau) held, from rates `k1` at the start: (dR, h, gamma, E)."""
+        hh = 0.5 * dt_s
+        k2 = self.rates(h + hh * k1[1], gamma + hh * k1[2], energy + hh * k1[3], n, tau)[0]
+        k3 = self.rates(h + hh * k2[1], gamma + hh * k2[2], energy + hh * k2[3], n, tau)[0]
+        k4 = self.rates(h + dt_s * k3[1], gamma + dt_s * k3[2], energy + dt_s * k3[3], n, tau)[0]
+        s6 = dt_s / 6.0
+        return (s6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]), h + s6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+                gamma + s6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]),
+                energy + s6 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3]))
 
 
 def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | None = None,
                   burn_fuel: bool = False, dt_s: float = DEFAULT_DT_S,
                   max_altitude_error_m: float = DEFAULT_MAX_ALTITUDE_ERROR_M, model=None,
                   path_gains: PathGains | None = None, time_limit_s: float | None = None) -> FlightResult:
-    """`burn_fuel` is accepted for symmetry; the point mass flies at the model's constant weight."""
+    """Fly `profile` on the point mass: the settling pass and `cycles` measured cycles.
+
+    Steps of `dt_s` (s), one history row per step; `max_altitude_error_m` (m) and `time_limit_s`
+    (s, default `envelope.time_limit_for`) bound the flight. `burn_fuel` is accepted for symmetry
+    with JSBSim; the point mass flies at the model's constant weight (noted in the result).
+    """
     name = aircraft or profile.aircraft
     model = model or load_model(name)
-    fm = fast_model(model)
     guid = Guidance(profile, cycles)
-    cycles = guid.cycles
-    t_limit = time_limit_s if time_limit_s is not None else time_limit_for(profile, cycles)
-    rec = Recorder(min(int(t_limit / dt_s) + 64, 400_000))
-    hmin, hmax = model.altitude_range_m
-    mmin, mmax = model.mach_range
-    mach_l, alo_l, ahi_l = alpha_limits(model)
-    clt_l = cl_top_list(model, mach_l)
-    n_av_k = N_AVAILABLE_CL_SHARE * fm.S / fm.weight_N
-    W = fm.weight_N
-    g0 = G0_M_PER_S2
-
     h, m0 = float(profile.initial_altitude_m), float(profile.initial_mach)
-    steps = 0
-    wall0 = time.perf_counter()
+    failure = initial_state_failure(model, h, m0)
+    rec, steps, wall_s = Recorder(0), 0, 0.0
+    if failure is None:
+        t_limit = time_limit_s if time_limit_s is not None else time_limit_for(profile, guid.cycles, model)
+        env = Envelope(model, max_altitude_error_m=max_altitude_error_m, time_limit_s=t_limit)
+        rec = Recorder.for_flight(t_limit, 1.0 / dt_s)
+        fm = fast_model(model)
+        tau = float(np.clip(model.level_flight(h, m0).thrust_fraction, 0.0, 1.0))
+        v = m0 * fm.a(h)
+        energy = h + v * v / (2 * G0_M_PER_S2)
+        guid.start(0.0, 0.0, energy, h)
+        at = AutoThrottle(autothrottle_authority(model, h, m0), tau)
+        wall0 = time.perf_counter()
+        failure, steps = _fly(_PointMass(fm), guid, env, rec, PathController(path_gains), at, h, energy, tau, dt_s)
+        wall_s = time.perf_counter() - wall0
+    result = build_flight_result(simulator="pointmass", aircraft=name, profile=profile, guidance=guid, model=model,
+                                 history=rec.history(), failure=failure, burn_fuel=False, steps=steps, dt_s=dt_s,
+                                 wall_s=wall_s, control_hz=1.0 / dt_s, record_hz=1.0 / dt_s,
+                                 notes={"burn_fuel_ignored": bool(burn_fuel)})
+    # the point mass burns the model's steady fuel flow: its own fuel is the derived one
+    hist = result.history
+    hist["fuel_flow_N_per_s"] = hist["model_fuel_flow_N_per_s"].copy()
+    hist["fuel_N"] = hist["model_fuel_N"].copy()
+    for sw in result.switches:
+        if 0 <= sw.row < len(hist["fuel_N"]):
+            sw.fuel_N = float(hist["fuel_N"][sw.row])
+    return result
 
-    def finish(status, reason):
-        hist = rec.history()
-        derive_model_channels(hist, model)
-        hist["fuel_flow_N_per_s"] = hist["model_fuel_flow_N_per_s"].copy()
-        hist["fuel_N"] = hist["model_fuel_N"].copy()
-        for sw in guid.switches:
-            if 0 <= sw.row < len(hist["fuel_N"]):
-                sw.fuel_N = float(hist["fuel_N"][sw.row])
-        wall = time.perf_counter() - wall0
-        return FlightResult(
-            status=status, failure_reason=reason, simulator="pointmass", aircraft=name,
-            theta_N_per_s=profile.theta_N_per_s, cycles=cycles,
-            cycles_completed=max(0, min(guid.cycle - 1, cycles)), burn_fuel=False,
-            predicted_cost_N_per_m=profile.predicted_cost_N_per_m,
-            predicted_finite_cost_N_per_m=profile.predicted_finite_cost_N_per_m,
-            history=hist, switches=guid.switches, time_s=steps * dt_s, steps=steps, wall_s=wall,
-            steps_per_s=steps / wall if wall > 0 else math.nan, record_hz=1.0 / dt_s,
-            control_hz=1.0 / dt_s, notes={"burn_fuel_ignored": bool(burn_fuel)})
 
-    if not (hmin <= h <= hmax and mmin <= m0 <= mmax):
-        return finish("failed", f"initial state h={h:.0f} m, M={m0:.3f} outside the model's tables")
-    lf = model.level_flight(h, m0)
-    tau = float(np.clip(lf.thrust_fraction, 0.0, 1.0))
-    v = m0 * fm.a(h)
-    energy = h + v * v / (2 * g0)
-    gamma = 0.0
-    rng = 0.0
-    path = PathController(path_gains)
-    at = AutoThrottle(autothrottle_authority(model, h, m0), tau)
-    edot = 0.0
-    guid.start(0.0, 0.0, energy, h)
+def _fly(pm: _PointMass, guid: Guidance, env: Envelope, rec: Recorder, path: PathController, at: AutoThrottle,
+         h: float, energy: float, tau: float, dt_s: float) -> tuple[Failure | None, int]:
+    """The point-mass loop from level flight at (h, E in m) and thrust fraction `tau`: (failure, steps).
 
-    def deriv(h, gamma, energy, n, tau):
-        ke = energy - h
-        if not ke > 0.0:
-            raise _Diverged(f"speed fell to zero (altitude {h:.0f} m above the energy {energy:.0f} m)")
-        v = math.sqrt(2 * g0 * ke)
-        mach = v / fm.a(h)
-        _, _, excess, alpha, w_app = fm.forces(h, mach, tau, n)
-        return (v * math.cos(gamma), v * math.sin(gamma), (w_app / W) * g0 / v * (n - math.cos(gamma)),
-                v * excess / W), v, mach, alpha
-
-    reason = None
+    Each row holds the state at t and the commands applied over [t, t + dt].
+    """
+    fm = pm.fm
+    mach_l, clt_l = env.mach_grid, env.cl_top
+    n_av_k = N_AVAILABLE_CL_SHARE * fm.S / fm.weight_N
+    max_steps = env.max_steps(dt_s)
+    gamma = rng = 0.0
     n_cmd = 1.0
-    max_steps = int(t_limit / dt_s)
+    steps = 0
+    failure = None
     try:
         while True:
             t = steps * dt_s
-            if h < 100.0:
-                reason = f"altitude below 100 m ({h:.0f} m) at t={t:.1f} s, range {rng / 1e3:.1f} km"
-                break
-            if h != h or energy != energy:
-                reason = f"NaN state at t={t:.1f} s"
-                break
-            if h > hmax:
-                reason = f"altitude {h:.0f} m above the model's tables at t={t:.1f} s"
+            failure = env.altitude_failure(t, rng, h, energy)
+            if failure is not None:
                 break
             ke = energy - h
             if not ke > 0.0:
-                reason = f"speed fell to zero (altitude {h:.0f} m above the energy {energy:.0f} m) at t={t:.1f} s"
+                failure = env.speed_failure(t, h, energy)
                 break
-            v = math.sqrt(2 * g0 * ke)
+            v = math.sqrt(2 * G0_M_PER_S2 * ke)
             mach = v / fm.a(h)
-            if not (mmin <= mach <= mmax):
-                reason = f"Mach {mach:.3f} left the model's tables ({mmin:g} to {mmax:g}) at t={t:.1f} s"
+            failure = env.mach_failure(t, mach)
+            if failure is not None:
                 break
             nsw = len(guid.switches)
-            done = guid.update(t, rng, h, energy, v, edot)
+            done = guid.update(t, rng, h, energy, v)
             if len(guid.switches) > nsw and guid.mach_cmd == guid.mach_cmd:
                 at.reset(tau)
             h_cmd = guid.altitude_cmd_m
-            if not done and abs(h - h_cmd) > max_altitude_error_m:
-                reason = (f"altitude error {h - h_cmd:+.0f} m beyond {max_altitude_error_m:.0f} m at t={t:.1f} s "
-                          f"(segment {guid.segment}, cycle {guid.cycle})")
-                break
+            if not done:
+                failure = env.altitude_error_failure(t, h, h_cmd, guid.segment, guid.cycle)
+                if failure is not None:
+                    break
             qbar = 0.5 * fm.rho(h) * v * v
             n_av = n_av_k * interp(mach, mach_l, clt_l) * qbar
             n_cmd = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff,
                                      h, gamma, v, n_av)
             mc = guid.mach_cmd
             tau = at.update(mc, mach, dt_s) if mc == mc else guid.thrust_fraction_cmd
-            # the row holds the state at t and the commands applied over [t, t + dt]
-            d0, _, _, alpha = deriv(h, gamma, energy, n_cmd, tau)
-            edot = d0[3]
-            if alpha > interp(mach, mach_l, ahi_l) or alpha < interp(mach, mach_l, alo_l):
-                reason = f"stall: alpha {math.degrees(alpha):.1f} deg outside the model's range at M {mach:.2f}, t={t:.1f} s"
+            d0, _, _, alpha = pm.rates(h, gamma, energy, n_cmd, tau)
+            failure = env.stall_failure(t, mach, alpha)
+            if failure is not None:
                 break
             thrust = fm.ti(h, mach) + tau * (fm.tm(h, mach) - fm.ti(h, mach))
             r_i = rec.add((t, rng, h, energy, mach, v, gamma, alpha, thrust, math.nan, math.nan, math.nan,
                            h_cmd, path.gamma_cmd_rad, tau, mc, n_cmd, n_cmd, math.nan, guid.segment,
                            guid.cycle, math.nan))
-            if len(guid.switches) > nsw:
-                for sw in guid.switches[nsw:]:
-                    sw.row = r_i
+            for sw in guid.switches[nsw:]:
+                sw.row = r_i
             if done:
                 break
-            # RK4, commands held
-            hh = 0.5 * dt_s
-            k1 = d0
-            k2 = deriv(h + hh * k1[1], gamma + hh * k1[2], energy + hh * k1[3], n_cmd, tau)[0]
-            k3 = deriv(h + hh * k2[1], gamma + hh * k2[2], energy + hh * k2[3], n_cmd, tau)[0]
-            k4 = deriv(h + dt_s * k3[1], gamma + dt_s * k3[2], energy + dt_s * k3[3], n_cmd, tau)[0]
-            s6 = dt_s / 6.0
-            rng += s6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            h += s6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            gamma += s6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-            energy += s6 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
+            dr, h, gamma, energy = pm.rk4(h, gamma, energy, d0, n_cmd, tau, dt_s)
+            rng += dr
             steps += 1
             if steps >= max_steps:
-                reason = (f"time limit {t_limit:.0f} s reached in segment {guid.segment} of cycle {guid.cycle} "
-                          f"(end condition not reached)")
+                failure = env.time_limit_failure(steps, dt_s, guid.segment, guid.cycle)
                 break
     except _Diverged as e:
-        reason = f"{e} at t={steps * dt_s:.1f} s"
-    if reason is not None:
-        return finish("failed", reason)
-    return finish("ok", None)
-
-
-class _Diverged(Exception):
-    pass
+        failure = env.speed_failure(steps * dt_s, e.altitude_m, e.energy_m)
+    return failure, steps
