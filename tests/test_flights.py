@@ -16,9 +16,10 @@ from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2 as g0
 from planner.profile import EndCondition, Prediction, Profile, Segment
 from planner.steady_profile import steady_profile
-from sim_validation.jsbsim_runner import fly_jsbsim
-from sim_validation.measurement import measure, split_gap
 from sim_validation.fast_model import fast_model
+from sim_validation.jsbsim_runner import fly_jsbsim
+from sim_validation.measurement import FlightResult, measure
+from sim_validation.pipeline import add_splits
 from sim_validation.pointmass_runner import fly_pointmass
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,6 +94,48 @@ def relaxation_like(model, e1=11000.0, e2=12500.0, h1=(6000.0, 6500.0), h0=(7500
     return p.validate()
 
 
+def _measured_window(r: FlightResult):
+    """The switches that open the first and close the last measured cycle."""
+    starts = [s for s in r.switches if s.segment == 0 and s.cycle >= 1]
+    return starts[0], starts[r.cycles_completed]
+
+
+def _steady_fuel_N(r: FlightResult, model, a, b) -> float:
+    """The model's steady fuel flow at the recorded (h, M, thrust), trapezoid between switches a and b."""
+    h = r.history
+    win = (h["time_s"] >= a.time_s) & (h["time_s"] <= b.time_s)
+    alt, mach, thrust, t = h["altitude_m"][win], h["mach"][win], h["thrust_N"][win], h["time_s"][win]
+    ti, tm = model.thrust_idle_N(alt, mach), model.thrust_mil_N(alt, mach)
+    ff = model.fuel_flow_N_per_s(alt, mach, np.clip((thrust - ti) / (tm - ti), 0.0, 1.0))
+    return float(np.trapezoid(ff, t))
+
+
+def check_split_by_hand(rp: FlightResult, rj: FlightResult, model, profile: Profile) -> dict:
+    """The pipeline's gap split of the two flights against one computed here from their raw records.
+
+    Costs (fuel + theta time) / range over the measured cycles: JSBSim's fuel from its tank count
+    at the switches, the steady fuel (both simulators) from the model's fuel flow along the
+    recorded states. Returns the split.
+    """
+    th = profile.theta_N_per_s
+    jp = 1e3 * profile.predicted_cost_N_per_m
+    a, b = _measured_window(rp)
+    c_pm = 1e3 * (_steady_fuel_N(rp, model, a, b) + th * (b.time_s - a.time_s)) / (b.range_m - a.range_m)
+    a, b = _measured_window(rj)
+    dt, dr = b.time_s - a.time_s, b.range_m - a.range_m
+    c_jsb = 1e3 * (b.fuel_N - a.fuel_N + th * dt) / dr
+    c_jsb_steady = 1e3 * (_steady_fuel_N(rj, model, a, b) + th * dt) / dr
+    rows = [{"aircraft": model.name, "method": profile.method, "label": "-", "theta_N_per_s": th, "sim": sim,
+             **measure(r).to_json()} for sim, r in (("pointmass", rp), ("jsbsim", rj))]
+    add_splits(rows)
+    split = rows[1]["gap_split"]
+    want = {"pointmass_pct": 100 * (c_pm - jp) / jp, "sixdof_engine_pct": 100 * (c_jsb - c_pm) / jp,
+            "fuel_lag_pct": 100 * (c_jsb - c_jsb_steady) / jp, "sixdof_rest_pct": 100 * (c_jsb_steady - c_pm) / jp}
+    for k, v in want.items():
+        assert split[k] == pytest.approx(v, rel=1e-6, abs=1e-7), k
+    return split
+
+
 def step_profile(model, h0, mach, dh):
     """A hold at h0 + dh started at h0: the settling pass is the step (no settling distance)."""
     p = steady_profile(model, 0.0, h0 + dh, mach, range_m=120.0 * mach * 300.0)
@@ -115,8 +158,8 @@ def test_steady_state_gap_and_pointmass_agreement(ac):
     assert abs(mp.gap_pct) <= 1.0, mp
     assert abs(mj.cost_sim_N_per_km - mp.cost_sim_N_per_km) <= 0.01 * mp.cost_sim_N_per_km
     assert mj.altitude_err_max_m < 5.0
-    split = split_gap(rp, rj)
-    assert split["total_pct"] == pytest.approx(split["pointmass_pct"] + split["sixdof_engine_pct"])
+    split = check_split_by_hand(rp, rj, model, prof)
+    assert abs(split["sixdof_engine_pct"]) <= 1.0   # steady flight: the two simulators agree
 
 
 # -- altitude step ----------------------------------------------------------------------------
@@ -142,7 +185,7 @@ def test_into_the_ground_fails_with_reason(ac):
     p.notes = {}
     for fly in (fly_jsbsim, fly_pointmass):
         r = fly(p, model=model)
-        assert r.status == "failed"
+        assert r.status == "failed" and r.failure_kind == "below-minimum-altitude"
         assert "altitude below 100 m" in r.failure_reason
         assert measure(r) is None
 
@@ -151,8 +194,12 @@ def test_unreachable_energy_fails_on_time_limit(ac):
     name, model = ac
     p = relaxation_like(model, *(), h1=RELAX_LINES[name][0], h0=RELAX_LINES[name][1])
     p.segments[0].thrust_fraction = 0.0          # D can never reach E2 coasting
-    r = fly_pointmass(p, model=model, time_limit_s=200.0)
-    assert r.status == "failed" and r.failure_reason
+    # 100 s: coasting on, F4N loses its altitude command (altitude error) after about 110 s
+    r = fly_pointmass(p, model=model, time_limit_s=100.0)
+    assert r.status == "failed" and r.failure_kind == "time-limit", r.failure_reason
+    assert "time limit 100 s reached in segment 0 of cycle 0" in r.failure_reason
+    assert r.time_s == pytest.approx(100.0, abs=0.1)     # it flew to the limit, not beyond
+    assert r.history["energy_m"][-1] < 12500.0 - 100.0   # and D's end, E2, was never reached
 
 
 # -- profiles ---------------------------------------------------------------------------------
@@ -204,9 +251,7 @@ def test_relaxation_like_profile_flies_three_cycles(ac):
         assert m.altitude_err_max_m < 200.0
         # each measured cycle costs the same (a periodic flight)
         assert np.ptp(m.cycle_costs_N_per_km) < 0.01 * np.mean(m.cycle_costs_N_per_km)
-    s = split_gap(rp, rj)
-    assert s["available"]
-    assert s["sixdof_engine_pct"] == pytest.approx(s["fuel_lag_pct"] + s["sixdof_rest_pct"])
+    s = check_split_by_hand(rp, rj, model, p)
     if name == "F4PM":   # FGTurbine's rate-limited fuel-flow rise under-counts the thrust bursts
         assert s["fuel_lag_pct"] < -1.0
 
