@@ -1,9 +1,13 @@
 """The whole JSBSim flight loop's steps/s beside bare fdm.run() in the same process.
 
 Same aircraft, same trimmed state (the steady-state best point at theta = 0), repeats
-interleaved (bare, loop, bare, loop, ...) so that machine load hits both alike; medians.
+interleaved (bare, loop, bare, loop, ...) so that machine load hits both alike; medians, and the
+median of the ratios of neighbouring pairs (the steadier figure on a shared machine).
+`--clock cpu` times both with this thread's CPU time instead of the wall clock, so that other
+processes on a shared machine do not enter the figures (the runner's own clock is swapped).
 
     .venv/bin/python benchmarks/flight_loop.py [--aircraft F4PM|F4N] [--repeats 5] [--steps 60000]
+                                               [--clock wall|cpu]
 """
 from __future__ import annotations
 
@@ -11,6 +15,7 @@ import argparse
 import statistics
 import sys
 import time
+import types
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -18,24 +23,30 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from aircraft.session import Session  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.steady_profile import steady_profile  # noqa: E402
+import sim_validation.jsbsim_runner as runner  # noqa: E402
 from sim_validation.jsbsim_runner import DEFAULT_CONTROL_EVERY, fly_jsbsim  # noqa: E402
 
 POINTS = {"F4PM": (8850.0, 0.80), "F4N": (13450.0, 0.8925)}
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
+clock = time.perf_counter
 
 
 def bare_rate(name: str, h: float, mach: float, steps: int) -> float:
+    """JSBSim steps/s of bare fdm.run() from a trim at (h in m, Mach)."""
     s = Session(name)
     lf = load_model(name).level_flight(h, mach)
     s.set_ic(h, mach, alpha_rad=float(lf.alpha_rad), lever=float(lf.lever))
     s.trim()
     run = s.fdm.run
-    t0 = time.perf_counter()
+    t0 = clock()
     for _ in range(steps):
         run()
-    return steps / (time.perf_counter() - t0)
+    return steps / (clock() - t0)
 
 
 def loop_rate(name: str, model, h: float, mach: float, steps: int, control_every: int) -> float:
+    """JSBSim steps/s of the whole flight loop (fly_jsbsim's own count) on a steady profile of
+    about `steps` steps per pass at (h in m, Mach)."""
     v = mach * float(model.sound_speed_m_s(h))
     prof = steady_profile(model, 0.0, h, mach, range_m=steps / 120.0 * v * 0.999, settling_range_m=1.0)
     prof.notes = {}   # one pass of the whole range: no separate settling distance
@@ -45,13 +56,18 @@ def loop_rate(name: str, model, h: float, mach: float, steps: int, control_every
     return r.steps_per_s
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
+    """Print the medians and the ratio; exit code 0."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--aircraft", default="F4PM", choices=sorted(POINTS))
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--steps", type=int, default=60000)
     ap.add_argument("--control-every", type=int, default=DEFAULT_CONTROL_EVERY)
+    ap.add_argument("--clock", choices=sorted(CLOCKS), default="wall")
     a = ap.parse_args(argv)
+    global clock
+    clock = CLOCKS[a.clock]
+    runner.time = types.SimpleNamespace(perf_counter=clock)   # the runner times its loop with it
     model = load_model(a.aircraft)
     h, mach = POINTS[a.aircraft]
     bare, loop = [], []
@@ -60,11 +76,13 @@ def main(argv=None) -> int:
         loop.append(loop_rate(a.aircraft, model, h, mach, a.steps // 2, a.control_every))
     # the flight runs two passes of the range (settling + measured): steps // 2 each
     b, l = statistics.median(bare), statistics.median(loop)
+    pair = statistics.median(x / y for x, y in zip(loop, bare))
     print(f"{a.aircraft} at h={h:.0f} m, M={mach}: control every {a.control_every} steps "
-          f"({120 / a.control_every:.0f} Hz), {max(3, a.repeats)} repeats")
+          f"({120 / a.control_every:.0f} Hz), {max(3, a.repeats)} repeats, {a.clock} clock")
     print(f"  bare fdm.run()  {b:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare)})")
     print(f"  flight loop     {l:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in loop)})")
-    print(f"  ratio           {l / b:10.3f}   (target >= 0.70)")
+    print(f"  ratio           {l / b:10.3f}   (of the medians; DESIGN 8 asks >= 0.90)")
+    print(f"  pair ratio      {pair:10.3f}   (median of loop / bare of neighbouring runs)")
     return 0
 
 

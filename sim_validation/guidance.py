@@ -121,6 +121,10 @@ class Guidance:
         self._blend_pending = True
         self._blend_offset_m = 0.0
         self._blend_t0_s = 0.0
+        self._blend_s = BLEND_S
+        self._range_end_m: float | None = None
+        self._end_energy_m: float | None = None
+        self._end_rising = True
 
     # -- segment bookkeeping --------------------------------------------------------------
     def start(self, time_s: float, range_m: float, energy_m: float, altitude_m: float) -> None:
@@ -132,6 +136,12 @@ class Guidance:
 
     def _enter(self) -> None:
         s = self.segments[self.segment]
+        # the end condition, looked up once per segment rather than at every update
+        if self.cycle == 0 and self.settling_range_m is not None:
+            self._range_end_m = float(self.settling_range_m)
+        else:
+            self._range_end_m = s.end.range_m if s.end.type == "range" else None
+        self._end_energy_m, self._end_rising = s.end.energy_m, s.end.direction > 0
         self.mach_cmd = NAN
         self.load_factor_ff = NAN
         self.gamma_rate_ff_rad_s = 0.0
@@ -153,19 +163,11 @@ class Guidance:
         else:
             self.thrust_fraction_cmd = float(s.thrust_fraction_track[0])
 
-    def _segment_range_end(self) -> float | None:
-        s = self.segments[self.segment]
-        if self.cycle == 0 and self.settling_range_m is not None:
-            return float(self.settling_range_m)
-        return s.end.range_m if s.end.type == "range" else None
-
     def _ended(self, range_m: float, energy_m: float) -> bool:
-        s = self.segments[self.segment]
-        r_end = self._segment_range_end()
+        r_end = self._range_end_m
         if r_end is not None:
             return range_m - self.seg_start_range_m >= r_end
-        e = s.end
-        return energy_m >= e.energy_m if e.direction > 0 else energy_m <= e.energy_m
+        return energy_m >= self._end_energy_m if self._end_rising else energy_m <= self._end_energy_m
 
     def _advance(self, time_s: float, range_m: float, energy_m: float, altitude_m: float) -> None:
         settling_short = self.cycle == 0 and self.settling_range_m is not None
@@ -217,7 +219,8 @@ class Guidance:
             self.gamma_rate_ff_rad_s = slope(r, rs, gs) * speed_m_s
             if ns is not None:
                 self.load_factor_ff = interp(r, rs, ns)
-        self._blend(time_s, altitude_m, speed_m_s)
+        if self._blend_pending or self._blend_offset_m != 0.0:
+            self._blend(time_s, altitude_m, speed_m_s)
         return False
 
     def _blend(self, time_s: float, altitude_m: float, speed_m_s: float) -> None:
