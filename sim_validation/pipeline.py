@@ -179,7 +179,8 @@ def fly_one(job: FlightJob) -> dict:
             from sim_validation.pointmass_runner import fly_pointmass
             res = fly_pointmass(prof, cycles=pp.cycles)
         m = measure(res)
-        row.update(status=res.status, failure_reason=res.failure_reason, steps_per_s=res.steps_per_s,
+        row.update(status=res.status, failure_kind=res.failure_kind, failure_reason=res.failure_reason,
+                   steps_per_s=res.steps_per_s,
                    cycles=res.cycles, cycles_completed=res.cycles_completed, flight_time_s=res.time_s)
         if m is not None:
             row.update({k: v for k, v in m.to_json().items()})
