@@ -12,6 +12,7 @@ forces in N, fuel flow as a weight flow in N/s, angles in rad.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -21,7 +22,7 @@ from .units import G0_M_PER_S2
 
 # Fixed-point passes for the thrust component of lift: T sin(alpha) is ~1 % of W at cruise, so
 # each pass shrinks the error ~100-fold; two passes reach 1e-4 relative, three 1e-6.
-_THRUST_LIFT_PASSES = 3
+THRUST_LIFT_PASSES = 3
 
 
 def _cos(x):
@@ -34,6 +35,29 @@ def _sin(x):
 
 def _sqrt(x):
     return ca.sqrt(x) if is_symbolic(x) else np.sqrt(x)
+
+
+def thrust_lift_fixed_point(alpha_rad: Callable, mach, lift_N, qs_N, sin: Callable, thrust_N=None,
+                            thrust_of: Callable | None = None, passes: int = THRUST_LIFT_PASSES):
+    """The lift coefficient when thrust along the body axis carries part of the lift.
+
+    Solves q S CL + T sin(alpha(M, CL)) = lift_N by fixed point on CL, starting from
+    CL = lift_N / (q S). The thrust is either given (`thrust_N`, N: the manoeuvring forces) or a
+    function `thrust_of(CL, alpha)` of the pass's lift coefficient and angle of attack (level
+    flight: T = D(CL) / cos(alpha)). Generic over Python floats, numpy arrays and CasADi MX: the
+    caller passes the matching `sin` (math.sin, np.sin or casadi.sin) and `alpha_rad(M, CL)`
+    [rad]; lift_N and qs_N (dynamic pressure times wing area) in N.
+
+    Returns (CL after `passes` passes, alpha [rad] and thrust [N] of the last pass, which were
+    evaluated at the CL before it).
+    """
+    cl = lift_N / qs_N
+    alpha = thrust = thrust_N
+    for _ in range(passes):
+        alpha = alpha_rad(mach, cl)
+        thrust = thrust_N if thrust_of is None else thrust_of(cl, alpha)
+        cl = (lift_N - thrust * sin(alpha)) / qs_N
+    return cl, alpha, thrust
 
 
 @dataclass
@@ -57,33 +81,47 @@ class LevelFlight:
     feasible: np.ndarray
 
 
-def solve_level_flight(model, h, m, qs, weight_N, drag_of_cl, passes: int = _THRUST_LIFT_PASSES + 1
-                       ) -> LevelFlight:
+def solve_level_flight(model, h, mach, qs, weight_N, drag_of_cl,
+                       passes: int = THRUST_LIFT_PASSES + 1) -> LevelFlight:
     """Level flight by fixed point on the thrust lift: L + T sin(alpha) = W, T cos(alpha) = D(CL).
 
-    Shared by every object with the model's interface (alpha_rad, thrust_idle_N, thrust_mil_N,
-    cl_max, cl_range, lever, fuel_flow_N_per_s, sound_speed_m_s); `drag_of_cl(CL)` gives the drag
-    in N at the flight's dynamic pressure. Arrays h, m, qs (q S, N), weight_N broadcast.
+    Shared by every object with the model's interface (`aircraft.protocol.AircraftModelLike`);
+    `drag_of_cl(CL)` gives the drag in N at the flight's dynamic pressure. Arrays h [m], mach,
+    qs (q S, N) and weight_N (the weight level flight must carry, N) broadcast. Numpy only.
     """
     cl_top = model.cl_range[1]
-    cl = weight_N / qs
-    thrust = drag = alpha = np.zeros_like(cl)
-    for _ in range(passes):
-        clq = np.minimum(cl, cl_top)
-        alpha = model.alpha_rad(m, clq)
-        drag = drag_of_cl(clq)
-        thrust = drag / np.cos(alpha)
-        cl = (weight_N - thrust * np.sin(alpha)) / qs
-    ti, tm = model.thrust_idle_N(h, m), model.thrust_mil_N(h, m)
+
+    # the polar ends at cl_top: a lift coefficient above it (infeasible, flagged below) is
+    # evaluated at the edge so the iteration still reports by how much
+    def alpha_of(mach_, cl):
+        return model.alpha_rad(mach_, np.minimum(cl, cl_top))
+
+    def thrust_of(cl, alpha):
+        return drag_of_cl(np.minimum(cl, cl_top)) / np.cos(alpha)
+
+    # one pass more than the manoeuvring forces: the thrust and alpha returned are the last
+    # pass's, one CL update behind
+    cl, alpha, thrust = thrust_lift_fixed_point(alpha_of, mach, weight_N, qs, np.sin,
+                                                thrust_of=thrust_of, passes=passes)
+    drag = thrust * np.cos(alpha)
+    ti, tm = model.thrust_idle_N(h, mach), model.thrust_mil_N(h, mach)
     tau = (thrust - ti) / (tm - ti)
-    ok = (tau >= 0) & (tau <= 1) & (cl <= np.minimum(model.cl_max(m), cl_top))
+    ok = (tau >= 0) & (tau <= 1) & (cl <= np.minimum(model.cl_max(mach), cl_top))
     tau_c = np.clip(tau, 0.0, 1.0)
-    return LevelFlight(h, m, m * model.sound_speed_m_s(h), tau, model.lever(tau_c), thrust, drag,
-                       model.fuel_flow_N_per_s(h, m, tau_c), alpha, cl, ok)
+    return LevelFlight(h, mach, mach * model.sound_speed_m_s(h), tau, model.lever(tau_c), thrust, drag,
+                       model.fuel_flow_N_per_s(h, mach, tau_c), alpha, cl, ok)
 
 
 @dataclass
 class AircraftModel:
+    """The identified model of one aircraft: smooth tables of atmosphere, engine and trimmed polar.
+
+    weight_N: the (constant) weight [N]; wing_area_m2 [m^2]; `tables` by name (see
+    `aircraft.tables`); lever_grid / tau_of_lever_grid: the JSBSim lever and the thrust fraction
+    it gives, both increasing. Every method takes numpy arrays or CasADi MX (except `lever` and
+    `thrust_fraction`, numeric only) with altitudes in m and Mach numbers dimensionless.
+    """
+
     name: str
     weight_N: float
     wing_area_m2: float
@@ -96,32 +134,38 @@ class AircraftModel:
     # -- envelope ---------------------------------------------------------------------------
     @property
     def altitude_range_m(self) -> tuple[float, float]:
+        """Altitudes covered by every table [m]."""
         t = self.tables["thrust_mil_N"]
         return t.lows[0], t.highs[0]
 
     @property
     def mach_range(self) -> tuple[float, float]:
+        """Mach numbers covered by the engine and the polar."""
         t, a = self.tables["thrust_mil_N"], self.tables["cd"]
         return max(t.lows[1], a.lows[0]), min(t.highs[1], a.highs[0])
 
     @property
     def cl_range(self) -> tuple[float, float]:
+        """Lift coefficients covered by the polar."""
         a = self.tables["cd"]
         return a.lows[1], a.highs[1]
 
     # -- atmosphere ---------------------------------------------------------------------------
     def temperature_K(self, altitude_m):
+        """Static temperature [K] (JSBSim's standard atmosphere)."""
         return self.tables["temperature_K"](altitude_m)
 
     def density_kg_m3(self, altitude_m):
+        """Air density [kg/m^3]."""
         return self.tables["density_kg_m3"](altitude_m)
 
     def sound_speed_m_s(self, altitude_m):
+        """Speed of sound [m/s]."""
         return self.tables["sound_speed_m_s"](altitude_m)
 
     @staticmethod
     def speed_from_energy_m_s(energy_m, altitude_m):
-        """V = sqrt(2 g0 (E - h)); E below h raises (numpy) since no such state exists."""
+        """V = sqrt(2 g0 (E - h)) [m/s]; E below h raises (numpy) since no such state exists."""
         if not is_symbolic(energy_m, altitude_m):
             e = np.asarray(energy_m, float) - np.asarray(altitude_m, float)
             if np.any(e < 0):
@@ -130,7 +174,7 @@ class AircraftModel:
         return _sqrt(2.0 * G0_M_PER_S2 * (energy_m - altitude_m))
 
     def apparent_weight_N(self, altitude_m, speed_m_s):
-        """What level flight must lift in JSBSim: m (g(h) - omega^2 r - V^2 / r).
+        """What level flight must lift in JSBSim [N]: m (g(h) - omega^2 r - V^2 / r).
 
         JSBSim flies over a rotating WGS84 Earth (the harness flies north along the equator):
         gravity falls with altitude and the centrifugal relief of Earth's rotation and of the
@@ -140,25 +184,27 @@ class AircraftModel:
         g = self.tables["gravity_m_s2"](altitude_m) - speed_m_s**2 / self.tables["radius_m"](altitude_m)
         return self.weight_N * g / G0_M_PER_S2
 
-    def mach_from_speed(self, altitude_m, speed_m_s):
-        return speed_m_s / self.sound_speed_m_s(altitude_m)
-
     def dynamic_pressure_Pa(self, altitude_m, mach):
+        """q = rho V^2 / 2 [Pa]."""
         a = self.sound_speed_m_s(altitude_m)
         return 0.5 * self.density_kg_m3(altitude_m) * (mach * a) ** 2
 
     # -- engine -----------------------------------------------------------------------------
     def thrust_idle_N(self, altitude_m, mach):
+        """Both engines' thrust at idle [N]."""
         return self.tables["thrust_idle_N"](altitude_m, mach)
 
     def thrust_mil_N(self, altitude_m, mach):
+        """Both engines' thrust at the top of the planner's throttle range [N]."""
         return self.tables["thrust_mil_N"](altitude_m, mach)
 
     def thrust_N(self, altitude_m, mach, thrust_fraction):
+        """T = T_idle + tau (T_mil - T_idle) [N]."""
         ti = self.thrust_idle_N(altitude_m, mach)
         return ti + thrust_fraction * (self.thrust_mil_N(altitude_m, mach) - ti)
 
     def fuel_flow_N_per_s(self, altitude_m, mach, thrust_fraction):
+        """Fuel flow as a weight flow [N/s]."""
         return self.tables["fuel_flow_N_per_s"](altitude_m, mach, thrust_fraction)
 
     def lever(self, thrust_fraction):
@@ -175,6 +221,7 @@ class AircraftModel:
         return out if out.shape else float(out)
 
     def thrust_fraction(self, lever):
+        """The thrust fraction a JSBSim lever gives (inverse of `lever`, numeric only)."""
         lv = np.asarray(lever, float)
         lo, hi = self.lever_grid[0], self.lever_grid[-1]
         if np.any((lv < lo - 1e-9) | (lv > hi + 1e-9)):
@@ -184,6 +231,7 @@ class AircraftModel:
 
     # -- aerodynamics -------------------------------------------------------------------------
     def cl_max(self, mach):
+        """Largest usable lift coefficient (stall margin included in the tables)."""
         return self.tables["cl_max"](mach)
 
     def drag_coefficient(self, mach, lift_coefficient):
@@ -191,10 +239,11 @@ class AircraftModel:
         return self.tables["cd"](mach, lift_coefficient)
 
     def alpha_rad(self, mach, lift_coefficient):
+        """Trimmed angle of attack [rad] at (M, CL)."""
         return self.tables["alpha_rad"](mach, lift_coefficient)
 
     def drag_N(self, altitude_m, mach, load_factor):
-        """D(h, M, n) = q S CD(n W_app / (q S), M): aerodynamic lift carries all of n W_app."""
+        """D(h, M, n) = q S CD(n W_app / (q S), M) [N]: aerodynamic lift carries all of n W_app."""
         qs = self.dynamic_pressure_Pa(altitude_m, mach) * self.wing_area_m2
         w = self.apparent_weight_N(altitude_m, mach * self.sound_speed_m_s(altitude_m))
         return qs * self.drag_coefficient(mach, load_factor * w / qs)
@@ -203,22 +252,20 @@ class AircraftModel:
         """Thrust, drag and the net force along the path, with thrust along the body axis.
 
         Returns (thrust_N, drag_N, excess_N, alpha_rad) where excess_N = T cos(alpha) - D is what
-        changes the energy (dE/dt = V * excess / W) and the aerodynamic lift is n W - T sin(alpha).
+        changes the energy (dE/dt = V * excess / W) and the aerodynamic lift is n W_app - T sin(alpha).
         """
         qs = self.dynamic_pressure_Pa(altitude_m, mach) * self.wing_area_m2
         thrust = self.thrust_N(altitude_m, mach, thrust_fraction)
         lift = load_factor * self.apparent_weight_N(altitude_m, mach * self.sound_speed_m_s(altitude_m))
-        cl = lift / qs
-        for _ in range(_THRUST_LIFT_PASSES):
-            alpha = self.alpha_rad(mach, cl)
-            cl = (lift - thrust * _sin(alpha)) / qs
+        cl, _, _ = thrust_lift_fixed_point(self.alpha_rad, mach, lift, qs, _sin, thrust_N=thrust)
         alpha = self.alpha_rad(mach, cl)
         drag = qs * self.drag_coefficient(mach, cl)
         return thrust, drag, thrust * _cos(alpha) - drag, alpha
 
     def level_flight(self, altitude_m, mach) -> LevelFlight:
-        """tau, lever, drag, fuel flow and alpha for gamma = 0, n = 1, T cos(alpha) = D."""
-        h, m = np.broadcast_arrays(np.asarray(altitude_m, float), np.asarray(mach, float))
-        qs = self.dynamic_pressure_Pa(h, m) * self.wing_area_m2
-        weight = self.apparent_weight_N(h, m * self.sound_speed_m_s(h))
-        return solve_level_flight(self, h, m, qs, weight, lambda cl: qs * self.drag_coefficient(m, cl))
+        """tau, lever, drag, fuel flow and alpha for gamma = 0, n = 1, T cos(alpha) = D (numpy)."""
+        h, mach = np.broadcast_arrays(np.asarray(altitude_m, float), np.asarray(mach, float))
+        qs = self.dynamic_pressure_Pa(h, mach) * self.wing_area_m2
+        weight = self.apparent_weight_N(h, mach * self.sound_speed_m_s(h))
+        return solve_level_flight(self, h, mach, qs, weight,
+                                  lambda cl: qs * self.drag_coefficient(mach, cl))

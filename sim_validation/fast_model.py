@@ -11,9 +11,14 @@ import math
 
 import numpy as np
 
+from aircraft.model import thrust_lift_fixed_point
 from aircraft.units import G0_M_PER_S2
 
-_THRUST_LIFT_PASSES = 3
+# grid steps of the samples (see the module docstring)
+ATMOSPHERE_STEP_M = 10.0
+ENGINE_ALTITUDE_STEP_M = 50.0
+MACH_STEP = 0.0025
+CL_STEP = 0.0025
 
 
 def _cell(x, x0, dx, n):
@@ -28,6 +33,8 @@ def _cell(x, x0, dx, n):
 
 
 class _Grid1:
+    """Linear interpolation on a regular 1-D grid of n points from x0 to x1, clamped at the ends."""
+
     def __init__(self, x0, x1, n, values):
         self.x0, self.dx, self.n = x0, (x1 - x0) / (n - 1), n
         self.v = [float(v) for v in values]
@@ -39,6 +46,8 @@ class _Grid1:
 
 
 class _Grid2:
+    """Bilinear interpolation on a regular 2-D grid, clamped at the edges."""
+
     def __init__(self, x0, x1, nx, y0, y1, ny, values):
         self.x0, self.dx, self.nx = x0, (x1 - x0) / (nx - 1), nx
         self.y0, self.dy, self.ny = y0, (y1 - y0) / (ny - 1), ny
@@ -54,43 +63,51 @@ class _Grid2:
 
 
 class FastModel:
-    """The model's forces on fine regular grids, scalar pure Python (see module docstring)."""
+    """The model's forces on fine regular grids, scalar pure Python (see module docstring).
+
+    Satisfies `aircraft.protocol.PointMassForces` (altitudes in m, Mach, thrust fraction,
+    load factor; N, m/s, kg/m^3). The runner's hot loop reads the grids under their short names
+    (`a`, `rho`, `ti`, `tm`, `S`) to skip a method call; the protocol names are the same objects.
+    """
 
     def __init__(self, model) -> None:
         self.model = model
         h0, h1 = model.altitude_range_m
         m0, m1 = model.mach_range
         c0, c1 = model.cl_range
-        nh1 = int(round((h1 - h0) / 10.0)) + 1
+        nh1 = int(round((h1 - h0) / ATMOSPHERE_STEP_M)) + 1
         hs = np.linspace(h0, h1, nh1)
         self.a = _Grid1(h0, h1, nh1, model.sound_speed_m_s(hs))
         self.rho = _Grid1(h0, h1, nh1, model.density_kg_m3(hs))
         self.g = _Grid1(h0, h1, nh1, model.tables["gravity_m_s2"](hs))
         self.r = _Grid1(h0, h1, nh1, model.tables["radius_m"](hs))
-        nh, nm = int(round((h1 - h0) / 50.0)) + 1, int(round((m1 - m0) / 0.0025)) + 1
+        nh = int(round((h1 - h0) / ENGINE_ALTITUDE_STEP_M)) + 1
+        nm = int(round((m1 - m0) / MACH_STEP)) + 1
         H, M = np.meshgrid(np.linspace(h0, h1, nh), np.linspace(m0, m1, nm), indexing="ij")
         self.ti = _Grid2(h0, h1, nh, m0, m1, nm, model.thrust_idle_N(H, M))
         self.tm = _Grid2(h0, h1, nh, m0, m1, nm, model.thrust_mil_N(H, M))
-        nc = int(round((c1 - c0) / 0.0025)) + 1
+        nc = int(round((c1 - c0) / CL_STEP)) + 1
         Mc, C = np.meshgrid(np.linspace(m0, m1, nm), np.linspace(c0, c1, nc), indexing="ij")
         self.alpha = _Grid2(m0, m1, nm, c0, c1, nc, model.alpha_rad(Mc, C))
         self.cd = _Grid2(m0, m1, nm, c0, c1, nc, model.drag_coefficient(Mc, C))
         self.weight_N = float(model.weight_N)
-        self.S = float(model.wing_area_m2)
+        self.S = self.wing_area_m2 = float(model.wing_area_m2)
+        self.sound_speed_m_s, self.density_kg_m3 = self.a, self.rho
+        self.thrust_idle_N, self.thrust_mil_N = self.ti, self.tm
 
-    def forces(self, h, mach, tau, n):
-        """(thrust, drag, excess, alpha, apparent weight) as AircraftModel.forces."""
+    def apparent_weight_N(self, h: float, v: float) -> float:
+        """AircraftModel.apparent_weight_N on the grids [N] (h in m, v in m/s)."""
+        return self.weight_N * (self.g(h) - v * v / self.r(h)) / G0_M_PER_S2
+
+    def forces(self, h: float, mach: float, tau: float, n: float) -> tuple[float, float, float, float, float]:
+        """(thrust_N, drag_N, excess_N, alpha_rad, apparent weight_N) as AircraftModel.forces."""
         a = self.a(h)
         v = mach * a
         qs = 0.5 * self.rho(h) * v * v * self.S
         ti = self.ti(h, mach)
         thrust = ti + tau * (self.tm(h, mach) - ti)
         w_app = self.weight_N * (self.g(h) - v * v / self.r(h)) / G0_M_PER_S2
-        lift = n * w_app
-        cl = lift / qs
-        for _ in range(_THRUST_LIFT_PASSES):
-            alpha = self.alpha(mach, cl)
-            cl = (lift - thrust * math.sin(alpha)) / qs
+        cl = thrust_lift_fixed_point(self.alpha, mach, n * w_app, qs, math.sin, thrust)[0]
         alpha = self.alpha(mach, cl)
         drag = qs * self.cd(mach, cl)
         return thrust, drag, thrust * math.cos(alpha) - drag, alpha, w_app
@@ -100,6 +117,7 @@ _FAST: dict[int, tuple[object, FastModel]] = {}
 
 
 def fast_model(model) -> FastModel:
+    """The FastModel of `model`, built once per model object (building samples every table)."""
     hit = _FAST.get(id(model))
     if hit is None or hit[0] is not model:
         hit = (model, FastModel(model))

@@ -28,7 +28,7 @@ from typing import Callable
 import numpy as np
 from scipy.special import lambertw
 
-from aircraft.model import LevelFlight, solve_level_flight
+from aircraft.model import LevelFlight, solve_level_flight, thrust_lift_fixed_point
 from aircraft.units import G0_M_PER_S2
 
 
@@ -42,8 +42,20 @@ def _check(name, x, lo, hi):
     return a
 
 
+# fixed-point passes on the thrust lift: the synthetic lift slope gives a larger thrust lift than
+# the F-4's, one pass more reaches the same 1e-6
+THRUST_LIFT_PASSES = 4
+LEVEL_FLIGHT_PASSES = 5
+
+
 @dataclass
 class SyntheticAircraft:
+    """Analytic aircraft with the AircraftModel interface (`aircraft.protocol.AircraftModelLike`).
+
+    Flat, non-rotating earth: the apparent weight is the weight. Units as the real model: m, N,
+    N/s, m/s, kg/m^3, rad; numpy only (no CasADi evaluation).
+    """
+
     name: str = "SYN"
     weight_N: float = 180e3
     wing_area_m2: float = 50.0
@@ -96,8 +108,9 @@ class SyntheticAircraft:
             raise ValueError("altitude above the specific energy")
         return np.sqrt(2 * G0_M_PER_S2 * e)
 
-    def mach_from_speed(self, h, v):
-        return np.asarray(v, float) / self.sound_speed_m_s(h)
+    def apparent_weight_N(self, h, speed_m_s):
+        """The weight [N]: no gravity gradient and no centrifugal relief here."""
+        return np.broadcast_to(float(self.weight_N), np.broadcast(np.asarray(h), np.asarray(speed_m_s)).shape) * 1.0
 
     def dynamic_pressure_Pa(self, h, mach):
         _check("mach", mach, *self.mach_range)
@@ -106,13 +119,13 @@ class SyntheticAircraft:
     # -- engine
     def thrust_mil_N(self, h, mach):
         h = _check("altitude_m", h, *self.altitude_range_m)
-        m = _check("mach", mach, *self.mach_range)
-        return np.broadcast_to(self.thrust_mil_fn(h, m), np.broadcast(h, m).shape) * 1.0
+        mach = _check("mach", mach, *self.mach_range)
+        return np.broadcast_to(self.thrust_mil_fn(h, mach), np.broadcast(h, mach).shape) * 1.0
 
     def thrust_idle_N(self, h, mach):
         h = _check("altitude_m", h, *self.altitude_range_m)
-        m = _check("mach", mach, *self.mach_range)
-        return np.broadcast_to(self.thrust_idle_fn(h, m), np.broadcast(h, m).shape) * 1.0
+        mach = _check("mach", mach, *self.mach_range)
+        return np.broadcast_to(self.thrust_idle_fn(h, mach), np.broadcast(h, mach).shape) * 1.0
 
     def thrust_N(self, h, mach, tau):
         ti, tm = self.thrust_idle_N(h, mach), self.thrust_mil_N(h, mach)
@@ -129,8 +142,8 @@ class SyntheticAircraft:
 
     # -- aerodynamics
     def cl_max(self, mach):
-        m = _check("mach", mach, *self.mach_range)
-        return np.full_like(m, self.cl_max_value)
+        mach = _check("mach", mach, *self.mach_range)
+        return np.full_like(mach, self.cl_max_value)
 
     def alpha_rad(self, mach, cl):
         _check("mach", mach, *self.mach_range)
@@ -159,10 +172,8 @@ class SyntheticAircraft:
         qs = self.dynamic_pressure_Pa(h, mach) * self.wing_area_m2
         thrust = self.thrust_N(h, mach, tau)
         lift = np.asarray(n, float) * self.weight_N
-        cl = lift / qs
-        for _ in range(4):
-            alpha = self.alpha_rad(mach, cl)
-            cl = (lift - thrust * np.sin(alpha)) / qs
+        cl, _, _ = thrust_lift_fixed_point(self.alpha_rad, mach, lift, qs, np.sin, thrust_N=thrust,
+                                           passes=THRUST_LIFT_PASSES)
         alpha = self.alpha_rad(mach, cl)
         if self.drag == "constant":   # constant drag: D0 n^2 regardless of thrust lift
             drag = self.drag_constant_N * np.asarray(n, float) ** 2 + 0 * qs
@@ -171,11 +182,11 @@ class SyntheticAircraft:
         return thrust, drag, thrust * np.cos(alpha) - drag, alpha
 
     def level_flight(self, h, mach) -> LevelFlight:
-        h, m = np.broadcast_arrays(np.asarray(h, float), np.asarray(mach, float))
-        qs = self.dynamic_pressure_Pa(h, m) * self.wing_area_m2
+        h, mach = np.broadcast_arrays(np.asarray(h, float), np.asarray(mach, float))
+        qs = self.dynamic_pressure_Pa(h, mach) * self.wing_area_m2
         drag = ((lambda cl: self.drag_constant_N + 0 * qs) if self.drag == "constant"
-                else (lambda cl: self._drag_cl(qs, m, cl)))
-        return solve_level_flight(self, h, m, qs, self.weight_N, drag, passes=5)
+                else (lambda cl: self._drag_cl(qs, mach, cl)))
+        return solve_level_flight(self, h, mach, qs, self.weight_N, drag, passes=LEVEL_FLIGHT_PASSES)
 
 
 # -- factories with hand-worked answers -------------------------------------------------------
@@ -187,9 +198,9 @@ def convex_aircraft() -> SyntheticAircraft:
     p = CONVEX
     return SyntheticAircraft(
         name="SYN-CONVEX", drag="polar",
-        thrust_mil_fn=lambda h, m: np.full(np.broadcast(h, m).shape, p["T1"]),
-        thrust_idle_fn=lambda h, m: np.zeros(np.broadcast(h, m).shape),
-        fuel_fn=lambda h, m, tau, v, t: v * (p["f0"] + p["f1"] * tau + p["f2"] * tau ** 2))
+        thrust_mil_fn=lambda h, mach: np.full(np.broadcast(h, mach).shape, p["T1"]),
+        thrust_idle_fn=lambda h, mach: np.zeros(np.broadcast(h, mach).shape),
+        fuel_fn=lambda h, mach, tau, v, t: v * (p["f0"] + p["f1"] * tau + p["f2"] * tau ** 2))
 
 
 def convex_answer(ac: SyntheticAircraft, energy_m: float) -> dict:
@@ -213,14 +224,14 @@ NONCONVEX = dict(D0=20e3, T1=60e3, g0=0.01, g1=0.02, g2=0.002, hA=9000.0, hB=600
 def nonconvex_aircraft() -> SyntheticAircraft:
     p = NONCONVEX
 
-    def fuel(h, m, tau, v, t):
+    def fuel(h, mach, tau, v, t):
         x = (h - p["hA"] - (p["hB"] - p["hA"]) * tau) / 1000.0
         return v * (p["g0"] + p["g1"] * (2 * tau - tau ** 2) + p["g2"] * x ** 2)
 
     return SyntheticAircraft(
         name="SYN-NONCONVEX", drag="constant", drag_constant_N=p["D0"],
-        thrust_mil_fn=lambda h, m: np.full(np.broadcast(h, m).shape, p["T1"]),
-        thrust_idle_fn=lambda h, m: np.zeros(np.broadcast(h, m).shape),
+        thrust_mil_fn=lambda h, mach: np.full(np.broadcast(h, mach).shape, p["T1"]),
+        thrust_idle_fn=lambda h, mach: np.zeros(np.broadcast(h, mach).shape),
         fuel_fn=fuel)
 
 
@@ -244,15 +255,15 @@ def generic_aircraft() -> SyntheticAircraft:
     """A rough fighter: lapsed thrust, idle thrust, idle fuel floor (non-convex), thrust lift."""
     rho0 = 1.225
 
-    def tmil(h, m):
-        return 80e3 * (np.exp(-h / 8000.0)) ** 0.8 * (1 + 0.25 * m)
+    def tmil(h, mach):
+        return 80e3 * (np.exp(-h / 8000.0)) ** 0.8 * (1 + 0.25 * mach)
 
-    def fuel(h, m, tau, v, t):
-        return 2.0e-5 * (0.35 * tmil(h, m) + 0.65 * t) * G0_M_PER_S2 * (1 + 0.1 * m)
+    def fuel(h, mach, tau, v, t):
+        return 2.0e-5 * (0.35 * tmil(h, mach) + 0.65 * t) * G0_M_PER_S2 * (1 + 0.1 * mach)
 
     return SyntheticAircraft(
         name="SYN-GENERIC", drag="polar", cd0=0.018, k_induced=0.12, weight_N=182e3,
         wing_area_m2=49.2, altitude_limits_m=(0.0, 16000.0), mach_limits=(0.3, 1.8),
         cl_limits=(0.0, 1.6), cl_max_value=1.2, sound_speed_const_m_s=None, rho0_kg_m3=rho0,
-        cl_alpha_per_rad=3.4, thrust_mil_fn=tmil, thrust_idle_fn=lambda h, m: 0.04 * tmil(h, m),
+        cl_alpha_per_rad=3.4, thrust_mil_fn=tmil, thrust_idle_fn=lambda h, mach: 0.04 * tmil(h, mach),
         fuel_fn=fuel)
