@@ -23,6 +23,8 @@ import numpy as np
 from scipy.interpolate import BSpline, NdBSpline, RegularGridInterpolator
 
 DEGREE = 3
+# relative slack of the out-of-table check: a query off by rounding is inside, and is clipped
+RANGE_TOLERANCE = 1e-9
 
 
 def _knots(grid: np.ndarray, spacing: float) -> np.ndarray:
@@ -45,6 +47,7 @@ def _greville(knots: np.ndarray) -> np.ndarray:
 
 
 def is_symbolic(*args) -> bool:
+    """True if any argument is a CasADi expression or matrix (the symbolic evaluation path)."""
     return any(isinstance(a, (ca.SX, ca.MX, ca.DM)) for a in args)
 
 
@@ -83,19 +86,6 @@ class SmoothTable:
         return cls(name, tuple(names), tuple(units), tuple(float(g[0]) for g in grids),
                    tuple(float(g[-1]) for g in grids), knots, coeffs)
 
-    # -- serialisation --------------------------------------------------------------------
-    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
-        out = {f"{prefix}/coeffs": self.coeffs}
-        for i, k in enumerate(self.knots):
-            out[f"{prefix}/knots{i}"] = k
-        return out
-
-    @classmethod
-    def from_arrays(cls, name, names, units, lows, highs, arrays, prefix) -> "SmoothTable":
-        knots = tuple(arrays[f"{prefix}/knots{i}"] for i in range(len(names)))
-        return cls(name, tuple(names), tuple(units), tuple(lows), tuple(highs), knots,
-                   np.asarray(arrays[f"{prefix}/coeffs"]))
-
     # -- evaluation -------------------------------------------------------------------------
     @cached_property
     def _np(self):
@@ -105,6 +95,7 @@ class SmoothTable:
 
     @cached_property
     def function(self) -> ca.Function:
+        """The CasADi B-spline of one point (a column of the inputs)."""
         d = len(self.knots)
         x = ca.MX.sym("x", d)
         y = ca.bspline(x, ca.DM(self.coeffs.ravel(order="F")), [list(k) for k in self.knots],
@@ -117,13 +108,14 @@ class SmoothTable:
             a = np.asarray(a, float)
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{self.name}: {n} is not finite")
-            bad = (a < lo - 1e-9 * max(1.0, abs(lo))) | (a > hi + 1e-9 * max(1.0, abs(hi)))
+            bad = (a < lo - RANGE_TOLERANCE * max(1.0, abs(lo))) | (a > hi + RANGE_TOLERANCE * max(1.0, abs(hi)))
             if np.any(bad):
                 v = a[bad].flat[0]
                 raise ValueError(f"{self.name}: {n} = {v:.6g} {u} is outside the table, "
                                  f"valid range {lo:.6g} to {hi:.6g} {u}")
 
     def __call__(self, *args):
+        """Evaluate at numpy arrays (broadcast; checked against the box) or CasADi MX (mapped)."""
         if len(args) != len(self.knots):
             raise TypeError(f"{self.name} takes {len(self.knots)} arguments")
         if is_symbolic(*args):
@@ -157,8 +149,3 @@ class SmoothTable:
         y = self.function.map(n)(ca.vertcat(*rows))
         target = next(s for s in shapes if int(np.prod(s)) == n)
         return ca.reshape(y, *target)
-
-    def max_error_against(self, grids, values) -> float:
-        """Max |smooth - raw| over the raw breakpoints (a cheap self-check, not the main test)."""
-        mesh = np.meshgrid(*grids, indexing="ij")
-        return float(np.max(np.abs(self(*mesh) - np.asarray(values))))

@@ -7,8 +7,8 @@ made periodic over a wavelength R_f:
     minimise  J = (1/R_f) integral (F + theta) / (V cos gamma) dR
     subject to  integral excess / (W cos gamma) dR = 0,  h(R_f) = h(0),  gamma(R_f) = gamma(0) = 0
 
-The transcription is `planner.collocation` (boundary "periodic", objective "average"); nothing here
-writes another one. This module adds what is specific to the averaging oscillation:
+The transcription is `planner.collocation` (boundary "periodic", objective "average") and the
+dynamics `planner.dynamics`; nothing here writes another one. This module adds what is specific to the averaging oscillation:
 
 - the phase mesh (`planner.switching`): thrust, coast, thrust (R = 0 in the thrust dwell, where
   gamma = 0 fixes the phase), the throttle bounded above / below the split between the hull's
@@ -46,6 +46,8 @@ from aircraft.fileio import finite_or_none
 
 from . import switching
 from .collocation import CollocationSolution, CollocationSolver, reintegrate
+from .dynamics import FrozenEnergyPointMass
+from .errors import InfeasibleError, SolverError
 from .hodograph import ChatteringPoint, chattering_curve, chattering_points
 from .profile import EndCondition, Prediction, Profile, Segment
 
@@ -54,6 +56,9 @@ NEAR_BAND_M = 100.0            # "near h_c0 / h_c1": within this altitude band
 MESH_STEP_M = 700.0            # averaging mesh: about one interval per MESH_STEP_M ...
 MIN_INTERVALS = 40             # ... but at least this many
 MAX_INTERVALS = 800
+MESH_ROUND = 20                # ... rounded up to a multiple of this
+GUESS_TRANSITION_SHARE = 0.3   # chattering guess: climbs and dives over this share of R_f ...
+GUESS_TRANSITION_MAX_M = 20e3  # ... but no longer than this
 HAMILTONIAN_SPREAD_LIMIT_PCT = 1.0
 TAU_CHECK_POINTS = 51          # throttle grid of the minimum-principle check
 TAU_VIOLATION_LIMIT_PCT = 0.1  # above it the switching structure is refined (planner.switching)
@@ -64,8 +69,8 @@ SUCCESS = ("Solve_Succeeded",)
 
 
 def averaging_intervals(final_range_m: float, step_m: float = MESH_STEP_M) -> int:
-    """Mesh size for a wavelength: grows with it (multiple of 20, between MIN and MAX)."""
-    n = int(math.ceil(final_range_m / step_m / 20.0) * 20)
+    """Mesh size for a wavelength [m]: grows with it (multiple of MESH_ROUND, between MIN and MAX)."""
+    n = int(math.ceil(final_range_m / step_m / MESH_ROUND) * MESH_ROUND)
     return int(min(max(n, MIN_INTERVALS), MAX_INTERVALS))
 
 
@@ -94,6 +99,7 @@ class HamiltonianEstimate:
 
 @dataclass
 class WavelengthSolution:
+    """One wavelength R_f [m] of the sweep: the average cost J [N/m], H, the dwell shares."""
     wavelength_m: float
     converged: bool
     status: str
@@ -160,6 +166,7 @@ class WavelengthSolution:
 
 @dataclass
 class AveragingResult:
+    """The sweep at one energy [m] and theta [N/s], with the chattering point it is judged by."""
     aircraft: str
     theta_N_per_s: float
     energy_m: float
@@ -186,9 +193,11 @@ class AveragingResult:
         return self.chattering.thrust.altitude_m
 
     def converged(self) -> list[WavelengthSolution]:
+        """The wavelengths whose solve converged, in sweep order."""
         return [w for w in self.wavelengths if w.converged]
 
     def best(self) -> WavelengthSolution | None:
+        """The converged wavelength of least average cost, or None."""
         ok = self.converged()
         return min(ok, key=lambda w: w.cost_N_per_m) if ok else None
 
@@ -267,7 +276,7 @@ def chattering_guess(cp: ChatteringPoint, final_range_m: float, n_intervals: int
     share = cp.thrust_share
     P = 2 * n_intervals + 1
     R = np.linspace(0.0, final_range_m, P)
-    Lt = min(0.3 * final_range_m, 20e3) if transition_m is None else transition_m
+    Lt = min(GUESS_TRANSITION_SHARE * final_range_m, GUESS_TRANSITION_MAX_M) if transition_m is None else transition_m
     LB = max(share * final_range_m - Lt, 0.0)
     LA = max((1.0 - share) * final_range_m - Lt, 0.0)
     scale = final_range_m / (LB + LA + 2 * Lt)
@@ -304,20 +313,13 @@ def rescaled_guess(sol: CollocationSolution, final_range_m: float) -> Collocatio
 
 # -- Hamiltonian from the multipliers ------------------------------------------------------------
 def _pointwise(model, sol: CollocationSolution, tau=None):
-    """c, tan(gamma), dgamma/dR, r = excess / (W cos gamma) on all points (numpy model), at the
-    solution's throttle or at `tau` (a number or an array on the points)."""
-    E, h, g = sol.energy_m, sol.altitude_m, sol.gamma_rad
-    V = np.sqrt(2.0 * G0_M_PER_S2 * (E - h))
-    M = V / np.asarray(model.sound_speed_m_s(h), float)
-    tau = sol.thrust_fraction if tau is None else np.broadcast_to(np.asarray(tau, float), h.shape)
-    n = sol.load_factor
-    _, _, excess, _ = model.forces(h, M, tau, n)
-    ff = np.asarray(model.fuel_flow_N_per_s(h, M, tau), float)
-    cg = np.cos(g)
-    c = (ff + sol.theta_N_per_s) / (V * cg)
-    fg = G0_M_PER_S2 / V**2 * (n / cg - 1.0)
-    r = np.asarray(excess, float) / (model.weight_N * cg)
-    return c, np.tan(g), fg, r
+    """On all points of a solution (numpy model), at its throttle or at `tau` (a number or an array
+    on the points): the cost c [N/m], dh/dR = tan(gamma) [m/m], dgamma/dR [rad/m] and the energy
+    rate r = dE/dR [m/m] of the frozen-energy dynamics."""
+    tau = sol.thrust_fraction if tau is None else np.broadcast_to(np.asarray(tau, float), sol.altitude_m.shape)
+    pm = FrozenEnergyPointMass(model, sol.energy_m, sol.altitude_m, sol.gamma_rad, sol.load_factor, tau,
+                               sol.theta_N_per_s)
+    return pm.cost_N_per_m, pm.altitude_rate, pm.gamma_rate_rad_per_m, pm.energy_rate_m_per_m
 
 
 def hamiltonian(model, sol: CollocationSolution, split: float | None = None) -> HamiltonianEstimate:
@@ -504,15 +506,15 @@ def plan_averaging(model, theta_N_per_s: float, energy_m: float | None = None, w
     if energy_m is not None:
         cp = chattering_points(model, np.array([float(energy_m)]), theta_N_per_s)[0]
         if not cp.feasible or cp.convex:
-            raise ValueError(f"no averaging oscillation at E = {energy_m:.0f} m: the hodograph is "
-                             f"{'convex (chattering gains nothing)' if cp.feasible else 'empty'} there")
+            raise InfeasibleError(f"no averaging oscillation at E = {energy_m:.0f} m: the hodograph is "
+                                  f"{'convex (chattering gains nothing)' if cp.feasible else 'empty'} there")
         res = solver.sweep(cp, theta_N_per_s, wl)
         notes += _envelope_notes(model, res)
         return AveragingResult(model.name, float(theta_N_per_s), float(energy_m), cp, res,
                                "given (averaging_energy_m)", notes, time.perf_counter() - t0)
     cands = default_energy_candidates(model, theta_N_per_s, curve)
     if not cands:
-        raise ValueError("no energy with a non-convex hodograph: chattering gains nothing, no averaging oscillation")
+        raise InfeasibleError("no energy with a non-convex hodograph: chattering gains nothing, no averaging oscillation")
     tried = []
     for cp in cands[:max_energy_tries]:
         res = solver.sweep(cp, theta_N_per_s, wl)
@@ -528,7 +530,7 @@ def plan_averaging(model, theta_N_per_s: float, energy_m: float | None = None, w
                                    notes, time.perf_counter() - t0)
         tried.append(f"E = {cp.energy_m:.0f} m (gain {cp.gain_fraction:.1%}): {n_ok}/{len(res)} converged"
                      + (f", {'; '.join(env)}" if env else ""))
-    raise RuntimeError("averaging: no solvable energy among the largest-gain ones: " + " | ".join(tried))
+    raise SolverError("averaging: no solvable energy among the largest-gain ones: " + " | ".join(tried))
 
 
 # -- checks and profile -----------------------------------------------------------------------
@@ -555,7 +557,7 @@ def averaging_profile(model, result: AveragingResult, wavelength_m: float | None
     """
     ok = result.converged()
     if not ok:
-        raise ValueError("averaging: no converged wavelength to make a profile from")
+        raise InfeasibleError("averaging: no converged wavelength to make a profile from")
     if wavelength_m is None:
         w = result.best()
     else:

@@ -8,6 +8,9 @@ At a fixed specific energy E, with range R as the independent variable:
     cost      = integral of (F + theta) / (V cos gamma) dR          (total, N; or / R_f: average, N/m)
     balance   = integral of excess / (W cos gamma) dR = Delta E     (isoperimetric, Delta E = 0 here)
 
+The dynamics and integrands are `planner.dynamics.FrozenEnergyPointMass` (the one point-mass
+ODE), evaluated on the CasADi symbols here and on numpy in `reintegrate`.
+
 Boundary conditions: "endpoints" (h(0) = h0, h(R_f) = hf, gamma = 0 at both ends: the
 constant-energy transients A and C) or "periodic" (h(R_f) = h(0), gamma(0) = gamma(R_f) = 0: the
 averaging oscillation).
@@ -44,8 +47,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from aircraft.units import G0_M_PER_S2
 from aircraft.fileio import finite_or_none
+
+from .dynamics import FrozenEnergyPointMass
 
 BOUNDARY_MODES = ("endpoints", "periodic")
 OBJECTIVES = ("total", "average")
@@ -56,6 +60,7 @@ MIN_INTERVALS = 40
 MAX_INTERVALS = 600
 MESH_ROUND = 20
 MIN_PHASE_SHARE = 0.002       # a phase keeps at least this share of R_f
+MIN_KINETIC_HEIGHT_M = 150.0  # h stays this far below E: V >= sqrt(2 g0 150 m) = 54 m/s, never 0
 
 GAMMA_MAX_RAD = 0.7
 LOAD_FACTOR_RANGE = (-0.5, 3.0)
@@ -78,6 +83,7 @@ SUCCESS_STATUSES = ("Solve_Succeeded",)
 
 
 def intervals_for_range(final_range_m: float, step_m: float = MESH_STEP_M) -> int:
+    """Uniform mesh size for a final range [m]: one interval per `step_m` [m], rounded up, bounded."""
     n = int(np.ceil(final_range_m / step_m / MESH_ROUND) * MESH_ROUND)
     return int(min(max(n, MIN_INTERVALS), MAX_INTERVALS))
 
@@ -155,6 +161,7 @@ class CollocationSolution:
 
     @property
     def average_cost_N_per_m(self) -> float:
+        """Total cost over the final range [N/m]; NaN unless converged."""
         return self.cost_N / self.final_range_m if self.converged else float("nan")
 
     @property
@@ -165,6 +172,7 @@ class CollocationSolution:
         return np.cumsum(self.phase_shares)[:-1] * self.final_range_m
 
     def summary(self) -> dict:
+        """The scalars of the solve, JSON-ready (non-finite numbers as None)."""
         d = {"converged": bool(self.converged), "status": self.status, "boundary": self.boundary,
              "energy_m": float(self.energy_m), "final_range_m": float(self.final_range_m),
              "h_start_m": float(self.h_start_m), "h_end_m": float(self.h_end_m),
@@ -226,65 +234,17 @@ class FrozenEnergyOCP:
     # entered every defect of its phase would be a dense Jacobian column beside the dense balance
     # row, and CasADi's colouring then needs a sweep per variable (2 s per Jacobian at N = 464).
     def _build(self, extra_opts):
-        m, phases = self.model, self.phases
+        model, phases = self.model, self.phases
         Np = len(phases)
-        P = sum(2 * ph.n_intervals + 1 for ph in phases)
-        K = sum(ph.n_intervals + 1 for ph in phases)
-        N = self.N
-        x = ca.MX.sym("x", 2 * P + 2 * K + (N if Np > 1 else 0))
+        self.P = P = sum(2 * ph.n_intervals + 1 for ph in phases)
+        self.K = K = sum(ph.n_intervals + 1 for ph in phases)
+        x = ca.MX.sym("x", 2 * P + 2 * K + (self.N if Np > 1 else 0))
         p = ca.MX.sym("p", 6)          # E, R_f, h0, hf, theta, Delta E
         E, Rf, h0, hf, theta, dE = (p[i] for i in range(6))
         hk, gam = x[:P], x[P:2 * P]
-        un, ut = x[2 * P:2 * P + K], x[2 * P + K:2 * P + 2 * K]
         z = x[2 * P + 2 * K:] if Np > 1 else None
-        # per phase: node controls -> its points; interval lengths; point indices of each interval
-        n_parts, t_parts, dR_parts, k_idx = [], [], [], []
-        po = ko = 0
-        self.phase_points, self.phase_nodes = [], []
-        for i, ph in enumerate(phases):
-            Ni = ph.n_intervals
-            n_parts.append(_linear_interp(un[ko:ko + Ni + 1]))
-            t_parts.append(_linear_interp(ut[ko:ko + Ni + 1]))
-            j0 = len(k_idx)
-            wts = ca.DM(ph.interval_weights())
-            dR_parts.append(Rf * z[j0:j0 + Ni] * wts if z is not None else Rf * wts)
-            k_idx.extend(range(po, po + 2 * Ni, 2))
-            self.phase_points.append(slice(po, po + 2 * Ni + 1))
-            self.phase_nodes.append(slice(ko, ko + Ni + 1))
-            po += 2 * Ni + 1
-            ko += Ni + 1
-        n, tau, dR = ca.vertcat(*n_parts), ca.vertcat(*t_parts), ca.vertcat(*dR_parts)
-        self.K, self.P = K, P
-        self.interval_start = np.array(k_idx, int)
-        self.first_interval = np.cumsum([0] + [ph.n_intervals for ph in phases[:-1]])
-        h = hk * _H_SCALE
-        V = ca.sqrt(2.0 * G0_M_PER_S2 * (E - h))
-        a = m.sound_speed_m_s(h.T).T
-        M = V / a
-        # The tables are zero outside their box; iterates may step a hair outside (bounds, and the
-        # Mach and CL constraints, hold only at convergence), where a zero fuel flow or drag would
-        # be a hole the optimiser dives into. The model is therefore queried at clamped values;
-        # at a solution every clamp is inactive (the constraints below hold).
-        mlo, mhi = m.mach_range
-        cllo, clhi = m.cl_range
-        Mq = ca.fmin(ca.fmax(M, mlo), mhi)
-        tauq = ca.fmin(ca.fmax(tau, 0.0), 1.0)
-        qs = m.dynamic_pressure_Pa(h.T, Mq.T).T * m.wing_area_m2
-        wapp = m.apparent_weight_N(h.T, V.T).T
-        cl = n * wapp / qs
-        nq = ca.fmin(ca.fmax(n, cllo * qs / wapp), clhi * qs / wapp)
-        thrust, drag, excess, alpha = m.forces(h.T, Mq.T, tauq.T, nq.T)
-        excess = ca.reshape(excess, P, 1)
-        ff = ca.reshape(m.fuel_flow_N_per_s(h.T, Mq.T, tauq.T), P, 1)
-        cg = ca.cos(gam)
-        fh = ca.tan(gam)                                   # dh/dR
-        fg = G0_M_PER_S2 / V**2 * (n / cg - 1.0)            # dgamma/dR
-        cost_i = (ff + theta) / (V * cg)
-        fuel_i = ff / (V * cg)
-        time_i = 1.0 / (V * cg)
-        bal_i = excess / (m.weight_N * cg)
-        absx_i = ca.sqrt(excess**2 + 1e-6) / m.weight_N
-
+        n, tau, dR = self._layout(x, Rf, z)
+        pm = FrozenEnergyPointMass(model, E, hk * _H_SCALE, gam, n, tau, theta, clamp_to_tables=True)
         k = list(self.interval_start)
         mid = [i + 1 for i in k]
         k1 = [i + 2 for i in k]
@@ -296,36 +256,21 @@ class FrozenEnergyOCP:
             lbg.extend([0.0] * expr.numel())
             ubg.extend([0.0] * expr.numel())
 
-        for state, f, scale in ((h, fh, _H_SCALE), (gam, fg, 1.0)):
+        for state, f, scale in ((pm.altitude_m, pm.altitude_rate, _H_SCALE), (gam, pm.gamma_rate_rad_per_m, 1.0)):
             eq((state[k1] - state[k] - dR / 6.0 * (f[k] + 4.0 * f[mid] + f[k1])) / scale)
             eq((state[mid] - 0.5 * (state[k] + state[k1]) - dR / 8.0 * (f[k] - f[k1])) / scale)
-        eq((simpson(bal_i) - dE) / _BAL_SCALE)
+        eq((simpson(pm.energy_rate_m_per_m) - dE) / _BAL_SCALE)
         self._i_bal = sum(e.numel() for e in g) - 1
+        h = pm.altitude_m
         if self.boundary == "endpoints":
             eq(ca.vertcat((h[0] - h0) / _H_SCALE, (h[-1] - hf) / _H_SCALE, gam[0], gam[-1]))
         else:
             eq(ca.vertcat((h[-1] - h[0]) / _H_SCALE, gam[0], gam[-1]))
         if Np > 1:
-            ends = [sl.stop - 1 for sl in self.phase_points[:-1]]
-            starts = [sl.start for sl in self.phase_points[1:]]
-            eq(ca.vertcat((hk[ends] - hk[starts]), gam[ends] - gam[starts]))
-            first = list(self.first_interval)
-            chain = [i for i in range(N - 1) if i + 1 not in first]
-            eq(z[chain] - z[[i + 1 for i in chain]])
-            eq(ca.sum1(z[first]) - 1.0)
-        # envelope: Mach range, lift coefficient inside the polar and below CL_max
-        g.append(M)
-        lbg.extend([mlo] * P)
-        ubg.extend([mhi] * P)
-        clmax = ca.reshape(m.cl_max(Mq.T), P, 1)
-        g.append(cl - ca.fmin(clmax, clhi))
-        lbg.extend([-np.inf] * P)
-        ubg.extend([0.0] * P)
-        g.append(cl)
-        lbg.extend([cllo] * P)
-        ubg.extend([np.inf] * P)
+            self._phase_links(eq, hk, gam, z)
+        self._envelope(pm, g, lbg, ubg)
 
-        J = simpson(cost_i)
+        J = simpson(pm.cost_N_per_m)
         self._objective_scale = (lambda Rf_: 1.0 / _COST_SCALE) if self.objective == "total" else (
             lambda Rf_: _AVERAGE_SCALE / Rf_)
         f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * _AVERAGE_SCALE
@@ -333,13 +278,68 @@ class FrozenEnergyOCP:
         opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False}
         self.solver = ca.nlpsol("frozen_energy", "ipopt", nlp, opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
-        self._outputs = ca.Function("outputs", [x, p], [J, simpson(fuel_i), simpson(time_i), simpson(bal_i),
-                                                        simpson(absx_i), M, n, tau])
+        self._outputs = ca.Function("outputs", [x, p], [
+            J, simpson(pm.fuel_N_per_m), simpson(pm.time_s_per_m), simpson(pm.energy_rate_m_per_m),
+            simpson(pm.abs_excess_per_weight(smooth=True)), pm.mach, n, tau])
+
+    def _layout(self, x, Rf, z):
+        """Per phase: node controls -> its points (n, tau), interval lengths dR [m], and the
+        point indices of each interval (`interval_start`, `phase_points`, `phase_nodes`)."""
+        P, K = self.P, self.K
+        un, ut = x[2 * P:2 * P + K], x[2 * P + K:2 * P + 2 * K]
+        n_parts, t_parts, dR_parts, k_idx = [], [], [], []
+        po = ko = 0
+        self.phase_points, self.phase_nodes = [], []
+        for ph in self.phases:
+            Ni = ph.n_intervals
+            n_parts.append(_linear_interp(un[ko:ko + Ni + 1]))
+            t_parts.append(_linear_interp(ut[ko:ko + Ni + 1]))
+            j0 = len(k_idx)
+            wts = ca.DM(ph.interval_weights())
+            dR_parts.append(Rf * z[j0:j0 + Ni] * wts if z is not None else Rf * wts)
+            k_idx.extend(range(po, po + 2 * Ni, 2))
+            self.phase_points.append(slice(po, po + 2 * Ni + 1))
+            self.phase_nodes.append(slice(ko, ko + Ni + 1))
+            po += 2 * Ni + 1
+            ko += Ni + 1
+        self.interval_start = np.array(k_idx, int)
+        self.first_interval = np.cumsum([0] + [ph.n_intervals for ph in self.phases[:-1]])
+        return ca.vertcat(*n_parts), ca.vertcat(*t_parts), ca.vertcat(*dR_parts)
+
+    def _phase_links(self, eq, hk, gam, z) -> None:
+        """States continuous across phase boundaries; z equal within a phase; shares sum to 1."""
+        ends = [sl.stop - 1 for sl in self.phase_points[:-1]]
+        starts = [sl.start for sl in self.phase_points[1:]]
+        eq(ca.vertcat((hk[ends] - hk[starts]), gam[ends] - gam[starts]))
+        first = list(self.first_interval)
+        chain = [i for i in range(self.N - 1) if i + 1 not in first]
+        eq(z[chain] - z[[i + 1 for i in chain]])
+        eq(ca.sum1(z[first]) - 1.0)
+
+    def _envelope(self, pm: FrozenEnergyPointMass, g, lbg, ubg) -> None:
+        """Path constraints: Mach inside the tables, the lift coefficient inside the polar and
+        below CL_max (the dynamics read the tables clamped; these make the clamps inactive)."""
+        model, P = self.model, self.P
+        mlo, mhi = model.mach_range
+        cllo, clhi = model.cl_range
+        g.append(pm.mach)
+        lbg.extend([mlo] * P)
+        ubg.extend([mhi] * P)
+        cl = pm.nominal_lift_coefficient
+        clmax = ca.reshape(model.cl_max(pm.query_mach.T), P, 1)     # as a row: see PointMass._rows
+        g.append(cl - ca.fmin(clmax, clhi))
+        lbg.extend([-np.inf] * P)
+        ubg.extend([0.0] * P)
+        g.append(cl)
+        lbg.extend([cllo] * P)
+        ubg.extend([np.inf] * P)
 
     def bounds(self, energy_m: float):
+        """(lbx, ubx) at energy E [m]: h in the tables and MIN_KINETIC_HEIGHT_M below E (in km
+        inside x), |gamma| <= GAMMA_MAX_RAD, n in LOAD_FACTOR_RANGE, tau per phase, shares."""
         m, P, K = self.model, self.P, self.K
         hlo, hhi = m.altitude_range_m
-        hhi = min(hhi, energy_m - 150.0)
+        hhi = min(hhi, energy_m - MIN_KINETIC_HEIGHT_M)
         tlo, thi = np.zeros(K), np.ones(K)
         for ph, sl in zip(self.phases, self.phase_nodes):
             tlo[sl], thi[sl] = ph.tau_range
@@ -415,6 +415,8 @@ class FrozenEnergyOCP:
 
     def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=None, energy_change_m=0.0,
               lam_x0=None, lam_g0=None) -> CollocationSolution:
+        """One IPOPT solve at E [m], R_f [m], end altitudes [m], theta [N/s] and energy change
+        [m], from x0 (default: `initial_guess`); every status is kept, a failure gives NaN cost."""
         p = np.array([energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, energy_change_m], float)
         lbx, ubx = self.bounds(energy_m)
         if x0 is None:
@@ -482,15 +484,6 @@ def _linear_interp(u):
     return ca.vertcat(pairs, u[-1])
 
 
-def resample_guess(sol: CollocationSolution, n_intervals: int) -> np.ndarray:
-    """A single-phase solution's x on another single-phase mesh (same normalised range), for warm starts."""
-    P, K = 2 * n_intervals + 1, n_intervals + 1
-    s_old = np.asarray(sol.range_m, float) / sol.final_range_m
-    s, sk = np.linspace(0.0, 1.0, P), np.linspace(0.0, 1.0, K)
-    return np.concatenate([np.interp(s, s_old, sol.altitude_m / _H_SCALE), np.interp(s, s_old, sol.gamma_rad),
-                           np.interp(sk, s_old, sol.load_factor), np.interp(sk, s_old, sol.thrust_fraction)])
-
-
 class CollocationSolver:
     """Cache of parametric NLPs by mesh (phases); the mesh grows with the final range."""
 
@@ -503,6 +496,7 @@ class CollocationSolver:
         self.log: list[dict] = []        # every solve's summary, in order
 
     def ocp(self, n_intervals: int | None = None, phases: tuple[Phase, ...] | None = None) -> FrozenEnergyOCP:
+        """The cached NLP for a mesh (built on first use)."""
         phases = tuple(phases) if phases is not None else (Phase(int(n_intervals)),)
         if phases not in self._ocps:
             self._ocps[phases] = FrozenEnergyOCP(self.model, boundary=self.boundary, objective=self.objective,
@@ -511,6 +505,7 @@ class CollocationSolver:
 
     @property
     def build_time_s(self) -> float:
+        """Wall time spent building NLPs so far [s]."""
         return sum(o.build_time_s for o in self._ocps.values())
 
     def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, guess: CollocationSolution | None = None,
@@ -541,6 +536,11 @@ class CollocationSolver:
 # -- independent check ----------------------------------------------------------------------------
 @dataclass
 class Reintegration:
+    """A collocation solution's controls flown through the frozen-energy ODE by solve_ivp.
+
+    End state and its errors against the collocation [m, rad]; the integrals of the energy
+    balance and of |excess| / W [m], and the total cost [N].
+    """
     final_altitude_m: float
     final_gamma_rad: float
     altitude_error_m: float
@@ -551,40 +551,35 @@ class Reintegration:
 
     @property
     def balance_ratio(self) -> float:
+        """|energy balance| / integral of |excess| / W: how nearly the period balances energy."""
         return abs(self.energy_balance_m) / self.abs_excess_integral_m
 
 
 def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float = 1e-9) -> Reintegration:
-    """Integrate the controls (linear per interval, as the transcription assumes) with solve_ivp.
+    """Simulate the frozen-energy ODE (`planner.dynamics`) under the solution's controls.
 
-    From the solved initial state, interval by interval (the controls have kinks at the nodes and
-    may jump at phase boundaries), with the numpy model. Returns the end state, its errors against
-    the collocation solution, and the integrals.
+    The controls are linear per interval, as the transcription assumes; the integration runs
+    interval by interval with DOP853 (the controls have kinks at the nodes and may jump at phase
+    boundaries), from the solved initial state, with the numpy model and the exact |excess|.
+    The state carries h, gamma and the running integrals of the balance, |excess| / W and cost.
     """
     from scipy.integrate import solve_ivp
 
-    W, E, th = model.weight_N, sol.energy_m, sol.theta_N_per_s
     y = np.array([sol.altitude_m[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
     for i, k in enumerate(sol.interval_start):
         dR = float(sol.range_m[k + 2] - sol.range_m[k])
+        if dR <= 0.0:
+            continue
         nn = sol.load_factor[k:k + 3:2]
         tt = sol.thrust_fraction[k:k + 3:2]
 
         def rhs(r, z, nn=nn, tt=tt, dR=dR):
             t = r / dR
-            n = nn[0] + (nn[1] - nn[0]) * t
-            tau = tt[0] + (tt[1] - tt[0]) * t
-            h, g = z[0], z[1]
-            V = np.sqrt(2 * G0_M_PER_S2 * (E - h))
-            M = V / float(model.sound_speed_m_s(h))
-            _, _, ex, _ = model.forces(h, M, tau, n)
-            ex = float(ex)
-            ff = float(model.fuel_flow_N_per_s(h, M, tau))
-            cg = np.cos(g)
-            return [np.tan(g), G0_M_PER_S2 / V**2 * (n / cg - 1), ex / (W * cg), abs(ex) / W, (ff + th) / (V * cg)]
+            pm = FrozenEnergyPointMass(model, sol.energy_m, z[0], z[1], nn[0] + (nn[1] - nn[0]) * t,
+                                       tt[0] + (tt[1] - tt[0]) * t, sol.theta_N_per_s)
+            return [pm.altitude_rate, pm.gamma_rate_rad_per_m, pm.energy_rate_m_per_m,
+                    pm.abs_excess_per_weight(), pm.cost_N_per_m]
 
-        if dR <= 0.0:
-            continue
         out = solve_ivp(rhs, (0.0, dR), y, method="DOP853", rtol=rtol, atol=atol)
         if not out.success:
             raise RuntimeError(f"re-integration failed in interval {i}: {out.message}")

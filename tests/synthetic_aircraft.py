@@ -80,22 +80,27 @@ class SyntheticAircraft:
     # -- envelope
     @property
     def altitude_range_m(self):
+        """Altitude limits [m]."""
         return tuple(map(float, self.altitude_limits_m))
 
     @property
     def mach_range(self):
+        """Mach limits."""
         return tuple(map(float, self.mach_limits))
 
     @property
     def cl_range(self):
+        """Lift-coefficient limits of the polar."""
         return tuple(map(float, self.cl_limits))
 
     # -- atmosphere
     def density_kg_m3(self, h):
+        """Exponential atmosphere [kg/m^3]."""
         h = _check("altitude_m", h, *self.altitude_range_m)
         return self.rho0_kg_m3 * np.exp(-h / self.scale_height_m)
 
     def sound_speed_m_s(self, h):
+        """Constant, or troposphere-like falling to 11 km [m/s]."""
         h = _check("altitude_m", h, *self.altitude_range_m)
         if self.sound_speed_const_m_s is not None:
             return np.full_like(h, self.sound_speed_const_m_s)
@@ -103,6 +108,7 @@ class SyntheticAircraft:
 
     @staticmethod
     def speed_from_energy_m_s(energy_m, altitude_m):
+        """V = sqrt(2 g0 (E - h)) [m/s]."""
         e = np.asarray(energy_m, float) - np.asarray(altitude_m, float)
         if np.any(e < 0):
             raise ValueError("altitude above the specific energy")
@@ -113,39 +119,47 @@ class SyntheticAircraft:
         return np.broadcast_to(float(self.weight_N), np.broadcast(np.asarray(h), np.asarray(speed_m_s)).shape) * 1.0
 
     def dynamic_pressure_Pa(self, h, mach):
+        """q [Pa]."""
         _check("mach", mach, *self.mach_range)
         return 0.5 * self.density_kg_m3(h) * (np.asarray(mach) * self.sound_speed_m_s(h)) ** 2
 
     # -- engine
     def thrust_mil_N(self, h, mach):
+        """Thrust at tau = 1 [N]."""
         h = _check("altitude_m", h, *self.altitude_range_m)
         mach = _check("mach", mach, *self.mach_range)
         return np.broadcast_to(self.thrust_mil_fn(h, mach), np.broadcast(h, mach).shape) * 1.0
 
     def thrust_idle_N(self, h, mach):
+        """Idle thrust [N]."""
         h = _check("altitude_m", h, *self.altitude_range_m)
         mach = _check("mach", mach, *self.mach_range)
         return np.broadcast_to(self.thrust_idle_fn(h, mach), np.broadcast(h, mach).shape) * 1.0
 
     def thrust_N(self, h, mach, tau):
+        """T = T_idle + tau (T_mil - T_idle) [N]."""
         ti, tm = self.thrust_idle_N(h, mach), self.thrust_mil_N(h, mach)
         return ti + np.asarray(tau) * (tm - ti)
 
     def fuel_flow_N_per_s(self, h, mach, tau):
+        """Fuel weight flow [N/s] from `fuel_fn`."""
         t = _check("thrust_fraction", tau, 0.0, 1.0)
         v = np.asarray(mach) * self.sound_speed_m_s(h)
         return self.fuel_fn(np.asarray(h, float), np.asarray(mach, float), t, v, self.thrust_N(h, mach, t))
 
     def lever(self, tau):
+        """The lever is the thrust fraction here."""
         t = _check("thrust_fraction", tau, 0.0, 1.0)
         return t if t.shape else float(t)
 
     # -- aerodynamics
     def cl_max(self, mach):
+        """Constant CL_max."""
         mach = _check("mach", mach, *self.mach_range)
         return np.full_like(mach, self.cl_max_value)
 
     def alpha_rad(self, mach, cl):
+        """CL / CL_alpha [rad], or 0 (no thrust lift)."""
         _check("mach", mach, *self.mach_range)
         cl = _check("lift_coefficient", cl, *self.cl_range)
         if self.cl_alpha_per_rad is None:
@@ -153,11 +167,13 @@ class SyntheticAircraft:
         return cl / self.cl_alpha_per_rad
 
     def drag_coefficient(self, mach, cl):
+        """Parabolic polar CD0 + k CL^2."""
         _check("mach", mach, *self.mach_range)
         cl = _check("lift_coefficient", cl, *self.cl_range)
         return self.cd0 + self.k_induced * cl ** 2
 
     def drag_N(self, h, mach, n):
+        """Drag with the wing carrying all of n W [N] (polar, or D0 n^2)."""
         qs = self.dynamic_pressure_Pa(h, mach) * self.wing_area_m2
         if self.drag == "constant":
             return self.drag_constant_N * np.asarray(n, float) ** 2 + 0 * qs
@@ -169,6 +185,7 @@ class SyntheticAircraft:
         return qs * self.drag_coefficient(mach, cl)
 
     def forces(self, h, mach, tau, n):
+        """(thrust_N, drag_N, excess_N, alpha_rad) as AircraftModel.forces."""
         qs = self.dynamic_pressure_Pa(h, mach) * self.wing_area_m2
         thrust = self.thrust_N(h, mach, tau)
         lift = np.asarray(n, float) * self.weight_N
@@ -182,6 +199,7 @@ class SyntheticAircraft:
         return thrust, drag, thrust * np.cos(alpha) - drag, alpha
 
     def level_flight(self, h, mach) -> LevelFlight:
+        """Level flight through the shared `solve_level_flight`."""
         h, mach = np.broadcast_arrays(np.asarray(h, float), np.asarray(mach, float))
         qs = self.dynamic_pressure_Pa(h, mach) * self.wing_area_m2
         drag = ((lambda cl: self.drag_constant_N + 0 * qs) if self.drag == "constant"
@@ -195,6 +213,7 @@ CONVEX = dict(T1=60e3, f0=0.005, f1=0.02, f2=0.01)
 
 
 def convex_aircraft() -> SyntheticAircraft:
+    """Polar drag, constant thrust, convex fuel flow (module docstring)."""
     p = CONVEX
     return SyntheticAircraft(
         name="SYN-CONVEX", drag="polar",
@@ -222,6 +241,7 @@ NONCONVEX = dict(D0=20e3, T1=60e3, g0=0.01, g1=0.02, g2=0.002, hA=9000.0, hB=600
 
 
 def nonconvex_aircraft() -> SyntheticAircraft:
+    """Constant drag, fuel flow non-convex in tau with an altitude bowl (module docstring)."""
     p = NONCONVEX
 
     def fuel(h, mach, tau, v, t):
@@ -236,6 +256,7 @@ def nonconvex_aircraft() -> SyntheticAircraft:
 
 
 def nonconvex_answer(ac: SyntheticAircraft) -> dict:
+    """Closed form at theta = 0 (module docstring): costs N/m, altitudes m, rates m/m."""
     p = NONCONVEX
     share = p["D0"] / p["T1"]
     w = ac.weight_N

@@ -158,3 +158,44 @@ def test_level_flight_balances_forces(model):
     thrust, drag, excess, alpha = model.forces(h, m, lf.thrust_fraction, 1.0)
     assert np.all(np.abs(excess) / drag < 1e-4)
     assert np.allclose(thrust, lf.thrust_N, rtol=1e-6)
+
+
+def test_thrust_lift_fixed_point_hand_worked():
+    """q S CL + T sin(CL / a) = L with a linear lift slope a: the fixed point against the root by
+    brentq, on floats (math.sin), numpy arrays and CasADi MX alike (the one written fixed point)."""
+    from scipy.optimize import brentq
+
+    from aircraft.model import thrust_lift_fixed_point
+
+    # an F-4 at cruise: CL ~ 0.3, alpha ~ 4 deg, thrust up to 45 % of the weight. The pass
+    # c -> (L - T sin(c / a)) / (q S) contracts by k = T / (q S a) at most, so after three passes
+    # from c0 = L / (q S) the error is below k^3 |c0 - c*| (contraction mapping)
+    slope, lift, qs = 4.0, 180e3, 600e3               # per rad; N; N
+    thrust = np.array([10e3, 40e3, 80e3])
+
+    def alpha(mach, cl):
+        return cl / slope
+
+    want = [brentq(lambda c, t=t: qs * c + t * math.sin(c / slope) - lift, 0.0, 1.0, xtol=1e-15) for t in thrust]
+    floats = [thrust_lift_fixed_point(alpha, 0.8, lift, qs, math.sin, float(t))[0] for t in thrust]
+    arrays = thrust_lift_fixed_point(alpha, 0.8, lift, qs, np.sin, thrust)[0]
+    T = ca.MX.sym("T", 3)
+    sym = ca.Function("f", [T], [thrust_lift_fixed_point(alpha, 0.8, lift, qs, ca.sin, T)[0]])(thrust)
+    bound = (thrust / (qs * slope)) ** 3 * np.abs(lift / qs - np.array(want))
+    assert np.all(np.abs(np.array(floats) - want) <= bound * (1 + 1e-9)), (np.abs(np.array(floats) - want), bound)
+    assert np.all(np.abs(np.array(floats) - want) < 2e-6 * np.array(want))
+    np.testing.assert_allclose(arrays, floats, rtol=1e-15)
+    np.testing.assert_allclose(np.asarray(sym).ravel(), floats, rtol=1e-15)
+
+
+def test_forces_carry_the_load_factor(model):
+    """Aerodynamic lift plus thrust lift is n W_app: q S CL(alpha) + T sin(alpha) = n W_app, with
+    CL read back from the model's own alpha table by bisection (independent of the fixed point)."""
+    from scipy.optimize import brentq
+
+    for h, mach, tau, n in ((3000.0, 0.7, 1.0, 1.5), (9000.0, 0.9, 0.5, 1.0), (12000.0, 0.85, 1.0, 2.0)):
+        thrust, _, _, alpha = model.forces(h, mach, tau, n)
+        qs = model.dynamic_pressure_Pa(h, mach) * model.wing_area_m2
+        cl = brentq(lambda c, m_=mach, a_=alpha: model.alpha_rad(m_, c) - a_, *model.cl_range, xtol=1e-14)
+        w_app = model.apparent_weight_N(h, mach * model.sound_speed_m_s(h))
+        assert qs * cl + thrust * math.sin(alpha) == pytest.approx(n * w_app, rel=1e-6)
