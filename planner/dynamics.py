@@ -102,7 +102,7 @@ class PointMass:
         under 1e-17 changes of their Jacobian, so the graph stays the one they were tuned on."""
         if not isinstance(args[0], ca.MX) or args[0].shape[1] != 1:
             return fn(*args)
-        out = fn(*(a.T for a in args))
+        out = fn(*(getattr(a, "T", a) for a in args))
         n = args[0].shape[0]
         back = (lambda o: ca.reshape(o, n, 1)) if reshape else (lambda o: o.T)
         return tuple(back(o) for o in out) if isinstance(out, tuple) else back(out)
@@ -119,7 +119,8 @@ class PointMass:
     @cached_property
     def qs_N(self):
         """Dynamic pressure times wing area [N], at `query_mach`."""
-        return self._rows(self.model.dynamic_pressure_Pa, self.altitude_m, self.query_mach) * self.model.wing_area_m2
+        q = self._rows(self.model.dynamic_pressure_Pa, self.altitude_m, self.query_mach)
+        return q * self.model.wing_area_m2
 
     @cached_property
     def apparent_weight_N(self):
