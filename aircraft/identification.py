@@ -27,8 +27,7 @@ from scipy.optimize import root_scalar
 from .registry import facts
 from .session import Session, sha256_file
 from .tables import RawTables
-from .units import (FT2_TO_M2, FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S, RANKINE_TO_K,
-                    SLUG_FT3_TO_KG_M3)
+from .units import FT2_TO_M2, FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S, RANKINE_TO_K, SLUG_FT3_TO_KG_M3
 
 # Grids. Altitudes are multiples of 2,500 ft so the breakpoints of JSBSim's own tables (5,000 or
 # 10,000 ft) are on the grid; Mach steps of 0.05 hold JSBSim's 0.1/0.2 breakpoints.

@@ -13,8 +13,14 @@ from pathlib import Path
 
 import jsbsim
 
-from .registry import (AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, FLIGHT_HEADING_DEG, FLIGHT_LATITUDE_DEG,
-                       FLIGHT_LONGITUDE_DEG, facts)
+from .registry import (
+    AIRCRAFT_NAMES,
+    DEFAULT_AIRCRAFT,
+    FLIGHT_HEADING_DEG,
+    FLIGHT_LATITUDE_DEG,
+    FLIGHT_LONGITUDE_DEG,
+    facts,
+)
 from .units import FT_TO_M, M_TO_FT
 
 PACKAGE_AIRCRAFT_DIR = Path(__file__).resolve().parent

@@ -20,10 +20,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import sim_validation.jsbsim_runner as runner  # noqa: E402
 from aircraft.session import Session  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.steady_profile import steady_profile  # noqa: E402
-import sim_validation.jsbsim_runner as runner  # noqa: E402
 from sim_validation.jsbsim_runner import DEFAULT_CONTROL_EVERY, fly_jsbsim  # noqa: E402
 
 POINTS = {"F4PM": (8850.0, 0.80), "F4N": (13450.0, 0.8925)}

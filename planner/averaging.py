@@ -41,8 +41,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aircraft.units import G0_M_PER_S2
 from aircraft.fileio import finite_or_none
+from aircraft.units import G0_M_PER_S2
 
 from . import switching
 from .collocation import CollocationSolution, CollocationSolver, reintegrate

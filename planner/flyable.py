@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from aircraft.model import AircraftModel
-from aircraft.units import G0_M_PER_S2
 
 from .averaging import AveragingResult, averaging_profile
+from .dynamics import energy_rate_per_m
 from .errors import InfeasibleError, PlanningError
 from .paper import PAPER_PAIRS_M
 from .plan import Plan
@@ -79,12 +79,9 @@ def energy_excursion_m(model, sol) -> float:
     the cumulative integral of excess / (W cos gamma) dR. The averaging problem freezes E and
     balances it only over the period; a flight cannot, so a long coast arc (70 km at tau = 0 on
     F4PM at 80 km wavelength loses ~6 km of energy) is not flyable as planned."""
-    g0 = G0_M_PER_S2
-    h, gam, tau, n = (np.asarray(a, float) for a in (sol.altitude_m, sol.gamma_rad, sol.thrust_fraction, sol.load_factor))
-    v = np.sqrt(2 * g0 * (sol.energy_m - h))
-    mach = v / model.sound_speed_m_s(h)
-    excess = model.forces(h, mach, np.clip(tau, 0, 1), n)[2]
-    rate = excess / (model.weight_N * np.cos(gam))
+    h, gam, tau, n = (np.asarray(a, float) for a in (sol.altitude_m, sol.gamma_rad, sol.thrust_fraction,
+                                                        sol.load_factor))
+    rate = energy_rate_per_m(model, sol.energy_m, h, gam, n, np.clip(tau, 0, 1))
     r = np.asarray(sol.range_m, float)
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(r))])
     return float(cum.max() - cum.min())

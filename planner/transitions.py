@@ -32,7 +32,6 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from aircraft.fileio import finite_or_none, strict_json
-from aircraft.units import G0_M_PER_S2
 
 from ._eval import envelope_mask
 from .errors import InfeasibleError

@@ -7,7 +7,6 @@ gap moves by more than the tolerance stored with the baseline.
 from __future__ import annotations
 
 import datetime as _dt
-import json
 from pathlib import Path
 
 from aircraft.fileio import write_json_atomic

@@ -30,8 +30,16 @@ from aircraft.units import FT_TO_M, G0_M_PER_S2, LBF_TO_N, PPS_TO_N_PER_S, PSF_T
 from planner.profile import Profile
 
 from .controllers import AutoThrottle, ElevatorLoop, LeverMap, PathController, PathGains, autothrottle_authority
-from .envelope import (DEFAULT_MAX_ALTITUDE_ERROR_M, N_AVAILABLE_CL_SHARE, Envelope, Failure, initial_state_failure,
-                       out_of_fuel, time_limit_for, trim_failure)
+from .envelope import (
+    DEFAULT_MAX_ALTITUDE_ERROR_M,
+    N_AVAILABLE_CL_SHARE,
+    Envelope,
+    Failure,
+    initial_state_failure,
+    out_of_fuel,
+    time_limit_for,
+    trim_failure,
+)
 from .guidance import Guidance, interp
 from .measurement import FlightResult, Recorder, build_flight_result
 

@@ -33,8 +33,14 @@ from aircraft.units import G0_M_PER_S2
 from planner.profile import Profile
 
 from .controllers import AutoThrottle, PathController, PathGains, autothrottle_authority
-from .envelope import (DEFAULT_MAX_ALTITUDE_ERROR_M, N_AVAILABLE_CL_SHARE, Envelope, Failure, initial_state_failure,
-                       time_limit_for)
+from .envelope import (
+    DEFAULT_MAX_ALTITUDE_ERROR_M,
+    N_AVAILABLE_CL_SHARE,
+    Envelope,
+    Failure,
+    initial_state_failure,
+    time_limit_for,
+)
 from .fast_model import FastModel, fast_model
 from .guidance import Guidance, interp
 from .measurement import FlightResult, Recorder, build_flight_result

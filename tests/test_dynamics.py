@@ -4,9 +4,9 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
+import synthetic_aircraft as syn
 from scipy.integrate import solve_ivp
 
-import synthetic_aircraft as syn
 from aircraft.protocol import AircraftModelLike, PointMassForces
 from aircraft.units import G0_M_PER_S2
 from planner.dynamics import FrozenEnergyPointMass, PointMass, energy_rate_per_m, specific_energy_m

@@ -7,11 +7,11 @@ import json
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from scipy.interpolate import RegularGridInterpolator
 
 from aircraft.tables import TABLES_DIR, load_model
 from aircraft.units import LBF_TO_N
-from conftest import ROOT
 
 pytestmark = pytest.mark.skipif(not (TABLES_DIR / "F4PM.npz").is_file(), reason="F4PM not identified")
 

@@ -3,17 +3,16 @@ import json
 import subprocess
 import sys
 
+import jsbsim
 import numpy as np
 import pytest
+from conftest import ROOT, stored_aircraft
 
-import jsbsim
 from aircraft import tables as tables_mod
 from aircraft.check import check_model, summarise
 from aircraft.identification import sweep_atmosphere
 from aircraft.session import AircraftFiles, Session
 from aircraft.tables import RawTables, provenance_mismatches
-
-from conftest import ROOT, stored_aircraft
 
 
 @pytest.mark.parametrize("name", stored_aircraft())

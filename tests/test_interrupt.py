@@ -5,9 +5,8 @@ import subprocess
 import sys
 import time
 
-from rerun.chunk import RrdReader
-
 from conftest import ROOT
+from rerun.chunk import RrdReader
 
 
 def test_interrupted_validate_leaves_no_partial_outputs(tmp_path):

@@ -5,10 +5,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from aircraft.identification import thrust_pitch_arm_ft, trimmed_point
 from aircraft.session import Session
-from aircraft.units import LBF_TO_N, PPS_TO_N_PER_S
-from aircraft.identification import trimmed_point, thrust_pitch_arm_ft
-from aircraft.units import FT_TO_M
+from aircraft.units import FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S
 
 
 def _off_grid(rng, model, n):

@@ -8,9 +8,9 @@ import sys
 import tomllib
 
 import pytest
+from conftest import ROOT, stored_aircraft
 
 from aircraft.registry import DEFAULT_AIRCRAFT
-from conftest import ROOT, stored_aircraft
 from planner.flyable import MAX_FLOWN_EXCURSION_M
 from planner.paper import PAPER_PAIRS_M
 from planner.profile import Profile

@@ -18,12 +18,12 @@ for p in (str(ROOT), str(HERE)):
         sys.path.insert(0, p)
 
 import synthetic_aircraft as syn  # noqa: E402
+
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M  # noqa: E402
 from aircraft.tables import TABLES_DIR  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 from planner.command_altitudes import command_altitudes_from_curve  # noqa: E402
-from planner.hodograph import (chattering_curve, chattering_points, hodograph, lower_hull,  # noqa: E402
-                               lower_hull_monotone)
+from planner.hodograph import chattering_curve, chattering_points, hodograph, lower_hull, lower_hull_monotone  # noqa: E402
 from planner.steady_state import steady_state_curve, steady_state_points  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 

@@ -9,9 +9,9 @@ is meant to move the gaps) with
 import json
 
 import pytest
+from conftest import ROOT
 
 from aircraft.registry import AIRCRAFT_NAMES
-from conftest import ROOT
 from sim_validation.baselines import compare
 
 BASELINE = ROOT / "tests" / "baselines" / "validate_quick.json"

@@ -7,7 +7,6 @@ import time
 
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from aircraft.tables import TABLES_DIR, RawTables, build_model, provenance_mismatches
-
 from sim_validation.progress import Progress
 
 from .errors import UsageError
