@@ -93,6 +93,7 @@ class HamiltonianEstimate:
 
     @classmethod
     def nan(cls) -> "HamiltonianEstimate":
+        """The estimate of a failed solve: empty arrays and NaN numbers."""
         e = np.array([])
         return cls(e, e, e, e, math.nan, math.nan, math.nan, math.nan)
 
@@ -119,6 +120,7 @@ class WavelengthSolution:
 
     @property
     def structure(self) -> str | None:
+        """The throttle phases of the solution, e.g. "thrust-coast-thrust" (None without one)."""
         return "-".join(self.solution.phase_labels) if self.solution is not None else None
 
     @property
@@ -129,10 +131,12 @@ class WavelengthSolution:
 
     @property
     def cost_N_per_km(self) -> float:
+        """Average cost J in N/km."""
         return self.cost_N_per_m * 1e3
 
     @property
     def hamiltonian_N_per_km(self) -> float:
+        """Mean Hamiltonian H along the period in N/km (compare with J: H = J at a free wavelength)."""
         return self.hamiltonian.mean_N_per_m * 1e3
 
     @property
@@ -141,6 +145,7 @@ class WavelengthSolution:
         return (self.hamiltonian.mean_N_per_m - self.cost_N_per_m) / self.cost_N_per_m
 
     def to_json(self) -> dict:
+        """Strict-JSON summary; every number of a failed solve is null."""
         ok = self.converged
 
         def f(v):  # a failed solve's numbers are not results
@@ -178,18 +183,22 @@ class AveragingResult:
 
     @property
     def chattering_cost_N_per_m(self) -> float:
+        """c_ch(E) at the swept energy, N/m: the bound J approaches as R_f grows."""
         return self.chattering.cost_N_per_m
 
     @property
     def steady_cost_N_per_m(self) -> float:
+        """c_ss(E) at the swept energy, N/m."""
         return self.chattering.steady_cost_N_per_m
 
     @property
     def h_c0_m(self) -> float:
+        """Coast command altitude h_c0(E) of the hull (m): where long waves dwell at idle."""
         return self.chattering.coast.altitude_m
 
     @property
     def h_c1_m(self) -> float:
+        """Thrust command altitude h_c1(E) of the hull (m): where long waves dwell at full thrust."""
         return self.chattering.thrust.altitude_m
 
     def converged(self) -> list[WavelengthSolution]:
@@ -221,6 +230,7 @@ class AveragingResult:
                          "(paper, figure 4)")}
 
     def to_json(self) -> dict:
+        """The `averaging` section of the plan JSON (strict; costs in N/km)."""
         b = self.best()
         return {"energy_m": float(self.energy_m),
                 "theta_N_per_s": float(self.theta_N_per_s),

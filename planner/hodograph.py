@@ -236,6 +236,111 @@ def _edge_at_zero(r, c):
     return hv, (hv[j - 1], hv[j])
 
 
+def _grid_tangents(ev, hgrid, tgrid, shape):
+    """Per energy: the grid hull's vertices, its edge at r = 0 as starting (h, tau) pairs for A and
+    B, and the edge's slope -lambda (N/m per m/m). `active` is False where no edge crosses r = 0."""
+    k = len(hgrid)
+    start = np.zeros((k, 2, 2))   # energy, A/B, (h, tau)
+    lam = np.zeros(k)
+    active = np.zeros(k, bool)
+    hulls = []
+    for i in range(k):
+        hv, edge = _edge_at_zero(ev.energy_rate[i], ev.cost_N_per_m[i])
+        hulls.append(hv)
+        if edge is None:
+            continue
+        active[i] = True
+        for s, f in enumerate(edge):
+            a, b = np.unravel_index(f, shape)
+            start[i, s] = hgrid[i, a], tgrid[b]
+        ra, rb = ev.energy_rate[i].flat[edge[0]], ev.energy_rate[i].flat[edge[1]]
+        ca, cb = ev.cost_N_per_m[i].flat[edge[0]], ev.cost_N_per_m[i].flat[edge[1]]
+        lam[i] = -(cb - ca) / (rb - ra) if rb > ra else 0.0
+    return start, lam, active, hulls
+
+
+class _TangentPolish:
+    """Newton on lambda for the energies that have a hull edge at r = 0: at each lambda, the local
+    minimisers of H = c + lambda r near A and B (a zoom search in (h, tau) within the grid box),
+    then lambda moves until H_A = H_B. State per energy: xs (A/B, (h, tau)), la, r, c, g = H_A - H_B."""
+
+    def __init__(self, model, theta_N_per_s, energies_m, start, lam, lo, hi, width):
+        self.model, self.theta = model, theta_N_per_s
+        self.e, self.lo, self.hi, self.width = energies_m, lo, hi, width
+        self.xs, self.la = start.copy(), lam.copy()
+        m = len(energies_m)
+        self.r, self.c, self.g = np.full((m, 2), np.nan), np.full((m, 2), np.nan), np.zeros(m)
+
+    def local_minima(self, rows, first: bool):
+        """Local minimisers of H near A and B of `rows` at their lambda: (xs, r, c) of those rows."""
+        e2, lam2 = np.repeat(self.e[rows], 2), np.repeat(self.la[rows], 2)
+        lo2 = np.stack([np.repeat(self.lo[rows], 2), np.zeros(2 * rows.size)], -1)
+        hi2 = np.stack([np.repeat(self.hi[rows], 2), np.ones(2 * rows.size)], -1)
+        w = np.repeat(self.width[rows], 2, axis=0) * (1.0 if first else 0.25)
+
+        def fun(x):
+            he = hodograph_eval(self.model, e2[:, None], x[..., 0], x[..., 1], self.theta)
+            return _finite(he.cost_N_per_m + lam2[:, None] * he.energy_rate)
+
+        x, _ = zoom_search(fun, self.xs[rows].reshape(-1, 2), lo2, hi2, w, levels=18 if first else 12, points=3)
+        he = hodograph_eval(self.model, e2, x[:, 0], x[:, 1], self.theta)
+        return x.reshape(-1, 2, 2), he.energy_rate.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
+
+    def newton(self, todo, iterations: int) -> None:
+        """Move lambda of the rows `todo` until H_A = H_B (to 1e-13 of c) or A and B stop straddling r = 0."""
+        for it in range(iterations):
+            if todo.size == 0:
+                break
+            self.xs[todo], self.r[todo], self.c[todo] = self.local_minima(todo, it == 0)
+            H = self.c[todo] + self.la[todo, None] * self.r[todo]
+            self.g[todo] = H[:, 0] - H[:, 1]
+            straddle = (self.r[todo, 0] < 0) & (self.r[todo, 1] > 0)
+            done = (np.abs(self.g[todo]) <= 1e-13 * np.abs(self.c[todo]).max(axis=1)) | ~straddle
+            move = todo[~done]
+            self.la[move] -= self.g[move] / (self.r[move, 0] - self.r[move, 1])
+            todo = move
+
+    def rows_below_tangent(self, ev_act, hgrid, tgrid, shape):
+        """Rows where a grid point lies below the tangent c = H* - lambda r; their A or B is moved
+        onto that grid point for a restart."""
+        Hstar = np.min(self.c + self.la[:, None] * self.r, axis=1)
+        Hg = ev_act.cost_N_per_m + self.la[:, None, None] * ev_act.energy_rate
+        Hg = np.where(np.isfinite(Hg), Hg, np.inf).reshape(len(self.e), -1)
+        jmin = np.argmin(Hg, axis=1)
+        below = Hg[np.arange(len(self.e)), jmin] < Hstar - 1e-9 * np.abs(Hstar)
+        for q in np.flatnonzero(below):
+            a, b = np.unravel_index(jmin[q], shape)
+            side = 0 if ev_act.energy_rate[q][a, b] <= 0 else 1
+            self.xs[q, side] = hgrid[q, a], tgrid[b]
+        return np.flatnonzero(below)
+
+
+def _chattering_point(model, theta_N_per_s, energy_m, ss: SteadyStatePoint, xs, r, c, la, g) -> ChatteringPoint:
+    """The chattering point of one active energy from its polished tangent points."""
+    c_ss = ss.cost_N_per_m if ss.feasible else np.nan
+    straddle = r[0] < 0 < r[1]
+    if straddle:
+        share = -r[0] / (r[1] - r[0])
+        c_int = c[0] + (c[1] - c[0]) * share
+    else:
+        share, c_int = np.nan, np.nan
+    convex = (not straddle) or (np.isfinite(c_ss) and c_int >= c_ss * (1 - CONVEX_REL_TOL))
+    if convex and ss.feasible:
+        hp = HullPoint(ss.altitude_m, ss.mach, ss.speed_m_s, ss.thrust_fraction, 0.0, ss.cost_N_per_m)
+        lam_ss = _local_slope(model, ss, theta_N_per_s)
+        return ChatteringPoint(float(energy_m), True, True, c_ss, lam_ss, np.nan, hp, hp, c_ss, 0.0)
+    if not straddle:
+        # the grid's hull crossed r = 0 (the energy is active) and there is no steady state
+        # to fall back on, yet the polished tangent points no longer straddle it
+        raise SolverError(f"hodograph at E = {energy_m:.1f} m: the polished tangent points do not straddle "
+                          f"r = 0 (r = {r[0]:.3g}, {r[1]:.3g}) and no level flight exists there")
+    he = hodograph_eval(model, energy_m, xs[:, 0], xs[:, 1], theta_N_per_s)
+    pts = [HullPoint(float(xs[s, 0]), float(he.mach[s]), float(he.speed_m_s[s]), float(xs[s, 1]),
+                     float(r[s]), float(c[s])) for s in range(2)]
+    return ChatteringPoint(float(energy_m), True, False, float(c_int), float(la), float(share),
+                           pts[0], pts[1], c_ss, float(abs(g)))
+
+
 def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFAULT_N_ALT,
                       n_tau: int = DEFAULT_N_TAU, steady: list[SteadyStatePoint] | None = None,
                       newton_iterations: int = 12, return_grid: bool = False):
@@ -250,121 +355,31 @@ def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFA
     Raises SolverError if an energy's grid tangency points straddle r = 0 but the polished ones
     do not while there is no steady state to fall back on."""
     e = np.atleast_1d(np.asarray(energies_m, float))
-    k = len(e)
     if steady is None:
         steady = steady_state_points(model, e, theta_N_per_s)
     lo, hi, hgrid, tgrid, ev = _grid(model, e, theta_N_per_s, n_alt, n_tau)
-    dh = (hi - lo) / (n_alt - 1)
-    dt = 1.0 / (n_tau - 1)
-    H_shape = (n_alt, n_tau)
-
-    start = np.zeros((k, 2, 2))   # energy, A/B, (h, tau)
-    lam = np.zeros(k)
-    active = np.zeros(k, bool)
-    hulls = []
-    for i in range(k):
-        hv, edge = _edge_at_zero(ev.energy_rate[i], ev.cost_N_per_m[i])
-        hulls.append(hv)
-        if edge is None:
-            continue
-        active[i] = True
-        for s, f in enumerate(edge):
-            a, b = np.unravel_index(f, H_shape)
-            start[i, s] = hgrid[i, a], tgrid[b]
-        ra, rb = ev.energy_rate[i].flat[edge[0]], ev.energy_rate[i].flat[edge[1]]
-        ca, cb = ev.cost_N_per_m[i].flat[edge[0]], ev.cost_N_per_m[i].flat[edge[1]]
-        lam[i] = -(cb - ca) / (rb - ra) if rb > ra else 0.0
-
+    shape = (n_alt, n_tau)
+    start, lam, active, hulls = _grid_tangents(ev, hgrid, tgrid, shape)
     act = np.flatnonzero(active)
-    pts_state = {}
     if act.size:
-        ea = e[act]
-        xs = start[act].copy()            # (m, 2, 2)
-        la = lam[act].copy()
-
-        width = np.stack([dh[act], np.full(act.size, dt)], -1)      # (m, 2)
-        m_all = act.size
-        r = np.full((m_all, 2), np.nan)
-        c = np.full((m_all, 2), np.nan)
-        g = np.zeros(m_all)
-
-        def polish(rows, first):
-            """Local minimisers of H = c + lambda r near A and B of `rows` at their lambda."""
-            e2 = np.repeat(ea[rows], 2)
-            lam2 = np.repeat(la[rows], 2)
-            lo2 = np.stack([np.repeat(lo[act][rows], 2), np.zeros(2 * rows.size)], -1)
-            hi2 = np.stack([np.repeat(hi[act][rows], 2), np.ones(2 * rows.size)], -1)
-            w = np.repeat(width[rows], 2, axis=0) * (1.0 if first else 0.25)
-
-            def fun(x):
-                he = hodograph_eval(model, e2[:, None], x[..., 0], x[..., 1], theta_N_per_s)
-                return _finite(he.cost_N_per_m + lam2[:, None] * he.energy_rate)
-
-            x, _ = zoom_search(fun, xs[rows].reshape(-1, 2), lo2, hi2, w, levels=18 if first else 12,
-                               points=3)
-            he = hodograph_eval(model, e2, x[:, 0], x[:, 1], theta_N_per_s)
-            return x.reshape(-1, 2, 2), he.energy_rate.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
-
-        todo = np.arange(m_all)
+        width = np.stack([((hi - lo) / (n_alt - 1))[act], np.full(act.size, 1.0 / (n_tau - 1))], -1)
+        pol = _TangentPolish(model, theta_N_per_s, e[act], start[act], lam[act], lo[act], hi[act], width)
+        ev_act = type(ev)(**{k: v[act] for k, v in vars(ev).items()})
+        todo = np.arange(act.size)
         for _ in range(3):                         # restarts if the grid check finds a point below
-            for it in range(newton_iterations):
-                if todo.size == 0:
-                    break
-                xs[todo], r[todo], c[todo] = polish(todo, it == 0)
-                H = c[todo] + la[todo, None] * r[todo]
-                g[todo] = H[:, 0] - H[:, 1]
-                straddle = (r[todo, 0] < 0) & (r[todo, 1] > 0)
-                done = (np.abs(g[todo]) <= 1e-13 * np.abs(c[todo]).max(axis=1)) | ~straddle
-                move = todo[~done]
-                la[move] -= g[move] / (r[move, 0] - r[move, 1])
-                todo = move
-            # grid check: no grid point below the tangent line c = H* - lambda r
-            Hstar = np.min(c + la[:, None] * r, axis=1)
-            Hg = ev.cost_N_per_m[act] + la[:, None, None] * ev.energy_rate[act]
-            Hg = np.where(np.isfinite(Hg), Hg, np.inf).reshape(m_all, -1)
-            jmin = np.argmin(Hg, axis=1)
-            below = Hg[np.arange(m_all), jmin] < Hstar - 1e-9 * np.abs(Hstar)
-            if not np.any(below):
+            pol.newton(todo, newton_iterations)
+            todo = pol.rows_below_tangent(ev_act, hgrid[act], tgrid, shape)
+            if todo.size == 0:
                 break
-            for q in np.flatnonzero(below):
-                a, b = np.unravel_index(jmin[q], H_shape)
-                side = 0 if ev.energy_rate[act[q]][a, b] <= 0 else 1
-                xs[q, side] = hgrid[act[q], a], tgrid[b]
-            todo = np.flatnonzero(below)
-        pts_state = dict(xs=xs, la=la, r=r, c=c, g=g)
-
-    out = []
-    pos = {int(i): j for j, i in enumerate(act)}
-    for i in range(k):
-        ss = steady[i]
-        c_ss = ss.cost_N_per_m if ss.feasible else np.nan
+    out, pos = [], {int(i): j for j, i in enumerate(act)}
+    for i in range(len(e)):
         if not active[i]:
+            c_ss = steady[i].cost_N_per_m if steady[i].feasible else np.nan
             out.append(ChatteringPoint(float(e[i]), False, False, np.nan, np.nan, np.nan, None, None, c_ss))
             continue
         j = pos[i]
-        xs, r, c, la = pts_state["xs"][j], pts_state["r"][j], pts_state["c"][j], pts_state["la"][j]
-        straddle = r[0] < 0 < r[1]
-        if straddle:
-            share = -r[0] / (r[1] - r[0])
-            c_int = c[0] + (c[1] - c[0]) * share
-        else:
-            share, c_int = np.nan, np.nan
-        convex = (not straddle) or (np.isfinite(c_ss) and c_int >= c_ss * (1 - CONVEX_REL_TOL))
-        if convex and ss.feasible:
-            hp = HullPoint(ss.altitude_m, ss.mach, ss.speed_m_s, ss.thrust_fraction, 0.0, ss.cost_N_per_m)
-            lam_ss = _local_slope(model, ss, theta_N_per_s)
-            out.append(ChatteringPoint(float(e[i]), True, True, c_ss, lam_ss, np.nan, hp, hp, c_ss, 0.0))
-            continue
-        if not straddle:
-            # the grid's hull crossed r = 0 (the energy is active) and there is no steady state
-            # to fall back on, yet the polished tangent points no longer straddle it
-            raise SolverError(f"hodograph at E = {e[i]:.1f} m: the polished tangent points do not straddle "
-                              f"r = 0 (r = {r[0]:.3g}, {r[1]:.3g}) and no level flight exists there")
-        he = hodograph_eval(model, e[i], xs[:, 0], xs[:, 1], theta_N_per_s)
-        pts = [HullPoint(float(xs[s, 0]), float(he.mach[s]), float(he.speed_m_s[s]), float(xs[s, 1]),
-                         float(r[s]), float(c[s])) for s in range(2)]
-        out.append(ChatteringPoint(float(e[i]), True, False, float(c_int), float(la), float(share),
-                                   pts[0], pts[1], c_ss, float(abs(pts_state["g"][j]))))
+        out.append(_chattering_point(model, theta_N_per_s, e[i], steady[i], pol.xs[j], pol.r[j], pol.c[j],
+                                     pol.la[j], pol.g[j]))
     if return_grid:
         return out, (hgrid, tgrid, ev, hulls)
     return out

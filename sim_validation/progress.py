@@ -6,6 +6,8 @@ import time
 
 
 class Progress:
+    """Progress of `total` steps of long work, with elapsed time and ETA in seconds."""
+
     def __init__(self, label: str, quiet: bool = False, stream=None) -> None:
         # sys.stderr looked up now, not at import: test runners swap it
         self.label, self.quiet, self.stream = label, quiet, stream or sys.stderr
@@ -13,6 +15,7 @@ class Progress:
         self._last = 0.0
 
     def update(self, done: int, total: int, note: str = "") -> None:
+        """Show `done` of `total` steps (redrawn on a terminal, a line every 5 s in a log)."""
         if self.quiet:
             return
         now = time.perf_counter()
@@ -31,5 +34,6 @@ class Progress:
         self.stream.flush()
 
     def done(self) -> None:
+        """End the bar's line on a terminal."""
         if not self.quiet and self.stream.isatty():
             self.stream.write("\n")
