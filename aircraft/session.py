@@ -79,8 +79,8 @@ class AircraftFiles:
 class Session:
     """A JSBSim FDM for one aircraft, set up for energy-state work.
 
-    Weight is held constant (tank refilled) unless `burn_fuel` is asked for; fuel flow is read
-    per engine and summed. All setters take SI.
+    Weight is held constant (tank refilled) unless `burn_fuel` is asked for; fuel flow is what
+    the tanks lose (engines plus the tanks' external flow). All setters take SI.
     """
 
     def __init__(self, name: str = DEFAULT_AIRCRAFT, dt_s: float = DT_S) -> None:
@@ -189,8 +189,26 @@ class Session:
     def thrust_lbf(self) -> float:
         return sum(self.fdm[f"propulsion/engine[{i}]/thrust-lbs"] for i in range(self.n_engines))
 
-    def fuel_flow_pps(self) -> float:
+    def engine_fuel_flow_pps(self) -> float:
+        """The engines' own fuel flow, sum of `fuel-flow-rate-pps` [lb/s] (FGTurbine's lagged law)."""
         return sum(self.fdm[f"propulsion/engine[{i}]/fuel-flow-rate-pps"] for i in range(self.n_engines))
+
+    def external_drain_pps(self) -> float:
+        """Fuel drained through the tanks' `external-flow-rate-pps` [lb/s, positive = leaving].
+
+        JSBSim's convention is positive into the tank, hence the sign. F4PM's fuel system burns
+        T / Isp this way; F4N has no external flow (0).
+        """
+        return -sum(self.fdm[f"propulsion/tank[{i}]/external-flow-rate-pps"] for i in range(self.n_tanks))
+
+    def fuel_flow_pps(self) -> float:
+        """Rate at which the tanks really lose fuel [lb/s]: engines' burn plus external drain.
+
+        Both terms are what FGPropulsion takes from the tanks each step (ConsumeFuel, then
+        FGTank::Calculate with the external flow), so this is the true burn on every aircraft.
+        Stale right after a trim (JSBSim computes no fuel in trim): settle before reading it.
+        """
+        return self.engine_fuel_flow_pps() + self.external_drain_pps()
 
     def settle_engines(self, tol_rel: float = 2e-5, max_steps: int = 12000, chunk: int = 24) -> int:
         """Step until thrust and fuel flow stop moving (spool and fuel-flow lags settled).

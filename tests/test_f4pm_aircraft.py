@@ -6,6 +6,7 @@ are computed here with numpy from the data file read at test time, independently
 
 import json
 import math
+import re
 from pathlib import Path
 
 import jsbsim
@@ -184,40 +185,91 @@ def test_spool_law_is_lever_squared(data):
         assert total(fdm, "thrust-lbs") == pytest.approx(tmax * lever**2, rel=5e-3)
 
 
+def idle_ff_pps():
+    """FGTurbine's idle fuel floor for both engines [lb/s]: IdleFF = milthrust^0.2 * 107 pph per
+    engine (FGTurbine::Load, jsbsim 1.3), with milthrust read from the engine file."""
+    text = (DATA_FILE.parent / "Engines" / "F4PM-engine.xml").read_text()
+    milthrust = float(re.search(r"<milthrust>\s*([^<\s]+)\s*</milthrust>", text).group(1))
+    return 2 * 107.0 * milthrust**0.2 / 3600.0
+
+
+def tank_loss_lbs(fdm, seconds, lever=None):
+    """Fuel the tank loses [lb] over `seconds`, not refilled, and the rectangle-rule integral of
+    JSBSim's total thrust-lbs [lbf s] over the same steps. `lever` is held if given."""
+    c0 = fdm["propulsion/tank[0]/contents-lbs"]
+    thrust_s = 0.0
+    for _ in range(int(round(seconds / DT))):
+        if lever is not None:
+            fdm.set_lever(lever)
+        fdm.fdm.run()
+        thrust_s += total(fdm, "thrust-lbs") * DT
+    return c0 - fdm["propulsion/tank[0]/contents-lbs"], thrust_s
+
+
 @pytest.mark.parametrize("mach,h_ft,lever", [(0.85, 10000.0 / FT, 0.55), (0.5, 0.0, 0.4),
                                              (1.5, 40000.0, 0.9), (1.2, 25000.0, 1.0),
                                              (0.7, 20000.0, 0.2)])
 def test_fuel_flow_is_thrust_over_isp(mach, h_ft, lever):
+    """Settled: the tank loses sum(thrust) / 1600 s plus the idle floor, as the session reports."""
     fdm = Session("F4PM", dt_s=DT)
     init(fdm, h_ft, mach, lever=lever)
     fdm.freeze()
-    run(fdm, 60.0)  # FGTurbine's fuel flow rises at 1000 pph/s per engine: let it settle
+    run(fdm, 3.0)  # the 2 s spool; the fuel itself has no lag
     thrust = total(fdm, "thrust-lbs")
-    ff = total(fdm, "fuel-flow-rate-pps")
     assert thrust > 500.0
-    assert ff / thrust == pytest.approx(1.0 / ISP_S, rel=5e-3)
-    assert total(fdm, "ideal-fuel-flow-pps") == pytest.approx(thrust / ISP_S, rel=1e-9)
+    lost, thrust_s = tank_loss_lbs(fdm, 5.0)
+    assert lost == pytest.approx(thrust_s / ISP_S + idle_ff_pps() * 5.0, rel=1e-9)
+    assert lost == pytest.approx(thrust_s / ISP_S, rel=3e-4)  # the floor is < 2e-4 of this
+    assert fdm.fuel_flow_pps() == pytest.approx(thrust / ISP_S + idle_ff_pps(), rel=1e-9)
+    # the engines' own (lagged) fuel flow is only the floor; the rest goes through the tank
+    assert total(fdm, "fuel-flow-rate-pps") == pytest.approx(idle_ff_pps(), rel=1e-9)
+    assert fdm["propulsion/tank[0]/external-flow-rate-pps"] == pytest.approx(-thrust / ISP_S, rel=1e-9)
 
 
-def test_zero_lever_fuel_flow_below_one_percent_of_cruise():
+@pytest.mark.parametrize("half_period_s,periods", [(2.0, 10), (5.0, 6), (30.0, 3)])
+def test_square_wave_tank_drain_is_thrust_over_isp(data, half_period_s, periods):
+    """Acceptance (issue 13): lever square waves 0 <-> 1 on a frozen airframe at 30,000 ft,
+    M 0.85: the tank loses the integral of JSBSim's total thrust / 1600 s within 0.3 %.
+    (FGTurbine's own fuel law lost 74 % less at 5 s half-periods, 23 % less at 30 s.)"""
+    fdm = Session("F4PM", dt_s=DT)
+    init(fdm, 30000.0, 0.85, lever=0.0)
+    fdm.freeze()
+    run(fdm, 5.0)
+    lost = thrust_s = 0.0
+    ends = []
+    for _ in range(periods):
+        for lever in (1.0, 0.0):
+            d_lost, d_thrust = tank_loss_lbs(fdm, half_period_s, lever)
+            lost += d_lost
+            thrust_s += d_thrust
+            ends.append(total(fdm, "thrust-lbs"))
+    # the wave really swings the engines over their range (N2 spools 0 -> 1 in 2 s)
+    assert min(ends[0::2]) > 0.99 * ref_tmax_lbf(data, 0.85, 30000.0)
+    assert max(ends[1::2]) < 0.01 * ref_tmax_lbf(data, 0.85, 30000.0)
+    assert lost == pytest.approx(thrust_s / ISP_S, rel=3e-3), (lost, thrust_s / ISP_S)
+
+
+def test_idle_floor_below_0p3_percent_of_cruise():
     fdm = Session("F4PM", dt_s=DT)
     h_ft = 10000.0 / FT
     init(fdm, h_ft, 0.85, alpha_deg=4.0, lever=0.5)
     fdm["simulation/do_simple_trim"] = 1
-    run(fdm, 20.0)
-    cruise_thrust = total(fdm, "thrust-lbs")
-    cruise_ff = total(fdm, "fuel-flow-rate-pps")
+    fdm.freeze()
+    fdm.settle_engines()  # fuel is stale right after the trim
+    cruise_thrust = fdm.thrust_lbf()
+    cruise_ff = fdm.fuel_flow_pps()
     assert 3000.0 < cruise_thrust < 7000.0
-    assert cruise_ff == pytest.approx(cruise_thrust / ISP_S, rel=5e-3)
+    assert cruise_ff == pytest.approx(cruise_thrust / ISP_S, rel=1e-4)
 
     init(fdm, h_ft, 0.85, lever=0.0)
     fdm.freeze()
     run(fdm, 5.0)
     assert total(fdm, "thrust-lbs") == pytest.approx(0.0, abs=1e-9)
-    idle_ff = total(fdm, "fuel-flow-rate-pps")
-    assert idle_ff < 0.01 * cruise_ff
-    # the floor is FGTurbine's IdleFF = milthrust^0.2 * 107 pph with milthrust = 1e-5 lbf
-    assert idle_ff == pytest.approx(2 * 107.0 * 1e-5**0.2 / 3600.0, rel=1e-6)
+    lost, _ = tank_loss_lbs(fdm, 10.0)
+    idle_ff = lost / 10.0
+    assert idle_ff < 0.003 * cruise_ff
+    assert idle_ff == pytest.approx(idle_ff_pps(), rel=1e-3)
+    assert fdm.fuel_flow_pps() == pytest.approx(idle_ff_pps(), rel=1e-9)
 
 
 # (h [m], Mach): energy heights 7-17 km, subsonic and supersonic

@@ -9,7 +9,7 @@
   <filecreationdate>2025-01-01</filecreationdate>
   <version> 1.0 </version>
   <description> The literature F-4 point-mass model (Bryson, Desai, Hoffman 1969) as a
-    JSBSim aircraft: data aerodynamics and thrust, fuel = T / Isp. </description>
+    JSBSim aircraft: data aerodynamics and thrust, fuel = T / Isp drained by the F4PM-fuel system. </description>
   <note>
     Data: /work/shared/data/f4-bryson-1969.json
     (sha256 37bc7576eb84692fb4ba714572f7ef7c7436ac4b4ad3850c594ca8fb1bb447ab).
@@ -165,6 +165,34 @@
    </tank>
 
  </propulsion>
+
+ <!-- Fuel = thrust / Isp, with no lag (README "Fuel").  FGTurbine's own fuel flow trails
+      thrust at +1000 pph/s per engine, so the engines burn (almost) nothing themselves (tsfc 0,
+      idle floor 5.9e-5 lb/s for both) and this system drains tank 0 at the data's rate,
+      sum over engines of thrust-lbs / 1600 s (ideal-fuel-flow-pps, lbf / s = lb/s of fuel).
+      Systems run before propulsion in each JSBSim step, so the drain of step k is the thrust of
+      step k-1: a one-step (1/120 s) shift, not a lag.  FGTank::Calculate applies the external
+      flow every step (negative = drain, lb/s times the step), and the harness's refill only
+      resets the contents, so the tank loss the harness counts includes this drain. -->
+ <system name="F4PM-fuel">
+  <channel name="Fuel burn T/Isp">
+   <fcs_function name="systems/fuel/burn-pps">
+     <description>Fuel burn of both engines by the data, lb/s (positive).</description>
+     <function>
+       <sum>
+         <property>propulsion/engine[0]/ideal-fuel-flow-pps</property>
+         <property>propulsion/engine[1]/ideal-fuel-flow-pps</property>
+       </sum>
+     </function>
+   </fcs_function>
+   <pure_gain name="systems/fuel/tank0-external-flow-pps">
+     <description>JSBSim's tank convention: external flow is positive into the tank.</description>
+     <input>systems/fuel/burn-pps</input>
+     <gain> -1.0 </gain>
+     <output>propulsion/tank[0]/external-flow-rate-pps</output>
+   </pure_gain>
+  </channel>
+ </system>
 
  <flight_control name="F4PM-FCS">
 

@@ -6,27 +6,37 @@
 
   What it does (JSBSim 1.3 FGTurbine, dry only):
     thrust per engine = (T_max(M, h) / 2) * N2norm^2, N2norm -> lever in steady state
-    fuel flow         = thrust * 2.25 lbm/hr/lbf  (= T / Isp, Isp = 1600 s)
+    fuel              = T / Isp (Isp = 1600 s), burnt by the aircraft's <system> "F4PM-fuel"
+                        (F4PM.xml) through propulsion/tank[0]/external-flow-rate-pps from
+                        this file's ideal-fuel-flow-pps, with no lag.
 
-  Idle fuel floor: FGTurbine floors fuel flow at IdleFF = milthrust^0.2 * 107 pph.
-  milthrust is therefore set to 1e-5 lbf (IdleFF = 10.7 pph = 0.00297 lbm/s per engine)
-  and the MilThrust table, which FGTurbine multiplies by milthrust, is scaled by the
-  inverse: per-engine thrust [lbf] = 1e-5 * (5e7 * T_max[klbf, both engines]) = 500 * T_max.
+  Why not FGTurbine's own fuel: FGTurbine moves its fuel flow toward thrust * tsfc at no more
+  than +1000 pph/s per engine (hard-coded in 1.3), so under a switching lever the tanks lost up
+  to 74 % less than T / Isp. Its own burn is therefore made negligible:
+    - tsfc = 0, so its fuel flow seeks 0 and sits on its idle floor at every lever: a constant
+      that does not depend on thrust, so it has no lag to speak of;
+    - the floor is IdleFF = milthrust^0.2 * 107 pph per engine. milthrust is set to 1e-15 lbf,
+      so IdleFF = 0.107 pph = 2.97e-5 lb/s per engine (5.94e-5 lb/s for both, 0.0024 % of the
+      2.515 lb/s cruise at 10 km, M 0.85). That floor is the whole fuel burnt at zero thrust.
+    - the MilThrust table, which FGTurbine multiplies by milthrust, is scaled by the inverse:
+      per-engine thrust [lbf] = 1e-15 * (5e17 * T_max[klbf, both engines]) = 500 * T_max.
+  milthrust is used nowhere else in FGTurbine 1.3 except EPR = 1 + T / milthrust (huge, unused).
 
   Altitude: the table column variable is position/h-sl-ft (geometric altitude above sea
   level), not atmosphere/density-altitude, so JSBSim reproduces the table against the
   altitude the harness flies, independent of the atmosphere model.
 
   Idle thrust is zero (IdleThrust = 0). No afterburner (augmented 0, augmethod 0), so the
-  whole lever range 0..1 is dry. TSFC is an expression (<value>), so FGTurbine applies no
-  temperature or N2 correction. Spool rates are constant (N2: 20 %/s both ways, range
+  whole lever range 0..1 is dry. Spool rates are constant (N2: 20 %/s both ways, range
   60..100 %, i.e. 2 s from idle to full).
 -->
 <turbine_engine name="F4PM-engine">
-  <milthrust>   0.00001 </milthrust>
+  <milthrust>     1e-15 </milthrust>
   <bypassratio>     0.0 </bypassratio>
+  <!-- zero: FGTurbine's own (lagged) fuel flow stays on its tiny idle floor; the fuel is
+       burnt by the F4PM-fuel system from ideal-fuel-flow-pps below -->
   <tsfc>
-    <value> 2.25 </value>
+    <value> 0.0 </value>
   </tsfc>
   <idlen1>         30.0 </idlen1>
   <idlen2>         60.0 </idlen2>
@@ -47,9 +57,9 @@
 
   <function name="MilThrust">
    <description>T_max(M, h) of the data in thousands of lbf for both engines, times
-     1000 / 2 / milthrust = 5e7</description>
+     1000 / 2 / milthrust = 5e17</description>
    <product>
-    <value> 50000000.0 </value>
+    <value> 5e17 </value>
     <table>
      <independentVar lookup="row">velocities/mach</independentVar>
      <independentVar lookup="column">position/h-sl-ft</independentVar>
@@ -70,9 +80,9 @@
    </product>
   </function>
 
-  <!-- Instantaneous fuel flow the data implies (T / Isp, lbm/s), without FGTurbine's
-       fuel-flow rate limit (+1000 / -10000 pph/s) and idle floor. Post-function: it sees
-       this step's thrust. -->
+  <!-- This engine's fuel flow by the data, T / Isp in lb/s (lbf / s): the law the F4PM-fuel
+       system of F4PM.xml drains tank 0 with. Post-function: it sees this step's thrust (the
+       system reads it at the start of the next step). -->
   <function name="propulsion/engine[#]/ideal-fuel-flow-pps" type="post">
     <quotient>
       <property>propulsion/engine[#]/thrust-lbs</property>
