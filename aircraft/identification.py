@@ -7,7 +7,9 @@ Every number the planner uses comes from JSBSim itself (DESIGN 4):
   zero, giving the level-flight trimmed polar CD(M, CL);
 - engines: steady thrust and fuel flow of all engines against (altitude, Mach, lever) with the
   airframe frozen and the spool and fuel-flow lags settled; dry lever range only, the
-  afterburner (lever above 0.99 on an augmented engine) tabulated apart.
+  afterburner (lever above 0.99 on an augmented engine) tabulated apart. Fuel flow is what the
+  tanks lose (Session.fuel_flow_pps: the engines' fuel-flow-rate-pps plus the drain through the
+  tanks' external flow, which is how F4PM burns T / Isp).
 """
 from __future__ import annotations
 
@@ -35,7 +37,8 @@ from .units import (FT2_TO_M2, FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S, RANKINE_TO_K,
 ATM_ALTITUDE_FT = np.arange(0.0, 60000.0 + 1, 500.0)
 ENG_ALTITUDE_FT = np.arange(0.0, 60000.0 + 1, 2500.0)
 ENG_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.05), 4)
-# dense at the bottom, where JSBSim's idle fuel floor meets T * TSFC and bends the curve
+# dense at the bottom, where F4N's idle fuel floor meets T * TSFC and bends the curve (F4PM's
+# fuel is T / Isp plus a 5.9e-5 lb/s floor: straight, the points do no harm)
 ENG_TAU = np.round(np.concatenate([[0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.0625, 0.075, 0.0875],
                                    np.arange(0.1, 1.0 + 1e-9, 0.05)]), 4)
 AERO_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.01), 4)
