@@ -60,7 +60,11 @@ def sample_envelope(model: AircraftModel, n: int, seed: int = 20261212,
 
 
 def trim_and_measure(session: Session, altitude_m: float, mach: float, lever_guess: float = 0.5) -> dict:
-    """Full JSBSim trim in level flight, then fuel flow settled with the airframe frozen."""
+    """Full JSBSim trim in level flight, then fuel flow settled with the airframe frozen.
+
+    SI out. The fuel flow is what the tanks lose (Session.fuel_flow_pps: engines plus the tanks'
+    external drain, F4PM's T / Isp), read after settling because JSBSim computes no fuel in trim.
+    """
     session.set_ic(altitude_m, mach, lever=lever_guess)
     session.trim()  # raises RuntimeError (jsbsim.TrimFailureError) on failure
     session.freeze()

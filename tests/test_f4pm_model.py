@@ -66,15 +66,20 @@ def test_maximum_thrust_and_fuel_flow_reproduce_the_data():
     isp_s = DATA["isp_s"]
     fuel = m.fuel_flow_N_per_s(h, mach, tau)
     assert np.allclose(fuel[ok], (tau * m.thrust_mil_N(h, mach))[ok] / isp_s, rtol=0.01)
+    # JSBSim burns T / Isp plus a constant idle floor (F4PM-fuel system, README "Fuel"), so above
+    # the floor the identified fuel is exactly the data's, at every (h, M, tau) of the grid
+    above_floor = fuel - m.fuel_flow_N_per_s(h, mach, np.zeros_like(tau))
+    assert np.allclose(above_floor, tau * m.thrust_mil_N(h, mach) / isp_s, rtol=1e-9)
 
 
 def test_coasting_costs_no_fuel():
-    """The data say zero thrust burns nothing; the idle floor work keeps it below 1 % of cruise."""
+    """The data say zero thrust burns nothing; JSBSim's idle floor (FGTurbine's IdleFF with
+    milthrust 1e-15 lbf, 5.9e-5 lb/s for both engines) stays below 0.3 % of cruise (issue 13)."""
     m = load_model("F4PM")
     cruise = m.level_flight(10000.0, 0.85)
     assert cruise.feasible
     idle = m.fuel_flow_N_per_s(10000.0, 0.85, 0.0)
-    assert idle < 0.01 * cruise.fuel_flow_N_per_s
+    assert idle < 0.003 * cruise.fuel_flow_N_per_s
 
 
 def test_f4pm_trims_across_the_planners_envelope():
