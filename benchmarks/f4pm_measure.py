@@ -1,6 +1,9 @@
 """Measurements behind aircraft/F4PM/README.md (JSBSim through aircraft.session; about 10 s).
 
     .venv/bin/python benchmarks/f4pm_measure.py
+
+Fuel is always what the tank loses (contents before minus after each step, then refilled), the
+F4PM-fuel system's T / Isp drain plus the engines' idle floor; thrust is JSBSim's thrust-lbs.
 """
 import math
 import sys
@@ -14,6 +17,8 @@ from aircraft.session import Session  # noqa: E402
 
 DT = 1.0 / 120.0
 FT = 0.3048
+ISP_S = 1600.0
+TANK_LBS = 13000.0
 
 
 def init(fdm, h_ft, mach, alpha_deg=3.0, lever=0.5, elevator=0.0, gamma_deg=0.0):
@@ -21,31 +26,35 @@ def init(fdm, h_ft, mach, alpha_deg=3.0, lever=0.5, elevator=0.0, gamma_deg=0.0)
                lever=lever, elevator_cmd_norm=elevator)
 
 
-
 def tot(fdm, prop):
     return sum(fdm[f"propulsion/engine[{i}]/{prop}"] for i in range(2))
 
 
 def step(fdm, seconds, lever=None):
+    """Run `seconds` [s]; return the fuel [lb] the tank lost (refilled after every step)."""
+    lost = 0.0
     for _ in range(int(round(seconds / DT))):
         if lever is not None:
-            for i in range(2):
-                fdm[f"fcs/throttle-cmd-norm[{i}]"] = lever
+            fdm.set_lever(lever)
         fdm.fdm.run()
-        fdm["propulsion/tank[0]/contents-lbs"] = 13000
+        lost += TANK_LBS - fdm["propulsion/tank[0]/contents-lbs"]
+        fdm["propulsion/tank[0]/contents-lbs"] = TANK_LBS
+    return lost
 
 
 def idle_vs_cruise(fdm):
     init(fdm, 10000 / FT, 0.85)
     fdm["simulation/do_simple_trim"] = 1
-    step(fdm, 20)
-    t, ff = tot(fdm, "thrust-lbs"), tot(fdm, "fuel-flow-rate-pps")
+    fdm.freeze()
+    step(fdm, 5)  # fuel is not computed in trim: settle
+    t, ff = tot(fdm, "thrust-lbs"), step(fdm, 10) / 10
     init(fdm, 10000 / FT, 0.85, lever=0.0)
     fdm.freeze()
     step(fdm, 5)
-    ff0 = tot(fdm, "fuel-flow-rate-pps")
-    print(f"cruise 10 km M0.85 W 41000: T {t:.0f} lbf, fuel {ff:.4f} lbm/s; lever 0: T {tot(fdm, 'thrust-lbs'):.1f}, "
-          f"fuel {ff0:.5f} lbm/s = {100 * ff0 / ff:.3f} % of cruise")
+    ff0 = step(fdm, 10) / 10
+    print(f"cruise 10 km M0.85 W {fdm['inertia/weight-lbs']:.0f} (trimmed, frozen): T {t:.1f} lbf, tank loss "
+          f"{ff:.5f} lb/s (T/Isp {t / ISP_S:.5f}); lever 0: T {tot(fdm, 'thrust-lbs'):.1f}, tank loss {ff0:.4e} lb/s "
+          f"= {100 * ff0 / ff:.4f} % of cruise; engines' own fuel-flow-rate-pps {tot(fdm, 'fuel-flow-rate-pps'):.4e}")
 
 
 def lever_law(fdm):
@@ -54,13 +63,13 @@ def lever_law(fdm):
         for lev in (0, 0.1, 0.25, 0.5, 0.75, 0.9, 0.99, 1.0):
             init(fdm, h_ft, mach, lever=lev)
             fdm.freeze()
-            step(fdm, 60)
-            rows.append((lev, tot(fdm, "thrust-lbs"), tot(fdm, "fuel-flow-rate-pps")))
+            step(fdm, 5)
+            rows.append((lev, tot(fdm, "thrust-lbs"), step(fdm, 1) / 1))
         tmax = rows[-1][1]
         worst = max(abs(t / tmax - lev**2) for lev, t, _ in rows)
         isp = [t / f for _, t, f in rows if t > 0]
         print(f"h {h_ft * FT:.0f} m M {mach}: Tmax {tmax:.0f}; max |T/Tmax - lever^2| {worst:.1e}; "
-              f"T/fuel {min(isp):.3f}..{max(isp):.3f} s")
+              f"T/(tank loss) {min(isp):.3f}..{max(isp):.3f} s")
 
 
 def spool_steps(fdm):
@@ -68,40 +77,38 @@ def spool_steps(fdm):
                                (10000 / FT, 0.85, 0.5, 0.6), (0, 0.5, 0, 1)):
         init(fdm, h_ft, mach, lever=l0)
         fdm.freeze()
-        step(fdm, 60)
-        ts, th, ff, ide = [], [], [], []
+        step(fdm, 10)
+        ts, th, ff = [], [], []
         for k in range(120 * 40):
-            step(fdm, DT, lever=l1)
+            ff.append(step(fdm, DT, lever=l1) / DT)
             ts.append((k + 1) * DT)
             th.append(tot(fdm, "thrust-lbs"))
-            ff.append(tot(fdm, "fuel-flow-rate-pps"))
-            ide.append(tot(fdm, "ideal-fuel-flow-pps"))
-        ts, th, ff, ide = map(np.array, (ts, th, ff, ide))
+        ts, th, ff = map(np.array, (ts, th, ff))
 
         def tc(x, frac, x0):
             tgt = x0 + frac * (x[-1] - x0)
             idx = np.where((x - tgt) * np.sign(x[-1] - x0) >= 0)[0]
             return ts[idx[0]]
-        print(f"h {h_ft * FT:.0f} m M {mach} lever {l0}->{l1}: thrust t50/t90 {tc(th, .5, th[0]):.2f}/{tc(th, .9, th[0]):.2f} s, "
-              f"fuel t50/t90 {tc(ff, .5, ff[0]):.2f}/{tc(ff, .9, ff[0]):.2f} s; 40 s fuel {ff.sum() * DT:.1f} lb vs "
-              f"T/Isp {ide.sum() * DT:.1f} lb")
+        print(f"h {h_ft * FT:.0f} m M {mach} lever {l0}->{l1}: thrust t50/t90 {tc(th, .5, th[0]):.3f}/{tc(th, .9, th[0]):.3f} s, "
+              f"tank-loss t50/t90 {tc(ff, .5, ff[0]):.3f}/{tc(ff, .9, ff[0]):.3f} s; 40 s tank loss {ff.sum() * DT:.2f} lb vs "
+              f"int T/Isp {th.sum() * DT / ISP_S:.2f} lb")
 
 
 def bang_bang(fdm):
-    for h_ft, mach in ((10000 / FT, 0.85), (0, 0.6)):
-        for period in (4, 10, 30, 60):
+    for h_ft, mach in ((30000.0, 0.85), (10000 / FT, 0.85), (0, 0.6)):
+        out = []
+        for half in (2, 5, 30):
             init(fdm, h_ft, mach, lever=0)
             fdm.freeze()
             step(fdm, 5)
-            fuel = ideal = 0.0
-            n = int(period * 120)
-            for _ in range(int(240 / period)):
-                for k in range(n):
-                    step(fdm, DT, lever=1.0 if k < n // 2 else 0.0)
-                    fuel += tot(fdm, "fuel-flow-rate-pps") * DT
-                    ideal += tot(fdm, "ideal-fuel-flow-pps") * DT
-            print(f"h {h_ft * FT:.0f} m M {mach} lever 0/1 square wave, period {period} s: FGTurbine fuel / (T/Isp) = "
-                  f"{fuel / ideal:.3f}")
+            lost = thrust_s = 0.0
+            for _ in range(max(3, int(60 / half))):
+                for lev in (1.0, 0.0):
+                    for _ in range(int(half * 120)):
+                        lost += step(fdm, DT, lever=lev)
+                        thrust_s += tot(fdm, "thrust-lbs") * DT
+            out.append(f"half-period {half} s: {lost:.2f} lb / {thrust_s / ISP_S:.2f} lb = {lost / (thrust_s / ISP_S):.6f}")
+        print(f"h {h_ft * FT:.0f} m M {mach} lever 0/1 square wave, tank loss / int T/Isp: " + "; ".join(out))
 
 
 def short_period_sweep(fdm):
