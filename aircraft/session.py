@@ -187,6 +187,7 @@ class Session:
         return self.fdm["position/h-sl-ft"] * FT_TO_M
 
     def thrust_lbf(self) -> float:
+        """Total thrust of all engines, JSBSim's `thrust-lbs` summed [lbf]."""
         return sum(self.fdm[f"propulsion/engine[{i}]/thrust-lbs"] for i in range(self.n_engines))
 
     def engine_fuel_flow_pps(self) -> float:

@@ -72,6 +72,12 @@ def lever_law(fdm):
               f"T/(tank loss) {min(isp):.3f}..{max(isp):.3f} s")
 
 
+def crossing(ts, x, frac):
+    """First time [s] at which x has covered `frac` of its change from x[0] to x[-1]."""
+    tgt = x[0] + frac * (x[-1] - x[0])
+    return ts[np.where((x - tgt) * np.sign(x[-1] - x[0]) >= 0)[0][0]]
+
+
 def spool_steps(fdm):
     for h_ft, mach, l0, l1 in ((10000 / FT, 0.85, 0, 1), (10000 / FT, 0.85, 1, 0), (10000 / FT, 0.85, 0.3, 0.7),
                                (10000 / FT, 0.85, 0.5, 0.6), (0, 0.5, 0, 1)):
@@ -84,13 +90,10 @@ def spool_steps(fdm):
             ts.append((k + 1) * DT)
             th.append(tot(fdm, "thrust-lbs"))
         ts, th, ff = map(np.array, (ts, th, ff))
-
-        def tc(x, frac, x0):
-            tgt = x0 + frac * (x[-1] - x0)
-            idx = np.where((x - tgt) * np.sign(x[-1] - x0) >= 0)[0]
-            return ts[idx[0]]
-        print(f"h {h_ft * FT:.0f} m M {mach} lever {l0}->{l1}: thrust t50/t90 {tc(th, .5, th[0]):.3f}/{tc(th, .9, th[0]):.3f} s, "
-              f"tank-loss t50/t90 {tc(ff, .5, ff[0]):.3f}/{tc(ff, .9, ff[0]):.3f} s; 40 s tank loss {ff.sum() * DT:.2f} lb vs "
+        t50_t, t90_t = crossing(ts, th, 0.5), crossing(ts, th, 0.9)
+        t50_f, t90_f = crossing(ts, ff, 0.5), crossing(ts, ff, 0.9)
+        print(f"h {h_ft * FT:.0f} m M {mach} lever {l0}->{l1}: thrust t50/t90 {t50_t:.3f}/{t90_t:.3f} s, "
+              f"tank-loss t50/t90 {t50_f:.3f}/{t90_f:.3f} s; 40 s tank loss {ff.sum() * DT:.2f} lb vs "
               f"int T/Isp {th.sum() * DT / ISP_S:.2f} lb")
 
 
@@ -107,7 +110,8 @@ def bang_bang(fdm):
                     for _ in range(int(half * 120)):
                         lost += step(fdm, DT, lever=lev)
                         thrust_s += tot(fdm, "thrust-lbs") * DT
-            out.append(f"half-period {half} s: {lost:.2f} lb / {thrust_s / ISP_S:.2f} lb = {lost / (thrust_s / ISP_S):.6f}")
+            ref = thrust_s / ISP_S
+            out.append(f"half-period {half} s: {lost:.2f} lb / {ref:.2f} lb = {lost / ref:.6f}")
         print(f"h {h_ft * FT:.0f} m M {mach} lever 0/1 square wave, tank loss / int T/Isp: " + "; ".join(out))
 
 

@@ -272,6 +272,26 @@ def test_idle_floor_below_0p3_percent_of_cruise():
     assert fdm.fuel_flow_pps() == pytest.approx(idle_ff_pps(), rel=1e-9)
 
 
+@pytest.mark.parametrize("name", ["F4PM", "F4N"])
+def test_session_fuel_flow_is_what_the_tanks_lose(name):
+    """Session.fuel_flow_pps [lb/s] = engines' fuel-flow-rate-pps + tanks' external drain, on both
+    aircraft; F4N has no external flow, so there it is its engines' fuel flow as before."""
+    fdm = Session(name, dt_s=DT)
+    init(fdm, 30000.0, 0.8, lever=0.6)
+    fdm.freeze()
+    fdm.settle_engines()
+    c0 = sum(fdm[f"propulsion/tank[{i}]/contents-lbs"] for i in range(fdm.n_tanks))
+    ff = fdm.fuel_flow_pps()
+    fdm.run(120, hold_weight=False)
+    lost = c0 - sum(fdm[f"propulsion/tank[{i}]/contents-lbs"] for i in range(fdm.n_tanks))
+    assert lost == pytest.approx(ff * 1.0, rel=1e-6)
+    if name == "F4N":
+        assert fdm.external_drain_pps() == 0.0
+        assert ff == fdm.engine_fuel_flow_pps()
+    else:
+        assert fdm.external_drain_pps() == pytest.approx(fdm.thrust_lbf() / ISP_S, rel=1e-9)
+
+
 # (h [m], Mach): energy heights 7-17 km, subsonic and supersonic
 TRIM_POINTS = [(5000.0, 0.6), (8000.0, 0.8), (10000.0, 0.85), (12000.0, 0.9), (9000.0, 1.2),
                (13000.0, 0.92), (11000.0, 1.1), (6000.0, 0.55)]
