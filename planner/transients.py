@@ -174,6 +174,7 @@ class TransientSolver:
         from the default guess and from its neighbours' solutions; the lowest converged cost is kept."""
         if len(fit_ranges) < 4:
             return
+        tried = set()   # (range, guess): the same solve again gives the same answer (IPOPT is deterministic)
         for _ in range(2):
             changed = False
             for i, rf in enumerate(fit_ranges):
@@ -186,6 +187,9 @@ class TransientSolver:
                     continue
                 cands = [None] + [by_range[fit_ranges[j]] for j in (i - 1, i + 1) if 0 <= j < len(fit_ranges)]
                 for g in cands:
+                    if (rf, id(g)) in tried:
+                        continue
+                    tried.add((rf, id(g)))
                     s = self.solve(energy_m, rf, h0, hf, theta, guess=g)
                     if s.converged and s.cost_N < by_range[rf].cost_N - 1e-9:
                         by_range[rf] = s

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -263,6 +263,13 @@ def rrd_name(pp: PlannedProfile, sim: str) -> str:
     return f"{pp.aircraft}_{pp.method}_{label}_theta{pp.theta_N_per_s:.2f}_{sim}.rrd"
 
 
+def _flight_jobs(plan: PlanOutcome, out_dir: Path) -> list[FlightJob]:
+    """Every flight of one plan: each profile in each simulator, with its recording and figure paths."""
+    return [FlightJob(pp, sim, str(out_dir / "recordings" / rrd_name(pp, sim)),
+                      str(out_dir / "figures" / "flights" / rrd_name(pp, sim).replace(".rrd", ".png")))
+            for pp in plan.profiles for sim in SIMULATORS]
+
+
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
                  energy_range_m=DEFAULT_ENERGY_RANGE_M, workers: int = 2, progress=None) -> dict:
     """Everything `validate` does short of writing the report files."""
@@ -272,26 +279,26 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
     n_steps = [0, len(jobs)]
     ex = executor(workers)
     try:
-        futs = [ex.submit(plan_one, j) for j in jobs]
-        for f in as_completed(futs):
-            plans.append(f.result())
-            n_steps[0] += 1
-            if progress:
-                progress(n_steps[0], n_steps[1], "planning")
-        plans.sort(key=lambda p: (aircraft.index(p.aircraft), p.theta_N_per_s))
-        fjobs = [FlightJob(pp, sim, str(out_dir / "recordings" / rrd_name(pp, sim)),
-                           str(out_dir / "figures" / "flights" / rrd_name(pp, sim).replace(".rrd", ".png")))
-                 for p in plans for pp in p.profiles for sim in SIMULATORS]
-        n_steps[1] += len(fjobs)
-        if progress:
-            progress(n_steps[0], n_steps[1], "flying")
+        # a plan's flights start as soon as it is planned, beside the plans still running
+        pending = {ex.submit(plan_one, j): None for j in jobs}
         rows = []
-        futs = {ex.submit(fly_one, j): j for j in fjobs}
-        for f in as_completed(futs):
-            rows.append(f.result())
-            n_steps[0] += 1
-            if progress:
-                progress(n_steps[0], n_steps[1], f"flew {rows[-1]['method']} {rows[-1]['sim']}")
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                job = pending.pop(f)
+                n_steps[0] += 1
+                if job is None:
+                    plan = f.result()
+                    plans.append(plan)
+                    fjobs = _flight_jobs(plan, out_dir)
+                    pending.update({ex.submit(fly_one, fj): fj for fj in fjobs})
+                    n_steps[1] += len(fjobs)
+                    note = f"planned {plan.aircraft} theta {plan.theta_N_per_s:.2f} N/s"
+                else:
+                    rows.append(f.result())
+                    note = f"flew {rows[-1]['method']} {rows[-1]['sim']}"
+                if progress:
+                    progress(n_steps[0], n_steps[1], note)
     except BaseException:
         # Ctrl-C (or a crash): drop queued work and stop the workers. Ctrl-C reaches the workers
         # too; each unwinds its recording's temporary file. Give them a moment, then terminate.
@@ -306,6 +313,8 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
             tmp.unlink(missing_ok=True)
         raise
     ex.shutdown(wait=True)
+    plans.sort(key=lambda p: (aircraft.index(p.aircraft), p.theta_N_per_s))
+    fjobs = [fj for p in plans for fj in _flight_jobs(p, out_dir)]
     key = {(j.planned.aircraft, j.planned.method, j.planned.label, j.planned.theta_N_per_s, j.sim): i
            for i, j in enumerate(fjobs)}
     rows.sort(key=lambda r: key.get((r["aircraft"], r["method"], r["label"], r["theta_N_per_s"], r["sim"]), 1e9))
