@@ -55,7 +55,7 @@ def sample_envelope(model: AircraftModel, n: int, seed: int = 20261212,
         lf = model.level_flight(h, mach)
         good = lf.feasible & (lf.thrust_fraction > tau_margin) & (lf.thrust_fraction < 1 - tau_margin) \
             & (lf.lift_coefficient < 0.9 * model.cl_max(mach))
-        out.extend(zip(h[good], mach[good]))
+        out.extend(zip(h[good], mach[good], strict=True))
     return out[:n]
 
 

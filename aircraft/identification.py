@@ -148,7 +148,9 @@ def sweep_aero(s: Session, arm_ft: float) -> dict[str, np.ndarray]:
             r = trimmed_point(s, float(mach), math.radians(a_deg), arm_ft)
             if r is None:
                 continue
-            cls.append(r[0]); cds.append(r[1]); als.append(math.radians(a_deg))
+            cls.append(r[0])
+            cds.append(r[1])
+            als.append(math.radians(a_deg))
         cls, cds, als = map(np.array, (cls, cds, als))
         # keep the rising branch of CL(alpha): past the stall the polar is not a function of CL
         k = int(np.argmax(cls))
@@ -281,8 +283,10 @@ def identify(name: str, workers: int = 2, progress=None) -> RawTables:
         "date_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "identification_s": round(time.time() - t0, 2),
         "grids": {
-            "atmosphere_altitude_m": [float(ATM_ALTITUDE_FT[0] * FT_TO_M), float(ATM_ALTITUDE_FT[-1] * FT_TO_M), len(ATM_ALTITUDE_FT)],
-            "engine_altitude_m": [float(ENG_ALTITUDE_FT[0] * FT_TO_M), float(ENG_ALTITUDE_FT[-1] * FT_TO_M), len(ENG_ALTITUDE_FT)],
+            "atmosphere_altitude_m": [float(ATM_ALTITUDE_FT[0] * FT_TO_M), float(ATM_ALTITUDE_FT[-1] * FT_TO_M),
+                                      len(ATM_ALTITUDE_FT)],
+            "engine_altitude_m": [float(ENG_ALTITUDE_FT[0] * FT_TO_M), float(ENG_ALTITUDE_FT[-1] * FT_TO_M),
+                                  len(ENG_ALTITUDE_FT)],
             "engine_mach": [float(arrays["eng_mach"][0]), float(arrays["eng_mach"][-1]), len(arrays["eng_mach"])],
             "engine_thrust_fraction": [0.0, 1.0, len(ENG_TAU)],
             "aero_mach": [float(arrays["aero_mach"][0]), float(arrays["aero_mach"][-1]), len(arrays["aero_mach"])],

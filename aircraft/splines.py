@@ -34,7 +34,7 @@ def _knots(grid: np.ndarray, spacing: float) -> np.ndarray:
     thrust-fraction range, where the idle fuel floor bends the curve) keep its resolution.
     """
     pieces = [grid[:1]]
-    for a, b in zip(grid[:-1], grid[1:]):
+    for a, b in zip(grid[:-1], grid[1:], strict=True):
         n = max(int(np.ceil((b - a) / spacing - 1e-9)), 1)
         pieces.append(np.linspace(a, b, n + 1)[1:])
     inner = np.concatenate(pieces)
@@ -75,7 +75,7 @@ class SmoothTable:
             raise ValueError(f"{name}: table shape {values.shape} does not match grids")
         if not np.all(np.isfinite(values)):
             raise ValueError(f"{name}: table holds non-finite values")
-        knots = tuple(_knots(g, s) for g, s in zip(grids, spacings))
+        knots = tuple(_knots(g, s) for g, s in zip(grids, spacings, strict=True))
         if len(grids) == 1:
             coeffs = np.interp(_greville(knots[0]), grids[0], values)
         else:
@@ -104,7 +104,7 @@ class SmoothTable:
 
     def check(self, *args) -> None:
         """Raise ValueError naming the variable, its value and the valid range."""
-        for a, n, u, lo, hi in zip(args, self.names, self.units, self.lows, self.highs):
+        for a, n, u, lo, hi in zip(args, self.names, self.units, self.lows, self.highs, strict=True):
             a = np.asarray(a, float)
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{self.name}: {n} is not finite")
@@ -124,7 +124,7 @@ class SmoothTable:
         b = np.broadcast_arrays(*[np.asarray(a, float) for a in args])
         shape = b[0].shape
         # clip rounding-level excursions so the closed right end evaluates
-        cols = [np.clip(x.ravel(), lo, hi) for x, lo, hi in zip(b, self.lows, self.highs)]
+        cols = [np.clip(x.ravel(), lo, hi) for x, lo, hi in zip(b, self.lows, self.highs, strict=True)]
         if len(cols) == 1:
             y = self._np(cols[0])
         else:
@@ -141,7 +141,7 @@ class SmoothTable:
         if n == 1:
             return self.function(ca.vertcat(*args))
         rows = []
-        for a, s in zip(args, shapes):
+        for a, s in zip(args, shapes, strict=True):
             if int(np.prod(s)) == 1:
                 rows.append(ca.repmat(a, 1, n) if hasattr(a, "shape") else ca.DM.ones(1, n) * a)
             else:

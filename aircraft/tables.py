@@ -34,7 +34,8 @@ SPACING = {
 }
 
 RAW_KEYS = (
-    "atm_altitude_m", "atm_temperature_K", "atm_density_kg_m3", "atm_sound_speed_m_s", "atm_gravity_m_s2", "atm_radius_m",
+    "atm_altitude_m", "atm_temperature_K", "atm_density_kg_m3", "atm_sound_speed_m_s", "atm_gravity_m_s2",
+    "atm_radius_m",
     "aero_mach", "aero_cl", "aero_cd", "aero_alpha_rad", "aero_cl_max",
     "eng_altitude_m", "eng_mach", "eng_tau", "eng_thrust_idle_N", "eng_thrust_mil_N",
     "eng_fuel_flow_N_per_s", "eng_lever", "eng_tau_of_lever",

@@ -36,7 +36,8 @@ def main() -> int:
     print(f"{'R_f km':>7} {'N':>4} {'status':<22} {'it':>4} {'t s':>6} {'J N/km':>8} {'H N/km':>8} {'spread%':>8} "
           f"{'(H-J)/J':>8} {'near c0':>7} {'near c1':>7} {'tau viol%':>9}  structure")
     for w in res.wavelengths:
-        print(f"{w.wavelength_m / 1e3:7.0f} {w.n_intervals:4d} {w.status[:22]:<22} {w.iterations:4d} {w.solve_time_s:6.2f} "
+        print(f"{w.wavelength_m / 1e3:7.0f} {w.n_intervals:4d} {w.status[:22]:<22} {w.iterations:4d} "
+              f"{w.solve_time_s:6.2f} "
               f"{w.cost_N_per_km:8.3f} {w.hamiltonian_N_per_km:8.3f} {w.hamiltonian.spread_pct:8.2f} "
               f"{w.free_wavelength_gap:+8.4f} {w.share_near_h_c0:7.3f} {w.share_near_h_c1:7.3f} "
               f"{w.hamiltonian.tau_violation_pct:9.4f}  {w.structure} ({len(w.attempts)} solve(s))")

@@ -75,13 +75,13 @@ def main(argv: list[str] | None = None) -> int:
         bare.append(bare_rate(a.aircraft, h, mach, a.steps))
         loop.append(loop_rate(a.aircraft, model, h, mach, a.steps // 2, a.control_every))
     # the flight runs two passes of the range (settling + measured): steps // 2 each
-    b, l = statistics.median(bare), statistics.median(loop)
-    pair = statistics.median(x / y for x, y in zip(loop, bare))
+    b, l_med = statistics.median(bare), statistics.median(loop)
+    pair = statistics.median(x / y for x, y in zip(loop, bare, strict=True))
     print(f"{a.aircraft} at h={h:.0f} m, M={mach}: control every {a.control_every} steps "
           f"({120 / a.control_every:.0f} Hz), {max(3, a.repeats)} repeats, {a.clock} clock")
     print(f"  bare fdm.run()  {b:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare)})")
-    print(f"  flight loop     {l:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in loop)})")
-    print(f"  ratio           {l / b:10.3f}   (of the medians; DESIGN 8 asks >= 0.90)")
+    print(f"  flight loop     {l_med:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in loop)})")
+    print(f"  ratio           {l_med / b:10.3f}   (of the medians; DESIGN 8 asks >= 0.90)")
     print(f"  pair ratio      {pair:10.3f}   (median of loop / bare of neighbouring runs)")
     return 0
 

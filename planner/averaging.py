@@ -8,7 +8,8 @@ made periodic over a wavelength R_f:
     subject to  integral excess / (W cos gamma) dR = 0,  h(R_f) = h(0),  gamma(R_f) = gamma(0) = 0
 
 The transcription is `planner.collocation` (boundary "periodic", objective "average") and the
-dynamics `planner.dynamics`; nothing here writes another one. This module adds what is specific to the averaging oscillation:
+dynamics `planner.dynamics`; nothing here writes another one. This module adds what is specific
+to the averaging oscillation:
 
 - the phase mesh (`planner.switching`): thrust, coast, thrust (R = 0 in the thrust dwell, where
   gamma = 0 fixes the phase), the throttle bounded above / below the split between the hull's
@@ -223,7 +224,8 @@ class AveragingResult:
         last_r, last_g = gaps[-1]
         if hits:
             return {"holds": True, "wavelength_m": float(hits[0]),
-                    "note": f"J has an interior minimum at {hits[0] / 1e3:.0f} km with |H - J| / J < {FREE_WAVELENGTH_TOL:.1%}"}
+                    "note": f"J has an interior minimum at {hits[0] / 1e3:.0f} km with |H - J| / J < "
+                            f"{FREE_WAVELENGTH_TOL:.1%}"}
         return {"holds": False, "wavelength_m": None,
                 "note": (f"J falls with R_f over the whole sweep; (H - J)/J = {last_g:+.2%} at the longest "
                          f"({last_r / 1e3:.0f} km), toward 0 as R_f grows: H = J only at R_f -> infinity "
@@ -476,7 +478,7 @@ def _finite_difference_slopes(ws: list[WavelengthSolution]) -> None:
     r = np.array([w.wavelength_m for w in ok])
     j = np.array([w.cost_N_per_m for w in ok])
     d = np.gradient(j, np.log(r)) / r
-    for w, v in zip(ok, d):
+    for w, v in zip(ok, d, strict=True):
         w.dJ_dR_finite_difference = float(v)
 
 
@@ -524,7 +526,8 @@ def plan_averaging(model, theta_N_per_s: float, energy_m: float | None = None, w
                                "given (averaging_energy_m)", notes, time.perf_counter() - t0)
     cands = default_energy_candidates(model, theta_N_per_s, curve)
     if not cands:
-        raise InfeasibleError("no energy with a non-convex hodograph: chattering gains nothing, no averaging oscillation")
+        raise InfeasibleError("no energy with a non-convex hodograph: chattering gains nothing, "
+                              "no averaging oscillation")
     tried = []
     for cp in cands[:max_energy_tries]:
         res = solver.sweep(cp, theta_N_per_s, wl)

@@ -182,8 +182,8 @@ class CollocationSolution:
              "energy_balance_m": finite_or_none(self.energy_balance_m),
              "abs_excess_integral_m": finite_or_none(self.abs_excess_integral_m)}
         if self.phase_shares is not None and len(self.phase_shares) > 1:
-            d["phases"] = [{"label": lab, "n_intervals": int(n), "share": finite_or_none(s)}
-                           for lab, n, s in zip(self.phase_labels, self.phase_intervals, self.phase_shares)]
+            phases = zip(self.phase_labels, self.phase_intervals, self.phase_shares, strict=True)
+            d["phases"] = [{"label": lab, "n_intervals": int(n), "share": finite_or_none(s)} for lab, n, s in phases]
         return d
 
     def mirrored(self) -> "CollocationSolution":
@@ -341,7 +341,7 @@ class FrozenEnergyOCP:
         hlo, hhi = m.altitude_range_m
         hhi = min(hhi, energy_m - MIN_KINETIC_HEIGHT_M)
         tlo, thi = np.zeros(K), np.ones(K)
-        for ph, sl in zip(self.phases, self.phase_nodes):
+        for ph, sl in zip(self.phases, self.phase_nodes, strict=True):
             tlo[sl], thi[sl] = ph.tau_range
         lo = [np.full(P, hlo / _H_SCALE), np.full(P, -GAMMA_MAX_RAD), np.full(K, LOAD_FACTOR_RANGE[0]), tlo]
         hi = [np.full(P, hhi / _H_SCALE), np.full(P, GAMMA_MAX_RAD), np.full(K, LOAD_FACTOR_RANGE[1]), thi]

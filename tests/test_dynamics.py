@@ -140,7 +140,7 @@ def test_numpy_and_casadi_agree(model):
         sym = PointMass(model, *syms, 3.0, clamp_to_tables=clamp)
         f = ca.Function("f", syms, [getattr(sym, k) for k in names])
         got = f(h, v, gamma, load, tau)
-        for k, g in zip(names, got):
+        for k, g in zip(names, got, strict=True):
             want = np.asarray(getattr(num, k), float)
             scale = np.maximum(np.abs(want), 1e-6 * np.max(np.abs(want)))
             assert np.max(np.abs(np.asarray(g).ravel() - want) / scale) < 1e-9, (k, clamp)

@@ -97,7 +97,7 @@ def test_numpy_and_casadi_agree(model):
     f = ca.Function("f", [H, M, TAU], [*model.forces(H, M, TAU, 1.0),
                                        model.fuel_flow_N_per_s(H, M, TAU)])
     out = [np.array(o).ravel() for o in f(h, m, tau)]
-    for num, sym in zip((thrust, drag, excess, alpha, model.fuel_flow_N_per_s(h, m, tau)), out):
+    for num, sym in zip((thrust, drag, excess, alpha, model.fuel_flow_N_per_s(h, m, tau)), out, strict=True):
         scale = np.maximum(np.abs(num), 1e-6 * np.max(np.abs(num)))
         assert np.max(np.abs(sym - num) / scale) < 1e-9
 

@@ -59,11 +59,11 @@ def test_lower_hull_against_brute_force():
         hv = lower_hull(x, y)
         assert np.array_equal(hv, lower_hull_monotone(x, y))
         assert np.all(np.diff(x[hv]) > 0)
-        for a, b in zip(hv[:-1], hv[1:]):   # no point below any hull edge's line
+        for a, b in zip(hv[:-1], hv[1:], strict=True):   # no point below any hull edge's line
             s = (y[b] - y[a]) / (x[b] - x[a])
             assert np.all(y - (y[a] + s * (x - x[a])) >= -1e-12)
         # every vertex is strictly convex (collinear points dropped)
-        for o, a, b in zip(hv[:-2], hv[1:-1], hv[2:]):
+        for o, a, b in zip(hv[:-2], hv[1:-1], hv[2:], strict=True):
             assert (x[a] - x[o]) * (y[b] - y[o]) - (y[a] - y[o]) * (x[b] - x[o]) > 0
 
 
@@ -136,7 +136,7 @@ def test_chattering_never_above_steady_state(name, factory, theta):
     ss = steady_state_curve(m, theta, n_energies=45)
     ch = chattering_curve(m, theta, energies_m=ss.energy_m, steady=ss.points)
     assert not [n for n in ch.notes if "bug" in n]
-    for s, c in zip(ss.points, ch.points):
+    for s, c in zip(ss.points, ch.points, strict=True):
         assert s.energy_m == c.energy_m
         if s.feasible:
             assert c.feasible

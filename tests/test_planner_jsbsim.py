@@ -76,7 +76,7 @@ def test_steady_state_cost_matches_jsbsim_trims(name):
                  for h in _scan_altitudes([p.altitude_m for p in points], energy, model.altitude_range_m)]
         trims = [t for t in trims if t is not None]
         assert trims, f"{name}: no JSBSim trim near E = {energy} m"
-        for theta, p in zip(THETAS_N_PER_S, points):
+        for theta, p in zip(THETAS_N_PER_S, points, strict=True):
             best = min((fuel + theta) / v for fuel, v in trims)
             err = p.cost_N_per_m / best - 1.0
             report.append((theta, energy, p.cost_N_per_km, best * 1e3, err))

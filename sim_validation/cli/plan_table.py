@@ -76,10 +76,12 @@ def _oscillations(doc: dict) -> list[str]:
     av = doc.get("averaging")
     if av:
         if av.get("wavelengths"):
-            out.append(f"averaging at E {av['energy_m'] / 1e3:.3f} km (c_ch {_num(av.get('chattering_cost_N_per_km'), '.3f')}, "
+            out.append(f"averaging at E {av['energy_m'] / 1e3:.3f} km "
+                       f"(c_ch {_num(av.get('chattering_cost_N_per_km'), '.3f')}, "
                        f"c_ss {_num(av.get('steady_cost_N_per_km'), '.3f')} N/km):")
             for w in av["wavelengths"]:
-                out.append(f"  wavelength {w['wavelength_m'] / 1e3:7.1f} km: {_num(w.get('cost_N_per_km'), '8.3f')} N/km, "
+                out.append(f"  wavelength {w['wavelength_m'] / 1e3:7.1f} km: "
+                           f"{_num(w.get('cost_N_per_km'), '8.3f')} N/km, "
                            f"H {_num(w.get('hamiltonian_N_per_km'), '8.3f')} N/km, {w.get('status')}")
         else:
             out.append(f"averaging: none ({av.get('error')})")
