@@ -50,6 +50,7 @@ import numpy as np
 from aircraft.fileio import finite_or_none
 
 from .dynamics import FrozenEnergyPointMass
+from .errors import SolverError
 
 BOUNDARY_MODES = ("endpoints", "periodic")
 OBJECTIVES = ("total", "average")
@@ -555,6 +556,17 @@ class Reintegration:
         return abs(self.energy_balance_m) / self.abs_excess_integral_m
 
 
+def _frozen_energy_rhs(model, energy_m: float, theta_N_per_s: float) -> ca.Function:
+    """(h, gamma, n, tau) -> (dh/dR, dgamma/dR, dE/dR, |excess|/W, cost per metre), the dynamics'
+    frozen-energy form as one CasADi function: the same expressions as the numpy model (the
+    tables are the same B-splines), ~30 times cheaper per call inside an ODE solver."""
+    h, gam, n, tau = (ca.MX.sym(x) for x in ("h", "gamma", "n", "tau"))
+    pm = FrozenEnergyPointMass(model, energy_m, h, gam, n, tau, theta_N_per_s)
+    out = ca.vertcat(pm.altitude_rate, pm.gamma_rate_rad_per_m, pm.energy_rate_m_per_m,
+                     pm.abs_excess_per_weight(), pm.cost_N_per_m)
+    return ca.Function("frozen_energy_rhs", [h, gam, n, tau], [out])
+
+
 def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float = 1e-9) -> Reintegration:
     """Simulate the frozen-energy ODE (`planner.dynamics`) under the solution's controls.
 
@@ -565,6 +577,7 @@ def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float
     """
     from scipy.integrate import solve_ivp
 
+    rhs_of = _frozen_energy_rhs(model, sol.energy_m, sol.theta_N_per_s)
     y = np.array([sol.altitude_m[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
     for i, k in enumerate(sol.interval_start):
         dR = float(sol.range_m[k + 2] - sol.range_m[k])
@@ -575,14 +588,11 @@ def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float
 
         def rhs(r, z, nn=nn, tt=tt, dR=dR):
             t = r / dR
-            pm = FrozenEnergyPointMass(model, sol.energy_m, z[0], z[1], nn[0] + (nn[1] - nn[0]) * t,
-                                       tt[0] + (tt[1] - tt[0]) * t, sol.theta_N_per_s)
-            return [pm.altitude_rate, pm.gamma_rate_rad_per_m, pm.energy_rate_m_per_m,
-                    pm.abs_excess_per_weight(), pm.cost_N_per_m]
+            return rhs_of(z[0], z[1], nn[0] + (nn[1] - nn[0]) * t, tt[0] + (tt[1] - tt[0]) * t).full().ravel()
 
         out = solve_ivp(rhs, (0.0, dR), y, method="DOP853", rtol=rtol, atol=atol)
         if not out.success:
-            raise RuntimeError(f"re-integration failed in interval {i}: {out.message}")
+            raise SolverError(f"re-integration failed in interval {i}: {out.message}")
         y = out.y[:, -1]
     return Reintegration(float(y[0]), float(y[1]), float(y[0] - sol.altitude_m[-1]), float(y[1] - sol.gamma_rad[-1]),
                          float(y[2]), float(y[3]), float(y[4]))
