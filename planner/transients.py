@@ -140,16 +140,18 @@ class TransientSolver:
         """Solve every range (longest first, each warm-started from the last or from `guesses`)."""
         ranges = sorted(set(float(r) for r in (*fit_ranges_m, *extra_ranges_m)), reverse=True)
         sols, prev = [], None
+        tried = set()   # (range, id(guess)) solved: the same solve again gives the same answer
         for rf in ranges:
             g = (guesses or {}).get(rf) or prev
             s = self.solve(energy_m, rf, h_start_m, h_end_m, theta_N_per_s, guess=g)
+            tried.add((rf, id(g)))
             sols.append(s)
             if s.converged:
                 prev = s
         sols = sols[::-1]
         by_range = {s.final_range_m: s for s in sols}
         self._polish_outliers(by_range, sorted(float(r) for r in fit_ranges_m), energy_m, h_start_m, h_end_m,
-                              theta_N_per_s)
+                              theta_N_per_s, tried)
         sols = [by_range[r] for r in sorted(by_range)]
         fit = [by_range[float(r)] for r in sorted(fit_ranges_m)]
         nan = float("nan")
@@ -169,12 +171,11 @@ class TransientSolver:
                               np.array([s.final_range_m for s in sols]), sols, tuple(sorted(fit_ranges_m)),
                               j0, slope, rms, sens)
 
-    def _polish_outliers(self, by_range, fit_ranges, energy_m, h0, hf, theta):
+    def _polish_outliers(self, by_range, fit_ranges, energy_m, h0, hf, theta, tried: set):
         """IPOPT finds local optima: a fit point well above the line through the others is re-solved
         from the default guess and from its neighbours' solutions; the lowest converged cost is kept."""
         if len(fit_ranges) < 4:
             return
-        tried = set()   # (range, guess): the same solve again gives the same answer (IPOPT is deterministic)
         for _ in range(2):
             changed = False
             for i, rf in enumerate(fit_ranges):
