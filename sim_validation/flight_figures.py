@@ -17,8 +17,10 @@ def _save(fig, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def planned_vs_flown(path: Path, profile, res, meas) -> Path:
-    """Planned against flown altitude (km), thrust fraction and energy (km) over range (km)."""
+def planned_vs_flown(path: Path, profile, res, meas, status: str | None = None) -> Path:
+    """Planned against flown altitude (km), thrust fraction and energy (km) over range (km);
+    the title gives `status` (the measured flight's, `status.flight_status`; default the
+    runner's) and the gap of the corrected cost."""
     h = res.history
     r_km = h["range_m"] / 1e3
     fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
@@ -37,9 +39,9 @@ def planned_vs_flown(path: Path, profile, res, meas) -> Path:
     for s in res.switches:
         for a in ax:
             a.axvline(s.range_m / 1e3, color="0.85", lw=0.6, zorder=0)
-    gap = f", gap {meas.gap_pct:+.2f} %" if meas is not None else ""
+    gap = f", corrected gap {meas.gap_pct:+.2f} %, lag {meas.lag_share_pp:+.2f} pp" if meas is not None else ""
     fig.suptitle(f"{profile.aircraft} {profile.method} on {res.simulator}, theta "
-                 f"{profile.theta_N_per_s:.2f} N/s: {res.status}{gap}")
+                 f"{profile.theta_N_per_s:.2f} N/s: {status or res.status}{gap}")
     fig.tight_layout()
     return _save(fig, path)
 
@@ -66,7 +68,7 @@ def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], en
             continue
         E, span = energies[key]
         m, col = marks[r["sim"]]
-        lab = f"{r['sim']} flights" + (" (own fuel flow)" if r["sim"] == "jsbsim" else "")
+        lab = f"{r['sim']} flights (headline: tank drain)"
         ax.plot([E / 1e3], [r["cost_sim_N_per_km"]], m, color=col, ms=7, mfc="none",
                 label=None if lab in seen else lab)
         seen.add(lab)
@@ -76,12 +78,11 @@ def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], en
             ax.plot([E / 1e3], [r["cost_pred_N_per_km"]], "x", color="tab:red", ms=8,
                     label=None if "pred" in seen else "predicted (zeroth order)")
             seen.add("pred")
-            if r.get("cost_sim_steady_fuel_N_per_km") is not None:
-                # JSBSim's turbine lags its fuel flow by tens of seconds under a switching
-                # throttle; the same flight costed with the model's steady fuel flow
-                ax.plot([E / 1e3], [r["cost_sim_steady_fuel_N_per_km"]], "^", color="tab:green", ms=7,
-                        mfc="none", label=None if "steadyF" in seen else "jsbsim flights, steady fuel flow")
-                seen.add("steadyF")
+            if r.get("cost_sim_corrected_N_per_km") is not None:
+                # the headline corrected for the flight's net energy change (k dE)
+                ax.plot([E / 1e3], [r["cost_sim_corrected_N_per_km"]], "^", color="tab:green", ms=7,
+                        mfc="none", label=None if "corr" in seen else "jsbsim flights, energy-corrected")
+                seen.add("corr")
             ax.annotate(f"{r['method']}", (E / 1e3, r["cost_sim_N_per_km"]), fontsize=7,
                         xytext=(4, 4), textcoords="offset points")
     ax.set_xlabel("specific energy E (km)")

@@ -74,7 +74,7 @@ class SwitchEvent:
     energy_m: float
     altitude_m: float
     fuel_N: float = NAN          # cumulative, filled in by the runner
-    ideal_fuel_N: float = NAN    # cumulative JSBSim ideal-fuel-flow (F4PM), filled in by the runner
+    unlagged_fuel_N: float = NAN  # cumulative unlagged fuel JSBSim computes (N), filled in by the runner
     row: int = -1                # history row recorded at the switch
 
 

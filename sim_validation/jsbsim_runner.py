@@ -8,7 +8,13 @@ property traffic goes through cached nodes.
 Fuel is held by default: at each control update the fuel the tanks lost since the last update is
 added to the flight's fuel and the tanks are topped up again (so the count is JSBSim's own,
 exact, and the weight stays within a few lb of the start). `burn_fuel=True` lets the weight fall
-and counts the fuel from the tank contents.
+and counts the fuel from the tank contents. That tank drain is the headline fuel on both
+aircraft: F4N's engines burn it (FGTurbine's lagged fuel flow), F4PM's fuel system drains it
+through the tanks' external flow at thrust / Isp. The recorded `fuel_flow_N_per_s` is the same
+drain as a rate: the engines' `fuel-flow-rate-pps` plus the tanks' external drain.
+
+Beside it the loop integrates the unlagged fuel JSBSim itself computes (`UnlaggedFuel`), at the
+control rate (trapezoid); the switches carry it as `unlagged_fuel_N`.
 
 Any divergence ends the flight as status "failed" with a named reason (`sim_validation.envelope`),
 never an exception: trim failure, the envelope's checks (NaN, below 100 m, above the model's
@@ -16,9 +22,11 @@ altitude tables, Mach out of its tables, stall, altitude error, time limit) and 
 """
 from __future__ import annotations
 
-import math
+import re
 import time
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -49,6 +57,65 @@ DEFAULT_RECORD_HZ = 10.0
 MIN_PATH_GAIN_SCALE = 0.4     # the path loops slow with sqrt(qbar / q_ref), to this share at most
 WEIGHT_RATIO_EVERY_ROWS = 20  # the apparent-weight ratio (it drifts with h, V) is refreshed per so many rows
 FUEL_RESERVE_SHARE = 0.005    # burning fuel: out of fuel below this share of the full tanks
+# FGTurbine (JSBSim 1.3) floors its fuel flow at IdleFF = milthrust^0.2 * 107 pph per engine
+IDLE_FF_EXPONENT = 0.2
+IDLE_FF_PPH_COEFF = 107.0
+S_PER_H = 3600.0
+
+
+def idle_fuel_flow_pps(engine_xml: Path) -> float:
+    """FGTurbine's idle fuel-flow floor (lb/s) of one engine: milthrust^0.2 * 107 pph, milthrust
+    (lbf) read from the engine XML JSBSim loaded. Raises ValueError if it has no <milthrust>."""
+    el = ET.parse(engine_xml).getroot().find("milthrust")
+    if el is None or el.text is None:
+        raise ValueError(f"{engine_xml}: no <milthrust>, cannot compute FGTurbine's idle fuel flow")
+    return float(el.text) ** IDLE_FF_EXPONENT * IDLE_FF_PPH_COEFF / S_PER_H
+
+
+def engine_xml_per_engine(sess: Session) -> list[Path]:
+    """The engine XML of each engine, in JSBSim's engine order (the aircraft XML's <engine> tags)."""
+    by_stem = {p.stem: p for p in sess.files.engine_xmls}
+    refs = re.findall(r'<engine\s+file="([^"]+)"', sess.files.aircraft_xml.read_text())
+    if len(refs) != sess.n_engines or any(r not in by_stem for r in refs):
+        raise ValueError(f"{sess.name}: engine files {refs} do not match {sess.n_engines} engines {sorted(by_stem)}")
+    return [by_stem[r] for r in refs]
+
+
+class UnlaggedFuel:
+    """The fuel flow JSBSim itself computes with no lag (lb/s), summed over engines:
+
+    per engine max(thrust-lbs x tsfc / 3600, IdleFF), the target FGTurbine's lagged fuel flow
+    seeks (at +1000 pph/s) and its idle floor, plus each engine's `ideal-fuel-flow-pps` where the
+    aircraft defines it (F4PM: thrust / Isp, which its fuel system drains through the tanks; its
+    tsfc is 0, so the engine term is just the 0.0024 % idle floor). IdleFF is computed from the
+    engine XML's <milthrust> (`idle_fuel_flow_pps`), not measured; the settled-fuel test checks
+    it against JSBSim. Dry only: FGTurbine's afterburner burns thrust x atsfc instead, and the
+    controllers never light it (lever <= 0.99).
+    """
+
+    def __init__(self, sess: Session) -> None:
+        nd, ne = sess.node, sess.n_engines
+        self.thrust_lbf = [nd(f"propulsion/engine[{i}]/thrust-lbs").get_double_value for i in range(ne)]
+        self.tsfc_per_h = [nd(f"propulsion/engine[{i}]/tsfc").get_double_value for i in range(ne)]
+        self.idle_pps = [idle_fuel_flow_pps(p) for p in engine_xml_per_engine(sess)]
+        ideal = []
+        for i in range(ne):
+            try:
+                ideal.append(nd(f"propulsion/engine[{i}]/ideal-fuel-flow-pps").get_double_value)
+            except KeyError:   # F4N: no such property, its engines burn everything
+                pass
+        self.ideal_pps = ideal
+        self._engines = list(zip(self.thrust_lbf, self.tsfc_per_h, self.idle_pps, strict=True))
+
+    def pps(self) -> float:
+        """The unlagged fuel flow now, lb/s (plain loops: called at the control rate)."""
+        tot = 0.0
+        for thr, tsfc, idle in self._engines:
+            f = thr() * tsfc() / S_PER_H
+            tot += f if f > idle else idle
+        for g in self.ideal_pps:
+            tot += g()
+        return tot
 
 
 @dataclass
@@ -58,7 +125,8 @@ class _Nodes:
     get: dict[str, Callable[[], float]]
     thrust_lbf: list[Callable[[], float]]
     fuel_flow_pps: list[Callable[[], float]]
-    ideal_fuel_flow_pps: list[Callable[[], float]] | None   # F4PM's thrust / Isp, None elsewhere
+    external_flow_pps: list[Callable[[], float]]   # per tank, JSBSim's sign: positive INTO the tank
+    unlagged: UnlaggedFuel
     tanks: list[tuple[float, Callable[[], float], Callable[[float], None]]]   # (full lb, get, set)
     elevator: Callable[[float], None]
     aileron: Callable[[float], None]
@@ -74,17 +142,16 @@ _READ = ("position/h-sl-ft", "velocities/vt-fps", "velocities/mach", "flight-pat
 
 def _bind(sess: Session) -> _Nodes:
     nd, ne = sess.node, sess.n_engines
-    try:
-        ideal = [nd(f"propulsion/engine[{i}]/ideal-fuel-flow-pps").get_double_value for i in range(ne)]
-    except KeyError:
-        ideal = None
     tanks = [nd(f"propulsion/tank[{i}]/contents-lbs") for i in range(sess.n_tanks)]
     return _Nodes(
         get={k: nd(k).get_double_value for k in _READ},
         thrust_lbf=[nd(f"propulsion/engine[{i}]/thrust-lbs").get_double_value for i in range(ne)],
         fuel_flow_pps=[nd(f"propulsion/engine[{i}]/fuel-flow-rate-pps").get_double_value for i in range(ne)],
-        ideal_fuel_flow_pps=ideal,
-        tanks=[(full, t.get_double_value, t.set_double_value) for full, t in zip(sess.tank_full_lbs, tanks)],
+        external_flow_pps=[nd(f"propulsion/tank[{i}]/external-flow-rate-pps").get_double_value
+                           for i in range(sess.n_tanks)],
+        unlagged=UnlaggedFuel(sess),
+        tanks=[(full, t.get_double_value, t.set_double_value)
+               for full, t in zip(sess.tank_full_lbs, tanks, strict=True)],
         elevator=nd("fcs/elevator-cmd-norm").set_double_value, aileron=nd("fcs/aileron-cmd-norm").set_double_value,
         throttles=[nd(f"fcs/throttle-cmd-norm[{i}]").set_double_value for i in range(ne)],
         pitch_trim_norm=nd("fcs/pitch-trim-cmd-norm").get_double_value(),
@@ -174,10 +241,12 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     properties the guidance, the controllers, the envelope and the fuel count need.
     """
     g = nodes.get
-    g_h, g_vt, g_mach, g_gam = g["position/h-sl-ft"], g["velocities/vt-fps"], g["velocities/mach"], g["flight-path/gamma-rad"]
-    g_alpha, g_q, g_qbar, g_vg = g["aero/alpha-rad"], g["velocities/q-rad_sec"], g["aero/qbar-psf"], g["velocities/vg-fps"]
+    g_h, g_vt, g_mach = g["position/h-sl-ft"], g["velocities/vt-fps"], g["velocities/mach"]
+    g_gam, g_alpha, g_q = g["flight-path/gamma-rad"], g["aero/alpha-rad"], g["velocities/q-rad_sec"]
+    g_qbar, g_vg = g["aero/qbar-psf"], g["velocities/vg-fps"]
     g_nz, g_phi, g_p = g["accelerations/Nz"], g["attitude/phi-rad"], g["velocities/p-rad_sec"]
-    g_thr, g_ff, g_ideal, tanks = nodes.thrust_lbf, nodes.fuel_flow_pps, nodes.ideal_fuel_flow_pps, nodes.tanks
+    g_thr, g_ff, g_ext, tanks = nodes.thrust_lbf, nodes.fuel_flow_pps, nodes.external_flow_pps, nodes.tanks
+    unlagged_pps = nodes.unlagged.pps
     full_total = sum(full for full, _, _ in tanks)
     s_elev, s_ail, s_thr = nodes.elevator, nodes.aileron, nodes.throttles
     run = sess.fdm.run
@@ -204,8 +273,8 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     rng = 0.0
     vg_prev = g_vg() * FT_TO_M
     fuel = 0.0
-    ideal = 0.0 if g_ideal else math.nan
-    ideal_prev = sum(f() for f in g_ideal) * PPS_TO_N_PER_S if g_ideal else math.nan
+    unlagged = 0.0                                  # N, cumulative, trapezoid at the control rate
+    unl_prev = unlagged_pps() * PPS_TO_N_PER_S      # N/s
     steps = 0
     k_upd = 0
     lever_cmd = nodes.lever
@@ -213,7 +282,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     n_cmd = 1.0
     tau = loops.tau0
     guid.start(0.0, 0.0, energy, h)
-    guid.switches[0].fuel_N, guid.switches[0].ideal_fuel_N = 0.0, ideal
+    guid.switches[0].fuel_N, guid.switches[0].unlagged_fuel_N = 0.0, unlagged
     nsw = 1
 
     def row(t: float) -> int:
@@ -223,17 +292,13 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
             thr += f()
         for f in g_ff:
             ff += f()
+        for f in g_ext:   # what the tanks lose: the engines' burn plus the external drain
+            ff -= f()
         thr *= lbf_n
         ff *= PPS_TO_N_PER_S
-        idf = math.nan
-        if g_ideal:
-            idf = 0.0
-            for f in g_ideal:
-                idf += f()
-            idf *= PPS_TO_N_PER_S
-        return rec.add((t, rng, h, energy, g_mach(), v, g_gam(), g_alpha(), thr, lever_cmd, ff, idf,
+        return rec.add((t, rng, h, energy, g_mach(), v, g_gam(), g_alpha(), thr, lever_cmd, ff, unl_prev,
                         guid.altitude_cmd_m, path.gamma_cmd_rad, tau, guid.mach_cmd, n_cmd,
-                        g_nz() * wr, elev_cmd, guid.segment, guid.cycle, fuel))
+                        g_nz() * wr, elev_cmd, guid.segment, guid.cycle, fuel, unlagged))
 
     failure = None
     wall0 = time.perf_counter()
@@ -264,13 +329,9 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
                 used += full - get()
                 put(full)
             fuel += used * lbf_n
-        if g_ideal:
-            idf = 0.0
-            for f in g_ideal:
-                idf += f()
-            idf *= PPS_TO_N_PER_S
-            ideal += 0.5 * (idf + ideal_prev) * dt_u
-            ideal_prev = idf
+        unl = unlagged_pps() * PPS_TO_N_PER_S
+        unlagged += 0.5 * (unl + unl_prev) * dt_u
+        unl_prev = unl
         mach = g_mach()
         alpha = g_alpha()
         # one chained test for the common case; NaN fails it (JSBSim's Mach is NaN with V)
@@ -280,12 +341,12 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
                 break
         if guid.update(t, rng, h, energy, v):
             sw = guid.switches[-1]
-            sw.fuel_N, sw.ideal_fuel_N = fuel, ideal
+            sw.fuel_N, sw.unlagged_fuel_N = fuel, unlagged
             sw.row = row(t)
             break
         if len(guid.switches) > nsw:
             for sw in guid.switches[nsw:]:
-                sw.fuel_N, sw.ideal_fuel_N = fuel, ideal
+                sw.fuel_N, sw.unlagged_fuel_N = fuel, unlagged
             nsw = len(guid.switches)
             wr = weight_ratio(h, v)
             if guid.mach_cmd == guid.mach_cmd:
@@ -305,7 +366,8 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
                                  n_av, gs if gs > MIN_PATH_GAIN_SCALE else MIN_PATH_GAIN_SCALE)
         # slew-limit the load-factor command: steps in n_c excite the airframe's pitch loop into
         # a growing oscillation at low dynamic pressure (F4PM at 11 km, M 0.75)
-        n_cmd = n_cmd + (dn_step if n_new - n_cmd > dn_step else (-dn_step if n_new - n_cmd < -dn_step else n_new - n_cmd))
+        dn = n_new - n_cmd
+        n_cmd = n_cmd + (dn_step if dn > dn_step else (-dn_step if dn < -dn_step else dn))
         mc = guid.mach_cmd
         tau = at.update(mc, mach, dt_u) if mc == mc else guid.thrust_fraction_cmd
         lv = lever_of(tau)

@@ -3,34 +3,49 @@
 `FlightResult` is what `jsbsim_runner.fly_jsbsim` and `pointmass_runner.fly_pointmass` return:
 status ("ok" / "failed") with a named `failure_reason`, the time histories at a reduced rate
 (`history`: a dict of equal-length numpy arrays, see `CHANNELS`), the segment switches with the
-exact cumulative fuel, time and range at each, and the loop's speed.
+exact cumulative fuel (headline and unlagged), time and range at each, and the loop's speed.
 
-`measure(result)` takes whole measured cycles (after the settling pass, cycle 0) and gives:
-- `cost_sim_N_per_km`: (fuel + theta time) / range with the simulator's OWN fuel flow (JSBSim:
-  what drained its tank, FGTurbine's lagged `fuel-flow-rate-pps`; point mass: the model's);
-- `cost_sim_steady_fuel_N_per_km`: the same with the MODEL's steady fuel flow F(h, M, tau)
-  integrated along the flown states (tau = the thrust fraction JSBSim actually produced), i.e.
-  without the engine's fuel-flow lag;
-- `cost_sim_ideal_fuel_N_per_km` (F4PM only): with JSBSim's `ideal-fuel-flow-pps` (thrust/Isp of
-  the same step, no lag);
-- gaps against the profile's zeroth-order `predicted_cost_N_per_m` and, when present,
-  `predicted_finite_cost_N_per_m`, both with the own fuel (`gap_pct`, `gap_finite_pct`) and with
-  the steady fuel (`gap_steady_fuel_pct`); `fuel_lag_pct` = (own - steady) / predicted is the
-  share of the gap due to the fuel-flow lag;
-- tracking: RMS and max altitude error over the measured cycles, the energy at each switch and
-  the energy drift per cycle.
+`measure(result, energy_cost)` takes whole measured cycles (after the settling pass, cycle 0):
+- headline `cost_sim_N_per_km` = (fuel + theta t) / range with the fuel the simulator's tanks
+  lost: JSBSim's own tank drain on both aircraft (F4N: its J79s' lagged fuel flow; F4PM: its
+  fuel system's thrust / Isp drain, no lag), the point mass: the model's steady fuel flow;
+- `cost_sim_unlagged_N_per_km`: the same with the unlagged fuel JSBSim itself computes
+  (`jsbsim_runner.UnlaggedFuel`: thrust x tsfc floored at FGTurbine's idle fuel flow, plus
+  F4PM's ideal-fuel-flow-pps); the point mass has no lag, its unlagged is its own fuel;
+- `lag_share_pp` = 100 (headline - unlagged) / predicted: what the engine's fuel-flow lag
+  alone moves the cost by, in percentage points of the prediction;
+- the energy-drift correction: `energy_change_m` = E(end) - E(start) of the measured cycles,
+  `energy_cost_N_per_m` = k = dc/dr of the plan's hull at r = 0 at the flown mean energy
+  (= -lambda_E, `energy_cost_N_per_m`), corrected cost (fuel + theta t - k dE) / range, and
+  `energy_correction_pp` = 100 (corrected - headline) / predicted;
+- `gap_pct` (`gap_finite_pct`) = corrected headline against the zeroth-order (finite-transient)
+  prediction; `gap_raw_pct` the uncorrected headline's gap;
+- `cost_model_check_N_per_km`: the identified model's steady fuel flow along the flown states (a
+  check of the model against the flight, never the flight's cost);
+- tracking: RMS and max altitude error over the measured cycles, the max per guidance law, the
+  energy at each switch and the energy drift per cycle.
+
+Why k = dc/dr: over a range R flown with a net energy change dE the mean energy rate is
+r = dE / R, and near r = 0 the cheapest cost per metre at that r is the hull,
+c(r) = c(0) + (dc/dr) r. The flight's cost at r = 0, what the plan predicts, is therefore
+c - (dc/dr) dE / R. planner.hodograph states the hull slope at r = 0 as -lambda_E, so
+k = -lambda_E (positive where thrusting costs more than coasting): a flight that gained energy
+(dE > 0) stored fuel and is credited k dE.
 
 `build_flight_result(...)` is the one place both runners assemble their `FlightResult`. The
-split of a JSBSim gap into its point-mass and 6-DOF/engine parts is `pipeline.add_splits`.
+split of a JSBSim gap into its point-mass and 6-DOF/engine parts is `pipeline.add_splits`;
+the status of a measured flight is `status.flight_status`.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from typing import Callable
 
 import numpy as np
 
 from aircraft.fileio import strict_json
+from planner.hodograph import chattering_points
 from planner.profile import Profile
 
 from .envelope import Failure
@@ -40,15 +55,16 @@ from .guidance import Guidance, SwitchEvent
 PREALLOCATED_FLIGHT_S = 2e4
 PREALLOCATED_ROWS_MAX = 400_000
 
-# history channels, in column order of the recorder
+# history channels, in column order of the recorder: fuel flows in N/s, fuel in N (cumulative)
 CHANNELS = (
     "time_s", "range_m", "altitude_m", "energy_m", "mach", "speed_m_s", "gamma_rad", "alpha_rad",
-    "thrust_N", "lever", "fuel_flow_N_per_s", "ideal_fuel_flow_N_per_s",
+    "thrust_N", "lever", "fuel_flow_N_per_s", "unlagged_fuel_flow_N_per_s",
     "altitude_cmd_m", "gamma_cmd_rad", "thrust_fraction_cmd", "mach_cmd", "load_factor_cmd",
-    "load_factor", "elevator_cmd_norm", "segment", "cycle", "fuel_N",
+    "load_factor", "elevator_cmd_norm", "segment", "cycle", "fuel_N", "unlagged_fuel_N",
 )
 # derived after the flight (vectorised through the model): thrust_fraction (what the engine
-# produced), model_fuel_flow_N_per_s (the model's steady F there), model_fuel_N (cumulative)
+# produced), model_fuel_flow_N_per_s (the model's steady F there), model_fuel_N (cumulative):
+# the model check, never the flight's fuel
 DERIVED = ("thrust_fraction", "model_fuel_flow_N_per_s", "model_fuel_N")
 
 
@@ -106,6 +122,7 @@ class FlightResult:
     record_hz: float
     control_hz: float
     notes: dict = field(default_factory=dict)
+    segment_laws: list[str] = field(default_factory=list)   # guidance law of each profile segment
 
     @property
     def ok(self) -> bool:
@@ -131,38 +148,78 @@ def build_flight_result(*, simulator: str, aircraft: str, profile: Profile, guid
         predicted_finite_cost_N_per_m=profile.predicted_finite_cost_N_per_m,
         history=history, switches=guidance.switches, time_s=steps * dt_s, steps=steps, wall_s=wall_s,
         steps_per_s=steps / wall_s if wall_s > 0 else math.nan, record_hz=record_hz, control_hz=control_hz,
-        notes=notes or {})
+        notes=notes or {}, segment_laws=[s.law for s in profile.segments])
 
 
 def _cum_at(history: dict[str, np.ndarray], key: str, t: float) -> float:
     return float(np.interp(t, history["time_s"], history[key]))
 
 
+def energy_cost_N_per_m(model, theta_N_per_s: float, energy_m: float) -> float:
+    """k = dc/dr (N per m of energy) of the lower convex hull of the hodograph at r = 0, at one
+    energy (m): the plan's marginal cost of energy, -lambda_E of `planner.hodograph` (module
+    docstring: why). NaN where the hull does not reach r = 0 there. About 80 ms."""
+    p = chattering_points(model, [float(energy_m)], theta_N_per_s)[0]
+    return -p.lambda_E if p.feasible else math.nan
+
+
+def measured_switches(result: FlightResult) -> tuple[SwitchEvent, SwitchEvent, int] | None:
+    """The switches that open the first and close the last completed measured cycle, and the
+    number of cycles between them; None when no measured cycle was completed."""
+    starts = [s for s in result.switches if s.segment == 0 and s.cycle >= 1]
+    n = min(result.cycles_completed, len(starts) - 1)
+    if n < 1 or len(result.history["time_s"]) < 2:
+        return None
+    return starts[0], starts[n], n
+
+
+def flown_mean_energy_m(result: FlightResult) -> float:
+    """The range-weighted mean specific energy (m) over the measured cycles (NaN if none): where
+    the energy correction takes its k."""
+    w = measured_switches(result)
+    if w is None:
+        return math.nan
+    a, b, _ = w
+    h = result.history
+    win = (h["time_s"] >= a.time_s) & (h["time_s"] <= b.time_s)
+    r, e = h["range_m"][win], h["energy_m"][win]
+    if r.size < 2 or r[-1] <= r[0]:
+        return float(np.mean(e)) if e.size else math.nan
+    return float(np.trapezoid(e, r) / (r[-1] - r[0]))
+
+
 @dataclass
 class Measurement:
     """Over measured cycles 1..cycles_completed (the settling pass, cycle 0, left out).
 
-    Fuel in N (weight), time in s, range in m, costs in N/km, gaps and shares in % of the
-    prediction, altitude errors and energies in m.
+    Fuel in N (weight), time in s, range in m, costs in N/km, gaps in % of the prediction,
+    shares and corrections in percentage points (pp) of the prediction, altitude errors and
+    energies in m, k in N per m of energy. See the module docstring for each cost.
     """
 
     cycles: int
-    fuel_N: float                     # simulator's own fuel (JSBSim: its tank)
-    steady_fuel_N: float              # the model's steady fuel flow along the flown states
-    ideal_fuel_N: float               # JSBSim ideal-fuel-flow-pps (F4PM), NaN if none
+    fuel_N: float                     # the tanks' loss (JSBSim) / the model's fuel (point mass)
+    unlagged_fuel_N: float            # the unlagged fuel JSBSim computes (point mass: = fuel_N)
+    model_check_fuel_N: float         # the identified model's steady F along the flown states
     time_s: float
     range_m: float
-    cost_sim_N_per_km: float
-    cost_sim_steady_fuel_N_per_km: float
-    cost_sim_ideal_fuel_N_per_km: float
+    mean_energy_m: float
+    energy_change_m: float            # E at the last measured switch - E at the first
+    energy_cost_N_per_m: float        # k = dc/dr of the hull at r = 0 at mean_energy_m
+    cost_sim_N_per_km: float          # headline: (fuel + theta t) / range
+    cost_sim_unlagged_N_per_km: float
+    cost_sim_corrected_N_per_km: float
+    cost_model_check_N_per_km: float
     cost_pred_N_per_km: float
     cost_pred_finite_N_per_km: float | None
-    gap_pct: float
-    gap_finite_pct: float | None
-    gap_steady_fuel_pct: float
-    fuel_lag_pct: float               # (own - steady fuel cost) / predicted, in %
+    lag_share_pp: float
+    energy_correction_pp: float
+    gap_pct: float                    # corrected headline vs the zeroth-order prediction
+    gap_finite_pct: float | None      # corrected headline vs the finite-transient prediction
+    gap_raw_pct: float                # uncorrected headline vs the zeroth-order prediction
     altitude_err_rms_m: float
     altitude_err_max_m: float
+    altitude_err_max_by_law_m: dict[str, float]
     switch_energies_m: list[float]
     energy_drift_per_cycle_m: float
     cycle_costs_N_per_km: list[float]
@@ -172,44 +229,67 @@ class Measurement:
         return strict_json(asdict(self))
 
 
-def measure(result: FlightResult) -> Measurement | None:
-    """The flight's `Measurement` (units there); None when no measured cycle was completed
-    (a failed flight before cycle 1 ended)."""
+def _altitude_errors(result: FlightResult, a: SwitchEvent, b: SwitchEvent) -> tuple[float, float, dict[str, float]]:
+    """RMS and max |h - h_cmd| (m) over the window, and the max per guidance law flown there."""
     h = result.history
-    starts = [s for s in result.switches if s.segment == 0 and s.cycle >= 1]
-    n = min(result.cycles_completed, len(starts) - 1)
-    if n < 1 or len(h["time_s"]) < 2:
-        return None
-    a, b = starts[0], starts[n]
-    fuel = b.fuel_N - a.fuel_N
-    steady = _cum_at(h, "model_fuel_N", b.time_s) - _cum_at(h, "model_fuel_N", a.time_s)
-    ideal = b.ideal_fuel_N - a.ideal_fuel_N
-    time_s, range_m = b.time_s - a.time_s, b.range_m - a.range_m
-    th = result.theta_N_per_s
-    c = (fuel + th * time_s) / range_m
-    cs = (steady + th * time_s) / range_m
-    ci = (ideal + th * time_s) / range_m if math.isfinite(ideal) else math.nan
-    jp = result.predicted_cost_N_per_m
-    jf = result.predicted_finite_cost_N_per_m
     win = (h["time_s"] >= a.time_s) & (h["time_s"] <= b.time_s)
     err = (h["altitude_m"] - h["altitude_cmd_m"])[win]
-    err = err[np.isfinite(err)]
+    seg = np.nan_to_num(h["segment"][win], nan=-1).astype(int)
+    ok = np.isfinite(err)
+    err, seg = err[ok], seg[ok]
+    by_law: dict[str, float] = {}
+    for i, law in enumerate(result.segment_laws):
+        e = err[seg == i]
+        if e.size:
+            by_law[law] = max(by_law.get(law, 0.0), float(np.max(np.abs(e))))
+    if not err.size:
+        return math.nan, math.nan, by_law
+    return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err))), by_law
+
+
+def measure(result: FlightResult, energy_cost: Callable[[float], float]) -> Measurement | None:
+    """The flight's `Measurement` (units there); None when no measured cycle was completed.
+
+    `energy_cost(E)`: k (N per m of energy) at energy E (m), e.g.
+    `lambda E: energy_cost_N_per_m(model, theta, E)`; called once, at the flown mean energy.
+    """
+    w = measured_switches(result)
+    if w is None:
+        return None
+    a, b, n = w
+    h = result.history
+    fuel = b.fuel_N - a.fuel_N
+    unlagged = b.unlagged_fuel_N - a.unlagged_fuel_N
+    check = _cum_at(h, "model_fuel_N", b.time_s) - _cum_at(h, "model_fuel_N", a.time_s)
+    time_s, range_m = b.time_s - a.time_s, b.range_m - a.range_m
+    th = result.theta_N_per_s
+    e_mean = flown_mean_energy_m(result)
+    d_e = b.energy_m - a.energy_m
+    k = float(energy_cost(e_mean))
+    c = (fuel + th * time_s) / range_m
+    cu = (unlagged + th * time_s) / range_m
+    cc = (fuel + th * time_s - k * d_e) / range_m
+    cm = (check + th * time_s) / range_m
+    jp = result.predicted_cost_N_per_m
+    jf = result.predicted_finite_cost_N_per_m
+    rms, emax, by_law = _altitude_errors(result, a, b)
+    starts = [s for s in result.switches if s.segment == 0 and s.cycle >= 1]
     cyc = []
     for i in range(n):
         s0, s1 = starts[i], starts[i + 1]
         cyc.append(1e3 * (s1.fuel_N - s0.fuel_N + th * (s1.time_s - s0.time_s)) / (s1.range_m - s0.range_m))
     sw = [s.energy_m for s in result.switches if 1 <= s.cycle <= n + 1 and not (s.cycle == n + 1 and s.segment != 0)]
-    drift = (b.energy_m - a.energy_m) / n
     return Measurement(
-        cycles=n, fuel_N=fuel, steady_fuel_N=steady, ideal_fuel_N=ideal, time_s=time_s, range_m=range_m,
-        cost_sim_N_per_km=1e3 * c, cost_sim_steady_fuel_N_per_km=1e3 * cs, cost_sim_ideal_fuel_N_per_km=1e3 * ci,
+        cycles=n, fuel_N=fuel, unlagged_fuel_N=unlagged, model_check_fuel_N=check, time_s=time_s,
+        range_m=range_m, mean_energy_m=e_mean, energy_change_m=d_e, energy_cost_N_per_m=k,
+        cost_sim_N_per_km=1e3 * c, cost_sim_unlagged_N_per_km=1e3 * cu, cost_sim_corrected_N_per_km=1e3 * cc,
+        cost_model_check_N_per_km=1e3 * cm,
         cost_pred_N_per_km=1e3 * jp, cost_pred_finite_N_per_km=None if jf is None else 1e3 * jf,
-        gap_pct=100 * (c - jp) / jp, gap_finite_pct=None if jf is None else 100 * (c - jf) / jf,
-        gap_steady_fuel_pct=100 * (cs - jp) / jp, fuel_lag_pct=100 * (c - cs) / jp,
-        altitude_err_rms_m=float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
-        altitude_err_max_m=float(np.max(np.abs(err))) if err.size else math.nan,
-        switch_energies_m=sw, energy_drift_per_cycle_m=drift, cycle_costs_N_per_km=cyc)
-
+        lag_share_pp=100 * (c - cu) / jp, energy_correction_pp=100 * (cc - c) / jp,
+        gap_pct=100 * (cc - jp) / jp, gap_finite_pct=None if jf is None else 100 * (cc - jf) / jf,
+        gap_raw_pct=100 * (c - jp) / jp,
+        altitude_err_rms_m=rms, altitude_err_max_m=emax, altitude_err_max_by_law_m=by_law,
+        switch_energies_m=sw, energy_drift_per_cycle_m=d_e / n, cycle_costs_N_per_km=cyc)
 
 def derive_model_channels(history: dict, model) -> None:
     """Fill thrust_fraction (-), model_fuel_flow_N_per_s (N/s) and model_fuel_N (N, cumulative

@@ -26,8 +26,9 @@ from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, co
 from planner.profile import Profile
 from planner.steady_profile import DEFAULT_RANGE_M
 
-from .measurement import measure
+from .measurement import energy_cost_N_per_m, measure
 from .recording import PLANNED_COLOUR, Event, Series, write_flight
+from .status import flight_status
 
 SIMULATORS = ("jsbsim", "pointmass")
 # hodographs drawn into plan.rrd per plan, spread over the energy range
@@ -159,46 +160,53 @@ class FlightJob:
 
 
 def fly_one(job: FlightJob) -> dict:
-    """Fly, measure and record one profile; the row of the report (no big arrays)."""
+    """Fly, measure and record one profile; the row of the report (no big arrays).
+
+    The energy correction's k is computed here from the hull at the flown mean energy, with the
+    plan's model and theta (`measurement.energy_cost_N_per_m`, one energy, ~80 ms): the same k the
+    plan's chattering curve holds at its sampled energies, but at the energy actually flown rather
+    than interpolated between plan energies, and the same code `simulate` uses for a profile file.
+    """
     pp = job.planned
     row = {"aircraft": pp.aircraft, "method": pp.method, "label": pp.label, "theta_N_per_s": pp.theta_N_per_s,
            "theta_kg_per_s": pp.theta_N_per_s / G0_M_PER_S2, "sim": job.sim, "rrd": None}
     try:
         prof = Profile.from_dict(pp.profile)
-        ppath = Path(job.rrd_path).parent.parent / "profiles" / Path(job.rrd_path).name.replace(f"_{job.sim}.rrd", ".json")
+        name = Path(job.rrd_path).name.replace(f"_{job.sim}.rrd", ".json")
+        ppath = Path(job.rrd_path).parent.parent / "profiles" / name
         if job.sim == "jsbsim":  # one file per profile, flown by both simulators
             prof.save(ppath)
         row["profile"] = str(ppath)
         row["cost_pred_N_per_km"] = prof.predicted_cost_N_per_m * 1e3
         row["cost_pred_finite_N_per_km"] = (prof.predicted_finite_cost_N_per_m * 1e3
                                             if prof.predicted_finite_cost_N_per_m else None)
+        model = load_model(prof.aircraft)
         if job.sim == "jsbsim":
             from sim_validation.jsbsim_runner import fly_jsbsim
-            res = fly_jsbsim(prof, cycles=pp.cycles)
+            res = fly_jsbsim(prof, cycles=pp.cycles, model=model)
         else:
             from sim_validation.pointmass_runner import fly_pointmass
-            res = fly_pointmass(prof, cycles=pp.cycles)
-        m = measure(res)
+            res = fly_pointmass(prof, cycles=pp.cycles, model=model)
+        m = measure(res, lambda e: energy_cost_N_per_m(model, prof.theta_N_per_s, e))
         row.update(status=res.status, failure_kind=res.failure_kind, failure_reason=res.failure_reason,
                    steps_per_s=res.steps_per_s,
                    cycles=res.cycles, cycles_completed=res.cycles_completed, flight_time_s=res.time_s)
         if m is not None:
-            row.update({k: v for k, v in m.to_json().items()})
+            row.update(m.to_json())
             starts = [w for w in res.switches if w.segment == 0 and w.cycle >= 1]
             row["measured_from_s"], row["measured_to_s"] = starts[0].time_s, starts[m.cycles].time_s
         else:
             row.update(cost_sim_N_per_km=None, gap_pct=None)
-            if res.ok:
-                row.update(status="failed", failure_reason="no measured cycle completed")
-        write_flight_recording(Path(job.rrd_path), prof, res, load_model(prof.aircraft))
+        row["status"], row["status_reason"] = flight_status(row)
+        write_flight_recording(Path(job.rrd_path), prof, res, model)
         row["rrd"] = job.rrd_path
         if job.figure_path:
             from sim_validation.flight_figures import planned_vs_flown
 
-            row["figure"] = str(planned_vs_flown(Path(job.figure_path), prof, res, m))
+            row["figure"] = str(planned_vs_flown(Path(job.figure_path), prof, res, m, row["status"]))
     except Exception as e:  # a crash is a named failure in the report, never a number
         row.update(status="failed", failure_reason=f"{type(e).__name__}: {e}".splitlines()[0],
-                   traceback=traceback.format_exc(limit=3))
+                   status_reason=f"{type(e).__name__}: {e}".splitlines()[0], traceback=traceback.format_exc(limit=3))
     return row
 
 
@@ -240,8 +248,10 @@ def write_flight_recording(path: Path, profile: Profile, res, model) -> None:
         Series("thrust_fraction/flown", "produced thrust fraction", h["thrust_fraction"]),
         Series("thrust_fraction/planned", "commanded thrust fraction", planned["thrust_fraction"], PLANNED_COLOUR),
         Series("lever/flown", "JSBSim lever" if res.simulator == "jsbsim" else "lever (model map)", h["lever"]),
-        Series("fuel_flow/flown", "simulator fuel flow (N/s)", h["fuel_flow_N_per_s"]),
-        Series("fuel_flow/model_steady", "model steady fuel flow (N/s)", h["model_fuel_flow_N_per_s"], PLANNED_COLOUR),
+        Series("fuel_flow/flown", "fuel the tanks lose (N/s)", h["fuel_flow_N_per_s"]),
+        Series("fuel_flow/unlagged", "unlagged fuel flow JSBSim computes (N/s)", h["unlagged_fuel_flow_N_per_s"]),
+        Series("fuel_flow/model_check", "model check: identified model's steady F (N/s)",
+               h["model_fuel_flow_N_per_s"], PLANNED_COLOUR),
         Series("speed/flown", "true airspeed (m/s)", h["speed_m_s"]),
         Series("cumulative_cost/flown", "fuel + theta t (N)", cost),
         Series("tracking_error/altitude", "altitude - command (m)", h["altitude_m"] - h["altitude_cmd_m"]),
@@ -323,18 +333,21 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
 
 
 def add_splits(rows: list[dict]) -> None:
-    """Point-mass vs JSBSim split of each JSBSim gap (in % of the prediction)."""
+    """Point-mass vs JSBSim split of each JSBSim gap (in % of the prediction), on the corrected
+    costs: pointmass_pct (the energy-state approximations, flown on the model) + sixdof_engine_pct
+    (JSBSim against the point mass) = the JSBSim gap; the latter = fuel_lag_pct (JSBSim's lag
+    share, headline - unlagged) + sixdof_rest_pct (airframe, spool, tracking, identification)."""
     by = {}
     for r in rows:
         by.setdefault((r["aircraft"], r["method"], r["label"], r["theta_N_per_s"]), {})[r["sim"]] = r
     for pair in by.values():
         j, p = pair.get("jsbsim"), pair.get("pointmass")
-        if not j or not p or j.get("cost_sim_N_per_km") is None or p.get("cost_sim_N_per_km") is None:
+        key = "cost_sim_corrected_N_per_km"
+        if not j or not p or j.get(key) is None or p.get(key) is None:
             continue
         jp = j["cost_pred_N_per_km"]
-        split = {"pointmass_pct": 100 * (p["cost_sim_N_per_km"] - jp) / jp,
-                 "sixdof_engine_pct": 100 * (j["cost_sim_N_per_km"] - p["cost_sim_N_per_km"]) / jp}
-        if j.get("cost_sim_steady_fuel_N_per_km") is not None:
-            split["fuel_lag_pct"] = 100 * (j["cost_sim_N_per_km"] - j["cost_sim_steady_fuel_N_per_km"]) / jp
+        split = {"pointmass_pct": 100 * (p[key] - jp) / jp, "sixdof_engine_pct": 100 * (j[key] - p[key]) / jp}
+        if j.get("lag_share_pp") is not None:
+            split["fuel_lag_pct"] = j["lag_share_pp"]
             split["sixdof_rest_pct"] = split["sixdof_engine_pct"] - split["fuel_lag_pct"]
         j["gap_split"] = split

@@ -14,7 +14,8 @@ and g_app = g0 W_app / W, so n = 1, gamma = 0 is level flight here exactly as in
 The guidance and the altitude/flight-path loops are those of the JSBSim flight
 (`sim_validation.controllers`); below them the point mass takes n and tau directly (no pitch
 dynamics, no spool, no fuel-flow lag). RK4 with the commands held over each step of `dt_s`.
-Fuel is the model's steady fuel flow F(h, M, tau) integrated (trapezoid) along the flown states.
+Fuel is the model's steady fuel flow F(h, M, tau) integrated (trapezoid) along the flown states;
+with no engine dynamics that is also its unlagged fuel (lag share 0).
 The envelope (`sim_validation.envelope`) is the JSBSim flight's; nothing here imports JSBSim.
 
 For speed the model's smooth tables are sampled once per aircraft on fine regular grids and
@@ -123,13 +124,16 @@ def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | N
                                  history=rec.history(), failure=failure, burn_fuel=False, steps=steps, dt_s=dt_s,
                                  wall_s=wall_s, control_hz=1.0 / dt_s, record_hz=1.0 / dt_s,
                                  notes={"burn_fuel_ignored": bool(burn_fuel)})
-    # the point mass burns the model's steady fuel flow: its own fuel is the derived one
+    # the point mass burns the model's steady fuel flow: its own fuel is the derived one, and
+    # with no engine dynamics its unlagged fuel is the same fuel
     hist = result.history
-    hist["fuel_flow_N_per_s"] = hist["model_fuel_flow_N_per_s"].copy()
-    hist["fuel_N"] = hist["model_fuel_N"].copy()
+    for own, unl, model_key in (("fuel_flow_N_per_s", "unlagged_fuel_flow_N_per_s", "model_fuel_flow_N_per_s"),
+                                ("fuel_N", "unlagged_fuel_N", "model_fuel_N")):
+        hist[own] = hist[model_key].copy()
+        hist[unl] = hist[model_key].copy()
     for sw in result.switches:
         if 0 <= sw.row < len(hist["fuel_N"]):
-            sw.fuel_N = float(hist["fuel_N"][sw.row])
+            sw.fuel_N = sw.unlagged_fuel_N = float(hist["fuel_N"][sw.row])
     return result
 
 
@@ -184,7 +188,7 @@ def _fly(pm: _PointMass, guid: Guidance, env: Envelope, rec: Recorder, path: Pat
             thrust = fm.ti(h, mach) + tau * (fm.tm(h, mach) - fm.ti(h, mach))
             r_i = rec.add((t, rng, h, energy, mach, v, gamma, alpha, thrust, math.nan, math.nan, math.nan,
                            h_cmd, path.gamma_cmd_rad, tau, mc, n_cmd, n_cmd, math.nan, guid.segment,
-                           guid.cycle, math.nan))
+                           guid.cycle, math.nan, math.nan))
             for sw in guid.switches[nsw:]:
                 sw.row = r_i
             if done:

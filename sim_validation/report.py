@@ -38,45 +38,68 @@ def build_report(result: dict, args_summary: dict) -> dict:
     for r in result["runs"]:
         r = dict(r)
         r.pop("traceback", None)
-        for k in ("cost_pred_N_per_km", "cost_sim_N_per_km"):
+        for k in ("cost_pred_N_per_km", "cost_sim_N_per_km", "cost_sim_corrected_N_per_km"):
             r[k.replace("N_per_km", "kg_per_km")] = _kg(r.get(k))
         runs.append(r)
-    return strict_json({"inputs": args_summary, "runs": runs, "plans": plans, "paper_table1": [r.to_json() for r in PAPER_TABLE1],
-                  "wall_s": result["wall_s"],
-                  "units": "costs in N/km (fuel weight + theta time per km) and kg/km = N/km / g0"})
+    return strict_json({"inputs": args_summary, "runs": runs, "plans": plans,
+                        "paper_table1": [r.to_json() for r in PAPER_TABLE1], "wall_s": result["wall_s"],
+                        "units": "costs in N/km (fuel weight + theta time per km) and kg/km = N/km / g0"})
+
+
+COLUMNS_TEXT = (
+    "status: `ok` only where the flight tracked its plan, stayed in the envelope, closed its cycles and "
+    "no artefact dominates (otherwise the status names what it is, with the reason); "
+    "headline: (fuel the tanks lost + theta t) / range over the measured cycles (JSBSim's own tank drain; "
+    "point mass: the model's fuel); "
+    "unlagged: the same with the unlagged fuel JSBSim itself computes (F4N: thrust x tsfc floored at the "
+    "idle fuel flow; F4PM: thrust / Isp; point mass: its own fuel); "
+    "lag pp: (headline - unlagged) / predicted, the engine's fuel-flow lag in percentage points; "
+    "corrected: the headline corrected for the net energy change dE over the measured cycles, "
+    "(fuel + theta t - k dE) / range with k the hull's marginal cost of energy at the flown mean energy "
+    "(correction pp in percentage points of the prediction); "
+    "gap %: corrected against the zeroth-order prediction.")
+
+
+def _status_text(r: dict) -> str:
+    reason = r.get("status_reason") or r.get("failure_reason")
+    return r["status"] + (f": {reason}" if reason else "")
 
 
 def markdown(rep: dict) -> str:
     """report.md: the flights table and the plans beside the paper's Table 1 (kg/km)."""
     L = ["# cruise-dash validation report", "",
-         f"Aircraft {', '.join(rep['inputs']['aircraft'])}; theta {', '.join(f'{t:.2f}' for t in rep['inputs']['theta_N_per_s'])} N/s; "
+         f"Aircraft {', '.join(rep['inputs']['aircraft'])}; "
+         f"theta {', '.join(f'{t:.2f}' for t in rep['inputs']['theta_N_per_s'])} N/s; "
          f"{'quick' if rep['inputs']['quick'] else 'full'} run, {rep['wall_s']:.0f} s.", "",
          "Costs: N/km is fuel weight plus theta times time per km; kg/km = N/km / g0. The gap is "
-         "(simulated - predicted) / predicted against the zeroth-order prediction; its split: "
+         "(corrected - predicted) / predicted against the zeroth-order prediction; its split: "
          "point mass (the energy-state approximations, flown on the model) + 6-DOF/engine "
-         "(JSBSim against the point mass), the latter = JSBSim's fuel-flow lag + the rest.", "",
-         "## Flights", "",
-         "The simulated cost uses each simulator's own fuel flow (JSBSim: what left its tank). "
-         "JSBSim's turbine model lets fuel flow rise at no more than 1000 pph/s, so under a "
-         "switching throttle it burns far less than its steady fuel flow; the column 'with steady "
-         "F' integrates the model's steady fuel flow along the flown states instead (the fuel-lag "
-         "share of the split is the difference).", "",
-         "| aircraft | method | profile | theta N/s | sim | status | predicted N/km (kg/km) | simulated N/km (kg/km) | with steady F N/km | gap % | finite-transient gap % | split: point mass / fuel lag / rest % | alt. err RMS / max m | energy drift m/cycle |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "(JSBSim against the point mass), the latter = JSBSim's fuel-flow lag share + the rest.", "",
+         "## Flights", "", "Columns: " + COLUMNS_TEXT, "",
+         "The model check is the identified model's steady fuel flow integrated along the flown states: "
+         "it checks the model against the flight and is never the flight's cost.", "",
+         "| aircraft | method | profile | theta N/s | sim | status | predicted N/km (kg/km) | headline N/km | "
+         "unlagged N/km | lag pp | dE m | correction pp | corrected N/km (kg/km) | gap % | finite-transient gap % | "
+         "split: point mass / fuel lag / rest % | model check N/km | alt. err RMS / max m |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rep["runs"]:
         sp = r.get("gap_split") or {}
         split = (f"{_n(sp.get('pointmass_pct'), '{:+.2f}')} / {_n(sp.get('fuel_lag_pct'), '{:+.2f}')} / "
                  f"{_n(sp.get('sixdof_rest_pct'), '{:+.2f}')}") if sp else "-"
-        status = r["status"] + (f": {r['failure_reason']}" if r.get("failure_reason") else "")
-        L.append(f"| {r['aircraft']} | {r['method']} | {r['label']} | {r['theta_N_per_s']:.2f} | {r['sim']} | {status} | "
+        L.append(f"| {r['aircraft']} | {r['method']} | {r['label']} | {r['theta_N_per_s']:.2f} | {r['sim']} | "
+                 f"{_status_text(r)} | "
                  f"{_n(r.get('cost_pred_N_per_km'))} ({_n(r.get('cost_pred_kg_per_km'), '{:.4f}')}) | "
-                 f"{_n(r.get('cost_sim_N_per_km'))} ({_n(r.get('cost_sim_kg_per_km'), '{:.4f}')}) | "
-                 f"{_n(r.get('cost_sim_steady_fuel_N_per_km'))} | "
+                 f"{_n(r.get('cost_sim_N_per_km'))} | {_n(r.get('cost_sim_unlagged_N_per_km'))} | "
+                 f"{_n(r.get('lag_share_pp'), '{:+.2f}')} | {_n(r.get('energy_change_m'), '{:+.1f}')} | "
+                 f"{_n(r.get('energy_correction_pp'), '{:+.2f}')} | "
+                 f"{_n(r.get('cost_sim_corrected_N_per_km'))} "
+                 f"({_n(r.get('cost_sim_corrected_kg_per_km'), '{:.4f}')}) | "
                  f"{_n(r.get('gap_pct'), '{:+.2f}')} | {_n(r.get('gap_finite_pct'), '{:+.2f}')} | {split} | "
-                 f"{_n(r.get('altitude_err_rms_m'), '{:.1f}')} / {_n(r.get('altitude_err_max_m'), '{:.1f}')} | "
-                 f"{_n(r.get('energy_drift_per_cycle_m'), '{:+.1f}')} |")
+                 f"{_n(r.get('cost_model_check_N_per_km'))} | "
+                 f"{_n(r.get('altitude_err_rms_m'), '{:.1f}')} / {_n(r.get('altitude_err_max_m'), '{:.1f}')} |")
     L += ["", "## Plans beside the paper's Table 1 (kg/km)", "",
-          "| aircraft | theta kg/s | steady state | chattering | relaxation (E1, dE km) | paper: relaxation (E1, dE km) |",
+          "| aircraft | theta kg/s | steady state | chattering | relaxation (E1, dE km) | "
+          "paper: relaxation (E1, dE km) |",
           "|---|---|---|---|---|---|"]
     for p in rep["plans"]:
         th = p["theta_N_per_s"] / G0_M_PER_S2
@@ -86,8 +109,10 @@ def markdown(rep: dict) -> str:
         rx = (p.get("relaxation") or {}).get("best") or {}
         rx_s = (f"{_n(_kg(rx.get('cost_N_per_km')), '{:.4f}')} ({_n(rx.get('E1_m') and rx['E1_m'] / 1e3, '{:.2f}')}, "
                 f"{_n(rx.get('dE_m') and rx['dE_m'] / 1e3, '{:.3f}')})") if rx else "-"
-        L.append(f"| {p['aircraft']} | {th:.2f} | {_n(_kg(ss.get('cost_N_per_km')), '{:.4f}')} at E {_n(ss.get('energy_m') and ss['energy_m'] / 1e3, '{:.2f}')} km | "
-                 f"{_n(_kg(ch.get('cost_N_per_km')), '{:.4f}')} at E {_n(ch.get('energy_m') and ch['energy_m'] / 1e3, '{:.2f}')} km | {rx_s} | "
+        e_ss = _n(ss.get("energy_m") and ss["energy_m"] / 1e3, "{:.2f}")
+        e_ch = _n(ch.get("energy_m") and ch["energy_m"] / 1e3, "{:.2f}")
+        L.append(f"| {p['aircraft']} | {th:.2f} | {_n(_kg(ss.get('cost_N_per_km')), '{:.4f}')} at E {e_ss} km | "
+                 f"{_n(_kg(ch.get('cost_N_per_km')), '{:.4f}')} at E {e_ch} km | {rx_s} | "
                  f"{paper.cost_kg_per_km} ({paper.E1_km}, {paper.dE_km}) |")
         for s in p["skipped"]:
             L.append(f"|  | | not flown: {s['method']} {s['label']}: {s['reason']} | | | |")
@@ -101,13 +126,20 @@ def markdown(rep: dict) -> str:
 
 
 def summary_table(rep: dict) -> str:
-    """The terminal summary: one line per flight (costs in N/km, gap in %)."""
-    L = [f"{'aircraft':8} {'method':10} {'profile':24} {'theta':>6} {'sim':9} {'status':7} {'pred N/km':>10} {'sim N/km':>10} {'gap %':>7}"]
+    """The terminal summary: one line per flight (costs in N/km, lag and correction in pp, gap in
+    %), the status reason after it, and a sentence per column below."""
+    L = [f"{'aircraft':8} {'method':10} {'profile':24} {'theta':>6} {'sim':9} {'status':14} {'pred':>8} "
+         f"{'headline':>8} {'unlagged':>8} {'lag pp':>7} {'corr pp':>7} {'corrected':>9} {'gap %':>7}"]
     for r in rep["runs"]:
+        reason = r.get("status_reason") or r.get("failure_reason")
         L.append(f"{r['aircraft']:8} {r['method']:10} {r['label'][:24]:24} {r['theta_N_per_s']:6.2f} {r['sim']:9} "
-                 f"{r['status']:7} {_n(r.get('cost_pred_N_per_km'), '{:10.3f}'):>10} "
-                 f"{_n(r.get('cost_sim_N_per_km'), '{:10.3f}'):>10} {_n(r.get('gap_pct'), '{:+7.2f}'):>7}"
-                 + (f"  {r['failure_reason']}" if r.get("failure_reason") else ""))
+                 f"{r['status']:14} {_n(r.get('cost_pred_N_per_km'), '{:8.3f}'):>8} "
+                 f"{_n(r.get('cost_sim_N_per_km'), '{:8.3f}'):>8} "
+                 f"{_n(r.get('cost_sim_unlagged_N_per_km'), '{:8.3f}'):>8} "
+                 f"{_n(r.get('lag_share_pp'), '{:+7.2f}'):>7} {_n(r.get('energy_correction_pp'), '{:+7.2f}'):>7} "
+                 f"{_n(r.get('cost_sim_corrected_N_per_km'), '{:9.3f}'):>9} {_n(r.get('gap_pct'), '{:+7.2f}'):>7}"
+                 + (f"  {reason}" if reason else ""))
+    L += ["", "costs in N/km; " + COLUMNS_TEXT]
     return "\n".join(L)
 
 

@@ -2,13 +2,22 @@
 from __future__ import annotations
 
 import json
-import sys
 
 from aircraft.registry import AIRCRAFT_NAMES
 from planner.profile import Profile, ProfileError
-from sim_validation.measurement import measure
+from sim_validation.measurement import energy_cost_N_per_m, measure
+from sim_validation.status import flight_status
 
 from .errors import UsageError
+
+# the measurement's fields in the report (units in their names; see sim_validation.measurement)
+MEASURED_FIELDS = (
+    "fuel_N", "unlagged_fuel_N", "time_s", "range_m", "cost_sim_N_per_km", "cost_sim_unlagged_N_per_km",
+    "lag_share_pp", "mean_energy_m", "energy_change_m", "energy_cost_N_per_m", "energy_correction_pp",
+    "cost_sim_corrected_N_per_km", "cost_pred_N_per_km", "cost_pred_finite_N_per_km", "gap_pct",
+    "gap_finite_pct", "gap_raw_pct", "cost_model_check_N_per_km", "altitude_err_rms_m", "altitude_err_max_m",
+    "altitude_err_max_by_law_m", "energy_drift_per_cycle_m", "switch_energies_m", "cycle_costs_N_per_km",
+)
 
 
 def add_arguments(p) -> None:
@@ -39,13 +48,17 @@ def run(args) -> int:
     if profile.aircraft not in AIRCRAFT_NAMES:
         raise UsageError(f"profile aircraft {profile.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
 
+    from aircraft.tables import load_model  # after the checks: loading the tables is not free
+    model = load_model(profile.aircraft)
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
         from sim_validation.jsbsim_runner import fly_jsbsim
-        result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel)
+        result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
     else:
         from sim_validation.pointmass_runner import fly_pointmass
-        result = fly_pointmass(profile, cycles=cycles, burn_fuel=args.burn_fuel)
-    m = measure(result)
+        result = fly_pointmass(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
+    # k from the hull at the flown mean energy (one energy): the profile file needs no planner
+    # state, hand-made and older profiles are corrected the same way, and validate does the same
+    m = measure(result, lambda e: energy_cost_N_per_m(model, profile.theta_N_per_s, e))
     report = {
         "status": result.status, "failure_reason": result.failure_reason, "simulator": result.simulator,
         "aircraft": result.aircraft, "method": profile.method, "theta_N_per_s": profile.theta_N_per_s,
@@ -53,16 +66,12 @@ def run(args) -> int:
         "flight_time_s": result.time_s, "steps_per_s": result.steps_per_s,
         "control_hz": result.control_hz, "record_hz": result.record_hz,
     }
-    fields = ("fuel_N", "time_s", "range_m", "cost_sim_N_per_km", "cost_sim_steady_fuel_N_per_km",
-              "cost_sim_ideal_fuel_N_per_km", "cost_pred_N_per_km", "cost_pred_finite_N_per_km", "gap_pct",
-              "gap_finite_pct", "gap_steady_fuel_pct", "fuel_lag_pct", "altitude_err_rms_m",
-              "altitude_err_max_m", "energy_drift_per_cycle_m", "switch_energies_m", "cycle_costs_N_per_km",
-              "steady_fuel_N", "ideal_fuel_N")
     mj = m.to_json() if m is not None else {}
-    for k in fields:
+    for k in MEASURED_FIELDS:
         report[k] = mj.get(k)
     if report["cost_pred_N_per_km"] is None:
         report["cost_pred_N_per_km"] = profile.predicted_cost_N_per_m * 1e3
+    report["status"], report["status_reason"] = flight_status(report)
     if args.json:
         print(json.dumps(report, indent=1))
     else:
@@ -75,13 +84,18 @@ def _fmt(v, f="{:.3f}"):
 
 
 def _print(r: dict) -> None:
-    print(f"{r['aircraft']} {r['method']} on {r['simulator']}: {r['status']}"
-          + (f" ({r['failure_reason']})" if r["failure_reason"] else ""), file=sys.stdout)
+    reason = r.get("status_reason")
+    print(f"{r['aircraft']} {r['method']} on {r['simulator']}: {r['status']}" + (f" ({reason})" if reason else ""))
     print(f"  measured cycles {r['cycles_completed']}/{r['cycles']}, fuel {_fmt(r['fuel_N'], '{:.1f}')} N, "
           f"time {_fmt(r['time_s'], '{:.1f}')} s, range {_fmt(r['range_m'] and r['range_m'] / 1e3, '{:.2f}')} km")
-    print(f"  cost sim (own fuel flow)  {_fmt(r['cost_sim_N_per_km'])} N/km")
-    print(f"  cost sim (model steady F) {_fmt(r['cost_sim_steady_fuel_N_per_km'])} N/km")
-    print(f"  cost predicted            {_fmt(r['cost_pred_N_per_km'])} N/km   gap {_fmt(r['gap_pct'])} % "
-          f"(steady-F gap {_fmt(r['gap_steady_fuel_pct'])} %, fuel-lag share {_fmt(r['fuel_lag_pct'])} %)")
-    print(f"  altitude error RMS {_fmt(r['altitude_err_rms_m'], '{:.2f}')} m, max {_fmt(r['altitude_err_max_m'], '{:.2f}')} m; "
-          f"{_fmt(r['steps_per_s'], '{:.0f}')} steps/s")
+    print(f"  headline (tank drain)     {_fmt(r['cost_sim_N_per_km'])} N/km")
+    print(f"  unlagged (JSBSim's own)   {_fmt(r['cost_sim_unlagged_N_per_km'])} N/km   "
+          f"lag share {_fmt(r['lag_share_pp'], '{:+.2f}')} pp")
+    print(f"  corrected for dE {_fmt(r['energy_change_m'], '{:+.1f}')} m (k {_fmt(r['energy_cost_N_per_m'], '{:.4f}')}"
+          f" N/m) {_fmt(r['cost_sim_corrected_N_per_km'])} N/km   "
+          f"correction {_fmt(r['energy_correction_pp'], '{:+.2f}')} pp")
+    print(f"  cost predicted            {_fmt(r['cost_pred_N_per_km'])} N/km   gap {_fmt(r['gap_pct'], '{:+.2f}')} % "
+          f"(uncorrected {_fmt(r['gap_raw_pct'], '{:+.2f}')} %)")
+    print(f"  model check (identified F along the flown states) {_fmt(r['cost_model_check_N_per_km'])} N/km")
+    print(f"  altitude error RMS {_fmt(r['altitude_err_rms_m'], '{:.2f}')} m, "
+          f"max {_fmt(r['altitude_err_max_m'], '{:.2f}')} m; {_fmt(r['steps_per_s'], '{:.0f}')} steps/s")
