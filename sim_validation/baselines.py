@@ -12,8 +12,10 @@ from pathlib import Path
 from aircraft.fileio import write_json_atomic
 
 # percentage points a gap may move before the regression test fails, per method: steady flights
-# are deterministic to rounding; oscillating profiles switch on sampled energies and move more
-TOLERANCE_PCT = {"steady": 0.3, "relaxation": 1.5, "averaging": 1.5}
+# are deterministic to rounding; the periodic optimum (its own issue, not built yet) is one
+# smooth cycle; the other oscillations switch on sampled energies and move more
+TOLERANCE_PCT = {"steady": 0.2, "periodic": 0.5, "relaxation": 1.0, "averaging": 1.0}
+OSCILLATION_TOLERANCE_PCT = 1.0    # any other oscillation method
 
 
 def key(r: dict) -> str:
@@ -22,20 +24,28 @@ def key(r: dict) -> str:
 
 
 def record(path: Path, rep: dict) -> None:
-    """Write the baselines of a validate report to `path`: status, costs (N/km), gap and its
-    tolerance (percentage points) per run."""
+    """Write the baselines of a validate report to `path`, per run: its status, and only for an
+    `ok` run its costs (N/km), its gap (on the corrected cost) and the gap's tolerance
+    (percentage points). A run that is not `ok` is baselined as its status (with its reason for
+    the reader), never as a gap: its number measures an artefact, not the plan."""
     rows = {}
     for r in rep["runs"]:
-        rows[key(r)] = {"status": r["status"], "cost_pred_N_per_km": r.get("cost_pred_N_per_km"),
-                        "cost_sim_N_per_km": r.get("cost_sim_N_per_km"), "gap_pct": r.get("gap_pct"),
-                        "tolerance_pct": TOLERANCE_PCT.get(r["method"], 1.5)}
+        b = {"status": r["status"]}
+        if r["status"] == "ok":
+            b.update(cost_pred_N_per_km=r.get("cost_pred_N_per_km"),
+                     cost_sim_corrected_N_per_km=r.get("cost_sim_corrected_N_per_km"), gap_pct=r.get("gap_pct"),
+                     tolerance_pct=TOLERANCE_PCT.get(r["method"], OSCILLATION_TOLERANCE_PCT))
+        else:
+            b["reason"] = r.get("status_reason") or r.get("failure_reason")
+        rows[key(r)] = b
     doc = {"recorded_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
            "inputs": rep["inputs"], "runs": rows}
     write_json_atomic(path, doc)
 
 
 def compare(baseline: dict, rep: dict) -> list[str]:
-    """What moved: one line per run whose status or gap left its tolerance, or went missing."""
+    """What moved: one line per run whose status changed, whose gap (ok runs only) left its
+    tolerance or whose prediction moved, or that went missing or is new."""
     now = {key(r): r for r in rep["runs"]}
     bad = []
     for k, b in baseline["runs"].items():
@@ -44,9 +54,10 @@ def compare(baseline: dict, rep: dict) -> list[str]:
             bad.append(f"{k}: not flown any more")
             continue
         if r["status"] != b["status"]:
-            bad.append(f"{k}: status {b['status']} -> {r['status']} ({r.get('failure_reason')})")
+            why = r.get("status_reason") or r.get("failure_reason")
+            bad.append(f"{k}: status {b['status']} -> {r['status']} ({why})")
             continue
-        if b["gap_pct"] is None:
+        if b["status"] != "ok":     # baselined as its status: the gap of an artefact is not compared
             continue
         if r.get("gap_pct") is None:
             bad.append(f"{k}: no gap measured any more")

@@ -10,16 +10,16 @@ A report row (or `simulate`'s report) is `ok` only where the flight
   `engine-lag`: the gap is then mostly JSBSim's J79 fuel-flow lag, not the plan).
 The first rule broken names the status; the reason lists every rule broken.
 
-Altitude-error bounds (m), per guidance law, from the flights of `validate` (quick and full,
-both aircraft) that track their plan, with margin:
-- hold: a steady hold settles within a metre (<= 0.5 m seen); 20 m still means "holding";
-- track: the averaging tracks follow their h(R) within 8 m (<= 7.6 m seen) and the relaxation
-  tracks A/C within ~110 m; 150 m;
-- command: a command segment flies the command-altitude table against the flown energy; the
-  aircraft trails the table by its path-loop lag after each switch (relaxation: up to ~80 m on
-  the cycles that fly as planned), and 250 m is the bound. A relaxation cycle whose optimum puts
-  the thrust line hundreds of metres below where the aircraft can follow (700+ m errors) is not
-  the planned cycle: off-plan.
+Altitude-error bounds (m), per guidance law, over the measured cycles, chosen from the quick
+validation of both aircraft (issue 13) with margin over the flights that fly their plan:
+- hold: steady holds stay within 0.6 m (JSBSim and point mass); 10 m still means "holding";
+- track: averaging tracks follow their h(R) within 10 m, relaxation tracks A/C within 110 m
+  (F4N optimum, F4PM paper 15.54 km cycle); 150 m;
+- command: the command-altitude lines of the relaxation cycles that fly as planned are followed
+  within 85 m (F4N optimum 46 m, F4PM paper 15.54 km cycle 85 m); 150 m.
+The F4PM relaxation optimum (E1 8.2 km, dE 5.5 km) and the paper's 11.84 km cycle leave their
+command lines by 220-790 m in both simulators (the same guidance cannot turn onto the lines at
+the switches): what they measure is not the planned cycle, so they are `off-plan`.
 """
 from __future__ import annotations
 
@@ -33,9 +33,9 @@ NO_ENERGY_COST = "no-energy-cost"
 ENGINE_LAG = "engine-lag"
 STATUSES = (OK, FAILED, OPEN_CYCLES, OFF_PLAN, NO_ENERGY_COST, ENGINE_LAG)
 
-HOLD_MAX_ALTITUDE_ERROR_M = 20.0
+HOLD_MAX_ALTITUDE_ERROR_M = 10.0
 TRACK_MAX_ALTITUDE_ERROR_M = 150.0
-COMMAND_MAX_ALTITUDE_ERROR_M = 250.0
+COMMAND_MAX_ALTITUDE_ERROR_M = 150.0
 MAX_ALTITUDE_ERROR_M = {"hold": HOLD_MAX_ALTITUDE_ERROR_M, "track": TRACK_MAX_ALTITUDE_ERROR_M,
                         "command": COMMAND_MAX_ALTITUDE_ERROR_M}
 MAX_LAG_SHARE_PP = 2.0    # |headline - unlagged| / predicted beyond which the lag dominates

@@ -14,11 +14,13 @@ import pytest
 
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2 as g0
+from planner.hodograph import chattering_points
 from planner.profile import EndCondition, Prediction, Profile, Segment
 from planner.steady_profile import steady_profile
 from sim_validation.fast_model import fast_model
 from sim_validation.jsbsim_runner import fly_jsbsim
-from sim_validation.measurement import FlightResult, measure
+from sim_validation.measurement import FlightResult, energy_cost_N_per_m
+from sim_validation.measurement import measure as measure_with
 from sim_validation.pipeline import add_splits
 from sim_validation.pointmass_runner import fly_pointmass
 
@@ -70,7 +72,8 @@ def relaxation_like(model, e1=11000.0, e2=12500.0, h1=(6000.0, 6500.0), h0=(7500
                        end=EndCondition(type="energy", energy_m=e2 if direction > 0 else e1, direction=direction),
                        predicted=Prediction(float(np.trapezoid(drde * ff / v, es)), float(np.trapezoid(drde / v, es)),
                                             float(np.trapezoid(drde, es))),
-                       thrust_fraction=float(tau), energy_table_m=et, altitude_table_m=[float(line(e, hs_line)) for e in et])
+                       thrust_fraction=float(tau), energy_table_m=et,
+                       altitude_table_m=[float(line(e, hs_line)) for e in et])
 
     def track(e, ha, hb, label):
         r = np.linspace(0.0, track_range_m, n_track)
@@ -81,17 +84,25 @@ def relaxation_like(model, e1=11000.0, e2=12500.0, h1=(6000.0, 6500.0), h0=(7500
         tau = np.clip(lf.thrust_fraction, 0.0, 1.0)
         ff = model.fuel_flow_N_per_s(h, lf.mach, tau)
         return Segment(label=label, law="track", end=EndCondition(type="range", range_m=float(track_range_m)),
-                       predicted=Prediction(float(np.trapezoid(ff / v, r)), float(np.trapezoid(1 / v, r)), float(track_range_m)),
+                       predicted=Prediction(float(np.trapezoid(ff / v, r)), float(np.trapezoid(1 / v, r)),
+                                            float(track_range_m)),
                        range_table_m=r.tolist(), altitude_track_m=h.tolist(), gamma_track_rad=gam.tolist(),
                        thrust_fraction_track=tau.tolist(), energy_m=float(e))
 
-    segs = [transition(h1, 1.0, +1), track(e2, h1[1], h0[1], "A"), transition(h0, 0.0, -1), track(e1, h0[0], h1[0], "C")]
+    segs = [transition(h1, 1.0, +1), track(e2, h1[1], h0[1], "A"), transition(h0, 0.0, -1),
+            track(e1, h0[0], h1[0], "C")]
     v0 = math.sqrt(2 * g0 * (e1 - h1[0]))
     p = Profile(aircraft=model.name, method="relaxation", theta_N_per_s=0.0, weight_N=float(W),
                 initial_altitude_m=float(h1[0]), initial_mach=float(v0 / model.sound_speed_m_s(h1[0])),
                 segments=segs, cycles_default=3, notes={"hand_made": True})
     p.predicted_cost_N_per_m = p.cycle_cost_N_per_m()
     return p.validate()
+
+
+def measure(r: FlightResult):
+    """The flight's measurement, with k from the hull of its aircraft's model at its theta."""
+    model = load_model(r.aircraft)
+    return measure_with(r, lambda e: energy_cost_N_per_m(model, r.theta_N_per_s, e))
 
 
 def _measured_window(r: FlightResult):
@@ -110,27 +121,42 @@ def _steady_fuel_N(r: FlightResult, model, a, b) -> float:
     return float(np.trapezoid(ff, t))
 
 
+def _k_by_hand(model, theta: float, energy_m: float) -> float:
+    """dc/dr of the hull at r = 0: the secant of its two tangency points (the local slope where
+    the hull is a single point, i.e. -lambda_E there)."""
+    p = chattering_points(model, [energy_m], theta)[0]
+    if p.convex:
+        return -p.lambda_E
+    return (p.thrust.cost_N_per_m - p.coast.cost_N_per_m) / (p.thrust.energy_rate - p.coast.energy_rate)
+
+
 def check_split_by_hand(rp: FlightResult, rj: FlightResult, model, profile: Profile) -> dict:
     """The pipeline's gap split of the two flights against one computed here from their raw records.
 
-    Costs (fuel + theta time) / range over the measured cycles: JSBSim's fuel from its tank count
-    at the switches, the steady fuel (both simulators) from the model's fuel flow along the
-    recorded states. Returns the split.
+    Corrected costs (fuel + theta time - k dE) / range over the measured cycles, k from the hull's
+    tangency points at each flight's mean energy: the point mass's fuel from the model's fuel flow
+    along its recorded states, JSBSim's from its tank count and its unlagged fuel at the switches.
+    Returns the split.
     """
     th = profile.theta_N_per_s
     jp = 1e3 * profile.predicted_cost_N_per_m
+    mp, mj = measure(rp), measure(rj)
     a, b = _measured_window(rp)
-    c_pm = 1e3 * (_steady_fuel_N(rp, model, a, b) + th * (b.time_s - a.time_s)) / (b.range_m - a.range_m)
+    k = _k_by_hand(model, th, mp.mean_energy_m)
+    c_pm = 1e3 * (_steady_fuel_N(rp, model, a, b) + th * (b.time_s - a.time_s) - k * (b.energy_m - a.energy_m)) / (
+        b.range_m - a.range_m)
     a, b = _measured_window(rj)
-    dt, dr = b.time_s - a.time_s, b.range_m - a.range_m
-    c_jsb = 1e3 * (b.fuel_N - a.fuel_N + th * dt) / dr
-    c_jsb_steady = 1e3 * (_steady_fuel_N(rj, model, a, b) + th * dt) / dr
+    k = _k_by_hand(model, th, mj.mean_energy_m)
+    dt, dr, de = b.time_s - a.time_s, b.range_m - a.range_m, b.energy_m - a.energy_m
+    c_jsb = 1e3 * (b.fuel_N - a.fuel_N + th * dt - k * de) / dr
+    c_jsb_unlagged = 1e3 * (b.unlagged_fuel_N - a.unlagged_fuel_N + th * dt - k * de) / dr
     rows = [{"aircraft": model.name, "method": profile.method, "label": "-", "theta_N_per_s": th, "sim": sim,
-             **measure(r).to_json()} for sim, r in (("pointmass", rp), ("jsbsim", rj))]
+             **m.to_json()} for sim, m in (("pointmass", mp), ("jsbsim", mj))]
     add_splits(rows)
     split = rows[1]["gap_split"]
     want = {"pointmass_pct": 100 * (c_pm - jp) / jp, "sixdof_engine_pct": 100 * (c_jsb - c_pm) / jp,
-            "fuel_lag_pct": 100 * (c_jsb - c_jsb_steady) / jp, "sixdof_rest_pct": 100 * (c_jsb_steady - c_pm) / jp}
+            "fuel_lag_pct": 100 * (c_jsb - c_jsb_unlagged) / jp,
+            "sixdof_rest_pct": 100 * (c_jsb_unlagged - c_pm) / jp}
     for k, v in want.items():
         assert split[k] == pytest.approx(v, rel=1e-6, abs=1e-7), k
     return split
@@ -206,7 +232,8 @@ def test_unreachable_energy_fails_on_time_limit(ac):
 def test_profile_json_round_trip(ac, tmp_path):
     name, model = ac
     h, mach = best_steady_point(model)
-    for p in (steady_profile(model, 15.7, h, mach), relaxation_like(model, h1=RELAX_LINES[name][0], h0=RELAX_LINES[name][1])):
+    relax = relaxation_like(model, h1=RELAX_LINES[name][0], h0=RELAX_LINES[name][1])
+    for p in (steady_profile(model, 15.7, h, mach), relax):
         assert Profile.from_json(p.to_json()) == p
         p.save(tmp_path / "p.json")
         assert Profile.load(tmp_path / "p.json") == p
@@ -252,8 +279,8 @@ def test_relaxation_like_profile_flies_three_cycles(ac):
         # each measured cycle costs the same (a periodic flight)
         assert np.ptp(m.cycle_costs_N_per_km) < 0.01 * np.mean(m.cycle_costs_N_per_km)
     s = check_split_by_hand(rp, rj, model, p)
-    if name == "F4PM":   # FGTurbine's rate-limited fuel-flow rise under-counts the thrust bursts
-        assert s["fuel_lag_pct"] < -1.0
+    if name == "F4PM":   # its fuel system drains thrust / Isp: no fuel-flow lag left to count
+        assert abs(s["fuel_lag_pct"]) < 0.3
 
 
 # -- CLI --------------------------------------------------------------------------------------
@@ -285,6 +312,8 @@ def test_cli_bad_cycles_and_json_output(tmp_path):
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     for k in ("status", "failure_reason", "fuel_N", "time_s", "range_m", "cost_sim_N_per_km",
-              "cost_pred_N_per_km", "gap_pct", "altitude_err_rms_m", "steps_per_s", "cost_sim_steady_fuel_N_per_km"):
+              "cost_pred_N_per_km", "gap_pct", "altitude_err_rms_m", "steps_per_s", "cost_sim_unlagged_N_per_km",
+              "lag_share_pp", "energy_change_m", "energy_correction_pp", "cost_sim_corrected_N_per_km",
+              "status_reason"):
         assert k in d
-    assert d["status"] == "ok" and abs(d["gap_pct"]) < 1.0
+    assert d["status"] == "ok" and abs(d["gap_pct"]) < 1.0 and d["lag_share_pp"] == 0.0

@@ -4,7 +4,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 FLOWN = ["altitude/flown", "altitude/planned", "energy/flown", "mach/flown", "flight_path_angle/flown",
-         "thrust_fraction/flown", "thrust_fraction/planned", "lever/flown", "fuel_flow/flown",
+         "thrust_fraction/flown", "thrust_fraction/planned", "lever/flown", "fuel_flow/flown", "fuel_flow/unlagged",
          "cumulative_cost/flown", "tracking_error/altitude", "speed/flown"]
 
 
@@ -27,7 +27,7 @@ def test_every_flight_has_a_complete_recording(quick_validation):
     runs = quick_validation["report"]["runs"]
     assert runs
     for r in runs:
-        assert r["status"] == "ok", r
+        assert r["status"] != "failed", r      # every measured flight, whatever its status, is recorded
         summary = RrdReader(r["rrd"]).store().summary()
         for e in FLOWN + ["path/flown", "path/aircraft", "events"]:
             assert f"/{e} " in summary, (r["rrd"], e)
@@ -39,8 +39,9 @@ def test_every_flight_has_a_complete_recording(quick_validation):
 
 
 def test_logged_fuel_flow_and_speed_integrate_to_the_report(quick_validation):
-    """Trapezoids of the logged 10 Hz fuel flow and V cos(gamma) over the measured window give
-    the fuel and range the report measured (from the runners' exact switch records)."""
+    """Trapezoids of the logged 10 Hz fuel flow (what the tanks lose: on F4PM the fuel system's
+    external drain) and V cos(gamma) over the measured window give the fuel and range the report
+    measured (from the runners' exact switch records)."""
     for r in quick_validation["report"]["runs"]:
         t, ff = _scalars(r["rrd"], "fuel_flow/flown")
         _, v = _scalars(r["rrd"], "speed/flown")

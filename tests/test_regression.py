@@ -1,10 +1,11 @@
-"""Regression on the predicted-versus-simulated cost gap of every validated profile.
+"""Regression on the status and the (energy-corrected) predicted-versus-simulated cost gap of
+every validated profile; a run that is not `ok` is pinned by its status alone.
 
 Baselines: tests/baselines/validate_quick.json. Re-record them on purpose (after a change that
 is meant to move the gaps) with
 
-    .venv/bin/cruise-dash validate --quick --aircraft all --out logs/baselines \
-        --record-baselines tests/baselines/validate_quick.json
+    PYTHONPATH=$PWD .venv/bin/python -m sim_validation.cli validate --quick --aircraft all \
+        --out logs/baselines --record-baselines tests/baselines/validate_quick.json
 """
 import json
 
@@ -51,10 +52,26 @@ def test_compare_flags_a_moved_gap():
     for k, b in baseline["runs"].items():
         a, method, label, theta, sim = k.split("|")
         rep["runs"].append({"aircraft": a, "method": method, "label": label, "theta_N_per_s": float(theta),
-                            "sim": sim, "status": b["status"], "cost_pred_N_per_km": b["cost_pred_N_per_km"],
-                            "gap_pct": None if b["gap_pct"] is None else b["gap_pct"] + 2 * b["tolerance_pct"]})
+                            "sim": sim, "status": b["status"], "cost_pred_N_per_km": b.get("cost_pred_N_per_km"),
+                            "gap_pct": b["gap_pct"] + 2 * b["tolerance_pct"] if b["status"] == "ok" else None})
     moved = compare(baseline, rep)
-    assert len(moved) == sum(1 for b in baseline["runs"].values() if b["gap_pct"] is not None)
+    assert len(moved) == sum(1 for b in baseline["runs"].values() if b["status"] == "ok")
+
+
+def test_compare_pins_a_non_ok_run_by_its_status_only():
+    baseline = {"runs": {"A|relaxation|x|0.0000|jsbsim": {"status": "engine-lag", "reason": "lag -7 pp"}}}
+    row = {"aircraft": "A", "method": "relaxation", "label": "x", "theta_N_per_s": 0.0, "sim": "jsbsim",
+           "status": "engine-lag", "gap_pct": -40.0, "cost_pred_N_per_km": 1.0}
+    assert compare(baseline, {"runs": [row]}) == []
+    moved = compare(baseline, {"runs": [{**row, "status": "ok"}]})
+    assert len(moved) == 1 and "engine-lag -> ok" in moved[0]
+
+
+def test_no_ok_run_with_a_gap_beyond_15_percent(quick_validation):
+    """Issue 13's acceptance: an `ok` number is a result; a gap that large is an artefact."""
+    for r in quick_validation["report"]["runs"]:
+        if r["status"] == "ok":
+            assert abs(r["gap_pct"]) <= 15.0, r
 
 
 def test_relaxation_never_below_chattering(quick_validation):

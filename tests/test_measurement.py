@@ -1,0 +1,164 @@
+"""Honest measurement (issue 13): JSBSim's own unlagged fuel, the energy-drift correction, the
+statuses, and an F4PM flight whose headline (tank drain) and unlagged costs agree.
+
+References are JSBSim itself (settled fuel flow on a frozen airframe) and hand-worked numbers,
+never the code's own output.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_flights import RELAX_LINES, relaxation_like
+
+from aircraft.session import Session
+from aircraft.tables import load_model
+from planner.hodograph import chattering_points
+from planner.profile import Profile
+from sim_validation.guidance import SwitchEvent
+from sim_validation.jsbsim_runner import UnlaggedFuel, fly_jsbsim
+from sim_validation.measurement import CHANNELS, DERIVED, FlightResult, energy_cost_N_per_m, measure
+from sim_validation.status import ENGINE_LAG, FAILED, OFF_PLAN, OK, OPEN_CYCLES, flight_status
+
+# (altitude m, Mach, lever): cruise to full dry thrust, and (9 km, M 0.95, idle) where thrust x
+# tsfc falls below FGTurbine's idle fuel flow, so the floor decides the fuel there
+F4N_SETTLED_POINTS = [(9000.0, 0.85, 0.9), (3000.0, 0.6, 0.5), (12000.0, 0.9, 0.2), (6000.0, 0.5, 0.3),
+                      (1000.0, 0.4, 0.99), (9000.0, 0.95, 0.0)]
+
+
+@pytest.fixture(scope="module")
+def f4n_session():
+    return Session("F4N")
+
+
+@pytest.mark.parametrize("altitude_m,mach,lever", F4N_SETTLED_POINTS)
+def test_f4n_unlagged_fuel_equals_jsbsim_settled_fuel_flow(f4n_session, altitude_m, mach, lever):
+    sess = f4n_session
+    unlagged = UnlaggedFuel(sess)
+    sess.set_ic(altitude_m, mach, lever=lever)
+    sess.freeze(True)
+    try:
+        sess.settle_engines()
+        settled = sess.fuel_flow_pps()          # what the tanks lose once the lag has run out
+        assert sess.external_drain_pps() == 0.0
+        assert unlagged.pps() == pytest.approx(settled, rel=2e-3)
+        if lever == 0.0:   # the floor point: thrust x tsfc alone would be below what JSBSim burns
+            raw = sum(sess[f"propulsion/engine[{i}]/thrust-lbs"] * sess[f"propulsion/engine[{i}]/tsfc"] / 3600
+                      for i in range(sess.n_engines))
+            assert raw < 0.5 * settled
+    finally:
+        sess.freeze(False)
+
+
+# -- energy correction on a synthetic record --------------------------------------------------
+def _synthetic_result(theta_N_per_s: float, predicted_N_per_m: float) -> FlightResult:
+    """Settling pass to 20 km, then two measured cycles to 60 km (two segments each); energy
+    rises linearly with range from 10,000 m at 20 km to 10,030 m at 60 km."""
+    rng = np.linspace(0.0, 60e3, 61)
+    t = rng / 200.0                                           # 200 m/s
+    energy = np.where(rng < 20e3, 10000.0, 10000.0 + 30.0 * (rng - 20e3) / 40e3)
+    hist = {k: np.full(rng.size, np.nan) for k in CHANNELS + DERIVED}
+    hist.update(time_s=t, range_m=rng, energy_m=energy, altitude_m=np.full(rng.size, 9000.0),
+                altitude_cmd_m=np.full(rng.size, 9000.0), segment=np.zeros(rng.size),
+                model_fuel_N=np.zeros(rng.size))
+
+    def sw(cycle, segment, r_m, fuel, unlagged):
+        i = int(round(r_m / 1e3))
+        return SwitchEvent(cycle=cycle, segment=segment, time_s=float(t[i]), range_m=r_m, energy_m=float(energy[i]),
+                           altitude_m=9000.0, fuel_N=fuel, unlagged_fuel_N=unlagged, row=i)
+
+    switches = [sw(0, 0, 0.0, 0.0, 0.0), sw(1, 0, 20e3, 1000.0, 1010.0), sw(1, 1, 30e3, 1500.0, 1500.0),
+                sw(2, 0, 40e3, 2000.0, 1980.0), sw(2, 1, 50e3, 2600.0, 2500.0), sw(3, 0, 60e3, 3100.0, 3000.0)]
+    return FlightResult(status="ok", failure_reason=None, failure_kind=None, simulator="jsbsim", aircraft="X",
+                        theta_N_per_s=theta_N_per_s, cycles=2, cycles_completed=2, burn_fuel=False,
+                        predicted_cost_N_per_m=predicted_N_per_m, predicted_finite_cost_N_per_m=None, history=hist,
+                        switches=switches, time_s=300.0, steps=0, wall_s=0.0, steps_per_s=math.nan, record_hz=1.0,
+                        control_hz=1.0, segment_laws=["hold", "hold"])
+
+
+def test_energy_correction_by_hand():
+    asked = []
+
+    def k_of(energy_m):
+        asked.append(energy_m)
+        return 0.5                                             # N per m of energy
+
+    m = measure(_synthetic_result(theta_N_per_s=10.0, predicted_N_per_m=0.1), k_of)
+    # window 20 -> 60 km: fuel 3100 - 1000 = 2100 N, time 200 s, range 40 km, dE = +30 m
+    assert m.cycles == 2 and m.fuel_N == 2100.0 and m.time_s == 200.0 and m.range_m == 40e3
+    assert asked == [pytest.approx(10015.0)]                   # the range-weighted mean energy
+    assert m.energy_change_m == pytest.approx(30.0)
+    assert m.cost_sim_N_per_km == pytest.approx(1e3 * (2100 + 10 * 200) / 40e3)            # 102.5
+    # it gained 30 m of energy, worth 0.5 N/m: credited 15 N -> (4100 - 15) / 40 km = 102.125
+    assert m.cost_sim_corrected_N_per_km == pytest.approx(102.125)
+    assert m.energy_correction_pp == pytest.approx(-0.375)     # (102.125 - 102.5) / 100 N/km
+    assert m.gap_pct == pytest.approx(2.125) and m.gap_raw_pct == pytest.approx(2.5)
+    # unlagged 3000 - 1010 = 1990 N -> 99.75 N/km; lag share (102.5 - 99.75) / 100 = 2.75 pp
+    assert m.cost_sim_unlagged_N_per_km == pytest.approx(99.75)
+    assert m.lag_share_pp == pytest.approx(2.75)
+
+
+def test_energy_cost_is_minus_lambda_and_positive():
+    """k = dc/dr at r = 0 of the hull: the secant slope (c_B - c_A) / (r_B - r_A) of its two
+    tangency points (thrust B gains energy and costs more than coast A), positive."""
+    model = load_model("F4PM")
+    for theta in (0.0, 15.69):
+        p = chattering_points(model, [11000.0], theta)[0]
+        assert not p.convex
+        a, b = p.coast, p.thrust
+        secant = (b.cost_N_per_m - a.cost_N_per_m) / (b.energy_rate - a.energy_rate)
+        k = energy_cost_N_per_m(model, theta, 11000.0)
+        assert k > 0
+        assert k == pytest.approx(secant, rel=1e-3)
+
+
+# -- statuses ---------------------------------------------------------------------------------
+CLEAN = {"status": "ok", "failure_reason": None, "cycles": 3, "cycles_completed": 3, "cost_sim_N_per_km": 40.0,
+         "altitude_err_max_by_law_m": {"command": 60.0, "track": 70.0}, "energy_cost_N_per_m": 0.4,
+         "lag_share_pp": 0.3}
+
+
+def test_status_ok_for_a_clean_flight():
+    assert flight_status(dict(CLEAN)) == (OK, None)
+
+
+def test_status_engine_lag():
+    status, reason = flight_status({**CLEAN, "lag_share_pp": -7.3})
+    assert status == ENGINE_LAG and "-7.3 pp" in reason
+
+
+def test_status_off_plan_names_the_error():
+    status, reason = flight_status({**CLEAN, "altitude_err_max_by_law_m": {"command": 725.0, "track": 70.0}})
+    assert status == OFF_PLAN and "command altitude error 725 m" in reason
+
+
+def test_status_off_plan_first_and_every_reason_listed():
+    status, reason = flight_status({**CLEAN, "lag_share_pp": 5.0, "altitude_err_max_by_law_m": {"hold": 80.0}})
+    assert status == OFF_PLAN and "hold altitude error 80 m" in reason and "+5.0 pp" in reason
+
+
+def test_status_failed_and_open_cycles():
+    failed = {**CLEAN, "status": "failed", "failure_reason": "stall at t=3 s"}
+    assert flight_status(failed) == (FAILED, "stall at t=3 s")
+    assert flight_status({**CLEAN, "cost_sim_N_per_km": None})[0] == FAILED
+    status, reason = flight_status({**CLEAN, "cycles_completed": 2})
+    assert status == OPEN_CYCLES and "2 of 3" in reason
+
+
+# -- end to end -------------------------------------------------------------------------------
+def test_f4pm_flight_headline_equals_unlagged():
+    """F4PM's fuel system drains thrust / Isp with no lag: over a relaxation-like flight (thrust
+    bursts at full lever, coasts at idle) the tanks' loss and JSBSim's unlagged fuel agree."""
+    model = load_model("F4PM")
+    p: Profile = relaxation_like(model, h1=RELAX_LINES["F4PM"][0], h0=RELAX_LINES["F4PM"][1])
+    r = fly_jsbsim(p, model=model)
+    assert r.ok, r.failure_reason
+    m = measure(r, lambda e: energy_cost_N_per_m(model, p.theta_N_per_s, e))
+    assert m.cost_sim_unlagged_N_per_km == pytest.approx(m.cost_sim_N_per_km, rel=3e-3)
+    assert abs(m.lag_share_pp) < 0.3
+    # and the recorded fuel-flow channel is the tanks' loss, not the engines' (near-zero) burn
+    win = (r.history["time_s"] >= r.switches[1].time_s)
+    assert np.min(r.history["fuel_flow_N_per_s"][win]) >= 0.0
+    assert np.max(r.history["fuel_flow_N_per_s"][win]) > 1.0
+
