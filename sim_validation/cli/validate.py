@@ -32,7 +32,9 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    """Check the inputs, run the pipeline, write and print the report; 1 if any flight failed."""
+    """Check the inputs, run the pipeline, write and print the report; 1 if any flight failed
+    (status `failed`; a flight with a named status such as `engine-lag` or `off-plan` was measured
+    and says what its number is, which is not a failure of the run)."""
     names = list(AIRCRAFT_NAMES) if args.aircraft == "all" else [args.aircraft]
     for n in names:
         if n not in AIRCRAFT_NAMES:
@@ -54,4 +56,4 @@ def run(args) -> int:
         print(summary_table(rep))
         print(f"report: {out / 'report.md'}; recordings: {out / 'recordings'}; open with "
               f".venv/bin/rerun {out / 'plan.rrd'}")
-    return 1 if any(r["status"] != "ok" for r in rep["runs"]) else 0
+    return 1 if any(r["status"] == "failed" for r in rep["runs"]) else 0
