@@ -64,7 +64,7 @@ def flight_status(row: dict) -> tuple[str, str | None]:
         if bound is None:
             broken.append((OFF_PLAN, f"guidance law {law!r} has no altitude-error bound"))
         elif not _finite(err) or err > bound:
-            broken.append((OFF_PLAN, f"left its plan: {law} altitude error {err:.0f} m > {bound:.0f} m"))
+            broken.append((OFF_PLAN, f"{law} altitude error {err:.0f} m > {bound:.0f} m"))
     if not _finite(row.get("energy_cost_N_per_m")):
         broken.append((NO_ENERGY_COST, "no energy cost k at the flown mean energy: cost not corrected"))
     lag = row.get("lag_share_pp")
@@ -77,4 +77,6 @@ def flight_status(row: dict) -> tuple[str, str | None]:
         return OK, None
     order = {s: i for i, s in enumerate(STATUSES)}
     first = min(broken, key=lambda b: order[b[0]])[0]
-    return first, "; ".join(r for _, r in broken)
+    off = [r for st, r in broken if st == OFF_PLAN]
+    rest = [r for st, r in broken if st != OFF_PLAN]
+    return first, "; ".join((["left its plan: " + ", ".join(off)] if off else []) + rest)
