@@ -1,0 +1,82 @@
+"""The status of a measured flight: `ok` only when its number measures the plan (DESIGN 6).
+
+A report row (or `simulate`'s report) is `ok` only where the flight
+- flew inside the envelope (else `failed`, with the runner's failure kind and reason);
+- closed its measured cycles (else `open-cycles`);
+- tracked its plan: the largest |h - h_cmd| over the measured cycles stays within the bound of
+  each guidance law flown (else `off-plan`, with the error found);
+- has an energy correction (else `no-energy-cost`: the hull has no k at the flown energy);
+- is not dominated by the engine's fuel-flow lag: |lag share| <= `MAX_LAG_SHARE_PP` (else
+  `engine-lag`: the gap is then mostly JSBSim's J79 fuel-flow lag, not the plan).
+The first rule broken names the status; the reason lists every rule broken.
+
+Altitude-error bounds (m), per guidance law, over the measured cycles, chosen from the quick
+validation of both aircraft (issue 13) with margin over the flights that fly their plan:
+- hold: steady holds stay within 0.6 m (JSBSim and point mass); 10 m still means "holding";
+- track: averaging tracks follow their h(R) within 10 m, relaxation tracks A/C within 110 m
+  (F4N optimum, F4PM paper 15.54 km cycle); 150 m;
+- command: the command-altitude lines of the relaxation cycles that fly as planned are followed
+  within 85 m (F4N optimum 46 m, F4PM paper 15.54 km cycle 85 m); 150 m.
+The F4PM relaxation optimum (E1 8.2 km, dE 5.5 km) and the paper's 11.84 km cycle leave their
+command lines by 220-790 m in both simulators (the same guidance cannot turn onto the lines at
+the switches): what they measure is not the planned cycle, so they are `off-plan`.
+"""
+from __future__ import annotations
+
+import math
+
+OK = "ok"
+FAILED = "failed"
+OPEN_CYCLES = "open-cycles"
+OFF_PLAN = "off-plan"
+NO_ENERGY_COST = "no-energy-cost"
+ENGINE_LAG = "engine-lag"
+STATUSES = (OK, FAILED, OPEN_CYCLES, OFF_PLAN, NO_ENERGY_COST, ENGINE_LAG)
+
+HOLD_MAX_ALTITUDE_ERROR_M = 10.0
+TRACK_MAX_ALTITUDE_ERROR_M = 150.0
+COMMAND_MAX_ALTITUDE_ERROR_M = 150.0
+MAX_ALTITUDE_ERROR_M = {"hold": HOLD_MAX_ALTITUDE_ERROR_M, "track": TRACK_MAX_ALTITUDE_ERROR_M,
+                        "command": COMMAND_MAX_ALTITUDE_ERROR_M}
+MAX_LAG_SHARE_PP = 2.0    # |headline - unlagged| / predicted beyond which the lag dominates
+
+
+def _finite(v) -> bool:
+    return v is not None and isinstance(v, (int, float)) and math.isfinite(v)
+
+
+def flight_status(row: dict) -> tuple[str, str | None]:
+    """(status, reason or None) of a measured flight from its report row.
+
+    Reads `status` and `failure_reason` (the runner's: "ok" / "failed"), `cycles`,
+    `cycles_completed` and the measurement's `cost_sim_N_per_km`, `altitude_err_max_by_law_m`,
+    `energy_cost_N_per_m` and `lag_share_pp`. A row without a measurement is `failed`."""
+    if row.get("status") == FAILED:
+        return FAILED, row.get("failure_reason")
+    if row.get("cost_sim_N_per_km") is None:
+        return FAILED, row.get("failure_reason") or "no measured cycle completed"
+    broken: list[tuple[str, str]] = []
+    done, asked = row.get("cycles_completed"), row.get("cycles")
+    if done is not None and asked is not None and done < asked:
+        broken.append((OPEN_CYCLES, f"{done} of {asked} measured cycles completed"))
+    for law, err in sorted((row.get("altitude_err_max_by_law_m") or {}).items()):
+        bound = MAX_ALTITUDE_ERROR_M.get(law)
+        if bound is None:
+            broken.append((OFF_PLAN, f"guidance law {law!r} has no altitude-error bound"))
+        elif not _finite(err) or err > bound:
+            broken.append((OFF_PLAN, f"{law} altitude error {err:.0f} m > {bound:.0f} m"))
+    if not _finite(row.get("energy_cost_N_per_m")):
+        broken.append((NO_ENERGY_COST, "no energy cost k at the flown mean energy: cost not corrected"))
+    lag = row.get("lag_share_pp")
+    if not _finite(lag):
+        broken.append((ENGINE_LAG, "no unlagged fuel measured"))
+    elif abs(lag) > MAX_LAG_SHARE_PP:
+        broken.append((ENGINE_LAG, f"engine fuel-flow lag moves the cost {lag:+.1f} pp "
+                                   f"(> {MAX_LAG_SHARE_PP:.0f} pp): JSBSim's J79 lag, not the plan"))
+    if not broken:
+        return OK, None
+    order = {s: i for i, s in enumerate(STATUSES)}
+    first = min(broken, key=lambda b: order[b[0]])[0]
+    off = [r for st, r in broken if st == OFF_PLAN]
+    rest = [r for st, r in broken if st != OFF_PLAN]
+    return first, "; ".join((["left its plan: " + ", ".join(off)] if off else []) + rest)
