@@ -130,12 +130,13 @@ def write_plan(path: Path, recording_id: str, energy_m: np.ndarray, curves: dict
             rec.log(f"/cost/{name}", rr.SeriesLines(names=f"{name} (N/km)", colors=[palette[k % 4]]), static=True)
             rec.send_columns(f"/cost/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=np.asarray(v, float)))
         for k, (name, v) in enumerate(command_altitudes.items()):
-            rec.log(f"/command_altitude/{name}", rr.SeriesLines(names=f"{name} (m)", colors=[palette[k % 4]]), static=True)
+            rec.log(f"/command_altitude/{name}", rr.SeriesLines(names=f"{name} (m)", colors=[palette[k % 4]]),
+                    static=True)
             rec.send_columns(f"/command_altitude/{name}", indexes=idx,
                              columns=rr.Scalars.columns(scalars=np.asarray(v, float)))
         for energy, lines, hull in hodographs:
             rec.set_time("energy_m", sequence=int(round(energy)))
-            rec.log("/hodograph/points", rr.LineStrips2D([np.column_stack([l[:, 0] * 1e3, l[:, 1]]) for l in lines],
-                                                         colors=[[150, 150, 150]], radii=0.02))
+            strips = [np.column_stack([line[:, 0] * 1e3, line[:, 1]]) for line in lines]
+            rec.log("/hodograph/points", rr.LineStrips2D(strips, colors=[[150, 150, 150]], radii=0.02))
             rec.log("/hodograph/hull", rr.LineStrips2D([np.column_stack([hull[:, 0] * 1e3, hull[:, 1]])],
                                                        colors=[[214, 39, 40]], radii=0.04))
