@@ -83,7 +83,8 @@ def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], en
                 ax.plot([E / 1e3], [r["cost_sim_corrected_N_per_km"]], "^", color="tab:green", ms=7,
                         mfc="none", label=None if "corr" in seen else "jsbsim flights, energy-corrected")
                 seen.add("corr")
-            ax.annotate(f"{r['method']}", (E / 1e3, r["cost_sim_N_per_km"]), fontsize=7,
+            status = "" if r.get("status") == "ok" else f" ({r.get('status')})"   # a non-ok point is not a result
+            ax.annotate(f"{r['method']}{status}", (E / 1e3, r["cost_sim_N_per_km"]), fontsize=7,
                         xytext=(4, 4), textcoords="offset points")
     ax.set_xlabel("specific energy E (km)")
     ax.set_ylabel("average cost (N/km)")
