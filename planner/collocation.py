@@ -41,7 +41,10 @@ NaN cost, never a number.
 """
 from __future__ import annotations
 
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -201,6 +204,62 @@ class CollocationSolution:
         return CollocationSolution(**d)
 
 
+
+# -- Ctrl-C inside IPOPT ------------------------------------------------------------------------
+# IPOPT runs in C++: Python's default SIGINT handler only marks the signal, and CasADi swallows the
+# KeyboardInterrupt raised inside its callbacks, so a Ctrl-C used to be ignored until the whole plan
+# ended (~50 s). During a solve a handler only sets a flag; IPOPT's intermediate callback (once per
+# iteration, a few ms to 0.1 s) returns 1 on the flag, IPOPT stops with User_Requested_Stop, and
+# `solve` raises KeyboardInterrupt after the solver returns: never a "failed solve" number.
+USER_STOP_STATUS = "User_Requested_Stop"
+
+
+class _StopFlag:
+    """Set by SIGINT while an IPOPT solve runs; read by the iteration callback."""
+    requested = False
+
+
+class _IterationCheck(ca.Callback):
+    """IPOPT iteration callback: returns 1 (stop the solve) once Ctrl-C has been pressed."""
+
+    def __init__(self, nx: int, ng: int, n_p: int):
+        ca.Callback.__init__(self)
+        self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "p": n_p, "lam_p": n_p, "f": 1}
+        self.construct("interrupt_check", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes.get(ca.nlpsol_out(i), 0), 1)
+
+    def eval(self, arg):
+        return [1 if _StopFlag.requested else 0]
+
+
+@contextmanager
+def _sigint_sets_flag():
+    """SIGINT only sets `_StopFlag` during the block (the main thread only: elsewhere signals are
+    not delivered to Python); the previous handler is put back after it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _StopFlag.requested = False
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: setattr(_StopFlag, "requested", True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
 class FrozenEnergyOCP:
     """The parametric NLP for one mesh (one or more phases), built once (MX: the model's B-splines need MX)."""
 
@@ -276,7 +335,9 @@ class FrozenEnergyOCP:
             lambda Rf_: _AVERAGE_SCALE / Rf_)
         f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * _AVERAGE_SCALE
         nlp = {"x": x, "p": p, "f": f_obj, "g": ca.vertcat(*g)}
-        opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False}
+        self._stop_check = _IterationCheck(x.numel(), sum(e.numel() for e in g), p.numel())
+        opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False,
+                "iteration_callback": self._stop_check}
         self.solver = ca.nlpsol("frozen_energy", "ipopt", nlp, opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self._outputs = ca.Function("outputs", [x, p], [
@@ -428,13 +489,17 @@ class FrozenEnergyOCP:
             args.update(lam_x0=lam_x0, lam_g0=lam_g0)
         t0 = time.perf_counter()
         try:
-            res = self.solver(**args)
+            with _sigint_sets_flag():
+                res = self.solver(**args)
             stats = self.solver.stats()
             status = str(stats.get("return_status", "unknown"))
             ok = bool(stats.get("success", False)) and status in SUCCESS_STATUSES
             iters = int(stats.get("iter_count", -1))
         except RuntimeError as e:          # evaluation errors at the start point, etc.
             res, status, ok, iters = None, f"error: {str(e).splitlines()[0][:200]}", False, -1
+        if _StopFlag.requested or status == USER_STOP_STATUS:
+            _StopFlag.requested = False
+            raise KeyboardInterrupt("interrupted inside an IPOPT solve")
         dt = time.perf_counter() - t0
         nan = float("nan")
         Np = len(self.phases)
