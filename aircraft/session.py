@@ -7,7 +7,10 @@ frozen for measurements. Callers never repeat this set-up.
 from __future__ import annotations
 
 import hashlib
+import os
 import re
+import sys
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,6 +35,25 @@ _FREEZE_PROPS = (
     "simulation/integrator/position/rotational",
     "simulation/integrator/position/translational",
 )
+
+
+@contextmanager
+def jsbsim_prints_to_stderr():
+    """File descriptor 1 points at stderr inside the block, and is put back after it.
+
+    JSBSim prints on C++ cout even at debug level 0 ("Sorry, udot doesn't appear to be
+    trimmable" before a TrimFailureError, load messages): a `--json` command's stdout must hold
+    only its JSON object. Python's own sys.stdout is flushed first so nothing of it moves.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def aircraft_dir(name: str) -> Path:
@@ -101,7 +123,9 @@ class Session:
             fdm.set_engine_path(str(folder / "Engines"))
         if (folder / "Systems").is_dir():
             fdm.set_systems_path(str(folder / "Systems"))
-        if not fdm.load_model(name):
+        with jsbsim_prints_to_stderr():
+            loaded = fdm.load_model(name)
+        if not loaded:
             raise RuntimeError(f"JSBSim could not load aircraft {name} from {folder}")
         fdm.set_dt(dt_s)
         self.fdm = fdm
@@ -168,7 +192,9 @@ class Session:
         f["fcs/elevator-cmd-norm"] = 0.0 if elevator_cmd_norm is None else elevator_cmd_norm
         self.refill()
         f["propulsion/set-running"] = -1
-        if not f.run_ic():
+        with jsbsim_prints_to_stderr():
+            ok = f.run_ic()
+        if not ok:
             raise RuntimeError(f"JSBSim run_ic failed at h={altitude_m} m, M={mach}")
         self._gear_up()
 
@@ -179,7 +205,8 @@ class Session:
 
     def trim(self) -> None:
         """Full trim; raises jsbsim.TrimFailureError (a RuntimeError) when it fails."""
-        self.fdm["simulation/do_simple_trim"] = 1
+        with jsbsim_prints_to_stderr():
+            self.fdm["simulation/do_simple_trim"] = 1
 
     def run(self, steps: int = 1, hold_weight: bool = True) -> None:
         f = self.fdm
