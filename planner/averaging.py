@@ -51,6 +51,7 @@ from .dynamics import FrozenEnergyPointMass
 from .errors import InfeasibleError, SolverError
 from .hodograph import ChatteringPoint, chattering_curve, chattering_points
 from .profile import EndCondition, Prediction, Profile, Segment
+from .profile_check import tables_sha256
 
 DEFAULT_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3, 160e3, 320e3, 500e3)
 NEAR_BAND_M = 100.0            # "near h_c0 / h_c1": within this altitude band
@@ -603,4 +604,5 @@ def averaging_profile(model, result: AveragingResult, wavelength_m: float | None
                           "hamiltonian_N_per_km": float(w.hamiltonian_N_per_km),
                           "chattering_cost_N_per_km": float(result.chattering_cost_N_per_m * 1e3),
                           "n_intervals": int(sol.n_intervals),
-                          "controls": "n and tau piecewise linear between nodes (collocation)"}).validate()
+                          "controls": "n and tau piecewise linear between nodes (collocation)"},
+                   tables_sha256=tables_sha256(model)).validate()

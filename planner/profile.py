@@ -42,6 +42,12 @@ from aircraft.fileio import write_atomic
 LAWS = ("hold", "command", "track")
 END_TYPES = ("range", "energy")
 FORMAT = "cruise-dash-profile/1"    # the JSON's "format" tag; from_dict refuses any other
+# Longest range a segment may have (m): 10,000 km is a quarter of the Earth's circumference, far
+# beyond any cruise the F-4s can fly on one tank (~3,000 km); a larger number is a typo or a
+# corrupted file, and flying it would run the simulator for days.
+MAX_SEGMENT_RANGE_M = 10_000e3
+# Notes the runners read as numbers (m): a non-numeric one would fail deep inside a flight
+NUMERIC_NOTES = ("settling_range_m",)
 
 
 class ProfileError(ValueError):
@@ -60,8 +66,9 @@ class EndCondition:
         """Raise ProfileError (prefixed with `where`) unless the fields fit the type."""
         if self.type not in END_TYPES:
             raise ProfileError(f"{where}: end type {self.type!r} unknown; allowed: {', '.join(END_TYPES)}")
-        if self.type == "range" and not (_finite(self.range_m) and self.range_m > 0):
-            raise ProfileError(f"{where}: range end needs range_m > 0, got {self.range_m!r}")
+        if self.type == "range" and not (_finite(self.range_m) and 0 < self.range_m <= MAX_SEGMENT_RANGE_M):
+            raise ProfileError(f"{where}: range end needs 0 < range_m <= {MAX_SEGMENT_RANGE_M:.0f} m, "
+                               f"got {self.range_m!r}")
         if self.type == "energy":
             if not _finite(self.energy_m):
                 raise ProfileError(f"{where}: energy end needs a finite energy_m, got {self.energy_m!r}")
@@ -135,6 +142,9 @@ class Segment:
             v = getattr(self.predicted, k)
             if not (_finite(v) and v >= 0):
                 raise ProfileError(f"{where}: predicted {k} must be finite and >= 0, got {v!r}")
+        if self.predicted.range_m > MAX_SEGMENT_RANGE_M:
+            raise ProfileError(f"{where}: predicted range_m {self.predicted.range_m!r} is over the "
+                               f"{MAX_SEGMENT_RANGE_M:.0f} m allowed")
 
 
 @dataclass
@@ -151,6 +161,9 @@ class Profile:
     predicted_cost_N_per_m: float = math.nan        # the planner's (zeroth-order) figure
     predicted_finite_cost_N_per_m: float | None = None   # finite-transient estimate, if any
     notes: dict = field(default_factory=dict)
+    # sha256 of the identified tables' provenance the plan was made from
+    # (`planner.profile_check.tables_sha256`); None in profiles written before it existed
+    tables_sha256: str | None = None
 
     # -- predictions --------------------------------------------------------------------
     def cycle_prediction(self) -> Prediction:
@@ -167,17 +180,32 @@ class Profile:
     # -- validation and JSON ------------------------------------------------------------
     def validate(self) -> "Profile":
         """The profile itself if it can be flown, else ProfileError naming what is wrong."""
-        if not self.segments:
-            raise ProfileError("profile has no segments")
+        if not isinstance(self.segments, list) or not self.segments:
+            raise ProfileError(f"profile segments must be a non-empty list, got {self.segments!r:.60}")
+        for k in ("aircraft", "method"):
+            if not isinstance(getattr(self, k), str):
+                raise ProfileError(f"profile {k} must be a string, got {getattr(self, k)!r:.60}")
+        if self.tables_sha256 is not None and not isinstance(self.tables_sha256, str):
+            raise ProfileError(f"profile tables_sha256 must be a string, got {self.tables_sha256!r:.60}")
         for k in ("theta_N_per_s", "weight_N", "initial_altitude_m", "initial_mach"):
             v = getattr(self, k)
             if not _finite(v) or v < 0 or (k != "theta_N_per_s" and v == 0):
-                raise ProfileError(f"profile {k} must be finite and positive, got {v!r}")
+                allowed = ">= 0" if k == "theta_N_per_s" else "> 0"
+                raise ProfileError(f"profile {k} must be finite and {allowed}, got {v!r}")
+        self._validate_notes()
         if not isinstance(self.cycles_default, int) or self.cycles_default < 1:
             raise ProfileError(f"cycles_default must be an integer >= 1, got {self.cycles_default!r}")
         for i, s in enumerate(self.segments):
             s.validate(f"segment {i} ({s.label})")
         return self
+
+    def _validate_notes(self) -> None:
+        if not isinstance(self.notes, dict):
+            raise ProfileError(f"profile notes must be an object (dict), got {self.notes!r:.60}")
+        for k in NUMERIC_NOTES:
+            if k in self.notes and not (_finite(self.notes[k]) and 0 <= self.notes[k] <= MAX_SEGMENT_RANGE_M):
+                raise ProfileError(f"profile notes {k} must be a number in [0, {MAX_SEGMENT_RANGE_M:.0f}] m, "
+                                   f"got {self.notes[k]!r:.60}")
 
     def to_dict(self) -> dict:
         """Plain dict with the "format" tag, as written to JSON."""
@@ -195,9 +223,15 @@ class Profile:
             raise ProfileError(f"not a cruise-dash profile (format {found!r}, expected {FORMAT!r})")
         d = dict(d)
         d.pop("format")
+        segments = d.pop("segments", None)
+        if not isinstance(segments, list) or not segments:
+            raise ProfileError(f"profile segments must be a non-empty list of objects, got {segments!r:.60}")
         try:
             segs = []
-            for s in d.pop("segments"):
+            for i, s in enumerate(segments):
+                if not isinstance(s, dict) or not isinstance(s.get("end"), dict) \
+                        or not isinstance(s.get("predicted"), dict):
+                    raise ProfileError(f"segment {i}: must be an object with objects 'end' and 'predicted'")
                 s = dict(s)
                 s["end"] = EndCondition(**s["end"])
                 s["predicted"] = Prediction(**s["predicted"])
@@ -213,15 +247,25 @@ class Profile:
             d = json.loads(text)
         except json.JSONDecodeError as e:
             raise ProfileError(f"profile is not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+        except RecursionError:  # the parser's own depth limit, not a programming error
+            raise ProfileError("profile JSON is nested too deeply; a profile is at most 4 levels deep") from None
         return cls.from_dict(d)
 
     @classmethod
     def load(cls, path: str | Path) -> "Profile":
         """The validated profile from a JSON file; ProfileError if missing or invalid."""
         p = Path(path)
+        if p.is_dir():
+            raise ProfileError(f"profile {p} is a directory; expected a profile JSON file")
         if not p.is_file():
             raise ProfileError(f"profile file {p} does not exist")
-        return cls.from_json(p.read_text())
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError as e:
+            raise ProfileError(f"profile {p} is not UTF-8 text ({e.reason} at byte {e.start})") from None
+        except OSError as e:
+            raise ProfileError(f"cannot read profile {p}: {e.strerror}") from None
+        return cls.from_json(text)
 
     def save(self, path: str | Path) -> None:
         """Validated, then written under a temporary name and renamed when complete."""

@@ -41,6 +41,7 @@ from aircraft.units import G0_M_PER_S2
 from .collocation import CollocationSolution
 from .errors import InfeasibleError, SolverError
 from .profile import EndCondition, Prediction, Profile, Segment
+from .profile_check import tables_sha256
 from .transients import (
     DEFAULT_EXTRA_RANGES_M,
     DEFAULT_FIT_RANGES_M,
@@ -306,7 +307,8 @@ def relaxation_profile(model, theta_N_per_s, command_altitudes, transitions: Tra
                    notes={"E1_m": E1, "dE_m": float(dE_m), "E2_m": E2,
                           "finite_range_m": float(sol_A.final_range_m),
                           "zeroth_order": "transients A and C get no range and their zero-range cost",
-                          "command_thrust_fraction": "mean of tau_c(E) over the segment's energies"})
+                          "command_thrust_fraction": "mean of tau_c(E) over the segment's energies"},
+                   tables_sha256=tables_sha256(model))
     return prof.validate()
 
 

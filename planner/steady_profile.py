@@ -9,6 +9,7 @@ from __future__ import annotations
 from aircraft.model import AircraftModel
 
 from .profile import EndCondition, Prediction, Profile, ProfileError, Segment
+from .profile_check import tables_sha256
 
 DEFAULT_RANGE_M = 150e3          # measured range of a steady profile (m)
 DEFAULT_SETTLING_RANGE_M = 30e3  # hold flown before it so that the trim transient has settled (m)
@@ -35,4 +36,5 @@ def steady_profile(model: AircraftModel, theta_N_per_s: float, altitude_m: float
                    weight_N=float(model.weight_N), initial_altitude_m=float(altitude_m),
                    initial_mach=float(mach), segments=[seg], cycles_default=1,
                    predicted_cost_N_per_m=(ff + theta_N_per_s) / v,
-                   notes={"settling_range_m": float(settling_range_m)}).validate()
+                   notes={"settling_range_m": float(settling_range_m)},
+                   tables_sha256=tables_sha256(model)).validate()
