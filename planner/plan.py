@@ -154,13 +154,15 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                  energy_range_m: tuple[float, float] = DEFAULT_ENERGY_RANGE_M,
                  n_energies: int = DEFAULT_N_ENERGIES, methods: Sequence[str] = METHODS, quick: bool = False,
                  E1_m: float | None = None, dE_m: float | None = None,
-                 averaging_energy_m: float | None = None, wavelength_m: float | None = None) -> Plan:
+                 averaging_energy_m: float | None = None, wavelength_m: float | None = None,
+                 progress=None) -> Plan:
     """Plan every method at theta (N/s) over `energy_range_m` (m) sampled at `n_energies`.
 
     `methods`: the oscillations beside steady state and chattering (a subset of METHODS).
     `quick`: the quick preset (QUICK_RELAXATION, QUICK_WAVELENGTHS_M). Relaxation: E1_m and dE_m
     (m) evaluate that cycle instead of the optimum. Averaging: the frozen energy (m; default
-    where chattering gains most) and an extra wavelength (m) added to the sweep."""
+    where chattering gains most) and an extra wavelength (m) added to the sweep. `progress(done,
+    total)`: called as the relaxation transients are solved (the long part of a plan)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
@@ -170,6 +172,8 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     ch = chattering_curve(model, theta_N_per_s, energies_m=ss.energy_m, steady=ss.points)
     t2 = time.perf_counter()
     cmd = command_altitudes_from_curve(ch)
+    _note_edge_optimum("steady state", ss, energy_range_m, n_energies)
+    _note_edge_optimum("chattering", ch, energy_range_m, n_energies)
     plan = Plan(aircraft=model.name, theta_N_per_s=theta_N_per_s, weight_N=float(model.weight_N),
                 energy_range_m=(float(energy_range_m[0]), float(energy_range_m[1])), steady=ss,
                 chattering=ch, command=cmd, methods=tuple(methods),
@@ -177,19 +181,34 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])))
     if "relaxation" in methods:
-        _plan_relaxation(model, plan, quick, E1_m, dE_m)
+        _plan_relaxation(model, plan, quick, E1_m, dE_m, progress)
     if "averaging" in methods:
         _plan_averaging(model, plan, quick, averaging_energy_m, wavelength_m)
     return plan
 
 
+def _note_edge_optimum(what: str, curve, energy_range_m: tuple[float, float], n_energies: int) -> None:
+    """A best energy within half a sample of either end of the range is noted in the curve's
+    notes: the optimum may lie outside the range asked for, and the plan cannot tell."""
+    if curve.best is None:
+        return
+    lo, hi = energy_range_m
+    half = 0.5 * (hi - lo) / max(n_energies - 1, 1)
+    e = float(curve.best.energy_m)
+    if e - lo <= half or hi - e <= half:
+        end = "lower" if e - lo <= half else "upper"
+        curve.notes.append(f"{what}: best energy {e / 1e3:.3f} km is at the {end} edge of the range "
+                           f"{lo / 1e3:g} to {hi / 1e3:g} km; the optimum may lie beyond it (widen "
+                           "--energy-range-km)")
+
+
 def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float | None,
-                     dE_m: float | None) -> None:
+                     dE_m: float | None, progress=None) -> None:
     t0 = time.perf_counter()
     solver = TransientSolver(model)
     try:
         plan.relaxation = plan_relaxation(model, plan.theta_N_per_s, plan.energy_range_m, plan.command,
-                                          E1_m=E1_m, dE_m=dE_m, solver=solver,
+                                          E1_m=E1_m, dE_m=dE_m, solver=solver, progress=progress,
                                           **(QUICK_RELAXATION if quick else {}))
         plan.relaxation_solver = solver
     except PlanningError as e:

@@ -8,6 +8,7 @@ broken one fails the command line loudly instead of hiding a sub-command.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from types import ModuleType
 
@@ -36,10 +37,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# A value that starts with a minus and a digit ("-1.6kg/s", "-5"): never an option of this command
+# line, but argparse reads "-1.6kg/s" as one (it only knows bare negative numbers)
+_NEGATIVE_VALUE = re.compile(r"^-\.?\d")
+
+
+def _join_negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """`--theta -1.6kg/s` -> `--theta=-1.6kg/s` for options that take a value, so that the
+    option's own check reports the real error ("must be finite and >= 0")."""
+    takes_value = set()
+    for sub in (a for a in parser._actions if isinstance(a, argparse._SubParsersAction)):
+        for p in sub.choices.values():
+            takes_value |= {s for a in p._actions if a.nargs != 0 for s in a.option_strings}
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        if argv[i] in takes_value and i + 1 < len(argv) and _NEGATIVE_VALUE.match(argv[i + 1]):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; exit code 0 on success, 1 on a failed run, 2 on bad input, 130 on Ctrl-C."""
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args = parser.parse_args(_join_negative_values(parser, list(sys.argv[1:] if argv is None else argv)))
         return int(COMMANDS[args.command].run(args) or 0)
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -1,13 +1,18 @@
 """Argument checks shared by the commands: each turns bad input into one UsageError line."""
 from __future__ import annotations
 
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from aircraft import tables
 from aircraft.model import AircraftModel
-from aircraft.registry import DEFAULT_ENERGY_RANGE_M
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M
+from planner.profile import Profile, ProfileError
+from planner.profile_check import check_against
 from planner.theta import parse_theta
 
 from .errors import UsageError
@@ -35,28 +40,117 @@ def energy_range_m(text: str) -> tuple[float, float]:
         raise UsageError(f"--energy-range-km {text!r}: expected two numbers in km as A,B "
                          f"(e.g. {DEFAULT_ENERGY_RANGE_KM})") from None
     if not (np.isfinite(a) and np.isfinite(b)) or a >= b:
-        raise UsageError(f"--energy-range-km {text!r}: need finite A < B")
+        raise UsageError(f"--energy-range-km {text!r}: need finite A < B (km)")
     return a * 1e3, b * 1e3
 
 
+def _writable_ancestor(out: Path, option: str, text: str) -> None:
+    """The nearest existing folder above `out` must be a writable folder (missing ones are made)."""
+    parent = out.parent if str(out.parent) else Path(".")
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise UsageError(f"{option} {text}: {parent} is a file, not a folder; allowed: a path below a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"{option} {text}: folder {parent} is not writable")
+
+
 def output_file(text: str | None, option: str = "--out") -> Path | None:
-    """A file to write in an existing folder (None when not given)."""
-    if not text:
+    """A file to write (None when not given); its folder may be missing (`make_folders` makes it)."""
+    if text is None:
         return None
+    if not text.strip():
+        raise UsageError(f"{option}: empty path; allowed: a file path")
     out = Path(text)
-    if out.is_dir() or not out.parent.is_dir():
-        raise UsageError(f"{option} {text}: not a file in an existing folder")
+    if out.is_dir():
+        raise UsageError(f"{option} {text}: is a folder; allowed: a file path")
+    _writable_ancestor(out, option, text)
+    if out.exists() and not os.access(out, os.W_OK):
+        raise UsageError(f"{option} {text}: exists and is not writable")
     return out
 
 
 def output_folder(text: str | None, option: str) -> Path | None:
-    """A folder to write into: absent (made later) or an existing folder (None when not given)."""
-    if not text:
+    """A folder to write into: absent (made later) or an existing writable folder (None when not
+    given). Checked before any work: an impossible path fails here, not after a long run."""
+    if text is None:
         return None
+    if not text.strip():
+        raise UsageError(f"{option}: empty path; allowed: a folder path")
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise UsageError(f"{option} {text}: exists and is not a folder")
+    _writable_ancestor(out / "x", option, text)
     return out
+
+
+def make_folders(*paths: Path | None, files: tuple[Path | None, ...] = ()) -> None:
+    """Make the output folders `paths` and the folders of `files` (after every check passed)."""
+    for p in [*paths, *(f.parent for f in files if f is not None)]:
+        if p is not None:
+            try:
+                p.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise UsageError(f"cannot make folder {p}: {e.strerror}") from None
+
+
+@contextmanager
+def writing(option: str, path: Path) -> Iterator[None]:
+    """An OSError while writing an output (disk full, permission) as one UsageError line; the
+    atomic writer has already removed its temporary file."""
+    try:
+        yield
+    except OSError as e:
+        raise UsageError(f"{option} {path}: cannot write: {e.strerror or e}") from None
+
+
+def bounded_float(value: float | None, option: str, lo: float, hi: float, unit: str = "") -> float | None:
+    """`value` if finite and lo < value <= hi (None passes through), else one UsageError line."""
+    if value is None:
+        return None
+    if not (np.isfinite(value) and lo < value <= hi):
+        raise UsageError(f"{option} {value:g}: must be finite, > {lo:g} and <= {hi:g}{unit}")
+    return value
+
+
+def bounded_int(value: int | None, option: str, lo: int, hi: int, why: str = "") -> int | None:
+    """`value` if lo <= value <= hi (None passes through), else one UsageError line."""
+    if value is not None and not lo <= value <= hi:
+        raise UsageError(f"{option} {value}: must be an integer from {lo} to {hi}{why}")
+    return value
+
+
+# Measured cycles a simulation may fly: a 50-cycle relaxation flight is ~2 hours of JSBSim time
+# at 1,450x real time already; more is a typo (the default is 1-3).
+MAX_CYCLES = 50
+
+
+def cycles(text: str | None) -> int | None:
+    """`--cycles` as an integer from 1 to MAX_CYCLES (None when not given)."""
+    if text is None:
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        raise UsageError(f"--cycles must be an integer from 1 to {MAX_CYCLES}, got {text!r}") from None
+    return bounded_int(n, "--cycles", 1, MAX_CYCLES)
+
+
+def flyable_profile(text: str) -> tuple[Profile, AircraftModel]:
+    """The profile at path `text` and the model it is flown on, checked against each other
+    (`planner.profile_check.check_against`) before anything flies; one UsageError line if not."""
+    try:
+        profile = Profile.load(text)
+    except ProfileError as e:
+        raise UsageError(str(e).splitlines()[0]) from None
+    if profile.aircraft not in AIRCRAFT_NAMES:
+        raise UsageError(f"profile aircraft {profile.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
+    model = load_aircraft(profile.aircraft)
+    try:
+        check_against(profile, model)
+    except ProfileError as e:
+        raise UsageError(f"profile {text}: {str(e).splitlines()[0]}") from None
+    return profile, model
 
 
 def load_aircraft(name: str) -> AircraftModel:

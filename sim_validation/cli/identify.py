@@ -11,24 +11,32 @@ from sim_validation.progress import Progress
 
 from .errors import UsageError
 
+# Trim points of --check: fewer than 25 give no useful error statistics (median and max of a
+# handful); 2000 trims take about a minute of JSBSim (each 3.3 ms plus its settling) and say no more.
+MIN_POINTS, MAX_POINTS = 25, 2000
+
 
 def add_arguments(p) -> None:
     """The options of `cruise-dash identify`."""
     p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=AIRCRAFT_NAMES)
     p.add_argument("--force", action="store_true", help="re-identify even if stored tables match")
     p.add_argument("--check", action="store_true", help="compare the model with JSBSim trims")
-    p.add_argument("--points", type=int, default=25, help="random trim points for --check (>= 25)")
+    p.add_argument("--points", type=int, default=None,
+                   help=f"--check: random trim points, {MIN_POINTS} to {MAX_POINTS} (default {MIN_POINTS})")
     p.add_argument("--seed", type=int, default=20261212)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
 def run(args) -> int:
     """Identify (when the stored tables are missing, stale or --force), load, optionally check."""
+    if args.points is not None and not args.check:
+        raise UsageError("--points is used only with --check; add --check or drop --points")
+    if args.points is None:
+        args.points = MIN_POINTS
+    if not MIN_POINTS <= args.points <= MAX_POINTS:
+        raise UsageError(f"--points {args.points}: must be an integer from {MIN_POINTS} to {MAX_POINTS}")
     from aircraft.check import check_model, summarise  # JSBSim only when identifying or checking
     from aircraft.identification import identify
-
-    if args.points < 1:
-        raise UsageError(f"--points must be >= 1, got {args.points}")
     name = args.aircraft
     report: dict = {"aircraft": name}
     stale = None

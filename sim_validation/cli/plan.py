@@ -14,14 +14,25 @@ from planner import flyable
 from planner.errors import PlanningError
 from planner.figures import write_figures
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, Plan, compute_plan, method_figures, model_energy_range_m
-from planner.profile import Profile
+from planner.profile import MAX_SEGMENT_RANGE_M, Profile
 from planner.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
+from sim_validation.progress import Progress
 
 from . import args as checks
 from .errors import UsageError
 from .plan_table import format_table
 
 PROFILE_KINDS = ("steady", "relaxation", "averaging")
+# Largest --n-energies: the curves and the relaxation tables grow with it (20,000 energies asked
+# for 180 GiB); 1001 samples the default 11 km range every 11 m, far finer than the tables'
+# 250 m knots, so more buys nothing.
+MAX_N_ENERGIES = 1001
+# Longest --steady-range-km (km): beyond the F-4s' ~3,000 km on one tank; a simulation of more is
+# hours of JSBSim time for the same steady cost.
+MAX_STEADY_RANGE_KM = 5000.0
+# Longest --wavelength-km (km): a period is one profile segment (planner.profile.MAX_SEGMENT_RANGE_M)
+MAX_WAVELENGTH_KM = MAX_SEGMENT_RANGE_M / 1e3
+MAX_PERIODS = checks.MAX_CYCLES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -33,7 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--energy-range-km", default=checks.DEFAULT_ENERGY_RANGE_KM, metavar="A,B",
                    help=f"specific-energy range in km (default {checks.DEFAULT_ENERGY_RANGE_KM})")
     p.add_argument("--n-energies", type=int, default=DEFAULT_N_ENERGIES,
-                   help=f"energies sampled over the range (default {DEFAULT_N_ENERGIES})")
+                   help=f"energies sampled over the range, 3 to {MAX_N_ENERGIES} (default {DEFAULT_N_ENERGIES})")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", metavar="PATH", help="also write the JSON to PATH")
     p.add_argument("--figures", metavar="DIR", help="write PNG figures into DIR")
@@ -41,9 +52,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="energy of the hodograph figure (default: best chattering energy)")
     p.add_argument("--profile", choices=PROFILE_KINDS, default=None,
                    help="write a flyable profile of this method to --out instead of the plan JSON")
-    p.add_argument("--steady-range-km", type=float, default=DEFAULT_RANGE_M / 1e3,
-                   help=f"measured range of the steady-state profile (default {DEFAULT_RANGE_M / 1e3:g} km, "
-                        f"after {DEFAULT_SETTLING_RANGE_M / 1e3:g} km settling)")
+    p.add_argument("--steady-range-km", type=float, default=None,
+                   help=f"--profile steady: measured range, <= {MAX_STEADY_RANGE_KM:g} km (default "
+                        f"{DEFAULT_RANGE_M / 1e3:g} km, after {DEFAULT_SETTLING_RANGE_M / 1e3:g} km settling)")
     p.add_argument("--methods", default="relaxation,averaging",
                    help="oscillation methods to plan beside steady state and chattering: "
                         "relaxation, averaging, both (default) or none")
@@ -55,9 +66,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="averaging: the frozen energy (default: where chattering gains most)")
     p.add_argument("--wavelength-km", type=float, default=None,
                    help="averaging: wavelength of the --profile averaging (default: the longest "
-                        f"whose energy excursion stays under {flyable.MAX_FLOWN_EXCURSION_M / 1e3:g} km)")
-    p.add_argument("--periods", type=int, default=flyable.OSCILLATION_CYCLES,
-                   help=f"averaging profile: periods flown (default {flyable.OSCILLATION_CYCLES})")
+                        f"whose energy excursion stays under {flyable.MAX_FLOWN_EXCURSION_M / 1e3:g} km; "
+                        f"<= {MAX_WAVELENGTH_KM:g} km)")
+    p.add_argument("--periods", type=int, default=None,
+                   help=f"--profile averaging: periods flown, 1 to {MAX_PERIODS} "
+                        f"(default {flyable.OSCILLATION_CYCLES})")
     p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
 
 
@@ -85,10 +98,10 @@ def check(args) -> tuple[PlanInputs, AircraftModel]:
     """Every input checked before any work (UsageError); the inputs and the loaded model."""
     theta = checks.theta_N_per_s(args.theta)
     e_range = checks.energy_range_m(args.energy_range_km)
-    if args.n_energies < 3:
-        raise UsageError("--n-energies must be at least 3")
+    checks.bounded_int(args.n_energies, "--n-energies", 3, MAX_N_ENERGIES)
     out = checks.output_file(args.out)
     figures = checks.output_folder(args.figures, "--figures")
+    _check_profile_options(args)
     model = checks.load_aircraft(args.aircraft)
     m_lo, m_hi = model_energy_range_m(model)
     if e_range[0] < m_lo or e_range[1] > m_hi:
@@ -96,23 +109,55 @@ def check(args) -> tuple[PlanInputs, AircraftModel]:
                          f"valid {m_lo / 1e3:.3f} to {m_hi / 1e3:.3f} km")
     if args.profile and out is None:
         raise UsageError(f"--profile {args.profile} needs --out PATH for the profile file")
-    if args.profile == "steady" and not (args.steady_range_km > 0):
-        raise UsageError(f"--steady-range-km must be > 0, got {args.steady_range_km}")
     methods = _check_methods(args, e_range)
     he = _km(args.hodograph_energy_km)
+    if he is not None and figures is None:
+        raise UsageError("--hodograph-energy-km is used only with --figures DIR; give both or neither")
     if he is not None and not (e_range[0] <= he <= e_range[1]):
         raise UsageError(f"--hodograph-energy-km {args.hodograph_energy_km}: outside the energy range")
+    checks.make_folders(figures, files=(out,))
     return PlanInputs(theta_N_per_s=theta, energy_range_m=e_range, methods=methods, E1_m=_km(args.E1_km),
                       dE_m=_km(args.dE_km), averaging_energy_m=_km(args.averaging_energy_km),
                       wavelength_m=_km(args.wavelength_km), hodograph_energy_m=he, out=out,
                       figures=figures), model
 
 
-def _check_methods(args, e_range: tuple[float, float]) -> tuple[str, ...]:
-    methods = () if args.methods == "none" else tuple(m.strip() for m in args.methods.split(",") if m.strip())
+def _check_profile_options(args) -> None:
+    """Options of one --profile kind: bounded, and refused with another kind (never ignored)."""
+    checks.bounded_float(args.steady_range_km, "--steady-range-km", 0.0, MAX_STEADY_RANGE_KM, " km")
+    checks.bounded_float(args.wavelength_km, "--wavelength-km", 0.0, MAX_WAVELENGTH_KM, " km")
+    checks.bounded_int(args.periods, "--periods", 1, MAX_PERIODS)
+    for option, value, kind in (("--steady-range-km", args.steady_range_km, "steady"),
+                                ("--periods", args.periods, "averaging")):
+        if value is not None and args.profile != kind:
+            raise UsageError(f"{option} is used only with --profile {kind}; drop it or add --profile {kind}")
+    if args.steady_range_km is None:
+        args.steady_range_km = DEFAULT_RANGE_M / 1e3
+    if args.periods is None:
+        args.periods = flyable.OSCILLATION_CYCLES
+
+
+def _method_list(text: str) -> tuple[str, ...]:
+    if text.strip() == "none":
+        return ()
+    if text.strip() == "both":
+        return METHODS
+    methods = tuple(m.strip() for m in text.split(",") if m.strip())
     for m in methods:
         if m not in METHODS:
-            raise UsageError(f"--methods {args.methods!r}: {m!r} unknown; allowed: relaxation, averaging, none")
+            raise UsageError(f"--methods {text!r}: {m!r} unknown; allowed: relaxation, averaging, both, none")
+    if not methods:
+        raise UsageError(f"--methods {text!r}: empty; allowed: relaxation, averaging, both, none")
+    return methods
+
+
+def _check_methods(args, e_range: tuple[float, float]) -> tuple[str, ...]:
+    methods = _method_list(args.methods)
+    for option, value, method in (("--E1-km", args.E1_km, "relaxation"), ("--dE-km", args.dE_km, "relaxation"),
+                                  ("--averaging-energy-km", args.averaging_energy_km, "averaging"),
+                                  ("--wavelength-km", args.wavelength_km, "averaging")):
+        if value is not None and method not in methods:
+            raise UsageError(f"{option} is used only when --methods includes {method} (got {args.methods!r})")
     if (args.E1_km is None) != (args.dE_km is None):
         raise UsageError("--E1-km and --dE-km go together")
     if args.dE_km is not None and not args.dE_km > 0:
@@ -123,10 +168,6 @@ def _check_methods(args, e_range: tuple[float, float]) -> tuple[str, ...]:
                          f"{e_range[0] / 1e3:g} to {e_range[1] / 1e3:g} km")
     if args.averaging_energy_km is not None and not (e_range[0] <= args.averaging_energy_km * 1e3 <= e_range[1]):
         raise UsageError(f"--averaging-energy-km {args.averaging_energy_km}: outside the energy range")
-    if args.wavelength_km is not None and not args.wavelength_km > 0:
-        raise UsageError(f"--wavelength-km must be > 0, got {args.wavelength_km}")
-    if args.periods < 1:
-        raise UsageError(f"--periods must be >= 1, got {args.periods}")
     if args.profile in METHODS and args.profile not in methods:
         raise UsageError(f"--profile {args.profile} needs --methods to include {args.profile}")
     return methods
@@ -135,18 +176,22 @@ def _check_methods(args, e_range: tuple[float, float]) -> tuple[str, ...]:
 def run(args) -> int:
     """Plan, then print the plan (table or JSON) or write the asked profile."""
     inp, model = check(args)
+    bar = Progress(f"plan {model.name}", quiet=args.json)
     plan = compute_plan(model, inp.theta_N_per_s, inp.energy_range_m, args.n_energies, inp.methods, args.quick,
                         E1_m=inp.E1_m, dE_m=inp.dE_m, averaging_energy_m=inp.averaging_energy_m,
-                        wavelength_m=inp.wavelength_m)
+                        wavelength_m=inp.wavelength_m, progress=bar.update)
+    bar.done()
     if args.profile:
         _write_profile(_profile(args, inp, plan, model), inp.out, args.json)
         return 0
     doc = plan.to_json()
     if inp.figures is not None:
-        paths = write_figures(inp.figures, model, plan.steady, plan.chattering, inp.hodograph_energy_m)
-        doc["figures"] = [str(p) for p in paths + method_figures(plan, model, inp.figures)]
+        with checks.writing("--figures", inp.figures):
+            paths = write_figures(inp.figures, model, plan.steady, plan.chattering, inp.hodograph_energy_m)
+            doc["figures"] = [str(p) for p in paths + method_figures(plan, model, inp.figures)]
     if inp.out is not None:
-        write_json_atomic(inp.out, doc)
+        with checks.writing("--out", inp.out):
+            write_json_atomic(inp.out, doc)
     if args.json:
         json.dump(doc, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
@@ -173,7 +218,8 @@ def _profile(args, inp: PlanInputs, plan: Plan, model: AircraftModel) -> Profile
 
 
 def _write_profile(prof: Profile, path: Path, as_json: bool) -> None:
-    prof.save(path)
+    with checks.writing("--out", path):
+        prof.save(path)
     labels = [s.label for s in prof.segments]
     if as_json:
         json.dump({"profile": str(path), "method": prof.method, "aircraft": prof.aircraft,
