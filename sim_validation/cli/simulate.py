@@ -4,11 +4,9 @@ from __future__ import annotations
 import json
 import sys
 
-from aircraft.registry import AIRCRAFT_NAMES
-from planner.profile import Profile, ProfileError
 from sim_validation.measurement import measure
 
-from .errors import UsageError
+from . import args as checks
 
 
 def add_arguments(p) -> None:
@@ -22,23 +20,8 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     """Fly the profile, measure it, print; exit code 1 when the flight failed."""
-    try:
-        profile = Profile.load(args.profile)
-    except ProfileError as e:
-        raise UsageError(str(e).splitlines()[0]) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise UsageError(f"cannot read profile {args.profile}: {e}") from None
-    cycles = None
-    if args.cycles is not None:
-        try:
-            cycles = int(args.cycles)
-        except ValueError:
-            raise UsageError(f"--cycles must be an integer >= 1, got {args.cycles!r}") from None
-        if cycles < 1:
-            raise UsageError(f"--cycles must be an integer >= 1, got {cycles}")
-    if profile.aircraft not in AIRCRAFT_NAMES:
-        raise UsageError(f"profile aircraft {profile.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
-
+    profile, _model = checks.flyable_profile(args.profile)  # refused before anything flies
+    cycles = checks.cycles(args.cycles)
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
         from sim_validation.jsbsim_runner import fly_jsbsim
         result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel)
