@@ -6,6 +6,7 @@ frozen for measurements. Callers never repeat this set-up.
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import re
@@ -26,6 +27,7 @@ from .registry import (
 )
 from .units import FT_TO_M, M_TO_FT
 
+_LIBC = ctypes.CDLL(None)  # the process's C library: fflush(NULL) flushes every stdio stream
 PACKAGE_AIRCRAFT_DIR = Path(__file__).resolve().parent
 KNOWN_AIRCRAFT = AIRCRAFT_NAMES  # re-exported for callers of the session
 DT_S = 1.0 / 120.0
@@ -43,15 +45,20 @@ def jsbsim_prints_to_stderr():
 
     JSBSim prints on C++ cout even at debug level 0 ("Sorry, udot doesn't appear to be
     trimmable" before a TrimFailureError, load messages): a `--json` command's stdout must hold
-    only its JSON object. Python's own sys.stdout is flushed first so nothing of it moves.
+    only its JSON object. Some of JSBSim's text reaches Python's `sys.stdout` object (under a
+    test's capture it is not fd 1), so that is pointed at `sys.stderr` too. Both stdio buffers are
+    flushed on both sides, so that no text lands on the other stream.
     """
     sys.stdout.flush()
-    saved = os.dup(1)
+    _LIBC.fflush(None)
+    saved, saved_py = os.dup(1), sys.stdout
     try:
         os.dup2(2, 1)
+        sys.stdout = sys.stderr
         yield
     finally:
-        sys.stdout.flush()
+        _LIBC.fflush(None)
+        sys.stdout = saved_py
         os.dup2(saved, 1)
         os.close(saved)
 

@@ -1,0 +1,379 @@
+"""The fault suite (issue 15): every bad input one line on stderr and exit 2, Ctrl-C exit 130,
+nothing left under the final output names, and no flight of a refused profile.
+
+Table-driven: each case is (id, argv or profile corruption, text the one line must contain).
+Profile faults corrupt a valid steady profile made once per session (a steady plan is cheap).
+Everything runs in-process through `sim_validation.cli.main` except the Ctrl-C case.
+"""
+from __future__ import annotations
+
+import copy
+import errno
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import ROOT
+
+import sim_validation.cli.plan as cli_plan
+from planner.profile import Profile
+from planner.profile_check import check_against
+from sim_validation.cli import main
+
+
+def one_error_line(capfd) -> str:
+    """stderr holds exactly one line, "error: ..."; that line."""
+    out, err = capfd.readouterr()
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, f"stderr is not one line: {err!r}"
+    assert lines[0].startswith("error: "), lines[0]
+    assert out == "", f"stdout not empty: {out!r}"
+    return lines[0]
+
+
+def leftovers(folder) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+# -- plan ---------------------------------------------------------------------------------------
+PLAN_CASES = [
+    ("theta-negative", ["--theta", "-1"], ">= 0"),
+    ("theta-negative-unit", ["--theta", "-1.6kg/s"], ">= 0"),
+    ("theta-word", ["--theta", "fast"], "not understood"),
+    ("theta-unit", ["--theta", "1.6lb/s"], "unknown unit"),
+    ("theta-nan", ["--theta", "nan"], "allowed: a number >= 0"),
+    ("theta-inf", ["--theta", "inf"], "allowed: a number >= 0"),
+    ("range-one-number", ["--theta", "0", "--energy-range-km", "6"], "two numbers"),
+    ("range-reversed", ["--theta", "0", "--energy-range-km", "17,6"], "A < B"),
+    ("range-words", ["--theta", "0", "--energy-range-km", "a,b"], "two numbers"),
+    ("range-inf", ["--theta", "0", "--energy-range-km", "6,inf"], "finite"),
+    ("range-outside-model", ["--theta", "0", "--energy-range-km", "1,100"], "outside the F4PM model"),
+    ("n-energies-small", ["--theta", "0", "--n-energies", "2"], "from 3 to 1001"),
+    ("n-energies-huge", ["--theta", "0", "--n-energies", "20000"], "from 3 to 1001"),
+    ("n-energies-word", ["--theta", "0", "--n-energies", "many"], "invalid int"),
+    ("steady-range-inf", ["--theta", "0", "--profile", "steady", "--steady-range-km", "inf", "--out", "{out}"],
+     "finite"),
+    ("steady-range-1e300", ["--theta", "0", "--profile", "steady", "--steady-range-km", "1e300",
+                            "--out", "{out}"], "<= 5000"),
+    ("steady-range-zero", ["--theta", "0", "--profile", "steady", "--steady-range-km", "0", "--out", "{out}"],
+     "> 0"),
+    ("steady-range-negative", ["--theta", "0", "--profile", "steady", "--steady-range-km", "-5",
+                               "--out", "{out}"], "> 0"),
+    ("steady-range-without-profile", ["--theta", "0", "--steady-range-km", "60"], "only with --profile steady"),
+    ("wavelength-inf", ["--theta", "0", "--methods", "averaging", "--wavelength-km", "inf"], "finite"),
+    ("wavelength-zero", ["--theta", "0", "--methods", "averaging", "--wavelength-km", "0"], "> 0"),
+    ("wavelength-without-averaging", ["--theta", "0", "--methods", "none", "--wavelength-km", "40"],
+     "includes averaging"),
+    ("periods-zero", ["--theta", "0", "--profile", "averaging", "--periods", "0", "--out", "{out}"],
+     "from 1 to 50"),
+    ("periods-huge", ["--theta", "0", "--profile", "averaging", "--periods", "1000", "--out", "{out}"],
+     "from 1 to 50"),
+    ("periods-without-profile", ["--theta", "0", "--periods", "3"], "only with --profile averaging"),
+    ("methods-unknown", ["--theta", "0", "--methods", "magic"], "allowed: relaxation, averaging, both, none"),
+    ("methods-empty", ["--theta", "0", "--methods", ","], "empty"),
+    ("E1-with-none", ["--theta", "0", "--methods", "none", "--E1-km", "8", "--dE-km", "1"], "includes relaxation"),
+    ("E1-without-dE", ["--theta", "0", "--methods", "relaxation", "--E1-km", "8"], "go together"),
+    ("dE-negative", ["--theta", "0", "--methods", "relaxation", "--E1-km", "8", "--dE-km", "-1"], "> 0"),
+    ("averaging-energy-with-none", ["--theta", "0", "--methods", "none", "--averaging-energy-km", "10"],
+     "includes averaging"),
+    ("averaging-energy-outside", ["--theta", "0", "--methods", "averaging", "--averaging-energy-km", "99"],
+     "outside the energy range"),
+    ("hodograph-without-figures", ["--theta", "0", "--hodograph-energy-km", "10"], "only with --figures"),
+    ("profile-without-out", ["--theta", "0", "--profile", "steady"], "needs --out"),
+    ("profile-method-not-planned", ["--theta", "0", "--profile", "relaxation", "--methods", "none",
+                                    "--out", "{out}"], "needs --methods to include"),
+    ("out-empty", ["--theta", "0", "--out", ""], "empty path"),
+    ("out-is-folder", ["--theta", "0", "--out", "{tmp}"], "is a folder"),
+    ("out-below-file", ["--theta", "0", "--out", "{file}/plan.json"], "is a file, not a folder"),
+    ("figures-below-file", ["--theta", "0", "--figures", "{file}/figs"], "is a file, not a folder"),
+    ("figures-is-file", ["--theta", "0", "--figures", "{file}"], "not a folder"),
+    ("aircraft-unknown", ["--theta", "0", "--aircraft", "F16"], "invalid choice"),
+    ("option-unknown", ["--theta", "0", "--speed", "9"], "unrecognized"),
+    ("theta-missing", [], "required"),
+]
+
+
+def _fill(argv, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    return [a.format(out=tmp_path / "out.json", tmp=tmp_path, file=blocker) for a in argv]
+
+
+@pytest.mark.parametrize("argv,expect", [c[1:] for c in PLAN_CASES], ids=[c[0] for c in PLAN_CASES])
+def test_plan_refuses(argv, expect, tmp_path, capfd):
+    assert main(["plan", *_fill(argv, tmp_path)]) == 2
+    assert expect in one_error_line(capfd)
+    assert leftovers(tmp_path) == ["a-file"]
+
+
+def _disk_full(*_args, **_kw):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+DISK_FULL_CASES = [
+    ("out-json", ["--out", "{out}"], ("sim_validation.cli.plan", "write_json_atomic")),
+    ("out-profile", ["--profile", "steady", "--steady-range-km", "60", "--out", "{out}"],
+     ("planner.profile", "write_atomic")),
+    ("figures", ["--figures", "{tmp}/figs"], ("sim_validation.cli.plan", "write_figures")),
+]
+
+
+@pytest.mark.parametrize("argv,target", [c[1:] for c in DISK_FULL_CASES], ids=[c[0] for c in DISK_FULL_CASES])
+def test_plan_disk_full_is_one_line(argv, target, tmp_path, capfd, monkeypatch):
+    monkeypatch.setattr(sys.modules[target[0]] if target[0] in sys.modules else __import__(target[0], fromlist=["x"]),
+                        target[1], _disk_full)
+    assert main(["plan", "--theta", "0", "--methods", "none", "--n-energies", "11", *_fill(argv, tmp_path)]) == 2
+    assert "No space left on device" in one_error_line(capfd)
+    assert not (tmp_path / "out.json").exists()
+    assert list((tmp_path / "figs").glob("*.png")) == [] if (tmp_path / "figs").exists() else True
+
+
+# -- identify and validate: refused before any JSBSim or pipeline work ----------------------------
+IDENTIFY_CASES = [
+    ("points-few", ["--check", "--points", "5"], "from 25 to 2000"),
+    ("points-many", ["--check", "--points", "100000"], "from 25 to 2000"),
+    ("points-without-check", ["--points", "30"], "only with --check"),
+    ("aircraft-unknown", ["--aircraft", "F16"], "invalid choice"),
+    ("points-word", ["--check", "--points", "x"], "invalid int"),
+]
+
+
+@pytest.mark.parametrize("argv,expect", [c[1:] for c in IDENTIFY_CASES], ids=[c[0] for c in IDENTIFY_CASES])
+def test_identify_refuses(argv, expect, capfd):
+    assert main(["identify", *argv]) == 2
+    assert expect in one_error_line(capfd)
+
+
+VALIDATE_CASES = [
+    ("out-is-file", ["--out", "{file}"], "not a folder"),
+    ("out-below-file", ["--out", "{file}/run"], "is a file, not a folder"),
+    ("out-empty", ["--out", ""], "empty path"),
+    ("workers-zero", ["--workers", "0"], ">= 1"),
+    ("aircraft-unknown", ["--aircraft", "F16"], "unknown"),
+    ("theta-negative-unit", ["--theta", "-1.6kg/s"], ">= 0"),
+]
+
+
+@pytest.mark.parametrize("argv,expect", [c[1:] for c in VALIDATE_CASES], ids=[c[0] for c in VALIDATE_CASES])
+def test_validate_refuses_before_work(argv, expect, tmp_path, capfd, monkeypatch):
+    import sim_validation.cli.validate as cli_validate
+
+    monkeypatch.setattr(cli_validate, "run_pipeline", lambda *a, **k: pytest.fail("pipeline started"))
+    assert main(["validate", *_fill(argv, tmp_path)]) == 2
+    assert expect in one_error_line(capfd)
+    assert leftovers(tmp_path) == ["a-file"]
+
+
+# -- simulate: refused profiles, never flown ------------------------------------------------------
+@pytest.fixture(scope="session")
+def steady_doc(tmp_path_factory) -> dict:
+    """A valid quick steady profile of F4PM (60 km), as its JSON dict."""
+    path = tmp_path_factory.mktemp("profile") / "steady.json"
+    assert main(["plan", "--theta", "0", "--profile", "steady", "--methods", "none", "--steady-range-km", "60",
+                 "--out", str(path)]) == 0
+    return json.loads(path.read_text())
+
+
+def _seg(d):
+    return d["segments"][0]
+
+
+def _as_track(d, h=None):
+    """The steady hold as one level "track" segment at the same energy (a valid profile)."""
+    s = _seg(d)
+    from aircraft.tables import load_model
+    a = float(load_model("F4PM").sound_speed_m_s(s["altitude_m"]))
+    e = s["altitude_m"] + (s["mach"] * a) ** 2 / (2 * 9.80665)
+    r = s["end"]["range_m"]
+    s.update(law="track", range_table_m=[0.0, r / 2, r], altitude_track_m=[h or s["altitude_m"]] * 3,
+             gamma_track_rad=[0.0] * 3, thrust_fraction_track=[s["thrust_fraction"]] * 3, energy_m=e,
+             altitude_m=None, mach=None)
+
+
+def _as_command(d, h=None):
+    """The steady hold as a "command" segment rising 100 m of energy along a flat table."""
+    _as_track(d)
+    s = _seg(d)
+    e = s["energy_m"]
+    s.update(law="command", end={"type": "energy", "range_m": None, "energy_m": e + 100.0, "direction": 1},
+             energy_table_m=[e - 100.0, e + 100.0], altitude_table_m=[h or s["altitude_track_m"][0]] * 2,
+             range_table_m=[], altitude_track_m=[], gamma_track_rad=[], thrust_fraction_track=[], energy_m=None)
+
+
+def _set(path, value):
+    def f(d):
+        *head, last = path
+        for k in head:
+            d = d[k]
+        d[last] = value
+    return f
+
+
+def _scale(path, factor):
+    def f(d):
+        *head, last = path
+        for k in head:
+            d = d[k]
+        d[last] = d[last] * factor
+    return f
+
+
+def _both(*fs):
+    def f(d):
+        for g in fs:
+            g(d)
+    return f
+
+
+def _all_predictions(v):
+    return lambda d: _seg(d)["predicted"].update(fuel_N=v, time_s=v, range_m=v)
+
+
+SEG = ("segments", 0)
+PROFILE_CASES = [
+    # class: inconsistent predictions
+    ("cost-disagrees", _scale(("predicted_cost_N_per_m",), 4.21), "disagrees with its segments"),
+    ("cost-nan", _set(("predicted_cost_N_per_m",), math.nan), "disagrees with its segments"),
+    ("predictions-1N", _all_predictions(1.0), "mean speed"),
+    ("predictions-zero", _all_predictions(0.0), "must be > 0"),
+    ("time-zero", _set((*SEG, "predicted", "time_s"), 0.0), "must be > 0"),
+    ("time-tiny", _set((*SEG, "predicted", "time_s"), 1.0), "mean speed"),
+    ("fuel-negative", _set((*SEG, "predicted", "fuel_N"), -5.0), "finite and >= 0"),
+    ("fuel-nan", _set((*SEG, "predicted", "fuel_N"), math.nan), "finite and >= 0"),
+    ("range-1e12", _both(_set((*SEG, "predicted", "range_m"), 1e12), _set((*SEG, "end", "range_m"), 1e12)),
+     "10000000 m"),
+    # class: foreign aircraft, tables or weight
+    ("weight-differs", _scale(("weight_N",), 1.1), "differs from the F4PM weight"),
+    ("flown-as-F4N", _set(("aircraft",), "F4N"), "tables_sha256"),
+    ("aircraft-unknown", _set(("aircraft",), "F16"), "unknown"),
+    ("hash-missing", lambda d: d.pop("tables_sha256"), "no tables_sha256"),
+    ("hash-wrong", _set(("tables_sha256",), "0" * 64), "differs from the F4PM tables"),
+    # class: outside the envelope
+    ("hold-mach-4", _set((*SEG, "mach"), 4.0), "leaves the F4PM tables"),
+    ("hold-100m", _both(_set((*SEG, "altitude_m"), 100.0), _set(("initial_altitude_m",), 100.0)), "allowed 300"),
+    ("hold-30km", _both(_set((*SEG, "altitude_m"), 30000.0), _set(("initial_altitude_m",), 30000.0)),
+     "envelope"),
+    ("track-minus-500m", lambda d: _as_track(d, h=-500.0), "envelope"),
+    ("track-30km", lambda d: _as_track(d, h=30000.0), "envelope"),
+    ("command-minus-500m", lambda d: _as_command(d, h=-500.0), "envelope"),
+    ("command-30km", lambda d: _as_command(d, h=30000.0), "envelope"),
+    ("command-end-outside-table", lambda d: (_as_command(d), _set((*SEG, "end", "energy_m"), 1e5)(d)),
+     "outside its command table"),
+    # class: discontinuous
+    ("hold-after-8.9km-start", _both(_set((*SEG, "altitude_m"), 4000.0)), "starts at h 4000 m"),
+    ("initial-altitude-elsewhere", _scale(("initial_altitude_m",), 0.5), "initial altitude"),
+    # class: malformed file
+    ("segments-string", _set(("segments",), "x"), "segments must be a non-empty list"),
+    ("segments-empty", _set(("segments",), []), "segments must be a non-empty list"),
+    ("segments-number", _set(("segments",), [1]), "must be an object"),
+    ("notes-null", _set(("notes",), None), "notes must be an object"),
+    ("settling-word", _set(("notes", "settling_range_m"), "far"), "settling_range_m must be a number"),
+    ("settling-huge", _set(("notes", "settling_range_m"), 1e300), "settling_range_m must be a number"),
+    ("law-unknown", _set((*SEG, "law"), "fly"), "guidance law"),
+    ("end-unknown", _set((*SEG, "end", "type"), "time"), "end type"),
+    ("cycles-zero", _set(("cycles_default",), 0), "cycles_default"),
+    ("theta-negative", _set(("theta_N_per_s",), -1.0), "finite and >= 0"),
+    ("mach-zero", _set(("initial_mach",), 0.0), "finite and > 0"),
+    ("method-number", _set(("method",), 5), "method must be a string"),
+    ("format-wrong", _set(("format",), "other/2"), "not a cruise-dash profile"),
+    ("field-unknown", _set(("colour",), "red"), "malformed"),
+    ("end-missing", lambda d: _seg(d).pop("end"), "must be an object"),
+]
+
+
+@pytest.fixture
+def no_flight(monkeypatch):
+    """Any flight attempted fails the test."""
+    import sim_validation.jsbsim_runner as jr
+    import sim_validation.pointmass_runner as pr
+
+    monkeypatch.setattr(jr, "fly_jsbsim", lambda *a, **k: pytest.fail("a refused profile was flown"))
+    monkeypatch.setattr(pr, "fly_pointmass", lambda *a, **k: pytest.fail("a refused profile was flown"))
+
+
+def _simulate(path, capfd, *extra) -> str:
+    assert main(["simulate", str(path), "--sim", "pointmass", *extra]) == 2
+    return one_error_line(capfd)
+
+
+@pytest.mark.parametrize("corrupt,expect", [c[1:] for c in PROFILE_CASES], ids=[c[0] for c in PROFILE_CASES])
+def test_simulate_refuses_profile(corrupt, expect, steady_doc, tmp_path, capfd, no_flight):
+    d = copy.deepcopy(steady_doc)
+    corrupt(d)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(d))
+    assert expect in _simulate(path, capfd)
+
+
+FILE_CASES = [
+    ("missing", lambda p: None, "does not exist"),
+    ("directory", lambda p: p.mkdir(), "is a directory"),
+    ("not-json", lambda p: p.write_text("{segments"), "not valid JSON"),
+    ("not-utf8", lambda p: p.write_bytes(b"\xff\xfe\x00{"), "not UTF-8"),
+    ("nested-deep", lambda p: p.write_text("[" * 200000 + "]" * 200000), "nested too deeply"),
+    ("json-list", lambda p: p.write_text("[1, 2]"), "not a cruise-dash profile"),
+]
+
+
+@pytest.mark.parametrize("make,expect", [c[1:] for c in FILE_CASES], ids=[c[0] for c in FILE_CASES])
+def test_simulate_refuses_file(make, expect, tmp_path, capfd, no_flight):
+    path = tmp_path / "p.json"
+    make(path)
+    assert expect in _simulate(path, capfd)
+
+
+@pytest.mark.parametrize("cycles,expect", [("0", "from 1 to 50"), ("51", "from 1 to 50"), ("x", "integer")])
+def test_simulate_refuses_cycles(cycles, expect, steady_doc, tmp_path, capfd, no_flight):
+    path = tmp_path / "ok.json"
+    path.write_text(json.dumps(steady_doc))
+    assert expect in _simulate(path, capfd, "--cycles", cycles)
+
+
+@pytest.mark.parametrize("shape", [None, _as_track, _as_command])
+def test_valid_profiles_pass_the_check(shape, steady_doc):
+    """The controls: the untouched profile and its track and command forms are accepted."""
+    from aircraft.tables import load_model
+
+    d = copy.deepcopy(steady_doc)
+    if shape:
+        shape(d)
+    check_against(Profile.from_dict(d), load_model("F4PM"))
+
+
+# -- JSBSim prints and Ctrl-C -------------------------------------------------------------------
+def test_failed_trim_prints_nothing_on_stdout(capfd):
+    from aircraft.session import Session
+
+    s = Session("F4PM")
+    s.set_ic(1000.0, 1.8)    # supersonic at 1 km: no trim (JSBSim says "Sorry, udot ...")
+    with pytest.raises(RuntimeError):
+        s.trim()
+    out, err = capfd.readouterr()
+    assert out == ""
+    assert "trimmable" in err
+
+
+def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
+    out = tmp_path / "plan.json"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    p = subprocess.Popen([sys.executable, "-m", "sim_validation.cli", "plan", "--theta", "0", "--quick",
+                          "--methods", "relaxation", "--out", str(out)], cwd=ROOT, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6.0)          # model loaded, curves done: the relaxation's IPOPT solves are running
+    assert p.poll() is None, "the plan ended before it could be interrupted"
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    p.communicate(timeout=30)
+    assert p.returncode == 130
+    assert time.monotonic() - t0 < 3.0
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_cli_plan_module_is_the_patched_one():
+    # the disk-full cases patch names looked up in these modules at call time
+    assert hasattr(cli_plan, "write_json_atomic") and hasattr(cli_plan, "write_figures")
