@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import time
-import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,11 +18,13 @@ import numpy as np
 from aircraft.registry import DEFAULT_ENERGY_RANGE_M
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
+from planner.errors import PlanningError
 from planner.figures import write_figures
 from planner.flyable import QUICK_STEADY_RANGE_M, flyable_profiles
 from planner.hodograph import hodograph
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, compute_plan, method_figures
-from planner.profile import Profile
+from planner.profile import Profile, ProfileError
+from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 
 from .measurement import energy_cost_N_per_m, measure
@@ -172,6 +173,8 @@ def fly_one(job: FlightJob) -> dict:
            "theta_kg_per_s": pp.theta_N_per_s / G0_M_PER_S2, "sim": job.sim, "rrd": None}
     try:
         prof = Profile.from_dict(pp.profile)
+        model = load_model(prof.aircraft)
+        check_against(prof, model)   # the same refusal `simulate` applies, before anything flies
         name = Path(job.rrd_path).name.replace(f"_{job.sim}.rrd", ".json")
         ppath = Path(job.rrd_path).parent.parent / "profiles" / name
         if job.sim == "jsbsim":  # one file per profile, flown by both simulators
@@ -180,7 +183,6 @@ def fly_one(job: FlightJob) -> dict:
         row["cost_pred_N_per_km"] = prof.predicted_cost_N_per_m * 1e3
         row["cost_pred_finite_N_per_km"] = (prof.predicted_finite_cost_N_per_m * 1e3
                                             if prof.predicted_finite_cost_N_per_m else None)
-        model = load_model(prof.aircraft)
         if job.sim == "jsbsim":
             from sim_validation.jsbsim_runner import fly_jsbsim
             res = fly_jsbsim(prof, cycles=pp.cycles, model=model)
@@ -204,9 +206,13 @@ def fly_one(job: FlightJob) -> dict:
             from sim_validation.flight_figures import planned_vs_flown
 
             row["figure"] = str(planned_vs_flown(Path(job.figure_path), prof, res, m, row["status"]))
-    except Exception as e:  # a crash is a named failure in the report, never a number
-        row.update(status="failed", failure_reason=f"{type(e).__name__}: {e}".splitlines()[0],
-                   status_reason=f"{type(e).__name__}: {e}".splitlines()[0], traceback=traceback.format_exc(limit=3))
+    except ProfileError as e:  # the planner made a profile the model cannot fly: refused, not flown
+        why = str(e).splitlines()[0]
+        row.update(status="refused", failure_kind="refused", failure_reason=why, status_reason=why)
+    except PlanningError as e:  # k at the flown energy could not be found: no honest cost
+        why = f"{type(e).__name__}: {e}".splitlines()[0]
+        row.update(status="failed", failure_kind="no-energy-cost", failure_reason=why, status_reason=why)
+    # anything else is a programming error: it propagates and fails the run with its traceback
     return row
 
 

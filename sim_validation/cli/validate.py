@@ -56,4 +56,4 @@ def run(args) -> int:
         print(summary_table(rep))
         print(f"report: {out / 'report.md'}; recordings: {out / 'recordings'}; open with "
               f".venv/bin/rerun {out / 'plan.rrd'}")
-    return 1 if any(r["status"] == "failed" for r in rep["runs"]) else 0
+    return 1 if any(r["status"] in ("failed", "refused") for r in rep["runs"]) else 0
