@@ -52,6 +52,7 @@ class PlanJob:
     energy_range_m: tuple[float, float]
     out_dir: str
     quick: bool
+    figures: bool = True     # PNG figures of the plan (paper's figures); off for speed
 
 
 @dataclass
@@ -97,8 +98,10 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     skipped = [{"method": n.method, "label": n.label, "reason": n.reason} for n in not_flown]
     tag = f"{job.aircraft}_theta{job.theta_N_per_s:.2f}"
     fig_dir = Path(job.out_dir) / "figures" / tag
-    figures = [str(p) for p in write_figures(fig_dir, model, plan.steady, plan.chattering)]
-    figures += [str(p) for p in method_figures(plan, model, fig_dir)]
+    figures = []
+    if job.figures:
+        figures = [str(p) for p in write_figures(fig_dir, model, plan.steady, plan.chattering)]
+        figures += [str(p) for p in method_figures(plan, model, fig_dir)]
     energies = {(f.method, f.label): flown_energy(model, f.profile) for f in flights}
     return PlanOutcome(job.aircraft, job.theta_N_per_s, plan.to_json(), profiles, skipped,
                        plan_series(model, plan, job.quick), figures, time.perf_counter() - t0,
@@ -279,18 +282,23 @@ def rrd_name(pp: PlannedProfile, sim: str) -> str:
     return f"{pp.aircraft}_{pp.method}_{label}_theta{pp.theta_N_per_s:.2f}_{sim}.rrd"
 
 
-def _flight_jobs(plan: PlanOutcome, out_dir: Path) -> list[FlightJob]:
-    """Every flight of one plan: each profile in each simulator, with its recording and figure paths."""
-    return [FlightJob(pp, sim, str(out_dir / "recordings" / rrd_name(pp, sim)),
-                      str(out_dir / "figures" / "flights" / rrd_name(pp, sim).replace(".rrd", ".png")))
+def _flight_jobs(plan: PlanOutcome, out_dir: Path, figures: bool = True) -> list[FlightJob]:
+    """Every flight of one plan: each profile in each simulator, with its recording and (with
+    `figures`) its planned-against-flown figure."""
+    def figure(pp, sim):
+        return str(out_dir / "figures" / "flights" / rrd_name(pp, sim).replace(".rrd", ".png")) if figures else None
+
+    return [FlightJob(pp, sim, str(out_dir / "recordings" / rrd_name(pp, sim)), figure(pp, sim))
             for pp in plan.profiles for sim in SIMULATORS]
 
 
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
-                 energy_range_m=DEFAULT_ENERGY_RANGE_M, workers: int = 2, progress=None) -> dict:
-    """Everything `validate` does short of writing the report files."""
+                 energy_range_m=DEFAULT_ENERGY_RANGE_M, workers: int = 2, progress=None,
+                 figures: bool = True) -> dict:
+    """Everything `validate` does short of writing the report files (`figures`: the PNG figures
+    of the plans and flights; recordings and reports are always written)."""
     t0 = time.perf_counter()
-    jobs = [PlanJob(a, th, energy_range_m, str(out_dir), quick) for a in aircraft for th in thetas]
+    jobs = [PlanJob(a, th, energy_range_m, str(out_dir), quick, figures) for a in aircraft for th in thetas]
     plans: list[PlanOutcome] = []
     n_steps = [0, len(jobs)]
     ex = executor(workers)
@@ -306,7 +314,7 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
                 if job is None:
                     plan = f.result()
                     plans.append(plan)
-                    fjobs = _flight_jobs(plan, out_dir)
+                    fjobs = _flight_jobs(plan, out_dir, figures)
                     pending.update({ex.submit(fly_one, fj): fj for fj in fjobs})
                     n_steps[1] += len(fjobs)
                     note = f"planned {plan.aircraft} theta {plan.theta_N_per_s:.2f} N/s"
@@ -330,12 +338,12 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
         raise
     ex.shutdown(wait=True)
     plans.sort(key=lambda p: (aircraft.index(p.aircraft), p.theta_N_per_s))
-    fjobs = [fj for p in plans for fj in _flight_jobs(p, out_dir)]
+    fjobs = [fj for p in plans for fj in _flight_jobs(p, out_dir, figures)]
     key = {(j.planned.aircraft, j.planned.method, j.planned.label, j.planned.theta_N_per_s, j.sim): i
            for i, j in enumerate(fjobs)}
     rows.sort(key=lambda r: key.get((r["aircraft"], r["method"], r["label"], r["theta_N_per_s"], r["sim"]), 1e9))
     add_splits(rows)
-    return {"plans": plans, "runs": rows, "wall_s": time.perf_counter() - t0}
+    return {"plans": plans, "runs": rows, "wall_s": time.perf_counter() - t0, "figures": figures}
 
 
 def add_splits(rows: list[dict]) -> None:

@@ -172,7 +172,7 @@ def write_validation(out: Path, result: dict, inputs: dict) -> dict:
     rep = build_report(result, inputs)
     write_plan_recording(out / "plan.rrd", result["plans"])
     rep["plan_rrd"] = str(out / "plan.rrd")
-    for p in result["plans"]:
+    for p in result["plans"] if result["figures"] else []:
         rows = [r for r in rep["runs"] if r["aircraft"] == p.aircraft and r["theta_N_per_s"] == p.theta_N_per_s]
         f = cost_vs_energy_with_flights(out / "figures" / f"{p.aircraft}_theta{p.theta_N_per_s:.2f}" /
                                         "cost_vs_energy_flown.png", p.plan, rows, p.flown_energies)

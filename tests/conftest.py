@@ -29,7 +29,8 @@ def quick_validation(tmp_path_factory):
     from sim_validation.cli import main
 
     out = tmp_path_factory.mktemp("validate") / "run"
-    rc = main(["validate", "--quick", "--aircraft", "all", "--out", str(out)])
+    # no figures: no test reads them, and they cost ~20 s of this shared fixture
+    rc = main(["validate", "--quick", "--aircraft", "all", "--no-figures", "--out", str(out)])
     import json
 
     rep = json.loads((out / "report.json").read_text())

@@ -63,3 +63,11 @@ def test_plan_recording(quick_validation):
 def test_no_temporary_files_left(quick_validation):
     left = [p for p in quick_validation["out"].rglob("*") if ".tmp" in p.name]
     assert left == []
+
+
+def test_no_figures_means_no_png_but_a_full_report(quick_validation):
+    """`validate --no-figures` (the fixture's) writes the report and every recording, and no PNG."""
+    out = quick_validation["out"]
+    assert not list(out.rglob("*.png"))
+    assert (out / "report.md").is_file() and (out / "plan.rrd").is_file()
+    assert all(r.get("figure") is None for r in quick_validation["report"]["runs"])

@@ -27,6 +27,8 @@ def add_arguments(p) -> None:
     p.add_argument("--quick", action="store_true", help="coarser plans, shorter flights (<= 90 s)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--json", action="store_true", help="print report.json on stdout")
+    p.add_argument("--no-figures", action="store_true",
+                   help="no PNG figures (the report and the recordings are still written)")
     p.add_argument("--record-baselines", metavar="PATH", default=None,
                    help="re-record the regression baselines (tests/baselines/*.json) from this run")
 
@@ -44,7 +46,8 @@ def run(args) -> int:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     out = checks.output_folder(args.out, "--out") or Path(f"logs/{_dt.datetime.now():%Y%m%d-%H%M%S}")
     bar = Progress("validate", quiet=args.json)
-    result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update)
+    result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
+                          figures=not args.no_figures)
     bar.done()
     rep = write_validation(out, result, {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick,
                                          "out": str(out)})
