@@ -94,7 +94,7 @@ def level_eval(model, energy_m, altitude_m, theta_N_per_s: float) -> LevelEval:
 @dataclass
 class HodographEval:
     """Hodograph points (r, c) of level flight (gamma = 0, n = 1) at an array of (E, h, tau)."""
-    energy_rate: np.ndarray      # r = dE/dR = (T cos(alpha) - D) / W (m/m), NaN if infeasible
+    energy_rate_m_per_m: np.ndarray      # r = dE/dR = (T cos(alpha) - D) / W (m/m), NaN if infeasible
     cost_N_per_m: np.ndarray     # c = (F + theta) / V, NaN if infeasible
     feasible: np.ndarray         # bool: envelope_mask and 0 <= tau <= 1
     mach: np.ndarray

@@ -563,8 +563,9 @@ def check_solution(model, w: WavelengthSolution) -> dict:
 
 
 def averaging_profile(model, result: AveragingResult, wavelength_m: float | None = None,
-                      periods: int = 3) -> Profile:
-    """One "track" period (h, gamma, tau, n against range) flown `periods` times.
+                      cycles: int = 3) -> Profile:
+    """One "track" period (h, gamma, tau, n against range) flown `cycles` times (a cycle of an
+    averaging oscillation is one period).
 
     wavelength_m None: the converged wavelength of least cost. The segment's prediction is the
     collocation's fuel, time and range of one period; predicted_cost_N_per_m is the average cost.
@@ -598,7 +599,7 @@ def averaging_profile(model, result: AveragingResult, wavelength_m: float | None
                   energy_m=float(result.energy_m))
     return Profile(aircraft=model.name, method="averaging", theta_N_per_s=float(result.theta_N_per_s),
                    weight_N=float(model.weight_N), initial_altitude_m=h0, initial_mach=m0, segments=[seg],
-                   cycles_default=int(periods), predicted_cost_N_per_m=float(w.cost_N_per_m),
+                   cycles_default=int(cycles), predicted_cost_N_per_m=float(w.cost_N_per_m),
                    notes={"wavelength_m": float(w.wavelength_m), "energy_m": float(result.energy_m),
                           "cost_per_period_N": float(sol.cost_N),
                           "hamiltonian_N_per_km": float(w.hamiltonian_N_per_km),

@@ -46,10 +46,10 @@ def figure_hodograph(model, energy_m: float, theta_N_per_s: float, path, title: 
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     cmap = plt.get_cmap("viridis")
     hs = hg.altitude_m
-    rows = [i for i in range(len(hs)) if np.any(np.isfinite(hg.energy_rate[i]))]
+    rows = [i for i in range(len(hs)) if np.any(np.isfinite(hg.energy_rate_m_per_m[i]))]
     for i in rows[::2]:
         col = cmap((hs[i] - hs[rows[0]]) / max(hs[rows[-1]] - hs[rows[0]], 1.0))
-        ax.plot(hg.energy_rate[i] * 1e3, hg.cost_N_per_m[i] * 1e3, "-", color=col, lw=0.7, alpha=0.8)
+        ax.plot(hg.energy_rate_m_per_m[i] * 1e3, hg.cost_N_per_m[i] * 1e3, "-", color=col, lw=0.7, alpha=0.8)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(hs[rows[0]] / 1e3, hs[rows[-1]] / 1e3)) if rows else None
     if sm is not None:
         fig.colorbar(sm, ax=ax, label="altitude (km)", pad=0.12)
@@ -60,9 +60,9 @@ def figure_hodograph(model, energy_m: float, theta_N_per_s: float, path, title: 
                 label=f"steady state {ss.cost_N_per_km:.2f} N/km")
     if ch.feasible and not ch.convex:
         for p, lab, mk in ((ch.coast, "A coast", "o"), (ch.thrust, "B thrust", "^")):
-            ax.plot([p.energy_rate * 1e3], [p.cost_N_per_m * 1e3], mk, color="tab:red", ms=9,
+            ax.plot([p.energy_rate_m_per_m * 1e3], [p.cost_N_per_m * 1e3], mk, color="tab:red", ms=9,
                     label=f"{lab}: h {p.altitude_m / 1e3:.2f} km, M {p.mach:.3f}, tau {p.thrust_fraction:.2f}")
-        ax.plot([ch.coast.energy_rate * 1e3, ch.thrust.energy_rate * 1e3],
+        ax.plot([ch.coast.energy_rate_m_per_m * 1e3, ch.thrust.energy_rate_m_per_m * 1e3],
                 [ch.coast.cost_N_per_m * 1e3, ch.thrust.cost_N_per_m * 1e3], "r--", lw=1)
         ax.plot([0], [ch.cost_N_per_km], "D", color="tab:red", ms=7, label=f"D chattering {ch.cost_N_per_km:.2f} N/km")
     ax.axvline(0, color="gray", lw=0.6)

@@ -189,14 +189,14 @@ def relaxation_flights(model: AircraftModel, plan: Plan,
 
 
 def averaging_flyable(model: AircraftModel, plan: Plan, wavelength_m: float | None = None,
-                      periods: int = OSCILLATION_CYCLES) -> Profile:
-    """`periods` periods of the plan's averaging oscillation at `wavelength_m` (m; default
+                      cycles: int = OSCILLATION_CYCLES) -> Profile:
+    """`cycles` periods of the plan's averaging oscillation at `wavelength_m` (m; default
     `flown_wavelength`), its energy excursion (m) in `notes["energy_excursion_m"]`."""
     avg = plan.averaging
     if avg is None:
         raise InfeasibleError(f"no averaging oscillation: {plan.failure_reason('averaging')}")
     wl = wavelength_m if wavelength_m is not None else flown_wavelength(avg, model)
-    prof = averaging_profile(model, avg, wl, periods)
+    prof = averaging_profile(model, avg, wl, cycles)
     w = min(avg.converged(), key=lambda x: abs(x.wavelength_m - prof.notes["wavelength_m"]))
     prof.notes["energy_excursion_m"] = energy_excursion_m(model, w.solution)
     return prof

@@ -74,14 +74,14 @@ class HullPoint:
     mach: float
     speed_m_s: float
     thrust_fraction: float      # tau in [0, 1]
-    energy_rate: float          # r = dE/dR, m per m
+    energy_rate_m_per_m: float          # r = dE/dR, m per m
     cost_N_per_m: float         # c = (F + theta) / V
 
     def to_json(self) -> dict:
         """JSON-safe dict, cost in N/km."""
         return {k: strict_json(v) for k, v in dict(
             altitude_m=self.altitude_m, mach=self.mach, speed_m_s=self.speed_m_s,
-            thrust_fraction=self.thrust_fraction, energy_rate=self.energy_rate,
+            thrust_fraction=self.thrust_fraction, energy_rate_m_per_m=self.energy_rate_m_per_m,
             cost_N_per_km=self.cost_N_per_m * 1e3).items()}
 
 
@@ -153,7 +153,7 @@ class Hodograph:
     theta_N_per_s: float
     altitude_m: np.ndarray          # (n_alt,) grid altitudes h (m)
     thrust_fraction: np.ndarray     # (n_tau,) grid thrust fractions tau
-    energy_rate: np.ndarray         # (n_alt, n_tau) r (m/m), NaN where infeasible
+    energy_rate_m_per_m: np.ndarray         # (n_alt, n_tau) r (m/m), NaN where infeasible
     cost_N_per_m: np.ndarray        # (n_alt, n_tau) c (N/m), NaN where infeasible
     hull_energy_rate: np.ndarray    # r of the grid points' lower hull vertices, increasing
     hull_cost_N_per_m: np.ndarray   # c of the same vertices (N/m)
@@ -245,7 +245,7 @@ def _grid_tangents(ev, hgrid, tgrid, shape):
     active = np.zeros(k, bool)
     hulls = []
     for i in range(k):
-        hv, edge = _edge_at_zero(ev.energy_rate[i], ev.cost_N_per_m[i])
+        hv, edge = _edge_at_zero(ev.energy_rate_m_per_m[i], ev.cost_N_per_m[i])
         hulls.append(hv)
         if edge is None:
             continue
@@ -253,7 +253,7 @@ def _grid_tangents(ev, hgrid, tgrid, shape):
         for s, f in enumerate(edge):
             a, b = np.unravel_index(f, shape)
             start[i, s] = hgrid[i, a], tgrid[b]
-        ra, rb = ev.energy_rate[i].flat[edge[0]], ev.energy_rate[i].flat[edge[1]]
+        ra, rb = ev.energy_rate_m_per_m[i].flat[edge[0]], ev.energy_rate_m_per_m[i].flat[edge[1]]
         ca, cb = ev.cost_N_per_m[i].flat[edge[0]], ev.cost_N_per_m[i].flat[edge[1]]
         lam[i] = -(cb - ca) / (rb - ra) if rb > ra else 0.0
     return start, lam, active, hulls
@@ -280,11 +280,11 @@ class _TangentPolish:
 
         def fun(x):
             he = hodograph_eval(self.model, e2[:, None], x[..., 0], x[..., 1], self.theta)
-            return _finite(he.cost_N_per_m + lam2[:, None] * he.energy_rate)
+            return _finite(he.cost_N_per_m + lam2[:, None] * he.energy_rate_m_per_m)
 
         x, _ = zoom_search(fun, self.xs[rows].reshape(-1, 2), lo2, hi2, w, levels=18 if first else 12, points=3)
         he = hodograph_eval(self.model, e2, x[:, 0], x[:, 1], self.theta)
-        return x.reshape(-1, 2, 2), he.energy_rate.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
+        return x.reshape(-1, 2, 2), he.energy_rate_m_per_m.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
 
     def newton(self, todo, iterations: int) -> None:
         """Move lambda of the rows `todo` until H_A = H_B (to 1e-13 of c) or A and B stop straddling r = 0."""
@@ -304,13 +304,13 @@ class _TangentPolish:
         """Rows where a grid point lies below the tangent c = H* - lambda r; their A or B is moved
         onto that grid point for a restart."""
         Hstar = np.min(self.c + self.la[:, None] * self.r, axis=1)
-        Hg = ev_act.cost_N_per_m + self.la[:, None, None] * ev_act.energy_rate
+        Hg = ev_act.cost_N_per_m + self.la[:, None, None] * ev_act.energy_rate_m_per_m
         Hg = np.where(np.isfinite(Hg), Hg, np.inf).reshape(len(self.e), -1)
         jmin = np.argmin(Hg, axis=1)
         below = Hg[np.arange(len(self.e)), jmin] < Hstar - 1e-9 * np.abs(Hstar)
         for q in np.flatnonzero(below):
             a, b = np.unravel_index(jmin[q], shape)
-            side = 0 if ev_act.energy_rate[q][a, b] <= 0 else 1
+            side = 0 if ev_act.energy_rate_m_per_m[q][a, b] <= 0 else 1
             self.xs[q, side] = hgrid[q, a], tgrid[b]
         return np.flatnonzero(below)
 
@@ -393,7 +393,7 @@ def _local_slope(model, ss: SteadyStatePoint, theta: float, d: float = 1e-4) -> 
     """-dc/dr along tau at the steady-state point: lambda_E where the hodograph is convex."""
     t = np.clip(ss.thrust_fraction + np.array([-d, d]), 0.0, 1.0)
     he = hodograph_eval(model, ss.energy_m, ss.altitude_m, t, theta)
-    dr = he.energy_rate[1] - he.energy_rate[0]
+    dr = he.energy_rate_m_per_m[1] - he.energy_rate_m_per_m[0]
     return float(-(he.cost_N_per_m[1] - he.cost_N_per_m[0]) / dr) if dr else float("nan")
 
 
@@ -405,7 +405,7 @@ def hodograph(model, energy_m: float, theta_N_per_s: float, n_alt: int = DEFAULT
     pts, (hgrid, tgrid, ev, hulls) = chattering_points(model, [energy_m], theta_N_per_s, n_alt, n_tau,
                                                         steady=ss, return_grid=True)
     hv = hulls[0] if hulls[0] is not None else np.array([], int)
-    r, c = ev.energy_rate[0], ev.cost_N_per_m[0]
+    r, c = ev.energy_rate_m_per_m[0], ev.cost_N_per_m[0]
     return Hodograph(float(energy_m), theta_N_per_s, hgrid[0], tgrid, r, c, r.flat[hv], c.flat[hv], pts[0], ss[0])
 
 

@@ -71,7 +71,7 @@ class TransitionTable:
     thrust_fraction: np.ndarray      # the command tau_c(E), clipped to [0, 1]
     mach: np.ndarray
     speed_m_s: np.ndarray
-    energy_rate: np.ndarray          # dE/dR = excess / W (m/m, signed), NaN outside the envelope
+    energy_rate_m_per_m: np.ndarray          # dE/dR = excess / W (m/m, signed), NaN outside the envelope
     fuel_flow_N_per_s: np.ndarray
     feasible: np.ndarray             # bool per table energy
     reasons: list[str]               # why each infeasible energy is ("" where feasible)
@@ -86,7 +86,7 @@ class TransitionTable:
     def integrand(self, name: str) -> np.ndarray:
         """d(name)/|dE| at the table energies, per metre of energy: "range" (m/m), "fuel" (N/m),
         "time" (s/m), "cost" (N/m); NaN where infeasible."""
-        w = 1.0 / np.abs(self.energy_rate)            # dR/dE = W / |excess|
+        w = 1.0 / np.abs(self.energy_rate_m_per_m)            # dR/dE = W / |excess|
         v = {"range": w, "time": w / self.speed_m_s, "fuel": w * self.fuel_flow_N_per_s / self.speed_m_s,
              "cost": w * (self.fuel_flow_N_per_s + self.theta_N_per_s) / self.speed_m_s}[name]
         return np.where(self.feasible, v, np.nan)
@@ -140,7 +140,8 @@ class TransitionTable:
     def to_json(self) -> dict:
         """JSON-safe dict of the table with cumulative range (m) and cost (N)."""
         return {"kind": self.kind, "energy_m": strict_json(self.energy_m), "altitude_m": strict_json(self.altitude_m),
-                "thrust_fraction": strict_json(self.thrust_fraction), "energy_rate": strict_json(self.energy_rate),
+                "thrust_fraction": strict_json(self.thrust_fraction),
+                "energy_rate_m_per_m": strict_json(self.energy_rate_m_per_m),
                 "cumulative_range_m": strict_json(self.cumulative_at("range", self.energy_m)),
                 "cumulative_cost_N": strict_json(self.cumulative_at("cost", self.energy_m)),
                 "feasible": [bool(v) for v in self.feasible],

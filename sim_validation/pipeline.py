@@ -116,7 +116,7 @@ def plan_series(model, plan: Plan, quick: bool) -> dict:
     lo, hi = plan.energy_range_m
     for E in np.linspace(lo, hi, QUICK_PLAN_RRD_HODOGRAPHS if quick else PLAN_RRD_HODOGRAPHS):
         hg = hodograph(model, float(E), plan.theta_N_per_s)
-        lines = [np.column_stack([hg.energy_rate[i], hg.cost_N_per_m[i] * 1e3])
+        lines = [np.column_stack([hg.energy_rate_m_per_m[i], hg.cost_N_per_m[i] * 1e3])
                  for i in range(0, len(hg.altitude_m), max(1, len(hg.altitude_m) // HODOGRAPH_LINES))]
         lines = [line[np.all(np.isfinite(line), axis=1)] for line in lines]
         hull = np.column_stack([hg.hull_energy_rate, hg.hull_cost_N_per_m * 1e3])

@@ -157,7 +157,7 @@ def test_profile_round_trip(f4pm, result, tmp_path):
     from planner.averaging import averaging_profile
     from planner.profile import Profile
     w = result.wavelengths[3]
-    p = averaging_profile(f4pm, result, w.wavelength_m, periods=4)
+    p = averaging_profile(f4pm, result, w.wavelength_m, cycles=4)
     assert p.cycles_default == 4 and p.method == "averaging" and len(p.segments) == 1
     seg = p.segments[0]
     assert seg.law == "track" and seg.end.range_m == w.wavelength_m

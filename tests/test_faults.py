@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import errno
+import importlib
 import json
 import math
 import os
@@ -69,11 +70,11 @@ PLAN_CASES = [
     ("wavelength-zero", ["--theta", "0", "--methods", "averaging", "--wavelength-km", "0"], "> 0"),
     ("wavelength-without-averaging", ["--theta", "0", "--methods", "none", "--wavelength-km", "40"],
      "includes averaging"),
-    ("periods-zero", ["--theta", "0", "--profile", "averaging", "--periods", "0", "--out", "{out}"],
+    ("cycles-zero", ["--theta", "0", "--profile", "averaging", "--cycles", "0", "--out", "{out}"],
      "from 1 to 50"),
-    ("periods-huge", ["--theta", "0", "--profile", "averaging", "--periods", "1000", "--out", "{out}"],
+    ("cycles-huge", ["--theta", "0", "--profile", "averaging", "--cycles", "1000", "--out", "{out}"],
      "from 1 to 50"),
-    ("periods-without-profile", ["--theta", "0", "--periods", "3"], "only with --profile averaging"),
+    ("cycles-without-profile", ["--theta", "0", "--cycles", "3"], "only with --profile averaging"),
     ("methods-unknown", ["--theta", "0", "--methods", "magic"], "allowed: relaxation, averaging, both, none"),
     ("methods-empty", ["--theta", "0", "--methods", ","], "empty"),
     ("E1-with-none", ["--theta", "0", "--methods", "none", "--E1-km", "8", "--dE-km", "1"], "includes relaxation"),
@@ -125,8 +126,7 @@ DISK_FULL_CASES = [
 
 @pytest.mark.parametrize("argv,target", [c[1:] for c in DISK_FULL_CASES], ids=[c[0] for c in DISK_FULL_CASES])
 def test_plan_disk_full_is_one_line(argv, target, tmp_path, capfd, monkeypatch):
-    monkeypatch.setattr(sys.modules[target[0]] if target[0] in sys.modules else __import__(target[0], fromlist=["x"]),
-                        target[1], _disk_full)
+    monkeypatch.setattr(importlib.import_module(target[0]), target[1], _disk_full)
     assert main(["plan", "--theta", "0", "--methods", "none", "--n-energies", "11", *_fill(argv, tmp_path)]) == 2
     assert "No space left on device" in one_error_line(capfd)
     assert not (tmp_path / "out.json").exists()

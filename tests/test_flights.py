@@ -127,7 +127,7 @@ def _k_by_hand(model, theta: float, energy_m: float) -> float:
     p = chattering_points(model, [energy_m], theta)[0]
     if p.convex:
         return -p.lambda_E
-    return (p.thrust.cost_N_per_m - p.coast.cost_N_per_m) / (p.thrust.energy_rate - p.coast.energy_rate)
+    return (p.thrust.cost_N_per_m - p.coast.cost_N_per_m) / (p.thrust.energy_rate_m_per_m - p.coast.energy_rate_m_per_m)
 
 
 def check_split_by_hand(rp: FlightResult, rj: FlightResult, model, profile: Profile) -> dict:

@@ -107,7 +107,7 @@ def test_energy_cost_is_minus_lambda_and_positive():
         p = chattering_points(model, [11000.0], theta)[0]
         assert not p.convex
         a, b = p.coast, p.thrust
-        secant = (b.cost_N_per_m - a.cost_N_per_m) / (b.energy_rate - a.energy_rate)
+        secant = (b.cost_N_per_m - a.cost_N_per_m) / (b.energy_rate_m_per_m - a.energy_rate_m_per_m)
         k = energy_cost_N_per_m(model, theta, 11000.0)
         assert k > 0
         assert k == pytest.approx(secant, rel=1e-3)

@@ -103,15 +103,15 @@ def test_nonconvex_known_answer(energy_m):
     for got, want in ((ch.coast, ans["coast"]), (ch.thrust, ans["thrust"])):
         assert got.altitude_m == pytest.approx(want["altitude_m"], abs=1.0)
         assert got.thrust_fraction == pytest.approx(want["thrust_fraction"], abs=1e-6)
-        assert got.energy_rate == pytest.approx(want["energy_rate"], rel=1e-9)
-    assert ch.coast.energy_rate < 0 < ch.thrust.energy_rate
+        assert got.energy_rate_m_per_m == pytest.approx(want["energy_rate_m_per_m"], rel=1e-9)
+    assert ch.coast.energy_rate_m_per_m < 0 < ch.thrust.energy_rate_m_per_m
     assert ch.coast.altitude_m > ch.thrust.altitude_m and ch.coast.speed_m_s < ch.thrust.speed_m_s
 
 
 def test_hodograph_object_at_one_energy():
     ac = syn.nonconvex_aircraft()
     hg = hodograph(ac, 12000.0, 0.0)
-    assert hg.energy_rate.shape == (len(hg.altitude_m), len(hg.thrust_fraction))
+    assert hg.energy_rate_m_per_m.shape == (len(hg.altitude_m), len(hg.thrust_fraction))
     assert np.all(np.diff(hg.hull_energy_rate) > 0)
     assert hg.chattering.cost_N_per_m < hg.steady.cost_N_per_m
 
@@ -145,7 +145,7 @@ def test_chattering_never_above_steady_state(name, factory, theta):
                 assert c.cost_N_per_m == s.cost_N_per_m
                 assert c.coast.altitude_m == c.thrust.altitude_m
             else:
-                assert c.coast.energy_rate < 0 < c.thrust.energy_rate
+                assert c.coast.energy_rate_m_per_m < 0 < c.thrust.energy_rate_m_per_m
                 assert 0 < c.thrust_share < 1
                 # A is usually higher and slower, but not always: on the F4N the idle fuel floor
                 # makes part of the gain throttle chattering at one altitude (A and B level)
@@ -171,12 +171,12 @@ def test_hull_is_exact_against_a_finer_grid(name, factory):
         h = np.linspace(lo, hi, 481)
         t = np.linspace(0, 1, 81)
         ev = hodograph_eval(m, p.energy_m, h[:, None], t[None, :], 0.0)
-        H = ev.cost_N_per_m + p.lambda_E * ev.energy_rate
+        H = ev.cost_N_per_m + p.lambda_E * ev.energy_rate_m_per_m
         Hstar = p.cost_N_per_m     # the tangent line at r = 0
         assert np.nanmin(H) >= Hstar * (1 - 1e-9), (name, p.energy_m, np.nanmin(H), Hstar)
         if not p.convex:   # both tangency points are on the line
             for q in (p.coast, p.thrust):
-                assert q.cost_N_per_m + p.lambda_E * q.energy_rate == pytest.approx(Hstar, rel=1e-9)
+                assert q.cost_N_per_m + p.lambda_E * q.energy_rate_m_per_m == pytest.approx(Hstar, rel=1e-9)
 
 
 def test_infeasible_energies_are_kept_not_dropped():

@@ -32,7 +32,6 @@ MAX_N_ENERGIES = 1001
 MAX_STEADY_RANGE_KM = 5000.0
 # Longest --wavelength-km (km): a period is one profile segment (planner.profile.MAX_SEGMENT_RANGE_M)
 MAX_WAVELENGTH_KM = MAX_SEGMENT_RANGE_M / 1e3
-MAX_PERIODS = checks.MAX_CYCLES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -68,8 +67,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="averaging: wavelength of the --profile averaging (default: the longest "
                         f"whose energy excursion stays under {flyable.MAX_FLOWN_EXCURSION_M / 1e3:g} km; "
                         f"<= {MAX_WAVELENGTH_KM:g} km)")
-    p.add_argument("--periods", type=int, default=None,
-                   help=f"--profile averaging: periods flown, 1 to {MAX_PERIODS} "
+    p.add_argument("--cycles", type=int, default=None,
+                   help=f"--profile averaging: periods flown (cycles, as simulate calls them), "
+                        f"1 to {checks.MAX_CYCLES} "
                         f"(default {flyable.OSCILLATION_CYCLES})")
     p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
 
@@ -126,15 +126,15 @@ def _check_profile_options(args) -> None:
     """Options of one --profile kind: bounded, and refused with another kind (never ignored)."""
     checks.bounded_float(args.steady_range_km, "--steady-range-km", 0.0, MAX_STEADY_RANGE_KM, " km")
     checks.bounded_float(args.wavelength_km, "--wavelength-km", 0.0, MAX_WAVELENGTH_KM, " km")
-    checks.bounded_int(args.periods, "--periods", 1, MAX_PERIODS)
+    checks.bounded_int(args.cycles, "--cycles", 1, checks.MAX_CYCLES)
     for option, value, kind in (("--steady-range-km", args.steady_range_km, "steady"),
-                                ("--periods", args.periods, "averaging")):
+                                ("--cycles", args.cycles, "averaging")):
         if value is not None and args.profile != kind:
             raise UsageError(f"{option} is used only with --profile {kind}; drop it or add --profile {kind}")
     if args.steady_range_km is None:
         args.steady_range_km = DEFAULT_RANGE_M / 1e3
-    if args.periods is None:
-        args.periods = flyable.OSCILLATION_CYCLES
+    if args.cycles is None:
+        args.cycles = flyable.OSCILLATION_CYCLES
 
 
 def _method_list(text: str) -> tuple[str, ...]:
@@ -212,7 +212,7 @@ def _profile(args, inp: PlanInputs, plan: Plan, model: AircraftModel) -> Profile
             return prof
         if args.profile == "relaxation":
             return flyable.relaxation_flyable(plan)
-        return flyable.averaging_flyable(model, plan, inp.wavelength_m, args.periods)
+        return flyable.averaging_flyable(model, plan, inp.wavelength_m, args.cycles)
     except PlanningError as e:
         raise UsageError(f"--profile {args.profile}: no flyable profile: {e}") from None
 
