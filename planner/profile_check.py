@@ -40,6 +40,35 @@ CONTINUITY_TOL_M = 250.0
 # its altitudes: a climbing or diving path flies slower over the ground than along it (cos gamma)
 # and the energy varies within a segment; a factor of 2 keeps the check to nonsense (1 s for 60 km).
 SPEED_SLACK = 2.0
+# Relative slack of a relaxation cycle's zeroth-order cost under min c_ch over [E1, E2]: the
+# chattering bound is exact only to the hull's resolution (grid hull, Newton-polished tangent:
+# ~1e-5 relative); 0.1 % is beyond that and far below any tampering that matters.
+CHATTERING_REL_TOL = 1e-3
+# Energies (m) at which c_ch is evaluated over [E1, E2] (~80 ms each, vectorised): c_ch(E) is
+# smooth over a cycle's few km, so its minimum there is within the tolerance above of the grid's.
+CHATTERING_SAMPLES = 5
+# Largest ratio of the zeroth-order cost to the finite-transient one. The zeroth order gives the
+# transients A and C no range and charges only their zero-range cost, so it lies below the finite
+# figure by the transients' share (their range is a few % of the cycle's; the planner's optima
+# differ by < 5 %); it can lie above only by what the finite transients save on that range, which
+# is bounded by the whole transient cost. A factor 1.5 is beyond any planned cycle and refuses a
+# tampered figure (x 2 or more) without needing the planner's transient tables.
+ZEROTH_ORDER_MAX_RATIO = 1.5
+# Relative tolerance of a hold segment's predicted fuel against level-flight fuel flow x time:
+# the planner's steady state is the same model's level flight at the same (h, M) (agreement to
+# ~1e-6, its own solver tolerance); 2 % leaves room for a hold planned with a rounded Mach or
+# altitude in a hand-made file, and refuses a fuel that is wrong by any amount that would matter.
+HOLD_FUEL_REL_TOL = 0.02
+# Relative tolerance of command and track segments' fuel against the model. The brief's idle
+# floor (fuel flow at tau = 0 x time) is physically right but empty for these models: their
+# identified idle fuel flow is ~3e-4 N/s, so 1 N over a minute passes it. Each law flies a known
+# thrust fraction, which gives a real bound: a command segment flies its fixed thrust_fraction,
+# so it burns at least the least fuel flow at that tau over its table's states x time (a tau = 0
+# segment reduces to the idle floor); a track segment flies its tau(R) table, so its fuel is
+# close to the integral of F(h, M, tau) / V over its range table (planned profiles agree to
+# <= 1.8 %: the collocation's energy is not quite frozen). 5 % is beyond both and refuses a
+# fuel wrong by anything that matters.
+FUEL_REL_TOL = 0.05
 
 
 def tables_sha256(model: AircraftModel) -> str:
@@ -59,6 +88,10 @@ def check_against(profile: Profile, model: AircraftModel) -> Profile:
     _check_predictions(profile, model)
     ends = [_check_envelope(f"segment {i} ({s.label})", s, model) for i, s in enumerate(profile.segments)]
     _check_continuity(profile, ends)
+    for i, seg in enumerate(profile.segments):  # after the envelope: the model is read inside it
+        _check_fuel(f"segment {i} ({seg.label})", seg, model)
+    if profile.predicted_finite_cost_N_per_m is not None:
+        _check_zeroth_order(profile, model)
     return profile
 
 
@@ -103,6 +136,72 @@ def _check_predictions(profile: Profile, model: AircraftModel) -> None:
     if not (np.isfinite(top) and abs(top - total) <= COST_REL_TOL * abs(total)):
         raise ProfileError(f"profile {name} {top!r} disagrees with its segments' sum {total!r} N/m "
                            f"(allowed: within {COST_REL_TOL:g} relative)")
+
+
+def _segment_states(s: Segment, model: AircraftModel) -> tuple[np.ndarray, np.ndarray]:
+    """(altitudes m, Mach numbers) at a segment's table points (in the envelope: checked before)."""
+    hs = np.asarray(_altitudes_m(s), float)
+    if s.law == "hold":
+        return hs, np.array([s.mach])
+    es = np.asarray(s.energy_table_m if s.law == "command" else [s.energy_m] * len(hs), float)
+    return hs, np.sqrt(2 * G0_M_PER_S2 * (es - hs)) / np.asarray(model.sound_speed_m_s(hs), float)
+
+
+def _check_fuel(where: str, s: Segment, model: AircraftModel) -> None:
+    """A segment's predicted fuel (N) against the model: a hold burns level-flight fuel flow x
+    time; a command segment at least its thrust fraction's least fuel flow over its table x time;
+    a track segment its fuel flow integrated over its range table (see FUEL_REL_TOL)."""
+    p = s.predicted
+    h, mach = _segment_states(s, model)
+    if s.law == "hold":
+        want = float(np.asarray(model.level_flight(h[0], mach[0]).fuel_flow_N_per_s)) * p.time_s
+        if abs(p.fuel_N - want) > HOLD_FUEL_REL_TOL * want:
+            raise ProfileError(f"{where}: predicted fuel {p.fuel_N:.6g} N differs from level flight at "
+                               f"h {h[0]:.0f} m, Mach {mach[0]:.3f} for {p.time_s:.6g} s ({want:.6g} N); "
+                               f"allowed: within {HOLD_FUEL_REL_TOL:.0%}")
+        return
+    tau = np.asarray(s.thrust_fraction_track if s.law == "track" else [s.thrust_fraction] * len(h), float)
+    flow = np.asarray(model.fuel_flow_N_per_s(h, mach, tau), float)
+    if s.law == "command":
+        least = float(np.min(flow)) * p.time_s * (1 - FUEL_REL_TOL)
+        if p.fuel_N < least:
+            raise ProfileError(f"{where}: predicted fuel {p.fuel_N:.6g} N is below the least fuel flow at "
+                               f"tau {s.thrust_fraction:.3f} over its table ({np.min(flow):.4g} N/s) x "
+                               f"{p.time_s:.6g} s; allowed: >= {least:.6g} N (less {FUEL_REL_TOL:.0%})")
+        return
+    speed = mach * np.asarray(model.sound_speed_m_s(h), float)
+    want = float(np.trapezoid(flow / speed, np.asarray(s.range_table_m, float)))
+    if abs(p.fuel_N - want) > FUEL_REL_TOL * want:
+        raise ProfileError(f"{where}: predicted fuel {p.fuel_N:.6g} N differs from the model's fuel along its "
+                           f"track ({want:.6g} N, F(h, M, tau) / V over range); allowed: within {FUEL_REL_TOL:.0%}")
+
+
+def _check_zeroth_order(profile: Profile, model: AircraftModel) -> None:
+    """A relaxation profile's zeroth-order cost between min c_ch over its cycle's energies (a
+    closed cycle cannot beat the chattering bound) and ZEROTH_ORDER_MAX_RATIO x its finite cost."""
+    from .hodograph import chattering_points  # the hull is loaded only for relaxation profiles
+
+    e1, e2 = profile.notes.get("E1_m"), profile.notes.get("E2_m")
+    if not (_is_number(e1) and _is_number(e2) and e1 < e2):
+        raise ProfileError(f"relaxation profile notes need numbers E1_m < E2_m (m), got {e1!r:.30} and {e2!r:.30}")
+    j, finite = profile.predicted_cost_N_per_m, profile.predicted_finite_cost_N_per_m
+    pts = chattering_points(model, np.linspace(e1, e2, CHATTERING_SAMPLES), profile.theta_N_per_s)
+    c_ch = min((p.cost_N_per_m for p in pts if p.feasible), default=np.nan)
+    if not np.isfinite(c_ch):
+        raise ProfileError(f"relaxation cycle {e1:.0f} to {e2:.0f} m: no chattering bound there "
+                           "(the hodograph has no hull at r = 0); allowed: a cycle where chattering exists")
+    lo = c_ch * (1 - CHATTERING_REL_TOL)
+    if not (np.isfinite(j) and j >= lo):
+        raise ProfileError(f"profile predicted_cost_N_per_m {j!r} is below the chattering bound "
+                           f"{c_ch:.6g} N/m over E {e1:.0f} to {e2:.0f} m; allowed: >= {lo:.6g} N/m")
+    hi = ZEROTH_ORDER_MAX_RATIO * finite
+    if j > hi:
+        raise ProfileError(f"profile predicted_cost_N_per_m {j!r} is over {ZEROTH_ORDER_MAX_RATIO:g} x its "
+                           f"finite-transient cost {finite:.6g} N/m; allowed: <= {hi:.6g} N/m")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and bool(np.isfinite(v))
 
 
 def _altitudes_m(s: Segment) -> list[float]:

@@ -234,6 +234,35 @@ def _all_predictions(v):
     return lambda d: _seg(d)["predicted"].update(fuel_N=v, time_s=v, range_m=v)
 
 
+def _fuel(value=None, factor=None, shape=None):
+    """Segment 0's predicted fuel set (or scaled), the top-level cost kept consistent with it:
+    only the fuel against the model can refuse it."""
+    def f(d):
+        if shape:
+            shape(d)
+        p = _seg(d)["predicted"]
+        p["fuel_N"] = value if value is not None else p["fuel_N"] * factor
+        d["predicted_cost_N_per_m"] = (p["fuel_N"] + d["theta_N_per_s"] * p["time_s"]) / p["range_m"]
+    return f
+
+
+def _as_relaxation(zeroth_factor=1.0, notes=True):
+    """The steady profile dressed as a relaxation one: its finite-transient cost the segments' sum,
+    a cycle of +-500 m around its energy in the notes, its zeroth-order cost `zeroth_factor` x the
+    finite one (1: a plausible cycle, which the check accepts)."""
+    def f(d):
+        from aircraft.tables import load_model
+        s = _seg(d)
+        a = float(load_model("F4PM").sound_speed_m_s(s["altitude_m"]))
+        e = s["altitude_m"] + (s["mach"] * a) ** 2 / (2 * 9.80665)
+        d["method"] = "relaxation"
+        d["predicted_finite_cost_N_per_m"] = d["predicted_cost_N_per_m"]
+        d["predicted_cost_N_per_m"] *= zeroth_factor
+        if notes:
+            d["notes"].update(E1_m=e - 500.0, E2_m=e + 500.0)
+    return f
+
+
 SEG = ("segments", 0)
 PROFILE_CASES = [
     # class: inconsistent predictions
@@ -247,6 +276,20 @@ PROFILE_CASES = [
     ("fuel-nan", _set((*SEG, "predicted", "fuel_N"), math.nan), "finite and >= 0"),
     ("range-1e12", _both(_set((*SEG, "predicted", "range_m"), 1e12), _set((*SEG, "end", "range_m"), 1e12)),
      "10000000 m"),
+    # class: fuel the model cannot burn (top-level cost kept consistent)
+    ("hold-fuel-1N", _fuel(1.0), "differs from level flight"),
+    ("hold-fuel-x1.05", _fuel(factor=1.05), "within 2%"),
+    ("hold-fuel-x0.9", _fuel(factor=0.9), "differs from level flight"),
+    ("command-fuel-1N", _fuel(1.0, shape=_as_command), "below the least fuel flow"),
+    ("command-fuel-half", _fuel(factor=0.5, shape=_as_command), "below the least fuel flow"),
+    ("track-fuel-1N", _fuel(1.0, shape=_as_track), "differs from the model's fuel along its track"),
+    ("track-fuel-x2", _fuel(factor=2.0, shape=_as_track), "within 5%"),
+    # class: relaxation zeroth-order cost outside its physical bounds
+    ("zeroth-below-chattering", _as_relaxation(0.5), "below the chattering bound"),
+    ("zeroth-zero", _as_relaxation(0.0), "below the chattering bound"),
+    ("zeroth-over-1.5x-finite", _as_relaxation(2.0), "over 1.5 x its finite-transient cost"),
+    ("zeroth-nan", _as_relaxation(math.nan), "below the chattering bound"),
+    ("relaxation-notes-no-cycle", _as_relaxation(1.0, notes=False), "need numbers E1_m < E2_m"),
     # class: foreign aircraft, tables or weight
     ("weight-differs", _scale(("weight_N",), 1.1), "differs from the F4PM weight"),
     ("flown-as-F4N", _set(("aircraft",), "F4N"), "tables_sha256"),
@@ -334,9 +377,13 @@ def test_simulate_refuses_cycles(cycles, expect, steady_doc, tmp_path, capfd, no
     assert expect in _simulate(path, capfd, "--cycles", cycles)
 
 
-@pytest.mark.parametrize("shape", [None, _as_track, _as_command])
+@pytest.mark.parametrize("shape", [None, _as_track, _as_command, _as_relaxation(), _as_relaxation(0.97),
+                                   _fuel(factor=1.015), _fuel(factor=1.04, shape=_as_track)],
+                         ids=["steady", "track", "command", "relaxation", "relaxation-zeroth-below-finite",
+                              "hold-fuel-within-2pc", "track-fuel-within-5pc"])
 def test_valid_profiles_pass_the_check(shape, steady_doc):
-    """The controls: the untouched profile and its track and command forms are accepted."""
+    """The controls: the untouched profile, its track, command and relaxation forms, and fuels
+    within the stated tolerances are accepted."""
     from aircraft.tables import load_model
 
     d = copy.deepcopy(steady_doc)
