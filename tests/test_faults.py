@@ -424,3 +424,52 @@ def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
 def test_cli_plan_module_is_the_patched_one():
     # the disk-full cases patch names looked up in these modules at call time
     assert hasattr(cli_plan, "write_json_atomic") and hasattr(cli_plan, "write_figures")
+
+
+# -- simulate --out and a failed flight's reason ----------------------------------------------------
+SIMULATE_OUT_CASES = [
+    ("out-empty", "", "empty path"),
+    ("out-is-folder", "{tmp}", "is a folder"),
+    ("out-below-file", "{file}/r.json", "is a file, not a folder"),
+]
+
+
+@pytest.mark.parametrize("out,expect", [c[1:] for c in SIMULATE_OUT_CASES], ids=[c[0] for c in SIMULATE_OUT_CASES])
+def test_simulate_out_checked_before_the_flight(out, expect, steady_doc, tmp_path, capfd, no_flight):
+    path = tmp_path / "ok.json"
+    path.write_text(json.dumps(steady_doc))
+    assert expect in _simulate(path, capfd, "--out", _fill([out], tmp_path)[0])
+    assert leftovers(tmp_path) == ["a-file", "ok.json"]
+
+
+def test_simulate_out_is_the_json_report(steady_doc, tmp_path, capfd):
+    path = tmp_path / "ok.json"
+    path.write_text(json.dumps(steady_doc))
+    out = tmp_path / "new" / "report.json"
+    assert main(["simulate", str(path), "--sim", "pointmass", "--json", "--out", str(out)]) == 0
+    printed, err = capfd.readouterr()
+    assert json.loads(out.read_text()) == json.loads(printed)
+    assert err == "" and leftovers(tmp_path) == ["new", "new/report.json", "ok.json"]
+
+
+def test_simulate_failed_flight_reason_on_stderr(steady_doc, tmp_path, capfd, monkeypatch):
+    """A failed flight: exit 1, its kind and reason one line on stderr, the table on stdout,
+    the report (status failed) still written to --out."""
+    import dataclasses
+
+    import sim_validation.pointmass_runner as pr
+
+    fly = pr.fly_pointmass
+
+    def failing(*a, **k):
+        return dataclasses.replace(fly(*a, **k), status="failed", failure_kind="envelope",
+                                   failure_reason="Mach 1.9 above the\ntables' 1.8")
+    monkeypatch.setattr(pr, "fly_pointmass", failing)
+    path = tmp_path / "ok.json"
+    path.write_text(json.dumps(steady_doc))
+    out = tmp_path / "r.json"
+    assert main(["simulate", str(path), "--sim", "pointmass", "--out", str(out)]) == 1
+    printed, err = capfd.readouterr()
+    assert err.splitlines() == ["flight failed: envelope: Mach 1.9 above the tables' 1.8"]
+    assert printed.startswith("F4PM steady on pointmass: failed")
+    assert json.loads(out.read_text())["status"] == "failed"

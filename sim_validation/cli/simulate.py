@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import json
+import sys
 
+from aircraft.fileio import write_json_atomic
 from sim_validation.measurement import energy_cost_N_per_m, measure
 from sim_validation.status import flight_status
 
@@ -25,12 +27,17 @@ def add_arguments(p) -> None:
     p.add_argument("--cycles", default=None, help="measured cycles after the settling pass (default: the profile's)")
     p.add_argument("--burn-fuel", action="store_true", help="let the weight fall (JSBSim); default: tank refilled")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--out", default=None, metavar="PATH",
+                   help="also write the report (the --json object) to PATH, atomically")
 
 
 def run(args) -> int:
-    """Fly the profile, measure it, print; exit code 1 when the flight failed."""
+    """Fly the profile, measure it, print (and write --out); exit code 1 when the flight failed,
+    its reason one line on stderr."""
     profile, model = checks.flyable_profile(args.profile)  # refused before anything flies
     cycles = checks.cycles(args.cycles)
+    out = checks.output_file(args.out)  # checked before the flight, not after it
+    checks.make_folders(files=(out,))
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
         from sim_validation.jsbsim_runner import fly_jsbsim
         result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
@@ -41,7 +48,8 @@ def run(args) -> int:
     # state, hand-made and older profiles are corrected the same way, and validate does the same
     m = measure(result, lambda e: energy_cost_N_per_m(model, profile.theta_N_per_s, e))
     report = {
-        "status": result.status, "failure_reason": result.failure_reason, "simulator": result.simulator,
+        "status": result.status, "failure_kind": result.failure_kind, "failure_reason": result.failure_reason,
+        "simulator": result.simulator,
         "aircraft": result.aircraft, "method": profile.method, "theta_N_per_s": profile.theta_N_per_s,
         "cycles": result.cycles, "cycles_completed": result.cycles_completed, "burn_fuel": result.burn_fuel,
         "flight_time_s": result.time_s, "steps_per_s": result.steps_per_s,
@@ -53,6 +61,12 @@ def run(args) -> int:
     if report["cost_pred_N_per_km"] is None:
         report["cost_pred_N_per_km"] = profile.predicted_cost_N_per_m * 1e3
     report["status"], report["status_reason"] = flight_status(report)
+    if out is not None:
+        with checks.writing("--out", out):
+            write_json_atomic(out, report)
+    if not result.ok:  # the table stays on stdout; why the flight failed is the error stream's
+        reason = " ".join(str(result.failure_reason).split())  # one line, whatever the runner wrote
+        print(f"flight failed: {result.failure_kind}: {reason}", file=sys.stderr)
     if args.json:
         print(json.dumps(report, indent=1))
     else:
