@@ -165,6 +165,21 @@ def write_report(out: Path, rep: dict) -> None:
     write_json_atomic(out / "report.json", rep)
 
 
+# The marker of a run folder whose validate has not finished: written before any work, removed
+# only after report.json; a folder that holds it (interrupted, killed, crashed) is incomplete
+INCOMPLETE_NAME = "INCOMPLETE"
+
+
+def mark_incomplete(out: Path, started: str, asked: str) -> Path:
+    """Write `out`/INCOMPLETE (one line: when the run started and what was asked) atomically."""
+    return write_atomic(out / INCOMPLETE_NAME, f"incomplete validate run, started {started}: {asked}\n")
+
+
+def clear_incomplete(out: Path) -> None:
+    """Remove `out`/INCOMPLETE (the run's report.json is on disk); absent is fine."""
+    (out / INCOMPLETE_NAME).unlink(missing_ok=True)
+
+
 def write_validation(out: Path, result: dict, inputs: dict) -> dict:
     """Everything `validate` writes after the flights, into the folder `out`: plan.rrd, the cost
     figure of each plan with its flights, report.md and report.json (written last, so that a
@@ -178,4 +193,5 @@ def write_validation(out: Path, result: dict, inputs: dict) -> dict:
                                         "cost_vs_energy_flown.png", p.plan, rows, p.flown_energies)
         rep.setdefault("figures", []).append(str(f))
     write_report(out, rep)
+    clear_incomplete(out)
     return rep

@@ -473,3 +473,39 @@ def test_simulate_failed_flight_reason_on_stderr(steady_doc, tmp_path, capfd, mo
     assert err.splitlines() == ["flight failed: envelope: Mach 1.9 above the tables' 1.8"]
     assert printed.startswith("F4PM steady on pointmass: failed")
     assert json.loads(out.read_text())["status"] == "failed"
+
+
+# -- validate: an unfinished run folder says so ----------------------------------------------------
+def test_validate_interrupted_leaves_the_incomplete_marker(tmp_path, capfd, monkeypatch):
+    """Ctrl-C while flying (the pipeline stubbed): exit 130, `interrupted: <out> is incomplete`,
+    and <out>/INCOMPLETE (one line: when started, what was asked) written before any work."""
+    import sim_validation.cli.validate as cli_validate
+
+    out = tmp_path / "run"
+
+    def interrupted(*a, **k):
+        assert (out / "INCOMPLETE").is_file(), "marker not written before the work"
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli_validate, "run_pipeline", interrupted)
+    assert main(["validate", "--quick", "--theta", "0", "--out", str(out)]) == 130
+    _, err = capfd.readouterr()
+    assert err.splitlines() == [f"interrupted: {out} is incomplete (marked by {out / 'INCOMPLETE'})"]
+    lines = (out / "INCOMPLETE").read_text().splitlines()
+    assert len(lines) == 1 and "started" in lines[0] and "theta_N_per_s [0.0]" in lines[0]
+    assert leftovers(tmp_path) == ["run", "run/INCOMPLETE"]
+
+
+def test_completed_validation_removes_the_marker(tmp_path, monkeypatch):
+    """write_validation removes INCOMPLETE only after report.json (its writers stubbed: no flights)."""
+    import sim_validation.report as report
+
+    seen = []
+    monkeypatch.setattr(report, "build_report", lambda result, inputs: {"runs": []})
+    monkeypatch.setattr(report, "write_plan_recording", lambda path, plans: None)
+    monkeypatch.setattr(report, "write_report", lambda out, rep: seen.append(
+        ((out / "INCOMPLETE").exists(), (out / "report.json").write_text("{}"))))
+    report.mark_incomplete(tmp_path, "now", "validate theta 0")
+    report.write_validation(tmp_path, {"plans": [], "figures": False}, {})
+    assert seen == [(True, 2)]        # the marker was there while report.json was written
+    assert leftovers(tmp_path) == ["report.json"]
+    report.clear_incomplete(tmp_path)  # absent is fine

@@ -24,8 +24,11 @@ def test_interrupted_validate_leaves_no_partial_outputs(tmp_path):
         time.sleep(0.2)
     assert p.poll() is None, "validate finished before it could be interrupted"
     os.killpg(p.pid, signal.SIGINT)   # what Ctrl-C sends to the terminal's process group
-    p.wait(timeout=120)
+    _, err = p.communicate(timeout=120)
     assert p.returncode != 0
+    assert f"interrupted: {out} is incomplete" in err
+    marker = (out / "INCOMPLETE").read_text().splitlines()   # the folder says it is unfinished
+    assert len(marker) == 1 and marker[0].startswith("incomplete validate run, started ")
     assert not (out / "report.json").exists() and not (out / "report.md").exists()
     assert not (out / "plan.rrd").exists()
     assert [f for f in out.rglob("*") if ".tmp" in f.name] == []

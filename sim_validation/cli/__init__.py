@@ -13,7 +13,7 @@ import sys
 from types import ModuleType
 
 from . import identify, plan, simulate, validate
-from .errors import UsageError
+from .errors import Interrupted, UsageError
 
 COMMANDS: dict[str, ModuleType] = {"identify": identify, "plan": plan, "simulate": simulate,
                                    "validate": validate}
@@ -70,6 +70,6 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        print(f"interrupted: {e}" if isinstance(e, Interrupted) else "interrupted", file=sys.stderr)
         return 130

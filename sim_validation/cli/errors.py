@@ -1,5 +1,9 @@
-"""The error the command line turns into one line on stderr and exit code 2."""
+"""The errors the command line turns into one line on stderr: bad input (exit 2), Ctrl-C (130)."""
 
 
 class UsageError(Exception):
     """Bad input: reported as one line on stderr, exit code 2, nothing written."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C with what it left behind (e.g. "logs/x is incomplete"): `interrupted: <text>`, exit 130."""

@@ -9,10 +9,10 @@ from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from sim_validation.baselines import record
 from sim_validation.pipeline import run_pipeline
 from sim_validation.progress import Progress
-from sim_validation.report import summary_table, write_validation
+from sim_validation.report import INCOMPLETE_NAME, mark_incomplete, summary_table, write_validation
 
 from . import args as checks
-from .errors import UsageError
+from .errors import Interrupted, UsageError
 
 DEFAULT_THETAS = ("0", "1.6kg/s")
 
@@ -45,12 +45,19 @@ def run(args) -> int:
     if args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     out = checks.output_folder(args.out, "--out") or Path(f"logs/{_dt.datetime.now():%Y%m%d-%H%M%S}")
+    inputs = {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick, "out": str(out)}
+    checks.make_folders(out)
+    with checks.writing("--out", out):  # before any work: a folder without report.json says why
+        mark_incomplete(out, f"{_dt.datetime.now().astimezone():%Y-%m-%d %H:%M:%S %z}",
+                        " ".join(f"{k} {v}" for k, v in inputs.items() if k != "out"))
     bar = Progress("validate", quiet=args.json)
-    result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
-                          figures=not args.no_figures)
-    bar.done()
-    rep = write_validation(out, result, {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick,
-                                         "out": str(out)})
+    try:
+        result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
+                              figures=not args.no_figures)
+        bar.done()
+        rep = write_validation(out, result, inputs)  # removes the marker after report.json
+    except KeyboardInterrupt:
+        raise Interrupted(f"{out} is incomplete (marked by {out / INCOMPLETE_NAME})") from None
     if args.record_baselines:
         record(Path(args.record_baselines), rep)
     if args.json:
