@@ -452,10 +452,15 @@ class AveragingSolver:
             solution=sol if ok else None)
 
     def sweep(self, cp: ChatteringPoint, theta_N_per_s: float,
-              wavelengths_m=DEFAULT_WAVELENGTHS_M) -> list[WavelengthSolution]:
-        """Shortest wavelength first, each warm-started from the last converged solution."""
+              wavelengths_m=DEFAULT_WAVELENGTHS_M, progress=None) -> list[WavelengthSolution]:
+        """Shortest wavelength first, each warm-started from the last converged solution.
+        `progress(done, total)` is called before the first wavelength (m) and after each (the
+        call with done = 0 starts a stage's clock: its ETA then counts the first solve)."""
         out, last = [], None
-        for rf in sorted(float(r) for r in wavelengths_m):
+        wl = sorted(float(r) for r in wavelengths_m)
+        if progress is not None:
+            progress(0, len(wl))
+        for rf in wl:
             w = self.solve(cp, rf, theta_N_per_s, last)
             if not w.converged and last is not None:
                 # a fresh start from the chattering guess before giving up on this wavelength
@@ -467,6 +472,8 @@ class AveragingSolver:
             out.append(w)
             if w.converged:
                 last = w.solution
+            if progress is not None:
+                progress(len(out), len(wl))
         _finite_difference_slopes(out)
         return out
 
@@ -505,12 +512,15 @@ def default_energy_candidates(model, theta_N_per_s: float, curve=None) -> list[C
 
 
 def plan_averaging(model, theta_N_per_s: float, energy_m: float | None = None, wavelengths_m=None,
-                   solver: AveragingSolver | None = None, curve=None, max_energy_tries: int = 3) -> AveragingResult:
+                   solver: AveragingSolver | None = None, curve=None, max_energy_tries: int = 3,
+                   progress=None) -> AveragingResult:
     """Averaging oscillations at one energy over a sweep of wavelengths.
 
     energy_m None: the energy of the chattering curve where chattering gains most over steady
     state; if the sweep there does not converge at most wavelengths, or leaves the tables, the
     next-largest-gain energies are tried (up to `max_energy_tries`) and the choice is reported.
+    `progress(done, total)` is called after each wavelength solved; a further energy tried adds
+    its sweep to the total (the total is what is known to be needed so far).
     """
     t0 = time.perf_counter()
     wl = tuple(DEFAULT_WAVELENGTHS_M if wavelengths_m is None else wavelengths_m)
@@ -521,7 +531,7 @@ def plan_averaging(model, theta_N_per_s: float, energy_m: float | None = None, w
         if not cp.feasible or cp.convex:
             raise InfeasibleError(f"no averaging oscillation at E = {energy_m:.0f} m: the hodograph is "
                                   f"{'convex (chattering gains nothing)' if cp.feasible else 'empty'} there")
-        res = solver.sweep(cp, theta_N_per_s, wl)
+        res = solver.sweep(cp, theta_N_per_s, wl, progress)
         notes += _envelope_notes(model, res)
         return AveragingResult(model.name, float(theta_N_per_s), float(energy_m), cp, res,
                                "given (averaging_energy_m)", notes, time.perf_counter() - t0)
@@ -530,8 +540,8 @@ def plan_averaging(model, theta_N_per_s: float, energy_m: float | None = None, w
         raise InfeasibleError("no energy with a non-convex hodograph: chattering gains nothing, "
                               "no averaging oscillation")
     tried = []
-    for cp in cands[:max_energy_tries]:
-        res = solver.sweep(cp, theta_N_per_s, wl)
+    for k, cp in enumerate(cands[:max_energy_tries]):
+        res = solver.sweep(cp, theta_N_per_s, wl, _offset_progress(progress, k))
         env = _envelope_notes(model, res)
         n_ok = sum(w.converged for w in res)
         if n_ok * 2 > len(res) and not env:
@@ -545,6 +555,13 @@ def plan_averaging(model, theta_N_per_s: float, energy_m: float | None = None, w
         tried.append(f"E = {cp.energy_m:.0f} m (gain {cp.gain_fraction:.1%}): {n_ok}/{len(res)} converged"
                      + (f", {'; '.join(env)}" if env else ""))
     raise SolverError("averaging: no solvable energy among the largest-gain ones: " + " | ".join(tried))
+
+
+def _offset_progress(progress, k: int):
+    """The k-th energy's sweep as steps after the k sweeps before it (None passes through)."""
+    if progress is None:
+        return None
+    return lambda done, total: progress(k * total + done, (k + 1) * total)
 
 
 # -- checks and profile -----------------------------------------------------------------------

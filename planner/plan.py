@@ -155,14 +155,15 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                  n_energies: int = DEFAULT_N_ENERGIES, methods: Sequence[str] = METHODS, quick: bool = False,
                  E1_m: float | None = None, dE_m: float | None = None,
                  averaging_energy_m: float | None = None, wavelength_m: float | None = None,
-                 progress=None) -> Plan:
+                 progress=None, averaging_progress=None) -> Plan:
     """Plan every method at theta (N/s) over `energy_range_m` (m) sampled at `n_energies`.
 
     `methods`: the oscillations beside steady state and chattering (a subset of METHODS).
     `quick`: the quick preset (QUICK_RELAXATION, QUICK_WAVELENGTHS_M). Relaxation: E1_m and dE_m
     (m) evaluate that cycle instead of the optimum. Averaging: the frozen energy (m; default
     where chattering gains most) and an extra wavelength (m) added to the sweep. `progress(done,
-    total)`: called as the relaxation transients are solved (the long part of a plan)."""
+    total)`: called as the relaxation transients are solved (the long part of a plan);
+    `averaging_progress(done, total)`: as the averaging wavelengths are solved."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
@@ -183,7 +184,7 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     if "relaxation" in methods:
         _plan_relaxation(model, plan, quick, E1_m, dE_m, progress)
     if "averaging" in methods:
-        _plan_averaging(model, plan, quick, averaging_energy_m, wavelength_m)
+        _plan_averaging(model, plan, quick, averaging_energy_m, wavelength_m, averaging_progress)
     return plan
 
 
@@ -226,11 +227,12 @@ def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> t
 
 
 def _plan_averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None,
-                    wavelength_m: float | None) -> None:
+                    wavelength_m: float | None, progress=None) -> None:
     t0 = time.perf_counter()
     try:
         plan.averaging = plan_averaging(model, plan.theta_N_per_s, energy_m=energy_m,
-                                        wavelengths_m=averaging_wavelengths_m(quick, wavelength_m))
+                                        wavelengths_m=averaging_wavelengths_m(quick, wavelength_m),
+                                        progress=progress)
     except PlanningError as e:
         plan.failures["averaging"] = MethodFailure.of(e)
     plan.timings_s["averaging"] = time.perf_counter() - t0

@@ -13,6 +13,7 @@ class Progress:
         self.label, self.quiet, self.stream = label, quiet, stream or sys.stderr
         self.t0 = time.perf_counter()
         self._last = 0.0
+        self._stage: str | None = None
 
     def update(self, done: int, total: int, note: str = "") -> None:
         """Show `done` of `total` steps (redrawn on a terminal, a line every 5 s in a log)."""
@@ -32,6 +33,18 @@ class Progress:
         self.stream.write(f"{chr(13) if tty else ''}{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{total} "
                           f"{el:5.1f}s ETA {eta:5.1f}s {note}" + end)
         self.stream.flush()
+
+    def stage(self, note: str):
+        """A `progress(done, total)` callback for one stage of the work (e.g. "averaging
+        wavelengths"): its first call ends the previous stage's line and restarts the clock, so
+        each stage's ETA is its own; `note` is shown beside the bar."""
+        def update(done: int, total: int) -> None:
+            if self._stage != note:
+                if self._stage is not None:
+                    self.done()
+                self._stage, self.t0, self._last = note, time.perf_counter(), 0.0
+            self.update(done, total, note)
+        return update
 
     def done(self) -> None:
         """End the bar's line on a terminal."""

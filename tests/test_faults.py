@@ -509,3 +509,47 @@ def test_completed_validation_removes_the_marker(tmp_path, monkeypatch):
     assert seen == [(True, 2)]        # the marker was there while report.json was written
     assert leftovers(tmp_path) == ["report.json"]
     report.clear_incomplete(tmp_path)  # absent is fine
+
+
+# -- progress on long work: the averaging wavelength sweep ---------------------------------------
+def test_averaging_sweep_reports_progress(monkeypatch):
+    """plan_averaging calls progress(done, total) before the sweep and after each wavelength
+    (the solves stubbed as failed: no IPOPT); a further energy tried extends the total."""
+    from types import SimpleNamespace
+
+    from aircraft.tables import load_model
+    from planner.averaging import AveragingSolver, plan_averaging
+    from planner.errors import SolverError
+
+    model = load_model("F4PM")
+    solver = AveragingSolver(model)
+    monkeypatch.setattr(solver, "solve", lambda cp, rf, theta, last: SimpleNamespace(converged=False,
+                                                                                    wavelength_m=rf))
+    calls = []
+    plan_averaging(model, 0.0, energy_m=6000.0, wavelengths_m=(10e3, 20e3, 40e3), solver=solver,
+                   progress=lambda d, t: calls.append((d, t)))
+    assert calls == [(0, 3), (1, 3), (2, 3), (3, 3)]
+    calls.clear()
+    with pytest.raises(SolverError, match="no solvable energy"):   # every energy fails: all tried
+        plan_averaging(model, 0.0, wavelengths_m=(10e3, 20e3), solver=solver, max_energy_tries=2,
+                       progress=lambda d, t: calls.append((d, t)))
+    assert calls == [(0, 2), (1, 2), (2, 2), (2, 4), (3, 4), (4, 4)]
+
+
+def test_progress_stages_restart_their_clock():
+    """Each stage callback shows its own note and counts (a log gets a line at each stage's start
+    and end)."""
+    import io
+
+    from sim_validation.progress import Progress
+
+    stream = io.StringIO()
+    bar = Progress("plan F4PM", stream=stream)
+    relax, avg = bar.stage("relaxation transients"), bar.stage("averaging wavelengths")
+    for d in range(1, 4):
+        relax(d, 3)
+    for d in range(0, 3):
+        avg(d, 2)
+    lines = stream.getvalue().splitlines()
+    assert [ln.split("] ")[1].split()[0] for ln in lines] == ["1/3", "3/3", "0/2", "2/2"]
+    assert lines[0].endswith("relaxation transients") and lines[-1].endswith("averaging wavelengths")

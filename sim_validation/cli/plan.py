@@ -179,7 +179,8 @@ def run(args) -> int:
     bar = Progress(f"plan {model.name}", quiet=args.json)
     plan = compute_plan(model, inp.theta_N_per_s, inp.energy_range_m, args.n_energies, inp.methods, args.quick,
                         E1_m=inp.E1_m, dE_m=inp.dE_m, averaging_energy_m=inp.averaging_energy_m,
-                        wavelength_m=inp.wavelength_m, progress=bar.update)
+                        wavelength_m=inp.wavelength_m, progress=bar.stage("relaxation transients"),
+                        averaging_progress=bar.stage("averaging wavelengths"))
     bar.done()
     if args.profile:
         _write_profile(_profile(args, inp, plan, model), inp.out, args.json)
