@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .model import AircraftModel
+from .registry import DEFAULT_ENERGY_RANGE_M
 from .session import Session
 from .units import FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S
 
@@ -36,7 +37,7 @@ class TrimComparison:
 
 
 def sample_envelope(model: AircraftModel, n: int, seed: int = 20261212,
-                    energy_range_m=(6000.0, 17000.0), tau_margin: float = 0.03):
+                    energy_range_m=DEFAULT_ENERGY_RANGE_M, tau_margin: float = 0.03):
     """`n` seeded random (h, M) points where the model says dry level flight exists.
 
     Points are drawn uniformly in (E, h) over the energy range, and kept when the model's level

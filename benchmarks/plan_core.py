@@ -11,6 +11,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from aircraft.registry import AIRCRAFT_NAMES  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.hodograph import chattering_curve  # noqa: E402
 from planner.steady_state import steady_state_curve  # noqa: E402
@@ -20,7 +21,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
-    for name in ("F4PM", "F4N"):
+    for name in AIRCRAFT_NAMES:
         m = load_model(name)
         times = []
         for _ in range(a.repeats):

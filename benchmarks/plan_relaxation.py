@@ -12,6 +12,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.command_altitudes import command_altitudes  # noqa: E402
 from planner.relaxation import plan_relaxation  # noqa: E402
@@ -20,7 +21,7 @@ from planner.theta import parse_theta  # noqa: E402
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--aircraft", default="F4PM")
+    ap.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=AIRCRAFT_NAMES)
     ap.add_argument("--theta", default="0")
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
@@ -30,7 +31,7 @@ def main() -> None:
         t0 = time.perf_counter()
         model = load_model(a.aircraft)          # fresh model and solvers each run: build time included
         cmd = command_altitudes(model, theta)
-        res = plan_relaxation(model, theta, (6000.0, 17000.0), cmd)
+        res = plan_relaxation(model, theta, facts(a.aircraft).energy_range_m, cmd)
         times.append(time.perf_counter() - t0)
         j = res.to_json()
         print(f"run {i + 1}: {times[-1]:.1f} s  best E1 {j['best']['E1_m']} m dE {j['best']['dE_m']} m "

@@ -9,7 +9,7 @@ At a fixed specific energy E, with range R as the independent variable:
     balance   = integral of excess / (W cos gamma) dR = Delta E     (isoperimetric, Delta E = 0 here)
 
 The dynamics and integrands are `planner.dynamics.FrozenEnergyPointMass` (the one point-mass
-ODE), evaluated on the CasADi symbols here and on numpy in `reintegrate`.
+ODE), evaluated on the CasADi symbols here and, through one CasADi function, in `reintegrate`.
 
 Boundary conditions: "endpoints" (h(0) = h0, h(R_f) = hf, gamma = 0 at both ends: the
 constant-energy transients A and C) or "periodic" (h(R_f) = h(0), gamma(0) = gamma(R_f) = 0: the
@@ -637,7 +637,8 @@ def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float
 
     The controls are linear per interval, as the transcription assumes; the integration runs
     interval by interval with DOP853 (the controls have kinks at the nodes and may jump at phase
-    boundaries), from the solved initial state, with the numpy model and the exact |excess|.
+    boundaries), from the solved initial state, through `_frozen_energy_rhs` (the same tables as
+    the numpy model, as one CasADi function) and the exact |excess|.
     The state carries h, gamma and the running integrals of the balance, |excess| / W and cost.
     """
     from scipy.integrate import solve_ivp

@@ -61,6 +61,9 @@ from .steady_state import (
     steady_state_points,
 )
 
+# |H_A - H_B| / c accepted after the Newton polish on lambda (it reaches ~1e-15 on both aircraft;
+# the loop itself stops at 1e-13): beyond this the tangent, and so lambda_E, is not verified
+TANGENT_RESIDUAL_REL = 1e-9
 DEFAULT_N_ALT = 121     # altitude grid points per energy (from the lowest altitude to min(ceiling, E))
 DEFAULT_N_TAU = 21      # thrust-fraction grid points on [0, 1]
 # relative tolerance under which chattering is said to gain nothing (convex at r = 0)
@@ -334,6 +337,9 @@ def _chattering_point(model, theta_N_per_s, energy_m, ss: SteadyStatePoint, xs, 
         # to fall back on, yet the polished tangent points no longer straddle it
         raise SolverError(f"hodograph at E = {energy_m:.1f} m: the polished tangent points do not straddle "
                           f"r = 0 (r = {r[0]:.3g}, {r[1]:.3g}) and no level flight exists there")
+    if abs(g) > TANGENT_RESIDUAL_REL * abs(c_int):
+        raise SolverError(f"hodograph at E = {energy_m:.1f} m: the tangent's Newton polish did not converge "
+                          f"(|H_A - H_B| = {abs(g):.3g} N/m, {abs(g) / abs(c_int):.1e} of c)")
     he = hodograph_eval(model, energy_m, xs[:, 0], xs[:, 1], theta_N_per_s)
     pts = [HullPoint(float(xs[s, 0]), float(he.mach[s]), float(he.speed_m_s[s]), float(xs[s, 1]),
                      float(r[s]), float(c[s])) for s in range(2)]
@@ -371,6 +377,9 @@ def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFA
             todo = pol.rows_below_tangent(ev_act, hgrid[act], tgrid, shape)
             if todo.size == 0:
                 break
+        if todo.size:
+            raise SolverError(f"hodograph: grid points still below the polished tangent after three restarts "
+                              f"at E = {[round(float(x), 1) for x in e[act][todo][:5]]} m")
     out, pos = [], {int(i): j for j, i in enumerate(act)}
     for i in range(len(e)):
         if not active[i]:

@@ -106,7 +106,7 @@ class FastModel:
         qs = 0.5 * self.rho(h) * v * v * self.S
         ti = self.ti(h, mach)
         thrust = ti + tau * (self.tm(h, mach) - ti)
-        w_app = self.weight_N * (self.g(h) - v * v / self.r(h)) / G0_M_PER_S2
+        w_app = self.apparent_weight_N(h, v)
         cl = thrust_lift_fixed_point(self.alpha, mach, n * w_app, qs, math.sin, thrust)[0]
         alpha = self.alpha(mach, cl)
         drag = qs * self.cd(mach, cl)

@@ -89,8 +89,9 @@ class UnlaggedFuel:
     aircraft defines it (F4PM: thrust / Isp, which its fuel system drains through the tanks; its
     tsfc is 0, so the engine term is just the 0.0024 % idle floor). IdleFF is computed from the
     engine XML's <milthrust> (`idle_fuel_flow_pps`), not measured; the settled-fuel test checks
-    it against JSBSim. Dry only: FGTurbine's afterburner burns thrust x atsfc instead, and the
-    controllers never light it (lever <= 0.99).
+    it against JSBSim. "Unlagged" removes the fuel-flow seek only: thrust still follows JSBSim's
+    N2 spool, and thrust-lbs is JSBSim's net thrust. Dry only: FGTurbine's afterburner burns
+    thrust x atsfc instead, and the controllers never light it (lever <= 0.99).
     """
 
     def __init__(self, sess: Session) -> None:
@@ -104,6 +105,8 @@ class UnlaggedFuel:
                 ideal.append(nd(f"propulsion/engine[{i}]/ideal-fuel-flow-pps").get_double_value)
             except KeyError:   # F4N: no such property, its engines burn everything
                 pass
+        if ideal and len(ideal) != ne:   # a burn law on some engines only would be summed short
+            raise RuntimeError(f"{sess.name}: ideal-fuel-flow-pps on {len(ideal)} of {ne} engines")
         self.ideal_pps = ideal
         self._engines = list(zip(self.thrust_lbf, self.tsfc_per_h, self.idle_pps, strict=True))
 

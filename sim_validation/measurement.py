@@ -45,6 +45,7 @@ from typing import Callable
 import numpy as np
 
 from aircraft.fileio import strict_json
+from planner.errors import PlanningError
 from planner.hodograph import chattering_points
 from planner.profile import Profile
 
@@ -161,6 +162,20 @@ def energy_cost_N_per_m(model, theta_N_per_s: float, energy_m: float) -> float:
     docstring: why). NaN where the hull does not reach r = 0 there. About 80 ms."""
     p = chattering_points(model, [float(energy_m)], theta_N_per_s)[0]
     return -p.lambda_E if p.feasible else math.nan
+
+
+def energy_cost_at(model, theta_N_per_s: float, errors: list[str]) -> Callable[[float], float]:
+    """`energy_cost(E)` for `measure`: k at energy E (m), NaN where the planner cannot give one
+    (its named error appended to `errors`), so that the flight's status says `no-energy-cost`
+    with the reason instead of losing the measured flight."""
+    def energy_cost(energy_m: float) -> float:
+        try:
+            return energy_cost_N_per_m(model, theta_N_per_s, energy_m)
+        except PlanningError as e:
+            errors.append(f"{type(e).__name__}: {e}".splitlines()[0])
+            return math.nan
+
+    return energy_cost
 
 
 def measured_switches(result: FlightResult) -> tuple[SwitchEvent, SwitchEvent, int] | None:

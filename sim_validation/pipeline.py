@@ -15,10 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from aircraft.registry import DEFAULT_ENERGY_RANGE_M
+from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
-from planner.errors import PlanningError
 from planner.figures import write_figures
 from planner.flyable import QUICK_STEADY_RANGE_M, flyable_profiles
 from planner.hodograph import hodograph
@@ -27,7 +26,7 @@ from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 
-from .measurement import energy_cost_N_per_m, measure
+from .measurement import energy_cost_at, measure
 from .recording import PLANNED_COLOUR, Event, Series, write_flight
 from .status import flight_status
 
@@ -185,14 +184,17 @@ def fly_one(job: FlightJob) -> dict:
         row["profile"] = str(ppath)
         row["cost_pred_N_per_km"] = prof.predicted_cost_N_per_m * 1e3
         row["cost_pred_finite_N_per_km"] = (prof.predicted_finite_cost_N_per_m * 1e3
-                                            if prof.predicted_finite_cost_N_per_m else None)
+                                            if prof.predicted_finite_cost_N_per_m is not None else None)
         if job.sim == "jsbsim":
             from sim_validation.jsbsim_runner import fly_jsbsim
             res = fly_jsbsim(prof, cycles=pp.cycles, model=model)
         else:
             from sim_validation.pointmass_runner import fly_pointmass
             res = fly_pointmass(prof, cycles=pp.cycles, model=model)
-        m = measure(res, lambda e: energy_cost_N_per_m(model, prof.theta_N_per_s, e))
+        k_errors: list[str] = []
+        m = measure(res, energy_cost_at(model, prof.theta_N_per_s, k_errors))
+        if k_errors:
+            row["energy_cost_error"] = k_errors[0]
         row.update(status=res.status, failure_kind=res.failure_kind, failure_reason=res.failure_reason,
                    steps_per_s=res.steps_per_s,
                    cycles=res.cycles, cycles_completed=res.cycles_completed, flight_time_s=res.time_s)
@@ -212,9 +214,6 @@ def fly_one(job: FlightJob) -> dict:
     except ProfileError as e:  # the planner made a profile the model cannot fly: refused, not flown
         why = str(e).splitlines()[0]
         row.update(status="refused", failure_kind="refused", failure_reason=why, status_reason=why)
-    except PlanningError as e:  # k at the flown energy could not be found: no honest cost
-        why = f"{type(e).__name__}: {e}".splitlines()[0]
-        row.update(status="failed", failure_kind="no-energy-cost", failure_reason=why, status_reason=why)
     # anything else is a programming error: it propagates and fails the run with its traceback
     return row
 
@@ -293,12 +292,13 @@ def _flight_jobs(plan: PlanOutcome, out_dir: Path, figures: bool = True) -> list
 
 
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
-                 energy_range_m=DEFAULT_ENERGY_RANGE_M, workers: int = 2, progress=None,
+                 energy_range_m: tuple[float, float] | None = None, workers: int = 2, progress=None,
                  figures: bool = True) -> dict:
     """Everything `validate` does short of writing the report files (`figures`: the PNG figures
     of the plans and flights; recordings and reports are always written)."""
     t0 = time.perf_counter()
-    jobs = [PlanJob(a, th, energy_range_m, str(out_dir), quick, figures) for a in aircraft for th in thetas]
+    jobs = [PlanJob(a, th, energy_range_m or facts(a).energy_range_m, str(out_dir), quick, figures)
+            for a in aircraft for th in thetas]   # each aircraft's own range unless one is given
     plans: list[PlanOutcome] = []
     n_steps = [0, len(jobs)]
     ex = executor(workers)

@@ -55,15 +55,21 @@ def flight_status(row: dict) -> tuple[str, str | None]:
         return FAILED, row.get("failure_reason")
     if row.get("cost_sim_N_per_km") is None:
         return FAILED, row.get("failure_reason") or "no measured cycle completed"
+    # a measured row carries these; one that lacks them cannot be judged, so it is not `ok`
+    missing = [k for k in ("cycles", "cycles_completed", "altitude_err_max_by_law_m") if row.get(k) is None]
+    if missing or not row["altitude_err_max_by_law_m"]:
+        return FAILED, f"measurement incomplete: no {', '.join(missing) or 'altitude error per law'}"
     broken: list[tuple[str, str]] = []
-    done, asked = row.get("cycles_completed"), row.get("cycles")
-    if done is not None and asked is not None and done < asked:
+    done, asked = row["cycles_completed"], row["cycles"]
+    if done < asked:
         broken.append((OPEN_CYCLES, f"{done} of {asked} measured cycles completed"))
-    for law, err in sorted((row.get("altitude_err_max_by_law_m") or {}).items()):
+    for law, err in sorted(row["altitude_err_max_by_law_m"].items()):
         bound = MAX_ALTITUDE_ERROR_M.get(law)
         if bound is None:
             broken.append((OFF_PLAN, f"guidance law {law!r} has no altitude-error bound"))
-        elif not _finite(err) or err > bound:
+        elif not _finite(err):
+            broken.append((OFF_PLAN, f"{law} altitude error not measured (non-finite)"))
+        elif err > bound:
             broken.append((OFF_PLAN, f"{law} altitude error {err:.0f} m > {bound:.0f} m"))
     if not _finite(row.get("energy_cost_N_per_m")):
         broken.append((NO_ENERGY_COST, "no energy cost k at the flown mean energy: cost not corrected"))

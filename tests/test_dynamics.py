@@ -183,3 +183,18 @@ def test_models_satisfy_the_protocols(model):
     assert (ft, fd) == pytest.approx((t, d), rel=1e-4)
     assert w_app == pytest.approx(float(model.apparent_weight_N(8000.0, 0.85 * model.sound_speed_m_s(8000.0))),
                                   rel=1e-5)
+
+
+def test_pointmass_runner_flies_this_ode(model):
+    """The runner integrates in time on the fast grids; divided by dR/dt = V cos(gamma) its rates
+    are the dynamics' rates over range (dh/dR, dgamma/dR, dE/dR), to the grids' ~1e-5 accuracy."""
+    from sim_validation.fast_model import fast_model
+    from sim_validation.pointmass_runner import _PointMass
+
+    pm_t = _PointMass(fast_model(model))
+    for e, h, gamma, n, tau in zip(*_envelope_points(model, n=40, seed=9), strict=True):
+        (dR_dt, dh_dt, dg_dt, dE_dt), *_ = pm_t.rates(float(h), float(gamma), float(e), float(n), float(tau))
+        pm = PointMass(model, h, float(np.sqrt(2 * G0_M_PER_S2 * (e - h))), gamma, n, tau)
+        assert dh_dt / dR_dt == pytest.approx(float(pm.altitude_rate), rel=1e-12)
+        assert dg_dt / dR_dt == pytest.approx(float(pm.gamma_rate_rad_per_m), rel=2e-4, abs=1e-10)
+        assert dE_dt / dR_dt == pytest.approx(float(pm.energy_rate_m_per_m), rel=2e-3, abs=2e-6)

@@ -13,6 +13,7 @@ import jsbsim
 import numpy as np
 import pytest
 
+from aircraft.registry import AIRCRAFT_NAMES
 from aircraft.session import Session
 
 DATA_FILE = Path(__file__).resolve().parents[1] / "aircraft" / "F4PM" / "f4-bryson-1969.json"
@@ -272,7 +273,7 @@ def test_idle_floor_below_0p3_percent_of_cruise():
     assert fdm.fuel_flow_pps() == pytest.approx(idle_ff_pps(), rel=1e-9)
 
 
-@pytest.mark.parametrize("name", ["F4PM", "F4N"])
+@pytest.mark.parametrize("name", AIRCRAFT_NAMES)
 def test_session_fuel_flow_is_what_the_tanks_lose(name):
     """Session.fuel_flow_pps [lb/s] = engines' fuel-flow-rate-pps + tanks' external drain, on both
     aircraft; F4N has no external flow, so there it is its engines' fuel flow as before."""

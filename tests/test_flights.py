@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from aircraft.registry import AIRCRAFT_NAMES
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2 as g0
 from planner.hodograph import chattering_points
@@ -25,7 +26,7 @@ from sim_validation.pipeline import add_splits
 from sim_validation.pointmass_runner import fly_pointmass
 
 ROOT = Path(__file__).resolve().parents[1]
-AIRCRAFT = [n for n in ("F4PM", "F4N") if (ROOT / "aircraft" / "tables" / f"{n}.npz").is_file()]
+AIRCRAFT = [n for n in AIRCRAFT_NAMES if (ROOT / "aircraft" / "tables" / f"{n}.npz").is_file()]
 # hand-made relaxation-like cycles (E1 = 11 km to E2 = 12.5 km): thrust line h_c1, coast line h_c0
 RELAX_LINES = {"F4PM": ((6000.0, 6500.0), (7500.0, 8000.0)), "F4N": ((8000.0, 8500.0), (9300.0, 10000.0))}
 

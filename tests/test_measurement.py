@@ -162,3 +162,13 @@ def test_f4pm_flight_headline_equals_unlagged():
     assert np.min(r.history["fuel_flow_N_per_s"][win]) >= 0.0
     assert np.max(r.history["fuel_flow_N_per_s"][win]) > 1.0
 
+
+
+def test_status_of_an_incomplete_row_is_not_ok():
+    """A row that lacks what the rules read cannot be judged: `failed`, never `ok` by omission."""
+    for k in ("cycles", "cycles_completed", "altitude_err_max_by_law_m"):
+        status, reason = flight_status({**CLEAN, k: None})
+        assert status == FAILED and k in reason
+    assert flight_status({**CLEAN, "altitude_err_max_by_law_m": {}})[0] == FAILED
+    status, reason = flight_status({**CLEAN, "altitude_err_max_by_law_m": {"track": None}})
+    assert status == OFF_PLAN and "not measured" in reason

@@ -15,6 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from aircraft.registry import AIRCRAFT_NAMES  # noqa: E402
 from aircraft.tables import TABLES_DIR  # noqa: E402
 from aircraft.units import FT_TO_M, G0_M_PER_S2, PPS_TO_N_PER_S  # noqa: E402
 
@@ -24,7 +25,7 @@ OFFSETS_M = np.arange(-1500.0, 1501.0, 250.0)
 
 
 def _stored():
-    return [n for n in ("F4PM", "F4N") if (TABLES_DIR / f"{n}.npz").is_file()]
+    return [n for n in AIRCRAFT_NAMES if (TABLES_DIR / f"{n}.npz").is_file()]
 
 
 def _jsbsim_level_point(session, model, energy_m, altitude_m):

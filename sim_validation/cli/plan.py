@@ -9,7 +9,7 @@ from pathlib import Path
 
 from aircraft.fileio import write_json_atomic
 from aircraft.model import AircraftModel
-from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts
 from planner import flyable
 from planner.errors import PlanningError
 from planner.figures import write_figures
@@ -40,8 +40,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"identified aircraft model (default {DEFAULT_AIRCRAFT})")
     p.add_argument("--theta", required=True,
                    help="time weight: 0, a bare number (N/s), 15.7N/s or 1.6kg/s")
-    p.add_argument("--energy-range-km", default=checks.DEFAULT_ENERGY_RANGE_KM, metavar="A,B",
-                   help=f"specific-energy range in km (default {checks.DEFAULT_ENERGY_RANGE_KM})")
+    p.add_argument("--energy-range-km", default=None, metavar="A,B",
+                   help=f"specific-energy range in km (default: the aircraft's, {checks.DEFAULT_ENERGY_RANGE_KM} for "
+                        "both F-4s)")
     p.add_argument("--n-energies", type=int, default=DEFAULT_N_ENERGIES,
                    help=f"energies sampled over the range, 3 to {MAX_N_ENERGIES} (default {DEFAULT_N_ENERGIES})")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -97,6 +98,8 @@ def _km(v: float | None) -> float | None:
 def check(args) -> tuple[PlanInputs, AircraftModel]:
     """Every input checked before any work (UsageError); the inputs and the loaded model."""
     theta = checks.theta_N_per_s(args.theta)
+    if args.energy_range_km is None:   # the aircraft's own range (aircraft.registry)
+        args.energy_range_km = ",".join(f"{e / 1e3:g}" for e in facts(args.aircraft).energy_range_m)
     e_range = checks.energy_range_m(args.energy_range_km)
     checks.bounded_int(args.n_energies, "--n-energies", 3, MAX_N_ENERGIES)
     out = checks.output_file(args.out)

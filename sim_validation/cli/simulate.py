@@ -5,7 +5,7 @@ import json
 import sys
 
 from aircraft.fileio import write_json_atomic
-from sim_validation.measurement import energy_cost_N_per_m, measure
+from sim_validation.measurement import energy_cost_at, measure
 from sim_validation.status import flight_status
 
 from . import args as checks
@@ -46,7 +46,8 @@ def run(args) -> int:
         result = fly_pointmass(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
     # k from the hull at the flown mean energy (one energy): the profile file needs no planner
     # state, hand-made and older profiles are corrected the same way, and validate does the same
-    m = measure(result, lambda e: energy_cost_N_per_m(model, profile.theta_N_per_s, e))
+    k_errors: list[str] = []
+    m = measure(result, energy_cost_at(model, profile.theta_N_per_s, k_errors))
     report = {
         "status": result.status, "failure_kind": result.failure_kind, "failure_reason": result.failure_reason,
         "simulator": result.simulator,
@@ -55,6 +56,8 @@ def run(args) -> int:
         "flight_time_s": result.time_s, "steps_per_s": result.steps_per_s,
         "control_hz": result.control_hz, "record_hz": result.record_hz,
     }
+    if k_errors:
+        report["energy_cost_error"] = k_errors[0]
     mj = m.to_json() if m is not None else {}
     for k in MEASURED_FIELDS:
         report[k] = mj.get(k)
