@@ -213,7 +213,7 @@ class Profile:
 
     def to_json(self) -> str:
         """JSON text (NaN allowed, for a missing predicted cost)."""
-        return json.dumps(self.to_dict(), indent=1, allow_nan=True)
+        return json.dumps(self.to_dict(), indent=1, allow_nan=False)   # strict: NaN is no profile value
 
     @classmethod
     def from_dict(cls, d: dict) -> "Profile":
@@ -236,9 +236,10 @@ class Profile:
                 s["end"] = EndCondition(**s["end"])
                 s["predicted"] = Prediction(**s["predicted"])
                 segs.append(Segment(**s))
-            return cls(segments=segs, **d).validate()
-        except (TypeError, KeyError) as e:
+            prof = cls(segments=segs, **d)
+        except (TypeError, KeyError) as e:   # unknown or missing fields of the dataclasses
             raise ProfileError(f"profile is malformed: {e}") from None
+        return prof.validate()
 
     @classmethod
     def from_json(cls, text: str) -> "Profile":

@@ -77,7 +77,8 @@ def tables_sha256(model: AircraftModel) -> str:
     The provenance holds the hashes of the XML files and data the tables were identified from,
     the jsbsim version, the grids and the identification time: a re-identification or another
     aircraft gives another hash."""
-    text = json.dumps(model.provenance, sort_keys=True, separators=(",", ":"), default=str)
+    text = json.dumps(model.provenance, sort_keys=True, separators=(",", ":"))   # strict: a value JSON
+    # cannot hold would hash as its str() and make two different provenances equal
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -36,6 +36,7 @@ from scipy.interpolate import PchipInterpolator
 from aircraft.fileio import finite_or_none
 
 from .collocation import CollocationSolution, CollocationSolver
+from .errors import SolverError
 
 DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)   # final ranges R_f the line is fitted to
 DEFAULT_EXTRA_RANGES_M = ()     # e.g. (10e3,): solved and reported, not fitted (below the linear part)
@@ -231,8 +232,11 @@ class TransientTable:
         notes = []
         for s in (s for s, k in zip(self.sweeps, ok, strict=True) if k and s.intercept_N < 0):
             unc = abs(s.residual_N) + abs(s.sensitivity_N)
+            if -s.intercept_N > unc:   # not fit noise: the fit itself is wrong there
+                raise SolverError(f"transient at E {s.energy_m:.0f} m: zero-range cost {s.intercept_N:.2f} N is "
+                                  f"below zero beyond the fit's uncertainty {unc:.2f} N")
             notes.append(f"transient at E {s.energy_m:.0f} m: zero-range cost {s.intercept_N:.2f} N clipped to 0 "
-                         f"({'within' if -s.intercept_N <= unc else 'beyond'} the fit's uncertainty {unc:.2f} N)")
+                         f"(within the fit's uncertainty {unc:.2f} N)")
         return notes
 
     @property

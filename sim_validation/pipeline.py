@@ -333,7 +333,7 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
             proc.join(max(0.0, deadline - time.time()))
             if proc.is_alive():
                 proc.terminate()
-        for tmp in Path(out_dir).rglob("*.tmp*"):   # whatever a terminated worker left behind
+        for tmp in Path(out_dir).rglob(".*.tmp"):   # aircraft.fileio's temporary names a killed worker left
             tmp.unlink(missing_ok=True)
         raise
     ex.shutdown(wait=True)

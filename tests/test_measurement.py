@@ -99,18 +99,32 @@ def test_energy_correction_by_hand():
     assert m.lag_share_pp == pytest.approx(2.75)
 
 
-def test_energy_cost_is_minus_lambda_and_positive():
-    """k = dc/dr at r = 0 of the hull: the secant slope (c_B - c_A) / (r_B - r_A) of its two
-    tangency points (thrust B gains energy and costs more than coast A), positive."""
+def test_energy_cost_is_the_slope_of_the_supporting_line():
+    """k = dc/dr of the hull at r = 0, checked on its definition and on points the planner never
+    saw: on 20,000 random level-flight states (h, tau; half of them at tau = 0 or 1) at the same energy, no point lies below the
+    line c = c_ch + k r, and points come within 0.1 % of it on both sides of r = 0 (a wrong k, or
+    its sign, puts points below the line on one side)."""
+    from planner._eval import hodograph_eval
+
     model = load_model("F4PM")
+    rng = np.random.default_rng(3)
     for theta in (0.0, 15.69):
-        p = chattering_points(model, [11000.0], theta)[0]
+        energy = 11000.0
+        p = chattering_points(model, [energy], theta)[0]
         assert not p.convex
-        a, b = p.coast, p.thrust
-        secant = (b.cost_N_per_m - a.cost_N_per_m) / (b.energy_rate_m_per_m - a.energy_rate_m_per_m)
-        k = energy_cost_N_per_m(model, theta, 11000.0)
+        k = energy_cost_N_per_m(model, theta, energy)
         assert k > 0
-        assert k == pytest.approx(secant, rel=1e-3)
+        h = rng.uniform(p.thrust.altitude_m - 3000.0, p.coast.altitude_m + 3000.0, 20000)
+        # the tangency points sit on the throttle's bounds (bang-bang), so sample those too
+        tau = np.where(rng.uniform(size=h.size) < 0.5, rng.uniform(0.0, 1.0, h.size),
+                       rng.integers(0, 2, h.size))
+        he = hodograph_eval(model, energy, h, tau.astype(float), theta)
+        ok = np.isfinite(he.cost_N_per_m) & np.isfinite(he.energy_rate_m_per_m)
+        r, c = he.energy_rate_m_per_m[ok], he.cost_N_per_m[ok]
+        above = c - (p.cost_N_per_m + k * r)
+        assert above.min() >= -1e-6 * p.cost_N_per_m
+        for side in (r < 0, r > 0):
+            assert side.any() and above[side].min() < 1e-3 * p.cost_N_per_m
 
 
 # -- statuses ---------------------------------------------------------------------------------

@@ -46,10 +46,13 @@ def _header(doc: dict) -> list[str]:
     return out
 
 
-def _curve_row(s: dict, q: dict) -> str:
-    def km(v):  # m -> km, None kept
-        return v / 1e3 if v is not None else None
+def _km(v):
+    """m -> km, None kept."""
+    return v / 1e3 if v is not None else None
 
+
+def _curve_row(s: dict, q: dict) -> str:
+    km = _km
     gain = 100 * q["gain_fraction"] if q["gain_fraction"] is not None else None
     return (f"{s['energy_m'] / 1e3:7.2f} | {_num(s['cost_N_per_km'], '8.3f')} {_num(s['cost_kg_per_km'], '7.4f')} "
             f"{_num(km(s['altitude_m']), '6.2f')} {_num(s['mach'], '5.3f')} {_num(s['thrust_fraction'], '5.3f')} | "
@@ -69,7 +72,7 @@ def _oscillations(doc: dict) -> list[str]:
             out.append("")
             out.append(f"relaxation best: E1 {b['E1_m'] / 1e3:.3f} km, dE {b['dE_m'] / 1e3:.3f} km: "
                        f"{b['cost_N_per_km']:.3f} N/km ({b['cost_kg_per_km']:.4f} kg/km); with "
-                       f"{(ft.get('final_range_m') or 0) / 1e3:.0f} km transients "
+                       f"{_num(_km(ft.get('final_range_m')), '.0f')} km transients "
                        f"{_num(ft.get('cost_N_per_km'), '.3f')} N/km; solves {rx.get('solve_statuses')}")
         else:
             out.append(f"relaxation: none ({rx.get('error') or '; '.join(rx.get('notes', []))})")

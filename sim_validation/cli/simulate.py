@@ -85,7 +85,8 @@ def _print(r: dict) -> None:
     reason = r.get("status_reason")
     print(f"{r['aircraft']} {r['method']} on {r['simulator']}: {r['status']}" + (f" ({reason})" if reason else ""))
     print(f"  measured cycles {r['cycles_completed']}/{r['cycles']}, fuel {_fmt(r['fuel_N'], '{:.1f}')} N, "
-          f"time {_fmt(r['time_s'], '{:.1f}')} s, range {_fmt(r['range_m'] and r['range_m'] / 1e3, '{:.2f}')} km")
+          f"time {_fmt(r['time_s'], '{:.1f}')} s, range "
+          f"{_fmt(None if r['range_m'] is None else r['range_m'] / 1e3, '{:.2f}')} km")
     print(f"  headline (tank drain)     {_fmt(r['cost_sim_N_per_km'])} N/km")
     print(f"  unlagged (JSBSim's own)   {_fmt(r['cost_sim_unlagged_N_per_km'])} N/km   "
           f"lag share {_fmt(r['lag_share_pp'], '{:+.2f}')} pp")
