@@ -101,9 +101,9 @@ def test_energy_correction_by_hand():
 
 def test_energy_cost_is_the_slope_of_the_supporting_line():
     """k = dc/dr of the hull at r = 0, checked on its definition and on points the planner never
-    saw: on 20,000 random level-flight states (h, tau; half of them at tau = 0 or 1) at the same energy, no point lies below the
-    line c = c_ch + k r, and points come within 0.1 % of it on both sides of r = 0 (a wrong k, or
-    its sign, puts points below the line on one side)."""
+    saw: on 20,000 random level-flight states (h, tau; half of them at tau = 0 or 1) at the same
+    energy, no point lies below the line c = c_ch + k r, and points come within 0.1 % of it on
+    both sides of r = 0 (a wrong k, or its sign, puts points below the line on one side)."""
     from planner._eval import hodograph_eval
 
     model = load_model("F4PM")
