@@ -10,7 +10,9 @@ import pytest
 
 from aircraft.tables import TABLES_DIR
 
-pytestmark = pytest.mark.skipif(not (TABLES_DIR / "F4PM.npz").is_file(), reason="F4PM tables missing")
+# one xdist worker for the module: its sweep fixture is computed once, not once per worker
+pytestmark = [pytest.mark.skipif(not (TABLES_DIR / "F4PM.npz").is_file(), reason="F4PM tables missing"),
+              pytest.mark.xdist_group("averaging")]
 
 E_M = 6000.0
 SOLVER_TOL_N_PER_M = 1e-6      # 1e-3 N/km: what "does not increase within solver tolerance" allows

@@ -16,6 +16,10 @@ from planner.transitions import energy_transitions
 E_TEST = 10000.0
 
 
+# one xdist worker for the module: its plan and solver fixtures are computed once
+pytestmark = pytest.mark.xdist_group("relaxation")
+
+
 @pytest.fixture(scope="module")
 def f4pm():
     return load_model("F4PM")
