@@ -26,6 +26,7 @@ from aircraft.units import G0_M_PER_S2
 
 from .averaging import DEFAULT_WAVELENGTHS_M, AveragingResult, plan_averaging
 from .command_altitudes import CommandAltitudes, command_altitudes_from_curve
+from .dynamics import specific_energy_m
 from .errors import PlanningError
 from .hodograph import ChatteringCurve, chattering_curve
 from .relaxation import RelaxationResult, plan_relaxation
@@ -145,8 +146,8 @@ def model_energy_range_m(model: AircraftModel) -> tuple[float, float]:
     """Energies (m) at which the model's tables hold any state (lowest and highest Mach)."""
     lo, hi = model.altitude_range_m
     mlo, mhi = model.mach_range
-    e_lo = lo + (mlo * float(model.sound_speed_m_s(lo))) ** 2 / (2 * G0_M_PER_S2)
-    e_hi = hi + (mhi * float(model.sound_speed_m_s(hi))) ** 2 / (2 * G0_M_PER_S2)
+    e_lo = float(specific_energy_m(lo, mlo * float(model.sound_speed_m_s(lo))))
+    e_hi = float(specific_energy_m(hi, mhi * float(model.sound_speed_m_s(hi))))
     return e_lo, e_hi
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from aircraft.model import AircraftModel
 from aircraft.units import G0_M_PER_S2
 
+from .dynamics import specific_energy_m
 from .profile import Profile, ProfileError, Segment
 
 # Relative tolerance of the top-level cost against its segments' sum: the planner writes both
@@ -231,7 +232,7 @@ def _check_envelope(where: str, s: Segment, model: AircraftModel) -> tuple[tuple
                            f"envelope; allowed {floor:.0f} to {h_hi:.0f} m")
     if s.law == "hold":
         machs = np.array([s.mach])
-        e = s.altitude_m + (s.mach * float(model.sound_speed_m_s(s.altitude_m))) ** 2 / (2 * G0_M_PER_S2)
+        e = float(specific_energy_m(s.altitude_m, s.mach * float(model.sound_speed_m_s(s.altitude_m))))
         ends = ((s.altitude_m, e), (s.altitude_m, e))
     else:
         es = np.asarray(s.energy_table_m if s.law == "command" else [s.energy_m] * len(hs), float)

@@ -178,10 +178,15 @@ def energy_cost_at(model, theta_N_per_s: float, errors: list[str]) -> Callable[[
     return energy_cost
 
 
+def cycle_starts(result: FlightResult) -> list[SwitchEvent]:
+    """The switches that open each measured cycle (segment 0 of cycle 1, 2, ...), in order."""
+    return [s for s in result.switches if s.segment == 0 and s.cycle >= 1]
+
+
 def measured_switches(result: FlightResult) -> tuple[SwitchEvent, SwitchEvent, int] | None:
     """The switches that open the first and close the last completed measured cycle, and the
     number of cycles between them; None when no measured cycle was completed."""
-    starts = [s for s in result.switches if s.segment == 0 and s.cycle >= 1]
+    starts = cycle_starts(result)
     n = min(result.cycles_completed, len(starts) - 1)
     if n < 1 or len(result.history["time_s"]) < 2:
         return None
@@ -288,7 +293,7 @@ def measure(result: FlightResult, energy_cost: Callable[[float], float]) -> Meas
     jp = result.predicted_cost_N_per_m
     jf = result.predicted_finite_cost_N_per_m
     rms, emax, by_law = _altitude_errors(result, a, b)
-    starts = [s for s in result.switches if s.segment == 0 and s.cycle >= 1]
+    starts = cycle_starts(result)
     cyc = []
     for i in range(n):
         s0, s1 = starts[i], starts[i + 1]

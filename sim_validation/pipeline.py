@@ -18,6 +18,7 @@ import numpy as np
 from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
+from planner.dynamics import specific_energy_m
 from planner.figures import write_figures
 from planner.flyable import QUICK_STEADY_RANGE_M, flyable_profiles
 from planner.hodograph import hodograph
@@ -26,7 +27,7 @@ from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 
-from .measurement import energy_cost_at, measure
+from .measurement import energy_cost_at, measure, measured_switches
 from .recording import PLANNED_COLOUR, Event, Series, write_flight
 from .status import flight_status
 
@@ -147,8 +148,7 @@ def flown_energy(model, profile: Profile) -> tuple[float, tuple[float, float] | 
 
 def hold_energy_m(model, altitude_m: float, mach: float) -> float:
     """Specific energy (m) of flight at (altitude m, Mach) in the model's atmosphere."""
-    v = mach * float(model.sound_speed_m_s(altitude_m))
-    return altitude_m + v**2 / (2 * G0_M_PER_S2)
+    return float(specific_energy_m(altitude_m, mach * float(model.sound_speed_m_s(altitude_m))))
 
 
 # -- flights ------------------------------------------------------------------------------------
@@ -200,8 +200,8 @@ def fly_one(job: FlightJob) -> dict:
                    cycles=res.cycles, cycles_completed=res.cycles_completed, flight_time_s=res.time_s)
         if m is not None:
             row.update(m.to_json())
-            starts = [w for w in res.switches if w.segment == 0 and w.cycle >= 1]
-            row["measured_from_s"], row["measured_to_s"] = starts[0].time_s, starts[m.cycles].time_s
+            first, last, _ = measured_switches(res)
+            row["measured_from_s"], row["measured_to_s"] = first.time_s, last.time_s
         else:
             row.update(cost_sim_N_per_km=None, gap_pct=None)
         row["status"], row["status_reason"] = flight_status(row)

@@ -66,17 +66,19 @@ class _PointMass:
         self.fm = fm
         self.weight_N = fm.weight_N
 
-    def rates(self, h: float, gamma: float, energy: float, n: float, tau: float) -> tuple[Rates, float, float, float]:
-        """(rates, V in m/s, Mach, alpha in rad) at (h, gamma, E) under load factor n and thrust fraction tau."""
+    def rates(self, h: float, gamma: float, energy: float, n: float,
+              tau: float) -> tuple[Rates, float, float, float, float]:
+        """(rates, V in m/s, Mach, alpha in rad, thrust in N) at (h, gamma, E) under load factor n and
+        thrust fraction tau."""
         ke = energy - h
         if not ke > 0.0:
             raise _Diverged(h, energy)
         g0, W = G0_M_PER_S2, self.weight_N
         v = math.sqrt(2 * g0 * ke)
         mach = v / self.fm.a(h)
-        _, _, excess, alpha, w_app = self.fm.forces(h, mach, tau, n)
+        thrust, _, excess, alpha, w_app = self.fm.forces(h, mach, tau, n)
         return (v * math.cos(gamma), v * math.sin(gamma), (w_app / W) * g0 / v * (n - math.cos(gamma)),
-                v * excess / W), v, mach, alpha
+                v * excess / W), v, mach, alpha, thrust
 
     def rk4(self, h: float, gamma: float, energy: float, k1: Rates, n: float, tau: float,
             dt_s: float) -> tuple[float, float, float, float]:
@@ -181,11 +183,10 @@ def _fly(pm: _PointMass, guid: Guidance, env: Envelope, rec: Recorder, path: Pat
                                      h, gamma, v, n_av)
             mc = guid.mach_cmd
             tau = at.update(mc, mach, dt_s) if mc == mc else guid.thrust_fraction_cmd
-            d0, _, _, alpha = pm.rates(h, gamma, energy, n_cmd, tau)
+            d0, _, _, alpha, thrust = pm.rates(h, gamma, energy, n_cmd, tau)
             failure = env.stall_failure(t, mach, alpha)
             if failure is not None:
                 break
-            thrust = fm.ti(h, mach) + tau * (fm.tm(h, mach) - fm.ti(h, mach))
             r_i = rec.add((t, rng, h, energy, mach, v, gamma, alpha, thrust, math.nan, math.nan, math.nan,
                            h_cmd, path.gamma_cmd_rad, tau, mc, n_cmd, n_cmd, math.nan, guid.segment,
                            guid.cycle, math.nan, math.nan))
