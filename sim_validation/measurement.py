@@ -313,7 +313,8 @@ def measure(result: FlightResult, energy_cost: Callable[[float], float]) -> Meas
 
 def derive_model_channels(history: dict, model) -> None:
     """Fill thrust_fraction (-), model_fuel_flow_N_per_s (N/s) and model_fuel_N (N, cumulative
-    trapezoid) in place, from the recorded altitude, Mach and thrust through the model."""
+    trapezoid) in place, from the recorded altitude, Mach and thrust through the model; NaN on
+    rows outside the model's tables (and the cumulative fuel from there on)."""
     n = len(history["time_s"])
     if n == 0:
         for k in DERIVED:
@@ -321,11 +322,16 @@ def derive_model_channels(history: dict, model) -> None:
         return
     hmin, hmax = model.altitude_range_m
     mmin, mmax = model.mach_range
-    hh = np.clip(np.nan_to_num(history["altitude_m"], nan=hmin), hmin, hmax)
-    mm = np.clip(np.nan_to_num(history["mach"], nan=mmin), mmin, mmax)
+    h, mach, thrust = (np.asarray(history[k], float) for k in ("altitude_m", "mach", "thrust_N"))
+    # the tables are queried on clipped states only so that a row outside them can be marked: such
+    # a row (a diverged last step, a NaN) gets NaN, never a model value invented at the table edge
+    valid = np.isfinite(h) & np.isfinite(mach) & np.isfinite(thrust) & (h >= hmin) & (h <= hmax) \
+        & (mach >= mmin) & (mach <= mmax)
+    hh = np.clip(np.nan_to_num(h, nan=hmin), hmin, hmax)
+    mm = np.clip(np.nan_to_num(mach, nan=mmin), mmin, mmax)
     ti, tm = model.thrust_idle_N(hh, mm), model.thrust_mil_N(hh, mm)
-    tau = (np.nan_to_num(history["thrust_N"]) - ti) / (tm - ti)
-    ff = model.fuel_flow_N_per_s(hh, mm, np.clip(tau, 0.0, 1.0))
+    tau = np.where(valid, (np.nan_to_num(thrust) - ti) / (tm - ti), np.nan)
+    ff = np.where(valid, model.fuel_flow_N_per_s(hh, mm, np.clip(np.nan_to_num(tau), 0.0, 1.0)), np.nan)
     t = history["time_s"]
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (ff[1:] + ff[:-1]) * np.diff(t))])
     history["thrust_fraction"] = tau
