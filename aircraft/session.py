@@ -10,7 +10,9 @@ import ctypes
 import hashlib
 import os
 import re
+import shutil
 import sys
+import tempfile
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +28,9 @@ from .registry import (
     facts,
 )
 from .units import FT_TO_M, M_TO_FT
+
+KELVIN_TO_RANKINE = 1.8
+_EMPTY_WEIGHT = re.compile(r'(<emptywt\s+unit="LBS"\s*>)\s*([0-9.eE+-]+)\s*(</emptywt>)')
 
 _LIBC = ctypes.CDLL(None)  # the process's C library: fflush(NULL) flushes every stdio stream
 PACKAGE_AIRCRAFT_DIR = Path(__file__).resolve().parent
@@ -111,6 +116,31 @@ class AircraftFiles:
         return {f"{p.parent.name}/{p.name}": sha256_file(p) for p in files}
 
 
+def load_with_extra_weight(fdm, files: AircraftFiles, extra_weight_lbf: float) -> bool:
+    """Load `files`' aircraft into `fdm` with `extra_weight_lbf` (lbf) added to its <emptywt>.
+
+    JSBSim has no writable weight and clamps tank contents at capacity (the F4-s carry 13,000 of
+    13,160 lb), so a heavier aircraft is a copy of the aircraft XML in a temporary folder, the
+    other entries of the aircraft folder linked beside it; the copy is removed once loaded."""
+    text = files.aircraft_xml.read_text()
+    if len(_EMPTY_WEIGHT.findall(text)) != 1:
+        raise RuntimeError(f"{files.aircraft_xml}: expected one <emptywt unit=\"LBS\">, cannot change the weight")
+    text = _EMPTY_WEIGHT.sub(lambda m: f"{m[1]} {float(m[2]) + extra_weight_lbf:.6f} {m[3]}", text)
+    tmp = Path(tempfile.mkdtemp(prefix=f"cruise-dash-{files.name}-"))
+    try:
+        copy = tmp / files.name
+        copy.mkdir()
+        for entry in files.folder.iterdir():
+            if entry.name != files.aircraft_xml.name:
+                (copy / entry.name).symlink_to(entry)
+        (copy / files.aircraft_xml.name).write_text(text)
+        fdm.set_aircraft_path(str(tmp))
+        with jsbsim_prints_to_stderr():
+            return fdm.load_model(files.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 class Session:
     """A JSBSim FDM for one aircraft, set up for energy-state work.
 
@@ -118,23 +148,31 @@ class Session:
     the tanks lose (engines plus the tanks' external flow). All setters take SI.
     """
 
-    def __init__(self, name: str = DEFAULT_AIRCRAFT, dt_s: float = DT_S) -> None:
+    def __init__(self, name: str = DEFAULT_AIRCRAFT, dt_s: float = DT_S,
+                 extra_weight_lbf: float = 0.0) -> None:
+        """`extra_weight_lbf` (lbf, may be negative) is added to the aircraft's empty weight at its
+        empty-weight CG, inertia unchanged (`load_with_extra_weight`): the tanks cannot take it."""
         self.files = AircraftFiles.find(name)
         self.name = name
         jsbsim.FGJSBBase().debug_lvl = 0  # silence the load banner and model dump
         fdm = jsbsim.FGFDMExec(None)
         fdm.set_debug_level(0)
         folder = self.files.folder
-        fdm.set_aircraft_path(str(folder.parent))
         if (folder / "Engines").is_dir():
             fdm.set_engine_path(str(folder / "Engines"))
         if (folder / "Systems").is_dir():
             fdm.set_systems_path(str(folder / "Systems"))
-        with jsbsim_prints_to_stderr():
-            loaded = fdm.load_model(name)
+        if extra_weight_lbf:
+            loaded = load_with_extra_weight(fdm, self.files, extra_weight_lbf)
+        else:
+            fdm.set_aircraft_path(str(folder.parent))
+            with jsbsim_prints_to_stderr():
+                loaded = fdm.load_model(name)
         if not loaded:
             raise RuntimeError(f"JSBSim could not load aircraft {name} from {folder}")
         fdm.set_dt(dt_s)
+        # steady wind along the flight heading (m/s, + tail), applied by every set_ic
+        self.tailwind_m_s = 0.0
         self.fdm = fdm
         self.dt_s = dt_s
         self.n_engines = int(fdm.get_propulsion().get_num_engines())
@@ -168,6 +206,11 @@ class Session:
         for i, lbs in enumerate(self.tank_full_lbs):
             self.fdm[f"propulsion/tank[{i}]/contents-lbs"] = lbs
 
+    def set_isa_offset(self, offset_K: float) -> None:
+        """ISA temperature offset (K): JSBSim's `atmosphere/delta-T` (in degrees Rankine). It
+        survives run_ic and trims; JSBSim recomputes pressure and density with it."""
+        self.fdm["atmosphere/delta-T"] = float(offset_K) * KELVIN_TO_RANKINE
+
     def set_lever(self, lever: float | list[float]) -> None:
         levers = lever if isinstance(lever, (list, tuple)) else [lever] * self.n_engines
         for i, x in enumerate(levers):
@@ -183,7 +226,11 @@ class Session:
         f["ic/long-gc-deg"] = FLIGHT_LONGITUDE_DEG
         f["ic/psi-true-deg"] = FLIGHT_HEADING_DEG
         f["ic/h-sl-ft"] = altitude_m * M_TO_FT
+        if self.tailwind_m_s:   # the IC keeps the previous set_ic's wind: calm first
+            f["ic/vw-mag-fps"] = 0.0
         f["ic/mach"] = mach
+        if self.tailwind_m_s:
+            self._wind_ic(self.tailwind_m_s)
         f["ic/alpha-rad"] = alpha_rad
         f["ic/beta-rad"] = 0.0
         f["ic/gamma-rad"] = gamma_rad
@@ -204,6 +251,19 @@ class Session:
         if not ok:
             raise RuntimeError(f"JSBSim run_ic failed at h={altitude_m} m, M={mach}")
         self._gear_up()
+
+    def _wind_ic(self, tailwind_m_s: float) -> None:
+        """A steady wind along FLIGHT_HEADING_DEG (m/s, + tail) at the IC's airspeed.
+
+        Measured with JSBSim 1.3: run_ic resets `atmosphere/wind-*` to the IC's wind, so the wind
+        goes through `ic/vw-mag-fps` then `ic/vw-dir-deg` (the direction it blows toward; a
+        direction set on a zero wind is lost, a negative magnitude flies the aircraft backwards).
+        Setting the IC wind keeps the IC's ground velocity, so the ground speed is raised by the
+        tailwind first: the airspeed stays the one `ic/mach` asked for."""
+        f = self.fdm
+        f["ic/vt-fps"] = f["ic/vt-fps"] + tailwind_m_s * M_TO_FT
+        f["ic/vw-mag-fps"] = abs(tailwind_m_s) * M_TO_FT
+        f["ic/vw-dir-deg"] = (FLIGHT_HEADING_DEG + (0.0 if tailwind_m_s > 0 else 180.0)) % 360.0
 
     def freeze(self, frozen: bool = True) -> None:
         """Hold the airframe's state still while engines and FCS keep running."""

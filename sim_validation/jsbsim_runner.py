@@ -37,6 +37,7 @@ from aircraft.tables import load_model
 from aircraft.units import FT_TO_M, G0_M_PER_S2, LBF_TO_N, PPS_TO_N_PER_S, PSF_TO_PA
 from planner.profile import Profile
 
+from .conditions import FlightConditions, conditioned_model, conditioned_session
 from .controllers import AutoThrottle, ElevatorLoop, LeverMap, PathController, PathGains, autothrottle_authority
 from .envelope import (
     DEFAULT_MAX_ALTITUDE_ERROR_M,
@@ -196,17 +197,21 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
                record_hz: float = DEFAULT_RECORD_HZ,
                max_altitude_error_m: float = DEFAULT_MAX_ALTITUDE_ERROR_M, model=None,
                path_gains: PathGains | None = None, pitch_gains: PitchGains | None = None,
-               time_limit_s: float | None = None, session: Session | None = None) -> FlightResult:
+               time_limit_s: float | None = None, session: Session | None = None,
+               conditions: FlightConditions | None = None) -> FlightResult:
     """Fly `profile` in JSBSim: the settling pass and `cycles` measured cycles (profile's default).
 
     `record_hz` (1/s) is rounded to a whole number of control updates; `max_altitude_error_m` (m)
     and `time_limit_s` (s, default `envelope.time_limit_for`) bound the flight. Never raises on
-    a divergence: the result is "failed" with a named kind and reason.
+    a divergence: the result is "failed" with a named kind and reason. `conditions` (weight, ISA
+    offset, wind; `sim_validation.conditions`) are applied at set-up: the session's weight,
+    atmosphere and IC wind, and the controllers' model at that weight and atmosphere.
     """
     name = aircraft or profile.aircraft
-    model = model or load_model(name)
+    nominal = model or load_model(name)
+    model = conditioned_model(nominal, conditions)
     guid = Guidance(profile, cycles)
-    sess = session or Session(name)
+    sess = session or conditioned_session(name, nominal.weight_N, conditions)
     dt = sess.dt_s
     control_every = max(1, int(control_every))
     dt_u = control_every * dt

@@ -33,6 +33,7 @@ from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
 from planner.profile import Profile
 
+from .conditions import FlightConditions, conditioned_model
 from .controllers import AutoThrottle, PathController, PathGains, autothrottle_authority
 from .envelope import (
     DEFAULT_MAX_ALTITUDE_ERROR_M,
@@ -93,18 +94,35 @@ class _PointMass:
                 energy + s6 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3]))
 
 
+class _PointMassInWind(_PointMass):
+    """The point mass in a steady wind along its track: the ground speed is V cos(gamma) plus the
+    tailwind (m/s); everything else is air-relative and unchanged."""
+
+    def __init__(self, fm: FastModel, tailwind_m_s: float) -> None:
+        super().__init__(fm)
+        self.tailwind_m_s = tailwind_m_s
+
+    def rates(self, h: float, gamma: float, energy: float, n: float,
+              tau: float) -> tuple[Rates, float, float, float, float]:
+        r, v, mach, alpha, thrust = super().rates(h, gamma, energy, n, tau)
+        return (r[0] + self.tailwind_m_s, r[1], r[2], r[3]), v, mach, alpha, thrust
+
+
 def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | None = None,
                   burn_fuel: bool = False, dt_s: float = DEFAULT_DT_S,
                   max_altitude_error_m: float = DEFAULT_MAX_ALTITUDE_ERROR_M, model=None,
-                  path_gains: PathGains | None = None, time_limit_s: float | None = None) -> FlightResult:
+                  path_gains: PathGains | None = None, time_limit_s: float | None = None,
+                  conditions: FlightConditions | None = None) -> FlightResult:
     """Fly `profile` on the point mass: the settling pass and `cycles` measured cycles.
 
     Steps of `dt_s` (s), one history row per step; `max_altitude_error_m` (m) and `time_limit_s`
     (s, default `envelope.time_limit_for`) bound the flight. `burn_fuel` is accepted for symmetry
     with JSBSim; the point mass flies at the model's constant weight (noted in the result).
+    `conditions` (`sim_validation.conditions`): the model at that weight and in JSBSim's
+    atmosphere under the ISA offset, and the tailwind added to the ground speed (range).
     """
     name = aircraft or profile.aircraft
-    model = model or load_model(name)
+    model = conditioned_model(model or load_model(name), conditions)
     guid = Guidance(profile, cycles)
     h, m0 = float(profile.initial_altitude_m), float(profile.initial_mach)
     failure = initial_state_failure(model, h, m0)
@@ -120,7 +138,9 @@ def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | N
         guid.start(0.0, 0.0, energy, h)
         at = AutoThrottle(autothrottle_authority(model, h, m0), tau)
         wall0 = time.perf_counter()
-        failure, steps = _fly(_PointMass(fm), guid, env, rec, PathController(path_gains), at, h, energy, tau, dt_s)
+        wind = conditions.tailwind_m_s if conditions is not None else 0.0
+        pm = _PointMassInWind(fm, wind) if wind else _PointMass(fm)
+        failure, steps = _fly(pm, guid, env, rec, PathController(path_gains), at, h, energy, tau, dt_s)
         wall_s = time.perf_counter() - wall0
     result = build_flight_result(simulator="pointmass", aircraft=name, profile=profile, guidance=guid, model=model,
                                  history=rec.history(), failure=failure, burn_fuel=False, steps=steps, dt_s=dt_s,
