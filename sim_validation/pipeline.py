@@ -1,15 +1,14 @@
 """The validate pipeline: plan every (aircraft, theta), fly every flyable profile in both
 simulators, record each flight, and gather the rows of the report.
 
-Work goes through one executor interface (`executor(workers)`, local processes by default,
-DESIGN 8). Each worker writes its own recording and closes it before returning, so no data are
-lost when the pool ends its processes.
+Work goes through the one executor interface (`sim_validation.executor`: local processes by
+default, a Dask cluster with `scheduler`, DESIGN 8). Each worker writes its own recording and
+closes it before returning, so no data are lost when the pool ends its processes.
 """
 from __future__ import annotations
 
 import os
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +26,8 @@ from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 
+from .conditions import FlightConditions
+from .executor import open_pool
 from .measurement import energy_cost_at, measure, measured_switches
 from .recording import PLANNED_COLOUR, Event, Series, write_flight
 from .status import flight_status
@@ -38,9 +39,8 @@ QUICK_PLAN_RRD_HODOGRAPHS = 6
 HODOGRAPH_LINES = 24       # altitude lines drawn per hodograph
 
 
-def executor(workers: int):
-    """Local processes; the one place a distributed engine would plug in."""
-    return ProcessPoolExecutor(max_workers=max(1, workers))
+# how often the driver loops look up from waiting (s): Ctrl-C is seen within this
+WAIT_TIMEOUT_S = 0.5
 
 
 @dataclass
@@ -53,6 +53,8 @@ class PlanJob:
     out_dir: str
     quick: bool
     figures: bool = True     # PNG figures of the plan (paper's figures); off for speed
+    methods: tuple[str, ...] = METHODS   # the oscillation methods planned (planner.plan.METHODS)
+    series: bool = True      # the arrays of plan.rrd (hodographs); off where no plan.rrd is written
 
 
 @dataclass
@@ -91,7 +93,7 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     t0 = time.perf_counter()
     model = load_model(job.aircraft)
     plan = compute_plan(model, job.theta_N_per_s, tuple(job.energy_range_m),
-                        QUICK_N_ENERGIES if job.quick else DEFAULT_N_ENERGIES, METHODS, job.quick)
+                        QUICK_N_ENERGIES if job.quick else DEFAULT_N_ENERGIES, job.methods, job.quick)
     flights, not_flown = flyable_profiles(model, plan, QUICK_STEADY_RANGE_M if job.quick else DEFAULT_RANGE_M)
     profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles)
                 for f in flights]
@@ -104,7 +106,8 @@ def plan_one(job: PlanJob) -> PlanOutcome:
         figures += [str(p) for p in method_figures(plan, model, fig_dir)]
     energies = {(f.method, f.label): flown_energy(model, f.profile) for f in flights}
     return PlanOutcome(job.aircraft, job.theta_N_per_s, plan.to_json(), profiles, skipped,
-                       plan_series(model, plan, job.quick), figures, time.perf_counter() - t0,
+                       plan_series(model, plan, job.quick) if job.series else {}, figures,
+                       time.perf_counter() - t0,
                        {k: v for k, v in energies.items() if v is not None})
 
 
@@ -160,6 +163,8 @@ class FlightJob:
     sim: str
     rrd_path: str
     figure_path: str | None = None
+    conditions: FlightConditions | None = None   # off-nominal weight, ISA offset, wind (None: nominal)
+    profile_path: str | None = None   # where the JSBSim flight saves its profile (default: beside recordings)
 
 
 def fly_one(job: FlightJob) -> dict:
@@ -178,19 +183,19 @@ def fly_one(job: FlightJob) -> dict:
         model = load_model(prof.aircraft)
         check_against(prof, model)   # the same refusal `simulate` applies, before anything flies
         name = Path(job.rrd_path).name.replace(f"_{job.sim}.rrd", ".json")
-        ppath = Path(job.rrd_path).parent.parent / "profiles" / name
-        if job.sim == "jsbsim":  # one file per profile, flown by both simulators
-            prof.save(ppath)
+        ppath = Path(job.profile_path) if job.profile_path else Path(job.rrd_path).parent.parent / "profiles" / name
+        if job.sim == "jsbsim" and not job.profile_path:  # one file per profile, flown by both simulators
+            prof.save(ppath)                                # (a given profile_path was saved by its caller)
         row["profile"] = str(ppath)
         row["cost_pred_N_per_km"] = prof.predicted_cost_N_per_m * 1e3
         row["cost_pred_finite_N_per_km"] = (prof.predicted_finite_cost_N_per_m * 1e3
                                             if prof.predicted_finite_cost_N_per_m is not None else None)
         if job.sim == "jsbsim":
             from sim_validation.jsbsim_runner import fly_jsbsim
-            res = fly_jsbsim(prof, cycles=pp.cycles, model=model)
+            res = fly_jsbsim(prof, cycles=pp.cycles, model=model, conditions=job.conditions)
         else:
             from sim_validation.pointmass_runner import fly_pointmass
-            res = fly_pointmass(prof, cycles=pp.cycles, model=model)
+            res = fly_pointmass(prof, cycles=pp.cycles, model=model, conditions=job.conditions)
         k_errors: list[str] = []
         m = measure(res, energy_cost_at(model, prof.theta_N_per_s, k_errors))
         if k_errors:
@@ -293,50 +298,22 @@ def _flight_jobs(plan: PlanOutcome, out_dir: Path, figures: bool = True) -> list
 
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
                  energy_range_m: tuple[float, float] | None = None, workers: int = 2, progress=None,
-                 figures: bool = True) -> dict:
+                 figures: bool = True, scheduler: str | None = None, engine: str = "processes") -> dict:
     """Everything `validate` does short of writing the report files (`figures`: the PNG figures
-    of the plans and flights; recordings and reports are always written)."""
+    of the plans and flights; recordings and reports are always written). The work goes through
+    `executor.open_pool(workers, scheduler, engine)`: local processes unless asked."""
     t0 = time.perf_counter()
     jobs = [PlanJob(a, th, energy_range_m or facts(a).energy_range_m, str(out_dir), quick, figures)
             for a in aircraft for th in thetas]   # each aircraft's own range unless one is given
     plans: list[PlanOutcome] = []
-    n_steps = [0, len(jobs)]
-    ex = executor(workers)
+    rows: list[dict] = []
     try:
-        # a plan's flights start as soon as it is planned, beside the plans still running
-        pending = {ex.submit(plan_one, j): None for j in jobs}
-        rows = []
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
-                job = pending.pop(f)
-                n_steps[0] += 1
-                if job is None:
-                    plan = f.result()
-                    plans.append(plan)
-                    fjobs = _flight_jobs(plan, out_dir, figures)
-                    pending.update({ex.submit(fly_one, fj): fj for fj in fjobs})
-                    n_steps[1] += len(fjobs)
-                    note = f"planned {plan.aircraft} theta {plan.theta_N_per_s:.2f} N/s"
-                else:
-                    rows.append(f.result())
-                    note = f"flew {rows[-1]['method']} {rows[-1]['sim']}"
-                if progress:
-                    progress(n_steps[0], n_steps[1], note)
+        with open_pool(workers, scheduler, engine) as pool:
+            _run_plans_and_flights(pool, jobs, out_dir, figures, plans, rows, progress)
     except BaseException:
-        # Ctrl-C (or a crash): drop queued work and stop the workers. Ctrl-C reaches the workers
-        # too; each unwinds its recording's temporary file. Give them a moment, then terminate.
-        procs = list((getattr(ex, "_processes", None) or {}).values())
-        ex.shutdown(wait=False, cancel_futures=True)
-        deadline = time.time() + 10.0
-        for proc in procs:
-            proc.join(max(0.0, deadline - time.time()))
-            if proc.is_alive():
-                proc.terminate()
         for tmp in Path(out_dir).rglob(".*.tmp"):   # aircraft.fileio's temporary names a killed worker left
             tmp.unlink(missing_ok=True)
         raise
-    ex.shutdown(wait=True)
     plans.sort(key=lambda p: (aircraft.index(p.aircraft), p.theta_N_per_s))
     fjobs = [fj for p in plans for fj in _flight_jobs(p, out_dir, figures)]
     key = {(j.planned.aircraft, j.planned.method, j.planned.label, j.planned.theta_N_per_s, j.sim): i
@@ -344,6 +321,30 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
     rows.sort(key=lambda r: key.get((r["aircraft"], r["method"], r["label"], r["theta_N_per_s"], r["sim"]), 1e9))
     add_splits(rows)
     return {"plans": plans, "runs": rows, "wall_s": time.perf_counter() - t0, "figures": figures}
+
+
+def _run_plans_and_flights(pool, jobs: list[PlanJob], out_dir: Path, figures: bool, plans: list, rows: list,
+                           progress=None) -> None:
+    """Plan every job and fly each plan's flights as soon as it is planned, beside the plans still
+    running; appends to `plans` and `rows`."""
+    pending = {pool.submit(plan_one, j): None for j in jobs}
+    n_steps = [0, len(jobs)]
+    while pending:
+        for f in pool.wait_first(pending, WAIT_TIMEOUT_S):
+            job = pending.pop(f)
+            n_steps[0] += 1
+            if job is None:
+                plan = f.result()
+                plans.append(plan)
+                fjobs = _flight_jobs(plan, out_dir, figures)
+                pending.update({pool.submit(fly_one, fj): fj for fj in fjobs})
+                n_steps[1] += len(fjobs)
+                note = f"planned {plan.aircraft} theta {plan.theta_N_per_s:.2f} N/s"
+            else:
+                rows.append(f.result())
+                note = f"flew {rows[-1]['method']} {rows[-1]['sim']}"
+            if progress:
+                progress(n_steps[0], n_steps[1], note)
 
 
 def add_splits(rows: list[dict]) -> None:

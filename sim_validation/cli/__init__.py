@@ -12,11 +12,11 @@ import re
 import sys
 from types import ModuleType
 
-from . import identify, plan, simulate, validate
+from . import identify, plan, simulate, sweep, validate
 from .errors import Interrupted, UsageError
 
 COMMANDS: dict[str, ModuleType] = {"identify": identify, "plan": plan, "simulate": simulate,
-                                   "validate": validate}
+                                   "validate": validate, "sweep": sweep}
 
 
 class OneLineParser(argparse.ArgumentParser):

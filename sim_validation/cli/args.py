@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -159,3 +160,16 @@ def load_aircraft(name: str) -> AircraftModel:
         return tables.load_model(name)
     except FileNotFoundError as e:
         raise UsageError(f"{name}: {e}") from None
+
+
+_SCHEDULER = re.compile(r"^(?:(tcp|tls)://)?([A-Za-z0-9_.\-\[\]:]+?):(\d{1,5})$")
+
+
+def scheduler_address(text: str | None) -> str | None:
+    """A Dask scheduler address `tcp://HOST:PORT` (or `HOST:PORT`, or tls://), None when not given."""
+    if text is None:
+        return None
+    m = _SCHEDULER.match(text.strip())
+    if not m or not 0 < int(m[3]) < 65536:
+        raise UsageError(f"--scheduler {text!r}: expected a Dask scheduler address tcp://HOST:PORT")
+    return f"{m[1] or 'tcp'}://{m[2]}:{m[3]}"

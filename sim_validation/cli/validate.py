@@ -25,7 +25,10 @@ def add_arguments(p) -> None:
                    help="time weight with unit, repeatable (default: 0 and 1.6kg/s)")
     p.add_argument("--out", default=None, help="output folder (default logs/<timestamp>)")
     p.add_argument("--quick", action="store_true", help="coarser plans, shorter flights (<= 90 s)")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run on the Dask cluster whose scheduler is at ADDRESS (e.g. tcp://127.0.0.1:8786) "
+                        "instead of local processes")
     p.add_argument("--json", action="store_true", help="print report.json on stdout")
     p.add_argument("--no-figures", action="store_true",
                    help="no PNG figures (the report and the recordings are still written)")
@@ -44,6 +47,7 @@ def run(args) -> int:
     thetas = [checks.theta_N_per_s(t) for t in args.theta or DEFAULT_THETAS]
     if args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    scheduler = checks.scheduler_address(args.scheduler)
     out = checks.output_folder(args.out, "--out") or Path(f"logs/{_dt.datetime.now():%Y%m%d-%H%M%S}")
     inputs = {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick, "out": str(out)}
     checks.make_folders(out)
@@ -53,7 +57,8 @@ def run(args) -> int:
     bar = Progress("validate", quiet=args.json)
     try:
         result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
-                              figures=not args.no_figures)
+                              figures=not args.no_figures, scheduler=scheduler,
+                              engine="dask" if scheduler else "processes")
         bar.done()
         rep = write_validation(out, result, inputs)  # removes the marker after report.json
     except KeyboardInterrupt:

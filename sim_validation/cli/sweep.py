@@ -1,0 +1,166 @@
+"""Sweep: the theta family (the fuel-time trade) or a Monte Carlo of the nominal plans, on Dask."""
+from __future__ import annotations
+
+import datetime as _dt
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
+from sim_validation.executor import default_workers, open_pool
+from sim_validation.progress import Progress
+from sim_validation.sweep import RESULTS_NAME, SIMULATORS, ResultsLog, run_tasks, sweep_methods
+from sim_validation.sweep_mc import MonteCarlo, distribution_figure, mc_summary, mc_tasks, scatter_figure
+from sim_validation.sweep_report import build_sweep_report, write_sweep_report
+from sim_validation.sweep_theta import ThetaSweep, cost_figure, plan_prefix, theta_summary, theta_tasks, trade_figure
+
+from . import args as checks
+from .errors import Interrupted, UsageError
+
+MAX_THETAS = 1000
+MAX_SAMPLES = 100_000
+SIM_CHOICES = ("both",) + SIMULATORS
+
+
+def _common(p) -> None:
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT,
+                   help=f"{', '.join(AIRCRAFT_NAMES)} (default {DEFAULT_AIRCRAFT})")
+    p.add_argument("--methods", default=",".join(sweep_methods()),
+                   help=f"comma-separated subset of {','.join(sweep_methods())} (default all)")
+    p.add_argument("--sim", default="both", help="both (default), jsbsim or pointmass")
+    p.add_argument("--quick", action="store_true", help="coarser plans, shorter steady flights")
+    p.add_argument("--out", default=None, help="output folder (default logs/sweep-<kind>-<timestamp>)")
+    who = p.add_mutually_exclusive_group()
+    who.add_argument("--workers", type=int, default=None,
+                     help=f"processes of a local Dask cluster (default this machine's cores, {default_workers()})")
+    who.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                     help="an existing Dask cluster's scheduler, e.g. tcp://127.0.0.1:8786")
+    p.add_argument("--resume", action="store_true", help="skip the tasks already in DIR/results.jsonl")
+
+
+def add_arguments(p) -> None:
+    """`cruise-dash sweep theta ...` and `cruise-dash sweep monte-carlo ...`."""
+    sub = p.add_subparsers(dest="sweep", required=True)
+    t = sub.add_parser("theta", help="plan every method at each theta, fly each method's optimum")
+    t.add_argument("--theta", required=True, help="a list (0,5,1.6kg/s) or A:B:N (N values from A to B; N/s "
+                                                  "unless a unit is given)")
+    _common(t)
+    m = sub.add_parser("monte-carlo", help="fly the nominal plans under random weight, ISA offset and wind")
+    m.add_argument("--samples", type=int, required=True, help=f"number of samples, 1 to {MAX_SAMPLES}")
+    m.add_argument("--seed", type=int, required=True, help="the sweep's seed (an integer >= 0)")
+    m.add_argument("--sample", type=int, default=None, help="re-fly sample K alone (0 <= K < samples)")
+    m.add_argument("--theta", default="0", help="the plan's time weight with unit (default 0)")
+    _common(m)
+
+
+def theta_values(text: str) -> tuple[float, ...]:
+    """theta values (N/s) from `A:B:N` or a comma-separated list, each with its unit."""
+    parts = text.split(":")
+    if len(parts) == 3:
+        a, b = checks.theta_N_per_s(parts[0]), checks.theta_N_per_s(parts[1])
+        if not re.fullmatch(r"\d+", parts[2].strip()) or not 1 <= int(parts[2]) <= MAX_THETAS:
+            raise UsageError(f"--theta {text!r}: N in A:B:N must be an integer from 1 to {MAX_THETAS}")
+        if int(parts[2]) > 1 and not a < b:
+            raise UsageError(f"--theta {text!r}: need A < B in A:B:N")
+        return tuple(float(x) for x in np.linspace(a, b, int(parts[2])))
+    if len(parts) != 1 or not text.strip():
+        raise UsageError(f"--theta {text!r}: expected a comma-separated list or A:B:N")
+    vals = tuple(checks.theta_N_per_s(s) for s in text.split(","))
+    if len(set(vals)) != len(vals) or len(vals) > MAX_THETAS:
+        raise UsageError(f"--theta {text!r}: values must be distinct, at most {MAX_THETAS}")
+    return vals
+
+
+def _methods(text: str) -> tuple[str, ...]:
+    allowed = sweep_methods()
+    got = tuple(m.strip() for m in text.split(",") if m.strip())
+    bad = [m for m in got if m not in allowed]
+    if bad or not got or len(set(got)) != len(got):
+        raise UsageError(f"--methods {text!r}: allowed a comma-separated subset of {','.join(allowed)}")
+    return tuple(m for m in allowed if m in got)
+
+
+def _checked(args) -> dict:
+    """Every check before any work; the settings of the run."""
+    if args.aircraft not in AIRCRAFT_NAMES:
+        raise UsageError(f"--aircraft {args.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
+    if args.sim not in SIM_CHOICES:
+        raise UsageError(f"--sim {args.sim!r}; allowed: {', '.join(SIM_CHOICES)}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    checks.load_aircraft(args.aircraft)   # the stored tables exist
+    out = checks.output_folder(args.out, "--out") or Path(f"logs/sweep-{args.sweep}-{_dt.datetime.now():%Y%m%d-%H%M%S}")
+    if (out / RESULTS_NAME).exists() and not args.resume:
+        raise UsageError(f"--out {out}: holds {RESULTS_NAME} of an earlier sweep; "
+                         "add --resume or choose another folder")
+    return {"methods": _methods(args.methods), "sims": SIMULATORS if args.sim == "both" else (args.sim,),
+            "out": out, "scheduler": checks.scheduler_address(args.scheduler)}
+
+
+def _spec(args, s: dict):
+    """The sweep asked for, and a test of which logged rows belong to it."""
+    if args.sweep == "theta":
+        sweep = ThetaSweep(theta_values(args.theta), args.aircraft, s["methods"], s["sims"], args.quick, str(s["out"]))
+        prefixes = tuple(plan_prefix(args.aircraft, args.quick, th) + "/" for th in sweep.thetas_N_per_s)
+        return sweep, lambda r: r["task_id"].startswith(prefixes)
+    checks.bounded_int(args.samples, "--samples", 1, MAX_SAMPLES)
+    if args.seed < 0:
+        raise UsageError(f"--seed must be an integer >= 0, got {args.seed}")
+    if args.sample is not None:
+        checks.bounded_int(args.sample, "--sample", 0, args.samples - 1, f" (--samples {args.samples})")
+    samples = (args.sample,) if args.sample is not None else tuple(range(args.samples))
+    mc = MonteCarlo(samples, args.seed, checks.theta_N_per_s(args.theta), args.aircraft, s["methods"], s["sims"],
+                    args.quick, str(s["out"]))
+    prefix = plan_prefix(args.aircraft, args.quick, mc.theta_N_per_s) + "/"
+    tags = {f"/mc-seed{args.seed}-sample{k:05d}/" for k in samples}
+    return mc, lambda r: r["task_id"].startswith(prefix) and (r.get("kind") == "plan" or any(t in r["task_id"]
+                                                                                            for t in tags))
+
+
+def _figures(args, spec, rows: list[dict], out: Path) -> tuple[object, list[str]]:
+    fig = out / "figures"
+    if args.sweep == "theta":
+        return theta_summary(rows, spec.methods), [
+            str(trade_figure(fig / "fuel_time_trade.png", rows, spec.methods, spec.aircraft)),
+            str(cost_figure(fig / "cost_vs_theta.png", rows, spec.methods, spec.aircraft))]
+    return mc_summary(rows, spec.methods, spec.sims), [
+        str(distribution_figure(fig / "mc_cost_gap_distribution.png", rows, spec.methods, spec.sims, spec.aircraft)),
+        str(scatter_figure(fig / "mc_gap_vs_perturbation.png", rows, spec.methods, spec.aircraft))]
+
+
+def run(args) -> int:
+    """Check the inputs, run the sweep's unfinished tasks on the executor, write the report; 0 when
+    every task has its row (a flight's own status, failed included, is a result)."""
+    s = _checked(args)
+    spec, mine = _spec(args, s)
+    out = s["out"]
+    checks.make_folders(out)
+    log = ResultsLog(out)
+    finished = log.load() if args.resume else {}
+    tasks, skipped = theta_tasks(spec, finished) if args.sweep == "theta" else mc_tasks(spec, finished)
+    try:
+        pool = open_pool(args.workers, s["scheduler"], "dask")
+    except (OSError, TimeoutError) as e:
+        raise UsageError(f"--scheduler {s['scheduler']}: cannot connect: {str(e).splitlines()[0]}") from None
+    print(f"sweep {args.sweep}: {pool.describe()}; {len(tasks)} task(s) to start, {skipped} finished; "
+          f"results stream to {log.path}", file=sys.stderr)
+    bar = Progress(f"sweep {args.sweep}")
+    try:
+        with pool:
+            res = run_tasks(pool, tasks, log, bar.update, skipped)
+        bar.done()
+    except KeyboardInterrupt:
+        raise Interrupted(f"{log.path} holds every finished task; --resume continues") from None
+    rows = [r for r in log.rows.values() if mine(r)]
+    summary, figures = _figures(args, spec, rows, out)
+    inputs = {"aircraft": args.aircraft, "methods": list(s["methods"]), "sims": list(s["sims"]), "quick": args.quick,
+              **({"theta_N_per_s": list(spec.thetas_N_per_s)} if args.sweep == "theta" else
+                 {"theta_N_per_s": spec.theta_N_per_s, "seed": spec.seed, "samples": list(spec.samples)})}
+    with checks.writing("--out", out):
+        write_sweep_report(out, build_sweep_report(args.sweep, inputs, rows, summary, figures, res.wall_s,
+                                                   pool.describe()))
+    print(f"sweep {args.sweep}: {res.ran} task(s) run in {res.wall_s:.1f} s, {res.skipped} skipped; "
+          f"report: {out / 'report.md'}", file=sys.stderr)
+    return 0

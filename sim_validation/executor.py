@@ -1,0 +1,232 @@
+"""The one interface through which work is distributed (DESIGN 8): Dask `distributed` or local processes.
+
+`open_pool(workers=..., scheduler=..., engine=...)` gives a `Pool`:
+- `DaskPool`: a `distributed.LocalCluster` on this machine (`workers` processes, one thread each,
+  the default: os.cpu_count()) or, with `scheduler="tcp://host:8786"`, an existing Dask cluster
+  (`dask scheduler` / `dask worker ADDRESS`, dask-jobqueue, ...). Dask reruns the task of a worker
+  that dies elsewhere; the tasks given here are deterministic, so the rerun's result is the same.
+- `ProcessPool`: a concurrent.futures process pool, where Dask is not wanted (`validate`'s default).
+- `SerialPool`: everything in this process, one task after the other (reference runs, debugging).
+
+Every pool has `submit(fn, *args, key=None)` (a future with `.result()`), `wait_first(futures,
+timeout_s)` (the finished ones, possibly none) and `close(cancel=...)`; used as a context manager it
+closes itself, and on an exception (Ctrl-C included) it cancels what is queued and stops its
+workers within seconds, so that no process of ours outlives the run.
+
+Workers are quiet: a LocalCluster's worker processes send their stdout (where JSBSim prints) to
+/dev/null and Dask's own logs below ERROR are silenced.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+import os
+import time
+from collections.abc import Callable, Iterable
+
+import psutil
+
+ENGINES = ("dask", "processes", "serial")
+CLOSE_TIMEOUT_S = 5.0
+
+
+def default_workers() -> int:
+    """This machine's cores (at least 1)."""
+    return max(1, os.cpu_count() or 1)
+
+
+class Pool:
+    """The interface (module docstring); subclasses implement it for one engine."""
+
+    engine = "?"
+    workers = 1
+    dashboard_link: str | None = None
+    address: str | None = None
+
+    def submit(self, fn: Callable, *args, key: str | None = None):
+        raise NotImplementedError
+
+    def wait_first(self, futures: Iterable, timeout_s: float | None = None) -> set:
+        raise NotImplementedError
+
+    def close(self, cancel: bool = False) -> None:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        """One line for the terminal: the engine, its workers and the dashboard when there is one."""
+        where = f" at {self.address}" if self.address else ""
+        dash = f"; dashboard {self.dashboard_link}" if self.dashboard_link else ""
+        return f"{self.engine}{where}: {self.workers} worker{'s' if self.workers != 1 else ''}{dash}"
+
+    def __enter__(self) -> Pool:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close(cancel=exc_type is not None)
+
+
+class SerialPool(Pool):
+    """Runs each task when it is submitted, in this process."""
+
+    engine = "serial"
+
+    def submit(self, fn: Callable, *args, key: str | None = None):
+        f: cf.Future = cf.Future()
+        try:
+            f.set_result(fn(*args))
+        except Exception as e:   # delivered by .result(), as the other pools do
+            f.set_exception(e)
+        return f
+
+    def wait_first(self, futures: Iterable, timeout_s: float | None = None) -> set:
+        return {f for f in futures if f.done()}
+
+    def close(self, cancel: bool = False) -> None:
+        pass
+
+
+def _stop_children(procs: list[psutil.Process], timeout_s: float) -> None:
+    """Terminate, then kill, the given processes of ours that are still alive after `timeout_s`."""
+    _, alive = psutil.wait_procs(procs, timeout=timeout_s)
+    for p in alive:
+        p.terminate()
+    _, alive = psutil.wait_procs(alive, timeout=1.0)
+    for p in alive:
+        p.kill()
+    psutil.wait_procs(alive, timeout=1.0)
+
+
+def _children() -> list[psutil.Process]:
+    """Our worker processes: every descendant but multiprocessing's resource tracker (it ends
+    with this process and must not be killed before: it cleans up shared resources)."""
+    out = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if "resource_tracker" not in " ".join(p.cmdline()):
+                out.append(p)
+        except psutil.NoSuchProcess:
+            pass
+    return out
+
+
+class ProcessPool(Pool):
+    """A concurrent.futures process pool of `workers` processes."""
+
+    engine = "processes"
+
+    def __init__(self, workers: int) -> None:
+        self.workers = max(1, int(workers))
+        self._ex = cf.ProcessPoolExecutor(max_workers=self.workers)
+
+    def submit(self, fn: Callable, *args, key: str | None = None):
+        return self._ex.submit(fn, *args)
+
+    def wait_first(self, futures: Iterable, timeout_s: float | None = None) -> set:
+        done, _ = cf.wait(list(futures), timeout=timeout_s, return_when=cf.FIRST_COMPLETED)
+        return done
+
+    def close(self, cancel: bool = False) -> None:
+        if not cancel:
+            self._ex.shutdown(wait=True)
+            return
+        # Ctrl-C reaches the workers too (same process group); each unwinds its recording's
+        # temporary file. Give them a moment, then terminate what is left.
+        procs = [psutil.Process(p.pid) for p in (getattr(self._ex, "_processes", None) or {}).values()
+                 if p.is_alive()]
+        self._ex.shutdown(wait=False, cancel_futures=True)
+        _stop_children(procs, 10.0)
+
+
+def _quiet_worker() -> None:
+    """In a worker process: stdout (JSBSim's prints) to /dev/null, Dask's logs to errors only."""
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.close(null)
+    for name in ("distributed", "distributed.worker", "distributed.nanny", "distributed.core"):
+        logging.getLogger(name).setLevel(logging.ERROR)
+
+
+def _quiet_plugin():
+    """A worker plugin that makes every worker quiet, those Dask restarts after a death included
+    (a class made here so that importing this module does not import Dask; cloudpickle ships it)."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class Quiet(WorkerPlugin):
+        name = "cruise-dash-quiet-worker"
+
+        def setup(self, worker) -> None:
+            _quiet_worker()
+
+    return Quiet()
+
+
+class DaskPool(Pool):
+    """Dask `distributed`: a LocalCluster of `workers` single-threaded processes, or the cluster
+    whose scheduler is at `scheduler`."""
+
+    engine = "dask"
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None,
+                 connect_timeout_s: float = 10.0) -> None:
+        from distributed import Client, LocalCluster
+
+        self._cluster = None
+        if scheduler:
+            self._client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
+            self.address = scheduler
+        else:
+            n = workers or default_workers()
+            # no memory limit: the machine is shared, and Dask would pause or restart workers
+            # on other people's memory use; dashboard on a free port (":0")
+            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                         memory_limit=0, dashboard_address=":0", silence_logs=logging.ERROR,
+                                         host="127.0.0.1")
+            self._client = Client(self._cluster, set_as_default=False)
+            self._client.register_plugin(_quiet_plugin())
+        self.workers = len(self._client.scheduler_info(n_workers=-1)["workers"])
+        self.dashboard_link = self._client.dashboard_link
+
+    def submit(self, fn: Callable, *args, key: str | None = None):
+        # pure=False: the tasks write files; a key names the task on the dashboard
+        return self._client.submit(fn, *args, key=key, pure=False)
+
+    def wait_first(self, futures: Iterable, timeout_s: float | None = None) -> set:
+        from distributed import wait
+        from distributed.utils import TimeoutError as DaskTimeout
+
+        futures = list(futures)
+        try:
+            with self._client.as_current():
+                done, _ = wait(futures, timeout=timeout_s, return_when="FIRST_COMPLETED")
+        except (DaskTimeout, TimeoutError):
+            return {f for f in futures if f.done()}
+        return set(done)
+
+    def close(self, cancel: bool = False) -> None:
+        procs = _children() if self._cluster is not None else []
+        t0 = time.monotonic()
+        try:
+            if cancel:
+                self._client.cancel(list(self._client.futures.values()), force=True)
+            self._client.close(timeout=CLOSE_TIMEOUT_S)
+            if self._cluster is not None:
+                self._cluster.close(timeout=CLOSE_TIMEOUT_S)
+        finally:
+            # a worker busy in a JSBSim flight or an IPOPT solve does not answer the nanny at
+            # once: whatever of our processes is left after the cluster's own shutdown is stopped
+            _stop_children([p for p in procs if p.is_running()],
+                           max(0.5, CLOSE_TIMEOUT_S - (time.monotonic() - t0)))
+
+
+def open_pool(workers: int | None = None, scheduler: str | None = None, engine: str = "dask") -> Pool:
+    """The pool of `engine` (ENGINES): Dask (a LocalCluster of `workers`, or `scheduler`'s
+    cluster), local processes, or serial."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r}; allowed: {', '.join(ENGINES)}")
+    if scheduler and engine != "dask":
+        raise ValueError("a scheduler address needs the dask engine")
+    if engine == "dask":
+        return DaskPool(workers, scheduler)
+    if engine == "processes":
+        return ProcessPool(workers or default_workers())
+    return SerialPool()

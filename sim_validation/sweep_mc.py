@@ -1,0 +1,167 @@
+"""Monte Carlo robustness: the nominal plans flown under random weight, ISA offset and wind (DESIGN 8).
+
+Each method is planned once at nominal conditions (theta given, the identified model's weight,
+JSBSim's standard atmosphere, still air) and its flyable optimum flown under per-sample
+perturbations, each uniform over its range: weight x (1 +- 10 %), ISA offset +-15 K, a steady
+head- or tailwind of up to 20 m/s along the flight heading (`sim_validation.conditions`).
+
+Sample k's draws come from `numpy.random.SeedSequence(seed).spawn(n)[k]`, which is
+`SeedSequence(seed, spawn_key=(k,))`: they depend on (seed, k) only, so `--sample K` re-flies
+sample K alone, bit for bit, whatever the number of samples. Costs are per km of ground range
+(the `cost_sim_air_N_per_km` column gives air range); the gap is the flight's corrected cost
+against the NOMINAL prediction, so it measures how far the plan's number survives the day.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from planner.figures import save_figure  # noqa: E402
+
+from .conditions import FlightConditions  # noqa: E402
+from .sweep import SweepPlanJob, Task, flights_per_profile, plan_then_fly  # noqa: E402
+from .sweep_theta import METHOD_COLOURS, plan_prefix  # noqa: E402
+
+WEIGHT_SPREAD = 0.10        # weight factor 1 +- this
+ISA_OFFSET_SPREAD_K = 15.0
+WIND_SPREAD_M_S = 20.0
+PERTURBATIONS = (("weight_factor", "weight / nominal"), ("isa_offset_K", "ISA offset (K)"),
+                 ("tailwind_m_s", "tailwind (m/s, - head)"))
+
+
+def sample_conditions(seed: int, k: int) -> FlightConditions:
+    """Sample k's perturbation from its own seed sequence (module docstring)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,)))
+    w, t, v = rng.uniform(-1.0, 1.0, 3)
+    return FlightConditions(weight_factor=float(1.0 + WEIGHT_SPREAD * w), isa_offset_K=float(ISA_OFFSET_SPREAD_K * t),
+                            tailwind_m_s=float(WIND_SPREAD_M_S * v))
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """samples to fly (indices), seed, theta (N/s), aircraft, methods, simulators, quick, output."""
+
+    samples: tuple[int, ...]
+    seed: int
+    theta_N_per_s: float
+    aircraft: str
+    methods: tuple[str, ...]
+    sims: tuple[str, ...]
+    quick: bool
+    out_dir: str
+
+
+def variants(mc: MonteCarlo) -> list[tuple[str, FlightConditions, dict]]:
+    """(task id suffix, conditions, row fields) of every sample."""
+    out = []
+    for k in mc.samples:
+        c = sample_conditions(mc.seed, k)
+        out.append((f"/mc-seed{mc.seed}-sample{k:05d}", c,
+                    {"seed": mc.seed, "sample": k, "sample_seed": {"entropy": mc.seed, "spawn_key": [k]},
+                     "perturbation": c.to_json(), **c.to_json()}))
+    return out
+
+
+def mc_tasks(mc: MonteCarlo, finished: dict[str, dict]) -> tuple[list[Task], int]:
+    """The plan (once) and every sample's flights not yet finished, and how many were skipped."""
+    job = SweepPlanJob(plan_prefix(mc.aircraft, mc.quick, mc.theta_N_per_s), mc.aircraft, mc.theta_N_per_s,
+                       mc.methods, mc.quick, mc.out_dir)
+    v = variants(mc)
+    return plan_then_fly(job, lambda rows: flights_per_profile(rows, mc.sims, mc.out_dir, v), finished)
+
+
+def _ok(rows: list[dict]) -> list[dict]:
+    return [r for r in rows if r.get("kind") == "flight" and r["status"] == "ok"
+            and r.get("cost_sim_corrected_N_per_km") is not None]
+
+
+def mc_summary(rows: list[dict], methods: tuple[str, ...], sims: tuple[str, ...]) -> dict:
+    """Per method and simulator: flights by status, the flown corrected cost and gap (median, 5th
+    and 95th percentiles over `ok` flights), and the share of samples where the method's flown
+    saving over the steady flight of the same sample and simulator survives (> 0)."""
+    flights = [r for r in rows if r.get("kind") == "flight"]
+    ok = _ok(rows)
+    out = {}
+    for sim in sims:
+        steady = {r["sample"]: r["cost_sim_corrected_N_per_km"] for r in ok if r["method"] == "steady"
+                  and r["sim"] == sim}
+        for m in methods:
+            mine = [r for r in ok if r["method"] == m and r["sim"] == sim]
+            if not any(r["method"] == m and r["sim"] == sim for r in flights):
+                continue
+            statuses: dict[str, int] = {}
+            for r in flights:
+                if r["method"] == m and r["sim"] == sim:
+                    statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+            cost = np.array([r["cost_sim_corrected_N_per_km"] for r in mine])
+            gap = np.array([r["gap_pct"] for r in mine if r.get("gap_pct") is not None])
+            pairs = [(r["cost_sim_corrected_N_per_km"], steady[r["sample"]]) for r in mine if r["sample"] in steady]
+            entry = {"flights": sum(statuses.values()), "statuses": statuses, "ok": len(mine),
+                     "cost_N_per_km": _percentiles(cost), "gap_pct": _percentiles(gap)}
+            if m != "steady":
+                entry["paired_with_steady"] = len(pairs)
+                entry["saving_survives_share"] = (sum(c < s for c, s in pairs) / len(pairs)) if pairs else None
+                entry["saving_pct"] = _percentiles(np.array([100 * (1 - c / s) for c, s in pairs]))
+            out[f"{m}/{sim}"] = entry
+    return out
+
+
+def _percentiles(x: np.ndarray) -> dict | None:
+    if not x.size:
+        return None
+    p5, p50, p95 = np.percentile(x, [5, 50, 95])
+    return {"median": float(p50), "p5": float(p5), "p95": float(p95), "n": int(x.size)}
+
+
+def distribution_figure(path: Path, rows: list[dict], methods: tuple[str, ...], sims: tuple[str, ...],
+                        aircraft: str) -> Path:
+    """Box plots per method and simulator of the flown corrected cost (N/km) and of the gap (%)."""
+    ok = _ok(rows)
+    fig, ax = plt.subplots(1, 2, figsize=(13, 5.5))
+    labels, costs, gaps, colours = [], [], [], []
+    for m in methods:
+        for sim in sims:
+            mine = [r for r in ok if r["method"] == m and r["sim"] == sim]
+            if mine:
+                labels.append(f"{m}\n{sim}")
+                costs.append([r["cost_sim_corrected_N_per_km"] for r in mine])
+                gaps.append([r["gap_pct"] for r in mine if r.get("gap_pct") is not None] or [np.nan])
+                colours.append(METHOD_COLOURS.get(m, "black"))
+    for a, data, what in ((ax[0], costs, "flown corrected cost (N/km)"), (ax[1], gaps, "gap to nominal plan (%)")):
+        if data:
+            b = a.boxplot(data, patch_artist=True)
+            a.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
+            for patch, c in zip(b["boxes"], colours, strict=True):
+                patch.set_facecolor(c)
+                patch.set_alpha(0.4)
+        a.set_ylabel(what)
+        a.grid(alpha=0.3)
+    ax[1].axhline(0.0, color="black", lw=0.8)
+    fig.suptitle(f"{aircraft}: Monte Carlo, ok flights only (weight +-10 %, ISA +-15 K, wind +-20 m/s)")
+    return save_figure(fig, path)
+
+
+def scatter_figure(path: Path, rows: list[dict], methods: tuple[str, ...], aircraft: str) -> Path:
+    """The gap (%) against each perturbation, per method (JSBSim filled, point mass hollow)."""
+    ok = _ok(rows)
+    fig, ax = plt.subplots(1, len(PERTURBATIONS), figsize=(15, 4.8), sharey=True)
+    for a, (key, label) in zip(ax, PERTURBATIONS, strict=True):
+        for m in methods:
+            for sim in ("jsbsim", "pointmass"):
+                mine = [r for r in ok if r["method"] == m and r["sim"] == sim and r.get("gap_pct") is not None]
+                if mine:
+                    c = METHOD_COLOURS.get(m, "black")
+                    a.plot([r[key] for r in mine], [r["gap_pct"] for r in mine], "o" if sim == "jsbsim" else "s",
+                           color=c, mfc=c if sim == "jsbsim" else "none", ms=4, label=f"{m} {sim}")
+        a.set_xlabel(label)
+        a.grid(alpha=0.3)
+    ax[0].set_ylabel("gap to nominal plan (%)")
+    ax[0].legend(fontsize=7)
+    fig.suptitle(f"{aircraft}: gap against each perturbation")
+    return save_figure(fig, path)
