@@ -183,8 +183,11 @@ class DaskPool(Pool):
                                          host="127.0.0.1")
             self._client = Client(self._cluster, set_as_default=False)
             self._client.register_plugin(_quiet_plugin())
-        self.workers = len(self._client.scheduler_info(n_workers=-1)["workers"])
-        self.dashboard_link = self._client.dashboard_link
+        info = self._client.scheduler_info(n_workers=-1)
+        self.workers = len(info["workers"])
+        link = self._client.dashboard_link
+        # a scheduler started with --no-dashboard still lists one: only a link that answers is given
+        self.dashboard_link = link if link and _answers(link) else None
 
     def submit(self, fn: Callable, *args, key: str | None = None):
         # pure=False: the tasks write files; a key names the task on the dashboard
@@ -216,6 +219,19 @@ class DaskPool(Pool):
             # once: whatever of our processes is left after the cluster's own shutdown is stopped
             _stop_children([p for p in procs if p.is_running()],
                            max(0.5, CLOSE_TIMEOUT_S - (time.monotonic() - t0)))
+
+
+def _answers(url: str, timeout_s: float = 1.0) -> bool:
+    """True when the dashboard page answers (a scheduler without a dashboard still serves its
+    HTTP routes on the dashboard's port, so a listening port is not enough)."""
+    from urllib.error import URLError
+    from urllib.request import urlopen
+
+    try:
+        with urlopen(url, timeout=timeout_s) as r:
+            return r.status == 200
+    except (URLError, OSError):
+        return False
 
 
 def open_pool(workers: int | None = None, scheduler: str | None = None, engine: str = "dask") -> Pool:

@@ -11,7 +11,7 @@ import numpy as np
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from sim_validation.executor import default_workers, open_pool
 from sim_validation.progress import Progress
-from sim_validation.sweep import RESULTS_NAME, SIMULATORS, ResultsLog, run_tasks, sweep_methods
+from sim_validation.sweep import RESULTS_NAME, SIMULATORS, ResultsLog, SweepRun, run_tasks, sweep_methods
 from sim_validation.sweep_mc import MonteCarlo, distribution_figure, mc_summary, mc_tasks, scatter_figure
 from sim_validation.sweep_report import build_sweep_report, write_sweep_report
 from sim_validation.sweep_theta import ThetaSweep, cost_figure, plan_prefix, theta_summary, theta_tasks, trade_figure
@@ -130,16 +130,8 @@ def _figures(args, spec, rows: list[dict], out: Path) -> tuple[object, list[str]
         str(scatter_figure(fig / "mc_gap_vs_perturbation.png", rows, spec.methods, spec.aircraft))]
 
 
-def run(args) -> int:
-    """Check the inputs, run the sweep's unfinished tasks on the executor, write the report; 0 when
-    every task has its row (a flight's own status, failed included, is a result)."""
-    s = _checked(args)
-    spec, mine = _spec(args, s)
-    out = s["out"]
-    checks.make_folders(out)
-    log = ResultsLog(out)
-    finished = log.load() if args.resume else {}
-    tasks, skipped = theta_tasks(spec, finished) if args.sweep == "theta" else mc_tasks(spec, finished)
+def _run(args, s: dict, tasks: list, log: ResultsLog, skipped: int) -> tuple[SweepRun, str]:
+    """Run the tasks on the executor asked for; (what ran, the executor's description)."""
     try:
         pool = open_pool(args.workers, s["scheduler"], "dask")
     except (OSError, TimeoutError) as e:
@@ -153,14 +145,30 @@ def run(args) -> int:
         bar.done()
     except KeyboardInterrupt:
         raise Interrupted(f"{log.path} holds every finished task; --resume continues") from None
+    return res, pool.describe()
+
+
+def run(args) -> int:
+    """Check the inputs, run the sweep's unfinished tasks on the executor, write the report; 0 when
+    every task has its row (a flight's own status, failed included, is a result)."""
+    s = _checked(args)
+    spec, mine = _spec(args, s)
+    out = s["out"]
+    checks.make_folders(out)
+    log = ResultsLog(out)
+    finished = log.load() if args.resume else {}
+    tasks, skipped = theta_tasks(spec, finished) if args.sweep == "theta" else mc_tasks(spec, finished)
+    if tasks:
+        res, where = _run(args, s, tasks, log, skipped)
+    else:   # nothing left to do: no cluster started
+        res, where = SweepRun(0, skipped, 0.0), "nothing run"
     rows = [r for r in log.rows.values() if mine(r)]
     summary, figures = _figures(args, spec, rows, out)
     inputs = {"aircraft": args.aircraft, "methods": list(s["methods"]), "sims": list(s["sims"]), "quick": args.quick,
               **({"theta_N_per_s": list(spec.thetas_N_per_s)} if args.sweep == "theta" else
                  {"theta_N_per_s": spec.theta_N_per_s, "seed": spec.seed, "samples": list(spec.samples)})}
     with checks.writing("--out", out):
-        write_sweep_report(out, build_sweep_report(args.sweep, inputs, rows, summary, figures, res.wall_s,
-                                                   pool.describe()))
+        write_sweep_report(out, build_sweep_report(args.sweep, inputs, rows, summary, figures, res.wall_s, where))
     print(f"sweep {args.sweep}: {res.ran} task(s) run in {res.wall_s:.1f} s, {res.skipped} skipped; "
           f"report: {out / 'report.md'}", file=sys.stderr)
     return 0
