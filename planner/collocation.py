@@ -260,7 +260,194 @@ def _sigint_sets_flag():
     finally:
         signal.signal(signal.SIGINT, previous)
 
-class FrozenEnergyOCP:
+def checked_phases(phases: tuple[Phase, ...] | None, n_intervals: int | None) -> tuple[Phase, ...]:
+    """The phases of a mesh (one uniform phase of `n_intervals` if None), each checked."""
+    if phases is None:
+        if n_intervals is None:
+            raise ValueError("give n_intervals or phases")
+        phases = (Phase(int(n_intervals)),)
+    phases = tuple(phases)
+    for ph in phases:
+        lo, hi = ph.tau_range
+        if ph.n_intervals < 1 or not 0.0 <= lo < hi <= 1.0 or not 0.0 <= ph.grading < 1.0:
+            raise ValueError(f"phase {ph}: needs n_intervals >= 1, 0 <= tau_min < tau_max <= 1 "
+                             "and 0 <= grading < 1")
+    return phases
+
+
+def run_ipopt(solver, args: dict):
+    """One IPOPT call under the Ctrl-C flag: (result or None, status, success, iterations, wall s).
+
+    A Ctrl-C during the solve raises KeyboardInterrupt after IPOPT has returned; an evaluation
+    error (RuntimeError from CasADi) is a failed solve with its first line as the status."""
+    t0 = time.perf_counter()
+    try:
+        with _sigint_sets_flag():
+            res = solver(**args)
+        stats = solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        ok = bool(stats.get("success", False)) and status in SUCCESS_STATUSES
+        iters = int(stats.get("iter_count", -1))
+    except RuntimeError as e:          # evaluation errors at the start point, etc.
+        res, status, ok, iters = None, f"error: {str(e).splitlines()[0][:200]}", False, -1
+    if _StopFlag.requested or status == USER_STOP_STATUS:
+        _StopFlag.requested = False
+        raise KeyboardInterrupt("interrupted inside an IPOPT solve")
+    return res, status, ok, iters, time.perf_counter() - t0
+
+
+class PhaseMeshNLP:
+    """What every Hermite-Simpson NLP of the planner shares: the phase mesh and its layout, the
+    defects of any state list, the phase links, the model envelope and the IPOPT set-up.
+
+    Layout of x: [state_1 (P), ..., state_m (P), n (K), tau (K), z (N, if > 1 phase), extra];
+    P = sum(2 N_p + 1) points, K = sum(N_p + 1) nodes, z the share of R_f of each interval's
+    phase. A subclass sets `n_states` and builds its graph in `_build` from these pieces.
+    """
+    n_states = 2
+
+    def _layout(self, x, Rf, z):
+        """Per phase: node controls -> its points (n, tau), interval lengths dR [m], and the
+        point indices of each interval (`interval_start`, `phase_points`, `phase_nodes`)."""
+        P, K = self.P, self.K
+        o = self.n_states * P
+        un, ut = x[o:o + K], x[o + K:o + 2 * K]
+        n_parts, t_parts, dR_parts, k_idx = [], [], [], []
+        po = ko = 0
+        self.phase_points, self.phase_nodes = [], []
+        for ph in self.phases:
+            Ni = ph.n_intervals
+            n_parts.append(_linear_interp(un[ko:ko + Ni + 1]))
+            t_parts.append(_linear_interp(ut[ko:ko + Ni + 1]))
+            j0 = len(k_idx)
+            wts = ca.DM(ph.interval_weights())
+            dR_parts.append(Rf * z[j0:j0 + Ni] * wts if z is not None else Rf * wts)
+            k_idx.extend(range(po, po + 2 * Ni, 2))
+            self.phase_points.append(slice(po, po + 2 * Ni + 1))
+            self.phase_nodes.append(slice(ko, ko + Ni + 1))
+            po += 2 * Ni + 1
+            ko += Ni + 1
+        self.interval_start = np.array(k_idx, int)
+        self.first_interval = np.cumsum([0] + [ph.n_intervals for ph in self.phases[:-1]])
+        return ca.vertcat(*n_parts), ca.vertcat(*t_parts), ca.vertcat(*dR_parts)
+
+    def _defects(self, eq, dR, rows) -> None:
+        """Separated Hermite-Simpson defects of each (state, its rate over range, scale) in `rows`:
+        the Simpson rows, then the midpoint rows, state by state (the multipliers' order)."""
+        k = list(self.interval_start)
+        mid = [i + 1 for i in k]
+        k1 = [i + 2 for i in k]
+        for state, f, scale in rows:
+            eq((state[k1] - state[k] - dR / 6.0 * (f[k] + 4.0 * f[mid] + f[k1])) / scale)
+            eq((state[mid] - 0.5 * (state[k] + state[k1]) - dR / 8.0 * (f[k] - f[k1])) / scale)
+
+    def _simpson(self, dR):
+        """f on the points -> its Simpson integral over the range (the same points as the defects)."""
+        k = list(self.interval_start)
+        mid = [i + 1 for i in k]
+        k1 = [i + 2 for i in k]
+        return lambda f: ca.sum1(dR / 6.0 * (f[k] + 4.0 * f[mid] + f[k1]))
+
+    def _phase_links(self, eq, states, z) -> None:
+        """States continuous across phase boundaries; z equal within a phase; shares sum to 1."""
+        ends = [sl.stop - 1 for sl in self.phase_points[:-1]]
+        starts = [sl.start for sl in self.phase_points[1:]]
+        eq(ca.vertcat(*(s[ends] - s[starts] for s in states)))
+        first = list(self.first_interval)
+        chain = [i for i in range(self.N - 1) if i + 1 not in first]
+        eq(z[chain] - z[[i + 1 for i in chain]])
+        eq(ca.sum1(z[first]) - 1.0)
+
+    def _envelope(self, pm, g, lbg, ubg) -> None:
+        """Path constraints: Mach inside the tables, the lift coefficient inside the polar and
+        below CL_max (the dynamics read the tables clamped; these make the clamps inactive)."""
+        model, P = self.model, self.P
+        mlo, mhi = model.mach_range
+        cllo, clhi = model.cl_range
+        g.append(pm.mach)
+        lbg.extend([mlo] * P)
+        ubg.extend([mhi] * P)
+        cl = pm.nominal_lift_coefficient
+        clmax = ca.reshape(model.cl_max(pm.query_mach.T), P, 1)     # as a row: see PointMass._rows
+        g.append(cl - ca.fmin(clmax, clhi))
+        lbg.extend([-np.inf] * P)
+        ubg.extend([0.0] * P)
+        g.append(cl)
+        lbg.extend([cllo] * P)
+        ubg.extend([np.inf] * P)
+
+    def _make_solver(self, name: str, x, p, f_obj, g: list, extra_opts: dict) -> None:
+        """The IPOPT solver of the NLP, with the Ctrl-C iteration check."""
+        nlp = {"x": x, "p": p, "f": f_obj, "g": ca.vertcat(*g)}
+        self._stop_check = _IterationCheck(x.numel(), sum(e.numel() for e in g), p.numel())
+        opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False,
+                "iteration_callback": self._stop_check}
+        self.solver = ca.nlpsol(name, "ipopt", nlp, opts)
+
+    def control_bounds(self):
+        """(lo, hi) of the node controls: n in LOAD_FACTOR_RANGE, tau per phase."""
+        K = self.K
+        tlo, thi = np.zeros(K), np.ones(K)
+        for ph, sl in zip(self.phases, self.phase_nodes, strict=True):
+            tlo[sl], thi[sl] = ph.tau_range
+        return ([np.full(K, LOAD_FACTOR_RANGE[0]), tlo], [np.full(K, LOAD_FACTOR_RANGE[1]), thi])
+
+    def point_shares(self, shares) -> np.ndarray:
+        """Normalised range s = R / R_f of every point, for given phase shares."""
+        edges = np.concatenate([[0.0], np.cumsum(shares)])
+        edges /= edges[-1]
+        return np.concatenate([edges[i] + (edges[i + 1] - edges[i]) * ph.local_points()
+                               for i, ph in enumerate(self.phases)])
+
+    def _z(self, shares) -> np.ndarray:
+        return np.repeat(np.asarray(shares, float), [ph.n_intervals for ph in self.phases])
+
+
+    def _guess_columns(self, sol) -> tuple:
+        """The state columns of x (scaled, on the points) and the controls n, tau of `sol`."""
+        return (sol.altitude_m / _H_SCALE, sol.gamma_rad, sol.load_factor, sol.thrust_fraction)
+
+    def _guess_tail(self, sol) -> list:
+        """Entries of x after the controls and shares (none here)."""
+        return []
+
+    def guess_from(self, sol, shares=None) -> np.ndarray:
+        """x for this mesh from any solution or guess (its arrays on the normalised range).
+
+        Phase shares: `shares` if given, else the source's if it has as many phases, else equal.
+        A source with the same number of phases is sampled phase by phase (its switches land on
+        this mesh's phase boundaries); any other is sampled on the whole range.
+        """
+        Np = len(self.phases)
+        src_sh = None if sol.phase_shares is None else np.asarray(sol.phase_shares, float)
+        same = src_sh is not None and len(src_sh) == Np
+        if shares is None:
+            shares = src_sh if same else np.full(Np, 1.0 / Np)
+        shares = np.asarray(shares, float) / np.sum(shares)
+        s_src = np.asarray(sol.range_m, float) / sol.final_range_m
+        cols = self._guess_columns(sol)
+        ns = len(cols) - 2                      # state columns (on the points), then n and tau (nodes)
+        if same and Np > 1:
+            src_pts = _phase_slices(sol.phase_intervals)
+            e_src = np.concatenate([[0.0], np.cumsum(src_sh)])
+            parts = [[] for _ in cols]
+            for i, ph in enumerate(self.phases):
+                sl = src_pts[i]
+                u_src = (s_src[sl] - e_src[i]) / max(e_src[i + 1] - e_src[i], 1e-12)
+                u_pts = ph.local_points()
+                u_nodes = u_pts[::2]
+                for j, c in enumerate(cols):
+                    parts[j].append(np.interp(u_pts if j < ns else u_nodes, u_src, c[sl]))
+            out = [np.concatenate(c) for c in parts]
+        else:
+            s = self.point_shares(shares)
+            nodes = np.concatenate([s[sl][::2] for sl in self.phase_points])
+            out = [np.interp(s if j < ns else nodes, s_src, c) for j, c in enumerate(cols)]
+        x = out + ([self._z(shares)] if Np > 1 else []) + self._guess_tail(sol)
+        return np.concatenate(x)
+
+
+class FrozenEnergyOCP(PhaseMeshNLP):
     """The parametric NLP for one mesh (one or more phases), built once (MX: the model's B-splines need MX)."""
 
     def __init__(self, model, n_intervals: int | None = None, boundary: str = "endpoints",
@@ -270,16 +457,7 @@ class FrozenEnergyOCP:
             raise ValueError(f"boundary {boundary!r} unknown; allowed: {', '.join(BOUNDARY_MODES)}")
         if objective not in OBJECTIVES:
             raise ValueError(f"objective {objective!r} unknown; allowed: {', '.join(OBJECTIVES)}")
-        if phases is None:
-            if n_intervals is None:
-                raise ValueError("give n_intervals or phases")
-            phases = (Phase(int(n_intervals)),)
-        phases = tuple(phases)
-        for ph in phases:
-            lo, hi = ph.tau_range
-            if ph.n_intervals < 1 or not 0.0 <= lo < hi <= 1.0 or not 0.0 <= ph.grading < 1.0:
-                raise ValueError(f"phase {ph}: needs n_intervals >= 1, 0 <= tau_min < tau_max <= 1 "
-                                 "and 0 <= grading < 1")
+        phases = checked_phases(phases, n_intervals)
         self.model, self.boundary, self.objective, self.phases = model, boundary, objective, phases
         self.N = sum(ph.n_intervals for ph in phases)
         t0 = time.perf_counter()
@@ -305,20 +483,10 @@ class FrozenEnergyOCP:
         z = x[2 * P + 2 * K:] if Np > 1 else None
         n, tau, dR = self._layout(x, Rf, z)
         pm = FrozenEnergyPointMass(model, E, hk * _H_SCALE, gam, n, tau, theta, clamp_to_tables=True)
-        k = list(self.interval_start)
-        mid = [i + 1 for i in k]
-        k1 = [i + 2 for i in k]
-        simpson = lambda f: ca.sum1(dR / 6.0 * (f[k] + 4.0 * f[mid] + f[k1]))  # noqa: E731
+        simpson = self._simpson(dR)
         g, lbg, ubg = [], [], []
-
-        def eq(expr):
-            g.append(expr)
-            lbg.extend([0.0] * expr.numel())
-            ubg.extend([0.0] * expr.numel())
-
-        for state, f, scale in ((pm.altitude_m, pm.altitude_rate, _H_SCALE), (gam, pm.gamma_rate_rad_per_m, 1.0)):
-            eq((state[k1] - state[k] - dR / 6.0 * (f[k] + 4.0 * f[mid] + f[k1])) / scale)
-            eq((state[mid] - 0.5 * (state[k] + state[k1]) - dR / 8.0 * (f[k] - f[k1])) / scale)
+        eq = equality_appender(g, lbg, ubg)
+        self._defects(eq, dR, ((pm.altitude_m, pm.altitude_rate, _H_SCALE), (gam, pm.gamma_rate_rad_per_m, 1.0)))
         eq((simpson(pm.energy_rate_m_per_m) - dE) / _BAL_SCALE)
         self._i_bal = sum(e.numel() for e in g) - 1
         h = pm.altitude_m
@@ -327,97 +495,32 @@ class FrozenEnergyOCP:
         else:
             eq(ca.vertcat((h[-1] - h[0]) / _H_SCALE, gam[0], gam[-1]))
         if Np > 1:
-            self._phase_links(eq, hk, gam, z)
+            self._phase_links(eq, (hk, gam), z)
         self._envelope(pm, g, lbg, ubg)
 
         J = simpson(pm.cost_N_per_m)
         self._objective_scale = (lambda Rf_: 1.0 / _COST_SCALE) if self.objective == "total" else (
             lambda Rf_: _AVERAGE_SCALE / Rf_)
         f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * _AVERAGE_SCALE
-        nlp = {"x": x, "p": p, "f": f_obj, "g": ca.vertcat(*g)}
-        self._stop_check = _IterationCheck(x.numel(), sum(e.numel() for e in g), p.numel())
-        opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False,
-                "iteration_callback": self._stop_check}
-        self.solver = ca.nlpsol("frozen_energy", "ipopt", nlp, opts)
+        self._make_solver("frozen_energy", x, p, f_obj, g, extra_opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self._outputs = ca.Function("outputs", [x, p], [
             J, simpson(pm.fuel_N_per_m), simpson(pm.time_s_per_m), simpson(pm.energy_rate_m_per_m),
             simpson(pm.abs_excess_per_weight(smooth=True)), pm.mach, n, tau])
 
-    def _layout(self, x, Rf, z):
-        """Per phase: node controls -> its points (n, tau), interval lengths dR [m], and the
-        point indices of each interval (`interval_start`, `phase_points`, `phase_nodes`)."""
-        P, K = self.P, self.K
-        un, ut = x[2 * P:2 * P + K], x[2 * P + K:2 * P + 2 * K]
-        n_parts, t_parts, dR_parts, k_idx = [], [], [], []
-        po = ko = 0
-        self.phase_points, self.phase_nodes = [], []
-        for ph in self.phases:
-            Ni = ph.n_intervals
-            n_parts.append(_linear_interp(un[ko:ko + Ni + 1]))
-            t_parts.append(_linear_interp(ut[ko:ko + Ni + 1]))
-            j0 = len(k_idx)
-            wts = ca.DM(ph.interval_weights())
-            dR_parts.append(Rf * z[j0:j0 + Ni] * wts if z is not None else Rf * wts)
-            k_idx.extend(range(po, po + 2 * Ni, 2))
-            self.phase_points.append(slice(po, po + 2 * Ni + 1))
-            self.phase_nodes.append(slice(ko, ko + Ni + 1))
-            po += 2 * Ni + 1
-            ko += Ni + 1
-        self.interval_start = np.array(k_idx, int)
-        self.first_interval = np.cumsum([0] + [ph.n_intervals for ph in self.phases[:-1]])
-        return ca.vertcat(*n_parts), ca.vertcat(*t_parts), ca.vertcat(*dR_parts)
-
-    def _phase_links(self, eq, hk, gam, z) -> None:
-        """States continuous across phase boundaries; z equal within a phase; shares sum to 1."""
-        ends = [sl.stop - 1 for sl in self.phase_points[:-1]]
-        starts = [sl.start for sl in self.phase_points[1:]]
-        eq(ca.vertcat((hk[ends] - hk[starts]), gam[ends] - gam[starts]))
-        first = list(self.first_interval)
-        chain = [i for i in range(self.N - 1) if i + 1 not in first]
-        eq(z[chain] - z[[i + 1 for i in chain]])
-        eq(ca.sum1(z[first]) - 1.0)
-
-    def _envelope(self, pm: FrozenEnergyPointMass, g, lbg, ubg) -> None:
-        """Path constraints: Mach inside the tables, the lift coefficient inside the polar and
-        below CL_max (the dynamics read the tables clamped; these make the clamps inactive)."""
-        model, P = self.model, self.P
-        mlo, mhi = model.mach_range
-        cllo, clhi = model.cl_range
-        g.append(pm.mach)
-        lbg.extend([mlo] * P)
-        ubg.extend([mhi] * P)
-        cl = pm.nominal_lift_coefficient
-        clmax = ca.reshape(model.cl_max(pm.query_mach.T), P, 1)     # as a row: see PointMass._rows
-        g.append(cl - ca.fmin(clmax, clhi))
-        lbg.extend([-np.inf] * P)
-        ubg.extend([0.0] * P)
-        g.append(cl)
-        lbg.extend([cllo] * P)
-        ubg.extend([np.inf] * P)
-
     def bounds(self, energy_m: float):
         """(lbx, ubx) at energy E [m]: h in the tables and MIN_KINETIC_HEIGHT_M below E (in km
         inside x), |gamma| <= GAMMA_MAX_RAD, n in LOAD_FACTOR_RANGE, tau per phase, shares."""
-        m, P, K = self.model, self.P, self.K
+        m, P = self.model, self.P
         hlo, hhi = m.altitude_range_m
         hhi = min(hhi, energy_m - MIN_KINETIC_HEIGHT_M)
-        tlo, thi = np.zeros(K), np.ones(K)
-        for ph, sl in zip(self.phases, self.phase_nodes, strict=True):
-            tlo[sl], thi[sl] = ph.tau_range
-        lo = [np.full(P, hlo / _H_SCALE), np.full(P, -GAMMA_MAX_RAD), np.full(K, LOAD_FACTOR_RANGE[0]), tlo]
-        hi = [np.full(P, hhi / _H_SCALE), np.full(P, GAMMA_MAX_RAD), np.full(K, LOAD_FACTOR_RANGE[1]), thi]
+        clo, chi = self.control_bounds()
+        lo = [np.full(P, hlo / _H_SCALE), np.full(P, -GAMMA_MAX_RAD)] + clo
+        hi = [np.full(P, hhi / _H_SCALE), np.full(P, GAMMA_MAX_RAD)] + chi
         if len(self.phases) > 1:
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
         return np.concatenate(lo), np.concatenate(hi)
-
-    def point_shares(self, shares) -> np.ndarray:
-        """Normalised range s = R / R_f of every point, for given phase shares."""
-        edges = np.concatenate([[0.0], np.cumsum(shares)])
-        edges /= edges[-1]
-        return np.concatenate([edges[i] + (edges[i + 1] - edges[i]) * ph.local_points()
-                               for i, ph in enumerate(self.phases)])
 
     def initial_guess(self, h0: float, hf: float, final_range_m: float, tau0=1.0, tauf=0.0) -> np.ndarray:
         """Smooth (quintic smoothstep) altitude change, its gamma and n, tau switching at mid-range
@@ -437,44 +540,6 @@ class FrozenEnergyOCP:
         tau = np.concatenate([np.full(ph.n_intervals + 1, 0.5 * sum(ph.tau_range)) for ph in self.phases])
         return np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau, self._z(shares)])
 
-    def _z(self, shares) -> np.ndarray:
-        return np.repeat(np.asarray(shares, float), [ph.n_intervals for ph in self.phases])
-
-    def guess_from(self, sol: CollocationSolution, shares=None) -> np.ndarray:
-        """x for this mesh from any solution or guess (its arrays on the normalised range).
-
-        Phase shares: `shares` if given, else the source's if it has as many phases, else equal.
-        A source with the same number of phases is sampled phase by phase (its switches land on
-        this mesh's phase boundaries); any other is sampled on the whole range.
-        """
-        Np = len(self.phases)
-        src_sh = None if sol.phase_shares is None else np.asarray(sol.phase_shares, float)
-        same = src_sh is not None and len(src_sh) == Np
-        if shares is None:
-            shares = src_sh if same else np.full(Np, 1.0 / Np)
-        shares = np.asarray(shares, float) / np.sum(shares)
-        s_src = np.asarray(sol.range_m, float) / sol.final_range_m
-        cols = (sol.altitude_m / _H_SCALE, sol.gamma_rad, sol.load_factor, sol.thrust_fraction)
-        if same and Np > 1:
-            src_pts = _phase_slices(sol.phase_intervals)
-            e_src = np.concatenate([[0.0], np.cumsum(src_sh)])
-            parts = [[], [], [], []]
-            for i, ph in enumerate(self.phases):
-                sl = src_pts[i]
-                u_src = (s_src[sl] - e_src[i]) / max(e_src[i + 1] - e_src[i], 1e-12)
-                u_pts = ph.local_points()
-                u_nodes = u_pts[::2]
-                for j, c in enumerate(cols):
-                    parts[j].append(np.interp(u_pts if j < 2 else u_nodes, u_src, c[sl]))
-            h, g, n, t = (np.concatenate(c) for c in parts)
-        else:
-            s = self.point_shares(shares)
-            nodes = np.concatenate([s[sl][::2] for sl in self.phase_points])
-            h, g = np.interp(s, s_src, cols[0]), np.interp(s, s_src, cols[1])
-            n, t = np.interp(nodes, s_src, cols[2]), np.interp(nodes, s_src, cols[3])
-        x = [h, g, n, t] + ([self._z(shares)] if Np > 1 else [])
-        return np.concatenate(x)
-
     def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=None, energy_change_m=0.0,
               lam_x0=None, lam_g0=None) -> CollocationSolution:
         """One IPOPT solve at E [m], R_f [m], end altitudes [m], theta [N/s] and energy change
@@ -487,20 +552,7 @@ class FrozenEnergyOCP:
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
         if lam_x0 is not None and lam_g0 is not None:
             args.update(lam_x0=lam_x0, lam_g0=lam_g0)
-        t0 = time.perf_counter()
-        try:
-            with _sigint_sets_flag():
-                res = self.solver(**args)
-            stats = self.solver.stats()
-            status = str(stats.get("return_status", "unknown"))
-            ok = bool(stats.get("success", False)) and status in SUCCESS_STATUSES
-            iters = int(stats.get("iter_count", -1))
-        except RuntimeError as e:          # evaluation errors at the start point, etc.
-            res, status, ok, iters = None, f"error: {str(e).splitlines()[0][:200]}", False, -1
-        if _StopFlag.requested or status == USER_STOP_STATUS:
-            _StopFlag.requested = False
-            raise KeyboardInterrupt("interrupted inside an IPOPT solve")
-        dt = time.perf_counter() - t0
+        res, status, ok, iters, dt = run_ipopt(self.solver, args)
         nan = float("nan")
         Np = len(self.phases)
         base = dict(boundary=self.boundary, energy_m=float(energy_m), final_range_m=float(final_range_m),
@@ -533,6 +585,15 @@ class FrozenEnergyOCP:
         if self.boundary == "periodic":
             sol.h_start_m = sol.h_end_m = float(sol.altitude_m[0])
         return sol
+
+
+def equality_appender(g: list, lbg: list, ubg: list):
+    """eq(expr): append expr to the constraints g with both bounds 0."""
+    def eq(expr):
+        g.append(expr)
+        lbg.extend([0.0] * expr.numel())
+        ubg.extend([0.0] * expr.numel())
+    return eq
 
 
 def _phase_slices(phase_intervals) -> list[slice]:

@@ -32,17 +32,18 @@ WRONG_SIGN_TOL = 1e-4          # of |mean H|: below it the switching function co
 
 @dataclass(frozen=True)
 class Structure:
-    """Kinds and shares of R_f of the phases, in order: an odd number, alternating, thrust first
-    and last (ValueError otherwise)."""
+    """Kinds and shares of R_f of the phases, in order: an odd number, alternating, the same kind
+    first and last (ValueError otherwise). The averaging oscillation starts on thrust; a periodic
+    cycle (`planner.periodic`) starts on whichever arc holds its gamma = 0 point."""
     kinds: tuple[str, ...]        # THRUST or COAST
     shares: tuple[float, ...]     # fraction of R_f per phase (-)
 
     def __post_init__(self):
         if len(self.kinds) != len(self.shares) or len(self.kinds) % 2 == 0:
             raise ValueError(f"structure: an odd number of phases with a share each, got {self}")
-        if any(k not in (THRUST, COAST) for k in self.kinds) or self.kinds[0] != THRUST or any(
+        if any(k not in (THRUST, COAST) for k in self.kinds) or any(
                 a == b for a, b in zip(self.kinds, self.kinds[1:], strict=False)):
-            raise ValueError(f"structure: phases alternate, thrust first and last, got {self.kinds}")
+            raise ValueError(f"structure: phases alternate, the same kind first and last, got {self.kinds}")
 
     @property
     def name(self) -> str:
@@ -56,20 +57,22 @@ def throttle_split(thrust_tau: float, coast_tau: float) -> float:
     return 0.5 * (thrust_tau + coast_tau)
 
 
-def from_guess(sol: CollocationSolution, split: float) -> Structure:
+def from_guess(sol: CollocationSolution, split: float, coast_first: bool = False) -> Structure:
     """The structure of a guess or solution: its own phases if it has several, else where its tau
-    crosses `split` (it must start and end above it)."""
+    crosses `split` (it must start and end above it; below it too if `coast_first`)."""
     if sol.phase_shares is not None and len(sol.phase_shares) >= 3 and len(sol.phase_labels) == len(
             sol.phase_shares):
         return Structure(tuple(sol.phase_labels), tuple(float(v) for v in sol.phase_shares))
     s = np.asarray(sol.range_m, float) / sol.final_range_m
     above = np.asarray(sol.thrust_fraction, float) > split
     flips = np.nonzero(above[1:] != above[:-1])[0]
-    if not above[0] or not above[-1] or len(flips) < 2:
-        raise ValueError("averaging guess: tau must start and end above the split and cross it "
-                         f"(crossings: {len(flips)})")
+    starts_ok = above[0] or (coast_first and not above[0])
+    if not starts_ok or above[-1] != above[0] or len(flips) < 2:
+        raise ValueError(f"guess: tau must start and end {'on one side of' if coast_first else 'above'} "
+                         f"the split and cross it (crossings: {len(flips)})")
     edges = np.concatenate([[0.0], 0.5 * (s[flips] + s[flips + 1]), [1.0]])
-    kinds = tuple(THRUST if i % 2 == 0 else COAST for i in range(len(edges) - 1))
+    first, second = (THRUST, COAST) if above[0] else (COAST, THRUST)
+    kinds = tuple(first if i % 2 == 0 else second for i in range(len(edges) - 1))
     return Structure(kinds, tuple(float(v) for v in np.diff(edges)))
 
 

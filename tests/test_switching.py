@@ -38,7 +38,8 @@ def _switching(sol, wrong=()):
 
 def test_structure_rules():
     assert Structure((THRUST, COAST, THRUST), (0.1, 0.8, 0.1)).name == "thrust-coast-thrust"
-    for kinds in [(COAST, THRUST, COAST), (THRUST, THRUST, THRUST), (THRUST, COAST)]:
+    assert Structure((COAST, THRUST, COAST), (0.4, 0.2, 0.4)).name == "coast-thrust-coast"   # a periodic cycle's
+    for kinds in [(THRUST, THRUST, THRUST), (THRUST, COAST), (COAST, THRUST)]:
         with pytest.raises(ValueError):
             Structure(kinds, (1.0,) * len(kinds))
 
