@@ -693,19 +693,13 @@ def _frozen_energy_rhs(model, energy_m: float, theta_N_per_s: float) -> ca.Funct
     return ca.Function("frozen_energy_rhs", [h, gam, n, tau], [out])
 
 
-def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float = 1e-9) -> Reintegration:
-    """Simulate the frozen-energy ODE (`planner.dynamics`) under the solution's controls.
-
-    The controls are linear per interval, as the transcription assumes; the integration runs
-    interval by interval with DOP853 (the controls have kinks at the nodes and may jump at phase
-    boundaries), from the solved initial state, through `_frozen_energy_rhs` (the same tables as
-    the numpy model, as one CasADi function) and the exact |excess|.
-    The state carries h, gamma and the running integrals of the balance, |excess| / W and cost.
-    """
+def integrate_controls(rhs_of, y0: np.ndarray, sol, rtol: float, atol: float) -> np.ndarray:
+    """The end state of y' = rhs_of(y, n, tau) (a CasADi DM or array) over a solution's range,
+    with n and tau linear per interval as the transcription assumes, interval by interval with
+    DOP853 (the controls have kinks at the nodes and may jump at phase boundaries)."""
     from scipy.integrate import solve_ivp
 
-    rhs_of = _frozen_energy_rhs(model, sol.energy_m, sol.theta_N_per_s)
-    y = np.array([sol.altitude_m[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
+    y = np.asarray(y0, float)
     for i, k in enumerate(sol.interval_start):
         dR = float(sol.range_m[k + 2] - sol.range_m[k])
         if dR <= 0.0:
@@ -715,11 +709,26 @@ def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float
 
         def rhs(r, z, nn=nn, tt=tt, dR=dR):
             t = r / dR
-            return rhs_of(z[0], z[1], nn[0] + (nn[1] - nn[0]) * t, tt[0] + (tt[1] - tt[0]) * t).full().ravel()
+            return np.asarray(rhs_of(z, nn[0] + (nn[1] - nn[0]) * t, tt[0] + (tt[1] - tt[0]) * t)).ravel()
 
         out = solve_ivp(rhs, (0.0, dR), y, method="DOP853", rtol=rtol, atol=atol)
         if not out.success:
             raise SolverError(f"re-integration failed in interval {i}: {out.message}")
         y = out.y[:, -1]
+    return y
+
+
+def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float = 1e-9) -> Reintegration:
+    """Simulate the frozen-energy ODE (`planner.dynamics`) under the solution's controls.
+
+    The controls are linear per interval, as the transcription assumes; the integration runs
+    interval by interval with DOP853 (the controls have kinks at the nodes and may jump at phase
+    boundaries), from the solved initial state, through `_frozen_energy_rhs` (the same tables as
+    the numpy model, as one CasADi function) and the exact |excess|.
+    The state carries h, gamma and the running integrals of the balance, |excess| / W and cost.
+    """
+    rhs_of = _frozen_energy_rhs(model, sol.energy_m, sol.theta_N_per_s)
+    y0 = np.array([sol.altitude_m[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
+    y = integrate_controls(lambda z, n, tau: rhs_of(z[0], z[1], n, tau), y0, sol, rtol, atol)
     return Reintegration(float(y[0]), float(y[1]), float(y[0] - sol.altitude_m[-1]), float(y[1] - sol.gamma_rad[-1]),
                          float(y[2]), float(y[3]), float(y[4]))

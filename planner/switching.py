@@ -111,8 +111,9 @@ def refine(sol: CollocationSolution, switching_N_per_m: np.ndarray, mean_H_N_per
         bad = wrong_sign(kind, switching_N_per_m[iv], tol)
         other = COAST if kind == THRUST else THRUST
         squeezed = shares[p] <= 2.0 * MIN_PHASE_SHARE
-        if 0 < p < len(kinds) - 1 and (squeezed or bad.all()):
-            # merge away: the neighbours (same kind) join over this phase
+        if 0 < p < len(kinds) - 1 and (squeezed or bad.all()) and new_kinds:
+            # merge away: the neighbours (same kind) join over this phase (of two such phases in a
+            # row only the first: the second is already inside the merged one)
             new_kinds.pop()
             new_edges.pop()
             changed = True

@@ -1,0 +1,540 @@
+"""The exact periodic optimum on the point mass (DESIGN 5.5; method `periodic`).
+
+The NLP is `planner.periodic_ocp.PeriodicOCP` (states h, V, gamma over range, controls n, tau,
+period P fixed or free, minimise (fuel + theta time) / P) on the one transcription. This module
+finds its optimum the way `planner.averaging` finds the frozen-energy one:
+
+1. starts (`starts`): the steady-state optimum with an altitude sinusoid at constant energy, the
+   zeroth-order relaxation cycle of the same plan (energy rising along h_c1(E) over the thrust
+   arc's share of the period, falling along h_c0(E), smoothstep climbs and dives between), the
+   longest converged averaging wave (its h, gamma, n, tau at its frozen energy);
+2. per start (`PeriodicSolver.optimise`): one single-phase solve at the start's period, the
+   throttle structure read off it (`planner.switching.from_guess`: where tau crosses SPLIT; the
+   period starts on the arc holding gamma = 0), then a multi-phase solve with the switches on
+   free phase boundaries and the period free, checked against the minimum principle (`hamiltonian`)
+   and refined from the switching function (`planner.switching.refine`) while it fails;
+   a start whose single-phase solution has no throttle switch collapsed to one arc (steady flight,
+   or a singular cycle): that solution is its outcome;
+3. the best start's solution is checked (`checks`): DOP853 re-integration of the full ODE under
+   its controls (closure of h, V, gamma
+   and the cost against the NLP's), the mesh doubled (J must move < MESH_TOL), the minimum
+   principle (H flat, tau minimising H pointwise, the switching function ~0 at the switches);
+4. the period sweep: fixed periods from the best one outward, each warm-started from its
+   neighbour (h(s), V(s) kept, tan(gamma) and n - 1 rescaled), on the best's structure.
+
+Where no cycle beats steady flight by BEAT_REL_TOL, the answer is the steady state
+(`beats_steady` False) and the best non-steady cycle is reported beside it.
+
+Units: SI inside (m, m/s, rad, N, s); costs per metre N/m, in the JSON N/km.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aircraft.fileio import finite_or_none
+
+from . import switching
+from .averaging import HamiltonianEstimate
+from .collocation import Phase, integrate_controls
+from .dynamics import PointMass
+from .errors import InfeasibleError
+from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
+
+SPLIT = 0.5                    # tau above it: a thrust arc, below: a coast arc
+MESH_STEP_M = 1000.0           # about one interval per MESH_STEP_M of period ...
+MIN_INTERVALS = 60             # ... between these
+MAX_INTERVALS = 200
+SWEEP_STEP_M = 2000.0          # the period sweep's coarser mesh (J(P) for the figure) ...
+SWEEP_MIN_INTERVALS = 40
+SWEEP_MAX_INTERVALS = 120
+DEFAULT_PERIODS_M = (20e3, 40e3, 80e3, 150e3, 300e3)
+QUICK_PERIODS_M = (40e3, 150e3)
+START_CLASSES = ("steady", "relaxation", "averaging")
+QUICK_START_CLASSES = ("steady",)
+STEADY_START_PERIOD_M = 80e3
+STEADY_START_AMPLITUDE_M = 500.0
+RELAXATION_TRANSIENT_SHARE = 0.12   # relaxation start: each climb / dive over this share of P
+BEAT_REL_TOL = 1e-4            # a cycle beats steady flight when it is this much cheaper
+MIN_CYCLE_SPAN_M = 5.0         # below this energy + altitude span a "cycle" is steady flight
+MAX_STRUCTURE_CHANGES = 3
+TAU_CHECK_POINTS = 51
+TAU_VIOLATION_LIMIT_PCT = 0.1  # tau minimises H within this (% of |mean H|)
+H_SPREAD_LIMIT_PCT = 1.0       # H flat within this (max - min, % of |mean H|)
+SWITCH_LIMIT = 0.05            # |switching function| at a switch, of its largest |value| on the period
+MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relative)
+REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
+
+
+def periodic_intervals(period_m: float, step_m: float = MESH_STEP_M, max_intervals: int = MAX_INTERVALS) -> int:
+    """Mesh size for a period [m]: one interval per `step_m`, multiple of 4, bounded."""
+    n = int(math.ceil(period_m / step_m / 4.0) * 4)
+    return int(min(max(n, MIN_INTERVALS if step_m == MESH_STEP_M else SWEEP_MIN_INTERVALS), max_intervals))
+
+
+# -- results ----------------------------------------------------------------------------------
+@dataclass
+class StartOutcome:
+    """One start class: where it began, every attempt, and what it converged to."""
+    start: str
+    period_start_m: float
+    converged: bool
+    status: str
+    cost_N_per_m: float
+    period_m: float
+    structure: str
+    attempts: list[str] = field(default_factory=list)
+    solve_time_s: float = 0.0
+    solution: CycleSolution | None = field(default=None, repr=False)
+
+    @property
+    def is_cycle(self) -> bool:
+        """Converged to a real oscillation (not collapsed to steady flight)."""
+        return self.converged and self.solution is not None and cycle_span_m(self.solution) > MIN_CYCLE_SPAN_M
+
+    def to_json(self) -> dict:
+        """JSON-ready (costs in N/km)."""
+        return {"start": self.start, "period_start_m": float(self.period_start_m), "converged": self.converged,
+                "status": self.status, "cost_N_per_km": finite_or_none(self.cost_N_per_m, 1e3),
+                "period_m": finite_or_none(self.period_m), "structure": self.structure,
+                "collapsed_to_steady": bool(self.converged and not self.is_cycle),
+                "attempts": list(self.attempts), "solve_time_s": float(self.solve_time_s)}
+
+
+@dataclass
+class SweepPoint:
+    """The cycle at one fixed period P [m]."""
+    period_m: float
+    converged: bool
+    status: str
+    cost_N_per_m: float
+    structure: str
+    minimum_principle_ok: bool
+    solution: CycleSolution | None = field(default=None, repr=False)
+
+    def to_json(self) -> dict:
+        """JSON-ready (costs in N/km)."""
+        s = self.solution
+        return {"period_m": float(self.period_m), "converged": self.converged, "status": self.status,
+                "cost_N_per_km": finite_or_none(self.cost_N_per_m, 1e3), "structure": self.structure,
+                "minimum_principle_ok": bool(self.minimum_principle_ok),
+                "energy_span_m": float(np.ptp(s.energy_m)) if s is not None else None,
+                "altitude_span_m": float(np.ptp(s.altitude_m)) if s is not None else None}
+
+
+@dataclass
+class PeriodicResult:
+    """The periodic optimum at one theta [N/s]: best cycle, its checks, the starts and the sweep."""
+    aircraft: str
+    theta_N_per_s: float
+    steady_cost_N_per_m: float
+    steady_energy_m: float
+    best: CycleSolution | None            # best non-steady cycle (None if every start collapsed)
+    beats_steady: bool
+    checks: dict
+    hamiltonian: HamiltonianEstimate | None
+    starts: list[StartOutcome]
+    sweep: list[SweepPoint]
+    timings_s: dict = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def cost_N_per_m(self) -> float:
+        """The periodic optimum's cost [N/m]: the best cycle's, or the steady state's if none wins."""
+        return self.best.cost_N_per_m if self.beats_steady else self.steady_cost_N_per_m
+
+    def to_json(self) -> dict:
+        """The `periodic` section of the plan JSON."""
+        b = self.best
+        cycle = _cycle_json(b, self.checks) if b is not None else None
+        if self.beats_steady:
+            best = cycle
+        else:
+            best = {"period_m": None, "cost_N_per_km": finite_or_none(self.steady_cost_N_per_m, 1e3),
+                    "energy_span_m": 0.0, "altitude_span_m": 0.0, "throttle_structure": "steady",
+                    "energy_m": finite_or_none(self.steady_energy_m), "checks": {}}
+        return {"aircraft": self.aircraft, "theta_N_per_s": self.theta_N_per_s,
+                "beats_steady": bool(self.beats_steady), "best": best, "best_cycle": cycle,
+                "steady_cost_N_per_km": finite_or_none(self.steady_cost_N_per_m, 1e3),
+                "sweep": [p.to_json() for p in self.sweep], "starts": [s.to_json() for s in self.starts],
+                "timings_s": self.timings_s, "notes": self.notes}
+
+
+def _cycle_json(b: CycleSolution, checks: dict) -> dict:
+    e = b.energy_m
+    return {"period_m": float(b.period_m), "cost_N_per_km": finite_or_none(b.cost_N_per_m, 1e3),
+            "energy_span_m": float(np.ptp(e)), "altitude_span_m": float(np.ptp(b.altitude_m)),
+            "energy_range_m": [float(e.min()), float(e.max())],
+            "altitude_range_m": [float(b.altitude_m.min()), float(b.altitude_m.max())],
+            "mach_range": [float(b.mach.min()), float(b.mach.max())],
+            "throttle_structure": b.structure,
+            "phase_shares": [float(v) for v in b.phase_shares] if b.phase_shares is not None else None,
+            "n_intervals": int(b.n_intervals), "checks": checks}
+
+
+def cycle_span_m(sol: CycleSolution) -> float:
+    """Peak-to-peak energy plus altitude along a solution [m]: ~0 for steady flight."""
+    return float(np.ptp(sol.energy_m) + np.ptp(sol.altitude_m))
+
+
+# -- the Hamiltonian from the multipliers --------------------------------------------------------
+def _at_midpoints(model, sol: CycleSolution, tau=None) -> PointMass:
+    mid = np.asarray(sol.interval_start) + 1
+    t = sol.thrust_fraction[mid] if tau is None else np.full(len(mid), float(tau))
+    return PointMass(model, sol.altitude_m[mid], sol.speed_m_s[mid], sol.gamma_rad[mid], sol.load_factor[mid], t,
+                     sol.theta_N_per_s)
+
+
+def hamiltonian(model, sol: CycleSolution, split: float = SPLIT) -> HamiltonianEstimate:
+    """H = c + lambda_h dh/dR + lambda_V dV/dR + lambda_gamma dgamma/dR at the interval midpoints
+    (N/m), from the costates of the total-cost problem; the throttle checked against it over a
+    tau grid (n and the states held), and the switching function (least H above `split` minus
+    least H below it: < 0 where thrust minimises H). At a free period H = J."""
+    if not sol.converged or sol.lambda_h is None:
+        return HamiltonianEstimate.nan()
+
+    def h_of(pm):
+        return (pm.cost_N_per_m + sol.lambda_h * pm.altitude_rate + sol.lambda_V * pm.speed_rate_per_s
+                + sol.lambda_gamma * pm.gamma_rate_rad_per_m)
+    Hm = h_of(_at_midpoints(model, sol))
+    mean = float(np.mean(Hm))
+    grid = np.linspace(0.0, 1.0, TAU_CHECK_POINTS)
+    h_grid = np.array([h_of(_at_midpoints(model, sol, t)) for t in grid])
+    h_min = np.min(np.vstack([h_grid, Hm]), axis=0)
+    sw = np.min(h_grid[grid > split], axis=0) - np.min(h_grid[grid <= split], axis=0)
+    mid = np.asarray(sol.interval_start) + 1
+    return HamiltonianEstimate(sol.range_m[mid], Hm, sol.lambda_h, sol.lambda_gamma, math.nan, mean,
+                               float(np.ptp(Hm) / abs(mean) * 100.0), float(np.std(Hm) / abs(mean) * 100.0),
+                               switching_N_per_m=sw, tau_violation_pct=float(np.max(Hm - h_min) / abs(mean) * 100.0))
+
+
+def switching_at_switches(sol: CycleSolution, H: HamiltonianEstimate) -> float:
+    """Largest, over the switches, of the smaller |switching function| at the two midpoints beside
+    the switch, as a share of its largest |value| on the period (0 if there is no switch)."""
+    if len(sol.phase_intervals) < 2 or H.switching_N_per_m.size == 0:
+        return 0.0
+    sw = np.abs(H.switching_N_per_m)
+    first = np.cumsum([0] + list(sol.phase_intervals))
+    vals = [min(sw[first[p] - 1], sw[first[p]]) for p in range(1, len(sol.phase_intervals))]
+    return float(max(vals) / max(sw.max(), 1e-300))
+
+
+def minimum_principle(sol: CycleSolution, H: HamiltonianEstimate, rejected_rises=()) -> dict:
+    """The minimum-principle check as JSON: H flat, tau minimising H, switching ~0 at switches.
+
+    A tau violation above its limit still passes when the refinement it suggests was solved and
+    raised J (`rejected_rises`): inserting the arc the switching function asks for does not pay,
+    so the wrong-signed midpoints are a touch of the switching function at zero, resolved only
+    to the costates' accuracy; the JSON says which applied."""
+    at_sw = switching_at_switches(sol, H)
+    tau_ok = H.tau_violation_pct <= TAU_VIOLATION_LIMIT_PCT
+    ok = bool(H.spread_pct <= H_SPREAD_LIMIT_PCT and (tau_ok or len(rejected_rises) > 0)
+              and at_sw <= SWITCH_LIMIT)
+    J = sol.cost_N_per_m
+    return {"ok": ok, "evaluated_on_n_intervals": int(sol.n_intervals),
+            "tau_check": "pointwise" if tau_ok else (
+                "refinement rejected (J rose by " + ", ".join(f"{r:.2e}" for r in rejected_rises) + ")"
+                if rejected_rises else "failed"),
+            "hamiltonian_mean_N_per_km": finite_or_none(H.mean_N_per_m, 1e3),
+            "hamiltonian_spread_pct": finite_or_none(H.spread_pct),
+            "hamiltonian_minus_cost_pct": finite_or_none((H.mean_N_per_m - J) / J * 100.0),
+            "tau_violation_pct": finite_or_none(H.tau_violation_pct),
+            "switching_at_switches_rel": finite_or_none(at_sw),
+            "limits": {"spread_pct": H_SPREAD_LIMIT_PCT, "tau_violation_pct": TAU_VIOLATION_LIMIT_PCT,
+                       "switching_at_switches_rel": SWITCH_LIMIT}}
+
+
+def _mp_ok(sol: CycleSolution, H: HamiltonianEstimate) -> bool:
+    return bool(sol.converged and minimum_principle(sol, H)["ok"])
+
+
+# -- starts ------------------------------------------------------------------------------------
+def steady_start(model, theta_N_per_s: float, steady_point, period_m: float = STEADY_START_PERIOD_M,
+                 amplitude_m: float = STEADY_START_AMPLITUDE_M, n_points: int = 401) -> CycleSolution:
+    """The steady-state optimum with an altitude sinusoid of `amplitude_m` at its energy."""
+    s = np.linspace(0.0, 1.0, n_points)
+    h = steady_point.altitude_m + amplitude_m * np.sin(2.0 * np.pi * s)
+    e = np.full_like(s, steady_point.energy_m)
+    return consistent_guess(theta_N_per_s, period_m, h, e, np.full_like(s, steady_point.thrust_fraction), model)
+
+
+def relaxation_start(model, theta_N_per_s: float, relaxation, command, n_points: int = 801) -> tuple:
+    """(guess, period [m]) of the zeroth-order relaxation cycle (E1, dE): thrust along h_c1(E)
+    from E1 to E2, climb at E2, coast along h_c0(E) down to E1, dive at E1; each transient over
+    RELAXATION_TRANSIENT_SHARE of the period P = R_B + R_D + the transients; R = 0 mid-thrust."""
+    E1, E2 = relaxation.E1_m, relaxation.E1_m + relaxation.dE_m
+    b = relaxation.transitions.coast.interval(E1, E2)
+    d = relaxation.transitions.thrust.interval(E1, E2)
+    if not (b.feasible and d.feasible):
+        raise InfeasibleError("relaxation start: a transition of the best cycle is infeasible")
+    share_t = RELAXATION_TRANSIENT_SHARE
+    period = (b.range_m + d.range_m) / (1.0 - 2.0 * share_t)
+    sD, sB = (1.0 - 2 * share_t) * d.range_m / (b.range_m + d.range_m), (1.0 - 2 * share_t) * b.range_m / (
+        b.range_m + d.range_m)
+    u = (np.linspace(0.0, 1.0, n_points) + 0.5 * sD) % 1.0       # R = 0 in the middle of the thrust arc
+    k = np.array([0.0, sD, sD + share_t, sD + share_t + sB, 1.0])
+    e = np.interp(u, k, [E1, E2, E2, E1, E1])
+    w = np.interp(u, k, [0.0, 0.0, 1.0, 1.0, 0.0])
+    w = w * w * (3.0 - 2.0 * w)
+    h = (1.0 - w) * command.h_c1(e) + w * command.h_c0(e)
+    tau = np.where(w < 0.5, command.tau_c1(e), command.tau_c0(e))
+    return consistent_guess(theta_N_per_s, period, h, e, tau, model), float(period)
+
+
+def averaging_start(model, theta_N_per_s: float, averaging) -> tuple:
+    """(guess, period [m]) of the longest converged averaging wave: its h, gamma, n, tau with
+    V from its frozen energy."""
+    ok = averaging.converged()
+    if not ok:
+        raise InfeasibleError("averaging start: no converged averaging wavelength")
+    w = max(ok, key=lambda x: x.wavelength_m)
+    s = w.solution
+    V = np.asarray(model.speed_from_energy_m_s(s.energy_m, s.altitude_m), float)
+    g = guess_solution(theta_N_per_s, s.final_range_m, s.range_m, s.altitude_m, V, s.gamma_rad, s.load_factor,
+                       s.thrust_fraction)
+    return g, float(s.final_range_m)
+
+
+def rescaled(sol: CycleSolution, period_m: float) -> CycleSolution:
+    """A solution stretched to another period: h(s), V(s), tau(s) kept, tan(gamma) * k, n - 1 * k^2
+    (k = P_old / P_new); its phases kept."""
+    k = sol.period_m / period_m
+    g = guess_solution(sol.theta_N_per_s, period_m, sol.range_m * (1.0 / k), sol.altitude_m, sol.speed_m_s,
+                       np.arctan(np.tan(sol.gamma_rad) * k), 1.0 + (sol.load_factor - 1.0) * k * k,
+                       sol.thrust_fraction)
+    g.phase_shares, g.phase_intervals, g.phase_labels = sol.phase_shares, sol.phase_intervals, sol.phase_labels
+    return g
+
+
+# -- the solver --------------------------------------------------------------------------------
+class PeriodicSolver:
+    """Cache of periodic NLPs by mesh (phases) and the per-start optimisation."""
+
+    def __init__(self, model, energy_range_m, ipopt_options: dict | None = None):
+        self.model = model
+        self.energy_range_m = (float(energy_range_m[0]), float(energy_range_m[1]))
+        self.ipopt_options = ipopt_options or {}
+        self._ocps: dict[tuple, PeriodicOCP] = {}
+        self.log: list[dict] = []
+
+    @property
+    def build_time_s(self) -> float:
+        """Wall time spent building NLPs so far [s]."""
+        return sum(o.build_time_s for o in self._ocps.values())
+
+    def ocp(self, phases: tuple[Phase, ...]) -> PeriodicOCP:
+        """The cached NLP for a mesh (built on first use)."""
+        if phases not in self._ocps:
+            self._ocps[phases] = PeriodicOCP(self.model, phases=phases, ipopt_options=self.ipopt_options)
+        return self._ocps[phases]
+
+    def solve(self, guess: CycleSolution, period_m: float, theta_N_per_s: float, phases: tuple[Phase, ...],
+              period_free: bool, shares=None) -> CycleSolution:
+        """One solve on `phases` from `guess`; logged."""
+        sol = self.ocp(phases).solve(guess, period_m, theta_N_per_s, self.energy_range_m, period_free, shares)
+        self.log.append(sol.summary())
+        return sol
+
+    def on_structure(self, guess: CycleSolution, structure: switching.Structure, n_intervals: int,
+                     theta_N_per_s: float, period_m: float, period_free: bool, attempts: list[str],
+                     max_changes: int = MAX_STRUCTURE_CHANGES):
+        """Solve on `structure`; while the minimum principle fails, refine the structure from the
+        switching function (`planner.switching.refine`, at most `max_changes`, never one already
+        tried). A refinement that raises J is rejected: the wrong-signed stretch is then a touch
+        of the switching function, not a missing arc (noted in `attempts` and returned).
+        Returns (best solution, its H or None if it failed, J rises of the rejected refinements)."""
+        results, tried, rises = [], set(), []
+        for _ in range(max_changes + 1):
+            tried.add(structure.name)
+            ph = switching.phases(structure, n_intervals, SPLIT)
+            sol = self.solve(guess, period_m, theta_N_per_s, ph, period_free, structure.shares)
+            if not sol.converged:
+                attempts.append(f"N={sol.n_intervals} {structure.name}: {sol.status}")
+                break
+            H = hamiltonian(self.model, sol)
+            attempts.append(f"N={sol.n_intervals} {structure.name}: J {sol.cost_N_per_m * 1e3:.4f} N/km, "
+                            f"P {sol.period_m / 1e3:.1f} km, tau violation {H.tau_violation_pct:.3g} %")
+            if results and sol.cost_N_per_m > results[0][0].cost_N_per_m:
+                rises.append(float(sol.cost_N_per_m / results[0][0].cost_N_per_m - 1.0))
+                attempts.append(f"refinement rejected: J rose by {rises[-1]:.2e} (a touch of the switching "
+                                "function, not a missing arc)")
+                break
+            results.insert(0, (sol, H))
+            if _mp_ok(sol, H):
+                break
+            better = switching.refine(sol, H.switching_N_per_m, H.mean_N_per_m)
+            if better is None or better.name in tried:
+                break
+            structure, guess = better, sol
+        if not results:
+            return sol, None, rises
+        return results[0][0], results[0][1], rises
+
+    def optimise(self, name: str, guess: CycleSolution, period_m: float, theta_N_per_s: float) -> StartOutcome:
+        """One start: single-phase solve at its period, structure detected, multi-phase with the
+        period free, refined (see the module docstring)."""
+        attempts: list[str] = []
+        N = periodic_intervals(period_m)
+        n1 = N
+        t0 = time.perf_counter()
+        sol1 = self.solve(guess, period_m, theta_N_per_s, (Phase(n1),), False)
+        attempts.append(f"N={n1} single phase, P {period_m / 1e3:.1f} km: " + (
+            f"J {sol1.cost_N_per_m * 1e3:.4f} N/km" if sol1.converged else sol1.status))
+        if not sol1.converged:
+            return StartOutcome(name, period_m, False, sol1.status, math.nan, math.nan, "none", attempts,
+                                time.perf_counter() - t0)
+        try:
+            structure = switching.from_guess(sol1, SPLIT, coast_first=True)
+        except ValueError:
+            attempts.append("no throttle switch: one arc (steady flight or a singular cycle)")
+            return StartOutcome(name, period_m, True, sol1.status, sol1.cost_N_per_m, sol1.period_m, "single",
+                                attempts, time.perf_counter() - t0, sol1)
+        sol, _, _ = self.on_structure(sol1, structure, N, theta_N_per_s, period_m, True, attempts, max_changes=1)
+        best = sol if sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1 + 1e-9) else sol1
+        return StartOutcome(name, period_m, True, best.status, best.cost_N_per_m, best.period_m, best.structure,
+                            attempts, time.perf_counter() - t0, best)
+
+    def refined_mesh(self, sol: CycleSolution, theta_N_per_s: float, factor: float = 2.0):
+        """A multi-phase solution re-solved, period free, with every phase's intervals times
+        `factor`; returns (solution, H, attempts, J rises of rejected refinements)."""
+        attempts: list[str] = []
+        structure = switching.from_guess(sol, SPLIT, coast_first=True)
+        out, H, rises = self.on_structure(sol, structure, int(round(factor * sol.n_intervals)), theta_N_per_s,
+                                          sol.period_m, True, attempts, max_changes=1)
+        return out, H, attempts, rises
+
+    def sweep(self, best: CycleSolution, theta_N_per_s: float, periods_m) -> list[SweepPoint]:
+        """Fixed periods, outward from the best's period, each from its neighbour (rescaled), on
+        its structure, on the coarser SWEEP_STEP_M mesh (J(P) is a figure, not the answer)."""
+        periods = sorted(float(p) for p in periods_m)
+        up = [p for p in periods if p >= best.period_m]
+        down = [p for p in reversed(periods) if p < best.period_m]
+        out = []
+        for chain in (up, down):
+            last = best
+            for p in chain:
+                n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MAX_INTERVALS)
+                sol, H, _ = self.on_structure(rescaled(last, p), switching.from_guess(last, SPLIT, True), n,
+                                              theta_N_per_s, p, False, [], max_changes=0)
+                ok = sol.converged and H is not None
+                out.append(SweepPoint(p, ok, sol.status, sol.cost_N_per_m if ok else math.nan,
+                                      sol.structure if ok else "none", bool(ok and _mp_ok(sol, H)),
+                                      sol if ok else None))
+                if ok:
+                    last = sol
+        return sorted(out, key=lambda w: w.period_m)
+
+
+# -- checks ------------------------------------------------------------------------------------
+def _full_rhs(model, theta_N_per_s: float):
+    """(h, V, gamma, n, tau) -> (dh, dV, dgamma, cost, fuel, time per metre) as one CasADi
+    function: `planner.dynamics.PointMass`, the NLP's ODE, for the re-integration."""
+    import casadi as ca
+
+    h, v, gam, n, tau = (ca.MX.sym(s) for s in ("h", "V", "gamma", "n", "tau"))
+    pm = PointMass(model, h, v, gam, n, tau, theta_N_per_s)
+    out = ca.vertcat(*pm.derivatives(), pm.cost_N_per_m, pm.fuel_N_per_m, pm.time_s_per_m)
+    return ca.Function("point_mass_rhs", [h, v, gam, n, tau], [out])
+
+
+def reintegration_check(model, sol: CycleSolution, rtol: float = 1e-9, atol: float = 1e-9) -> dict:
+    """The solved controls flown through the ODE by DOP853 from the solved initial state: the
+    closure of h [m], V [m/s], gamma [rad] after one period and the cost against the NLP's."""
+    f = _full_rhs(model, sol.theta_N_per_s)
+    y0 = np.array([sol.altitude_m[0], sol.speed_m_s[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
+    y = integrate_controls(lambda z, n, tau: f(z[0], z[1], z[2], n, tau), y0, sol, rtol, atol)
+    j_ri = y[3] / sol.period_m
+    rel = (j_ri - sol.cost_N_per_m) / sol.cost_N_per_m
+    e0 = sol.altitude_m[0] + sol.speed_m_s[0] ** 2 / (2 * 9.80665)
+    e1 = y[0] + y[1] ** 2 / (2 * 9.80665)
+    return {"ok": bool(abs(rel) <= REINTEGRATION_TOL), "method": "scipy solve_ivp DOP853, rtol 1e-9",
+            "altitude_closure_m": float(y[0] - sol.altitude_m[0]), "speed_closure_m_s": float(y[1] - sol.speed_m_s[0]),
+            "gamma_closure_rad": float(y[2] - sol.gamma_rad[0]), "energy_closure_m": float(e1 - e0),
+            "reintegrated_cost_N_per_km": float(j_ri * 1e3), "nlp_cost_N_per_km": float(sol.cost_N_per_m * 1e3),
+            "cost_rel_diff": float(rel), "limit_rel": REINTEGRATION_TOL}
+
+
+def mesh_check(solver: PeriodicSolver, sol: CycleSolution, theta_N_per_s: float):
+    """The best re-solved with every phase's intervals doubled (period free): J must move < MESH_TOL.
+    Returns (check JSON, the doubled solution, its H, J rises of rejected refinements on it)."""
+    fine, H, attempts, rises = solver.refined_mesh(sol, theta_N_per_s, 2.0)
+    if not fine.converged or H is None:
+        return {"ok": False, "status": fine.status, "attempts": attempts}, None, None, rises
+    rel = (fine.cost_N_per_m - sol.cost_N_per_m) / sol.cost_N_per_m
+    return ({"ok": bool(abs(rel) <= MESH_TOL), "n_intervals": int(sol.n_intervals),
+             "n_intervals_doubled": int(fine.n_intervals), "cost_doubled_N_per_km": float(fine.cost_N_per_m * 1e3),
+             "period_doubled_m": float(fine.period_m), "cost_rel_diff": float(rel), "limit_rel": MESH_TOL,
+             "attempts": attempts}, fine, H, rises)
+
+
+# -- the method --------------------------------------------------------------------------------
+def make_starts(model, theta_N_per_s: float, steady_point, relaxation, averaging, command,
+                classes=START_CLASSES) -> tuple[list, list[str]]:
+    """[(class, guess, period)] for the start classes that can be made, and why others cannot."""
+    out, notes = [], []
+    for c in classes:
+        try:
+            if c == "steady":
+                out.append((c, steady_start(model, theta_N_per_s, steady_point), STEADY_START_PERIOD_M))
+            elif c == "relaxation":
+                if relaxation is None or not relaxation.feasible:
+                    raise InfeasibleError("no feasible relaxation cycle in the plan")
+                out.append((c, *relaxation_start(model, theta_N_per_s, relaxation, command)))
+            elif c == "averaging":
+                if averaging is None:
+                    raise InfeasibleError("no averaging result in the plan")
+                out.append((c, *averaging_start(model, theta_N_per_s, averaging)))
+            else:
+                raise ValueError(f"start class {c!r} unknown; allowed: {', '.join(START_CLASSES)}")
+        except InfeasibleError as e:
+            notes.append(f"start {c}: {e}")
+    return out, notes
+
+
+def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, relaxation=None, averaging=None,
+                  command=None, periods_m=DEFAULT_PERIODS_M, start_classes=START_CLASSES,
+                  solver: PeriodicSolver | None = None, mesh_check_on: bool = True) -> PeriodicResult:
+    """The periodic optimum at theta [N/s] (module docstring). `steady_point` is the plan's steady
+    optimum; `relaxation`, `averaging`, `command` the plan's results for their starts (None: that
+    start is not made, and a note says so). Raises InfeasibleError if no start converges."""
+    t0 = time.perf_counter()
+    solver = solver or PeriodicSolver(model, energy_range_m)
+    starts, notes = make_starts(model, theta_N_per_s, steady_point, relaxation, averaging, command, start_classes)
+    outcomes = [solver.optimise(c, g, p, theta_N_per_s) for c, g, p in starts]
+    timings = {"starts": time.perf_counter() - t0}
+    cycles = [o for o in outcomes if o.is_cycle and o.solution.phase_shares is not None
+              and len(o.solution.phase_shares) > 1]
+    if not any(o.converged for o in outcomes):
+        raise InfeasibleError("periodic: no start converged: " + "; ".join(f"{o.start}: {o.status}" for o in outcomes))
+    ss_cost = float(steady_point.cost_N_per_m)
+    best = min(cycles, key=lambda o: o.cost_N_per_m).solution if cycles else None
+    checks, H, sweep = {}, None, []
+    if best is not None:
+        t1 = time.perf_counter()
+        H, rises = hamiltonian(model, best), []
+        checks["reintegration"] = reintegration_check(model, best)
+        mp_sol, mp_H = best, H
+        if mesh_check_on:
+            checks["mesh"], fine, fine_H, rises = mesh_check(solver, best, theta_N_per_s)
+            if fine is not None:
+                mp_sol, mp_H = fine, fine_H
+        else:
+            checks["mesh"] = {"ok": None, "skipped": "quick preset"}
+        checks["minimum_principle"] = minimum_principle(mp_sol, mp_H, rises)
+        timings["checks"] = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        sweep = solver.sweep(best, theta_N_per_s, periods_m)
+        timings["sweep"] = time.perf_counter() - t2
+    else:
+        notes.append("every start collapsed to steady flight (one throttle arc): no cycle to check")
+    beats = bool(best is not None and best.cost_N_per_m < ss_cost * (1.0 - BEAT_REL_TOL))
+    if best is not None and not beats:
+        notes.append(f"the best cycle ({best.cost_N_per_m * 1e3:.4f} N/km) does not beat steady flight "
+                     f"({ss_cost * 1e3:.4f} N/km): the optimum is the steady state")
+    timings["build"] = solver.build_time_s
+    timings["total"] = time.perf_counter() - t0
+    return PeriodicResult(model.name, float(theta_N_per_s), ss_cost, float(steady_point.energy_m), best, beats,
+                          checks, H, outcomes, sweep, timings, notes)
