@@ -28,6 +28,7 @@ from .averaging import AveragingResult, averaging_profile
 from .dynamics import energy_rate_per_m
 from .errors import InfeasibleError, PlanningError
 from .paper import PAPER_PAIRS_M
+from .periodic import periodic_profile
 from .plan import Plan
 from .profile import Profile
 from .relaxation import DEFAULT_FINITE_RANGE_M, cycle_at
@@ -59,7 +60,7 @@ QUICK_STEADY_RANGE_M = 60e3
 class FlyableProfile:
     """A profile to fly, with the method and label the report names it by."""
 
-    method: str          # steady | relaxation | averaging
+    method: str          # steady | relaxation | averaging | periodic
     label: str           # e.g. "best energy", "optimum", "paper (11.84, 3.155) km", "wavelength 80 km"
     profile: Profile
     cycles: int          # measured cycles to fly
@@ -205,7 +206,7 @@ def averaging_flyable(model: AircraftModel, plan: Plan, wavelength_m: float | No
 def flyable_profiles(model: AircraftModel, plan: Plan, steady_range_m: float = DEFAULT_RANGE_M
                      ) -> tuple[list[FlyableProfile], list[NotFlown]]:
     """Every profile `validate` flies from one plan (steady, relaxation optimum and paper pairs,
-    averaging) and, for the rest, why not. Only the planner's named errors become a NotFlown;
+    averaging, the periodic optimum) and, for the rest, why not. Only the planner's named errors become a NotFlown;
     anything else propagates."""
     flights: list[FlyableProfile] = []
     skipped: list[NotFlown] = []
@@ -223,7 +224,22 @@ def flyable_profiles(model: AircraftModel, plan: Plan, steady_range_m: float = D
                                       prof, OSCILLATION_CYCLES))
     except PlanningError as e:
         skipped.append(NotFlown("averaging", "all", _first_line(e)))
+    try:
+        prof = periodic_flyable(model, plan)
+        flights.append(FlyableProfile("periodic", f"optimum, period {prof.notes['period_m'] / 1e3:.0f} km",
+                                      prof, OSCILLATION_CYCLES))
+    except PlanningError as e:
+        skipped.append(NotFlown("periodic", "optimum", _first_line(e)))
     return flights, skipped
+
+
+def periodic_flyable(model: AircraftModel, plan: Plan, cycles: int = OSCILLATION_CYCLES) -> Profile:
+    """`cycles` periods of the plan's exact periodic optimum (after a settling period): flown as
+    planned, it is dynamically exact. InfeasibleError where it is not planned or no cycle beats
+    steady flight (the steady profile is then the optimum, flown as "steady")."""
+    if plan.periodic is None:
+        raise InfeasibleError(f"no periodic optimum: {plan.failure_reason('periodic')}")
+    return periodic_profile(model, plan.periodic, cycles)
 
 
 def _first_line(e: Exception) -> str:

@@ -439,3 +439,77 @@ def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_
         raise SolverError(f"chattering cost above the steady-state cost at {len(bad)} energies "
                           f"(first {[round(b, 1) for b in bad[:5]]} m): the hull is wrong there")
     return ChatteringCurve(theta_N_per_s, model.weight_N, pts, best, n_alt, n_tau, notes)
+
+
+# -- the global relaxed bound ---------------------------------------------------------------------
+GLOBAL_COARSE = (DEFAULT_N_ALT, DEFAULT_N_TAU)    # altitudes and tau of the first pass over every energy
+GLOBAL_FINE_FACTOR = 3      # the polish grid: this many times finer in h and tau ...
+GLOBAL_POLISH_PASSES = 1   # polish passes, each around the latest vertices
+GLOBAL_FINE_ENERGIES = 5    # ... at this many energies across one coarse step around each vertex
+
+
+@dataclass
+class GlobalBound:
+    """The lower convex hull at r = 0 of the hodographs of ALL energies together: what a
+    periodic cruise that mixes energies could reach at best, in the same relaxed sense as the
+    chattering bound (which mixes altitudes at one energy). Its two vertices and the share of
+    range at the thrusting one; exact to the polish grid's resolution."""
+    theta_N_per_s: float
+    cost_N_per_m: float
+    coast_energy_m: float
+    coast: HullPoint
+    thrust_energy_m: float
+    thrust: HullPoint
+    thrust_share: float
+    grid: str
+
+    def to_json(self) -> dict:
+        """JSON-safe dict, costs in N/km."""
+        return {"cost_N_per_km": strict_json(self.cost_N_per_m * 1e3), "thrust_share": strict_json(self.thrust_share),
+                "coast_energy_m": strict_json(self.coast_energy_m), "coast": self.coast.to_json(),
+                "thrust_energy_m": strict_json(self.thrust_energy_m), "thrust": self.thrust.to_json(),
+                "grid": self.grid}
+
+
+def _flat_points(model, energies, theta, n_alt, n_tau):
+    """Every grid point of the hodographs at `energies` as flat arrays (E, h, tau, r, c, M, V)."""
+    _, _, hgrid, tgrid, ev = _grid(model, np.asarray(energies, float), theta, n_alt, n_tau)
+    k = len(energies)
+    E = np.broadcast_to(np.asarray(energies, float)[:, None, None], (k, n_alt, n_tau))
+    H = np.broadcast_to(hgrid[:, :, None], (k, n_alt, n_tau))
+    T = np.broadcast_to(tgrid[None, None, :], (k, n_alt, n_tau))
+    V = np.sqrt(np.maximum(2.0 * 9.80665 * (E - H), 0.0))
+    return [np.ravel(a) for a in (E, H, T, ev.energy_rate_m_per_m, ev.cost_N_per_m, V)]
+
+
+def global_relaxed_bound(model, theta_N_per_s: float, energies_m, n_alt: int = GLOBAL_COARSE[0],
+                         n_tau: int = GLOBAL_COARSE[1]) -> GlobalBound:
+    """The global relaxed bound at theta [N/s] over `energies_m` [m]: the hull of every grid point
+    of every energy's hodograph, then again (GLOBAL_POLISH_PASSES times) with the points of a
+    GLOBAL_FINE_FACTOR finer grid added at energies around its latest two vertices. SolverError
+    if no hull edge crosses r = 0."""
+    e = np.asarray(energies_m, float)
+    pts = _flat_points(model, e, theta_N_per_s, n_alt, n_tau)
+    step = float(np.max(np.diff(e))) if len(e) > 1 else 0.0
+    for polish in range(GLOBAL_POLISH_PASSES + 1):
+        _, edge = _edge_at_zero(pts[3], pts[4])
+        if edge is None:
+            raise SolverError("global relaxed bound: no hull edge of the hodographs crosses r = 0")
+        if polish == GLOBAL_POLISH_PASSES:
+            break
+        w = step / (1 + polish)     # each pass around the vertices found so far, narrower
+        near = np.concatenate([np.linspace(pts[0][i] - w, pts[0][i] + w, GLOBAL_FINE_ENERGIES) for i in edge])
+        near = np.clip(near, e.min(), e.max())
+        fine = _flat_points(model, near, theta_N_per_s, GLOBAL_FINE_FACTOR * n_alt, GLOBAL_FINE_FACTOR * n_tau)
+        pts = [np.concatenate([a, b]) for a, b in zip(pts, fine, strict=True)]
+    ia, ib = edge
+    E, H, T, R, C, V = pts
+    share = float(-R[ia] / (R[ib] - R[ia])) if R[ib] > R[ia] else 0.0
+    cost = float((1.0 - share) * C[ia] + share * C[ib])
+
+    def point(i):
+        return HullPoint(float(H[i]), float(V[i] / float(model.sound_speed_m_s(H[i]))), float(V[i]), float(T[i]),
+                         float(R[i]), float(C[i]))
+    return GlobalBound(float(theta_N_per_s), cost, float(E[ia]), point(ia), float(E[ib]), point(ib), share,
+                       f"{len(e)} energies x {n_alt} altitudes x {n_tau} tau, polished x{GLOBAL_FINE_FACTOR} "
+                       f"at {GLOBAL_FINE_ENERGIES} energies around each vertex, {GLOBAL_POLISH_PASSES} passes")

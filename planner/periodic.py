@@ -43,6 +43,8 @@ from .collocation import Phase, integrate_controls
 from .dynamics import PointMass
 from .errors import InfeasibleError
 from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
+from .profile import EndCondition, Prediction, Profile, Segment
+from .profile_check import tables_sha256
 
 SPLIT = 0.5                    # tau above it: a thrust arc, below: a coast arc
 MESH_STEP_M = 1000.0           # about one interval per MESH_STEP_M of period ...
@@ -538,3 +540,36 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
     timings["total"] = time.perf_counter() - t0
     return PeriodicResult(model.name, float(theta_N_per_s), ss_cost, float(steady_point.energy_m), best, beats,
                           checks, H, outcomes, sweep, timings, notes)
+
+
+# -- the flyable profile -------------------------------------------------------------------------
+PROFILE_STEP_M = 0.01          # a throttle switch in the flown table: a step over 1 cm
+
+
+def periodic_profile(model, result: PeriodicResult, cycles: int = 3) -> Profile:
+    """One "track" period of the best cycle (h, gamma, tau, n and V against range, so E(R) too)
+    flown `cycles` times after a settling period. InfeasibleError where no cycle beats steady
+    flight: the optimum is then the steady profile, flown as such."""
+    if not result.beats_steady or result.best is None:
+        raise InfeasibleError("periodic: no cycle beats steady flight; the optimum is the steady state "
+                              "(fly --profile steady)")
+    sol = result.best
+    rng = np.asarray(sol.range_m, float).copy()
+    dup = np.nonzero(np.diff(rng) <= 0.0)[0] + 1      # a phase boundary: one range, two control values
+    rng[dup] += PROFILE_STEP_M
+    seg = Segment(label="period", law="track", end=EndCondition(type="range", range_m=float(sol.period_m)),
+                  predicted=Prediction(fuel_N=float(sol.fuel_N), time_s=float(sol.time_s), range_m=float(sol.period_m)),
+                  range_table_m=[float(v) for v in rng], altitude_track_m=[float(v) for v in sol.altitude_m],
+                  gamma_track_rad=[float(v) for v in sol.gamma_rad],
+                  thrust_fraction_track=[float(min(max(v, 0.0), 1.0)) for v in sol.thrust_fraction],
+                  load_factor_track=[float(v) for v in sol.load_factor],
+                  speed_track_m_s=[float(v) for v in sol.speed_m_s])
+    return Profile(aircraft=model.name, method="periodic", theta_N_per_s=float(result.theta_N_per_s),
+                   weight_N=float(model.weight_N), initial_altitude_m=float(sol.altitude_m[0]),
+                   initial_mach=float(sol.mach[0]), segments=[seg], cycles_default=int(cycles),
+                   predicted_cost_N_per_m=float(sol.cost_N_per_m),
+                   notes={"period_m": float(sol.period_m), "throttle_structure": sol.structure,
+                          "cost_per_period_N": float(sol.cost_N), "n_intervals": int(sol.n_intervals),
+                          "steady_cost_N_per_km": float(result.steady_cost_N_per_m * 1e3),
+                          "controls": "n and tau piecewise linear between nodes (collocation)"},
+                   tables_sha256=tables_sha256(model)).validate()

@@ -27,16 +27,25 @@ from aircraft.units import G0_M_PER_S2
 from .averaging import DEFAULT_WAVELENGTHS_M, AveragingResult, plan_averaging
 from .command_altitudes import CommandAltitudes, command_altitudes_from_curve
 from .dynamics import specific_energy_m
-from .errors import PlanningError
-from .hodograph import ChatteringCurve, chattering_curve
+from .errors import InfeasibleError, PlanningError
+from .hodograph import ChatteringCurve, GlobalBound, chattering_curve, global_relaxed_bound
+from .periodic import (
+    DEFAULT_PERIODS_M,
+    QUICK_PERIODS_M,
+    QUICK_START_CLASSES,
+    START_CLASSES,
+    PeriodicResult,
+    plan_periodic,
+)
 from .relaxation import RelaxationResult, plan_relaxation
 from .steady_state import SteadyStateCurve, steady_state_curve
 from .transients import TransientSolver
 
-METHODS = ("relaxation", "averaging")
+METHODS = ("relaxation", "averaging", "periodic")
 DEFAULT_N_ENERGIES = 111
 # The quick preset (tests, `validate --quick`): a coarser energy grid for validate, coarser
-# transient tables and a short wavelength sweep.
+# transient tables, a short wavelength sweep; the periodic optimum from the steady start only,
+# a two-period sweep and no mesh-doubling check (planner.periodic.QUICK_*).
 QUICK_N_ENERGIES = 45
 QUICK_RELAXATION = {"n_transient_energies": 6, "fit_ranges_m": (20e3, 30e3, 40e3, 60e3)}
 QUICK_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3)
@@ -69,6 +78,8 @@ class Plan:
     methods: tuple[str, ...] = ()                     # the oscillation methods asked for
     relaxation: RelaxationResult | None = None
     averaging: AveragingResult | None = None
+    periodic: PeriodicResult | None = None
+    global_bound: GlobalBound | None = None           # lower hull at r = 0 of all energies' hodographs
     failures: dict[str, MethodFailure] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
     model_warnings: list[str] = field(default_factory=list)
@@ -96,7 +107,9 @@ class Plan:
                              "curve": [_steady_row(p) for p in ss.points], "notes": ss.notes},
             "chattering": {"best": ch.best.to_json() if ch.best else None,
                            "curve": [_chattering_row(p) for p in ch.points],
-                           "max_gain": _max_gain(ch), "notes": ch.notes},
+                           "max_gain": _max_gain(ch), "notes": ch.notes,
+                           "global_relaxed_bound": (self.global_bound.to_json() if self.global_bound is not None
+                                                    else {"error": self.failure_reason("global_bound")})},
             "command_altitudes": {"points": cmd.raw_points(),
                                   "max_spline_deviation_m": finite_or_none(cmd.max_spline_error_m())},
             "model_warnings": list(self.model_warnings),
@@ -108,6 +121,9 @@ class Plan:
         if "averaging" in self.methods:
             doc["averaging"] = (self.averaging.to_json() if self.averaging is not None else
                                 {"error": self.failure_reason("averaging"), "wavelengths": []})
+        if "periodic" in self.methods:
+            doc["periodic"] = (self.periodic.to_json() if self.periodic is not None else
+                               {"error": self.failure_reason("periodic"), "sweep": [], "starts": []})
         return strict_json(doc)
 
 
@@ -186,7 +202,35 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
         _plan_relaxation(model, plan, quick, E1_m, dE_m, progress)
     if "averaging" in methods:
         _plan_averaging(model, plan, quick, averaging_energy_m, wavelength_m, averaging_progress)
+    _plan_global_bound(model, plan)
+    if "periodic" in methods:
+        _plan_periodic(model, plan, quick)
     return plan
+
+
+def _plan_global_bound(model: AircraftModel, plan: Plan) -> None:
+    t0 = time.perf_counter()
+    try:
+        plan.global_bound = global_relaxed_bound(model, plan.theta_N_per_s, plan.steady.energy_m)
+    except PlanningError as e:
+        plan.failures["global_bound"] = MethodFailure.of(e)
+    plan.timings_s["global_bound"] = time.perf_counter() - t0
+
+
+def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool) -> None:
+    """The periodic optimum, started from this plan's steady optimum, relaxation and averaging."""
+    t0 = time.perf_counter()
+    try:
+        if plan.steady.best is None:
+            raise InfeasibleError("periodic: no steady state to start from")
+        plan.periodic = plan_periodic(model, plan.theta_N_per_s, plan.energy_range_m, plan.steady.best,
+                                      plan.relaxation, plan.averaging, plan.command,
+                                      periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
+                                      start_classes=QUICK_START_CLASSES if quick else START_CLASSES,
+                                      mesh_check_on=not quick)
+    except PlanningError as e:
+        plan.failures["periodic"] = MethodFailure.of(e)
+    plan.timings_s["periodic"] = time.perf_counter() - t0
 
 
 def _note_edge_optimum(what: str, curve, energy_range_m: tuple[float, float], n_energies: int) -> None:

@@ -17,7 +17,9 @@ Guidance laws (`Segment.law`) and the end condition each must have:
   `end.energy_m`, rising (`end.direction` = +1) or falling (-1) (end type "energy");
 - "track": follow h(R), gamma(R), tau(R) and optionally n(R) tables, R measured from the
   segment's start (`range_table_m`, strictly increasing), until `end.range_m` (m) has been flown
-  (end type "range"); a transient or a whole averaging period, at the frozen energy `energy_m`.
+  (end type "range"); a transient or a whole averaging period, at the frozen energy `energy_m`,
+  or, with a speed table V(R) (`speed_track_m_s`), a period of the exact periodic optimum, whose
+  energy E(R) = h + V^2 / (2 g0) varies along the table (`energy_m` then unused).
 
 Predicted cost of one cycle, from the segments' predicted fuel fuel_i (N, as weight), time t_i (s)
 and range R_i (m):
@@ -38,6 +40,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from aircraft.fileio import write_atomic
+from aircraft.units import G0_M_PER_S2 as G0
 
 LAWS = ("hold", "command", "track")
 END_TYPES = ("range", "energy")
@@ -108,6 +111,14 @@ class Segment:
     thrust_fraction_track: list[float] = field(default_factory=list)   # track: tau in [0, 1]
     load_factor_track: list[float] = field(default_factory=list)       # track: n (optional)
     energy_m: float | None = None    # the (frozen) energy of a track segment
+    speed_track_m_s: list[float] = field(default_factory=list)   # track: V (optional; E then varies)
+
+    def track_energies_m(self) -> list[float]:
+        """A track segment's specific energy at its table points (m): h + V^2 / (2 g0) with a
+        speed table, else the frozen `energy_m` at every point."""
+        if self.speed_track_m_s:
+            return [h + v * v / (2.0 * G0) for h, v in zip(self.altitude_track_m, self.speed_track_m_s, strict=True)]
+        return [self.energy_m] * len(self.altitude_track_m)
 
     def validate(self, where: str) -> None:
         """Raise ProfileError (prefixed with `where`) unless the law, its data, its end condition
@@ -134,6 +145,10 @@ class Segment:
                 _check_table(where, name, getattr(self, name), n=n)
             if self.load_factor_track:
                 _check_table(where, "load_factor_track", self.load_factor_track, n=n)
+            if self.speed_track_m_s:
+                _check_table(where, "speed_track_m_s", self.speed_track_m_s, n=n)
+                if any(not v > 0 for v in self.speed_track_m_s):
+                    raise ProfileError(f"{where}: speed_track_m_s must be > 0")
             if any(not 0 <= t <= 1 for t in self.thrust_fraction_track):
                 raise ProfileError(f"{where}: thrust_fraction_track leaves [0, 1]")
             if self.end.type != "range":

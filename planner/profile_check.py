@@ -145,7 +145,7 @@ def _segment_states(s: Segment, model: AircraftModel) -> tuple[np.ndarray, np.nd
     hs = np.asarray(_altitudes_m(s), float)
     if s.law == "hold":
         return hs, np.array([s.mach])
-    es = np.asarray(s.energy_table_m if s.law == "command" else [s.energy_m] * len(hs), float)
+    es = np.asarray(s.energy_table_m if s.law == "command" else s.track_energies_m(), float)
     return hs, np.sqrt(2 * G0_M_PER_S2 * (es - hs)) / np.asarray(model.sound_speed_m_s(hs), float)
 
 
@@ -171,11 +171,13 @@ def _check_fuel(where: str, s: Segment, model: AircraftModel) -> None:
                                f"tau {s.thrust_fraction:.3f} over its table ({np.min(flow):.4g} N/s) x "
                                f"{p.time_s:.6g} s; allowed: >= {least:.6g} N (less {FUEL_REL_TOL:.0%})")
         return
-    speed = mach * np.asarray(model.sound_speed_m_s(h), float)
-    want = float(np.trapezoid(flow / speed, np.asarray(s.range_table_m, float)))
+    # dt/dR = 1 / (V cos(gamma)): the periodic optimum climbs and dives at up to 0.4 rad (8 %)
+    ground_speed = mach * np.asarray(model.sound_speed_m_s(h), float) * np.cos(np.asarray(s.gamma_track_rad, float))
+    want = float(np.trapezoid(flow / ground_speed, np.asarray(s.range_table_m, float)))
     if abs(p.fuel_N - want) > FUEL_REL_TOL * want:
         raise ProfileError(f"{where}: predicted fuel {p.fuel_N:.6g} N differs from the model's fuel along its "
-                           f"track ({want:.6g} N, F(h, M, tau) / V over range); allowed: within {FUEL_REL_TOL:.0%}")
+                           f"track ({want:.6g} N, F(h, M, tau) / (V cos gamma) over range); allowed: within "
+                           f"{FUEL_REL_TOL:.0%}")
 
 
 def _check_zeroth_order(profile: Profile, model: AircraftModel) -> None:
@@ -235,9 +237,10 @@ def _check_envelope(where: str, s: Segment, model: AircraftModel) -> tuple[tuple
         e = float(specific_energy_m(s.altitude_m, s.mach * float(model.sound_speed_m_s(s.altitude_m))))
         ends = ((s.altitude_m, e), (s.altitude_m, e))
     else:
-        es = np.asarray(s.energy_table_m if s.law == "command" else [s.energy_m] * len(hs), float)
-        if s.law == "track" and not np.isfinite(s.energy_m if s.energy_m is not None else np.nan):
-            raise ProfileError(f"{where}: track needs a finite energy_m")
+        if s.law == "track" and not s.speed_track_m_s and not np.isfinite(
+                s.energy_m if s.energy_m is not None else np.nan):
+            raise ProfileError(f"{where}: track needs a finite energy_m (or a speed_track_m_s)")
+        es = np.asarray(s.energy_table_m if s.law == "command" else s.track_energies_m(), float)
         if np.any(es <= hs):
             raise ProfileError(f"{where}: altitude at or above the specific energy (no speed left); "
                                "allowed: altitude < energy everywhere")

@@ -21,7 +21,8 @@ Per law:
   the segment's planned mean energy change per metre of range, dE/dR (not a measured energy
   rate: see `_enter`);
 - "track": h(R), gamma(R), tau(R) (and n(R)) interpolated at the range flown since the segment
-  started.
+  started; with a speed table (energy varying along the track) tau(R) plus ENERGY_GAIN_PER_M
+  times the energy error against E(R), clipped to [0, 1].
 
 Everything here is scalar pure Python (bisect on lists): it runs inside the 120 Hz flight loop.
 """
@@ -38,6 +39,11 @@ _MIN_SPEED_M_S = 1.0   # guards the climb-angle division at (unflyable) zero spe
 BLEND_S = 15.0          # shortest fade of a switch's step in the altitude command (s)
 BLEND_RATE_M_S = 15.0   # mean climb rate of the fade (the peak is 1.5 times this)
 BLEND_MAX_SIN_GAMMA = 0.9   # the faded feed-forward path angle stays within +-64 deg
+# A track with a speed table (the periodic optimum, energy varying along it): thrust fraction added
+# per metre of energy below the plan (1/m). Full throttle span at 100 m of error: the correction
+# acts where the plan's tau is off its bounds, and against the one bound it is not at on the
+# bang-bang arcs (too much energy at full thrust, too little at idle).
+ENERGY_GAIN_PER_M = 0.01
 
 
 def interp(x: float, xs: list[float], ys: list[float]) -> float:
@@ -102,8 +108,9 @@ class Guidance:
                 self._tables.append((list(s.energy_table_m), list(s.altitude_table_m)))
             elif s.law == "track":
                 nt = list(s.load_factor_track) if s.load_factor_track else None
+                et = s.track_energies_m() if s.speed_track_m_s else None
                 self._tables.append((list(s.range_table_m), list(s.altitude_track_m),
-                                     list(s.gamma_track_rad), list(s.thrust_fraction_track), nt))
+                                     list(s.gamma_track_rad), list(s.thrust_fraction_track), nt, et))
             else:
                 self._tables.append(None)
         self.cycle = 0
@@ -211,11 +218,16 @@ class Guidance:
             self.altitude_cmd_m = interp(energy_m, es, hs)
             self.gamma_ff_rad = math.atan(slope(energy_m, es, hs) * self._planned_dE_dR)
         elif law == "track":
-            rs, hs, gs, ts, ns = self._tables[self.segment]
+            rs, hs, gs, ts, ns, es = self._tables[self.segment]
             r = range_m - self.seg_start_range_m
             self.altitude_cmd_m = interp(r, rs, hs)
             self.gamma_ff_rad = interp(r, rs, gs)
-            self.thrust_fraction_cmd = interp(r, rs, ts)
+            tau = interp(r, rs, ts)
+            if es is not None:
+                # the planned energy E(R) is a state of this track: the throttle corrects its error
+                tau += ENERGY_GAIN_PER_M * (interp(r, rs, es) - energy_m)
+                tau = 0.0 if tau < 0.0 else (1.0 if tau > 1.0 else tau)
+            self.thrust_fraction_cmd = tau
             self.gamma_rate_ff_rad_s = slope(r, rs, gs) * speed_m_s
             if ns is not None:
                 self.load_factor_ff = interp(r, rs, ns)

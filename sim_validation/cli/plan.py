@@ -1,4 +1,5 @@
-"""Plan cruise-dash: steady state, chattering bound, relaxation and averaging oscillations, profiles."""
+"""Plan cruise-dash: steady state, chattering bound, relaxation and averaging oscillations, the
+periodic optimum, profiles."""
 from __future__ import annotations
 
 import argparse
@@ -22,7 +23,7 @@ from . import args as checks
 from .errors import UsageError
 from .plan_table import format_table
 
-PROFILE_KINDS = ("steady", "relaxation", "averaging")
+PROFILE_KINDS = ("steady", "relaxation", "averaging", "periodic")
 # Largest --n-energies: the curves and the relaxation tables grow with it (20,000 energies asked
 # for 180 GiB); 1001 samples the default 11 km range every 11 m, far finer than the tables'
 # 250 m knots, so more buys nothing.
@@ -55,9 +56,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steady-range-km", type=float, default=None,
                    help=f"--profile steady: measured range, <= {MAX_STEADY_RANGE_KM:g} km (default "
                         f"{DEFAULT_RANGE_M / 1e3:g} km, after {DEFAULT_SETTLING_RANGE_M / 1e3:g} km settling)")
-    p.add_argument("--methods", default="relaxation,averaging",
-                   help="oscillation methods to plan beside steady state and chattering: "
-                        "relaxation, averaging, both (default) or none")
+    p.add_argument("--methods", default="all",
+                   help="oscillation methods to plan beside steady state and chattering: a comma list of "
+                        "relaxation, averaging, periodic; all (default), both (relaxation,averaging) or none")
     p.add_argument("--E1-km", type=float, default=None, dest="E1_km",
                    help="relaxation: evaluate this lower energy (with --dE-km) instead of the optimum")
     p.add_argument("--dE-km", type=float, default=None, dest="dE_km",
@@ -69,7 +70,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"whose energy excursion stays under {flyable.MAX_FLOWN_EXCURSION_M / 1e3:g} km; "
                         f"<= {MAX_WAVELENGTH_KM:g} km)")
     p.add_argument("--cycles", type=int, default=None,
-                   help=f"--profile averaging: periods flown (cycles, as simulate calls them), "
+                   help=f"--profile averaging or periodic: periods flown (cycles, as simulate calls them), "
                         f"1 to {checks.MAX_CYCLES} "
                         f"(default {flyable.OSCILLATION_CYCLES})")
     p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
@@ -130,10 +131,11 @@ def _check_profile_options(args) -> None:
     checks.bounded_float(args.steady_range_km, "--steady-range-km", 0.0, MAX_STEADY_RANGE_KM, " km")
     checks.bounded_float(args.wavelength_km, "--wavelength-km", 0.0, MAX_WAVELENGTH_KM, " km")
     checks.bounded_int(args.cycles, "--cycles", 1, checks.MAX_CYCLES)
-    for option, value, kind in (("--steady-range-km", args.steady_range_km, "steady"),
-                                ("--cycles", args.cycles, "averaging")):
-        if value is not None and args.profile != kind:
-            raise UsageError(f"{option} is used only with --profile {kind}; drop it or add --profile {kind}")
+    for option, value, kinds in (("--steady-range-km", args.steady_range_km, ("steady",)),
+                                 ("--cycles", args.cycles, ("averaging", "periodic"))):
+        if value is not None and args.profile not in kinds:
+            want = " or ".join(f"--profile {k}" for k in kinds)
+            raise UsageError(f"{option} is used only with {want}; drop it or add {want.split(' or ')[0]}")
     if args.steady_range_km is None:
         args.steady_range_km = DEFAULT_RANGE_M / 1e3
     if args.cycles is None:
@@ -143,14 +145,17 @@ def _check_profile_options(args) -> None:
 def _method_list(text: str) -> tuple[str, ...]:
     if text.strip() == "none":
         return ()
-    if text.strip() == "both":
+    if text.strip() == "all":
         return METHODS
+    if text.strip() == "both":
+        return ("relaxation", "averaging")
     methods = tuple(m.strip() for m in text.split(",") if m.strip())
+    allowed = f"{', '.join(METHODS)} (comma-separated), all, both, none"
     for m in methods:
         if m not in METHODS:
-            raise UsageError(f"--methods {text!r}: {m!r} unknown; allowed: relaxation, averaging, both, none")
+            raise UsageError(f"--methods {text!r}: {m!r} unknown; allowed: {allowed}")
     if not methods:
-        raise UsageError(f"--methods {text!r}: empty; allowed: relaxation, averaging, both, none")
+        raise UsageError(f"--methods {text!r}: empty; allowed: {allowed}")
     return methods
 
 
@@ -216,6 +221,8 @@ def _profile(args, inp: PlanInputs, plan: Plan, model: AircraftModel) -> Profile
             return prof
         if args.profile == "relaxation":
             return flyable.relaxation_flyable(plan)
+        if args.profile == "periodic":
+            return flyable.periodic_flyable(model, plan, args.cycles)
         return flyable.averaging_flyable(model, plan, inp.wavelength_m, args.cycles)
     except PlanningError as e:
         raise UsageError(f"--profile {args.profile}: no flyable profile: {e}") from None
