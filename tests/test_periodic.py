@@ -1,0 +1,157 @@
+"""planner.periodic: the exact periodic optimum, on synthetic aircraft with hand-worked hulls.
+
+The NLP needs CasADi evaluation, so the two synthetic aircraft of `synthetic_aircraft.py` (no
+thrust lift, constant thrust, zero idle thrust) are given symbolic forms of the same formulas here.
+Known answers (module docstring of synthetic_aircraft.py, theta = 0):
+- convex: c_ss = c_ch = phi(D_min / T1); no periodic cycle can beat it (the hodograph is convex at
+  every energy and level flight is the cheapest way to hold any energy rate);
+- non-convex: c_ch = g0 + g1 D0 / T1 < c_ss; the chord A-B is a lower bound of any cycle (points
+  off level flight only scale (r, c) by 1 / cos(gamma) away from the origin, and the maneuver
+  drag D0 n^2 only adds cost), so a cycle wins with c_ch <= J < c_ss.
+"""
+import casadi as ca
+import numpy as np
+import pytest
+import synthetic_aircraft as syn
+
+from aircraft.splines import is_symbolic
+from planner import periodic
+from planner.steady_state import SteadyStatePoint
+
+
+class SymbolicSynthetic(syn.SyntheticAircraft):
+    """The synthetic aircraft's formulas on CasADi symbols too (no table checks symbolically)."""
+
+    def _exp(self, x):
+        return ca.exp(x) if is_symbolic(x) else np.exp(x)
+
+    def sound_speed_m_s(self, h):
+        return 0 * h + self.sound_speed_const_m_s if is_symbolic(h) else super().sound_speed_m_s(h)
+
+    def dynamic_pressure_Pa(self, h, mach):
+        if not is_symbolic(h, mach):
+            return super().dynamic_pressure_Pa(h, mach)
+        return 0.5 * self.rho0_kg_m3 * self._exp(-h / self.scale_height_m) * (mach * self.sound_speed_const_m_s) ** 2
+
+    def apparent_weight_N(self, h, speed_m_s):
+        return 0 * h + self.weight_N if is_symbolic(h, speed_m_s) else super().apparent_weight_N(h, speed_m_s)
+
+    def cl_max(self, mach):
+        return 0 * mach + self.cl_max_value if is_symbolic(mach) else super().cl_max(mach)
+
+    def forces(self, h, mach, tau, n):
+        if not is_symbolic(h, mach, tau, n):
+            return super().forces(h, mach, tau, n)
+        thrust = tau * self.thrust_mil_fn(1.0, 1.0)
+        if self.drag == "constant":
+            drag = self.drag_constant_N * n ** 2
+        else:
+            qs = self.dynamic_pressure_Pa(h, mach) * self.wing_area_m2
+            drag = qs * (self.cd0 + self.k_induced * (n * self.weight_N / qs) ** 2)
+        return thrust, drag, thrust - drag, 0 * h
+
+    def fuel_flow_N_per_s(self, h, mach, tau):
+        if not is_symbolic(h, mach, tau):
+            return super().fuel_flow_N_per_s(h, mach, tau)
+        v = mach * self.sound_speed_const_m_s
+        return self.fuel_fn(h, mach, tau, v, tau * self.thrust_mil_fn(1.0, 1.0))
+
+
+def _symbolic(factory) -> SymbolicSynthetic:
+    ac = factory()
+    return SymbolicSynthetic(**{f: getattr(ac, f) for f in ac.__dataclass_fields__})
+
+
+def _steady_point(ac, energy_m, altitude_m, tau, cost):
+    v = float(np.sqrt(2 * 9.80665 * (energy_m - altitude_m)))
+    return SteadyStatePoint(energy_m, True, cost, altitude_m, v / 300.0, v, tau, float("nan"), float("nan"))
+
+
+def test_convex_aircraft_periodic_optimum_is_steady_flight():
+    ac = _symbolic(syn.convex_aircraft)
+    E = 11000.0
+    ans = syn.convex_answer(ac, E)
+    ss = _steady_point(ac, E, ans["altitude_m"], ans["thrust_fraction"], ans["cost_N_per_m"])
+    res = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, periods_m=(), start_classes=("steady",),
+                                 mesh_check_on=False)
+    assert not res.beats_steady
+    (start,) = res.starts
+    assert start.converged and not start.is_cycle          # collapsed to steady flight
+    # what it collapsed to is the hand-worked steady state (the NLP's own point mass, to its mesh)
+    assert start.cost_N_per_m == pytest.approx(ans["cost_N_per_m"], rel=2e-4)
+    assert res.to_json()["best"]["throttle_structure"] == "steady"
+    assert res.cost_N_per_m == ss.cost_N_per_m
+
+
+def test_nonconvex_aircraft_a_cycle_wins_above_the_chord():
+    ac = _symbolic(syn.nonconvex_aircraft)
+    ans = syn.nonconvex_answer(ac)
+    h_ss = ans["steady_altitude_m"]
+    ss = _steady_point(ac, h_ss + 250.0**2 / (2 * 9.80665), h_ss, ans["steady_thrust_fraction"],
+                       ans["steady_cost_N_per_m"])
+    res = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, periods_m=(), start_classes=("steady",),
+                                 mesh_check_on=True)
+    assert res.beats_steady
+    J = res.best.cost_N_per_m
+    assert ans["chattering_cost_N_per_m"] * (1 - 1e-9) <= J < ans["steady_cost_N_per_m"] * (1 - 1e-3)
+    # bang-bang between the hull's vertices: idle and full thrust on the arcs
+    tau = res.best.thrust_fraction
+    assert np.mean((tau < 1e-3) | (tau > 1 - 1e-3)) > 0.9
+    c = res.checks
+    # the re-integration (scipy DOP853 of the ODE under the solved controls) agrees with the NLP
+    assert abs(c["reintegration"]["cost_rel_diff"]) < 5e-4
+    assert abs(c["reintegration"]["altitude_closure_m"]) < 1.0
+    assert abs(c["reintegration"]["speed_closure_m_s"]) < 0.1
+    assert c["reintegration"]["ok"] and c["mesh"]["ok"]
+    assert abs(c["mesh"]["cost_rel_diff"]) < 5e-4
+    # the free period: H = J (the transversality condition of a free period)
+    assert abs(c["minimum_principle"]["hamiltonian_minus_cost_pct"]) < 0.1
+
+
+@pytest.fixture(scope="module")
+def f4pm_theta_16():
+    """F4PM at theta = 1.6 kg/s: the plan's pieces the three start classes are made from (the
+    relaxation start at the paper's cycle (15.54, 0.83) km, the averaging start from one 40 km
+    wave at the largest-gain energy)."""
+    from types import SimpleNamespace
+
+    from aircraft.tables import load_model
+    from planner.averaging import AveragingResult, AveragingSolver, default_energy_candidates
+    from planner.command_altitudes import command_altitudes_from_curve
+    from planner.hodograph import chattering_curve
+    from planner.paper import PAPER_PAIRS_M
+    from planner.steady_state import steady_state_curve
+    from planner.theta import parse_theta
+    from planner.transitions import energy_transitions
+
+    model = load_model("F4PM")
+    theta = parse_theta("1.6kg/s")
+    ss = steady_state_curve(model, theta, n_energies=45)
+    ch = chattering_curve(model, theta, energies_m=ss.energy_m, steady=ss.points)
+    cmd = command_altitudes_from_curve(ch)
+    E1, dE = PAPER_PAIRS_M[1]
+    relax = SimpleNamespace(E1_m=E1, dE_m=dE, transitions=energy_transitions(model, theta, cmd, (6e3, 17e3)),
+                            feasible=True)
+    cp = default_energy_candidates(model, theta, ch)[0]
+    waves = AveragingSolver(model).sweep(cp, theta, (40e3,))
+    avg = AveragingResult(model.name, theta, cp.energy_m, cp, waves, "test")
+    res = periodic.plan_periodic(model, theta, (6e3, 17e3), ss.best, relax, avg, cmd, periods_m=(),
+                                 mesh_check_on=False)
+    return ss, res
+
+
+def test_f4pm_theta_16_every_start_class_gives_the_same_answer(f4pm_theta_16):
+    ss, res = f4pm_theta_16
+    assert [s.start for s in res.starts] == list(periodic.START_CLASSES)
+    assert all(s.converged for s in res.starts)
+    # the same answer from every start: whether a cycle beats steady flight, and the cost
+    verdicts = {s.is_cycle and s.cost_N_per_m < ss.best.cost_N_per_m * (1 - periodic.BEAT_REL_TOL)
+                for s in res.starts}
+    assert verdicts == {res.beats_steady}
+    costs = np.array([s.cost_N_per_m for s in res.starts])
+    assert np.ptp(costs) <= 1e-3 * costs.min()
+    if not res.beats_steady:
+        # steady flight is the answer: the starts land on the steady-state module's own optimum
+        # (level flight solved there, T = D, over altitude at each energy)
+        np.testing.assert_allclose(costs, ss.best.cost_N_per_m, rtol=1e-3)
+        assert res.to_json()["best"]["throttle_structure"] == "steady"
