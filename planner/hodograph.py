@@ -482,14 +482,28 @@ def _flat_points(model, energies, theta, n_alt, n_tau):
     return [np.ravel(a) for a in (E, H, T, ev.energy_rate_m_per_m, ev.cost_N_per_m, V)]
 
 
+def _chattering_vertices(curve: ChatteringCurve | None) -> list[np.ndarray]:
+    """The polished hull vertices A and B of every feasible energy as flat point arrays."""
+    rows = []
+    for p in (curve.points if curve is not None else []):
+        if p.feasible:
+            rows += [(p.energy_m, q.altitude_m, q.thrust_fraction, q.energy_rate_m_per_m, q.cost_N_per_m, q.speed_m_s)
+                     for q in (p.coast, p.thrust) if q is not None]
+    return [np.array(c, float) for c in zip(*rows, strict=True)] if rows else [np.array([])] * 6
+
+
 def global_relaxed_bound(model, theta_N_per_s: float, energies_m, n_alt: int = GLOBAL_COARSE[0],
-                         n_tau: int = GLOBAL_COARSE[1]) -> GlobalBound:
+                         n_tau: int = GLOBAL_COARSE[1], chattering: ChatteringCurve | None = None) -> GlobalBound:
     """The global relaxed bound at theta [N/s] over `energies_m` [m]: the hull of every grid point
     of every energy's hodograph, then again (GLOBAL_POLISH_PASSES times) with the points of a
-    GLOBAL_FINE_FACTOR finer grid added at energies around its latest two vertices. SolverError
+    GLOBAL_FINE_FACTOR finer grid added at energies around its latest two vertices, and the
+    polished vertices of `chattering` (the plan's curve) added from the start. SolverError
     if no hull edge crosses r = 0."""
     e = np.asarray(energies_m, float)
-    pts = _flat_points(model, e, theta_N_per_s, n_alt, n_tau)
+    # the chattering curve's polished vertices join the grid: the global hull then holds every
+    # energy's chord A-B exactly, so it never lies above the chattering bound by grid resolution
+    pts = [np.concatenate([a, b]) for a, b in zip(_flat_points(model, e, theta_N_per_s, n_alt, n_tau),
+                                                   _chattering_vertices(chattering), strict=True)]
     step = float(np.max(np.diff(e))) if len(e) > 1 else 0.0
     for polish in range(GLOBAL_POLISH_PASSES + 1):
         _, edge = _edge_at_zero(pts[3], pts[4])

@@ -211,7 +211,8 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
 def _plan_global_bound(model: AircraftModel, plan: Plan) -> None:
     t0 = time.perf_counter()
     try:
-        plan.global_bound = global_relaxed_bound(model, plan.theta_N_per_s, plan.steady.energy_m)
+        plan.global_bound = global_relaxed_bound(model, plan.theta_N_per_s, plan.steady.energy_m,
+                                                 chattering=plan.chattering)
     except PlanningError as e:
         plan.failures["global_bound"] = MethodFailure.of(e)
     plan.timings_s["global_bound"] = time.perf_counter() - t0
