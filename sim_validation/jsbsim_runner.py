@@ -221,10 +221,10 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     h0, m0 = float(profile.initial_altitude_m), float(profile.initial_mach)
     failure = initial_state_failure(model, h0, m0) or _trim(sess, model, h0, m0)
     if failure is not None:
-        return result(failure, Recorder(0))
+        return result(failure, Recorder())
     t_limit = time_limit_s if time_limit_s is not None else time_limit_for(profile, guid.cycles, model)
     env = Envelope(model, max_altitude_error_m=max_altitude_error_m, time_limit_s=t_limit)
-    rec = Recorder.for_flight(t_limit, record_hz)
+    rec = Recorder()
     nodes = _bind(sess)
     pg = pitch_gains or facts(name).pitch_gains
     lever_of = LeverMap(model)
@@ -236,19 +236,45 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     return result(failure, rec, steps, wall_s)
 
 
+def _sum_of(getters: list[Callable[[], float]]) -> float:
+    """The sum of the getters' values (plain loop: a third of sum(generator)'s cost)."""
+    tot = 0.0
+    for f in getters:
+        tot += f()
+    return tot
+
+
+def _row(t: float, rng: float, h: float, energy: float, mach: float, v: float, gam: float, alpha: float,
+         thrust_N: float, lever: float, drain_N_per_s: float, unl_N_per_s: float, guid: Guidance, gamma_cmd: float,
+         tau: float, n_cmd: float, n: float, elev_cmd: float, fuel_N: float, unlagged_N: float) -> tuple:
+    """One history row in `measurement.CHANNELS` order (SI units)."""
+    return (t, rng, h, energy, mach, v, gam, alpha, thrust_N, lever, drain_N_per_s, unl_N_per_s,
+            guid.altitude_cmd_m, gamma_cmd, tau, guid.mach_cmd, n_cmd, n, elev_cmd, guid.segment, guid.cycle,
+            fuel_N, unlagged_N)
+
+
+def _weight_ratio(model, h: float, v: float) -> float:
+    """W / W_app at altitude h (m) and airspeed v (m/s): n measured against the apparent weight."""
+    return model.weight_N / float(model.apparent_weight_N(h, v))
+
+
 def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec: Recorder, loops: _Loops,
          burn_fuel: bool, control_every: int, rec_every: int) -> tuple[Failure | None, int, float]:
     """The flight loop: (failure or None, JSBSim steps, wall time of the loop in s).
 
-    Everything the loop touches is bound to a local first; per control update it reads only the
-    properties the guidance, the controllers, the envelope and the fuel count need.
+    Between control updates JSBSim runs alone (no Python but the step call). Per update the loop
+    reads only the properties the guidance, the controllers, the envelope and the fuel count
+    need, each once, into fast locals (no closure: a nested function would turn the loop's
+    variables into cells); a history row reuses them and reads only the thrust and fuel flows
+    it adds. Everything the loop touches is bound to a local first.
     """
     g = nodes.get
     g_h, g_vt, g_mach = g["position/h-sl-ft"], g["velocities/vt-fps"], g["velocities/mach"]
     g_gam, g_alpha, g_q = g["flight-path/gamma-rad"], g["aero/alpha-rad"], g["velocities/q-rad_sec"]
     g_qbar, g_vg = g["aero/qbar-psf"], g["velocities/vg-fps"]
     g_nz, g_phi, g_p = g["accelerations/Nz"], g["attitude/phi-rad"], g["velocities/p-rad_sec"]
-    g_thr, g_ff, g_ext, tanks = nodes.thrust_lbf, nodes.fuel_flow_pps, nodes.external_flow_pps, nodes.tanks
+    g_thr, g_ff, tanks = nodes.thrust_lbf, nodes.fuel_flow_pps, nodes.tanks
+    g_drain = g_ff + [lambda f=f: -f() for f in nodes.external_flow_pps]   # what the tanks lose, lb/s
     unlagged_pps = nodes.unlagged.pps
     full_total = sum(full for full, _, _ in tanks)
     s_elev, s_ail, s_thr = nodes.elevator, nodes.aileron, nodes.throttles
@@ -256,6 +282,8 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     dt = sess.dt_s
     dt_u = control_every * dt
     path, elev, at, lever_of = loops.path, loops.elevator, loops.throttle, loops.lever
+    load_factor, at_update, elev_update, guid_update = path.load_factor, at.update, elev.update, guid.update
+    add_row = rec.add
     k_phi, k_p, q_ref = loops.pitch.k_phi, loops.pitch.k_p, loops.pitch.path_q_ref_Pa
     mach_l, clt_l = env.mach_grid, env.cl_top
     n_av_k = N_AVAILABLE_CL_SHARE * model.wing_area_m2 / model.weight_N
@@ -264,44 +292,29 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     max_err = env.max_altitude_error_m
     max_steps = env.max_steps(dt)
     dn_step = N_SLEW_PER_S * dt_u
-    lbf_n = LBF_TO_N
+    lbf_n, pps_n, ft_m, two_g0 = LBF_TO_N, PPS_TO_N_PER_S, FT_TO_M, 2 * G0_M_PER_S2
+    wr_every = rec_every * WEIGHT_RATIO_EVERY_ROWS
 
-    def weight_ratio(h: float, v: float) -> float:
-        return model.weight_N / float(model.apparent_weight_N(h, v))
-
-    h = g_h() * FT_TO_M
-    v = g_vt() * FT_TO_M
-    energy = h + v * v / (2 * G0_M_PER_S2)
-    wr = weight_ratio(h, v)
+    h = g_h() * ft_m
+    v = g_vt() * ft_m
+    energy = h + v * v / two_g0
+    wr = _weight_ratio(model, h, v)
     rng = 0.0
-    vg_prev = g_vg() * FT_TO_M
+    vg_prev = g_vg() * ft_m
     fuel = 0.0
     unlagged = 0.0                                  # N, cumulative, trapezoid at the control rate
-    unl_prev = unlagged_pps() * PPS_TO_N_PER_S      # N/s
+    unl_prev = unlagged_pps() * pps_n               # N/s
     steps = 0
     k_upd = 0
     lever_cmd = nodes.lever
     elev_cmd = 0.0
     n_cmd = 1.0
     tau = loops.tau0
+    tau_of_lever = None      # the tau lever_cmd was computed for (a fixed tau is mapped once)
     guid.start(0.0, 0.0, energy, h)
-    guid.switches[0].fuel_N, guid.switches[0].unlagged_fuel_N = 0.0, unlagged
+    switches = guid.switches   # start() makes the list; the guidance appends to it
+    switches[0].fuel_N, switches[0].unlagged_fuel_N = 0.0, unlagged
     nsw = 1
-
-    def row(t: float) -> int:
-        # plain loops, not sum(generator): the same sums at a third of the cost
-        thr = ff = 0.0
-        for f in g_thr:
-            thr += f()
-        for f in g_ff:
-            ff += f()
-        for f in g_ext:   # what the tanks lose: the engines' burn plus the external drain
-            ff -= f()
-        thr *= lbf_n
-        ff *= PPS_TO_N_PER_S
-        return rec.add((t, rng, h, energy, g_mach(), v, g_gam(), g_alpha(), thr, lever_cmd, ff, unl_prev,
-                        guid.altitude_cmd_m, path.gamma_cmd_rad, tau, guid.mach_cmd, n_cmd,
-                        g_nz() * wr, elev_cmd, guid.segment, guid.cycle, fuel, unlagged))
 
     failure = None
     wall0 = time.perf_counter()
@@ -311,12 +324,12 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
         steps += control_every
         k_upd += 1
         t = steps * dt
-        h = g_h() * FT_TO_M
-        v = g_vt() * FT_TO_M
-        vg = g_vg() * FT_TO_M
+        h = g_h() * ft_m
+        v = g_vt() * ft_m
+        vg = g_vg() * ft_m
         rng += 0.5 * (vg + vg_prev) * dt_u
         vg_prev = vg
-        energy = h + v * v / (2 * G0_M_PER_S2)
+        energy = h + v * v / two_g0
         # fuel: JSBSim's own, from the tanks (then topped up unless burning)
         if burn_fuel:
             left = 0.0
@@ -332,7 +345,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
                 used += full - get()
                 put(full)
             fuel += used * lbf_n
-        unl = unlagged_pps() * PPS_TO_N_PER_S
+        unl = unlagged_pps() * pps_n
         unlagged += 0.5 * (unl + unl_prev) * dt_u
         unl_prev = unl
         mach = g_mach()
@@ -342,19 +355,23 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
             failure = env.state_failure(t, rng, h, energy, mach, alpha)
             if failure is not None:
                 break
-        if guid.update(t, rng, h, energy, v):
-            sw = guid.switches[-1]
+        if guid_update(t, rng, h, energy, v):
+            sw = switches[-1]
             sw.fuel_N, sw.unlagged_fuel_N = fuel, unlagged
-            sw.row = row(t)
+            sw.row = add_row(_row(t, rng, h, energy, mach, v, g_gam(), alpha, _sum_of(g_thr) * lbf_n, lever_cmd,
+                                  _sum_of(g_drain) * pps_n, unl_prev, guid, path.gamma_cmd_rad, tau, n_cmd,
+                                  g_nz() * wr, elev_cmd, fuel, unlagged))
             break
-        if len(guid.switches) > nsw:
-            for sw in guid.switches[nsw:]:
+        if len(switches) > nsw:
+            for sw in switches[nsw:]:
                 sw.fuel_N, sw.unlagged_fuel_N = fuel, unlagged
-            nsw = len(guid.switches)
-            wr = weight_ratio(h, v)
+            nsw = len(switches)
+            wr = _weight_ratio(model, h, v)
             if guid.mach_cmd == guid.mach_cmd:
                 at.reset(tau)
-            guid.switches[-1].row = row(t)
+            switches[-1].row = add_row(_row(t, rng, h, energy, mach, v, g_gam(), alpha, _sum_of(g_thr) * lbf_n,
+                                            lever_cmd, _sum_of(g_drain) * pps_n, unl_prev, guid, path.gamma_cmd_rad,
+                                            tau, n_cmd, g_nz() * wr, elev_cmd, fuel, unlagged))
         h_cmd = guid.altitude_cmd_m
         if abs(h - h_cmd) > max_err:
             failure = env.altitude_error_failure(t, h, h_cmd, guid.segment, guid.cycle)
@@ -365,30 +382,37 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
         # the airframe's pitch response slows with sqrt(qbar): below q_ref the path loops slow
         # with it, or they outrun the inner loop (a growing 5 s oscillation at 13 km on F4PM)
         gs = (qbar / q_ref) ** 0.5 if qbar < q_ref else 1.0
-        n_new = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v,
-                                 n_av, gs if gs > MIN_PATH_GAIN_SCALE else MIN_PATH_GAIN_SCALE)
+        n_new = load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v,
+                            n_av, gs if gs > MIN_PATH_GAIN_SCALE else MIN_PATH_GAIN_SCALE)
         # slew-limit the load-factor command: steps in n_c excite the airframe's pitch loop into
         # a growing oscillation at low dynamic pressure (F4PM at 11 km, M 0.75)
         dn = n_new - n_cmd
         n_cmd = n_cmd + (dn_step if dn > dn_step else (-dn_step if dn < -dn_step else dn))
         mc = guid.mach_cmd
-        tau = at.update(mc, mach, dt_u) if mc == mc else guid.thrust_fraction_cmd
-        lv = lever_of(tau)
-        if lv != lever_cmd:
-            lever_cmd = lv
-            for s in s_thr:
-                s(lv)
-        elev_cmd = elev.update(n_cmd, g_nz() * wr, g_q(), qbar, dt_u)
+        tau = at_update(mc, mach, dt_u) if mc == mc else guid.thrust_fraction_cmd
+        if tau != tau_of_lever:
+            tau_of_lever = tau
+            lv = lever_of(tau)
+            if lv != lever_cmd:
+                lever_cmd = lv
+                for s in s_thr:
+                    s(lv)
+        n_w = g_nz() * wr
+        elev_cmd = elev_update(n_cmd, n_w, g_q(), qbar, dt_u)
         s_elev(elev_cmd)
         s_ail(-(k_phi * g_phi() + k_p * g_p()))
         if k_upd % rec_every == 0:
-            row(t)
-            if k_upd % (rec_every * WEIGHT_RATIO_EVERY_ROWS) == 0:
-                wr = weight_ratio(h, v)
+            add_row(_row(t, rng, h, energy, mach, v, gam, alpha, _sum_of(g_thr) * lbf_n, lever_cmd,
+                         _sum_of(g_drain) * pps_n, unl_prev, guid, path.gamma_cmd_rad, tau, n_cmd, n_w, elev_cmd,
+                         fuel, unlagged))
+            if k_upd % wr_every == 0:
+                wr = _weight_ratio(model, h, v)
         if steps >= max_steps:
             failure = env.time_limit_failure(steps, dt, guid.segment, guid.cycle)
             break
     wall = time.perf_counter() - wall0
     if failure is not None:
-        row(steps * dt)
+        add_row(_row(steps * dt, rng, h, energy, g_mach(), v, g_gam(), g_alpha(), _sum_of(g_thr) * lbf_n, lever_cmd,
+                     _sum_of(g_drain) * pps_n, unl_prev, guid, path.gamma_cmd_rad, tau, n_cmd, g_nz() * wr, elev_cmd,
+                     fuel, unlagged))
     return failure, steps, wall

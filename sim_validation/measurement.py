@@ -52,9 +52,8 @@ from planner.profile import Profile
 from .envelope import Failure
 from .guidance import Guidance, SwitchEvent
 
-# a long flight's rows are preallocated for at most this long; the recorder grows beyond it
-PREALLOCATED_FLIGHT_S = 2e4
-PREALLOCATED_ROWS_MAX = 400_000
+# the recorder keeps its rows as tuples in chunks of this many, each then made one array
+RECORDER_CHUNK_ROWS = 65536
 
 # history channels, in column order of the recorder: fuel flows in N/s, fuel in N (cumulative)
 CHANNELS = (
@@ -70,32 +69,37 @@ DERIVED = ("thrust_fraction", "model_fuel_flow_N_per_s", "model_fuel_N")
 
 
 class Recorder:
-    """History rows (`CHANNELS`, SI units as named) into a preallocated array, grown by doubling
-    only if the estimate was short."""
+    """History rows (`CHANNELS`, SI units as named), appended as tuples.
 
-    def __init__(self, capacity: int) -> None:
-        self.data = np.full((max(int(capacity), 16), len(CHANNELS)), np.nan)
-        self.n = 0
+    A tuple appended to a list is the cheapest store inside the flight loops (writing a numpy
+    row from a tuple costs about 0.7 us); every `RECORDER_CHUNK_ROWS` rows the tuples become one
+    array, so a long flight holds 8 bytes per value rather than a Python float object each."""
 
-    @classmethod
-    def for_flight(cls, time_limit_s: float, rows_per_s: float) -> Recorder:
-        """A recorder sized for a flight of up to `time_limit_s` (s) at `rows_per_s` (1/s)."""
-        rows = int(min(time_limit_s, PREALLOCATED_FLIGHT_S) * rows_per_s) + 64
-        return cls(min(rows, PREALLOCATED_ROWS_MAX))
+    def __init__(self) -> None:
+        self._chunks: list[np.ndarray] = []
+        self._rows: list[tuple] = []
+        self._n_done = 0                 # rows already in the chunks
 
     def add(self, row: tuple) -> int:
         """Append one row (values in `CHANNELS` order); returns its index."""
-        if self.n >= self.data.shape[0]:
-            grown = np.full((2 * self.data.shape[0], len(CHANNELS)), np.nan)
-            grown[: self.n] = self.data
-            self.data = grown
-        self.data[self.n] = row
-        self.n += 1
-        return self.n - 1
+        rows = self._rows
+        rows.append(row)
+        if len(rows) >= RECORDER_CHUNK_ROWS:
+            self._chunks.append(np.array(rows, float))
+            self._n_done += len(rows)
+            rows.clear()
+            return self._n_done - 1
+        return self._n_done + len(rows) - 1
+
+    @property
+    def n(self) -> int:
+        """Rows recorded so far."""
+        return self._n_done + len(self._rows)
 
     def history(self) -> dict[str, np.ndarray]:
         """The rows so far as {channel: array}, copies."""
-        d = self.data[: self.n]
+        parts = self._chunks + ([np.array(self._rows, float)] if self._rows else [])
+        d = np.concatenate(parts) if parts else np.zeros((0, len(CHANNELS)))
         return {k: d[:, i].copy() for i, k in enumerate(CHANNELS)}
 
 

@@ -108,11 +108,11 @@ def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | N
     guid = Guidance(profile, cycles)
     h, m0 = float(profile.initial_altitude_m), float(profile.initial_mach)
     failure = initial_state_failure(model, h, m0)
-    rec, steps, wall_s = Recorder(0), 0, 0.0
+    rec, steps, wall_s = Recorder(), 0, 0.0
     if failure is None:
         t_limit = time_limit_s if time_limit_s is not None else time_limit_for(profile, guid.cycles, model)
         env = Envelope(model, max_altitude_error_m=max_altitude_error_m, time_limit_s=t_limit)
-        rec = Recorder.for_flight(t_limit, 1.0 / dt_s)
+        rec = Recorder()
         fm = fast_model(model)
         tau = float(np.clip(model.level_flight(h, m0).thrust_fraction, 0.0, 1.0))
         v = m0 * fm.a(h)
