@@ -53,6 +53,19 @@ def is_symbolic(*args) -> bool:
 
 
 @dataclass(frozen=True)
+class LinearInterpolant:
+    """numpy.interp through (x, y) as a module-level callable: unlike a lambda it pickles, so the
+    plans that hold one can be cached."""
+
+    x: np.ndarray
+    y: np.ndarray
+
+    def __call__(self, e):
+        """The interpolant at `e` (clamped to the end values outside x), in y's units."""
+        return np.interp(e, self.x, self.y)
+
+
+@dataclass(frozen=True)
 class SmoothTable:
     """A smooth function of `len(names)` variables over a box.
 

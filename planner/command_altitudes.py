@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
 
+from aircraft.splines import LinearInterpolant
+
 from .errors import InfeasibleError
 from .hodograph import ChatteringCurve, chattering_curve
 from .steady_state import DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES
@@ -35,7 +37,7 @@ def _spline(x, y):
     """Smoothing spline (GCV) or, with too few points, linear interpolation."""
     if len(x) >= 5 and np.ptp(y) > 0:
         return make_smoothing_spline(x, y)
-    return lambda e: np.interp(e, x, y)
+    return LinearInterpolant(np.asarray(x, float), np.asarray(y, float))
 
 
 @dataclass

@@ -328,12 +328,14 @@ class Cycle:
 
 
 def cycle_at(model, theta_N_per_s, command_altitudes, tr: Transitions, tt: TransientTable,
-             solver: TransientSolver, E1_m: float, dE_m: float, finite_range_m: float,
+             solver: TransientSolver | None, E1_m: float, dE_m: float, finite_range_m: float,
              cost_N_per_m: float | None = None) -> Cycle:
     """The cycle at a given (E1, dE) from the plan's tables: finite transients A at E2 and C at
     E1 (warm-started from the nearest sweep), the finite-transient cost and the flyable profile.
-    Infeasible parts give NaN costs with the reason, never a number."""
+    Infeasible parts give NaN costs with the reason, never a number. `solver` None (a plan from
+    the plan cache keeps none) builds one."""
     nan = float("nan")
+    solver = solver or TransientSolver(model)
     E1, dE = float(E1_m), float(dE_m)
     E2 = E1 + dE
     J = float(splice_cost(tr, tt, E1, dE)) if cost_N_per_m is None else float(cost_N_per_m)

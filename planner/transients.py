@@ -34,6 +34,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from aircraft.fileio import finite_or_none
+from aircraft.splines import LinearInterpolant
 
 from .collocation import CollocationSolution, CollocationSolver
 from .errors import SolverError
@@ -218,7 +219,7 @@ class TransientTable:
             # 10.35 km, 0.19 N at 11.8 km, 0.21 N at 13.25 km) dips to about -3 N between them,
             # and the splice then "finds" a relaxation cycle 14 % below the chattering bound.
             jc = np.maximum(j[ok], 0.0)
-            self._spline = PchipInterpolator(e[ok], jc) if ok.sum() >= 3 else (lambda x: np.interp(x, e[ok], jc))
+            self._spline = PchipInterpolator(e[ok], jc) if ok.sum() >= 3 else LinearInterpolant(e[ok], jc)
             self._span = (float(e[ok][0]), float(e[ok][-1]))
             # energies between two failed sweeps stay NaN: only spline across converged neighbours
             self._ok = ok

@@ -22,9 +22,11 @@ altitude tables, Mach out of its tables, stall, altitude error, time limit) and 
 """
 from __future__ import annotations
 
+import gc
 import re
 import time
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -232,8 +234,22 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     loops = _Loops(path=PathController(path_gains), elevator=ElevatorLoop(pg, nodes.pitch_trim_norm),
                    throttle=AutoThrottle(autothrottle_authority(model, h0, m0), tau0), lever=lever_of, tau0=tau0,
                    pitch=pg)
-    failure, steps, wall_s = _fly(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_every)
+    with _gc_paused():
+        failure, steps, wall_s = _fly(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_every)
     return result(failure, rec, steps, wall_s)
+
+
+@contextmanager
+def _gc_paused():
+    """Python's cyclic garbage collector off for the block: the loop makes no cycles (its rows are
+    tuples of floats), and a collection pass inside it is pure overhead on JSBSim's clock."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def _sum_of(getters: list[Callable[[], float]]) -> float:

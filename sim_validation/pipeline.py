@@ -20,14 +20,15 @@ from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
 from planner.dynamics import specific_energy_m
 from planner.figures import write_figures
-from planner.flyable import QUICK_STEADY_RANGE_M, flyable_profiles
+from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.hodograph import hodograph
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, compute_plan, method_figures
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, method_figures
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 
 from .measurement import energy_cost_at, measure, measured_switches
+from .plan_cache import PlanKey, plan_cache
 from .recording import PLANNED_COLOUR, Event, Series, write_flight
 from .status import flight_status
 
@@ -53,6 +54,7 @@ class PlanJob:
     out_dir: str
     quick: bool
     figures: bool = True     # PNG figures of the plan (paper's figures); off for speed
+    use_cache: bool = True   # the plan cache (sim_validation.plan_cache); False: plan afresh, store nothing
 
 
 @dataclass
@@ -90,9 +92,9 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     the worker and fails the run."""
     t0 = time.perf_counter()
     model = load_model(job.aircraft)
-    plan = compute_plan(model, job.theta_N_per_s, tuple(job.energy_range_m),
-                        QUICK_N_ENERGIES if job.quick else DEFAULT_N_ENERGIES, METHODS, job.quick)
-    flights, not_flown = flyable_profiles(model, plan, QUICK_STEADY_RANGE_M if job.quick else DEFAULT_RANGE_M)
+    key = PlanKey(job.theta_N_per_s, tuple(job.energy_range_m), QUICK_N_ENERGIES if job.quick else DEFAULT_N_ENERGIES,
+                  METHODS, job.quick, steady_range_m=QUICK_STEADY_RANGE_M if job.quick else DEFAULT_RANGE_M)
+    plan, flights, not_flown = plan_cache(not job.use_cache).plan_and_flights(model, key)
     profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles)
                 for f in flights]
     skipped = [{"method": n.method, "label": n.label, "reason": n.reason} for n in not_flown]
@@ -293,11 +295,12 @@ def _flight_jobs(plan: PlanOutcome, out_dir: Path, figures: bool = True) -> list
 
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
                  energy_range_m: tuple[float, float] | None = None, workers: int = 2, progress=None,
-                 figures: bool = True) -> dict:
+                 figures: bool = True, use_cache: bool = True) -> dict:
     """Everything `validate` does short of writing the report files (`figures`: the PNG figures
-    of the plans and flights; recordings and reports are always written)."""
+    of the plans and flights; recordings and reports are always written; `use_cache`: plans
+    from the plan cache)."""
     t0 = time.perf_counter()
-    jobs = [PlanJob(a, th, energy_range_m or facts(a).energy_range_m, str(out_dir), quick, figures)
+    jobs = [PlanJob(a, th, energy_range_m or facts(a).energy_range_m, str(out_dir), quick, figures, use_cache)
             for a in aircraft for th in thetas]   # each aircraft's own range unless one is given
     plans: list[PlanOutcome] = []
     n_steps = [0, len(jobs)]

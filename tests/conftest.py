@@ -1,3 +1,4 @@
+import os
 import sys
 from pathlib import Path
 
@@ -6,6 +7,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+# The plan cache is off for the suite (subprocesses inherit it): its Ctrl-C, fault and regression
+# runs must really plan. tests/test_plan_cache.py tests the cache on folders of its own.
+os.environ["CRUISE_DASH_CACHE"] = "off"
 
 from aircraft.registry import AIRCRAFT_NAMES  # noqa: E402
 from aircraft.tables import TABLES_DIR  # noqa: E402

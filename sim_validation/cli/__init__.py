@@ -12,11 +12,11 @@ import re
 import sys
 from types import ModuleType
 
-from . import identify, plan, simulate, validate
+from . import cache, identify, plan, simulate, validate
 from .errors import Interrupted, UsageError
 
 COMMANDS: dict[str, ModuleType] = {"identify": identify, "plan": plan, "simulate": simulate,
-                                   "validate": validate}
+                                   "validate": validate, "cache": cache}
 
 
 class OneLineParser(argparse.ArgumentParser):

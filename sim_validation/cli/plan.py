@@ -13,9 +13,10 @@ from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts
 from planner import flyable
 from planner.errors import PlanningError
 from planner.figures import write_figures
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, Plan, compute_plan, method_figures, model_energy_range_m
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, Plan, method_figures, model_energy_range_m
 from planner.profile import MAX_SEGMENT_RANGE_M, Profile
 from planner.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
+from sim_validation.plan_cache import PlanKey, plan_cache
 from sim_validation.progress import Progress
 
 from . import args as checks
@@ -73,6 +74,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"1 to {checks.MAX_CYCLES} "
                         f"(default {flyable.OSCILLATION_CYCLES})")
     p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
+    p.add_argument("--no-cache", action="store_true",
+                   help="plan afresh: neither read nor write the plan cache (logs/.cache)")
 
 
 @dataclass(frozen=True)
@@ -180,10 +183,10 @@ def run(args) -> int:
     """Plan, then print the plan (table or JSON) or write the asked profile."""
     inp, model = check(args)
     bar = Progress(f"plan {model.name}", quiet=args.json)
-    plan = compute_plan(model, inp.theta_N_per_s, inp.energy_range_m, args.n_energies, inp.methods, args.quick,
-                        E1_m=inp.E1_m, dE_m=inp.dE_m, averaging_energy_m=inp.averaging_energy_m,
-                        wavelength_m=inp.wavelength_m, progress=bar.stage("relaxation transients"),
-                        averaging_progress=bar.stage("averaging wavelengths"))
+    key = PlanKey(inp.theta_N_per_s, inp.energy_range_m, args.n_energies, inp.methods, args.quick, E1_m=inp.E1_m,
+                  dE_m=inp.dE_m, averaging_energy_m=inp.averaging_energy_m, wavelength_m=inp.wavelength_m)
+    plan = plan_cache(args.no_cache).plan(model, key, progress=bar.stage("relaxation transients"),
+                                          averaging_progress=bar.stage("averaging wavelengths"))
     bar.done()
     if args.profile:
         _write_profile(_profile(args, inp, plan, model), inp.out, args.json)

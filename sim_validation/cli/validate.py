@@ -29,6 +29,8 @@ def add_arguments(p) -> None:
     p.add_argument("--json", action="store_true", help="print report.json on stdout")
     p.add_argument("--no-figures", action="store_true",
                    help="no PNG figures (the report and the recordings are still written)")
+    p.add_argument("--no-cache", action="store_true",
+                   help="plan afresh: neither read nor write the plan cache (logs/.cache)")
     p.add_argument("--record-baselines", metavar="PATH", default=None,
                    help="re-record the regression baselines (tests/baselines/*.json) from this run")
 
@@ -53,7 +55,7 @@ def run(args) -> int:
     bar = Progress("validate", quiet=args.json)
     try:
         result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
-                              figures=not args.no_figures)
+                              figures=not args.no_figures, use_cache=not args.no_cache)
         bar.done()
         rep = write_validation(out, result, inputs)  # removes the marker after report.json
     except KeyboardInterrupt:

@@ -1,0 +1,218 @@
+"""The plan cache: a plan (and the profiles `validate` flies) computed once per input, on disk.
+
+Planning is the long part of `validate` and `plan`; flying is short. A plan depends only on
+
+- the identified model it is planned on: `model_sha256`, the content hash of every smooth table
+  (knots and coefficients), the weight, wing area, lever map and the identification provenance
+  (whose hash, `planner.profile_check.tables_sha256`, every profile carries);
+- the planner's inputs: theta (N/s), energy range (m), energies sampled, methods, the quick
+  preset, and the options of one evaluated cycle or wavelength, and for `validate` the steady
+  range flown;
+- the planner's version: `planner_version`, the sha256 of the planner package's source and of
+  the aircraft modules it imports (found by reading their imports), with the versions of the
+  numerical libraries (CasADi, numpy, scipy) and of Python.
+
+Those are the key, and nothing else: sim_validation's code is not in it, so a changed controller
+or runner re-flies a cached plan without re-planning. The store is joblib's `Memory` under
+`logs/.cache/` (`CACHE_DIR`; the environment variable `CRUISE_DASH_CACHE` names another folder,
+or `off`: the test suite sets it off, so that its Ctrl-C and regression runs really plan). A
+cached plan has no `relaxation_solver` (CasADi solvers are rebuilt where needed, never stored).
+`cruise-dash cache clear` empties the store; `validate --no-cache` and `plan --no-cache` bypass
+it (neither read nor written).
+"""
+from __future__ import annotations
+
+import ast
+import dataclasses
+import hashlib
+import json
+import os
+import platform
+import shutil
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CACHE_DIR = ROOT / "logs" / ".cache"
+PLANNER_DIR = ROOT / "planner"
+AIRCRAFT_DIR = ROOT / "aircraft"
+LIBRARIES = ("casadi", "numpy", "scipy")
+CACHE_ENV = "CRUISE_DASH_CACHE"   # a folder for the store, or "off"
+
+
+# -- the key ------------------------------------------------------------------------------------
+def model_sha256(model) -> str:
+    """sha256 (hex) of what the planner reads of an identified model: every smooth table's name,
+    box, knots and coefficients, the weight (N), wing area (m^2), the lever map and the
+    identification provenance (canonical JSON)."""
+    h = hashlib.sha256()
+    head = {"name": model.name, "weight_N": float(model.weight_N), "wing_area_m2": float(model.wing_area_m2),
+            "provenance": model.provenance}
+    h.update(json.dumps(head, sort_keys=True, separators=(",", ":")).encode())
+    for arr in (model.lever_grid, model.tau_of_lever_grid):
+        h.update(np.ascontiguousarray(arr, float).tobytes())
+    for name in sorted(model.tables):
+        t = model.tables[name]
+        h.update(json.dumps([name, t.name, list(t.lows), list(t.highs)]).encode())
+        for k in t.knots:
+            h.update(np.ascontiguousarray(k, float).tobytes())
+        h.update(np.ascontiguousarray(t.coeffs, float).tobytes())
+        h.update(str(t.coeffs.shape).encode())
+    return h.hexdigest()
+
+
+def _aircraft_imports(path: Path) -> set[str]:
+    """Names of the aircraft modules a source file imports (absolute, or relative inside aircraft/)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            found |= {a.name.split(".")[1] for a in node.names if a.name.startswith("aircraft.")}
+        elif isinstance(node, ast.ImportFrom):
+            mod = node.module or ""
+            if node.level == 0 and mod == "aircraft":
+                found |= {a.name for a in node.names}
+            elif node.level == 0 and mod.startswith("aircraft."):
+                found.add(mod.split(".")[1])
+            elif node.level == 1 and path.parent == AIRCRAFT_DIR:
+                found |= {mod.split(".")[0]} if mod else {a.name for a in node.names}
+    return found
+
+
+def planner_sources() -> list[Path]:
+    """The planner package's source files and the aircraft modules they import, transitively."""
+    files = set(PLANNER_DIR.rglob("*.py"))
+    todo = list(files)
+    while todo:
+        for name in _aircraft_imports(todo.pop()):
+            p = AIRCRAFT_DIR / f"{name}.py"
+            if p.is_file() and p not in files:
+                files.add(p)
+                todo.append(p)
+    return sorted(files)
+
+
+@lru_cache(maxsize=1)
+def planner_version() -> str:
+    """sha256 (hex) of `planner_sources()` (paths and bytes) and of the numerical libraries'
+    and Python's versions: the honest version of what computes a plan."""
+    import importlib.metadata as md
+
+    h = hashlib.sha256()
+    for p in planner_sources():
+        h.update(str(p.relative_to(ROOT)).encode() + b"\0" + p.read_bytes() + b"\0")
+    h.update(json.dumps({lib: md.version(lib) for lib in LIBRARIES} | {"python": platform.python_version()},
+                        sort_keys=True).encode())
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class PlanKey:
+    """What a plan depends on besides the model: SI units (N/s, m), as `compute_plan` takes them."""
+
+    theta_N_per_s: float
+    energy_range_m: tuple[float, float]
+    n_energies: int
+    methods: tuple[str, ...]
+    quick: bool
+    E1_m: float | None = None
+    dE_m: float | None = None
+    averaging_energy_m: float | None = None
+    wavelength_m: float | None = None
+    steady_range_m: float | None = None    # validate: the steady profile's range flown (None: the plan only)
+
+    def plan_args(self) -> dict:
+        """The keyword arguments of `compute_plan` besides the model."""
+        d = dataclasses.asdict(self)
+        d.pop("steady_range_m")
+        d["energy_range_m"] = tuple(d["energy_range_m"])
+        d["methods"] = tuple(d["methods"])
+        return d
+
+
+# -- the store ----------------------------------------------------------------------------------
+def _compute(model, what: str, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None):
+    """The cached computation (joblib keys it by every argument but `model`): the plan, or for
+    `what` = "flights" (plan, flyable profiles, not flown). The model's own hash and the planner
+    version are arguments so that they are part of the key; they are checked, not trusted."""
+    from planner.flyable import flyable_profiles
+    from planner.plan import compute_plan
+
+    if model_sha256(model) != model_hash or planner_version() != version:
+        raise RuntimeError("plan cache: the model or the planner changed between keying and computing")
+    k = PlanKey(**key)
+    plan = compute_plan(model, **k.plan_args(), progress=progress, averaging_progress=averaging_progress)
+    out = plan
+    if what == "flights":
+        flights, not_flown = flyable_profiles(model, plan, k.steady_range_m)
+        out = (plan, flights, not_flown)
+    plan.relaxation_solver = None   # CasADi solvers are rebuilt where needed, never stored
+    return out
+
+
+@dataclass
+class PlanCache:
+    """joblib's Memory under `folder` (default `CACHE_DIR`); `enabled=False` computes every time
+    and neither reads nor writes the store. `hits` and `misses` count this object's look-ups."""
+
+    folder: Path = CACHE_DIR
+    enabled: bool = True
+    hits: int = 0
+    misses: int = 0
+
+    def _func(self):
+        from joblib import Memory
+
+        return Memory(location=str(self.folder), verbose=0).cache(
+            _compute, ignore=["model", "progress", "averaging_progress"])
+
+    def _get(self, model, what: str, key: PlanKey, progress=None, averaging_progress=None):
+        args = (model, what, dataclasses.asdict(key), model_sha256(model), planner_version())
+        if not self.enabled:
+            self.misses += 1
+            return _compute(*args, progress, averaging_progress)
+        f = self._func()
+        if f.check_call_in_cache(*args):
+            self.hits += 1
+        else:
+            self.misses += 1
+        return f(*args, progress=progress, averaging_progress=averaging_progress)
+
+    def plan(self, model, key: PlanKey, progress=None, averaging_progress=None):
+        """The `Plan` of `model` for `key` (its `steady_range_m` is not used); the progress
+        callbacks are `compute_plan`'s, called only when it computes."""
+        return self._get(model, "plan", dataclasses.replace(key, steady_range_m=None), progress, averaging_progress)
+
+    def plan_and_flights(self, model, key: PlanKey):
+        """(plan, flyable profiles, not flown) as `planner.flyable.flyable_profiles` gives them, for
+        the steady range `key.steady_range_m` (m)."""
+        if key.steady_range_m is None:
+            raise ValueError("plan_and_flights needs key.steady_range_m (m)")
+        return self._get(model, "flights", key)
+
+    def clear(self) -> tuple[int, int]:
+        """Empty the store: (files removed, bytes freed)."""
+        if not self.folder.is_dir():
+            return 0, 0
+        files = [p for p in self.folder.rglob("*") if p.is_file()]
+        size = sum(p.stat().st_size for p in files)
+        shutil.rmtree(self.folder)
+        return len(files), size
+
+    def size(self) -> tuple[int, int]:
+        """(files, bytes) in the store now."""
+        if not self.folder.is_dir():
+            return 0, 0
+        files = [p for p in self.folder.rglob("*") if p.is_file()]
+        return len(files), sum(p.stat().st_size for p in files)
+
+
+def plan_cache(no_cache: bool = False) -> PlanCache:
+    """The cache the commands use: `CACHE_DIR`, or the folder `CRUISE_DASH_CACHE` names; off
+    with `no_cache` (`--no-cache`) or `CRUISE_DASH_CACHE=off`."""
+    where = os.environ.get(CACHE_ENV, "")
+    if no_cache or where == "off":
+        return PlanCache(enabled=False)
+    return PlanCache(folder=Path(where) if where else CACHE_DIR)

@@ -1,0 +1,115 @@
+"""The plan cache (sim_validation.plan_cache): an unchanged input hits, every changed part of the
+key misses, `cruise-dash cache clear` empties the store, `--no-cache` neither reads nor writes.
+
+Cheap: one plan of the stored F4PM model (steady state and chattering at 5 energies, no
+oscillation method, ~1.5 s) is computed into a store shared by the module; the misses are
+looked up without computing (`check_call_in_cache`), and one plan more is computed uncached.
+"""
+import dataclasses
+import shutil
+
+import numpy as np
+import pytest
+
+import planner.plan as plan_mod
+from aircraft.tables import load_model
+from sim_validation import plan_cache as pc
+from sim_validation.cli import main
+
+KEY = pc.PlanKey(theta_N_per_s=0.0, energy_range_m=(9e3, 13e3), n_energies=5, methods=(), quick=True,
+                 steady_range_m=30e3)
+
+
+@pytest.fixture(scope="module")
+def f4pm():
+    return load_model("F4PM")
+
+
+@pytest.fixture(scope="module")
+def filled(tmp_path_factory, f4pm):
+    """A store holding the plan and flights of KEY, and what was computed into it."""
+    folder = tmp_path_factory.mktemp("plan_cache")
+    cache = pc.PlanCache(folder=folder)
+    computed = cache.plan_and_flights(f4pm, KEY)
+    assert (cache.misses, cache.hits) == (1, 0)
+    return folder, computed
+
+
+@pytest.fixture
+def counted(monkeypatch):
+    """The plans actually computed from here on (compute_plan calls)."""
+    calls = []
+    real = plan_mod.compute_plan
+    monkeypatch.setattr(plan_mod, "compute_plan", lambda *a, **k: calls.append(1) or real(*a, **k))
+    return calls
+
+
+def _in_cache(folder, model, key, version=None) -> bool:
+    return pc.PlanCache(folder=folder)._func().check_call_in_cache(
+        model, "flights", dataclasses.asdict(key), pc.model_sha256(model), version or pc.planner_version())
+
+
+def test_unchanged_input_hits_with_the_computed_plan_and_flights(filled, f4pm, counted):
+    folder, (plan, flights, not_flown) = filled
+    cache = pc.PlanCache(folder=folder)      # another object on the folder: another process
+    plan2, flights2, not_flown2 = cache.plan_and_flights(f4pm, KEY)
+    assert (cache.hits, cache.misses, len(counted)) == (1, 0, 0)
+    assert plan2.to_json() == plan.to_json()
+    assert [f.profile.to_dict() for f in flights2] == [f.profile.to_dict() for f in flights]
+    assert not_flown2 == not_flown
+    assert plan2.relaxation_solver is None     # solvers are never stored
+    steady = flights2[0].profile
+    assert steady.method == "steady" and np.isfinite(steady.predicted_cost_N_per_m)
+
+
+@pytest.mark.parametrize("change", [{"theta_N_per_s": 15.69064}, {"n_energies": 6}, {"energy_range_m": (9e3, 13.5e3)},
+                                    {"methods": ("averaging",)}, {"quick": False}, {"steady_range_m": 60e3},
+                                    {"E1_m": 10e3, "dE_m": 1e3}, {"averaging_energy_m": 11e3},
+                                    {"wavelength_m": 40e3}])
+def test_a_changed_input_misses(filled, f4pm, change):
+    assert _in_cache(filled[0], f4pm, KEY)
+    assert not _in_cache(filled[0], f4pm, dataclasses.replace(KEY, **change))
+
+
+def test_a_changed_model_or_planner_misses(filled, f4pm):
+    cd = f4pm.tables["cd"]
+    coeffs = cd.coeffs.copy()
+    coeffs.flat[coeffs.size // 2] *= 1 + 1e-9     # one drag coefficient moved by 1e-9
+    moved = dataclasses.replace(f4pm, tables={**f4pm.tables, "cd": dataclasses.replace(cd, coeffs=coeffs)})
+    reidentified = dataclasses.replace(f4pm, provenance={**f4pm.provenance, "identified": "at another time"})
+    for other in (moved, reidentified):
+        assert pc.model_sha256(other) != pc.model_sha256(f4pm)
+        assert not _in_cache(filled[0], other, KEY)
+    assert not _in_cache(filled[0], f4pm, KEY, version="a planner edited since")
+
+
+def test_the_version_reads_the_planner_and_the_aircraft_code_it_imports_only():
+    rel = {p.relative_to(pc.ROOT).as_posix() for p in pc.planner_sources()}
+    assert {"planner/plan.py", "planner/collocation.py", "aircraft/model.py", "aircraft/splines.py",
+            "aircraft/units.py"} <= rel
+    # identification, JSBSim sessions and the simulators are not the planner: a changed
+    # controller re-flies a cached plan
+    assert not any(r.startswith("sim_validation/") for r in rel)
+    assert "aircraft/session.py" not in rel and "aircraft/identification.py" not in rel
+
+
+def test_cache_clear_empties_the_store(filled, f4pm, tmp_path, monkeypatch, capsys):
+    store = tmp_path / "store"
+    shutil.copytree(filled[0], store)
+    monkeypatch.setenv(pc.CACHE_ENV, str(store))
+    assert pc.plan_cache().size()[0] > 0 and _in_cache(store, f4pm, KEY)
+    assert main(["cache", "clear"]) == 0
+    assert "removed" in capsys.readouterr().out
+    assert pc.plan_cache().size() == (0, 0) and not _in_cache(store, f4pm, KEY)
+
+
+def test_no_cache_neither_reads_nor_writes(filled, f4pm, tmp_path, monkeypatch, counted):
+    store = tmp_path / "store"
+    shutil.copytree(filled[0], store)
+    monkeypatch.setenv(pc.CACHE_ENV, str(store))
+    before = pc.plan_cache().size()
+    off = pc.plan_cache(no_cache=True)
+    plan = off.plan(f4pm, KEY)                 # in the store, computed all the same
+    assert not off.enabled and (off.hits, off.misses, len(counted)) == (0, 1, 1)
+    assert plan.to_json()["steady_state"] == filled[1][0].to_json()["steady_state"]
+    assert pc.plan_cache().size() == before
