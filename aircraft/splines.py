@@ -144,6 +144,18 @@ class SmoothTable:
         y = self._np(np.array(xs[:1])) if len(xs) == 1 else self._np(np.array([xs]))
         return float(y[0])
 
+    @staticmethod
+    def _inside(x: np.ndarray, lo: float, hi: float) -> np.ndarray | None:
+        """x clipped to [lo, hi] if it lies within the box's tolerance (rounding-level excursions
+        are clipped so that the closed right end evaluates), else None (also for NaN). One min and
+        max instead of `check`'s masks: the planner calls these on small arrays thousands of times."""
+        if x.size == 0:
+            return x
+        mn, mx = float(x.min()), float(x.max())   # Python floats: numpy scalar comparisons cost ~1 us each
+        if not (mn >= lo - RANGE_TOLERANCE * max(1.0, abs(lo)) and mx <= hi + RANGE_TOLERANCE * max(1.0, abs(hi))):
+            return None
+        return np.clip(x, lo, hi) if (mn < lo or mx > hi) else x
+
     def __call__(self, *args):
         """Evaluate at numpy arrays (broadcast; checked against the box) or CasADi MX (mapped)."""
         if len(args) != len(self.knots):
@@ -152,11 +164,13 @@ class SmoothTable:
             return self._scalar(args)
         if is_symbolic(*args):
             return self._call_casadi(*args)
-        self.check(*args)
-        b = np.broadcast_arrays(*[np.asarray(a, float) for a in args])
+        b = [np.asarray(a, float) for a in args]
+        if len(b) > 1:
+            b = np.broadcast_arrays(*b)
         shape = b[0].shape
-        # clip rounding-level excursions so the closed right end evaluates
-        cols = [np.clip(x.ravel(), lo, hi) for x, lo, hi in zip(b, self.lows, self.highs, strict=True)]
+        cols = [self._inside(x.ravel(), lo, hi) for x, lo, hi in zip(b, self.lows, self.highs, strict=True)]
+        if any(c is None for c in cols):
+            self.check(*args)     # raises, naming the variable and the range
         if len(cols) == 1:
             y = self._np(cols[0])
         else:
