@@ -1,12 +1,14 @@
-"""The whole JSBSim flight loop's steps/s beside bare fdm.run() in the same process.
+"""The whole JSBSim flight loop's steps/s beside bare fdm.run() in the same process, for both
+F-4s in one run (DESIGN 8: the loop keeps >= 90 % of the bare rate).
 
-Same aircraft, same trimmed state (the steady-state best point at theta = 0), repeats
+Per aircraft the same trimmed state (the steady-state best point at theta = 0), repeats
 interleaved (bare, loop, bare, loop, ...) so that machine load hits both alike; medians, and the
-median of the ratios of neighbouring pairs (the steadier figure on a shared machine).
-`--clock cpu` times both with this thread's CPU time instead of the wall clock, so that other
-processes on a shared machine do not enter the figures (the runner's own clock is swapped).
+median of the ratios of neighbouring pairs (the steadier figure on a shared machine), which is
+the figure judged. `--clock cpu` times both with this thread's CPU time instead of the wall
+clock, so that other processes on a shared machine do not enter the figures (the runner's own
+clock is swapped).
 
-    .venv/bin/python benchmarks/flight_loop.py [--aircraft F4PM|F4N] [--repeats 5] [--steps 60000]
+    .venv/bin/python benchmarks/flight_loop.py [--aircraft all|F4PM|F4N] [--repeats 5] [--steps 60000]
                                                [--clock wall|cpu]
 """
 from __future__ import annotations
@@ -56,10 +58,22 @@ def loop_rate(name: str, model, h: float, mach: float, steps: int, control_every
     return r.steps_per_s
 
 
+def measure(name: str, repeats: int, steps: int, control_every: int) -> tuple[list[float], list[float]]:
+    """(bare, loop) steps/s of `repeats` interleaved pairs on aircraft `name`."""
+    model = load_model(name)
+    h, mach = POINTS[name]
+    bare, loop = [], []
+    for _ in range(repeats):
+        bare.append(bare_rate(name, h, mach, steps))
+        # the flight runs two passes of the range (settling + measured): steps // 2 each
+        loop.append(loop_rate(name, model, h, mach, steps // 2, control_every))
+    return bare, loop
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Print the medians and the ratio; exit code 0."""
+    """Print, per aircraft, the medians and the ratios; exit code 0."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--aircraft", default="F4PM", choices=sorted(POINTS))
+    ap.add_argument("--aircraft", default="all", choices=["all", *sorted(POINTS)])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--steps", type=int, default=60000)
     ap.add_argument("--control-every", type=int, default=DEFAULT_CONTROL_EVERY)
@@ -68,21 +82,22 @@ def main(argv: list[str] | None = None) -> int:
     global clock
     clock = CLOCKS[a.clock]
     runner.time = types.SimpleNamespace(perf_counter=clock)   # the runner times its loop with it
-    model = load_model(a.aircraft)
-    h, mach = POINTS[a.aircraft]
-    bare, loop = [], []
-    for _ in range(max(3, a.repeats)):
-        bare.append(bare_rate(a.aircraft, h, mach, a.steps))
-        loop.append(loop_rate(a.aircraft, model, h, mach, a.steps // 2, a.control_every))
-    # the flight runs two passes of the range (settling + measured): steps // 2 each
-    b, l_med = statistics.median(bare), statistics.median(loop)
-    pair = statistics.median(x / y for x, y in zip(loop, bare, strict=True))
-    print(f"{a.aircraft} at h={h:.0f} m, M={mach}: control every {a.control_every} steps "
-          f"({120 / a.control_every:.0f} Hz), {max(3, a.repeats)} repeats, {a.clock} clock")
-    print(f"  bare fdm.run()  {b:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare)})")
-    print(f"  flight loop     {l_med:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in loop)})")
-    print(f"  ratio           {l_med / b:10.3f}   (of the medians; DESIGN 8 asks >= 0.90)")
-    print(f"  pair ratio      {pair:10.3f}   (median of loop / bare of neighbouring runs)")
+    names = sorted(POINTS) if a.aircraft == "all" else [a.aircraft]
+    repeats = max(3, a.repeats)
+    summary = []
+    for name in names:
+        bare, loop = measure(name, repeats, a.steps, a.control_every)
+        b, l_med = statistics.median(bare), statistics.median(loop)
+        pair = statistics.median(x / y for x, y in zip(loop, bare, strict=True))
+        h, mach = POINTS[name]
+        print(f"{name} at h={h:.0f} m, M={mach}: control every {a.control_every} steps "
+              f"({120 / a.control_every:.0f} Hz), {repeats} repeats, {a.clock} clock")
+        print(f"  bare fdm.run()  {b:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare)})")
+        print(f"  flight loop     {l_med:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in loop)})")
+        print(f"  ratio           {l_med / b:10.3f}   (of the medians)")
+        print(f"  pair ratio      {pair:10.3f}   (median of loop / bare of neighbouring runs)")
+        summary.append(f"{name} {pair:.3f}")
+    print(f"flight loop / bare fdm.run() (pair ratio; DESIGN 8 asks >= 0.90): {', '.join(summary)}")
     return 0
 
 

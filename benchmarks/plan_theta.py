@@ -1,0 +1,60 @@
+"""Planning one theta with every method (DESIGN 8: <= 15 s F4PM, <= 20 s F4N): median wall time.
+
+The whole `compute_plan` of `cruise-dash plan` (steady state, chattering, command altitudes and
+every method of `planner.plan.METHODS`, the full preset unless --quick) on both F-4s, uncached,
+in this one process, repeats interleaved between the aircraft; the median per aircraft is the
+figure judged, with the plan's own per-stage timings (median) beside it.
+
+    .venv/bin/python benchmarks/plan_theta.py [--aircraft all|F4PM|F4N] [--theta 0] [--repeats 3] [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from aircraft.registry import AIRCRAFT_NAMES, facts  # noqa: E402
+from aircraft.tables import load_model  # noqa: E402
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, compute_plan  # noqa: E402
+from planner.theta import parse_theta  # noqa: E402
+
+TARGET_S = {"F4PM": 15.0, "F4N": 20.0}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print per aircraft the median plan time, its runs and the median stage times; exit 0."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--aircraft", default="all", choices=["all", *AIRCRAFT_NAMES])
+    ap.add_argument("--theta", default="0")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="the quick preset (validate --quick)")
+    a = ap.parse_args(argv)
+    theta = parse_theta(a.theta)
+    names = list(AIRCRAFT_NAMES) if a.aircraft == "all" else [a.aircraft]
+    models = {n: load_model(n) for n in names}
+    n_e = QUICK_N_ENERGIES if a.quick else DEFAULT_N_ENERGIES
+    runs = {n: [] for n in names}
+    stages = {n: {} for n in names}
+    for _ in range(max(1, a.repeats)):
+        for n in names:
+            t0 = time.perf_counter()
+            plan = compute_plan(models[n], theta, facts(n).energy_range_m, n_e, METHODS, a.quick)
+            runs[n].append(time.perf_counter() - t0)
+            for k, v in plan.timings_s.items():
+                stages[n].setdefault(k, []).append(v)
+    for n in names:
+        med = statistics.median(runs[n])
+        st = ", ".join(f"{k} {statistics.median(v):.1f}" for k, v in stages[n].items())
+        print(f"{n} theta {theta:g} N/s, methods {', '.join(METHODS)}{' (quick)' if a.quick else ''}: "
+              f"median {med:.1f} s of {len(runs[n])} (runs {', '.join(f'{x:.1f}' for x in runs[n])}); "
+              f"target {TARGET_S.get(n, float('nan')):g} s, ratio {med / TARGET_S.get(n, float('nan')):.2f}")
+        print(f"  stages (median s): {st}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
