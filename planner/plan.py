@@ -30,7 +30,7 @@ from .dynamics import specific_energy_m
 from .errors import PlanningError
 from .hodograph import ChatteringCurve, chattering_curve
 from .relaxation import RelaxationResult, plan_relaxation
-from .steady_state import SteadyStateCurve, steady_state_curve
+from .steady_state import SteadyStateCurve, default_energies, steady_state_curve
 from .transients import TransientSolver
 
 METHODS = ("relaxation", "averaging")
@@ -230,10 +230,13 @@ def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> t
 def _plan_averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None,
                     wavelength_m: float | None, progress=None) -> None:
     t0 = time.perf_counter()
+    # on the default energy grid the plan's chattering curve is the one plan_averaging would
+    # compute to choose its energy (the same candidates): reuse it, a hodograph sweep less
+    curve = plan.chattering if np.array_equal(plan.steady.energy_m, default_energies()) else None
     try:
         plan.averaging = plan_averaging(model, plan.theta_N_per_s, energy_m=energy_m,
                                         wavelengths_m=averaging_wavelengths_m(quick, wavelength_m),
-                                        progress=progress)
+                                        curve=curve, progress=progress)
     except PlanningError as e:
         plan.failures["averaging"] = MethodFailure.of(e)
     plan.timings_s["averaging"] = time.perf_counter() - t0
