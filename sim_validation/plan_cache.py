@@ -41,6 +41,9 @@ PLANNER_DIR = ROOT / "planner"
 AIRCRAFT_DIR = ROOT / "aircraft"
 LIBRARIES = ("casadi", "numpy", "scipy")
 CACHE_ENV = "CRUISE_DASH_CACHE"   # a folder for the store, or "off"
+# the store is cut back to this size (least recently used entries first) after each new plan:
+# a full plan is about 2 MB, and every edit of the planner keys new entries
+CACHE_BYTES_LIMIT = "1G"
 
 
 # -- the key ------------------------------------------------------------------------------------
@@ -162,11 +165,13 @@ class PlanCache:
     hits: int = 0
     misses: int = 0
 
-    def _func(self):
+    def _memory(self):
         from joblib import Memory
 
-        return Memory(location=str(self.folder), verbose=0).cache(
-            _compute, ignore=["model", "progress", "averaging_progress"])
+        return Memory(location=str(self.folder), verbose=0)
+
+    def _func(self):
+        return self._memory().cache(_compute, ignore=["model", "progress", "averaging_progress"])
 
     def _get(self, model, what: str, key: PlanKey, progress=None, averaging_progress=None):
         args = (model, what, dataclasses.asdict(key), model_sha256(model), planner_version())
@@ -176,9 +181,11 @@ class PlanCache:
         f = self._func()
         if f.check_call_in_cache(*args):
             self.hits += 1
-        else:
-            self.misses += 1
-        return f(*args, progress=progress, averaging_progress=averaging_progress)
+            return f(*args, progress=progress, averaging_progress=averaging_progress)
+        self.misses += 1
+        out = f(*args, progress=progress, averaging_progress=averaging_progress)
+        self._memory().reduce_size(bytes_limit=CACHE_BYTES_LIMIT)
+        return out
 
     def plan(self, model, key: PlanKey, progress=None, averaging_progress=None):
         """The `Plan` of `model` for `key` (its `steady_range_m` is not used); the progress
