@@ -15,6 +15,7 @@ piecewise polynomial, so they agree to rounding.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -49,6 +50,19 @@ def _greville(knots: np.ndarray) -> np.ndarray:
 def is_symbolic(*args) -> bool:
     """True if any argument is a CasADi expression or matrix (the symbolic evaluation path)."""
     return any(isinstance(a, (ca.SX, ca.MX, ca.DM)) for a in args)
+
+
+@dataclass(frozen=True)
+class LinearInterpolant:
+    """numpy.interp through (x, y) as a module-level callable: unlike a lambda it pickles, so the
+    plans that hold one can be cached."""
+
+    x: np.ndarray
+    y: np.ndarray
+
+    def __call__(self, e):
+        """The interpolant at `e` (clamped to the end values outside x), in y's units."""
+        return np.interp(e, self.x, self.y)
 
 
 @dataclass(frozen=True)
@@ -110,21 +124,53 @@ class SmoothTable:
                 raise ValueError(f"{self.name}: {n} is not finite")
             bad = (a < lo - RANGE_TOLERANCE * max(1.0, abs(lo))) | (a > hi + RANGE_TOLERANCE * max(1.0, abs(hi)))
             if np.any(bad):
-                v = a[bad].flat[0]
-                raise ValueError(f"{self.name}: {n} = {v:.6g} {u} is outside the table, "
-                                 f"valid range {lo:.6g} to {hi:.6g} {u}")
+                self._outside(n, u, lo, hi, a[bad].flat[0])
+
+    def _outside(self, name: str, unit: str, lo: float, hi: float, value: float):
+        raise ValueError(f"{self.name}: {name} = {value:.6g} {unit} is outside the table, "
+                         f"valid range {lo:.6g} to {hi:.6g} {unit}")
+
+    def _scalar(self, args) -> float:
+        """One point given as Python floats: the same check, clip and evaluation as the array
+        path (so the same number), with plain comparisons instead of numpy's per-call overhead
+        (26 us -> 5 us for a 1-D table: the flight loops call these)."""
+        xs = []
+        for a, n, u, lo, hi in zip(args, self.names, self.units, self.lows, self.highs, strict=True):
+            if not math.isfinite(a):
+                raise ValueError(f"{self.name}: {n} is not finite")
+            if a < lo - RANGE_TOLERANCE * max(1.0, abs(lo)) or a > hi + RANGE_TOLERANCE * max(1.0, abs(hi)):
+                self._outside(n, u, lo, hi, a)
+            xs.append(lo if a < lo else (hi if a > hi else float(a)))
+        y = self._np(np.array(xs[:1])) if len(xs) == 1 else self._np(np.array([xs]))
+        return float(y[0])
+
+    @staticmethod
+    def _inside(x: np.ndarray, lo: float, hi: float) -> np.ndarray | None:
+        """x clipped to [lo, hi] if it lies within the box's tolerance (rounding-level excursions
+        are clipped so that the closed right end evaluates), else None (also for NaN). One min and
+        max instead of `check`'s masks: the planner calls these on small arrays thousands of times."""
+        if x.size == 0:
+            return x
+        mn, mx = float(x.min()), float(x.max())   # Python floats: numpy scalar comparisons cost ~1 us each
+        if not (mn >= lo - RANGE_TOLERANCE * max(1.0, abs(lo)) and mx <= hi + RANGE_TOLERANCE * max(1.0, abs(hi))):
+            return None
+        return np.clip(x, lo, hi) if (mn < lo or mx > hi) else x
 
     def __call__(self, *args):
         """Evaluate at numpy arrays (broadcast; checked against the box) or CasADi MX (mapped)."""
         if len(args) != len(self.knots):
             raise TypeError(f"{self.name} takes {len(self.knots)} arguments")
+        if all(isinstance(a, (float, int)) and not isinstance(a, bool) for a in args):
+            return self._scalar(args)
         if is_symbolic(*args):
             return self._call_casadi(*args)
-        self.check(*args)
-        b = np.broadcast_arrays(*[np.asarray(a, float) for a in args])
+        b = [np.asarray(a, float) for a in args]
+        if len(b) > 1:
+            b = np.broadcast_arrays(*b)
         shape = b[0].shape
-        # clip rounding-level excursions so the closed right end evaluates
-        cols = [np.clip(x.ravel(), lo, hi) for x, lo, hi in zip(b, self.lows, self.highs, strict=True)]
+        cols = [self._inside(x.ravel(), lo, hi) for x, lo, hi in zip(b, self.lows, self.highs, strict=True)]
+        if any(c is None for c in cols):
+            self.check(*args)     # raises, naming the variable and the range
         if len(cols) == 1:
             y = self._np(cols[0])
         else:
