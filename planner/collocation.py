@@ -306,9 +306,14 @@ class PhaseMeshNLP:
     """
     n_states = 2
 
-    def _layout(self, x, Rf, z):
+    def _layout(self, x, Rf, z, midpoint_controls=None):
         """Per phase: node controls -> its points (n, tau), interval lengths dR [m], and the
-        point indices of each interval (`interval_start`, `phase_points`, `phase_nodes`)."""
+        point indices of each interval (`interval_start`, `phase_points`, `phase_nodes`).
+
+        `midpoint_controls` (n, tau: one variable per interval each): the midpoint controls are
+        these variables, which the caller constrains to the mean of their nodes, instead of that
+        mean as an expression. The same NLP; but each point's dynamics then read that point's
+        variables only, so the Hessian of the Lagrangian colours with fewer directions."""
         P, K = self.P, self.K
         o = self.n_states * P
         un, ut = x[o:o + K], x[o + K:o + 2 * K]
@@ -317,9 +322,13 @@ class PhaseMeshNLP:
         self.phase_points, self.phase_nodes = [], []
         for ph in self.phases:
             Ni = ph.n_intervals
-            n_parts.append(_linear_interp(un[ko:ko + Ni + 1]))
-            t_parts.append(_linear_interp(ut[ko:ko + Ni + 1]))
             j0 = len(k_idx)
+            if midpoint_controls is None:
+                n_parts.append(_linear_interp(un[ko:ko + Ni + 1]))
+                t_parts.append(_linear_interp(ut[ko:ko + Ni + 1]))
+            else:
+                n_parts.append(_interleave(un[ko:ko + Ni + 1], midpoint_controls[0][j0:j0 + Ni]))
+                t_parts.append(_interleave(ut[ko:ko + Ni + 1], midpoint_controls[1][j0:j0 + Ni]))
             wts = ca.DM(ph.interval_weights())
             dR_parts.append(Rf * z[j0:j0 + Ni] * wts if z is not None else Rf * wts)
             k_idx.extend(range(po, po + 2 * Ni, 2))
@@ -609,6 +618,12 @@ def _linear_interp(u):
     mid = 0.5 * (u[:-1] + u[1:])
     pairs = ca.reshape(ca.horzcat(u[:-1], mid).T, -1, 1)
     return ca.vertcat(pairs, u[-1])
+
+
+def _interleave(nodes, mids):
+    """Node values (N+1) and midpoint values (N) -> nodes and midpoints interleaved (2N+1)."""
+    pairs = ca.reshape(ca.horzcat(nodes[:-1], mids).T, -1, 1)
+    return ca.vertcat(pairs, nodes[-1])
 
 
 class CollocationSolver:

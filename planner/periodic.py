@@ -47,12 +47,15 @@ from .profile import EndCondition, Prediction, Profile, Segment
 from .profile_check import tables_sha256
 
 SPLIT = 0.5                    # tau above it: a thrust arc, below: a coast arc
-MESH_STEP_M = 1000.0           # about one interval per MESH_STEP_M of period ...
-MIN_INTERVALS = 60             # ... between these
-MAX_INTERVALS = 200
-SWEEP_STEP_M = 2000.0          # the period sweep's coarser mesh (J(P) for the figure) ...
-SWEEP_MIN_INTERVALS = 40
-SWEEP_MAX_INTERVALS = 120
+MESH_STEP_M = 2000.0           # about one interval per MESH_STEP_M of period ...
+MIN_INTERVALS = 48             # ... between these
+MAX_INTERVALS = 120
+DETECT_MIN_INTERVALS = 32      # the single-phase solve that detects a start's structure: coarser
+SHARE_POWER = 0.5              # intervals per phase ~ share^SHARE_POWER: the short thrust arc, where H
+                               # and the costates change fastest, gets more than its share
+SWEEP_STEP_M = 4000.0          # the period sweep's coarser mesh (J(P) for the figure) ...
+SWEEP_MIN_INTERVALS = 24
+SWEEP_MAX_INTERVALS = 80
 DEFAULT_PERIODS_M = (20e3, 40e3, 80e3, 150e3, 300e3)
 QUICK_PERIODS_M = (40e3,)
 START_CLASSES = ("steady", "relaxation", "averaging")
@@ -71,10 +74,11 @@ MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relati
 REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
 
 
-def periodic_intervals(period_m: float, step_m: float = MESH_STEP_M, max_intervals: int = MAX_INTERVALS) -> int:
+def periodic_intervals(period_m: float, step_m: float = MESH_STEP_M, min_intervals: int = MIN_INTERVALS,
+                       max_intervals: int = MAX_INTERVALS) -> int:
     """Mesh size for a period [m]: one interval per `step_m`, multiple of 4, bounded."""
     n = int(math.ceil(period_m / step_m / 4.0) * 4)
-    return int(min(max(n, MIN_INTERVALS if step_m == MESH_STEP_M else SWEEP_MIN_INTERVALS), max_intervals))
+    return int(min(max(n, min_intervals), max_intervals))
 
 
 # -- results ----------------------------------------------------------------------------------
@@ -351,7 +355,7 @@ class PeriodicSolver:
         results, tried, rises = [], set(), []
         for _ in range(max_changes + 1):
             tried.add(structure.name)
-            ph = switching.phases(structure, n_intervals, SPLIT)
+            ph = switching.phases(structure, n_intervals, SPLIT, share_power=SHARE_POWER)
             sol = self.solve(guess, period_m, theta_N_per_s, ph, period_free, structure.shares)
             if not sol.converged:
                 attempts.append(f"N={sol.n_intervals} {structure.name}: {sol.status}")
@@ -380,7 +384,7 @@ class PeriodicSolver:
         period free, refined (see the module docstring)."""
         attempts: list[str] = []
         N = periodic_intervals(period_m)
-        n1 = N
+        n1 = periodic_intervals(period_m, min_intervals=DETECT_MIN_INTERVALS)
         t0 = time.perf_counter()
         sol1 = self.solve(guess, period_m, theta_N_per_s, (Phase(n1),), False)
         attempts.append(f"N={n1} single phase, P {period_m / 1e3:.1f} km: " + (
@@ -418,7 +422,7 @@ class PeriodicSolver:
         for chain in (up, down):
             last = best
             for p in chain:
-                n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MAX_INTERVALS)
+                n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MIN_INTERVALS, SWEEP_MAX_INTERVALS)
                 sol, H, _ = self.on_structure(rescaled(last, p), switching.from_guess(last, SPLIT, True), n,
                                               theta_N_per_s, p, False, [], max_changes=0)
                 ok = sol.converged and H is not None

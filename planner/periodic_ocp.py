@@ -124,7 +124,12 @@ def guess_solution(theta_N_per_s: float, period_m: float, range_m, altitude_m, s
 
 class PeriodicOCP(PhaseMeshNLP):
     """The periodic NLP for one mesh (phases), built once, solved for any theta, period and
-    energy range. Layout: [h_km, V_hm, gamma (P each), n, tau (K each), z (N if > 1 phase), P_100km]."""
+    energy range. Layout: [h_km, V_hm, gamma (P each), n, tau (K each), z (N if > 1 phase),
+    n, tau at the midpoints (N each), P_100km]. The midpoint controls are variables held to the
+    mean of their nodes by linear equalities (the last rows of g): the transcription's controls,
+    linear between nodes, but every point's dynamics then read only that point's variables, and
+    the exact Hessian of the Lagrangian costs 6 forward directions instead of 10 (it is most of
+    a solve's time: the tables' second derivatives)."""
     n_states = 3
 
     def __init__(self, model, phases: tuple[Phase, ...] | None = None, n_intervals: int | None = None,
@@ -141,13 +146,16 @@ class PeriodicOCP(PhaseMeshNLP):
         model, Np = self.model, len(self.phases)
         self.P = P = sum(2 * ph.n_intervals + 1 for ph in self.phases)
         self.K = K = sum(ph.n_intervals + 1 for ph in self.phases)
-        nz = self.N if Np > 1 else 0
-        x = ca.MX.sym("x", 3 * P + 2 * K + nz + 1)
+        N = self.N
+        nz = N if Np > 1 else 0
+        x = ca.MX.sym("x", 3 * P + 2 * K + nz + 2 * N + 1)
         theta = ca.MX.sym("theta")
         hk, vk, gam = x[:P], x[P:2 * P], x[2 * P:3 * P]
         z = x[3 * P + 2 * K:3 * P + 2 * K + nz] if Np > 1 else None
+        o = 3 * P + 2 * K + nz
+        mid_n, mid_tau = x[o:o + N], x[o + N:o + 2 * N]
         Rf = x[-1] * PERIOD_SCALE
-        n, tau, dR = self._layout(x, Rf, z)
+        n, tau, dR = self._layout(x, Rf, z, (mid_n, mid_tau))
         pm = PointMass(model, hk * _H_SCALE, vk * V_SCALE, gam, n, tau, theta, clamp_to_tables=True)
         simpson = self._simpson(dR)
         g, lbg, ubg = [], [], []
@@ -163,15 +171,24 @@ class PeriodicOCP(PhaseMeshNLP):
         g.append(specific_energy_m(pm.altitude_m, pm.speed_m_s) / _H_SCALE)    # E in km, bounds at solve
         lbg.extend([0.0] * P)
         ubg.extend([0.0] * P)
+        left, right = self._interval_nodes()
+        node_n, node_tau = x[3 * P:3 * P + K], x[3 * P + K:3 * P + 2 * K]
+        eq(ca.vertcat(mid_n - 0.5 * (node_n[left] + node_n[right]), mid_tau - 0.5 * (node_tau[left] + node_tau[right])))
         J = simpson(pm.cost_N_per_m)
         self._make_solver("periodic_point_mass", x, theta, J / Rf * _AVERAGE_SCALE, g, extra_opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self._outputs = ca.Function("outputs", [x, theta], [J, simpson(pm.fuel_N_per_m), simpson(pm.time_s_per_m),
                                                             pm.mach, n, tau])
 
+    def _interval_nodes(self) -> tuple[list[int], list[int]]:
+        """The node indices (into the K nodes) at the left and right end of every interval."""
+        left = [k for sl in self.phase_nodes for k in range(sl.start, sl.stop - 1)]
+        return left, [k + 1 for k in left]
+
     def bounds(self, period_m: float, period_free: bool):
         """(lbx, ubx): h in the tables, V in SPEED_RANGE_M_S, |gamma| <= GAMMA_MAX_RAD, the
-        controls, shares >= MIN_PHASE_SHARE, the period fixed or in PERIOD_RANGE_M."""
+        controls (nodes, then midpoints), shares >= MIN_PHASE_SHARE, the period fixed or in
+        PERIOD_RANGE_M."""
         P = self.P
         hlo, hhi = self.model.altitude_range_m
         clo, chi = self.control_bounds()
@@ -180,6 +197,9 @@ class PeriodicOCP(PhaseMeshNLP):
         if len(self.phases) > 1:
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
+        left, _ = self._interval_nodes()
+        lo += [c[left] for c in clo]         # a midpoint's control bounds: its phase's, as its nodes'
+        hi += [c[left] for c in chi]
         p_lo, p_hi = PERIOD_RANGE_M if period_free else (period_m, period_m)
         lo.append(np.array([p_lo / PERIOD_SCALE]))
         hi.append(np.array([p_hi / PERIOD_SCALE]))
@@ -191,6 +211,16 @@ class PeriodicOCP(PhaseMeshNLP):
 
     def _guess_tail(self, sol) -> list:
         return [np.array([sol.period_m / PERIOD_SCALE])]
+
+    def guess_from(self, sol, shares=None) -> np.ndarray:
+        """x for this mesh from any solution or guess (`PhaseMeshNLP.guess_from`), the midpoint
+        controls the mean of their nodes (the lifting rows hold at the guess)."""
+        x = super().guess_from(sol, shares)
+        P, K = self.P, self.K
+        left, right = self._interval_nodes()
+        un, ut = x[3 * P:3 * P + K], x[3 * P + K:3 * P + 2 * K]
+        mids = [0.5 * (un[left] + un[right]), 0.5 * (ut[left] + ut[right])]
+        return np.concatenate([x[:-1]] + mids + [x[-1:]])
 
     def solve(self, guess: CycleSolution, period_m: float, theta_N_per_s: float, energy_range_m,
               period_free: bool = False, shares=None) -> CycleSolution:

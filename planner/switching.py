@@ -76,12 +76,14 @@ def from_guess(sol: CollocationSolution, split: float, coast_first: bool = False
     return Structure(kinds, tuple(float(v) for v in np.diff(edges)))
 
 
-def phases(structure: Structure, n_intervals: int, split: float, grading: float = PHASE_GRADING
-           ) -> tuple[Phase, ...]:
-    """About `n_intervals` in all, spread in proportion to the shares (at least
-    MIN_PHASE_INTERVALS each, multiples of 4 so that nearby shares reuse a built NLP), each graded
+def phases(structure: Structure, n_intervals: int, split: float, grading: float = PHASE_GRADING,
+           share_power: float = 1.0) -> tuple[Phase, ...]:
+    """About `n_intervals` in all, spread in proportion to the shares (to the shares to the power
+    `share_power`: below 1 the short phases get more than their share), at least
+    MIN_PHASE_INTERVALS each, multiples of 4 so that nearby shares reuse a built NLP, each graded
     toward its ends, where the switches are."""
-    sh = np.asarray(structure.shares, float) / np.sum(structure.shares)
+    sh = np.asarray(structure.shares, float) ** share_power
+    sh = sh / np.sum(sh)
     n = [max(MIN_PHASE_INTERVALS, int(4 * round(n_intervals * s / 4))) for s in sh]
     bounds = {THRUST: (split, 1.0), COAST: (0.0, split)}
     return tuple(Phase(ni, bounds[k], k, grading) for ni, k in zip(n, structure.kinds, strict=True))
