@@ -137,6 +137,10 @@ class ChatteringCurve:
     n_altitudes: int = DEFAULT_N_ALT
     n_thrust_fractions: int = DEFAULT_N_TAU
     notes: list[str] = field(default_factory=list)
+    # every energy's grid lower-hull vertices as flat arrays (E, h, tau, r, c, V; m, m, -, m/m, N/m,
+    # m/s): no other grid point can be a vertex of the global relaxed bound's hull (a point above
+    # its own energy's hull is above the hull of all energies), so the bound reuses them
+    grid_hull_points: list[np.ndarray] | None = field(default=None, repr=False)
 
     def array(self, name: str) -> np.ndarray:
         """Field `name` of every point as a float array (in the field's own unit)."""
@@ -212,11 +216,15 @@ def lower_hull(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.array(chain, int)
 
 
-def _grid(model, energies, theta, n_alt, n_tau):
+def _grid(model, energies, theta, n_alt, n_tau, window=None):
+    """The (n_alt x n_tau) grid of altitude fractions and tau at each energy and its hodograph;
+    `window` (boolean masks over the fractions and the tau values): only those grid points."""
     lo, hi = altitude_bounds(model, energies)
     frac = np.linspace(0.0, 1.0, n_alt)
-    hgrid = lo[:, None] + (hi - lo)[:, None] * frac[None, :]             # (k, n_alt)
     tgrid = np.linspace(0.0, 1.0, n_tau)
+    if window is not None:
+        frac, tgrid = frac[window[0]], tgrid[window[1]]
+    hgrid = lo[:, None] + (hi - lo)[:, None] * frac[None, :]             # (k, n_alt)
     ev = hodograph_eval(model, energies[:, None, None], hgrid[:, :, None], tgrid[None, None, :], theta)
     return lo, hi, hgrid, tgrid, ev
 
@@ -426,7 +434,7 @@ def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_
     energies as `steady` to reuse them. Raises SolverError where the hull value came out above
     c_ss, which a lower convex hull cannot do: the hull is wrong there."""
     e = default_energies(energy_range_m, n_energies) if energies_m is None else np.asarray(energies_m, float)
-    pts = chattering_points(model, e, theta_N_per_s, n_alt, n_tau, steady=steady)
+    pts, grid = chattering_points(model, e, theta_N_per_s, n_alt, n_tau, steady=steady, return_grid=True)
     costs = np.array([p.cost_N_per_m for p in pts])
     best = best_energy(lambda ee: chattering_points(model, ee, theta_N_per_s, n_alt, n_tau), e, costs, levels=7)
     notes = []
@@ -438,14 +446,29 @@ def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_
     if bad:  # a lower convex hull cannot lie above one of its own points
         raise SolverError(f"chattering cost above the steady-state cost at {len(bad)} energies "
                           f"(first {[round(b, 1) for b in bad[:5]]} m): the hull is wrong there")
-    return ChatteringCurve(theta_N_per_s, model.weight_N, pts, best, n_alt, n_tau, notes)
+    return ChatteringCurve(theta_N_per_s, model.weight_N, pts, best, n_alt, n_tau, notes,
+                           _grid_hull_points(e, *grid))
+
+
+def _grid_hull_points(energies, hgrid, tgrid, ev, hulls) -> list[np.ndarray]:
+    """The grid lower-hull vertices of every energy as flat arrays (E, h, tau, r, c, V)."""
+    rows = []
+    for i, hv in enumerate(hulls):
+        if hv is None or len(hv) == 0:
+            continue
+        a, b = np.unravel_index(hv, (hgrid.shape[1], len(tgrid)))
+        h = hgrid[i, a]
+        rows.append((np.full(len(hv), energies[i]), h, tgrid[b], ev.energy_rate_m_per_m[i].flat[hv],
+                     ev.cost_N_per_m[i].flat[hv], np.sqrt(np.maximum(2.0 * 9.80665 * (energies[i] - h), 0.0))))
+    return [np.concatenate(c) for c in zip(*rows, strict=True)] if rows else [np.array([])] * 6
 
 
 # -- the global relaxed bound ---------------------------------------------------------------------
 GLOBAL_COARSE = (DEFAULT_N_ALT, DEFAULT_N_TAU)    # altitudes and tau of the first pass over every energy
 GLOBAL_FINE_FACTOR = 3      # the polish grid: this many times finer in h and tau ...
 GLOBAL_POLISH_PASSES = 1   # polish passes, each around the latest vertices
-GLOBAL_FINE_ENERGIES = 5    # ... at this many energies across one coarse step around each vertex
+GLOBAL_FINE_ENERGIES = 5    # ... at this many energies across one coarse step around each vertex,
+GLOBAL_FINE_WINDOW = 6      # ... within this many coarse steps of altitude fraction and tau of it
 
 
 @dataclass
@@ -471,15 +494,37 @@ class GlobalBound:
                 "grid": self.grid}
 
 
-def _flat_points(model, energies, theta, n_alt, n_tau):
-    """Every grid point of the hodographs at `energies` as flat arrays (E, h, tau, r, c, M, V)."""
-    _, _, hgrid, tgrid, ev = _grid(model, np.asarray(energies, float), theta, n_alt, n_tau)
-    k = len(energies)
-    E = np.broadcast_to(np.asarray(energies, float)[:, None, None], (k, n_alt, n_tau))
-    H = np.broadcast_to(hgrid[:, :, None], (k, n_alt, n_tau))
-    T = np.broadcast_to(tgrid[None, None, :], (k, n_alt, n_tau))
+def _flat_points(model, energies, theta, n_alt, n_tau, window=None):
+    """Every grid point (in `window`, see `_grid`) of the hodographs at `energies` as flat arrays
+    (E, h, tau, r, c, V)."""
+    _, _, hgrid, tgrid, ev = _grid(model, np.asarray(energies, float), theta, n_alt, n_tau, window)
+    k, na, nt = len(energies), hgrid.shape[1], len(tgrid)
+    E = np.broadcast_to(np.asarray(energies, float)[:, None, None], (k, na, nt))
+    H = np.broadcast_to(hgrid[:, :, None], (k, na, nt))
+    T = np.broadcast_to(tgrid[None, None, :], (k, na, nt))
     V = np.sqrt(np.maximum(2.0 * 9.80665 * (E - H), 0.0))
     return [np.ravel(a) for a in (E, H, T, ev.energy_rate_m_per_m, ev.cost_N_per_m, V)]
+
+
+def _coarse_points(model, energies, theta, n_alt, n_tau, curve: ChatteringCurve | None) -> list[np.ndarray]:
+    """The coarse pass's candidates: the chattering curve's grid hull vertices where it was made
+    on this very grid (same energies, altitudes, tau; the same hull), else every grid point."""
+    if (curve is not None and curve.grid_hull_points is not None and curve.theta_N_per_s == theta
+            and (curve.n_altitudes, curve.n_thrust_fractions) == (n_alt, n_tau)
+            and np.array_equal([p.energy_m for p in curve.points], energies)):
+        return curve.grid_hull_points
+    return _flat_points(model, energies, theta, n_alt, n_tau)
+
+
+def _fine_window(model, energy_m, altitude_m, tau, n_alt, n_tau):
+    """The fine grid's points within GLOBAL_FINE_WINDOW coarse steps (of altitude fraction and of
+    tau) of a vertex at (E, h, tau): the polish looks where the vertex can move, not everywhere."""
+    lo, hi = (float(v) for v in altitude_bounds(model, energy_m))
+    f0 = (altitude_m - lo) / (hi - lo) if hi > lo else 0.0
+    frac = np.linspace(0.0, 1.0, GLOBAL_FINE_FACTOR * n_alt)
+    tgrid = np.linspace(0.0, 1.0, GLOBAL_FINE_FACTOR * n_tau)
+    return (np.abs(frac - f0) <= GLOBAL_FINE_WINDOW / (n_alt - 1),
+            np.abs(tgrid - tau) <= GLOBAL_FINE_WINDOW / (n_tau - 1))
 
 
 def _chattering_vertices(curve: ChatteringCurve | None) -> list[np.ndarray]:
@@ -495,14 +540,15 @@ def _chattering_vertices(curve: ChatteringCurve | None) -> list[np.ndarray]:
 def global_relaxed_bound(model, theta_N_per_s: float, energies_m, n_alt: int = GLOBAL_COARSE[0],
                          n_tau: int = GLOBAL_COARSE[1], chattering: ChatteringCurve | None = None) -> GlobalBound:
     """The global relaxed bound at theta [N/s] over `energies_m` [m]: the hull of every grid point
-    of every energy's hodograph, then again (GLOBAL_POLISH_PASSES times) with the points of a
-    GLOBAL_FINE_FACTOR finer grid added at energies around its latest two vertices, and the
-    polished vertices of `chattering` (the plan's curve) added from the start. SolverError
-    if no hull edge crosses r = 0."""
+    of every energy's hodograph (of the grid hull vertices `chattering` kept, where it was made on
+    this grid: the same hull), then again (GLOBAL_POLISH_PASSES times) with the points of a
+    GLOBAL_FINE_FACTOR finer grid added at energies around its latest two vertices (near them),
+    and the polished vertices of `chattering` (the plan's curve) added from the start.
+    SolverError if no hull edge crosses r = 0."""
     e = np.asarray(energies_m, float)
     # the chattering curve's polished vertices join the grid: the global hull then holds every
     # energy's chord A-B exactly, so it never lies above the chattering bound by grid resolution
-    pts = [np.concatenate([a, b]) for a, b in zip(_flat_points(model, e, theta_N_per_s, n_alt, n_tau),
+    pts = [np.concatenate([a, b]) for a, b in zip(_coarse_points(model, e, theta_N_per_s, n_alt, n_tau, chattering),
                                                    _chattering_vertices(chattering), strict=True)]
     step = float(np.max(np.diff(e))) if len(e) > 1 else 0.0
     for polish in range(GLOBAL_POLISH_PASSES + 1):
@@ -512,10 +558,11 @@ def global_relaxed_bound(model, theta_N_per_s: float, energies_m, n_alt: int = G
         if polish == GLOBAL_POLISH_PASSES:
             break
         w = step / (1 + polish)     # each pass around the vertices found so far, narrower
-        near = np.concatenate([np.linspace(pts[0][i] - w, pts[0][i] + w, GLOBAL_FINE_ENERGIES) for i in edge])
-        near = np.clip(near, e.min(), e.max())
-        fine = _flat_points(model, near, theta_N_per_s, GLOBAL_FINE_FACTOR * n_alt, GLOBAL_FINE_FACTOR * n_tau)
-        pts = [np.concatenate([a, b]) for a, b in zip(pts, fine, strict=True)]
+        for i in edge:
+            near = np.clip(np.linspace(pts[0][i] - w, pts[0][i] + w, GLOBAL_FINE_ENERGIES), e.min(), e.max())
+            fine = _flat_points(model, near, theta_N_per_s, GLOBAL_FINE_FACTOR * n_alt, GLOBAL_FINE_FACTOR * n_tau,
+                                _fine_window(model, pts[0][i], pts[1][i], pts[2][i], n_alt, n_tau))
+            pts = [np.concatenate([a, b]) for a, b in zip(pts, fine, strict=True)]
     ia, ib = edge
     E, H, T, R, C, V = pts
     share = float(-R[ia] / (R[ib] - R[ia])) if R[ib] > R[ia] else 0.0
@@ -526,4 +573,5 @@ def global_relaxed_bound(model, theta_N_per_s: float, energies_m, n_alt: int = G
                          float(R[i]), float(C[i]))
     return GlobalBound(float(theta_N_per_s), cost, float(E[ia]), point(ia), float(E[ib]), point(ib), share,
                        f"{len(e)} energies x {n_alt} altitudes x {n_tau} tau, polished x{GLOBAL_FINE_FACTOR} "
-                       f"at {GLOBAL_FINE_ENERGIES} energies around each vertex, {GLOBAL_POLISH_PASSES} passes")
+                       f"at {GLOBAL_FINE_ENERGIES} energies around each vertex (within {GLOBAL_FINE_WINDOW} coarse "
+                       f"steps of it), {GLOBAL_POLISH_PASSES} passes")

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aircraft.fileio import finite_or_none
+from aircraft.units import G0_M_PER_S2
 
 from . import switching
 from .averaging import HamiltonianEstimate
@@ -50,12 +51,14 @@ SPLIT = 0.5                    # tau above it: a thrust arc, below: a coast arc
 MESH_STEP_M = 2000.0           # about one interval per MESH_STEP_M of period ...
 MIN_INTERVALS = 48             # ... between these
 MAX_INTERVALS = 120
-DETECT_MIN_INTERVALS = 32      # the single-phase solve that detects a start's structure: coarser
+EXPLORE_STEP_M = 2500.0        # the starts' solves (structure detection, their own optimum): coarser
+EXPLORE_MIN_INTERVALS = 32
+EXPLORE_MAX_INTERVALS = 96
 SHARE_POWER = 0.5              # intervals per phase ~ share^SHARE_POWER: the short thrust arc, where H
                                # and the costates change fastest, gets more than its share
 SWEEP_STEP_M = 4000.0          # the period sweep's coarser mesh (J(P) for the figure) ...
 SWEEP_MIN_INTERVALS = 24
-SWEEP_MAX_INTERVALS = 80
+SWEEP_MAX_INTERVALS = 64
 DEFAULT_PERIODS_M = (20e3, 40e3, 80e3, 150e3, 300e3)
 QUICK_PERIODS_M = (40e3,)
 START_CLASSES = ("steady", "relaxation", "averaging")
@@ -63,6 +66,12 @@ QUICK_START_CLASSES = ("steady",)
 STEADY_START_PERIOD_M = 80e3
 STEADY_START_AMPLITUDE_M = 500.0
 RELAXATION_TRANSIENT_SHARE = 0.12   # relaxation start: each climb / dive over this share of P
+# IPOPT in the period sweep, each solve from its neighbour's solution stretched: the interior point
+# starts near the guess (bound push) with a small barrier, monotone, instead of re-centring a
+# bang-bang throttle that already sits on its bounds (150 km from the 92 km optimum: 26 to 44
+# iterations, not 123 to 149). A solve from the same cycle on a coarser mesh (polish, mesh check)
+# converges in ~10 adaptive iterations and is slower this way.
+WARM_START_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6}
 BEAT_REL_TOL = 1e-4            # a cycle beats steady flight when it is this much cheaper
 MIN_CYCLE_SPAN_M = 5.0         # below this energy + altitude span a "cycle" is steady flight
 MAX_STRUCTURE_CHANGES = 3
@@ -146,6 +155,8 @@ class PeriodicResult:
     sweep: list[SweepPoint]
     timings_s: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    best_start: str | None = None         # the start class whose cycle was polished into `best`
+    best_attempts: list[str] = field(default_factory=list)   # the polish's solves on the answer's mesh
 
     @property
     def cost_N_per_m(self) -> float:
@@ -166,6 +177,7 @@ class PeriodicResult:
                 "beats_steady": bool(self.beats_steady), "best": best, "best_cycle": cycle,
                 "steady_cost_N_per_km": finite_or_none(self.steady_cost_N_per_m, 1e3),
                 "sweep": [p.to_json() for p in self.sweep], "starts": [s.to_json() for s in self.starts],
+                "best_start": self.best_start, "best_attempts": list(self.best_attempts),
                 "timings_s": self.timings_s, "notes": self.notes}
 
 
@@ -304,15 +316,38 @@ def averaging_start(model, theta_N_per_s: float, averaging) -> tuple:
     return g, float(s.final_range_m)
 
 
-def rescaled(sol: CycleSolution, period_m: float) -> CycleSolution:
-    """A solution stretched to another period: h(s), V(s), tau(s) kept, tan(gamma) * k, n - 1 * k^2
-    (k = P_old / P_new); its phases kept."""
+def rescaled(sol: CycleSolution, period_m: float, energy_range_m=None) -> CycleSolution:
+    """A solution stretched to another period, its phases kept.
+
+    Without `energy_range_m`: h(s), V(s), tau(s) kept, tan(gamma) * k, n - 1 * k^2 (k = P_old /
+    P_new). With it [m]: the excursions of h and E about their means grow with the period too,
+    by q = P_new / P_old (the energy a thrust arc gains is its excess times its length), as far as
+    the energy range and a kinetic height of half the solution's least allow; the slopes then
+    scale by q k and n - 1 by q k^2. Either way a guess, not a solution."""
     k = sol.period_m / period_m
-    g = guess_solution(sol.theta_N_per_s, period_m, sol.range_m * (1.0 / k), sol.altitude_m, sol.speed_m_s,
-                       np.arctan(np.tan(sol.gamma_rad) * k), 1.0 + (sol.load_factor - 1.0) * k * k,
+    q = _excursion_growth(sol, 1.0 / k, energy_range_m) if energy_range_m is not None else 1.0
+    h, e = sol.altitude_m, sol.energy_m
+    h2 = h.mean() + q * (h - h.mean())
+    v2 = np.sqrt(2.0 * G0_M_PER_S2 * (e.mean() + q * (e - e.mean()) - h2))
+    g = guess_solution(sol.theta_N_per_s, period_m, sol.range_m * (1.0 / k), h2, v2,
+                       np.arctan(np.tan(sol.gamma_rad) * q * k), 1.0 + (sol.load_factor - 1.0) * q * k * k,
                        sol.thrust_fraction)
     g.phase_shares, g.phase_intervals, g.phase_labels = sol.phase_shares, sol.phase_intervals, sol.phase_labels
     return g
+
+
+def _excursion_growth(sol: CycleSolution, ratio: float, energy_range_m) -> float:
+    """`ratio`, capped so that E stays inside `energy_range_m` [m] and E - h above half its least."""
+    e, h = sol.energy_m, sol.altitude_m
+    de, dkin = e - e.mean(), (e - h) - (e.mean() - h.mean())
+    caps = [ratio]
+    if de.max() > 0:
+        caps.append((energy_range_m[1] - e.mean()) / de.max())
+    if de.min() < 0:
+        caps.append((energy_range_m[0] - e.mean()) / de.min())
+    if dkin.min() < 0:
+        caps.append(((e.mean() - h.mean()) - 0.5 * (e - h).min()) / -dkin.min())
+    return float(max(min(caps), 0.0))
 
 
 # -- the solver --------------------------------------------------------------------------------
@@ -331,22 +366,25 @@ class PeriodicSolver:
         """Wall time spent building NLPs so far [s]."""
         return sum(o.build_time_s for o in self._ocps.values())
 
-    def ocp(self, phases: tuple[Phase, ...]) -> PeriodicOCP:
-        """The cached NLP for a mesh (built on first use)."""
-        if phases not in self._ocps:
-            self._ocps[phases] = PeriodicOCP(self.model, phases=phases, ipopt_options=self.ipopt_options)
-        return self._ocps[phases]
+    def ocp(self, phases: tuple[Phase, ...], warm: bool = False) -> PeriodicOCP:
+        """The cached NLP for a mesh (built on first use); `warm`: its IPOPT takes
+        WARM_START_OPTIONS (the sweep's solves, each from its neighbour)."""
+        key = (phases, bool(warm))
+        if key not in self._ocps:
+            opts = {**(WARM_START_OPTIONS if warm else {}), **self.ipopt_options}
+            self._ocps[key] = PeriodicOCP(self.model, phases=phases, ipopt_options=opts)
+        return self._ocps[key]
 
     def solve(self, guess: CycleSolution, period_m: float, theta_N_per_s: float, phases: tuple[Phase, ...],
-              period_free: bool, shares=None) -> CycleSolution:
+              period_free: bool, shares=None, warm: bool = False) -> CycleSolution:
         """One solve on `phases` from `guess`; logged."""
-        sol = self.ocp(phases).solve(guess, period_m, theta_N_per_s, self.energy_range_m, period_free, shares)
+        sol = self.ocp(phases, warm).solve(guess, period_m, theta_N_per_s, self.energy_range_m, period_free, shares)
         self.log.append(sol.summary())
         return sol
 
     def on_structure(self, guess: CycleSolution, structure: switching.Structure, n_intervals: int,
                      theta_N_per_s: float, period_m: float, period_free: bool, attempts: list[str],
-                     max_changes: int = MAX_STRUCTURE_CHANGES):
+                     max_changes: int = MAX_STRUCTURE_CHANGES, warm: bool = False):
         """Solve on `structure`; while the minimum principle fails, refine the structure from the
         switching function (`planner.switching.refine`, at most `max_changes`, never one already
         tried). A refinement that raises J is rejected: the wrong-signed stretch is then a touch
@@ -356,7 +394,7 @@ class PeriodicSolver:
         for _ in range(max_changes + 1):
             tried.add(structure.name)
             ph = switching.phases(structure, n_intervals, SPLIT, share_power=SHARE_POWER)
-            sol = self.solve(guess, period_m, theta_N_per_s, ph, period_free, structure.shares)
+            sol = self.solve(guess, period_m, theta_N_per_s, ph, period_free, structure.shares, warm)
             if not sol.converged:
                 attempts.append(f"N={sol.n_intervals} {structure.name}: {sol.status}")
                 break
@@ -380,11 +418,11 @@ class PeriodicSolver:
         return results[0][0], results[0][1], rises
 
     def optimise(self, name: str, guess: CycleSolution, period_m: float, theta_N_per_s: float) -> StartOutcome:
-        """One start: single-phase solve at its period, structure detected, multi-phase with the
-        period free, refined (see the module docstring)."""
+        """One start, on the exploration mesh (EXPLORE_*): single-phase solve at its period,
+        structure detected, one multi-phase solve with the period free (see the module docstring;
+        the minimum-principle check and the refinement it asks for are the best start's, `polish`)."""
         attempts: list[str] = []
-        N = periodic_intervals(period_m)
-        n1 = periodic_intervals(period_m, min_intervals=DETECT_MIN_INTERVALS)
+        n1 = periodic_intervals(period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         t0 = time.perf_counter()
         sol1 = self.solve(guess, period_m, theta_N_per_s, (Phase(n1),), False)
         attempts.append(f"N={n1} single phase, P {period_m / 1e3:.1f} km: " + (
@@ -398,19 +436,32 @@ class PeriodicSolver:
             attempts.append("no throttle switch: one arc (steady flight or a singular cycle)")
             return StartOutcome(name, period_m, True, sol1.status, sol1.cost_N_per_m, sol1.period_m, "single",
                                 attempts, time.perf_counter() - t0, sol1)
-        sol, _, _ = self.on_structure(sol1, structure, N, theta_N_per_s, period_m, True, attempts, max_changes=1)
+        sol, _, _ = self.on_structure(sol1, structure, n1, theta_N_per_s, period_m, True, attempts, max_changes=0)
         best = sol if sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1 + 1e-9) else sol1
         return StartOutcome(name, period_m, True, best.status, best.cost_N_per_m, best.period_m, best.structure,
                             attempts, time.perf_counter() - t0, best)
 
-    def refined_mesh(self, sol: CycleSolution, theta_N_per_s: float, factor: float = 2.0):
-        """A multi-phase solution re-solved, period free, with every phase's intervals times
-        `factor`; returns (solution, H, attempts, J rises of rejected refinements)."""
+    def polish(self, sol: CycleSolution, theta_N_per_s: float):
+        """The best start's cycle re-solved on the answer's mesh (MESH_*, period free), checked
+        against the minimum principle and refined while it asks (`on_structure`, one change).
+        Returns (solution, H or None, attempts, J rises of rejected refinements)."""
         attempts: list[str] = []
         structure = switching.from_guess(sol, SPLIT, coast_first=True)
-        out, H, rises = self.on_structure(sol, structure, int(round(factor * sol.n_intervals)), theta_N_per_s,
-                                          sol.period_m, True, attempts, max_changes=1)
+        n = periodic_intervals(sol.period_m)
+        out, H, rises = self.on_structure(sol, structure, n, theta_N_per_s, sol.period_m, True, attempts,
+                                          max_changes=1)
         return out, H, attempts, rises
+
+    def refined_mesh(self, sol: CycleSolution, theta_N_per_s: float, factor: float = 2.0):
+        """A multi-phase solution re-solved on its structure, period free, with every phase's
+        intervals times `factor` (no refinement: the structure is the one checked); returns
+        (solution, attempts)."""
+        phases = tuple(switching.phase(k, int(round(factor * n)), SPLIT)
+                       for n, k in zip(sol.phase_intervals, sol.phase_labels, strict=True))
+        out = self.solve(sol, sol.period_m, theta_N_per_s, phases, True)
+        attempts = [f"N={out.n_intervals} {out.structure}: " + (
+            f"J {out.cost_N_per_m * 1e3:.4f} N/km, P {out.period_m / 1e3:.1f} km" if out.converged else out.status)]
+        return out, attempts
 
     def sweep(self, best: CycleSolution, theta_N_per_s: float, periods_m) -> list[SweepPoint]:
         """Fixed periods, outward from the best's period, each from its neighbour (rescaled), on
@@ -423,8 +474,9 @@ class PeriodicSolver:
             last = best
             for p in chain:
                 n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MIN_INTERVALS, SWEEP_MAX_INTERVALS)
-                sol, H, _ = self.on_structure(rescaled(last, p), switching.from_guess(last, SPLIT, True), n,
-                                              theta_N_per_s, p, False, [], max_changes=0)
+                sol, H, _ = self.on_structure(rescaled(last, p, self.energy_range_m),
+                                              switching.from_guess(last, SPLIT, True), n, theta_N_per_s, p, False,
+                                              [], max_changes=0, warm=True)
                 ok = sol.converged and H is not None
                 out.append(SweepPoint(p, ok, sol.status, sol.cost_N_per_m if ok else math.nan,
                                       sol.structure if ok else "none", bool(ok and _mp_ok(sol, H)),
@@ -464,16 +516,16 @@ def reintegration_check(model, sol: CycleSolution, rtol: float = 1e-9, atol: flo
 
 
 def mesh_check(solver: PeriodicSolver, sol: CycleSolution, theta_N_per_s: float):
-    """The best re-solved with every phase's intervals doubled (period free): J must move < MESH_TOL.
-    Returns (check JSON, the doubled solution, its H, J rises of rejected refinements on it)."""
-    fine, H, attempts, rises = solver.refined_mesh(sol, theta_N_per_s, 2.0)
-    if not fine.converged or H is None:
-        return {"ok": False, "status": fine.status, "attempts": attempts}, None, None, rises
+    """The best re-solved on its structure with every phase's intervals doubled (period free): J
+    must move < MESH_TOL. Returns (check JSON, the doubled solution or None)."""
+    fine, attempts = solver.refined_mesh(sol, theta_N_per_s, 2.0)
+    if not fine.converged:
+        return {"ok": False, "status": fine.status, "attempts": attempts}, None
     rel = (fine.cost_N_per_m - sol.cost_N_per_m) / sol.cost_N_per_m
     return ({"ok": bool(abs(rel) <= MESH_TOL), "n_intervals": int(sol.n_intervals),
              "n_intervals_doubled": int(fine.n_intervals), "cost_doubled_N_per_km": float(fine.cost_N_per_m * 1e3),
              "period_doubled_m": float(fine.period_m), "cost_rel_diff": float(rel), "limit_rel": MESH_TOL,
-             "attempts": attempts}, fine, H, rises)
+             "attempts": attempts}, fine)
 
 
 # -- the method --------------------------------------------------------------------------------
@@ -516,20 +568,21 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
     if not any(o.converged for o in outcomes):
         raise InfeasibleError("periodic: no start converged: " + "; ".join(f"{o.start}: {o.status}" for o in outcomes))
     ss_cost = float(steady_point.cost_N_per_m)
-    best = min(cycles, key=lambda o: o.cost_N_per_m).solution if cycles else None
-    checks, H, sweep = {}, None, []
-    if best is not None:
+    best_start = min(cycles, key=lambda o: o.cost_N_per_m) if cycles else None
+    best, checks, H, sweep, best_attempts = None, {}, None, [], []
+    if best_start is not None:
         t1 = time.perf_counter()
-        H, rises = hamiltonian(model, best), []
+        best, H, best_attempts, rises = solver.polish(best_start.solution, theta_N_per_s)
+        if not best.converged or H is None:
+            notes.append(f"the best start's cycle ({best_start.start}) did not converge on the answer's mesh "
+                         f"({best.status}): its exploration solution is reported and checked")
+            best, H, rises = best_start.solution, hamiltonian(model, best_start.solution), []
+        timings["polish"] = time.perf_counter() - t1
+        t1 = time.perf_counter()
         checks["reintegration"] = reintegration_check(model, best)
-        mp_sol, mp_H = best, H
-        if mesh_check_on:
-            checks["mesh"], fine, fine_H, rises = mesh_check(solver, best, theta_N_per_s)
-            if fine is not None:
-                mp_sol, mp_H = fine, fine_H
-        else:
-            checks["mesh"] = {"ok": None, "skipped": "quick preset"}
-        checks["minimum_principle"] = minimum_principle(mp_sol, mp_H, rises)
+        checks["mesh"] = mesh_check(solver, best, theta_N_per_s)[0] if mesh_check_on else {
+            "ok": None, "skipped": "quick preset"}
+        checks["minimum_principle"] = minimum_principle(best, H, rises)
         timings["checks"] = time.perf_counter() - t1
         t2 = time.perf_counter()
         sweep = solver.sweep(best, theta_N_per_s, periods_m)
@@ -543,7 +596,8 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
     timings["build"] = solver.build_time_s
     timings["total"] = time.perf_counter() - t0
     return PeriodicResult(model.name, float(theta_N_per_s), ss_cost, float(steady_point.energy_m), best, beats,
-                          checks, H, outcomes, sweep, timings, notes)
+                          checks, H, outcomes, sweep, timings, notes,
+                          best_start.start if best_start is not None else None, best_attempts)
 
 
 # -- the flyable profile -------------------------------------------------------------------------

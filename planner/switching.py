@@ -85,8 +85,13 @@ def phases(structure: Structure, n_intervals: int, split: float, grading: float 
     sh = np.asarray(structure.shares, float) ** share_power
     sh = sh / np.sum(sh)
     n = [max(MIN_PHASE_INTERVALS, int(4 * round(n_intervals * s / 4))) for s in sh]
+    return tuple(phase(k, ni, split, grading) for ni, k in zip(n, structure.kinds, strict=True))
+
+
+def phase(kind: str, n_intervals: int, split: float, grading: float = PHASE_GRADING) -> Phase:
+    """One phase of `kind` (THRUST: tau in [split, 1]; COAST: tau in [0, split])."""
     bounds = {THRUST: (split, 1.0), COAST: (0.0, split)}
-    return tuple(Phase(ni, bounds[k], k, grading) for ni, k in zip(n, structure.kinds, strict=True))
+    return Phase(int(n_intervals), bounds[kind], kind, grading)
 
 
 def wrong_sign(kind: str, switching: np.ndarray, tol: float) -> np.ndarray:
