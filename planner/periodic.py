@@ -40,7 +40,7 @@ from aircraft.units import G0_M_PER_S2
 
 from . import switching
 from .averaging import HamiltonianEstimate
-from .collocation import Phase, integrate_controls
+from .collocation import MIN_PHASE_SHARE, Phase, integrate_controls
 from .dynamics import PointMass
 from .errors import InfeasibleError
 from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
@@ -48,13 +48,13 @@ from .profile import EndCondition, Prediction, Profile, Segment
 from .profile_check import tables_sha256
 
 SPLIT = 0.5                    # tau above it: a thrust arc, below: a coast arc
-MESH_STEP_M = 2000.0           # about one interval per MESH_STEP_M of period ...
+MESH_STEP_M = 1500.0           # about one interval per MESH_STEP_M of period ...
 MIN_INTERVALS = 48             # ... between these
 MAX_INTERVALS = 120
 EXPLORE_STEP_M = 2500.0        # the starts' solves (structure detection, their own optimum): coarser
 EXPLORE_MIN_INTERVALS = 32
 EXPLORE_MAX_INTERVALS = 96
-SHARE_POWER = 0.5              # intervals per phase ~ share^SHARE_POWER: the short thrust arc, where H
+SHARE_POWER = 0.75              # intervals per phase ~ share^SHARE_POWER: the short thrust arc, where H
                                # and the costates change fastest, gets more than its share
 SWEEP_STEP_M = 4000.0          # the period sweep's coarser mesh (J(P) for the figure) ...
 SWEEP_MIN_INTERVALS = 24
@@ -350,6 +350,22 @@ def _excursion_growth(sol: CycleSolution, ratio: float, energy_range_m) -> float
     return float(max(min(caps), 0.0))
 
 
+def without_squeezed(structure: switching.Structure) -> switching.Structure:
+    """`structure` with every inner phase squeezed to <= 2 MIN_PHASE_SHARE merged with its two
+    neighbours (a phase the solver shrank to nothing is no arc; at a free period it is often a
+    second cycle given up), unless fewer than three phases would be left."""
+    kinds, shares = list(structure.kinds), list(structure.shares)
+    p = 1
+    while p < len(kinds) - 1 and len(kinds) > 3:
+        if shares[p] <= 2.0 * MIN_PHASE_SHARE:
+            shares[p - 1:p + 2] = [shares[p - 1] + shares[p] + shares[p + 1]]
+            kinds[p - 1:p + 2] = [kinds[p - 1]]
+            p = max(p - 1, 1)
+        else:
+            p += 1
+    return switching.Structure(tuple(kinds), tuple(shares))
+
+
 # -- the solver --------------------------------------------------------------------------------
 class PeriodicSolver:
     """Cache of periodic NLPs by mesh (phases) and the per-start optimisation."""
@@ -441,15 +457,31 @@ class PeriodicSolver:
         return StartOutcome(name, period_m, True, best.status, best.cost_N_per_m, best.period_m, best.structure,
                             attempts, time.perf_counter() - t0, best)
 
-    def polish(self, sol: CycleSolution, theta_N_per_s: float):
+    def polish(self, sol: CycleSolution, theta_N_per_s: float, max_changes: int = 1):
         """The best start's cycle re-solved on the answer's mesh (MESH_*, period free), checked
-        against the minimum principle and refined while it asks (`on_structure`, one change).
+        against the minimum principle and refined while it asks (`on_structure`, `max_changes`);
+        phases the solver squeezed to nothing are merged away and the cycle solved again (kept if
+        J does not rise by more than MESH_TOL: the same cycle without its empty phases).
         Returns (solution, H or None, attempts, J rises of rejected refinements)."""
         attempts: list[str] = []
-        structure = switching.from_guess(sol, SPLIT, coast_first=True)
-        n = periodic_intervals(sol.period_m)
-        out, H, rises = self.on_structure(sol, structure, n, theta_N_per_s, sol.period_m, True, attempts,
-                                          max_changes=1)
+        out, H, rises = sol, None, []
+        structure = without_squeezed(switching.from_guess(sol, SPLIT, coast_first=True))
+        for _ in range(2):
+            n = periodic_intervals(out.period_m)
+            if out is not sol and structure.kinds == out.phase_labels:
+                break
+            if out is not sol:
+                attempts.append(f"phases squeezed to nothing: {out.structure} -> {structure.name}")
+            new, new_H, new_rises = self.on_structure(out, structure, n, theta_N_per_s, out.period_m, True, attempts,
+                                                      max_changes=max_changes)
+            if out is not sol and not (new.converged and new.cost_N_per_m <= out.cost_N_per_m * (1 + MESH_TOL)):
+                attempts.append("merged structure rejected: " + (
+                    f"J rose by {new.cost_N_per_m / out.cost_N_per_m - 1:.2e}" if new.converged else new.status))
+                break
+            out, H, rises = new, new_H, new_rises
+            if not out.converged:
+                break
+            structure = without_squeezed(switching.from_guess(out, SPLIT, coast_first=True))
         return out, H, attempts, rises
 
     def refined_mesh(self, sol: CycleSolution, theta_N_per_s: float, factor: float = 2.0):
@@ -557,7 +589,9 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
                   solver: PeriodicSolver | None = None, mesh_check_on: bool = True) -> PeriodicResult:
     """The periodic optimum at theta [N/s] (module docstring). `steady_point` is the plan's steady
     optimum; `relaxation`, `averaging`, `command` the plan's results for their starts (None: that
-    start is not made, and a note says so). Raises InfeasibleError if no start converges."""
+    start is not made, and a note says so). `mesh_check_on` False (the quick preset): no mesh
+    doubling and no structure refinement of the best (its minimum-principle check is still
+    reported). Raises InfeasibleError if no start converges."""
     t0 = time.perf_counter()
     solver = solver or PeriodicSolver(model, energy_range_m)
     starts, notes = make_starts(model, theta_N_per_s, steady_point, relaxation, averaging, command, start_classes)
@@ -572,7 +606,7 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
     best, checks, H, sweep, best_attempts = None, {}, None, [], []
     if best_start is not None:
         t1 = time.perf_counter()
-        best, H, best_attempts, rises = solver.polish(best_start.solution, theta_N_per_s)
+        best, H, best_attempts, rises = solver.polish(best_start.solution, theta_N_per_s, 1 if mesh_check_on else 0)
         if not best.converged or H is None:
             notes.append(f"the best start's cycle ({best_start.start}) did not converge on the answer's mesh "
                          f"({best.status}): its exploration solution is reported and checked")

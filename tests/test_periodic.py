@@ -155,3 +155,45 @@ def test_f4pm_theta_16_every_start_class_gives_the_same_answer(f4pm_theta_16):
         # (level flight solved there, T = D, over altitude at each energy)
         np.testing.assert_allclose(costs, ss.best.cost_N_per_m, rtol=1e-3)
         assert res.to_json()["best"]["throttle_structure"] == "steady"
+
+
+def test_phases_squeezed_to_nothing_are_merged_with_their_neighbours():
+    from planner.switching import COAST, THRUST, Structure
+
+    # two cycles per period, the second given up: its thrust and coast arcs squeezed to 0.2 %
+    s = Structure((THRUST, COAST, THRUST, COAST, THRUST), (0.16, 0.656, 0.002, 0.002, 0.18))
+    out = periodic.without_squeezed(s)
+    assert out.kinds == (THRUST, COAST, THRUST)
+    np.testing.assert_allclose(out.shares, (0.16, 0.66, 0.18))
+    # nothing squeezed, or only three phases left: unchanged
+    s3 = Structure((COAST, THRUST, COAST), (0.7, 0.002, 0.298))
+    assert periodic.without_squeezed(s3) == s3
+    s5 = Structure((COAST, THRUST, COAST, THRUST, COAST), (0.3, 0.2, 0.1, 0.2, 0.2))
+    assert periodic.without_squeezed(s5) == s5
+
+
+def test_global_bound_from_the_chattering_grid_hulls_is_the_bound_of_every_grid_point():
+    """The bound reuses each energy's grid lower-hull vertices and polishes in a window round its
+    vertices; brute force (every grid point, the fine grid everywhere) must give the same hull."""
+    from planner import hodograph
+
+    ac = syn.nonconvex_aircraft()
+    e = np.linspace(9200.0, 14000.0, 13)
+    ch = hodograph.chattering_curve(ac, 0.0, energies_m=e, n_alt=41, n_tau=11)
+    fast = hodograph.global_relaxed_bound(ac, 0.0, e, n_alt=41, n_tau=11, chattering=ch)
+    assert ch.grid_hull_points is not None and ch.grid_hull_points[0].size < 13 * 41 * 11 / 10
+    brute_curve = hodograph.ChatteringCurve(**{**ch.__dict__, "grid_hull_points": None})
+    window = hodograph.GLOBAL_FINE_WINDOW
+    try:
+        hodograph.GLOBAL_FINE_WINDOW = 10**6
+        brute = hodograph.global_relaxed_bound(ac, 0.0, e, n_alt=41, n_tau=11, chattering=brute_curve)
+    finally:
+        hodograph.GLOBAL_FINE_WINDOW = window
+    assert fast.cost_N_per_m == pytest.approx(brute.cost_N_per_m, rel=1e-12)
+    assert fast.thrust_share == pytest.approx(brute.thrust_share, rel=1e-12)
+    for f, b in ((fast.coast, brute.coast), (fast.thrust, brute.thrust)):    # (r, c) of the vertices
+        # (this aircraft's vertices repeat at every energy, so which energy holds them is a tie)
+        assert (f.energy_rate_m_per_m, f.cost_N_per_m) == pytest.approx((b.energy_rate_m_per_m, b.cost_N_per_m),
+                                                                        rel=1e-12)
+    # and the hand-worked chord of this aircraft bounds it from above (mixing energies can only help)
+    assert fast.cost_N_per_m <= syn.nonconvex_answer(ac)["chattering_cost_N_per_m"] * (1 + 1e-9)
