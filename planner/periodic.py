@@ -4,23 +4,32 @@ The NLP is `planner.periodic_ocp.PeriodicOCP` (states h, V, gamma over range, co
 period P fixed or free, minimise (fuel + theta time) / P) on the one transcription. This module
 finds its optimum the way `planner.averaging` finds the frozen-energy one:
 
-1. starts (`starts`): the steady-state optimum with an altitude sinusoid at constant energy, the
-   zeroth-order relaxation cycle of the same plan (energy rising along h_c1(E) over the thrust
+1. starts (`make_starts`): the steady-state optimum with an altitude sinusoid at constant energy,
+   the zeroth-order relaxation cycle of the same plan (energy rising along h_c1(E) over the thrust
    arc's share of the period, falling along h_c0(E), smoothstep climbs and dives between), the
    longest converged averaging wave (its h, gamma, n, tau at its frozen energy);
-2. per start (`PeriodicSolver.optimise`): one single-phase solve at the start's period, the
-   throttle structure read off it (`planner.switching.from_guess`: where tau crosses SPLIT; the
-   period starts on the arc holding gamma = 0), then a multi-phase solve with the switches on
-   free phase boundaries and the period free, checked against the minimum principle (`hamiltonian`)
-   and refined from the switching function (`planner.switching.refine`) while it fails;
-   a start whose single-phase solution has no throttle switch collapsed to one arc (steady flight,
-   or a singular cycle): that solution is its outcome;
-3. the best start's solution is checked (`checks`): DOP853 re-integration of the full ODE under
-   its controls (closure of h, V, gamma
-   and the cost against the NLP's), the mesh doubled (J must move < MESH_TOL), the minimum
-   principle (H flat, tau minimising H pointwise, the switching function ~0 at the switches);
-4. the period sweep: fixed periods from the best one outward, each warm-started from its
-   neighbour (h(s), V(s) kept, tan(gamma) and n - 1 rescaled), on the best's structure.
+2. per start (`PeriodicSolver.optimise`, on the coarser exploration mesh EXPLORE_*): one
+   single-phase solve at the start's period, the throttle structure read off it
+   (`planner.switching.from_guess`: where tau crosses SPLIT; the period starts on the arc holding
+   gamma = 0), then one multi-phase solve with the switches on free phase boundaries and the
+   period free; a start whose single-phase solution has no throttle switch collapsed to one arc
+   (steady flight, or a singular cycle): that solution is its outcome;
+3. the best start's cycle is polished (`PeriodicSolver.polish`) on the answer's mesh (MESH_*,
+   phases ~ share^SHARE_POWER), checked against the minimum principle (`hamiltonian`) and refined
+   from the switching function (`planner.switching.refine`) while it fails; phases squeezed to
+   nothing are merged away (`without_squeezed`);
+4. its checks (`checks`): DOP853 re-integration of the full ODE under its controls (closure of h,
+   V, gamma and the cost against the NLP's), every phase's intervals doubled (J must move
+   < MESH_TOL), the minimum principle on it (H flat, tau minimising H pointwise or the refinement
+   it asks for rejected, the switching function ~0 at the switches);
+5. the period sweep: fixed periods from the best one outward, each warm-started from its
+   neighbour (`rescaled`: h(s), V(s) kept, their excursions grown with the period, tan(gamma) and
+   n - 1 rescaled; IPOPT's WARM_START_OPTIONS), on the best's structure, on the coarser SWEEP_* mesh.
+
+Speed (issues 14, 17): the NLP's exact Hessian is most of a solve (the tables' second derivatives),
+so the midpoint controls are variables (`PeriodicOCP`: 6 colours, not 10); the meshes are as coarse
+as the checks allow (the answer's mesh check moves J by ~1e-6 against a limit of 5e-4); the
+starts explore coarse and only the best is polished, refined and checked.
 
 Where no cycle beats steady flight by BEAT_REL_TOL, the answer is the steady state
 (`beats_steady` False) and the best non-steady cycle is reported beside it.
