@@ -30,12 +30,15 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from aircraft.model import AircraftModel
-from aircraft.session import AircraftFiles, Session
 from aircraft.units import FT_TO_M, LBF_TO_N
+
+if TYPE_CHECKING:
+    from aircraft.session import Session
 
 ATMOSPHERE_STEP_M = 100.0
 SLUG_FT3_TO_KG_M3 = 515.378818
@@ -98,6 +101,7 @@ class MeasuredAtmosphere:
 def measured_atmosphere(aircraft: str, isa_offset_K: float, lo_m: float, hi_m: float) -> MeasuredAtmosphere:
     """JSBSim's atmosphere under `isa_offset_K` (K) from lo_m to hi_m (m), read after run_ic at each
     altitude of a 100 m grid (about 20 ms for 20 km)."""
+    from aircraft.session import Session  # JSBSim only where it is used: a nominal point-mass flight loads none
     sess = Session(aircraft)
     sess.set_isa_offset(isa_offset_K)
     f = sess.fdm
@@ -127,6 +131,7 @@ def engine_lookup(aircraft: str) -> EngineLookup:
     """What the aircraft's engine XML (the file JSBSim loads) keys its thrust on, and whether its
     fuel flow carries FGTurbine's temperature factor (a plain-number <tsfc>). ValueError if the
     engines disagree or key their thrust on anything else."""
+    from aircraft.session import AircraftFiles  # JSBSim only where it is used: a nominal point-mass flight loads none
     found = set()
     for xml in AircraftFiles.find(aircraft).engine_xmls:
         root = ET.parse(xml).getroot()
@@ -210,6 +215,7 @@ def conditioned_model(model: AircraftModel, conditions: FlightConditions | None)
 def conditioned_session(aircraft: str, nominal_weight_N: float, conditions: FlightConditions | None) -> Session:
     """A JSBSim session under `conditions`: weight added to the empty weight, delta-T, and the
     tailwind that every `set_ic` applies."""
+    from aircraft.session import Session  # JSBSim only where it is used: a nominal point-mass flight loads none
     if conditions is None or conditions.nominal:
         return Session(aircraft)
     sess = Session(aircraft, extra_weight_lbf=conditions.extra_weight_lbf(nominal_weight_N))
