@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aircraft.fileio import strict_json
 from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
@@ -29,6 +30,7 @@ from planner.steady_profile import DEFAULT_RANGE_M
 from .conditions import FlightConditions
 from .executor import open_pool
 from .measurement import energy_cost_at, measure, measured_switches
+from .method_table import segment_breakdown
 from .recording import PLANNED_COLOUR, Event, Series, write_flight
 from .status import flight_status
 
@@ -205,6 +207,7 @@ def fly_one(job: FlightJob) -> dict:
                    cycles=res.cycles, cycles_completed=res.cycles_completed, flight_time_s=res.time_s)
         if m is not None:
             row.update(m.to_json())
+            row["segments"] = strict_json(segment_breakdown(prof, res))   # where it loses, per segment
             first, last, _ = measured_switches(res)
             row["measured_from_s"], row["measured_to_s"] = first.time_s, last.time_s
         else:

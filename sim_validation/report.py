@@ -10,6 +10,7 @@ from aircraft.units import G0_M_PER_S2
 from planner.paper import PAPER_TABLE1, table1_row
 
 from .flight_figures import cost_vs_energy_with_flights
+from .method_table import markdown_lines, method_table, segment_lines
 from .recording import write_plan
 
 
@@ -23,17 +24,8 @@ def _kg(v):
 
 def build_report(result: dict, args_summary: dict) -> dict:
     """report.json from `run_pipeline`'s result: the runs (costs in N/km and kg/km), the plans'
-    best points and methods, the paper's Table 1."""
-    plans = []
-    for p in result["plans"]:
-        d = p.plan
-        plans.append({
-            "aircraft": p.aircraft, "theta_N_per_s": p.theta_N_per_s,
-            "steady_state_best": d["steady_state"]["best"], "chattering_best": d["chattering"]["best"],
-            "chattering_max_gain": d["chattering"]["max_gain"],
-            "relaxation": d.get("relaxation"), "averaging": d.get("averaging"),
-            "skipped": p.skipped, "figures": p.figures, "wall_s": p.wall_s,
-        })
+    best points and methods, the methods side by side per plan (`method_table`), the paper's
+    Table 1."""
     runs = []
     for r in result["runs"]:
         r = dict(r)
@@ -41,7 +33,20 @@ def build_report(result: dict, args_summary: dict) -> dict:
         for k in ("cost_pred_N_per_km", "cost_sim_N_per_km", "cost_sim_corrected_N_per_km"):
             r[k.replace("N_per_km", "kg_per_km")] = _kg(r.get(k))
         runs.append(r)
-    return strict_json({"inputs": args_summary, "runs": runs, "plans": plans,
+    plans, tables = [], []
+    for p in result["plans"]:
+        d = p.plan
+        plans.append({
+            "aircraft": p.aircraft, "theta_N_per_s": p.theta_N_per_s,
+            "steady_state_best": d["steady_state"]["best"], "chattering_best": d["chattering"]["best"],
+            "chattering_max_gain": d["chattering"]["max_gain"],
+            "global_relaxed_bound": d["chattering"].get("global_relaxed_bound"),
+            "relaxation": d.get("relaxation"), "averaging": d.get("averaging"), "periodic": d.get("periodic"),
+            "skipped": p.skipped, "figures": p.figures, "wall_s": p.wall_s,
+        })
+        mine = [r for r in runs if r["aircraft"] == p.aircraft and r["theta_N_per_s"] == p.theta_N_per_s]
+        tables.append(method_table(d, mine, p.skipped))
+    return strict_json({"inputs": args_summary, "runs": runs, "plans": plans, "methods_side_by_side": tables,
                         "paper_table1": [r.to_json() for r in PAPER_TABLE1], "wall_s": result["wall_s"],
                         "units": "costs in N/km (fuel weight + theta time per km) and kg/km = N/km / g0"})
 
@@ -97,7 +102,8 @@ def markdown(rep: dict) -> str:
                  f"{_n(r.get('gap_pct'), '{:+.2f}')} | {_n(r.get('gap_finite_pct'), '{:+.2f}')} | {split} | "
                  f"{_n(r.get('cost_model_check_N_per_km'))} | "
                  f"{_n(r.get('altitude_err_rms_m'), '{:.1f}')} / {_n(r.get('altitude_err_max_m'), '{:.1f}')} |")
-    L += ["", "## Plans beside the paper's Table 1 (kg/km)", "",
+    L += [""] + markdown_lines(rep.get("methods_side_by_side", [])) + segment_lines(rep["runs"])
+    L += ["## Plans beside the paper's Table 1 (kg/km)", "",
           "| aircraft | theta kg/s | steady state | chattering | relaxation (E1, dE km) | "
           "paper: relaxation (E1, dE km) |",
           "|---|---|---|---|---|---|"]
