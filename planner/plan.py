@@ -285,7 +285,8 @@ def _plan_averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: flo
 
 
 def method_figures(plan: Plan, model: AircraftModel, folder: Path) -> list[Path]:
-    """PNG figures of the oscillation methods into `folder` (after the paper's 2-4 and 6-14)."""
+    """PNG figures of the oscillation methods into `folder` (after the paper's 2-4 and 6-14, and the
+    periodic optimum's: `planner.periodic_figures`)."""
     out: list[Path] = []
     if plan.relaxation is not None and plan.relaxation.feasible:
         from .relaxation_figures import write_relaxation_figures  # matplotlib only when drawing
@@ -296,4 +297,8 @@ def method_figures(plan: Plan, model: AircraftModel, folder: Path) -> list[Path]
         from .averaging_figures import averaging_figures
 
         out += list(averaging_figures(plan.averaging, folder).values())
+    if plan.periodic is not None:
+        from .periodic_figures import periodic_figures
+
+        out += periodic_figures(plan, model, folder)
     return out

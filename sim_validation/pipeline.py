@@ -135,7 +135,34 @@ def plan_series(model, plan: Plan, quick: bool) -> dict:
             "h_c0_coast": np.array([p.coast.altitude_m if p.feasible and p.coast else np.nan for p in ch]),
             "h_c1_thrust": np.array([p.thrust.altitude_m if p.feasible and p.thrust else np.nan for p in ch])},
         "hodographs": hods,
+        "periodic": periodic_series(model, plan),
     }
+
+
+def periodic_series(model, plan: Plan) -> dict | None:
+    """The periodic optimum's arrays for plan.rrd (None where every start collapsed to steady
+    flight): one period of the best cycle against range (m; Mach, altitude m, tau, gamma deg,
+    E m, thrust arc mask), the relaxation cycle's segments as (Mach, altitude m) polylines, the
+    steady point, the converged sweep (period m, J N/km) and the reference costs (N/km)."""
+    from planner.periodic_figures import reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
+
+    per = plan.periodic
+    if per is None or per.best is None:
+        return None
+    b = per.best
+    ok = [w for w in per.sweep if w.converged]
+    ss = plan.steady.best
+    return {"beats_steady": bool(per.beats_steady), "period_m": float(b.period_m), "structure": b.structure,
+            "cost_N_per_km": float(b.cost_N_per_m * 1e3),
+            "range_m": np.asarray(b.range_m, float), "mach": np.asarray(b.mach, float),
+            "altitude_m": np.asarray(b.altitude_m, float), "thrust_fraction": np.asarray(b.thrust_fraction, float),
+            "gamma_deg": np.degrees(np.asarray(b.gamma_rad, float)), "energy_m": np.asarray(b.energy_m, float),
+            "thrust": thrust_arcs(b)[0],
+            "relaxation_cycle": relaxation_cycle_points(plan, model),
+            "steady_point": None if ss is None else (float(ss.mach), float(ss.altitude_m)),
+            "sweep_period_m": np.array([w.period_m for w in ok], float),
+            "sweep_cost_N_per_km": np.array([w.cost_N_per_m * 1e3 for w in ok], float),
+            "reference_N_per_km": {k: v * 1e3 for k, v in reference_costs_N_per_m(plan).items()}}
 
 
 def flown_energy(model, profile: Profile) -> tuple[float, tuple[float, float] | None] | None:

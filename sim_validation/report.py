@@ -150,9 +150,10 @@ def summary_table(rep: dict) -> str:
 
 
 def write_plan_recording(path: Path, plans) -> None:
-    """plan.rrd of the first plan (default aircraft, first theta) plus the others' curves."""
+    """plan.rrd of the first plan (default aircraft, first theta) plus the curves and periodic optima of
+    the same aircraft's other thetas."""
     first = plans[0]
-    curves, cmds = {}, {}
+    curves, cmds, periodic = {}, {}, {}
     for p in plans:
         tag = f"{p.aircraft}_theta{p.theta_N_per_s:.2f}"
         if p.aircraft != first.aircraft:
@@ -161,8 +162,9 @@ def write_plan_recording(path: Path, plans) -> None:
             curves[f"{tag}/{k}"] = v
         for k, v in p.plan_series["command_altitudes"].items():
             cmds[f"{tag}/{k}"] = v
+        periodic[tag] = p.plan_series.get("periodic")
     write_plan(path, f"plan-{first.aircraft}", first.plan_series["energy_m"], curves, cmds,
-               first.plan_series["hodographs"])
+               first.plan_series["hodographs"], periodic)
 
 
 def write_report(out: Path, rep: dict) -> None:
