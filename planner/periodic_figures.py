@@ -14,6 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -97,9 +98,29 @@ def _energy_lines(ax, model, e_lo: float, e_hi: float) -> None:
         h = np.linspace(lo, min(hi, ee - 1.0), 200)
         ok, mach, _ = envelope_mask(model, ee, h)
         if np.any(ok):
-            ax.plot(mach[ok], h[ok] / 1e3, "-", color="0.85", lw=0.7, zorder=0)
-            j = np.flatnonzero(ok)[-1]
-            ax.annotate(f"E {ee / 1e3:.0f} km", (mach[j], h[j] / 1e3), fontsize=6, color="0.5")
+            ax.plot(mach[ok], h[ok] / 1e3, "-", color="0.8", lw=0.7, zorder=0)
+            (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+            inside = np.flatnonzero(ok & (mach >= x0) & (mach <= x1) & (h / 1e3 >= y0) & (h / 1e3 <= y1))
+            if inside.size:   # the label where the line leaves the plot at its top
+                j = inside[-1]
+                ax.annotate(f"E {ee / 1e3:.0f} km", (mach[j], h[j] / 1e3), fontsize=7, color="0.45",
+                            xytext=(2, -8), textcoords="offset points")
+
+
+def _zoom_to_data(ax, pad: float = 0.12) -> None:
+    """Axis limits fixed to what is drawn so far plus `pad` of its span on each side (the
+    constant-energy lines drawn after it are clipped, not zoomed out to)."""
+    xs, ys = [], []
+    for line in ax.get_lines():
+        x, y = (np.asarray(a, float) for a in line.get_data())
+        ok = np.isfinite(x) & np.isfinite(y)
+        xs.append(x[ok])
+        ys.append(y[ok])
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    dx, dy = max(np.ptp(x), 0.02), max(np.ptp(y), 0.2)
+    ax.set_xlim(x.min() - pad * dx, x.max() + pad * dx)
+    ax.set_ylim(y.min() - pad * dy, y.max() + pad * dy)
+    ax.autoscale(False)
 
 
 def figure_cycle(plan, model, path) -> Path:
@@ -112,7 +133,6 @@ def figure_cycle(plan, model, path) -> Path:
     e_lo, e_hi = float(e.min()), float(e.max())
     if rel is not None and rel.feasible:
         e_lo, e_hi = min(e_lo, rel.E1_m), max(e_hi, rel.E1_m + rel.dE_m)
-    _energy_lines(ax, model, e_lo, e_hi)
     ee = np.linspace(e_lo, e_hi, 100)
     for fn, name, col in ((plan.command.h_c0, "h_c0(E): coast", COAST_COLOUR),
                           (plan.command.h_c1, "h_c1(E): thrust", THRUST_COLOUR)):
@@ -130,6 +150,8 @@ def figure_cycle(plan, model, path) -> Path:
     if ss is not None:
         ax.plot(ss.mach, ss.altitude_m / 1e3, "s", color="tab:orange", ms=9, mec="k",
                 label=f"steady state ({ss.cost_N_per_km:.2f} N/km)")
+    _zoom_to_data(ax)
+    _energy_lines(ax, model, e_lo - ENERGY_LINES_M, e_hi + ENERGY_LINES_M)
     ax.set_xlabel("Mach (-)")
     ax.set_ylabel("altitude h (km)")
     ax.set_title(_title(plan, f"J = {sol.cost_N_per_m * 1e3:.2f} N/km, period {sol.period_m / 1e3:.1f} km, "
@@ -163,6 +185,11 @@ def figure_cost_vs_period(plan, path) -> Path:
     for name, c in reference_costs_N_per_m(plan).items():
         col, ls = styles[name]
         ax.axhline(c * 1e3, color=col, ls=ls, lw=1.2, label=f"{name}: {c * 1e3:.3f} N/km")
+    ticks = sorted({round(w.period_m / 1e3) for w in per.sweep})
+    if ticks:   # plain numbers at the swept periods, not powers of ten
+        ax.set_xticks(ticks)
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("period P (km)")
     ax.set_ylabel("average cost J (N/km)")
     _kg_axis(ax)

@@ -83,7 +83,11 @@ def planned_methods(plan: dict) -> list[dict]:
     per = plan.get("periodic")
     if per is not None:
         J, what = reference(plan)
-        out.append(_planned("periodic", what, J, True, per.get("error")))
+        cyc = per.get("best_cycle") or {}
+        note = per.get("error") or (None if per.get("beats_steady") or not _finite(cyc.get("cost_N_per_km")) else
+                                    f"best non-steady cycle {cyc['cost_N_per_km']:.3f} N/km, period "
+                                    f"{_km(cyc.get('period_m'))} km")
+        out.append(_planned("periodic", what, J, True, note))
     return out
 
 

@@ -13,7 +13,8 @@ from sim_validation.method_table import BOUND_STATUS, markdown_lines, method_tab
 def _plan(beats=True, periodic_error=None):
     per = {"beats_steady": beats, "steady_cost_N_per_km": 42.0,
            "best": ({"period_m": 92.2e3, "cost_N_per_km": 40.0, "throttle_structure": "coast-thrust-coast"} if beats
-                    else {"period_m": None, "cost_N_per_km": 42.0, "throttle_structure": "steady"})}
+                    else {"period_m": None, "cost_N_per_km": 42.0, "throttle_structure": "steady"}),
+           "best_cycle": None if beats else {"period_m": 60e3, "cost_N_per_km": 42.1}}
     if periodic_error:
         per = {"error": periodic_error, "sweep": [], "starts": []}
     return {"aircraft": "F4PM", "theta_N_per_s": 0.0,
@@ -91,7 +92,9 @@ def test_no_cycle_beating_steady_flight_makes_steady_the_reference():
     t = method_table(_plan(beats=False), runs, skipped)
     assert t["reference_N_per_km"] == 42.0 and "beats_steady false" in t["reference"]
     assert _by(t, "steady")["theory_pct"] == pytest.approx(0.0)
-    assert _by(t, "periodic")["flown"]["jsbsim"]["status"] == "not flown: periodic: no cycle beats steady flight"
+    per = _by(t, "periodic")
+    assert per["flown"]["jsbsim"]["status"] == "not flown: periodic: no cycle beats steady flight"
+    assert per["note"] == "best non-steady cycle 42.100 N/km, period 60.00 km"
     assert _by(t, "relaxation")["theory_pct"] == pytest.approx(100 * (40.4 / 42 - 1))
 
 
@@ -146,3 +149,28 @@ def test_segment_breakdown_without_a_measured_cycle_is_none():
     prof, res = _flight()
     res.cycles_completed = 0
     assert segment_breakdown(prof, res) is None
+
+
+def test_side_by_side_of_the_quick_validation(quick_validation):
+    """The report's tables on real plans and flights: one per plan, the split adding up on every
+    flown cell, each flown cell carrying its flight's status."""
+    rep = quick_validation["report"]
+    tables = rep["methods_side_by_side"]
+    assert [(t["aircraft"], t["theta_N_per_s"]) for t in tables] == [(p["aircraft"], p["theta_N_per_s"])
+                                                                      for p in rep["plans"]]
+    for t in tables:
+        ref = t["reference_N_per_km"]
+        assert ref is not None, t["reference"]
+        methods = [r["method"] for r in t["rows"]]
+        assert methods[:3] == ["steady", "chattering", "global bound"] and "periodic" in methods
+        runs = {(r["method"], r["sim"]): r for r in rep["runs"]
+                if (r["aircraft"], r["theta_N_per_s"]) == (t["aircraft"], t["theta_N_per_s"])
+                and (r["method"] != "relaxation" or r["label"] == "optimum")}
+        for r in t["rows"]:
+            for sim, c in r["flown"].items():
+                if c["cost_N_per_km"] is None:
+                    continue
+                run = runs[(r["method"], sim)]
+                assert c["status"] == run["status"]
+                assert r["planned_N_per_km"] == run["cost_pred_N_per_km"]
+                assert r["theory_pct"] + c["realisation_pct"] == pytest.approx(100 * (c["cost_N_per_km"] / ref - 1))
