@@ -51,7 +51,7 @@ from . import switching
 from .averaging import HamiltonianEstimate
 from .collocation import MIN_PHASE_SHARE, Phase, integrate_controls
 from .dynamics import PointMass
-from .errors import InfeasibleError
+from .errors import InfeasibleError, SolverError
 from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
 from .profile import EndCondition, Prediction, Profile, Segment
 from .profile_check import tables_sha256
@@ -455,6 +455,9 @@ class PeriodicSolver:
         if not sol1.converged:
             return StartOutcome(name, period_m, False, sol1.status, math.nan, math.nan, "none", attempts,
                                 time.perf_counter() - t0)
+        k = thrust_arcs(sol1)
+        if k > 1:
+            sol1, period_m = self.fundamental(sol1, k, theta_N_per_s, attempts)
         try:
             structure = switching.from_guess(sol1, SPLIT, coast_first=True)
         except ValueError:
@@ -465,6 +468,25 @@ class PeriodicSolver:
         best = sol if sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1 + 1e-9) else sol1
         return StartOutcome(name, period_m, True, best.status, best.cost_N_per_m, best.period_m, best.structure,
                             attempts, time.perf_counter() - t0, best)
+
+    def fundamental(self, sol1: CycleSolution, k: int, theta_N_per_s: float, attempts: list[str]):
+        """(solution, period [m]): a single-phase solution holding k thrust arcs re-solved on its
+        first k-th (from gamma = 0). A cycle repeated k times costs the same per metre, but the
+        minimal period is the cycle to fly and to check (over k periods the open-loop
+        re-integration diverges: the phugoid is unstable under fixed controls). Kept if it costs no
+        more than MESH_TOL more per metre than the k-fold one; otherwise the k arcs are a real
+        multi-arc cycle and stay."""
+        P = sol1.period_m / k
+        keep = sol1.range_m <= P * (1.0 + 1e-9)
+        g = guess_solution(theta_N_per_s, P, sol1.range_m[keep], sol1.altitude_m[keep], sol1.speed_m_s[keep],
+                           sol1.gamma_rad[keep], sol1.load_factor[keep], sol1.thrust_fraction[keep])
+        n = periodic_intervals(P, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
+        sol = self.solve(g, P, theta_N_per_s, (Phase(n),), False)
+        ok = sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1.0 + MESH_TOL)
+        attempts.append(f"{k} thrust arcs: fundamental period {P / 1e3:.1f} km, N={n}: " + (
+            f"J {sol.cost_N_per_m * 1e3:.4f} N/km" if sol.converged else sol.status)
+            + ("" if ok else " -- kept the multi-arc cycle"))
+        return (sol, P) if ok else (sol1, sol1.period_m)
 
     def polish(self, sol: CycleSolution, theta_N_per_s: float, max_changes: int = 1):
         """The best start's cycle re-solved on the answer's mesh (MESH_*, period free), checked
@@ -539,12 +561,23 @@ def _full_rhs(model, theta_N_per_s: float):
     return ca.Function("point_mass_rhs", [h, v, gam, n, tau], [out])
 
 
+def thrust_arcs(sol: CycleSolution, split: float = SPLIT) -> int:
+    """How many thrust arcs (tau above `split`) one period holds, counted cyclically."""
+    above = np.asarray(sol.thrust_fraction, float) > split
+    return int(np.count_nonzero(above & ~np.roll(above, 1)))
+
+
 def reintegration_check(model, sol: CycleSolution, rtol: float = 1e-9, atol: float = 1e-9) -> dict:
     """The solved controls flown through the ODE by DOP853 from the solved initial state: the
-    closure of h [m], V [m/s], gamma [rad] after one period and the cost against the NLP's."""
+    closure of h [m], V [m/s], gamma [rad] after one period and the cost against the NLP's. An
+    integration that fails is a failed check with its reason."""
     f = _full_rhs(model, sol.theta_N_per_s)
     y0 = np.array([sol.altitude_m[0], sol.speed_m_s[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
-    y = integrate_controls(lambda z, n, tau: f(z[0], z[1], z[2], n, tau), y0, sol, rtol, atol)
+    try:
+        y = integrate_controls(lambda z, n, tau: f(z[0], z[1], z[2], n, tau), y0, sol, rtol, atol)
+    except SolverError as e:
+        return {"ok": False, "method": "scipy solve_ivp DOP853, rtol 1e-9", "error": str(e),
+                "limit_rel": REINTEGRATION_TOL}
     j_ri = y[3] / sol.period_m
     rel = (j_ri - sol.cost_N_per_m) / sol.cost_N_per_m
     e0 = sol.altitude_m[0] + sol.speed_m_s[0] ** 2 / (2 * 9.80665)

@@ -197,3 +197,14 @@ def test_global_bound_from_the_chattering_grid_hulls_is_the_bound_of_every_grid_
                                                                         rel=1e-12)
     # and the hand-worked chord of this aircraft bounds it from above (mixing energies can only help)
     assert fast.cost_N_per_m <= syn.nonconvex_answer(ac)["chattering_cost_N_per_m"] * (1 + 1e-9)
+
+
+def test_thrust_arcs_counted_cyclically():
+    """A thrust arc that wraps around the period's end is one arc, not two."""
+    from types import SimpleNamespace
+
+    from planner.periodic import thrust_arcs
+    tau = np.array([1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0])   # arcs: [0-1 + 7-8 wrapped], [4]
+    assert thrust_arcs(SimpleNamespace(thrust_fraction=tau)) == 2
+    assert thrust_arcs(SimpleNamespace(thrust_fraction=np.zeros(5))) == 0
+    assert thrust_arcs(SimpleNamespace(thrust_fraction=np.ones(5))) == 0
