@@ -73,12 +73,15 @@ def planned_methods(plan: dict) -> list[dict]:
     rx = plan.get("relaxation")
     if rx is not None:
         b = rx.get("best") or {}
-        out.append(_planned("relaxation", f"zeroth order, E1 {_km(b.get('E1_m'))} km, dE {_km(b.get('dE_m'))} km",
-                            b.get("cost_N_per_km") if rx.get("feasible") else None, True, rx.get("error")))
+        label = (f"zeroth order, E1 {_km(b.get('E1_m'))} km, dE {_km(b.get('dE_m'))} km" if rx.get("feasible")
+                 else "zeroth order: no feasible cycle")
+        out.append(_planned("relaxation", label, b.get("cost_N_per_km") if rx.get("feasible") else None, True,
+                            rx.get("error")))
     av = plan.get("averaging")
     if av is not None:
+        wl = av.get("best_wavelength_m")
         out.append(_planned("averaging", f"E {_km(av.get('energy_m'))} km, wavelength "
-                            f"{_km(av.get('best_wavelength_m'))} km", av.get("best_cost_N_per_km"), True,
+                            f"{wl / 1e3 if _finite(wl) else math.nan:.0f} km", av.get("best_cost_N_per_km"), True,
                             av.get("error")))
     per = plan.get("periodic")
     if per is not None:
@@ -87,7 +90,8 @@ def planned_methods(plan: dict) -> list[dict]:
         note = per.get("error") or (None if per.get("beats_steady") or not _finite(cyc.get("cost_N_per_km")) else
                                     f"best non-steady cycle {cyc['cost_N_per_km']:.3f} N/km, period "
                                     f"{_km(cyc.get('period_m'))} km")
-        out.append(_planned("periodic", what, J, True, note))
+        label = what if per.get("beats_steady") or J is None else "= steady state (beats_steady false)"
+        out.append(_planned("periodic", label, J, True, note))
     return out
 
 
@@ -223,12 +227,18 @@ def markdown_lines(tables: list[dict]) -> list[str]:
               "JSBSim N/km | status | realisation % | vs J* % |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in t["rows"]:
+            notes = [r["note"]] if r.get("note") else []
+            statuses = {c["status"] for c in r["flown"].values()}
+            shared = None
+            if len(statuses) == 1 and all(c["cost_N_per_km"] is None for c in r["flown"].values()):
+                shared, _, why = (statuses.pop() or "-").partition(": ")   # the reason once, not per simulator
+                notes += [why] if why and why not in notes else []
             cells = []
             for sim in SIMS:
                 c = r["flown"][sim]
-                cells += [_f(c["cost_N_per_km"], "{:.3f}"), c["status"] or "-",
+                cells += [_f(c["cost_N_per_km"], "{:.3f}"), shared or c["status"] or "-",
                           _f(c["realisation_pct"], "{:+.2f}"), _f(c["total_pct"], "{:+.2f}")]
-            label = r["label"] + (f" ({r['note']})" if r.get("note") else "")
+            label = r["label"] + (f" ({'; '.join(notes)})" if notes else "")
             L.append(f"| {r['method']} | {label} | {_f(r['planned_N_per_km'], '{:.3f}')} | "
                      f"{_f(r['theory_pct'], '{:+.2f}')} | " + " | ".join(cells) + " |")
         L.append("")
