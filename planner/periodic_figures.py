@@ -157,7 +157,7 @@ def figure_cycle(plan, model, path) -> Path:
     ax.set_title(_title(plan, f"J = {sol.cost_N_per_m * 1e3:.2f} N/km, period {sol.period_m / 1e3:.1f} km, "
                               f"{sol.structure}"), fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))   # beside: the chart is full
     return _save(fig, Path(path))
 
 
@@ -185,7 +185,7 @@ def figure_cost_vs_period(plan, path) -> Path:
     for name, c in reference_costs_N_per_m(plan).items():
         col, ls = styles[name]
         ax.axhline(c * 1e3, color=col, ls=ls, lw=1.2, label=f"{name}: {c * 1e3:.3f} N/km")
-    ticks = sorted({round(w.period_m / 1e3) for w in per.sweep})
+    ticks = sorted({round(w.period_m / 1e3) for w in per.sweep} | {round(b.period_m / 1e3)})
     if ticks:   # plain numbers at the swept periods, not powers of ten
         ax.set_xticks(ticks)
         ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
@@ -195,7 +195,7 @@ def figure_cost_vs_period(plan, path) -> Path:
     _kg_axis(ax)
     ax.set_title(_title(plan, "cost against period"), fontsize=9)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="best")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     return _save(fig, Path(path))
 
 
