@@ -161,8 +161,8 @@ def test_side_by_side_of_the_quick_validation(quick_validation):
     for t in tables:
         ref = t["reference_N_per_km"]
         assert ref is not None, t["reference"]
-        methods = [r["method"] for r in t["rows"]]
-        assert methods[:3] == ["steady", "chattering", "global bound"] and "periodic" in methods
+        methods = list(dict.fromkeys(r["method"] for r in t["rows"]))   # a flown point's own row repeats its method
+        assert methods[:3] == ["steady", "chattering", "global bound"] and methods[-1] == "periodic"
         runs = {(r["method"], r["sim"]): r for r in rep["runs"]
                 if (r["aircraft"], r["theta_N_per_s"]) == (t["aircraft"], t["theta_N_per_s"])
                 and (r["method"] != "relaxation" or r["label"] == "optimum")}
