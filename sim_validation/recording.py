@@ -152,7 +152,7 @@ def write_periodic(rec, tag: str, ps: dict) -> None:
     costs on the `period_m` timeline, tau, gamma, E, h on the `period_range_m` timeline."""
     what = "periodic optimum" if ps["beats_steady"] else "best non-steady cycle (steady is the optimum)"
     base = f"/periodic_cycle/{tag}"
-    rec.log(base, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log("/periodic_cycle", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)   # the view's origin: z (altitude) up
     th, co = _arc_strips(_xz(ps["mach"], ps["altitude_m"]), np.asarray(ps["thrust"], bool))
     rec.log(f"{base}/thrust", rr.LineStrips3D(th, colors=[THRUST_COLOUR], radii=0.02,
                                               labels=[f"{tag} {what}: thrust"] * len(th)), static=True)
