@@ -331,14 +331,15 @@ def _flight_jobs(plan: PlanOutcome, out_dir: Path, figures: bool = True) -> list
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
                  energy_range_m: tuple[float, float] | None = None, workers: int = 2, progress=None,
                  figures: bool = True, scheduler: str | None = None, engine: str = "processes",
-                 use_cache: bool = True) -> dict:
+                 use_cache: bool = True, methods: tuple[str, ...] = METHODS) -> dict:
     """Everything `validate` does short of writing the report files (`figures`: the PNG figures
     of the plans and flights; recordings and reports are always written; `use_cache`: plans
-    from the plan cache). The work goes through `executor.open_pool(workers, scheduler, engine)`:
+    from the plan cache; `methods`: the oscillation methods planned).
+    The work goes through `executor.open_pool(workers, scheduler, engine)`:
     local processes unless asked."""
     t0 = time.perf_counter()
     jobs = [PlanJob(a, th, energy_range_m or facts(a).energy_range_m, str(out_dir), quick, figures,
-                    use_cache=use_cache)
+                    methods=tuple(methods), use_cache=use_cache)
             for a in aircraft for th in thetas]   # each aircraft's own range unless one is given
     plans: list[PlanOutcome] = []
     rows: list[dict] = []

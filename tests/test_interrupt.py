@@ -11,7 +11,8 @@ from rerun.chunk import RrdReader
 
 def test_interrupted_validate_leaves_no_partial_outputs(tmp_path):
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "sim_validation.cli", "validate", "--quick", "--theta", "0", "--out", str(out)]
+    cmd = [sys.executable, "-m", "sim_validation.cli", "validate", "--quick", "--theta", "0", "--methods", "periodic",
+           "--out", str(out)]
     p = subprocess.Popen(cmd,
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)

@@ -12,6 +12,7 @@ import numpy as np
 from aircraft import tables
 from aircraft.model import AircraftModel
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M
+from planner.plan import METHODS
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.theta import parse_theta
@@ -173,3 +174,21 @@ def scheduler_address(text: str | None) -> str | None:
     if not m or not 0 < int(m[3]) < 65536:
         raise UsageError(f"--scheduler {text!r}: expected a Dask scheduler address tcp://HOST:PORT")
     return f"{m[1] or 'tcp'}://{m[2]}:{m[3]}"
+
+
+def method_list(text: str) -> tuple[str, ...]:
+    """The oscillation methods of --methods (planner.plan.METHODS): a comma list, all, both or none."""
+    if text.strip() == "none":
+        return ()
+    if text.strip() == "all":
+        return METHODS
+    if text.strip() == "both":
+        return ("relaxation", "averaging")
+    methods = tuple(m.strip() for m in text.split(",") if m.strip())
+    allowed = f"{', '.join(METHODS)} (comma-separated), all, both, none"
+    for m in methods:
+        if m not in METHODS:
+            raise UsageError(f"--methods {text!r}: {m!r} unknown; allowed: {allowed}")
+    if not methods:
+        raise UsageError(f"--methods {text!r}: empty; allowed: {allowed}")
+    return methods

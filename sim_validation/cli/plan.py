@@ -145,25 +145,8 @@ def _check_profile_options(args) -> None:
         args.cycles = flyable.OSCILLATION_CYCLES
 
 
-def _method_list(text: str) -> tuple[str, ...]:
-    if text.strip() == "none":
-        return ()
-    if text.strip() == "all":
-        return METHODS
-    if text.strip() == "both":
-        return ("relaxation", "averaging")
-    methods = tuple(m.strip() for m in text.split(",") if m.strip())
-    allowed = f"{', '.join(METHODS)} (comma-separated), all, both, none"
-    for m in methods:
-        if m not in METHODS:
-            raise UsageError(f"--methods {text!r}: {m!r} unknown; allowed: {allowed}")
-    if not methods:
-        raise UsageError(f"--methods {text!r}: empty; allowed: {allowed}")
-    return methods
-
-
 def _check_methods(args, e_range: tuple[float, float]) -> tuple[str, ...]:
-    methods = _method_list(args.methods)
+    methods = checks.method_list(args.methods)
     for option, value, method in (("--E1-km", args.E1_km, "relaxation"), ("--dE-km", args.dE_km, "relaxation"),
                                   ("--averaging-energy-km", args.averaging_energy_km, "averaging"),
                                   ("--wavelength-km", args.wavelength_km, "averaging")):

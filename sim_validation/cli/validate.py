@@ -25,6 +25,9 @@ def add_arguments(p) -> None:
                    help="time weight with unit, repeatable (default: 0 and 1.6kg/s)")
     p.add_argument("--out", default=None, help="output folder (default logs/<timestamp>)")
     p.add_argument("--quick", action="store_true", help="coarser plans, shorter flights (<= 90 s)")
+    p.add_argument("--methods", default="all",
+                   help="oscillation methods planned and flown beside steady state: a comma list of "
+                        "relaxation, averaging, periodic, or all (default), both (relaxation,averaging), none")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on the Dask cluster whose scheduler is at ADDRESS (e.g. tcp://127.0.0.1:8786) "
@@ -47,11 +50,13 @@ def run(args) -> int:
         if n not in AIRCRAFT_NAMES:
             raise UsageError(f"--aircraft {n!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}, all")
     thetas = [checks.theta_N_per_s(t) for t in args.theta or DEFAULT_THETAS]
+    methods = checks.method_list(args.methods)
     if args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     scheduler = checks.scheduler_address(args.scheduler)
     out = checks.output_folder(args.out, "--out") or Path(f"logs/{_dt.datetime.now():%Y%m%d-%H%M%S}")
-    inputs = {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick, "out": str(out)}
+    inputs = {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick, "methods": list(methods),
+              "out": str(out)}
     checks.make_folders(out)
     with checks.writing("--out", out):  # before any work: a folder without report.json says why
         mark_incomplete(out, f"{_dt.datetime.now().astimezone():%Y-%m-%d %H:%M:%S %z}",
@@ -60,7 +65,8 @@ def run(args) -> int:
     try:
         result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
                               figures=not args.no_figures, scheduler=scheduler,
-                              engine="dask" if scheduler else "processes", use_cache=not args.no_cache)
+                              engine="dask" if scheduler else "processes", use_cache=not args.no_cache,
+                              methods=methods)
         bar.done()
         rep = write_validation(out, result, inputs)  # removes the marker after report.json
     except KeyboardInterrupt:
