@@ -388,10 +388,16 @@ class PhaseMeshNLP:
     def _make_solver(self, name: str, x, p, f_obj, g: list, extra_opts: dict) -> None:
         """The IPOPT solver of the NLP, with the Ctrl-C iteration check."""
         nlp = {"x": x, "p": p, "f": f_obj, "g": ca.vertcat(*g)}
-        self._stop_check = _IterationCheck(x.numel(), sum(e.numel() for e in g), p.numel())
-        opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False,
-                "iteration_callback": self._stop_check}
-        self.solver = ca.nlpsol(name, "ipopt", nlp, opts)
+        # the build calls back into Python (the iteration check's sparsities), where CasADi would
+        # swallow a KeyboardInterrupt: a Ctrl-C during the build sets the flag and is raised after it
+        with _sigint_sets_flag():
+            self._stop_check = _IterationCheck(x.numel(), sum(e.numel() for e in g), p.numel())
+            opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False,
+                    "iteration_callback": self._stop_check}
+            self.solver = ca.nlpsol(name, "ipopt", nlp, opts)
+        if _StopFlag.requested:
+            _StopFlag.requested = False
+            raise KeyboardInterrupt("interrupted while building an NLP")
 
     def control_bounds(self):
         """(lo, hi) of the node controls: n in LOAD_FACTOR_RANGE, tau per phase."""
