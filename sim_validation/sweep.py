@@ -61,19 +61,25 @@ class ResultsLog:
         self.rows: dict[str, dict] = {}
 
     def load(self) -> dict[str, dict]:
-        """The rows on disk by task id (a torn last line is cut off the file)."""
+        """The rows on disk by task id. A torn LAST line (a kill mid-write) is cut off the file; a
+        bad line anywhere else is a corrupt file (ValueError naming the line), never a silent cut
+        of the finished rows after it."""
         self.rows = {}
         if not self.path.exists():
             return self.rows
         text = self.path.read_bytes()
+        lines = text.splitlines(keepends=True)
         good = 0
-        for line in text.splitlines(keepends=True):
+        for k, line in enumerate(lines, start=1):
             try:
-                row = json.loads(line)
+                row = json.loads(line) if line.endswith(b"\n") else None
             except json.JSONDecodeError:
-                break   # a line cut short by a kill: everything after it is dropped
-            if not line.endswith(b"\n"):
-                break
+                row = None
+            if row is None or not isinstance(row, dict) or "task_id" not in row:
+                if k == len(lines):
+                    break
+                raise ValueError(f"{self.path}: line {k} is not a result row; only the last line may be "
+                                 "torn (by a kill); mend or remove the file")
             self.rows[row["task_id"]] = row
             good += len(line)
         if good < len(text):

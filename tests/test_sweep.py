@@ -226,3 +226,18 @@ def test_pointmass_tailwind_shortens_the_cost_per_ground_km(mc_run):
     assert m1.cost_sim_N_per_km == pytest.approx(m0.cost_sim_N_per_km * v / (v + 15.0), rel=2e-3)
     air_range = m1.range_m - 15.0 * m1.time_s
     assert 1e3 * m1.fuel_N / air_range == pytest.approx(m0.cost_sim_N_per_km, rel=2e-3)
+
+
+def test_results_log_cuts_only_a_torn_last_line(tmp_path):
+    """A kill can tear the last line only: it is cut off; a bad line before a good one is a corrupt
+    file, refused, and the file is left as it was (no finished row silently dropped)."""
+    good = [json.dumps({"task_id": f"t{i}", "status": "ok"}) + "\n" for i in range(3)]
+    path = tmp_path / "results.jsonl"
+    path.write_text("".join(good) + '{"task_id": "t3", "sta')
+    assert sorted(ResultsLog(tmp_path).load()) == ["t0", "t1", "t2"]
+    assert path.read_text() == "".join(good)
+    corrupt = good[0] + "not json\n" + good[1]
+    path.write_text(corrupt)
+    with pytest.raises(ValueError, match="line 2 is not a result row"):
+        ResultsLog(tmp_path).load()
+    assert path.read_text() == corrupt

@@ -156,7 +156,10 @@ def run(args) -> int:
     out = s["out"]
     checks.make_folders(out)
     log = ResultsLog(out)
-    finished = log.load() if args.resume else {}
+    try:
+        finished = log.load() if args.resume else {}
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     tasks, skipped = theta_tasks(spec, finished) if args.sweep == "theta" else mc_tasks(spec, finished)
     if tasks:
         res, where = _run(args, s, tasks, log, skipped)
