@@ -210,26 +210,23 @@ def flyable_profiles(model: AircraftModel, plan: Plan, steady_range_m: float = D
     anything else propagates."""
     flights: list[FlyableProfile] = []
     skipped: list[NotFlown] = []
-    try:
-        flights.append(FlyableProfile("steady", "best energy", steady_flyable(model, plan, steady_range_m),
-                                      STEADY_CYCLES))
-    except PlanningError as e:
-        skipped.append(NotFlown("steady", "best energy", _first_line(e)))
+
+    def one(method: str, make, label, cycles: int, label_if_not: str) -> None:
+        try:
+            prof = make()
+            flights.append(FlyableProfile(method, label(prof), prof, cycles))
+        except PlanningError as e:
+            skipped.append(NotFlown(method, label_if_not, _first_line(e)))
+
+    one("steady", lambda: steady_flyable(model, plan, steady_range_m), lambda _: "best energy", STEADY_CYCLES,
+        "best energy")
     f, s = relaxation_flights(model, plan)
     flights += f
     skipped += s
-    try:
-        prof = averaging_flyable(model, plan)
-        flights.append(FlyableProfile("averaging", f"wavelength {prof.notes['wavelength_m'] / 1e3:.0f} km",
-                                      prof, OSCILLATION_CYCLES))
-    except PlanningError as e:
-        skipped.append(NotFlown("averaging", "all", _first_line(e)))
-    try:
-        prof = periodic_flyable(model, plan)
-        flights.append(FlyableProfile("periodic", f"optimum, period {prof.notes['period_m'] / 1e3:.0f} km",
-                                      prof, OSCILLATION_CYCLES))
-    except PlanningError as e:
-        skipped.append(NotFlown("periodic", "optimum", _first_line(e)))
+    one("averaging", lambda: averaging_flyable(model, plan),
+        lambda p: f"wavelength {p.notes['wavelength_m'] / 1e3:.0f} km", OSCILLATION_CYCLES, "all")
+    one("periodic", lambda: periodic_flyable(model, plan),
+        lambda p: f"optimum, period {p.notes['period_m'] / 1e3:.0f} km", OSCILLATION_CYCLES, "optimum")
     return flights, skipped
 
 
