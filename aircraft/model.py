@@ -12,12 +12,13 @@ forces in N, fuel flow as a weight flow in N/s, angles in rad.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Callable
 
 import casadi as ca
 import numpy as np
 
-from .splines import SmoothTable, is_symbolic
+from .splines import SmoothTable, TableGroup, is_symbolic, table_groups
 from .units import G0_M_PER_S2
 
 # Fixed-point passes for the thrust component of lift: T sin(alpha) is ~1 % of W at cruise, so
@@ -131,6 +132,18 @@ class AircraftModel:
     provenance: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
+    # -- table lookups ------------------------------------------------------------------------
+    @cached_property
+    def _groups(self) -> dict[str, TableGroup]:
+        return table_groups(self.tables)
+
+    def table(self, key: str, *args):
+        """Table `key` at the arguments: numpy through the table itself, CasADi MX through its
+        group's multi-output B-spline (`aircraft.splines.TableGroup`: the atmosphere's tables
+        share one basis evaluation, the thrusts another, alpha and CD at the same CL a third)."""
+        t = self.tables[key]
+        return self._groups[key].call(t, *args) if is_symbolic(*args) else t(*args)
+
     # -- envelope ---------------------------------------------------------------------------
     @property
     def altitude_range_m(self) -> tuple[float, float]:
@@ -153,15 +166,15 @@ class AircraftModel:
     # -- atmosphere ---------------------------------------------------------------------------
     def temperature_K(self, altitude_m):
         """Static temperature [K] (JSBSim's standard atmosphere)."""
-        return self.tables["temperature_K"](altitude_m)
+        return self.table("temperature_K", altitude_m)
 
     def density_kg_m3(self, altitude_m):
         """Air density [kg/m^3]."""
-        return self.tables["density_kg_m3"](altitude_m)
+        return self.table("density_kg_m3", altitude_m)
 
     def sound_speed_m_s(self, altitude_m):
         """Speed of sound [m/s]."""
-        return self.tables["sound_speed_m_s"](altitude_m)
+        return self.table("sound_speed_m_s", altitude_m)
 
     @staticmethod
     def speed_from_energy_m_s(energy_m, altitude_m):
@@ -181,7 +194,7 @@ class AircraftModel:
         curved path take 0.4-0.8 % off the weight, which is a 1 % effect on induced drag.
         The planner keeps the flat-earth equations; n is measured against this weight.
         """
-        g = self.tables["gravity_m_s2"](altitude_m) - speed_m_s**2 / self.tables["radius_m"](altitude_m)
+        g = self.table("gravity_m_s2", altitude_m) - speed_m_s**2 / self.table("radius_m", altitude_m)
         return self.weight_N * g / G0_M_PER_S2
 
     def dynamic_pressure_Pa(self, altitude_m, mach):
@@ -192,11 +205,11 @@ class AircraftModel:
     # -- engine -----------------------------------------------------------------------------
     def thrust_idle_N(self, altitude_m, mach):
         """Both engines' thrust at idle [N]."""
-        return self.tables["thrust_idle_N"](altitude_m, mach)
+        return self.table("thrust_idle_N", altitude_m, mach)
 
     def thrust_mil_N(self, altitude_m, mach):
         """Both engines' thrust at the top of the planner's throttle range [N]."""
-        return self.tables["thrust_mil_N"](altitude_m, mach)
+        return self.table("thrust_mil_N", altitude_m, mach)
 
     def thrust_N(self, altitude_m, mach, thrust_fraction):
         """T = T_idle + tau (T_mil - T_idle) [N]."""
@@ -205,7 +218,7 @@ class AircraftModel:
 
     def fuel_flow_N_per_s(self, altitude_m, mach, thrust_fraction):
         """Fuel flow as a weight flow [N/s]."""
-        return self.tables["fuel_flow_N_per_s"](altitude_m, mach, thrust_fraction)
+        return self.table("fuel_flow_N_per_s", altitude_m, mach, thrust_fraction)
 
     def lever(self, thrust_fraction):
         """JSBSim throttle lever for a thrust fraction (monotone and invertible, numeric only).
@@ -232,15 +245,15 @@ class AircraftModel:
     # -- aerodynamics -------------------------------------------------------------------------
     def cl_max(self, mach):
         """Largest usable lift coefficient (stall margin included in the tables)."""
-        return self.tables["cl_max"](mach)
+        return self.table("cl_max", mach)
 
     def drag_coefficient(self, mach, lift_coefficient):
         """Level-flight trimmed drag polar CD(M, CL) (elevator trimmed, thrust moment included)."""
-        return self.tables["cd"](mach, lift_coefficient)
+        return self.table("cd", mach, lift_coefficient)
 
     def alpha_rad(self, mach, lift_coefficient):
         """Trimmed angle of attack [rad] at (M, CL)."""
-        return self.tables["alpha_rad"](mach, lift_coefficient)
+        return self.table("alpha_rad", mach, lift_coefficient)
 
     def drag_N(self, altitude_m, mach, load_factor):
         """D(h, M, n) = q S CD(n W_app / (q S), M) [N]: aerodynamic lift carries all of n W_app."""

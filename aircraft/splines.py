@@ -16,6 +16,7 @@ piecewise polynomial, so they agree to rounding.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -110,11 +111,7 @@ class SmoothTable:
     @cached_property
     def function(self) -> ca.Function:
         """The CasADi B-spline of one point (a column of the inputs)."""
-        d = len(self.knots)
-        x = ca.MX.sym("x", d)
-        y = ca.bspline(x, ca.DM(self.coeffs.ravel(order="F")), [list(k) for k in self.knots],
-                       [DEGREE] * d, 1, {})
-        return ca.Function(self.name, [x], [y])
+        return _bspline_function(self.name, self.knots, [self.coeffs])
 
     def check(self, *args) -> None:
         """Raise ValueError naming the variable, its value and the valid range."""
@@ -179,19 +176,127 @@ class SmoothTable:
         return y if shape else float(y)
 
     def _call_casadi(self, *args):
-        if any(isinstance(a, ca.SX) for a in args):
-            # casadi's BSpline node has no SX evaluation; the planner's problems are MX (Opti).
-            raise TypeError(f"{self.name}: symbolic evaluation needs casadi.MX, not SX")
-        shapes = [a.shape if hasattr(a, "shape") else (1, 1) for a in args]
-        n = max(int(np.prod(s)) for s in shapes)
-        if n == 1:
-            return self.function(ca.vertcat(*args))
-        rows = []
-        for a, s in zip(args, shapes, strict=True):
-            if int(np.prod(s)) == 1:
-                rows.append(ca.repmat(a, 1, n) if hasattr(a, "shape") else ca.DM.ones(1, n) * a)
-            else:
-                rows.append(ca.reshape(a, 1, n))
-        y = self.function.map(n)(ca.vertcat(*rows))
-        target = next(s for s in shapes if int(np.prod(s)) == n)
-        return ca.reshape(y, *target)
+        y = call_mapped(self.function, args, self.name)
+        n, target = _points(args)
+        return y if n == 1 else ca.reshape(y, *target)
+
+
+def _bspline_function(name: str, knots, coeffs: list[np.ndarray]) -> ca.Function:
+    """One CasADi B-spline Function of a point (a column of the inputs) with one output per
+    coefficient array (all on `knots`): outputs share the basis, so k tables cost about one."""
+    d = len(knots)
+    x = ca.MX.sym("x", d)
+    # casadi's layout: the output index runs fastest, then the basis indices in Fortran order
+    c = np.stack([a.ravel(order="F") for a in coeffs], axis=0).ravel(order="F")
+    y = ca.bspline(x, ca.DM(c), [list(k) for k in knots], [DEGREE] * d, len(coeffs), {})
+    return ca.Function(name, [x], [y])
+
+
+def _points(args) -> tuple[int, tuple[int, int]]:
+    """(n, the shape of an argument with n elements): the points a symbolic call maps over."""
+    shapes = [a.shape if hasattr(a, "shape") else (1, 1) for a in args]
+    n = max(int(np.prod(s)) for s in shapes)
+    return n, next(s for s in shapes if int(np.prod(s)) == n)
+
+
+def call_mapped(function: ca.Function, args, name: str):
+    """`function` (inputs: one column, outputs: m rows) at MX arguments broadcast to n points,
+    mapped: an (m, n) block (a column at one point)."""
+    if any(isinstance(a, ca.SX) for a in args):
+        # casadi's BSpline node has no SX evaluation; the planner's problems are MX (Opti).
+        raise TypeError(f"{name}: symbolic evaluation needs casadi.MX, not SX")
+    n, _ = _points(args)
+    if n == 1:
+        return function(ca.vertcat(*args))
+    rows = []
+    for a in args:
+        if int(np.prod(a.shape if hasattr(a, "shape") else (1, 1))) == 1:
+            rows.append(ca.repmat(a, 1, n) if hasattr(a, "shape") else ca.DM.ones(1, n) * a)
+        else:
+            rows.append(ca.reshape(a, 1, n))
+    return function.map(n)(ca.vertcat(*rows))
+
+
+def _node_key(a):
+    """A key equal for arguments that hold the same values in the same order: an MX vector seen
+    through reshapes and transposes (which keep a vector's order) is keyed by its base node, a
+    number by its value; anything else is None (not memoised)."""
+    if isinstance(a, (int, float)) and not isinstance(a, bool):
+        return ("number", float(a))
+    if not isinstance(a, ca.MX) or not a.is_vector():
+        return None
+    base = a
+    while base.op() in (ca.OP_RESHAPE, ca.OP_TRANSPOSE) and base.dep(0).is_vector():
+        base = base.dep(0)
+    return ("mx", hash(base), a.numel())
+
+
+MEMO_SIZE = 64   # symbolic calls remembered per group: an NLP build repeats only its own
+
+
+@dataclass(frozen=True)
+class TableGroup:
+    """Tables on the same knots, evaluated symbolically as ONE multi-output B-spline, once per
+    argument.
+
+    The model's methods each read the atmosphere and the polar again (the dynamic pressure, the
+    apparent weight and the forces all read a(h)), and CasADi evaluates and differentiates every
+    copy of a call. So a member's symbolic call is its row of the group's call, and a call at
+    the arguments of a recent one (the same MX nodes) reuses it: the NLP evaluates each shared
+    basis once per argument, not once per table and use (`ca.cse` finds the same, but costs
+    seconds per NLP build). The polynomial is each table's own: values agree to rounding."""
+
+    tables: tuple[SmoothTable, ...]
+
+    @cached_property
+    def function(self) -> ca.Function:
+        """The group's B-spline: one output row per member, in `tables` order."""
+        name = "_".join(t.name for t in self.tables)
+        return _bspline_function(name, self.tables[0].knots, [t.coeffs for t in self.tables])
+
+    @cached_property
+    def _memo(self) -> OrderedDict:
+        return OrderedDict()
+
+    def _evaluated(self, args):
+        keys = tuple(_node_key(a) for a in args)
+        if any(k is None for k in keys):
+            return call_mapped(self.function, args, self.function.name())
+        hit = self._memo.get(keys)
+        if hit is not None:
+            self._memo.move_to_end(keys)
+            return hit[0]
+        y = call_mapped(self.function, args, self.function.name())
+        self._memo[keys] = (y, args)   # the arguments stay alive: the keys hold their node addresses
+        if len(self._memo) > MEMO_SIZE:
+            self._memo.popitem(last=False)
+        return y
+
+    def call(self, table: SmoothTable, *args):
+        """Member `table` at MX arguments, shaped as SmoothTable's symbolic call."""
+        k = next(i for i, t in enumerate(self.tables) if t is table)
+        y = self._evaluated(args)
+        n, target = _points(args)
+        return y[k] if n == 1 else ca.reshape(y[k, :], *target)
+
+    def __getstate__(self):
+        return {"tables": self.tables}   # the CasADi function and memo are rebuilt, not stored
+
+
+def table_groups(tables: dict[str, SmoothTable]) -> dict[str, TableGroup]:
+    """Each table's group (by the dict's keys): the tables with the same input box and knots."""
+    groups: list[list[str]] = []
+    for key, t in tables.items():
+        for g in groups:
+            h = tables[g[0]]
+            if (h.lows, h.highs) == (t.lows, t.highs) and len(h.knots) == len(t.knots) and all(
+                    np.array_equal(a, b) for a, b in zip(h.knots, t.knots, strict=True)):
+                g.append(key)
+                break
+        else:
+            groups.append([key])
+    out: dict[str, TableGroup] = {}
+    for g in groups:
+        grp = TableGroup(tuple(tables[k] for k in g))
+        out.update(dict.fromkeys(g, grp))
+    return out
