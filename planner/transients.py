@@ -41,6 +41,12 @@ from .errors import SolverError
 
 DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)   # final ranges R_f the line is fitted to
 DEFAULT_EXTRA_RANGES_M = ()     # e.g. (10e3,): solved and reported, not fitted (below the linear part)
+# a fit point more than max(OUTLIER_FLOOR_N, 3 rms, OUTLIER_REL cost) above the line through the
+# others is re-solved; where the intercept still comes out below zero beyond its uncertainty,
+# every point more than STRICT_OUTLIER_FLOOR_N above is (N)
+OUTLIER_FLOOR_N = 1.0
+OUTLIER_REL = 2e-4
+STRICT_OUTLIER_FLOOR_N = 0.05
 DEFAULT_N_TRANSIENT_ENERGIES = 12   # energies swept across the transitions' feasible span
 
 
@@ -103,6 +109,22 @@ def linear_fit(ranges_m, costs_N):
     return float(coef[0]), float(coef[1]), float(np.sqrt(np.mean(res**2)))
 
 
+def _fit(fit: list[CollocationSolution]) -> tuple[float, float, float, float]:
+    """(intercept N, slope N/m, rms residual N, sensitivity N) of the line through the fit
+    points, NaN unless all converged; the sensitivity is the largest intercept change when the
+    first or the last point is left out (NaN below 4 points)."""
+    nan = float("nan")
+    if len(fit) < 2 or not all(s.converged for s in fit):
+        return nan, nan, nan, nan
+    r = np.array([s.final_range_m for s in fit])
+    c = np.array([s.cost_N for s in fit])
+    j0, slope, rms = linear_fit(r, c)
+    if len(fit) < 4:
+        return j0, slope, rms, nan
+    sens = max(abs(linear_fit(r[sub], c[sub])[0] - j0) for sub in (slice(1, None), slice(None, -1)))
+    return j0, slope, rms, sens
+
+
 def _rescaled_guess(sol: CollocationSolution | None, h0: float, hf: float) -> CollocationSolution | None:
     """A neighbour's solution with its altitude profile mapped onto new end altitudes."""
     if sol is None or not sol.converged or abs(sol.h_end_m - sol.h_start_m) < 1.0:
@@ -152,28 +174,24 @@ class TransientSolver:
                 prev = s
         sols = sols[::-1]
         by_range = {s.final_range_m: s for s in sols}
-        self._polish_outliers(by_range, sorted(float(r) for r in fit_ranges_m), energy_m, h_start_m, h_end_m,
-                              theta_N_per_s, tried)
+        fit_ranges = sorted(float(r) for r in fit_ranges_m)
+        self._polish_outliers(by_range, fit_ranges, energy_m, h_start_m, h_end_m, theta_N_per_s, tried)
+        j0, slope, rms, sens = _fit([by_range[r] for r in fit_ranges])
+        if j0 < -(abs(rms) + abs(sens)):
+            # a zero-range cost below zero beyond the fit's uncertainty fails the table
+            # (TransientTable): before that, every fit point a hair above the line through the
+            # others is re-solved from the default guess and its neighbours (F4N's transients
+            # have local optima 1 N apart on 2000-5000 N, enough to tilt the line)
+            self._polish_outliers(by_range, fit_ranges, energy_m, h_start_m, h_end_m, theta_N_per_s, tried,
+                                  floor_N=STRICT_OUTLIER_FLOOR_N, rel=0.0, rms_factor=0.0)
+            j0, slope, rms, sens = _fit([by_range[r] for r in fit_ranges])
         sols = [by_range[r] for r in sorted(by_range)]
-        fit = [by_range[float(r)] for r in sorted(fit_ranges_m)]
-        nan = float("nan")
-        if len(fit) >= 2 and all(s.converged for s in fit):
-            r = np.array([s.final_range_m for s in fit])
-            c = np.array([s.cost_N for s in fit])
-            j0, slope, rms = linear_fit(r, c)
-            sens = 0.0
-            if len(fit) >= 4:
-                for sub in (slice(1, None), slice(None, -1)):
-                    sens = max(sens, abs(linear_fit(r[sub], c[sub])[0] - j0))
-            else:
-                sens = nan
-        else:
-            j0 = slope = rms = sens = nan
         return TransientSweep(float(energy_m), float(h_start_m), float(h_end_m),
                               np.array([s.final_range_m for s in sols]), sols, tuple(sorted(fit_ranges_m)),
                               j0, slope, rms, sens)
 
-    def _polish_outliers(self, by_range, fit_ranges, energy_m, h0, hf, theta, tried: set):
+    def _polish_outliers(self, by_range, fit_ranges, energy_m, h0, hf, theta, tried: set,
+                         floor_N: float = OUTLIER_FLOOR_N, rel: float = OUTLIER_REL, rms_factor: float = 3.0):
         """IPOPT finds local optima: a fit point well above the line through the others is re-solved
         from the default guess and from its neighbours' solutions; the lowest converged cost is kept."""
         if len(fit_ranges) < 4:
@@ -186,7 +204,7 @@ class TransientSolver:
                     continue
                 j0, k, rms = linear_fit(others, [by_range[r].cost_N for r in others])
                 excess = by_range[rf].cost_N - (j0 + k * rf)
-                if excess <= max(1.0, 3.0 * rms, 2e-4 * by_range[rf].cost_N):
+                if excess <= max(floor_N, rms_factor * rms, rel * by_range[rf].cost_N):
                     continue
                 cands = [None] + [by_range[fit_ranges[j]] for j in (i - 1, i + 1) if 0 <= j < len(fit_ranges)]
                 for g in cands:
