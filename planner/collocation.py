@@ -340,6 +340,27 @@ class PhaseMeshNLP:
         self.first_interval = np.cumsum([0] + [ph.n_intervals for ph in self.phases[:-1]])
         return ca.vertcat(*n_parts), ca.vertcat(*t_parts), ca.vertcat(*dR_parts)
 
+    def _interval_nodes(self) -> tuple[list[int], list[int]]:
+        """The node indices (into the K nodes) at the left and right end of every interval."""
+        left = [k for sl in self.phase_nodes for k in range(sl.start, sl.stop - 1)]
+        return left, [k + 1 for k in left]
+
+    def _midpoint_rows(self, eq, node_n, node_tau, mid_n, mid_tau) -> None:
+        """The midpoint control variables are the means of their nodes (linear rows)."""
+        left, right = self._interval_nodes()
+        eq(ca.vertcat(mid_n - 0.5 * (node_n[left] + node_n[right]), mid_tau - 0.5 * (node_tau[left] + node_tau[right])))
+
+    def _midpoints_of(self, un: np.ndarray, ut: np.ndarray) -> list[np.ndarray]:
+        """[n, tau] at the interval midpoints for node controls un, ut: their nodes' means (the
+        midpoint rows hold at a guess)."""
+        left, right = self._interval_nodes()
+        return [0.5 * (un[left] + un[right]), 0.5 * (ut[left] + ut[right])]
+
+    def _midpoint_bounds(self, clo, chi) -> tuple[list, list]:
+        """A midpoint's control bounds: its phase's, as its left node's."""
+        left, _ = self._interval_nodes()
+        return [c[left] for c in clo], [c[left] for c in chi]
+
     def _defects(self, eq, dR, rows) -> None:
         """Separated Hermite-Simpson defects of each (state, its rate over range, scale) in `rows`:
         the Simpson rows, then the midpoint rows, state by state (the multipliers' order)."""
@@ -479,10 +500,14 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         self._build(ipopt_options or {})
         self.build_time_s = time.perf_counter() - t0
 
-    # layout of x: [h_km (P), gamma (P), n (K), tau (K), z (N, if > 1 phase)]; P = sum(2 N_p + 1)
-    # points, K = sum(N_p + 1) nodes, z the share of R_f of each interval's phase. Constraints:
+    # layout of x: [h_km (P), gamma (P), n (K), tau (K), z (N, if > 1 phase), n_mid (N), tau_mid (N)];
+    # P = sum(2 N_p + 1) points, K = sum(N_p + 1) nodes, z the share of R_f of each interval's
+    # phase, n_mid and tau_mid the midpoint controls, held to the mean of their nodes by linear
+    # rows: the same NLP as the mean written in, but each point's dynamics then read that
+    # point's variables only and the Hessian colours with 4 directions instead of 8 (-30 % per
+    # Hessian, -35 % per Jacobian at N = 80; `PhaseMeshNLP._layout`). Constraints:
     # [h Simpson (N), h midpoint (N), gamma Simpson (N), gamma midpoint (N), balance, boundary,
-    # phase links, z equal within each phase, shares sum to 1, path].
+    # phase links, z equal within each phase, shares sum to 1, path, midpoint controls].
     # z is one variable per interval, chained, rather than one per phase: a phase share that
     # entered every defect of its phase would be a dense Jacobian column beside the dense balance
     # row, and CasADi's colouring then needs a sweep per variable (2 s per Jacobian at N = 464).
@@ -491,12 +516,16 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         Np = len(phases)
         self.P = P = sum(2 * ph.n_intervals + 1 for ph in phases)
         self.K = K = sum(ph.n_intervals + 1 for ph in phases)
-        x = ca.MX.sym("x", 2 * P + 2 * K + (self.N if Np > 1 else 0))
+        N = self.N
+        nz = N if Np > 1 else 0
+        x = ca.MX.sym("x", 2 * P + 2 * K + nz + 2 * N)
         p = ca.MX.sym("p", 6)          # E, R_f, h0, hf, theta, Delta E
         E, Rf, h0, hf, theta, dE = (p[i] for i in range(6))
         hk, gam = x[:P], x[P:2 * P]
-        z = x[2 * P + 2 * K:] if Np > 1 else None
-        n, tau, dR = self._layout(x, Rf, z)
+        z = x[2 * P + 2 * K:2 * P + 2 * K + nz] if Np > 1 else None
+        o = 2 * P + 2 * K + nz
+        mid_n, mid_tau = x[o:o + N], x[o + N:o + 2 * N]
+        n, tau, dR = self._layout(x, Rf, z, (mid_n, mid_tau))
         pm = FrozenEnergyPointMass(model, E, hk * _H_SCALE, gam, n, tau, theta, clamp_to_tables=True)
         simpson = self._simpson(dR)
         g, lbg, ubg = [], [], []
@@ -512,6 +541,7 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         if Np > 1:
             self._phase_links(eq, (hk, gam), z)
         self._envelope(pm, g, lbg, ubg)
+        self._midpoint_rows(eq, x[2 * P:2 * P + K], x[2 * P + K:2 * P + 2 * K], mid_n, mid_tau)
 
         J = simpson(pm.cost_N_per_m)
         self._objective_scale = (lambda Rf_: 1.0 / _COST_SCALE) if self.objective == "total" else (
@@ -535,7 +565,18 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         if len(self.phases) > 1:
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
-        return np.concatenate(lo), np.concatenate(hi)
+        mlo, mhi = self._midpoint_bounds(clo, chi)
+        return np.concatenate(lo + mlo), np.concatenate(hi + mhi)
+
+    def _with_midpoints(self, x: np.ndarray) -> np.ndarray:
+        """x without the midpoint controls -> x with them (their nodes' means)."""
+        P, K = self.P, self.K
+        return np.concatenate([x, *self._midpoints_of(x[2 * P:2 * P + K], x[2 * P + K:2 * P + 2 * K])])
+
+    def guess_from(self, sol, shares=None) -> np.ndarray:
+        """x for this mesh from any solution or guess (`PhaseMeshNLP.guess_from`), the midpoint
+        controls the means of their nodes."""
+        return self._with_midpoints(super().guess_from(sol, shares))
 
     def initial_guess(self, h0: float, hf: float, final_range_m: float, tau0=1.0, tauf=0.0) -> np.ndarray:
         """Smooth (quintic smoothstep) altitude change, its gamma and n, tau switching at mid-range
@@ -551,9 +592,9 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         if len(self.phases) == 1:
             sk = np.linspace(0.0, 1.0, self.K)
             tau = np.where(sk < 0.5, tau0, tauf).astype(float)
-            return np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau])
+            return self._with_midpoints(np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau]))
         tau = np.concatenate([np.full(ph.n_intervals + 1, 0.5 * sum(ph.tau_range)) for ph in self.phases])
-        return np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau, self._z(shares)])
+        return self._with_midpoints(np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau, self._z(shares)]))
 
     def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=None, energy_change_m=0.0,
               lam_x0=None, lam_g0=None) -> CollocationSolution:
@@ -583,7 +624,7 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         J, fuel, tim, bal, absx, M, n_all, tau_all = (np.asarray(v).ravel() for v in self._outputs(xs, p))
         P, N = self.P, self.N
         lam_g = np.asarray(res["lam_g"]).ravel()
-        shares = xs[2 * P + 2 * self.K:][self.first_interval] if Np > 1 else np.ones(1)
+        shares = xs[2 * P + 2 * self.K:2 * P + 2 * self.K + N][self.first_interval] if Np > 1 else np.ones(1)
         # costates of the total-cost problem: the Lagrangian is s_f * cost + nu^T g, and a Simpson
         # defect (divided by the state scale s_x) is -integral (f - x') over its interval, so
         # lambda_x = -nu / (s_f s_x) and the balance multiplier mu = nu_bal / (s_f s_bal)

@@ -171,19 +171,12 @@ class PeriodicOCP(PhaseMeshNLP):
         g.append(specific_energy_m(pm.altitude_m, pm.speed_m_s) / _H_SCALE)    # E in km, bounds at solve
         lbg.extend([0.0] * P)
         ubg.extend([0.0] * P)
-        left, right = self._interval_nodes()
-        node_n, node_tau = x[3 * P:3 * P + K], x[3 * P + K:3 * P + 2 * K]
-        eq(ca.vertcat(mid_n - 0.5 * (node_n[left] + node_n[right]), mid_tau - 0.5 * (node_tau[left] + node_tau[right])))
+        self._midpoint_rows(eq, x[3 * P:3 * P + K], x[3 * P + K:3 * P + 2 * K], mid_n, mid_tau)
         J = simpson(pm.cost_N_per_m)
         self._make_solver("periodic_point_mass", x, theta, J / Rf * _AVERAGE_SCALE, g, extra_opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self._outputs = ca.Function("outputs", [x, theta], [J, simpson(pm.fuel_N_per_m), simpson(pm.time_s_per_m),
                                                             pm.mach, n, tau])
-
-    def _interval_nodes(self) -> tuple[list[int], list[int]]:
-        """The node indices (into the K nodes) at the left and right end of every interval."""
-        left = [k for sl in self.phase_nodes for k in range(sl.start, sl.stop - 1)]
-        return left, [k + 1 for k in left]
 
     def bounds(self, period_m: float, period_free: bool):
         """(lbx, ubx): h in the tables, V in SPEED_RANGE_M_S, |gamma| <= GAMMA_MAX_RAD, the
@@ -197,9 +190,9 @@ class PeriodicOCP(PhaseMeshNLP):
         if len(self.phases) > 1:
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
-        left, _ = self._interval_nodes()
-        lo += [c[left] for c in clo]         # a midpoint's control bounds: its phase's, as its nodes'
-        hi += [c[left] for c in chi]
+        mlo, mhi = self._midpoint_bounds(clo, chi)
+        lo += mlo
+        hi += mhi
         p_lo, p_hi = PERIOD_RANGE_M if period_free else (period_m, period_m)
         lo.append(np.array([p_lo / PERIOD_SCALE]))
         hi.append(np.array([p_hi / PERIOD_SCALE]))
@@ -217,9 +210,7 @@ class PeriodicOCP(PhaseMeshNLP):
         controls the mean of their nodes (the lifting rows hold at the guess)."""
         x = super().guess_from(sol, shares)
         P, K = self.P, self.K
-        left, right = self._interval_nodes()
-        un, ut = x[3 * P:3 * P + K], x[3 * P + K:3 * P + 2 * K]
-        mids = [0.5 * (un[left] + un[right]), 0.5 * (ut[left] + ut[right])]
+        mids = self._midpoints_of(x[3 * P:3 * P + K], x[3 * P + K:3 * P + 2 * K])
         return np.concatenate([x[:-1]] + mids + [x[-1:]])
 
     def solve(self, guess: CycleSolution, period_m: float, theta_N_per_s: float, energy_range_m,
