@@ -289,17 +289,18 @@ class TransientTable:
 def transient_table(model, theta_N_per_s: float, command_altitudes, energies_m,
                     fit_ranges_m=DEFAULT_FIT_RANGES_M, extra_ranges_m=DEFAULT_EXTRA_RANGES_M,
                     solver: TransientSolver | None = None, progress=None) -> TransientTable:
-    """Sweeps of A at each energy of `energies_m` (m), theta in N/s, each warm-started from the
-    previous energy's solutions, splined into a TransientTable. `progress(done, total)` is called
-    after each energy."""
+    """Sweeps of A at each energy of `energies_m` (m), theta in N/s, splined into a
+    TransientTable. `progress(done, total)` is called after each energy.
+
+    Each energy's sweep starts from the default guess, not from the previous energy's solutions:
+    on F4N those warm starts took twice the IPOPT iterations (3139 against 1514 over the quick
+    table) and ended in local optima up to 21 N (1.2 %) above the cold ones; on F4PM both give
+    the same costs to 1e-8. The sweeps are then independent of each other."""
     solver = solver or TransientSolver(model)
-    sweeps, prev = [], None
+    sweeps = []
     for i, e in enumerate(energies_m):
-        guesses = {s.final_range_m: s for s in prev.solutions if s.converged} if prev is not None else None
-        sw = solver.sweep(float(e), float(command_altitudes.h_c1(e)), float(command_altitudes.h_c0(e)),
-                          theta_N_per_s, fit_ranges_m, extra_ranges_m, guesses)
-        sweeps.append(sw)
-        prev = sw
+        sweeps.append(solver.sweep(float(e), float(command_altitudes.h_c1(e)), float(command_altitudes.h_c0(e)),
+                                   theta_N_per_s, fit_ranges_m, extra_ranges_m))
         if progress is not None:
             progress(i + 1, len(energies_m))
     return TransientTable(float(theta_N_per_s), sweeps)
