@@ -116,16 +116,60 @@ class AircraftFiles:
         return {f"{p.parent.name}/{p.name}": sha256_file(p) for p in files}
 
 
-def load_with_extra_weight(fdm, files: AircraftFiles, extra_weight_lbf: float) -> bool:
-    """Load `files`' aircraft into `fdm` with `extra_weight_lbf` (lbf) added to its <emptywt>.
+# the first element JSBSim runs in its FCS: systems (in document order), then autopilot, flight_control
+_FIRST_FCS_ELEMENT = re.compile(r"<(?:system|autopilot|flight_control)[\s>/]")
+_XML_COMMENT = re.compile(r"<!--.*?-->", re.S)
 
-    JSBSim has no writable weight and clamps tank contents at capacity (the F4-s carry 13,000 of
-    13,160 lb), so a heavier aircraft is a copy of the aircraft XML in a temporary folder, the
-    other entries of the aircraft folder linked beside it; the copy is removed once loaded."""
-    text = files.aircraft_xml.read_text()
-    if len(_EMPTY_WEIGHT.findall(text)) != 1:
-        raise RuntimeError(f"{files.aircraft_xml}: expected one <emptywt unit=\"LBS\">, cannot change the weight")
-    text = _EMPTY_WEIGHT.sub(lambda m: f"{m[1]} {float(m[2]) + extra_weight_lbf:.6f} {m[3]}", text)
+
+@dataclass(frozen=True)
+class AircraftChanges:
+    """What a session changes in the aircraft JSBSim loads (the files on disk stay as they are).
+
+    `extra_weight_lbf` (lbf, may be negative) is added to the aircraft's <emptywt> (at its
+    empty-weight CG, inertia unchanged): JSBSim has no writable weight and clamps tank contents at
+    capacity (the F-4s carry 13,000 of 13,160 lb). `systems` are `<system>` elements (XML text)
+    put before the aircraft's own systems, autopilot and flight control, so that JSBSim runs them
+    first in every step (FGFDMExec loads systems in document order, then the autopilot, then the
+    flight control, and FGFCS runs its channels in that order).
+    """
+
+    extra_weight_lbf: float = 0.0
+    systems: tuple[str, ...] = ()
+
+    @property
+    def none(self) -> bool:
+        """True when the aircraft is loaded as it is."""
+        return not self.extra_weight_lbf and not self.systems
+
+    def apply(self, text: str, source: Path) -> str:
+        """The aircraft XML `text` (read from `source`, named in errors) with the changes made."""
+        if self.extra_weight_lbf:
+            if len(_EMPTY_WEIGHT.findall(text)) != 1:
+                raise RuntimeError(f"{source}: expected one <emptywt unit=\"LBS\">, cannot change the weight")
+            text = _EMPTY_WEIGHT.sub(lambda m: f"{m[1]} {float(m[2]) + self.extra_weight_lbf:.6f} {m[3]}", text)
+        if self.systems:
+            at = _first_fcs_element(text)
+            if at is None:
+                at = text.rindex("</fdm_config>")
+            text = text[:at] + "\n".join(self.systems) + "\n " + text[at:]
+        return text
+
+
+def _first_fcs_element(text: str) -> int | None:
+    """Offset of the first <system>, <autopilot> or <flight_control> tag outside comments."""
+    comments = [m.span() for m in _XML_COMMENT.finditer(text)]
+    for m in _FIRST_FCS_ELEMENT.finditer(text):
+        if not any(a <= m.start() < b for a, b in comments):
+            return m.start()
+    return None
+
+
+def load_modified(fdm, files: AircraftFiles, changes: AircraftChanges) -> bool:
+    """Load `files`' aircraft into `fdm` with `changes` made to its aircraft XML.
+
+    The changed XML is a copy in a temporary folder, the other entries of the aircraft folder
+    linked beside it (engines and systems are found as before); the copy is removed once loaded."""
+    text = changes.apply(files.aircraft_xml.read_text(), files.aircraft_xml)
     tmp = Path(tempfile.mkdtemp(prefix=f"cruise-dash-{files.name}-"))
     try:
         copy = tmp / files.name
@@ -149,9 +193,9 @@ class Session:
     """
 
     def __init__(self, name: str = DEFAULT_AIRCRAFT, dt_s: float = DT_S,
-                 extra_weight_lbf: float = 0.0) -> None:
-        """`extra_weight_lbf` (lbf, may be negative) is added to the aircraft's empty weight at its
-        empty-weight CG, inertia unchanged (`load_with_extra_weight`): the tanks cannot take it."""
+                 changes: AircraftChanges | None = None) -> None:
+        """`changes` (`AircraftChanges`: extra weight, extra systems) are made to the aircraft XML
+        JSBSim loads; without them the aircraft loads as it is."""
         self.files = AircraftFiles.find(name)
         self.name = name
         jsbsim.FGJSBBase().debug_lvl = 0  # silence the load banner and model dump
@@ -162,8 +206,9 @@ class Session:
             fdm.set_engine_path(str(folder / "Engines"))
         if (folder / "Systems").is_dir():
             fdm.set_systems_path(str(folder / "Systems"))
-        if extra_weight_lbf:
-            loaded = load_with_extra_weight(fdm, self.files, extra_weight_lbf)
+        self.changes = changes or AircraftChanges()
+        if not self.changes.none:
+            loaded = load_modified(fdm, self.files, self.changes)
         else:
             fdm.set_aircraft_path(str(folder.parent))
             with jsbsim_prints_to_stderr():

@@ -4,7 +4,10 @@ F-4s in one run (DESIGN 8: the loop keeps >= 90 % of the bare rate).
 Per aircraft the same trimmed state (the steady-state best point at theta = 0), repeats
 interleaved (bare, loop, bare, loop, ...) so that machine load hits both alike; medians, and the
 median of the ratios of neighbouring pairs (the steadier figure on a shared machine), which is
-the figure judged. `--clock cpu` times both with this thread's CPU time instead of the wall
+the figure judged. Bare is the strict reference: fdm.run() of the aircraft as JSBSim loads it,
+WITHOUT the flight's loop system (`sim_validation.loop_system`), whose C++ cost therefore counts
+against the loop. Beside it, labelled as such, the ratio against bare fdm.run() of the aircraft
+loaded WITH the loop system, engaged (the Python share of the loop alone). `--clock cpu` times both with this thread's CPU time instead of the wall
 clock, so that other processes on a shared machine do not enter the figures (the runner's own
 clock is swapped).
 
@@ -26,19 +29,24 @@ import sim_validation.jsbsim_runner as runner  # noqa: E402
 from aircraft.session import Session  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.steady_profile import steady_profile  # noqa: E402
-from sim_validation.jsbsim_runner import DEFAULT_CONTROL_EVERY, fly_jsbsim  # noqa: E402
+from sim_validation import loop_system  # noqa: E402
+from sim_validation.jsbsim_runner import DEFAULT_CONTROL_EVERY, fly_jsbsim, loop_session  # noqa: E402
 
 POINTS = {"F4PM": (8850.0, 0.80), "F4N": (13450.0, 0.8925)}
 CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
 clock = time.perf_counter
 
 
-def bare_rate(name: str, h: float, mach: float, steps: int) -> float:
-    """JSBSim steps/s of bare fdm.run() from a trim at (h in m, Mach)."""
-    s = Session(name)
-    lf = load_model(name).level_flight(h, mach)
+def bare_rate(name: str, h: float, mach: float, steps: int, with_loops: bool = False) -> float:
+    """JSBSim steps/s of bare fdm.run() from a trim at (h in m, Mach): the aircraft as JSBSim loads
+    it, or (`with_loops`) loaded with the flight's loop system, engaged at level flight."""
+    model = load_model(name)
+    s = loop_session(name, model.weight_N) if with_loops else Session(name)
+    lf = model.level_flight(h, mach)
     s.set_ic(h, mach, alpha_rad=float(lf.alpha_rad), lever=float(lf.lever))
     s.trim()
+    if with_loops:
+        loop_system.engage(s, 1.0)
     run = s.fdm.run
     t0 = clock()
     for _ in range(steps):
@@ -58,16 +66,17 @@ def loop_rate(name: str, model, h: float, mach: float, steps: int, control_every
     return r.steps_per_s
 
 
-def measure(name: str, repeats: int, steps: int, control_every: int) -> tuple[list[float], list[float]]:
-    """(bare, loop) steps/s of `repeats` interleaved pairs on aircraft `name`."""
+def measure(name: str, repeats: int, steps: int, control_every: int) -> tuple[list[float], list[float], list[float]]:
+    """(bare, bare with the loop system, loop) steps/s of `repeats` interleaved triples on `name`."""
     model = load_model(name)
     h, mach = POINTS[name]
-    bare, loop = [], []
+    bare, bare_sys, loop = [], [], []
     for _ in range(repeats):
         bare.append(bare_rate(name, h, mach, steps))
         # the flight runs two passes of the range (settling + measured): steps // 2 each
         loop.append(loop_rate(name, model, h, mach, steps // 2, control_every))
-    return bare, loop
+        bare_sys.append(bare_rate(name, h, mach, steps, with_loops=True))
+    return bare, bare_sys, loop
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,18 +95,22 @@ def main(argv: list[str] | None = None) -> int:
     repeats = max(3, a.repeats)
     summary = []
     for name in names:
-        bare, loop = measure(name, repeats, a.steps, a.control_every)
-        b, l_med = statistics.median(bare), statistics.median(loop)
+        bare, bare_sys, loop = measure(name, repeats, a.steps, a.control_every)
+        b, bs, l_med = statistics.median(bare), statistics.median(bare_sys), statistics.median(loop)
         pair = statistics.median(x / y for x, y in zip(loop, bare, strict=True))
+        pair_sys = statistics.median(x / y for x, y in zip(loop, bare_sys, strict=True))
         h, mach = POINTS[name]
-        print(f"{name} at h={h:.0f} m, M={mach}: control every {a.control_every} steps "
+        print(f"{name} at h={h:.0f} m, M={mach}: Python wakes every {a.control_every} steps "
               f"({120 / a.control_every:.0f} Hz), {repeats} repeats, {a.clock} clock")
-        print(f"  bare fdm.run()  {b:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare)})")
-        print(f"  flight loop     {l_med:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in loop)})")
-        print(f"  ratio           {l_med / b:10.3f}   (of the medians)")
-        print(f"  pair ratio      {pair:10.3f}   (median of loop / bare of neighbouring runs)")
-        summary.append(f"{name} {pair:.3f}")
-    print(f"flight loop / bare fdm.run() (pair ratio; DESIGN 8 asks >= 0.90): {', '.join(summary)}")
+        print(f"  bare fdm.run()                 {b:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare)})")
+        print(f"  bare fdm.run(), loop system on {bs:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare_sys)})")
+        print(f"  flight loop                    {l_med:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in loop)})")
+        print(f"  ratio                          {l_med / b:10.3f}   (of the medians)")
+        print(f"  pair ratio                     {pair:10.3f}   (median of loop / bare of neighbouring runs; judged)")
+        print(f"  pair ratio, system in bare     {pair_sys:10.3f}   (loop / bare WITH the loop system: not judged)")
+        print(f"  loop system alone              {bs / b:10.3f}   (bare with / without it, medians)")
+        summary.append(f"{name} {pair:.3f} (system in bare: {pair_sys:.3f})")
+    print(f"flight loop / bare fdm.run() (strict pair ratio; DESIGN 8 asks >= 0.90): {', '.join(summary)}")
     return 0
 
 

@@ -5,7 +5,7 @@ atmosphere, still air). `FlightConditions` says how a flight differs, and both r
 at set-up only:
 
 - weight: JSBSim loads the aircraft with the difference added to its empty weight
-  (`Session(extra_weight_lbf=...)`, inertia unchanged); the point mass and the JSBSim runner's
+  (`AircraftChanges.extra_weight_lbf`, inertia unchanged); the point mass and the JSBSim runner's
   controllers use the model at that weight (`conditioned_model`).
 - ISA offset: JSBSim's `atmosphere/delta-T`. The point mass flies "the same atmosphere": JSBSim's
   temperature, density and speed of sound under that offset, measured from JSBSim itself on a
@@ -212,13 +212,18 @@ def conditioned_model(model: AircraftModel, conditions: FlightConditions | None)
                             engine=engine_lookup(model.name), conditions=conditions)
 
 
-def conditioned_session(aircraft: str, nominal_weight_N: float, conditions: FlightConditions | None) -> Session:
+def conditioned_session(aircraft: str, nominal_weight_N: float, conditions: FlightConditions | None,
+                        systems: tuple[str, ...] = ()) -> Session:
     """A JSBSim session under `conditions`: weight added to the empty weight, delta-T, and the
-    tailwind that every `set_ic` applies."""
-    from aircraft.session import Session  # JSBSim only where it is used: a nominal point-mass flight loads none
+    tailwind that every `set_ic` applies; `systems` (`<system>` XML text) loaded with the aircraft."""
+    from aircraft.session import (  # JSBSim only where it is used: a nominal point-mass flight loads none
+        AircraftChanges,
+        Session,
+    )
     if conditions is None or conditions.nominal:
-        return Session(aircraft)
-    sess = Session(aircraft, extra_weight_lbf=conditions.extra_weight_lbf(nominal_weight_N))
+        return Session(aircraft, changes=AircraftChanges(systems=systems))
+    extra = conditions.extra_weight_lbf(nominal_weight_N)
+    sess = Session(aircraft, changes=AircraftChanges(extra_weight_lbf=extra, systems=systems))
     sess.set_isa_offset(conditions.isa_offset_K)
     sess.tailwind_m_s = float(conditions.tailwind_m_s)
     return sess

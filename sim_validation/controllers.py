@@ -8,16 +8,17 @@ differ only in what sits below the load-factor command):
                     (a planned n replaces the curvature term), then n_c <= n_available, the
                     load factor at 85 % of min(CL_max, CL table top) at the current q
     autothrottle    tau = PI on (M_c - M), gains from the model's thrust authority b = T_mil / (m a)
-    --- JSBSim only ---
-    load-factor loop  u = nose-up elevator (normalised) = I + s (Kp_n e_n - Kq q),  dI/dt = s Ki_n e_n,
-                      e_n = n_c - n_measured,  s = q_ref / qbar  (gain schedule on dynamic pressure)
-    lever           lever = model.lever(tau) (dry: tau in [0, 1] -> lever in [0, lever_grid[-1]])
-    wings leveller  aileron = -(K_phi phi + K_p p)
+    --- point mass: n_c and tau are its controls, at its step (0.1 s) ---
+    --- JSBSim: these loops run in Python at the runner's wake (5 Hz), below them ---
+    lever           lever = model.lever(tau) (dry: tau in [0, 1] -> lever in [0, lever_grid[-1]])   (Python)
+    n-command slew, load-factor loop through the elevator (PI on n_c - n with pitch-rate damping,
+    gain schedule q_ref / qbar, anti-windup) and wings leveller: JSBSim's own `<system>` at
+    every step (120 Hz), generated from the registry's `PitchGains` (`sim_validation.loop_system`).
 
 n is measured against the model's apparent weight (`AircraftModel.apparent_weight_N`), as the
 model's `forces` and `level_flight` use it, so n = 1 is level flight in both simulators.
 
-All classes are scalar pure Python: they run inside the JSBSim loop every few steps.
+All classes are scalar pure Python: they run inside the simulators' loops.
 """
 from __future__ import annotations
 
@@ -27,14 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aircraft.registry import PitchGains
 from aircraft.units import G0_M_PER_S2
 
 # hdot_c / V beyond this is a near-vertical command: asin is replaced by the saturated angle
 _SIN_GAMMA_SATURATION = 0.99
 _GAMMA_SATURATED_RAD = 1.4
 _MIN_AUTHORITY_PER_S = 1e-6   # keeps the autothrottle gains finite for an engine without span
-_MIN_QBAR_PA = 1.0            # below this dynamic pressure the elevator schedule sits at s_max
 
 
 @dataclass
@@ -163,29 +162,3 @@ class LeverMap:
         i = bisect_right(xs, lever)
         y = ys[i - 1] + (ys[i] - ys[i - 1]) * (lever - xs[i - 1]) / (xs[i] - xs[i - 1])
         return y * y
-
-
-class ElevatorLoop:
-    """n_c -> elevator-cmd-norm (nose-up positive u, JSBSim elevator positive nose-down).
-
-    `trim_norm` is JSBSim's pitch trim (normalised, -) left by the trim; the command stays within
-    [-1, 1] together with it.
-    """
-
-    def __init__(self, gains: PitchGains, trim_norm: float = 0.0) -> None:
-        self.g = gains
-        self.integral = 0.0          # nose-up elevator on top of JSBSim's pitch trim
-        self.trim_norm = trim_norm   # fcs/pitch-trim-cmd-norm left by the trim (held fixed)
-
-    def update(self, n_cmd: float, n: float, q: float, qbar_Pa: float, dt: float) -> float:
-        """The elevator command (normalised) from the load-factor command and measurement (g),
-        the pitch rate `q` (rad/s), the dynamic pressure (Pa) and the step `dt` (s)."""
-        g = self.g
-        s = g.q_ref_Pa / qbar_Pa if qbar_Pa > _MIN_QBAR_PA else g.s_max
-        s = g.s_max if s > g.s_max else (g.s_min if s < g.s_min else s)
-        e = n_cmd - n
-        cmd = -(self.integral + s * (g.kp_n * e - g.kq * q))
-        lo, hi = -1.0 - self.trim_norm, 1.0 - self.trim_norm
-        if lo < cmd < hi or (cmd >= hi and e > 0) or (cmd <= lo and e < 0):
-            self.integral += s * g.ki_n * e * dt   # the integral is in elevator units
-        return hi if cmd > hi else (lo if cmd < lo else cmd)

@@ -176,6 +176,22 @@ class Guidance:
             return range_m - self.seg_start_range_m >= r_end
         return energy_m >= self._end_energy_m if self._end_rising else energy_m <= self._end_energy_m
 
+    def time_to_end_s(self, range_m: float, energy_m: float, ground_speed_m_s: float,
+                      energy_rate_m_s: float) -> float:
+        """The time (s) until the segment's end condition at the present ground speed (m/s) or
+        energy rate (m/s), from range and energy (m); inf when it is not being approached (or
+        the flight is done). A runner with a coarse update uses it to update at the crossing."""
+        if self.done:
+            return math.inf
+        r_end = self._range_end_m
+        if r_end is not None:
+            left, rate = r_end - (range_m - self.seg_start_range_m), ground_speed_m_s
+        elif self._end_rising:
+            left, rate = self._end_energy_m - energy_m, energy_rate_m_s
+        else:
+            left, rate = energy_m - self._end_energy_m, -energy_rate_m_s
+        return left / rate if rate > 0.0 else math.inf
+
     def _advance(self, time_s: float, range_m: float, energy_m: float, altitude_m: float) -> None:
         settling_short = self.cycle == 0 and self.settling_range_m is not None
         if settling_short or self.segment == len(self.segments) - 1:
