@@ -7,7 +7,8 @@ median of the ratios of neighbouring pairs (the steadier figure on a shared mach
 the figure judged. Bare is the strict reference: fdm.run() of the aircraft as JSBSim loads it,
 WITHOUT the flight's loop system (`sim_validation.loop_system`), whose C++ cost therefore counts
 against the loop. Beside it, labelled as such, the ratio against bare fdm.run() of the aircraft
-loaded WITH the loop system, engaged (the Python share of the loop alone). `--clock cpu` times both with this thread's CPU time instead of the wall
+loaded WITH the loop system, engaged (the Python share of the loop alone).
+`--clock cpu` times both with this thread's CPU time instead of the wall
 clock, so that other processes on a shared machine do not enter the figures (the runner's own
 clock is swapped).
 
@@ -102,9 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         h, mach = POINTS[name]
         print(f"{name} at h={h:.0f} m, M={mach}: Python wakes every {a.control_every} steps "
               f"({120 / a.control_every:.0f} Hz), {repeats} repeats, {a.clock} clock")
-        print(f"  bare fdm.run()                 {b:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare)})")
-        print(f"  bare fdm.run(), loop system on {bs:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in bare_sys)})")
-        print(f"  flight loop                    {l_med:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in loop)})")
+        for label, med, runs in (("bare fdm.run()", b, bare), ("bare fdm.run(), loop system on", bs, bare_sys),
+                                 ("flight loop", l_med, loop)):
+            print(f"  {label:30s} {med:10.0f} steps/s   (runs: {', '.join(f'{x:.0f}' for x in runs)})")
         print(f"  ratio                          {l_med / b:10.3f}   (of the medians)")
         print(f"  pair ratio                     {pair:10.3f}   (median of loop / bare of neighbouring runs; judged)")
         print(f"  pair ratio, system in bare     {pair_sys:10.3f}   (loop / bare WITH the loop system: not judged)")

@@ -23,9 +23,10 @@ Component semantics (JSBSim 1.3: FGPID.cpp, FGActuator.cpp, FGFCSChannel.h, FGFC
 outputs Kp input + total + Kd pvdot, adds Ki dt input to its total per run (`type="rect"`; `trap`
 adds Ki dt (input + previous input) / 2) unless its `<trigger>` is non-zero, and takes a new
 total when `<name>/initial-integrator-value` is written; its dt is the channel's (the step times
-`execrate`). An `<actuator>`'s rate limit starts from its input on its first run. Every property
-a component reads is the value at its run: the state at the end of the previous step, or this
-step's output of a component above it. A channel with `execute=` runs only while that property
+`execrate`). An `<actuator>`'s rate limit starts from its input on its first run. JSBSim runs
+FGPropagate first in a step and FGAuxiliary after the systems, so a component reads this step's
+states (q, phi, p) but the previous step's Nz and qbar, and this step's output of a component
+above it. A channel with `execute=` runs only while that property
 is non-zero, so the loops stay off through the set-up, the trim and the engines' settling;
 `engage` starts them.
 
@@ -53,19 +54,22 @@ WEIGHT_RATIO = f"{PREFIX}/weight-ratio"           # written by Python: W / W_app
 N_SLEWED = f"{PREFIX}/n-cmd-slewed-g"
 N_SLEW_RATE = f"{PREFIX}/n-cmd-slew-rate-g_s"
 SCHEDULE = f"{PREFIX}/pitch/gain-schedule"
-SCALED_ERROR = f"{PREFIX}/pitch/scheduled-n-error-g"
-SCALED_Q = f"{PREFIX}/pitch/scheduled-q-rad_s"
+KP = f"{PREFIX}/pitch/kp-norm_g"                  # the scheduled gains of the elevator's <pid>
+KI = f"{PREFIX}/pitch/ki-norm_g_s"
+KD = f"{PREFIX}/pitch/kd-norm_rad_s"
+N_ERROR = f"{PREFIX}/pitch/n-error-g"
 HOLD = f"{PREFIX}/pitch/integrator-hold"
 ELEVATOR = f"{PREFIX}/pitch/elevator-cmd-norm"      # the PI + damping, JSBSim's <pid>
 ELEVATOR_MIN = f"{PREFIX}/pitch/elevator-min-norm"  # -1 - trim, written when the loops engage
 ELEVATOR_MAX = f"{PREFIX}/pitch/elevator-max-norm"  # 1 - trim
 AILERON = f"{PREFIX}/roll/aileron-cmd-norm"
-RANGE_FT = f"{PREFIX}/range-ft"
 UNLAGGED_FLOW_PPS = f"{PREFIX}/unlagged-fuel-flow-pps"
 UNLAGGED_LBS = f"{PREFIX}/unlagged-fuel-lbs"
 # the integrators `engage` resets (their totals start at 0)
-INTEGRATORS = (ELEVATOR, RANGE_FT, UNLAGGED_LBS)
-FUEL_EVERY_STEPS = 4          # the unlagged fuel's flow changes with the spool (seconds): 30 Hz trapezoid
+INTEGRATORS = (ELEVATOR, UNLAGGED_LBS)
+# qbar changes over seconds: the schedule at 10 Hz is the 120 Hz one to a fraction of a percent
+SCHEDULE_EVERY_STEPS = 12
+FUEL_EVERY_STEPS = 12         # the unlagged flow follows the spool (seconds): a 10 Hz trapezoid
 
 # FGTurbine (JSBSim 1.3) floors its fuel flow at IdleFF = milthrust^0.2 * 107 pph per engine
 IDLE_FF_EXPONENT = 0.2
@@ -141,68 +145,60 @@ class UnlaggedFuelLaw:
         return "<sum>" + "".join(parts) + "</sum>" if len(parts) > 1 else parts[0]
 
 
-def _pid(name: str, input_prop: str, *, kp: float = 0.0, ki: float | None = None, ki_type: str = "rect",
-         kd: float | None = None, pvdot: str | None = None, trigger: str | None = None,
-         clip: tuple[str, str] | None = None, output: str | None = None) -> str:
-    """A JSBSim <pid>: output = kp input + total + kd pvdot, total += ki dt input (unless `trigger`)."""
-    parts = [f"<input>{input_prop}</input>", f"<kp>{kp!r}</kp>"]
-    if ki is not None:
-        parts.append(f'<ki type="{ki_type}">{ki!r}</ki>')
-    if kd is not None:
-        parts += [f"<kd>{kd!r}</kd>", f"<pvdot>{pvdot}</pvdot>"]
-    if trigger:
-        parts.append(f"<trigger>{trigger}</trigger>")
-    if clip:
-        parts.append(f"<clipto><min>{clip[0]}</min><max>{clip[1]}</max></clipto>")
-    if output:
-        parts.append(f"<output>{output}</output>")
-    return f'<pid name="{name}">{"".join(parts)}</pid>'
-
-
 def loop_system_xml(gains: PitchGains, fuel: UnlaggedFuelLaw, n_slew_per_s: float,
-                    fuel_every_steps: int = FUEL_EVERY_STEPS) -> str:
+                    schedule_every_steps: int = SCHEDULE_EVERY_STEPS, fuel_every_steps: int = FUEL_EVERY_STEPS) -> str:
     """The `<system>` element (XML text) of the fast loops for one aircraft.
 
     `n_slew_per_s` (g/s) bounds the rate of the load-factor command; `gains` are the registry's;
-    the unlagged fuel is integrated every `fuel_every_steps` JSBSim steps (trapezoid).
+    the gain schedule runs every `schedule_every_steps` JSBSim steps, the unlagged fuel is
+    integrated every `fuel_every_steps` (trapezoid).
     """
     g = gains
     q_ref_psf = g.q_ref_Pa / PSF_TO_PA
+
+    def scheduled(name: str, gain: float) -> str:
+        return (f'<fcs_function name="{name}"><function><product><v>{gain!r}</v><p>{SCHEDULE}</p></product>'
+                f'</function></fcs_function>')
+
     return f"""<system name="{PREFIX}-loops">
  <property value="0">{ENGAGED}</property>
  <property value="1">{N_CMD}</property>
  <property value="1">{WEIGHT_RATIO}</property>
  <property value="-1">{ELEVATOR_MIN}</property>
  <property value="1">{ELEVATOR_MAX}</property>
- <channel name="{PREFIX} fast loops" execute="{ENGAGED}">
-  <actuator name="{N_SLEWED}"><input>{N_CMD}</input><rate_limit>{float(n_slew_per_s)!r}</rate_limit></actuator>
+ <channel name="{PREFIX} gain schedule" execrate="{int(schedule_every_steps)}">
   <fcs_function name="{SCHEDULE}">
    <function><quotient><v>{q_ref_psf!r}</v><p>aero/qbar-psf</p></quotient></function>
    <clipto><min>{g.s_min!r}</min><max>{g.s_max!r}</max></clipto>
   </fcs_function>
-  <fcs_function name="{SCALED_ERROR}">
-   <function><product><p>{SCHEDULE}</p>
-    <difference><p>{N_SLEWED}</p><product><p>accelerations/Nz</p><p>{WEIGHT_RATIO}</p></product></difference>
-   </product></function>
-  </fcs_function>
-  <fcs_function name="{SCALED_Q}">
-   <function><product><p>{SCHEDULE}</p><p>velocities/q-rad_sec</p></product></function>
+  {scheduled(KP, -g.kp_n)}
+  {scheduled(KI, -g.ki_n)}
+  {scheduled(KD, g.kq)}
+ </channel>
+ <channel name="{PREFIX} fast loops" execute="{ENGAGED}">
+  <actuator name="{N_SLEWED}"><input>{N_CMD}</input><rate_limit>{float(n_slew_per_s)!r}</rate_limit></actuator>
+  <fcs_function name="{N_ERROR}">
+   <function><difference><p>{N_SLEWED}</p><product><p>accelerations/Nz</p><p>{WEIGHT_RATIO}</p></product></difference></function>
   </fcs_function>
   <fcs_function name="{HOLD}">
-   <description>u on a limit (+1 at the top, -1 at the bottom) times se below 0: se pushes further</description>
-   <function><lt><product><p>{SCALED_ERROR}</p>
+   <description>u on a limit (+1 at the top, -1 at the bottom) times e below 0: e pushes further</description>
+   <function><lt><product><p>{N_ERROR}</p>
     <difference><ge><p>{ELEVATOR}</p><p>{ELEVATOR_MAX}</p></ge><le><p>{ELEVATOR}</p><p>{ELEVATOR_MIN}</p></le></difference>
    </product><v>0</v></lt></function>
   </fcs_function>
-  {_pid(ELEVATOR, SCALED_ERROR, kp=-g.kp_n, ki=-g.ki_n, kd=g.kq, pvdot=SCALED_Q, trigger=HOLD,
-        clip=(ELEVATOR_MIN, ELEVATOR_MAX), output="fcs/elevator-cmd-norm")}
-  {_pid(AILERON, "attitude/phi-rad", kp=-g.k_phi, kd=-g.k_p, pvdot="velocities/p-rad_sec",
-        output="fcs/aileron-cmd-norm")}
-  {_pid(RANGE_FT, "velocities/vg-fps", ki=1.0)}
+  <pid name="{ELEVATOR}">
+   <input>{N_ERROR}</input><kp>{KP}</kp><ki type="rect">{KI}</ki><kd>{KD}</kd><pvdot>velocities/q-rad_sec</pvdot>
+   <trigger>{HOLD}</trigger><clipto><min>{ELEVATOR_MIN}</min><max>{ELEVATOR_MAX}</max></clipto>
+   <output>fcs/elevator-cmd-norm</output>
+  </pid>
+  <pid name="{AILERON}">
+   <input>attitude/phi-rad</input><kp>{-g.k_phi!r}</kp><kd>{-g.k_p!r}</kd><pvdot>velocities/p-rad_sec</pvdot>
+   <output>fcs/aileron-cmd-norm</output>
+  </pid>
  </channel>
  <channel name="{PREFIX} unlagged fuel" execute="{ENGAGED}" execrate="{int(fuel_every_steps)}">
   <fcs_function name="{UNLAGGED_FLOW_PPS}"><function>{fuel.xml_function()}</function></fcs_function>
-  {_pid(UNLAGGED_LBS, UNLAGGED_FLOW_PPS, ki=1.0, ki_type="trap")}
+  <pid name="{UNLAGGED_LBS}"><input>{UNLAGGED_FLOW_PPS}</input><ki type="trap">1</ki></pid>
  </channel>
 </system>
 """
