@@ -69,7 +69,7 @@ UNLAGGED_LBS = f"{PREFIX}/unlagged-fuel-lbs"
 INTEGRATORS = (ELEVATOR, UNLAGGED_LBS)
 # qbar changes over seconds: the schedule at 10 Hz is the 120 Hz one to a fraction of a percent
 SCHEDULE_EVERY_STEPS = 12
-FUEL_EVERY_STEPS = 4          # a 30 Hz trapezoid; read between runs it is up to 3 steps stale (see the report)
+FUEL_EVERY_STEPS = 1          # every step: read between runs the integral is stale (at 4, a +0.11 pp fake lag on F4PM)
 
 # FGTurbine (JSBSim 1.3) floors its fuel flow at IdleFF = milthrust^0.2 * 107 pph per engine
 IDLE_FF_EXPONENT = 0.2
