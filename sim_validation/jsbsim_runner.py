@@ -67,7 +67,7 @@ N_SLEW_PER_S = 1.0            # load-factor command slew limit (g/s), applied by
 # JSBSim steps per Python wake (5 Hz at 120 Hz): the path loops' fastest mode is the gamma loop
 # (0.65 rad/s) and the autothrottle's 0.12 rad/s, both far below 5 Hz; the n loop runs in JSBSim
 DEFAULT_CONTROL_EVERY = 24
-DEFAULT_RECORD_HZ = 5.0       # history rows (rounded to whole wakes: at most one row per wake)
+DEFAULT_RECORD_HZ = 10.0      # history rows (a whole number of JSBSim steps apart; a row wakes Python)
 MIN_PATH_GAIN_SCALE = 0.4     # the path loops slow with sqrt(qbar / q_ref), to this share at most
 WEIGHT_RATIO_EVERY_ROWS = 20  # the apparent-weight ratio (it drifts with h, V) is refreshed per so many rows
 FUEL_RESERVE_SHARE = 0.005    # burning fuel: out of fuel below this share of the full tanks
@@ -195,8 +195,8 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     dt = sess.dt_s
     control_every = max(1, int(control_every))
     dt_u = control_every * dt
-    rec_every = max(1, int(round(1.0 / (record_hz * dt_u))))
-    record_hz = 1.0 / (rec_every * dt_u)
+    rec_steps = max(1, int(round(1.0 / (record_hz * dt))))
+    record_hz = 1.0 / (rec_steps * dt)
 
     def result(failure: Failure | None, rec: Recorder, steps: int = 0, wall_s: float = 0.0) -> FlightResult:
         return build_flight_result(simulator="jsbsim", aircraft=name, profile=profile, guidance=guid, model=model,
@@ -217,7 +217,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
                    lever=lever_of, tau0=tau0, path_q_ref_Pa=pg.path_q_ref_Pa)
     ls.engage(sess, _weight_ratio(model, sess.altitude_m(), sess["velocities/vt-fps"] * FT_TO_M))
     with _gc_paused():
-        failure, steps, wall_s = _fly(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_every)
+        failure, steps, wall_s = _fly(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_steps)
     return result(failure, rec, steps, wall_s)
 
 
@@ -261,7 +261,7 @@ def _weight_ratio(model, h: float, v: float) -> float:
 
 
 def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec: Recorder, loops: _Loops,
-         burn_fuel: bool, control_every: int, rec_every: int) -> tuple[Failure | None, int, float]:
+         burn_fuel: bool, control_every: int, rec_steps: int) -> tuple[Failure | None, int, float]:
     """The Python loop: (failure or None, JSBSim steps, wall time of the loop in s).
 
     Between wakes JSBSim runs alone (the fast loops are its own system). Per wake the loop reads
@@ -293,8 +293,6 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     max_err = env.max_altitude_error_m
     max_steps = env.max_steps(dt)
     lbf_n, ft_m, two_g0 = LBF_TO_N, FT_TO_M, 2 * G0_M_PER_S2
-    wake_s = control_every * dt
-    rec_steps = rec_every * control_every
     wr_steps = rec_steps * WEIGHT_RATIO_EVERY_ROWS
 
     h = g_h() * ft_m
@@ -305,7 +303,9 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     vg_prev = g_vg() * ft_m
     fuel = 0.0
     steps = 0
-    n_run = control_every
+    n_run = min(control_every, rec_steps)
+    next_ctrl = control_every
+    last_ctrl = 0            # the step of the last control update (the autothrottle's interval)
     next_row = rec_steps
     next_wr = wr_steps
     lever_cmd = nodes.lever
@@ -378,22 +378,26 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
             failure = env.altitude_error_failure(t, h, h_cmd, guid.segment, guid.cycle)
             break
         gam = g_gam()
-        qbar = g_qbar() * PSF_TO_PA
-        n_av = n_av_k * interp(mach, mach_l, clt_l) * qbar
-        # the airframe's pitch response slows with sqrt(qbar): below q_ref the path loops slow
-        # with it, or they outrun the inner loop (a growing 5 s oscillation at 13 km on F4PM)
-        gs = (qbar / q_ref) ** 0.5 if qbar < q_ref else 1.0
-        s_ncmd(load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v,
-                           n_av, gs if gs > MIN_PATH_GAIN_SCALE else MIN_PATH_GAIN_SCALE))
-        mc = guid.mach_cmd
-        tau = at_update(mc, mach, dt_w) if mc == mc else guid.thrust_fraction_cmd
-        if tau != tau_of_lever:
-            tau_of_lever = tau
-            lv = lever_of(tau)
-            if lv != lever_cmd:
-                lever_cmd = lv
-                for s in s_thr:
-                    s(lv)
+        if steps >= next_ctrl:
+            # a row-only wake (rows run at twice the control rate) leaves the commands alone
+            next_ctrl = steps + control_every
+            qbar = g_qbar() * PSF_TO_PA
+            n_av = n_av_k * interp(mach, mach_l, clt_l) * qbar
+            # the airframe's pitch response slows with sqrt(qbar): below q_ref the path loops slow
+            # with it, or they outrun the inner loop (a growing 5 s oscillation at 13 km on F4PM)
+            gs = (qbar / q_ref) ** 0.5 if qbar < q_ref else 1.0
+            s_ncmd(load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v,
+                               n_av, gs if gs > MIN_PATH_GAIN_SCALE else MIN_PATH_GAIN_SCALE))
+            mc = guid.mach_cmd
+            tau = at_update(mc, mach, (steps - last_ctrl) * dt) if mc == mc else guid.thrust_fraction_cmd
+            last_ctrl = steps
+            if tau != tau_of_lever:
+                tau_of_lever = tau
+                lv = lever_of(tau)
+                if lv != lever_cmd:
+                    lever_cmd = lv
+                    for s in s_thr:
+                        s(lv)
         if steps >= next_row:
             next_row += rec_steps
             add_row(_row(t, rng, h, energy, mach, v, gam, alpha, lever_cmd, tau, guid, path.gamma_cmd_rad, fuel,
@@ -405,9 +409,11 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
         if steps >= max_steps:
             failure = env.time_limit_failure(steps, dt, guid.segment, guid.cycle)
             break
-        # wake early where the segment's end falls before the next regular wake
+        # wake for the next control update or row, or early where the segment's end falls before
+        n_run = min(next_ctrl, next_row) - steps
         t_end = to_end(rng, energy, vg, (energy - e_prev) / dt_w)
-        n_run = control_every if t_end >= wake_s else max(1, math.ceil(t_end / dt))
+        if t_end < n_run * dt:
+            n_run = max(1, math.ceil(t_end / dt))
     wall = time.perf_counter() - wall0
     if failure is not None:
         add_row(_row(steps * dt, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid, path.gamma_cmd_rad,
