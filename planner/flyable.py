@@ -165,7 +165,7 @@ def paper_cycle(model: AircraftModel, plan: Plan, E1_m: float, dE_m: float,
         where = "none" if span is None else f"{span[0] / 1e3:.2f}-{span[1] / 1e3:.2f} km"
         raise InfeasibleError(f"outside the energies where both transitions exist ({where})")
     cyc = cycle_at(model, plan.theta_N_per_s, plan.command, rel.transitions, rel.transients,
-                   plan.relaxation_solver, E1_m, dE_m, finite_range_m)
+                   plan.transient_solver(model), E1_m, dE_m, finite_range_m)
     if cyc.profile is None:
         raise InfeasibleError(cyc.reason)
     return cyc.profile

@@ -25,6 +25,7 @@ from aircraft.registry import DEFAULT_ENERGY_RANGE_M
 from aircraft.units import G0_M_PER_S2
 
 from .averaging import DEFAULT_WAVELENGTHS_M, AveragingResult, plan_averaging
+from .collocation import MESH_STEP_M, CollocationSolver
 from .command_altitudes import CommandAltitudes, command_altitudes_from_curve
 from .dynamics import specific_energy_m
 from .errors import InfeasibleError, PlanningError
@@ -44,10 +45,13 @@ from .transients import TransientSolver
 METHODS = ("relaxation", "averaging", "periodic")
 DEFAULT_N_ENERGIES = 111
 # The quick preset (tests, `validate --quick`): a coarser energy grid for validate, coarser
-# transient tables, a short wavelength sweep; the periodic optimum from the steady start only,
-# a two-period sweep and no mesh-doubling check (planner.periodic.QUICK_*).
+# transient tables on a 1 km mesh (the full plan's is 500 m), a short wavelength sweep; the
+# periodic optimum from the steady start only, a two-period sweep and no mesh-doubling check
+# (planner.periodic.QUICK_*). The coarser transient mesh moves the quick relaxation costs by
+# 0.003-0.02 % (F4PM, F4N at both theta) and takes 30-65 % off their planning time.
 QUICK_N_ENERGIES = 45
 QUICK_RELAXATION = {"n_transient_energies": 6, "fit_ranges_m": (20e3, 30e3, 40e3, 60e3)}
+QUICK_TRANSIENT_MESH_STEP_M = 1000.0
 QUICK_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3)
 
 
@@ -83,8 +87,14 @@ class Plan:
     failures: dict[str, MethodFailure] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
     model_warnings: list[str] = field(default_factory=list)
-    # the transient solver of the relaxation tables, kept to solve further cycles (the paper's)
+    # the transient solver of the relaxation tables, kept to solve further cycles (the paper's);
+    # a cached plan keeps none, and `transient_solver` builds one on the same mesh
     relaxation_solver: TransientSolver | None = field(default=None, repr=False)
+    transient_mesh_step_m: float = MESH_STEP_M
+
+    def transient_solver(self, model: AircraftModel) -> TransientSolver:
+        """The relaxation tables' transient solver, or a new one on their mesh."""
+        return self.relaxation_solver or transient_solver(model, self.transient_mesh_step_m)
 
     def failure_reason(self, method: str) -> str:
         """One line: why `method` has no result ("not planned" if it was not asked for)."""
@@ -252,7 +262,8 @@ def _note_edge_optimum(what: str, curve, energy_range_m: tuple[float, float], n_
 def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float | None,
                      dE_m: float | None, progress=None) -> None:
     t0 = time.perf_counter()
-    solver = TransientSolver(model)
+    plan.transient_mesh_step_m = QUICK_TRANSIENT_MESH_STEP_M if quick else MESH_STEP_M
+    solver = transient_solver(model, plan.transient_mesh_step_m)
     try:
         plan.relaxation = plan_relaxation(model, plan.theta_N_per_s, plan.energy_range_m, plan.command,
                                           E1_m=E1_m, dE_m=dE_m, solver=solver, progress=progress,
@@ -261,6 +272,12 @@ def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float 
     except PlanningError as e:
         plan.failures["relaxation"] = MethodFailure.of(e)
     plan.timings_s["relaxation"] = time.perf_counter() - t0
+
+
+def transient_solver(model: AircraftModel, mesh_step_m: float) -> TransientSolver:
+    """A constant-energy transient solver whose mesh has one interval per `mesh_step_m` (m)."""
+    return TransientSolver(model, CollocationSolver(model, boundary="endpoints", objective="total",
+                                                    mesh_step_m=mesh_step_m))
 
 
 def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> tuple[float, ...] | None:
