@@ -356,10 +356,13 @@ class PhaseMeshNLP:
         left, right = self._interval_nodes()
         return [0.5 * (un[left] + un[right]), 0.5 * (ut[left] + ut[right])]
 
-    def _midpoint_bounds(self, clo, chi) -> tuple[list, list]:
-        """A midpoint's control bounds: its phase's, as its left node's."""
-        left, _ = self._interval_nodes()
-        return [c[left] for c in clo], [c[left] for c in chi]
+    def _midpoint_bounds(self) -> tuple[list, list]:
+        """(lo, hi) of the midpoint controls n, tau: none. Their rows hold them to their nodes'
+        mean, which the node bounds keep in range (the tables clamp tau between iterates); bounds
+        on them would make IPOPT push every bang-bang midpoint off its limit at a warm start
+        (F4N's averaging waves then took 100-300 iterations instead of 10)."""
+        free = np.full(self.N, np.inf)
+        return [-free, -free], [free, free]
 
     def _defects(self, eq, dR, rows) -> None:
         """Separated Hermite-Simpson defects of each (state, its rate over range, scale) in `rows`:
@@ -565,7 +568,7 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         if len(self.phases) > 1:
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
-        mlo, mhi = self._midpoint_bounds(clo, chi)
+        mlo, mhi = self._midpoint_bounds()
         return np.concatenate(lo + mlo), np.concatenate(hi + mhi)
 
     def _with_midpoints(self, x: np.ndarray) -> np.ndarray:

@@ -180,7 +180,7 @@ class PeriodicOCP(PhaseMeshNLP):
 
     def bounds(self, period_m: float, period_free: bool):
         """(lbx, ubx): h in the tables, V in SPEED_RANGE_M_S, |gamma| <= GAMMA_MAX_RAD, the
-        controls (nodes, then midpoints), shares >= MIN_PHASE_SHARE, the period fixed or in
+        node controls (the midpoints free: `_midpoint_bounds`), shares >= MIN_PHASE_SHARE, the period fixed or in
         PERIOD_RANGE_M."""
         P = self.P
         hlo, hhi = self.model.altitude_range_m
@@ -190,7 +190,7 @@ class PeriodicOCP(PhaseMeshNLP):
         if len(self.phases) > 1:
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
-        mlo, mhi = self._midpoint_bounds(clo, chi)
+        mlo, mhi = self._midpoint_bounds()
         lo += mlo
         hi += mhi
         p_lo, p_hi = PERIOD_RANGE_M if period_free else (period_m, period_m)
