@@ -194,6 +194,9 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
+    tp = time.perf_counter()
+    if any(m in methods for m in METHODS):     # the methods' NLPs differentiate the tables
+        model.prepare_symbolic()
     t0 = time.perf_counter()
     ss = steady_state_curve(model, theta_N_per_s, energy_range_m=energy_range_m, n_energies=n_energies)
     t1 = time.perf_counter()
@@ -205,7 +208,7 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     plan = Plan(aircraft=model.name, theta_N_per_s=theta_N_per_s, weight_N=float(model.weight_N),
                 energy_range_m=(float(energy_range_m[0]), float(energy_range_m[1])), steady=ss,
                 chattering=ch, command=cmd, methods=tuple(methods),
-                timings_s={"steady_state": t1 - t0, "chattering": t2 - t1,
+                timings_s={"table_derivatives": t0 - tp, "steady_state": t1 - t0, "chattering": t2 - t1,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])))
     if "relaxation" in methods:
