@@ -250,7 +250,10 @@ class TableGroup:
 
     @cached_property
     def function(self) -> ca.Function:
-        """The group's B-spline: one output row per member, in `tables` order."""
+        """The group's B-spline: one output row per member, in `tables` order (a table alone:
+        its own)."""
+        if len(self.tables) == 1:
+            return self.tables[0].function
         name = "_".join(t.name for t in self.tables)
         return _bspline_function(name, self.tables[0].knots, [t.coeffs for t in self.tables])
 
