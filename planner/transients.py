@@ -36,7 +36,7 @@ from scipy.interpolate import PchipInterpolator
 from aircraft.fileio import finite_or_none
 from aircraft.splines import LinearInterpolant
 
-from .collocation import CollocationSolution, CollocationSolver
+from .collocation import MESH_STEP_M, CollocationSolution, CollocationSolver
 from .errors import SolverError
 
 DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)   # final ranges R_f the line is fitted to
@@ -80,6 +80,17 @@ class TransientSweep:
         return bool(np.isfinite(self.intercept_N))
 
     @property
+    def intercept_uncertainty_N(self) -> float:
+        """|residual| + |sensitivity| (N): how far the fit itself can move the zero-range cost."""
+        return abs(self.residual_N) + abs(self.sensitivity_N)
+
+    @property
+    def intercept_below_zero(self) -> bool:
+        """The zero-range cost is below zero beyond its uncertainty: not fit noise, the fit is
+        wrong there (a transient's cost is bounded below by the hull). False when NaN."""
+        return bool(-self.intercept_N > self.intercept_uncertainty_N)
+
+    @property
     def shortest_converged_range_m(self) -> float:
         """The shortest R_f (m) that converged, NaN if none did."""
         ok = [s.final_range_m for s in self.solutions if s.converged]
@@ -107,6 +118,13 @@ def linear_fit(ranges_m, costs_N):
     coef, *_ = np.linalg.lstsq(A, c, rcond=None)
     res = c - A @ coef
     return float(coef[0]), float(coef[1]), float(np.sqrt(np.mean(res**2)))
+
+
+def _swept(energy_m, h_start_m, h_end_m, by_range: dict, fit_ranges: list[float]) -> TransientSweep:
+    """The sweep of every solve in `by_range` (by R_f, m) with the line through `fit_ranges`."""
+    sols = [by_range[r] for r in sorted(by_range)]
+    return TransientSweep(float(energy_m), float(h_start_m), float(h_end_m), np.array([s.final_range_m for s in sols]),
+                          sols, tuple(fit_ranges), *_fit([by_range[r] for r in fit_ranges]))
 
 
 def _fit(fit: list[CollocationSolution]) -> tuple[float, float, float, float]:
@@ -139,9 +157,11 @@ def _rescaled_guess(sol: CollocationSolution | None, h0: float, hf: float) -> Co
 class TransientSolver:
     """Constant-energy transients with one parametric collocation solver (built once per mesh)."""
 
-    def __init__(self, model, collocation: CollocationSolver | None = None):
+    def __init__(self, model, collocation: CollocationSolver | None = None, mesh_step_m: float = MESH_STEP_M):
+        """`mesh_step_m` (m): one interval per so many metres of R_f (when no `collocation` is given)."""
         self.model = model
-        self.collocation = collocation or CollocationSolver(model, boundary="endpoints", objective="total")
+        self.collocation = collocation or CollocationSolver(model, boundary="endpoints", objective="total",
+                                                            mesh_step_m=mesh_step_m)
 
     def solve(self, energy_m, final_range_m, h_start_m, h_end_m, theta_N_per_s, guess=None) -> CollocationSolution:
         """One transient at E (m) over R_f (m) from h_start_m to h_end_m, theta in N/s; `guess`,
@@ -176,19 +196,15 @@ class TransientSolver:
         by_range = {s.final_range_m: s for s in sols}
         fit_ranges = sorted(float(r) for r in fit_ranges_m)
         self._polish_outliers(by_range, fit_ranges, energy_m, h_start_m, h_end_m, theta_N_per_s, tried)
-        j0, slope, rms, sens = _fit([by_range[r] for r in fit_ranges])
-        if j0 < -(abs(rms) + abs(sens)):
-            # a zero-range cost below zero beyond the fit's uncertainty fails the table
-            # (TransientTable): before that, every fit point a hair above the line through the
-            # others is re-solved from the default guess and its neighbours (F4N's transients
-            # have local optima 1 N apart on 2000-5000 N, enough to tilt the line)
+        sw = _swept(energy_m, h_start_m, h_end_m, by_range, fit_ranges)
+        if sw.intercept_below_zero:
+            # which fails the table (TransientTable): before that, every fit point a hair above
+            # the line through the others is re-solved from the default guess and its neighbours
+            # (F4N's transients have local optima 1 N apart on 2000-5000 N, enough to tilt the line)
             self._polish_outliers(by_range, fit_ranges, energy_m, h_start_m, h_end_m, theta_N_per_s, tried,
                                   floor_N=STRICT_OUTLIER_FLOOR_N, rel=0.0, rms_factor=0.0)
-            j0, slope, rms, sens = _fit([by_range[r] for r in fit_ranges])
-        sols = [by_range[r] for r in sorted(by_range)]
-        return TransientSweep(float(energy_m), float(h_start_m), float(h_end_m),
-                              np.array([s.final_range_m for s in sols]), sols, tuple(sorted(fit_ranges_m)),
-                              j0, slope, rms, sens)
+            sw = _swept(energy_m, h_start_m, h_end_m, by_range, fit_ranges)
+        return sw
 
     def _polish_outliers(self, by_range, fit_ranges, energy_m, h0, hf, theta, tried: set,
                          floor_N: float = OUTLIER_FLOOR_N, rel: float = OUTLIER_REL, rms_factor: float = 3.0):
@@ -250,8 +266,8 @@ class TransientTable:
         below zero it was against the fit's own uncertainty (residual + sensitivity, N)."""
         notes = []
         for s in (s for s, k in zip(self.sweeps, ok, strict=True) if k and s.intercept_N < 0):
-            unc = abs(s.residual_N) + abs(s.sensitivity_N)
-            if -s.intercept_N > unc:   # not fit noise: the fit itself is wrong there
+            unc = s.intercept_uncertainty_N
+            if s.intercept_below_zero:
                 raise SolverError(f"transient at E {s.energy_m:.0f} m: zero-range cost {s.intercept_N:.2f} N is "
                                   f"below zero beyond the fit's uncertainty {unc:.2f} N")
             notes.append(f"transient at E {s.energy_m:.0f} m: zero-range cost {s.intercept_N:.2f} N clipped to 0 "
