@@ -25,7 +25,7 @@ from aircraft.registry import DEFAULT_ENERGY_RANGE_M
 from aircraft.units import G0_M_PER_S2
 
 from .averaging import DEFAULT_WAVELENGTHS_M, AveragingResult, plan_averaging
-from .collocation import MESH_STEP_M, CollocationSolver
+from .collocation import MESH_STEP_M
 from .command_altitudes import CommandAltitudes, command_altitudes_from_curve
 from .dynamics import specific_energy_m
 from .errors import InfeasibleError, PlanningError
@@ -94,7 +94,7 @@ class Plan:
 
     def transient_solver(self, model: AircraftModel) -> TransientSolver:
         """The relaxation tables' transient solver, or a new one on their mesh."""
-        return self.relaxation_solver or transient_solver(model, self.transient_mesh_step_m)
+        return self.relaxation_solver or TransientSolver(model, mesh_step_m=self.transient_mesh_step_m)
 
     def failure_reason(self, method: str) -> str:
         """One line: why `method` has no result ("not planned" if it was not asked for)."""
@@ -195,7 +195,7 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
     tp = time.perf_counter()
-    if any(m in methods for m in METHODS):     # the methods' NLPs differentiate the tables
+    if methods:     # the methods' NLPs differentiate the tables
         model.prepare_symbolic()
     t0 = time.perf_counter()
     ss = steady_state_curve(model, theta_N_per_s, energy_range_m=energy_range_m, n_energies=n_energies)
@@ -266,7 +266,7 @@ def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float 
                      dE_m: float | None, progress=None) -> None:
     t0 = time.perf_counter()
     plan.transient_mesh_step_m = QUICK_TRANSIENT_MESH_STEP_M if quick else MESH_STEP_M
-    solver = transient_solver(model, plan.transient_mesh_step_m)
+    solver = TransientSolver(model, mesh_step_m=plan.transient_mesh_step_m)
     try:
         plan.relaxation = plan_relaxation(model, plan.theta_N_per_s, plan.energy_range_m, plan.command,
                                           E1_m=E1_m, dE_m=dE_m, solver=solver, progress=progress,
@@ -275,12 +275,6 @@ def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float 
     except PlanningError as e:
         plan.failures["relaxation"] = MethodFailure.of(e)
     plan.timings_s["relaxation"] = time.perf_counter() - t0
-
-
-def transient_solver(model: AircraftModel, mesh_step_m: float) -> TransientSolver:
-    """A constant-energy transient solver whose mesh has one interval per `mesh_step_m` (m)."""
-    return TransientSolver(model, CollocationSolver(model, boundary="endpoints", objective="total",
-                                                    mesh_step_m=mesh_step_m))
 
 
 def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> tuple[float, ...] | None:
