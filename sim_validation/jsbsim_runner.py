@@ -178,8 +178,9 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
                conditions: FlightConditions | None = None) -> FlightResult:
     """Fly `profile` in JSBSim: the settling pass and `cycles` measured cycles (profile's default).
 
-    `control_every` is the JSBSim steps per Python wake; `record_hz` (1/s) is rounded to a whole
-    number of wakes; `max_altitude_error_m` (m) and `time_limit_s` (s, default
+    `control_every` is the JSBSim steps per control update; `record_hz` (1/s) is rounded to a
+    whole number of JSBSim steps (a row between updates wakes Python for the row only);
+    `max_altitude_error_m` (m) and `time_limit_s` (s, default
     `envelope.time_limit_for`) bound the flight. Never raises on a divergence: the result is
     "failed" with a named kind and reason. `conditions` (weight, ISA offset, wind;
     `sim_validation.conditions`) are applied at set-up: the session's weight, atmosphere and IC

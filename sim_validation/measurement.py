@@ -10,8 +10,9 @@ exact cumulative fuel (headline and unlagged), time and range at each, and the l
   lost: JSBSim's own tank drain on both aircraft (F4N: its J79s' lagged fuel flow; F4PM: its
   fuel system's thrust / Isp drain, no lag), the point mass: the model's steady fuel flow;
 - `cost_sim_unlagged_N_per_km`: the same with the unlagged fuel JSBSim itself computes
-  (`jsbsim_runner.UnlaggedFuel`: thrust x tsfc floored at FGTurbine's idle fuel flow, plus
-  F4PM's ideal-fuel-flow-pps); the point mass has no lag, its unlagged is its own fuel;
+  (`loop_system.UnlaggedFuelLaw`, integrated by JSBSim at every step: thrust x tsfc floored at
+  FGTurbine's idle fuel flow, plus F4PM's ideal-fuel-flow-pps); the point mass has no lag, its
+  unlagged is its own fuel;
 - `lag_share_pp` = 100 (headline - unlagged) / predicted: what the engine's fuel-flow lag
   alone moves the cost by, in percentage points of the prediction;
 - the energy-drift correction: `energy_change_m` = E(end) - E(start) of the measured cycles,
