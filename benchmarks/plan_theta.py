@@ -2,7 +2,9 @@
 
 The whole `compute_plan` of `cruise-dash plan` (steady state, chattering, command altitudes and
 every method of `planner.plan.METHODS`, the full preset unless --quick) on both F-4s, uncached,
-in this one process, repeats interleaved between the aircraft; the median per aircraft is the
+in this one process, repeats interleaved between the aircraft (the model is loaded once:
+its tables' derivative B-splines, 1.7 s on F4PM, are built in the first run only, the
+`table_derivatives` stage, and a `cruise-dash plan` pays them every time); the median per aircraft is the
 figure judged, with the plan's own per-stage timings (median) beside it.
 
     .venv/bin/python benchmarks/plan_theta.py [--aircraft all|F4PM|F4N] [--theta 0] [--repeats 3] [--quick]
