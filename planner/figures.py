@@ -23,10 +23,15 @@ from .hodograph import ChatteringCurve, hodograph  # noqa: E402
 from .steady_state import SteadyStateCurve  # noqa: E402
 
 
-def save_figure(fig, path: Path) -> Path:
-    """PNG written atomically (aircraft.fileio); the figure is closed either way."""
+def save_figure(fig, path: Path, laid_out: bool = False) -> Path:
+    """PNG written atomically (aircraft.fileio); the figure is closed either way.
+
+    The canvas is cropped to what is drawn (`bbox_inches="tight"`), unless `laid_out`: the
+    figure's own layout (tight_layout, fixed margins) already fills it, and the crop would only
+    add a second full draw (40 % of a flight figure's time)."""
+    crop = None if laid_out else "tight"
     try:
-        return write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight"),
+        return write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, bbox_inches=crop),
                           suffix=".png.tmp")
     finally:
         plt.close(fig)

@@ -20,7 +20,7 @@ from .transients import linear_fit  # noqa: E402
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    return save_figure(fig, path)
+    return save_figure(fig, path, laid_out=True)
 
 
 def _label(ax, xlabel: str, ylabel: str, title: str, legend: bool = True) -> None:

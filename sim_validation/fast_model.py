@@ -56,10 +56,7 @@ class _Grid2:
     def __call__(self, x, y):
         i, tx = _cell(x, self.x0, self.dx, self.nx)
         j, ty = _cell(y, self.y0, self.dy, self.ny)
-        r0, r1 = self.v[i], self.v[i + 1]
-        a = r0[j] + (r0[j + 1] - r0[j]) * ty
-        b = r1[j] + (r1[j + 1] - r1[j]) * ty
-        return a + (b - a) * tx
+        return _bilinear(self.v, i, tx, j, ty)
 
 
 class FastModel:
@@ -97,20 +94,49 @@ class FastModel:
 
     def apparent_weight_N(self, h: float, v: float) -> float:
         """AircraftModel.apparent_weight_N on the grids [N] (h in m, v in m/s)."""
-        return self.weight_N * (self.g(h) - v * v / self.r(h)) / G0_M_PER_S2
+        return self._apparent_weight_N(self.g(h), self.r(h), v)
+
+    def _apparent_weight_N(self, g_m_s2: float, radius_m: float, v: float) -> float:
+        return self.weight_N * (g_m_s2 - v * v / radius_m) / G0_M_PER_S2
 
     def forces(self, h: float, mach: float, tau: float, n: float) -> tuple[float, float, float, float, float]:
-        """(thrust_N, drag_N, excess_N, alpha_rad, apparent weight_N) as AircraftModel.forces."""
-        a = self.a(h)
+        """(thrust_N, drag_N, excess_N, alpha_rad, apparent weight_N) as AircraftModel.forces.
+
+        The grids' own interpolations written out on shared cells (the runner's hot path: each
+        grid on the same axes finds its cell once; the same arithmetic, the same numbers)."""
+        atm, eng, pol = self.a, self.ti, self.alpha
+        i, t = _cell(h, atm.x0, atm.dx, atm.n)
+        av = atm.v
+        a = av[i] + (av[i + 1] - av[i]) * t
         v = mach * a
-        qs = 0.5 * self.rho(h) * v * v * self.S
-        ti = self.ti(h, mach)
-        thrust = ti + tau * (self.tm(h, mach) - ti)
-        w_app = self.apparent_weight_N(h, v)
-        cl = thrust_lift_fixed_point(self.alpha, mach, n * w_app, qs, math.sin, thrust)[0]
-        alpha = self.alpha(mach, cl)
-        drag = qs * self.cd(mach, cl)
+        rv = self.rho.v
+        qs = 0.5 * (rv[i] + (rv[i + 1] - rv[i]) * t) * v * v * self.S
+        gv, radv = self.g.v, self.r.v
+        w_app = self._apparent_weight_N(gv[i] + (gv[i + 1] - gv[i]) * t, radv[i] + (radv[i + 1] - radv[i]) * t, v)
+        i, tx = _cell(h, eng.x0, eng.dx, eng.nx)
+        j, ty = _cell(mach, eng.y0, eng.dy, eng.ny)
+        ti, tm = _bilinear(eng.v, i, tx, j, ty), _bilinear(self.tm.v, i, tx, j, ty)
+        thrust = ti + tau * (tm - ti)
+        i, tx = _cell(mach, pol.x0, pol.dx, pol.nx)
+        c0, dc, nc, alv = pol.y0, pol.dy, pol.ny, pol.v
+
+        def alpha_at(_mach, cl):
+            j, ty = _cell(cl, c0, dc, nc)
+            return _bilinear(alv, i, tx, j, ty)
+
+        cl = thrust_lift_fixed_point(alpha_at, mach, n * w_app, qs, math.sin, thrust)[0]
+        j, ty = _cell(cl, c0, dc, nc)
+        alpha = _bilinear(alv, i, tx, j, ty)
+        drag = qs * _bilinear(self.cd.v, i, tx, j, ty)
         return thrust, drag, thrust * math.cos(alpha) - drag, alpha, w_app
+
+
+def _bilinear(v, i, tx, j, ty):
+    """`_Grid2`'s interpolation of the values v at cell (i, j), fractions (tx, ty)."""
+    r0, r1 = v[i], v[i + 1]
+    a = r0[j] + (r0[j + 1] - r0[j]) * ty
+    b = r1[j] + (r1[j + 1] - r1[j]) * ty
+    return a + (b - a) * tx
 
 
 _FAST: dict[int, tuple[object, FastModel]] = {}

@@ -12,9 +12,10 @@ import numpy as np  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 from planner.figures import save_figure  # noqa: E402
 
-
-def _save(fig, path: Path) -> Path:
-    return save_figure(fig, path)
+# planned_vs_flown's margins (figure fractions): its labels are fixed strings and its ticks short
+# numbers, so fixed margins hold them, and the figure skips the two layout passes (tight_layout
+# and the crop: a full draw each, 60 % of its time)
+FLIGHT_FIGURE_MARGINS = dict(left=0.08, right=0.985, bottom=0.065, top=0.935, hspace=0.1)
 
 
 def planned_vs_flown(path: Path, profile, res, meas, status: str | None = None) -> Path:
@@ -42,8 +43,8 @@ def planned_vs_flown(path: Path, profile, res, meas, status: str | None = None) 
     gap = f", corrected gap {meas.gap_pct:+.2f} %, lag {meas.lag_share_pp:+.2f} pp" if meas is not None else ""
     fig.suptitle(f"{profile.aircraft} {profile.method} on {res.simulator}, theta "
                  f"{profile.theta_N_per_s:.2f} N/s: {status or res.status}{gap}")
-    fig.tight_layout()
-    return _save(fig, path)
+    fig.subplots_adjust(**FLIGHT_FIGURE_MARGINS)
+    return save_figure(fig, path, laid_out=True)
 
 
 def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], energies: dict) -> Path:
@@ -95,4 +96,4 @@ def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], en
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path, laid_out=True)
