@@ -418,12 +418,24 @@ def hodograph(model, energy_m: float, theta_N_per_s: float, n_alt: int = DEFAULT
               n_tau: int = DEFAULT_N_TAU) -> Hodograph:
     """Grid, lower hull and chattering point at one energy E (m), theta (N/s), for figures and
     inspection."""
-    ss = steady_state_points(model, [energy_m], theta_N_per_s)
-    pts, (hgrid, tgrid, ev, hulls) = chattering_points(model, [energy_m], theta_N_per_s, n_alt, n_tau,
+    return hodographs(model, [energy_m], theta_N_per_s, n_alt, n_tau)[0]
+
+
+def hodographs(model, energies_m, theta_N_per_s: float, n_alt: int = DEFAULT_N_ALT,
+               n_tau: int = DEFAULT_N_TAU) -> list[Hodograph]:
+    """`hodograph` at each energy of `energies_m` (m), vectorised over the energies (one grid
+    evaluation for all: a dozen energies cost little more than one)."""
+    e = np.atleast_1d(np.asarray(energies_m, float))
+    ss = steady_state_points(model, e, theta_N_per_s)
+    pts, (hgrid, tgrid, ev, hulls) = chattering_points(model, e, theta_N_per_s, n_alt, n_tau,
                                                         steady=ss, return_grid=True)
-    hv = hulls[0] if hulls[0] is not None else np.array([], int)
-    r, c = ev.energy_rate_m_per_m[0], ev.cost_N_per_m[0]
-    return Hodograph(float(energy_m), theta_N_per_s, hgrid[0], tgrid, r, c, r.flat[hv], c.flat[hv], pts[0], ss[0])
+    out = []
+    for i, energy in enumerate(e):
+        hv = hulls[i] if hulls[i] is not None else np.array([], int)
+        r, c = ev.energy_rate_m_per_m[i], ev.cost_N_per_m[i]
+        out.append(Hodograph(float(energy), theta_N_per_s, hgrid[i], tgrid, r, c, r.flat[hv], c.flat[hv],
+                             pts[i], ss[i]))
+    return out
 
 
 def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_m=DEFAULT_ENERGY_RANGE_M,

@@ -21,7 +21,7 @@ from aircraft.units import G0_M_PER_S2
 from planner.dynamics import specific_energy_m
 from planner.figures import write_figures
 from planner.flyable import QUICK_STEADY_RANGE_M
-from planner.hodograph import hodograph
+from planner.hodograph import hodographs
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, method_figures
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
@@ -121,8 +121,8 @@ def plan_series(model, plan: Plan, quick: bool) -> dict:
     ch = plan.chattering.points
     hods = []
     lo, hi = plan.energy_range_m
-    for E in np.linspace(lo, hi, QUICK_PLAN_RRD_HODOGRAPHS if quick else PLAN_RRD_HODOGRAPHS):
-        hg = hodograph(model, float(E), plan.theta_N_per_s)
+    energies = np.linspace(lo, hi, QUICK_PLAN_RRD_HODOGRAPHS if quick else PLAN_RRD_HODOGRAPHS)
+    for E, hg in zip(energies, hodographs(model, energies, plan.theta_N_per_s), strict=True):
         lines = [np.column_stack([hg.energy_rate_m_per_m[i], hg.cost_N_per_m[i] * 1e3])
                  for i in range(0, len(hg.altitude_m), max(1, len(hg.altitude_m) // HODOGRAPH_LINES))]
         lines = [line[np.all(np.isfinite(line), axis=1)] for line in lines]

@@ -23,7 +23,14 @@ from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M  # noqa: E4
 from aircraft.tables import TABLES_DIR  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 from planner.command_altitudes import command_altitudes_from_curve  # noqa: E402
-from planner.hodograph import chattering_curve, chattering_points, hodograph, lower_hull, lower_hull_monotone  # noqa: E402
+from planner.hodograph import (  # noqa: E402
+    chattering_curve,
+    chattering_points,
+    hodograph,
+    hodographs,
+    lower_hull,
+    lower_hull_monotone,
+)
 from planner.steady_state import steady_state_curve, steady_state_points  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 
@@ -114,6 +121,17 @@ def test_hodograph_object_at_one_energy():
     assert hg.energy_rate_m_per_m.shape == (len(hg.altitude_m), len(hg.thrust_fraction))
     assert np.all(np.diff(hg.hull_energy_rate) > 0)
     assert hg.chattering.cost_N_per_m < hg.steady.cost_N_per_m
+
+
+def test_hodographs_over_energies_are_each_energys_own():
+    # the vectorised grid must not let one energy's rows leak into another's hull or polish
+    ac = syn.nonconvex_aircraft()
+    energies = [9000.0, 12000.0, 14500.0]
+    for one, many in zip((hodograph(ac, e, 0.0) for e in energies), hodographs(ac, energies, 0.0), strict=True):
+        assert many.energy_m == one.energy_m
+        np.testing.assert_array_equal(many.cost_N_per_m, one.cost_N_per_m)
+        np.testing.assert_array_equal(many.hull_cost_N_per_m, one.hull_cost_N_per_m)
+        assert many.chattering.cost_N_per_m == pytest.approx(one.chattering.cost_N_per_m, rel=1e-12)
 
 
 # -- properties: c_ch <= c_ss, hull exact, infeasible kept ------------------------------------
