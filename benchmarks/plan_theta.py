@@ -2,12 +2,15 @@
 
 The whole `compute_plan` of `cruise-dash plan` (steady state, chattering, command altitudes and
 every method of `planner.plan.METHODS`, the full preset unless --quick) on both F-4s, uncached,
-in this one process, repeats interleaved between the aircraft (the model is loaded once:
+in this process and, as `plan` does, on this machine's cores (--processes: the relaxation
+transients and the periodic starts are forked, `planner.parallel`), repeats interleaved between
+the aircraft (the model is loaded once:
 its tables' derivative B-splines, 1.7 s on F4PM, are built in the first run only, the
 `table_derivatives` stage, and a `cruise-dash plan` pays them every time); the median per aircraft is the
 figure judged, with the plan's own per-stage timings (median) beside it.
 
     .venv/bin/python benchmarks/plan_theta.py [--aircraft all|F4PM|F4N] [--theta 0] [--repeats 3] [--quick]
+                                              [--processes N]
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ from aircraft.registry import AIRCRAFT_NAMES, facts  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, compute_plan  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
+from sim_validation.executor import default_workers  # noqa: E402
 
 TARGET_S = {"F4PM": 15.0, "F4N": 20.0}
 
@@ -34,6 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--theta", default="0")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="the quick preset (validate --quick)")
+    ap.add_argument("--processes", type=int, default=default_workers(),
+                    help=f"planning processes (default this machine's cores, {default_workers()}, as `plan`)")
     a = ap.parse_args(argv)
     theta = parse_theta(a.theta)
     names = list(AIRCRAFT_NAMES) if a.aircraft == "all" else [a.aircraft]
@@ -44,14 +50,16 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(max(1, a.repeats)):
         for n in names:
             t0 = time.perf_counter()
-            plan = compute_plan(models[n], theta, facts(n).energy_range_m, n_e, METHODS, a.quick)
+            plan = compute_plan(models[n], theta, facts(n).energy_range_m, n_e, METHODS, a.quick,
+                                processes=a.processes)
             runs[n].append(time.perf_counter() - t0)
             for k, v in plan.timings_s.items():
                 stages[n].setdefault(k, []).append(v)
     for n in names:
         med = statistics.median(runs[n])
         st = ", ".join(f"{k} {statistics.median(v):.1f}" for k, v in stages[n].items())
-        print(f"{n} theta {theta:g} N/s, methods {', '.join(METHODS)}{' (quick)' if a.quick else ''}: "
+        print(f"{n} theta {theta:g} N/s, methods {', '.join(METHODS)}{' (quick)' if a.quick else ''}, "
+              f"{a.processes} process{'es' if a.processes > 1 else ''}: "
               f"median {med:.1f} s of {len(runs[n])} (runs {', '.join(f'{x:.1f}' for x in runs[n])}); "
               f"target {TARGET_S.get(n, float('nan')):g} s, ratio {med / TARGET_S.get(n, float('nan')):.2f}")
         print(f"  stages (median s): {st}")

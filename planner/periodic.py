@@ -52,6 +52,7 @@ from .averaging import HamiltonianEstimate
 from .collocation import MIN_PHASE_SHARE, Phase, integrate_controls
 from .dynamics import PointMass
 from .errors import InfeasibleError, SolverError
+from .parallel import map_forked
 from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
 from .profile import EndCondition, Prediction, Profile, Segment
 from .profile_check import tables_sha256
@@ -628,16 +629,18 @@ def make_starts(model, theta_N_per_s: float, steady_point, relaxation, averaging
 
 def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, relaxation=None, averaging=None,
                   command=None, periods_m=DEFAULT_PERIODS_M, start_classes=START_CLASSES,
-                  solver: PeriodicSolver | None = None, mesh_check_on: bool = True) -> PeriodicResult:
+                  solver: PeriodicSolver | None = None, mesh_check_on: bool = True,
+                  processes: int = 1) -> PeriodicResult:
     """The periodic optimum at theta [N/s] (module docstring). `steady_point` is the plan's steady
     optimum; `relaxation`, `averaging`, `command` the plan's results for their starts (None: that
     start is not made, and a note says so). `mesh_check_on` False (the quick preset): no mesh
     doubling and no structure refinement of the best (its minimum-principle check is still
-    reported). Raises InfeasibleError if no start converges."""
+    reported). The starts are independent and run on `processes` forked processes
+    (`planner.parallel`; the same outcomes). Raises InfeasibleError if no start converges."""
     t0 = time.perf_counter()
     solver = solver or PeriodicSolver(model, energy_range_m)
     starts, notes = make_starts(model, theta_N_per_s, steady_point, relaxation, averaging, command, start_classes)
-    outcomes = [solver.optimise(c, g, p, theta_N_per_s) for c, g, p in starts]
+    outcomes = map_forked(lambda start: solver.optimise(*start, theta_N_per_s), starts, processes)
     timings = {"starts": time.perf_counter() - t0}
     cycles = [o for o in outcomes if o.is_cycle and o.solution.phase_shares is not None
               and len(o.solution.phase_shares) > 1]

@@ -182,7 +182,7 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                  n_energies: int = DEFAULT_N_ENERGIES, methods: Sequence[str] = METHODS, quick: bool = False,
                  E1_m: float | None = None, dE_m: float | None = None,
                  averaging_energy_m: float | None = None, wavelength_m: float | None = None,
-                 progress=None, averaging_progress=None) -> Plan:
+                 progress=None, averaging_progress=None, processes: int = 1) -> Plan:
     """Plan every method at theta (N/s) over `energy_range_m` (m) sampled at `n_energies`.
 
     `methods`: the oscillations beside steady state and chattering (a subset of METHODS).
@@ -190,7 +190,10 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     (m) evaluate that cycle instead of the optimum. Averaging: the frozen energy (m; default
     where chattering gains most) and an extra wavelength (m) added to the sweep. `progress(done,
     total)`: called as the relaxation transients are solved (the long part of a plan);
-    `averaging_progress(done, total)`: as the averaging wavelengths are solved."""
+    `averaging_progress(done, total)`: as the averaging wavelengths are solved. `processes`: the
+    relaxation's transient sweeps and the periodic starts run on this many forked processes
+    (`planner.parallel`; the same plan for any number; more than 1 only where the caller is not
+    itself a pool's worker)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
@@ -212,12 +215,12 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])))
     if "relaxation" in methods:
-        _plan_relaxation(model, plan, quick, E1_m, dE_m, progress)
+        _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes)
     if "averaging" in methods:
         _plan_averaging(model, plan, quick, averaging_energy_m, wavelength_m, averaging_progress)
     _plan_global_bound(model, plan)
     if "periodic" in methods:
-        _plan_periodic(model, plan, quick)
+        _plan_periodic(model, plan, quick, processes)
     return plan
 
 
@@ -231,7 +234,7 @@ def _plan_global_bound(model: AircraftModel, plan: Plan) -> None:
     plan.timings_s["global_bound"] = time.perf_counter() - t0
 
 
-def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool) -> None:
+def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool, processes: int = 1) -> None:
     """The periodic optimum, started from this plan's steady optimum, relaxation and averaging."""
     t0 = time.perf_counter()
     try:
@@ -241,7 +244,7 @@ def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool) -> None:
                                       plan.relaxation, plan.averaging, plan.command,
                                       periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
                                       start_classes=QUICK_START_CLASSES if quick else START_CLASSES,
-                                      mesh_check_on=not quick)
+                                      mesh_check_on=not quick, processes=processes)
     except PlanningError as e:
         plan.failures["periodic"] = MethodFailure.of(e)
     plan.timings_s["periodic"] = time.perf_counter() - t0
@@ -263,13 +266,13 @@ def _note_edge_optimum(what: str, curve, energy_range_m: tuple[float, float], n_
 
 
 def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float | None,
-                     dE_m: float | None, progress=None) -> None:
+                     dE_m: float | None, progress=None, processes: int = 1) -> None:
     t0 = time.perf_counter()
     plan.transient_mesh_step_m = QUICK_TRANSIENT_MESH_STEP_M if quick else MESH_STEP_M
     solver = TransientSolver(model, mesh_step_m=plan.transient_mesh_step_m)
     try:
         plan.relaxation = plan_relaxation(model, plan.theta_N_per_s, plan.energy_range_m, plan.command,
-                                          E1_m=E1_m, dE_m=dE_m, solver=solver, progress=progress,
+                                          E1_m=E1_m, dE_m=dE_m, solver=solver, progress=progress, processes=processes,
                                           **(QUICK_RELAXATION if quick else {}))
         plan.relaxation_solver = solver
     except PlanningError as e:

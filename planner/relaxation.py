@@ -365,9 +365,10 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
                     n_transient_energies: int = DEFAULT_N_TRANSIENT_ENERGIES, fit_ranges_m=DEFAULT_FIT_RANGES_M,
                     extra_ranges_m=DEFAULT_EXTRA_RANGES_M, finite_range_m: float = DEFAULT_FINITE_RANGE_M,
                     dE_min_m: float = MIN_DELTA_E_M, solver: TransientSolver | None = None,
-                    progress=None) -> RelaxationResult:
-    """Relaxation oscillation at one theta: transitions, transients, cost map, best cycle, finite
-    prediction and profile. Infeasible everywhere -> a result with NaN costs and a note, no profile."""
+                    progress=None, processes: int = 1) -> RelaxationResult:
+    """Relaxation oscillation at one theta: transitions, transients (on `processes` forked
+    processes: `transients.transient_table`), cost map, best cycle, finite prediction and profile.
+    Infeasible everywhere -> a result with NaN costs and a note, no profile."""
     t0 = time.perf_counter()
     timings = {}
     solver = solver or TransientSolver(model)
@@ -387,7 +388,7 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
     t1 = time.perf_counter()
     energies = np.linspace(span[0], span[1], n_transient_energies)
     tt = transient_table(model, theta_N_per_s, command_altitudes, energies, fit_ranges_m, extra_ranges_m,
-                         solver, progress)
+                         solver, progress, processes)
     timings["transients"] = time.perf_counter() - t1
     notes += tt.notes
     t2 = time.perf_counter()

@@ -36,8 +36,9 @@ from scipy.interpolate import PchipInterpolator
 from aircraft.fileio import finite_or_none
 from aircraft.splines import LinearInterpolant
 
-from .collocation import MESH_STEP_M, CollocationSolution, CollocationSolver
+from .collocation import MESH_STEP_M, CollocationSolution, CollocationSolver, Phase, intervals_for_range
 from .errors import SolverError
+from .parallel import map_forked
 
 DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)   # final ranges R_f the line is fitted to
 DEFAULT_EXTRA_RANGES_M = ()     # e.g. (10e3,): solved and reported, not fitted (below the linear part)
@@ -162,6 +163,13 @@ class TransientSolver:
         self.model = model
         self.collocation = collocation or CollocationSolver(model, boundary="endpoints", objective="total",
                                                             mesh_step_m=mesh_step_m)
+
+    def build(self, ranges_m) -> None:
+        """Build the NLP of every range's mesh now (else each is built at its first solve): before
+        a fork, so that the forked processes share them rather than each building its own."""
+        c = self.collocation
+        for rf in ranges_m:
+            c.ocp(phases=(Phase(intervals_for_range(float(rf), c.mesh_step_m)),))
 
     def solve(self, energy_m, final_range_m, h_start_m, h_end_m, theta_N_per_s, guess=None) -> CollocationSolution:
         """One transient at E (m) over R_f (m) from h_start_m to h_end_m, theta in N/s; `guess`,
@@ -304,19 +312,30 @@ class TransientTable:
 
 def transient_table(model, theta_N_per_s: float, command_altitudes, energies_m,
                     fit_ranges_m=DEFAULT_FIT_RANGES_M, extra_ranges_m=DEFAULT_EXTRA_RANGES_M,
-                    solver: TransientSolver | None = None, progress=None) -> TransientTable:
+                    solver: TransientSolver | None = None, progress=None, processes: int = 1) -> TransientTable:
     """Sweeps of A at each energy of `energies_m` (m), theta in N/s, splined into a
-    TransientTable. `progress(done, total)` is called after each energy.
+    TransientTable. `progress(done, total)` is called as energies are done.
 
     Each energy's sweep starts from the default guess, not from the previous energy's solutions:
     on F4N those warm starts took twice the IPOPT iterations (3139 against 1514 over the quick
     table) and ended in local optima up to 21 N (1.2 %) above the cold ones; on F4PM both give
-    the same costs to 1e-8. The sweeps are then independent of each other."""
+    the same costs to 1e-8. The sweeps are then independent of each other, and run on
+    `processes` forked processes (`planner.parallel`): the same solves, the same table; the
+    solver's log gets every solve, in the serial order."""
     solver = solver or TransientSolver(model)
-    sweeps = []
-    for i, e in enumerate(energies_m):
-        sweeps.append(solver.sweep(float(e), float(command_altitudes.h_c1(e)), float(command_altitudes.h_c0(e)),
-                                   theta_N_per_s, fit_ranges_m, extra_ranges_m))
-        if progress is not None:
-            progress(i + 1, len(energies_m))
-    return TransientTable(float(theta_N_per_s), sweeps)
+    log = solver.collocation.log
+    n0 = len(log)
+
+    def sweep(e: float):
+        k = len(log)
+        sw = solver.sweep(float(e), float(command_altitudes.h_c1(e)), float(command_altitudes.h_c0(e)),
+                          theta_N_per_s, fit_ranges_m, extra_ranges_m)
+        return sw, log[k:]
+
+    if processes > 1:
+        solver.build((*fit_ranges_m, *extra_ranges_m))
+    done = map_forked(sweep, energies_m, processes, progress)
+    del log[n0:]
+    for _, entries in done:
+        log.extend(entries)
+    return TransientTable(float(theta_N_per_s), [sw for sw, _ in done])

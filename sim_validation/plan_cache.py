@@ -136,8 +136,10 @@ class PlanKey:
 
 
 # -- the store ----------------------------------------------------------------------------------
-def _compute(model, what: str, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None):
-    """The cached computation (joblib keys it by every argument but `model`): the plan, or for
+def _compute(model, what: str, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None,
+             processes: int = 1):
+    """The cached computation (joblib keys it by every argument but `model`, the progress
+    callbacks and `processes`, which change how a plan is computed, not what): the plan, or for
     `what` = "flights" (plan, flyable profiles, not flown). The model's own hash and the planner
     version are arguments so that they are part of the key; they are checked, not trusted."""
     from planner.flyable import flyable_profiles
@@ -146,7 +148,8 @@ def _compute(model, what: str, key: dict, model_hash: str, version: str, progres
     if model_sha256(model) != model_hash or planner_version() != version:
         raise RuntimeError("plan cache: the model or the planner changed between keying and computing")
     k = PlanKey(**key)
-    plan = compute_plan(model, **k.plan_args(), progress=progress, averaging_progress=averaging_progress)
+    plan = compute_plan(model, **k.plan_args(), progress=progress, averaging_progress=averaging_progress,
+                        processes=processes)
     out = plan
     if what == "flights":
         flights, not_flown = flyable_profiles(model, plan, k.steady_range_m)
@@ -171,26 +174,27 @@ class PlanCache:
         return Memory(location=str(self.folder), verbose=0)
 
     def _func(self):
-        return self._memory().cache(_compute, ignore=["model", "progress", "averaging_progress"])
+        return self._memory().cache(_compute, ignore=["model", "progress", "averaging_progress", "processes"])
 
-    def _get(self, model, what: str, key: PlanKey, progress=None, averaging_progress=None):
+    def _get(self, model, what: str, key: PlanKey, progress=None, averaging_progress=None, processes: int = 1):
         args = (model, what, dataclasses.asdict(key), model_sha256(model), planner_version())
         if not self.enabled:
             self.misses += 1
-            return _compute(*args, progress, averaging_progress)
+            return _compute(*args, progress, averaging_progress, processes)
         f = self._func()
         if f.check_call_in_cache(*args):
             self.hits += 1
-            return f(*args, progress=progress, averaging_progress=averaging_progress)
+            return f(*args, progress=progress, averaging_progress=averaging_progress, processes=processes)
         self.misses += 1
-        out = f(*args, progress=progress, averaging_progress=averaging_progress)
+        out = f(*args, progress=progress, averaging_progress=averaging_progress, processes=processes)
         self._memory().reduce_size(bytes_limit=CACHE_BYTES_LIMIT)
         return out
 
-    def plan(self, model, key: PlanKey, progress=None, averaging_progress=None):
+    def plan(self, model, key: PlanKey, progress=None, averaging_progress=None, processes: int = 1):
         """The `Plan` of `model` for `key` (its `steady_range_m` is not used); the progress
-        callbacks are `compute_plan`'s, called only when it computes."""
-        return self._get(model, "plan", dataclasses.replace(key, steady_range_m=None), progress, averaging_progress)
+        callbacks and `processes` are `compute_plan`'s, used only when it computes."""
+        return self._get(model, "plan", dataclasses.replace(key, steady_range_m=None), progress, averaging_progress,
+                         processes)
 
     def plan_and_flights(self, model, key: PlanKey):
         """(plan, flyable profiles, not flown) as `planner.flyable.flyable_profiles` gives them, for

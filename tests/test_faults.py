@@ -18,6 +18,7 @@ import subprocess
 import sys
 import time
 
+import psutil
 import pytest
 from conftest import ROOT
 
@@ -57,6 +58,7 @@ PLAN_CASES = [
     ("n-energies-small", ["--theta", "0", "--n-energies", "2"], "from 3 to 1001"),
     ("n-energies-huge", ["--theta", "0", "--n-energies", "20000"], "from 3 to 1001"),
     ("n-energies-word", ["--theta", "0", "--n-energies", "many"], "invalid int"),
+    ("processes-zero", ["--theta", "0", "--processes", "0"], "--processes 0: must be an integer from 1 to 64"),
     ("steady-range-inf", ["--theta", "0", "--profile", "steady", "--steady-range-km", "inf", "--out", "{out}"],
      "finite"),
     ("steady-range-1e300", ["--theta", "0", "--profile", "steady", "--steady-range-km", "1e300",
@@ -410,15 +412,19 @@ def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
     out = tmp_path / "plan.json"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     p = subprocess.Popen([sys.executable, "-m", "sim_validation.cli", "plan", "--theta", "0", "--quick",
-                          "--methods", "relaxation", "--out", str(out)], cwd=ROOT, env=env,
+                          "--methods", "relaxation", "--processes", "2", "--out", str(out)], cwd=ROOT, env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6.0)          # model loaded, curves done: the relaxation's IPOPT solves are running
     assert p.poll() is None, "the plan ended before it could be interrupted"
+    forked = psutil.Process(p.pid).children(recursive=True)   # the transients' second process
     t0 = time.monotonic()
-    p.send_signal(signal.SIGINT)
+    p.send_signal(signal.SIGINT)   # as a terminal does it: to the child too (same process group)
+    for q in forked:
+        q.send_signal(signal.SIGINT)
     p.communicate(timeout=30)
     assert p.returncode == 130
     assert time.monotonic() - t0 < 3.0
+    assert psutil.wait_procs(forked, timeout=3.0)[1] == [], "a forked planning process outlived the plan"
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 

@@ -62,6 +62,13 @@ def test_unchanged_input_hits_with_the_computed_plan_and_flights(filled, f4pm, c
     assert steady.method == "steady" and np.isfinite(steady.predicted_cost_N_per_m)
 
 
+def test_the_planning_processes_are_not_part_of_the_key(filled, f4pm):
+    # how many processes computed a plan does not change it (planner.parallel), so a plan computed
+    # on one process is found by a call on two
+    assert pc.PlanCache(folder=filled[0])._func().check_call_in_cache(
+        f4pm, "flights", dataclasses.asdict(KEY), pc.model_sha256(f4pm), pc.planner_version(), processes=2)
+
+
 @pytest.mark.parametrize("change", [{"theta_N_per_s": 15.69064}, {"n_energies": 6}, {"energy_range_m": (9e3, 13.5e3)},
                                     {"methods": ("averaging",)}, {"quick": False}, {"steady_range_m": 60e3},
                                     {"E1_m": 10e3, "dE_m": 1e3}, {"averaging_energy_m": 11e3},

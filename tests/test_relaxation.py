@@ -126,6 +126,19 @@ def test_relaxation_not_below_chattering(plan):
     assert float(splice_cost(tr, plan.transients, plan.E1_m, plan.dE_m)) == pytest.approx(plan.cost_N_per_m)
 
 
+def test_transients_on_two_processes_are_the_serial_ones(f4pm, cmd0, plan):
+    # the sweeps are independent: forked, they are the same solves, so the same numbers to the bit
+    two = plan_relaxation(f4pm, 0.0, (6000.0, 17000.0), cmd0, n_transient_energies=5, processes=2)
+    np.testing.assert_array_equal(two.transients.intercepts_N, plan.transients.intercepts_N)
+    for a, b in zip(plan.transients.sweeps, two.transients.sweeps, strict=True):
+        np.testing.assert_array_equal([s.cost_N for s in b.solutions], [s.cost_N for s in a.solutions])
+    assert (two.E1_m, two.dE_m, two.cost_N_per_m, two.finite_cost_N_per_m) == \
+        (plan.E1_m, plan.dE_m, plan.cost_N_per_m, plan.finite_cost_N_per_m)
+    # every solve of the child is in the log, in the serial order
+    keys = ("energy_m", "final_range_m", "iterations", "cost_N")
+    assert [[e[k] for k in keys] for e in two.solve_log] == [[e[k] for k in keys] for e in plan.solve_log]
+
+
 def test_profile_round_trip_and_json(plan):
     p = plan.profile
     assert p is not None

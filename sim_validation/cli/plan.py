@@ -17,6 +17,7 @@ from planner.figures import write_figures
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, Plan, method_figures, model_energy_range_m
 from planner.profile import MAX_SEGMENT_RANGE_M, Profile
 from planner.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
+from sim_validation.executor import default_workers
 from sim_validation.plan_cache import PlanKey, plan_cache
 from sim_validation.progress import Progress
 
@@ -34,6 +35,8 @@ MAX_N_ENERGIES = 1001
 MAX_STEADY_RANGE_KM = 5000.0
 # Longest --wavelength-km (km): a period is one profile segment (planner.profile.MAX_SEGMENT_RANGE_M)
 MAX_WAVELENGTH_KM = MAX_SEGMENT_RANGE_M / 1e3
+# Most --processes: beyond the transient energies of a plan (12) more processes have nothing to do
+MAX_PROCESSES = 64
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -77,6 +80,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
     p.add_argument("--no-cache", action="store_true",
                    help="plan afresh: neither read nor write the plan cache (logs/.cache)")
+    p.add_argument("--processes", type=int, default=default_workers(),
+                   help=f"processes the relaxation transients and the periodic starts are solved on, 1 to "
+                        f"{MAX_PROCESSES} (default this machine's cores, {default_workers()}); the same plan for any "
+                        "number")
 
 
 @dataclass(frozen=True)
@@ -106,6 +113,7 @@ def check(args) -> tuple[PlanInputs, AircraftModel]:
         args.energy_range_km = ",".join(f"{e / 1e3:g}" for e in facts(args.aircraft).energy_range_m)
     e_range = checks.energy_range_m(args.energy_range_km)
     checks.bounded_int(args.n_energies, "--n-energies", 3, MAX_N_ENERGIES)
+    checks.bounded_int(args.processes, "--processes", 1, MAX_PROCESSES)
     out = checks.output_file(args.out)
     figures = checks.output_folder(args.figures, "--figures")
     _check_profile_options(args)
@@ -174,7 +182,8 @@ def run(args) -> int:
     key = PlanKey(inp.theta_N_per_s, inp.energy_range_m, args.n_energies, inp.methods, args.quick, E1_m=inp.E1_m,
                   dE_m=inp.dE_m, averaging_energy_m=inp.averaging_energy_m, wavelength_m=inp.wavelength_m)
     plan = plan_cache(args.no_cache).plan(model, key, progress=bar.stage("relaxation transients"),
-                                          averaging_progress=bar.stage("averaging wavelengths"))
+                                          averaging_progress=bar.stage("averaging wavelengths"),
+                                          processes=args.processes)
     bar.done()
     if args.profile:
         _write_profile(_profile(args, inp, plan, model), inp.out, args.json)

@@ -1,0 +1,118 @@
+"""Independent pieces of one plan on forked processes (the transient sweeps of a relaxation table).
+
+CasADi holds the GIL through an IPOPT solve, so threads do not overlap; forked processes do, and
+a fork inherits the loaded model, its derivative tables and every NLP already built, which a
+fresh process would have to rebuild (seconds each). Only the results travel back (pickled).
+
+    map_forked(fn, items, processes) -> [fn(item) for item in items], in order
+
+Each process (the parent one of them) takes the next item not yet taken, until none is left, so
+that items of unequal cost (a long F4N transient sweep beside a short one) keep every process
+busy. With `processes` <= 1 or a single item it is the plain loop in this process: the same
+calls, the same numbers. A fork runs the same code on the same inputs, so a plan is the same
+whatever the process count and whichever process solved an item.
+
+An exception in a child (a planner's named error, a programming error, a Ctrl-C) is raised in
+the parent as itself, the child's traceback added as a note; on any exception the parent ends
+its children before it re-raises, so that a Ctrl-C stops everything within the current solves.
+Forking needs the `fork` start method (Linux) and a non-daemonic caller: the commands pass
+`processes` > 1 only where they plan alone (`plan`), not inside a pool's workers (`validate`).
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import sys
+import traceback
+from collections.abc import Callable, Iterable
+from typing import Any
+
+
+class PlanningProcessDied(RuntimeError):
+    """A forked planning process ended without sending its results (killed, or out of memory)."""
+
+
+def map_forked(fn: Callable[[Any], Any], items: Iterable, processes: int,
+               progress: Callable[[int, int], None] | None = None) -> list:
+    """[fn(x) for x in items] over `processes` processes (this one included); `progress(done,
+    total)` after each item this process finishes (the items done so far by all, as counted when
+    this process takes its next)."""
+    items = list(items)
+    n = len(items)
+    processes = max(1, min(int(processes), n))
+    if processes == 1:
+        out = []
+        for x in items:
+            out.append(fn(x))
+            if progress is not None:
+                progress(len(out), n)
+        return out
+    ctx = mp.get_context("fork")
+    taken = ctx.Value("i", 0)       # the next item's index, shared by every process
+    sys.stdout.flush()
+    sys.stderr.flush()
+    children = []
+    try:
+        for _ in range(processes - 1):
+            recv, send = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_child, args=(fn, items, taken, send), daemon=True)
+            proc.start()
+            send.close()
+            children.append((proc, recv))
+        out: list = [None] * n
+        for i, value in _take(fn, items, taken):
+            out[i] = value
+            if progress is not None:
+                progress(min(n - 1, taken.value), n)
+        for proc, recv in children:
+            for i, value in _receive(proc, recv):
+                out[i] = value
+    except BaseException:
+        for proc, _ in children:
+            if proc.is_alive():
+                proc.terminate()
+        for proc, _ in children:
+            proc.join()
+        raise
+    if progress is not None:
+        progress(n, n)
+    return out
+
+
+def _take(fn, items: list, taken):
+    """(index, fn(item)) for each item this process takes, the next free one each time."""
+    while True:
+        with taken.get_lock():
+            i = taken.value
+            taken.value = i + 1
+        if i >= len(items):
+            return
+        yield i, fn(items[i])
+
+
+def _receive(proc, recv) -> list:
+    """The child's (index, result) pairs, or its exception raised here."""
+    try:
+        status, payload, tb = recv.recv()
+    except EOFError:
+        proc.join()
+        raise PlanningProcessDied(f"a planning process ended (exit code {proc.exitcode}) without its results") from None
+    proc.join()
+    if status == "error":
+        payload.add_note(f"in a forked planning process:\n{tb}")
+        raise payload
+    return payload
+
+
+def _child(fn, items: list, taken, send) -> None:
+    try:
+        try:
+            message = ("ok", list(_take(fn, items, taken)), "")
+        except BaseException as e:   # sent to the parent, which raises it
+            message = ("error", e, traceback.format_exc())
+        send.send(message)
+    finally:
+        send.close()
+        # no interpreter shutdown: it would flush stdio buffers copied from the parent and run
+        # the parent's atexit handlers
+        os._exit(0)

@@ -1,0 +1,71 @@
+"""planner.parallel: independent pieces of a plan on forked processes."""
+import os
+import time
+
+import pytest
+
+from planner.parallel import PlanningProcessDied, map_forked
+
+PARENT = os.getpid()
+ITEM_S = 0.1     # long enough that every forked process gets items before the parent takes them all
+
+
+def _square_and_pid(x):
+    time.sleep(ITEM_S)
+    return x * x, os.getpid()
+
+
+@pytest.mark.parametrize("processes", [1, 2, 3])
+def test_results_come_back_in_order_from_other_processes(processes):
+    got = map_forked(_square_and_pid, range(7), processes)
+    assert [v for v, _ in got] == [x * x for x in range(7)]
+    pids = {pid for _, pid in got}
+    assert len(pids) == processes and PARENT in pids
+
+
+def test_unequal_items_keep_every_process_busy():
+    # one long item and short ones: while one process is on the long item, the other takes the
+    # rest (a fixed split would leave half of the short ones queued behind the long one)
+    def item(x):
+        time.sleep(2.0 if x == 0 else 0.05)
+        return os.getpid()
+
+    pids = map_forked(item, range(9), 2)
+    assert pids.count(pids[0]) == 1 and len(set(pids)) == 2
+
+
+def test_progress_reaches_the_total():
+    seen = []
+    map_forked(_square_and_pid, range(5), 2, progress=lambda done, total: seen.append((done, total)))
+    assert seen[-1] == (5, 5) and all(t == 5 and 0 < d <= 5 for d, t in seen)
+    assert [d for d, _ in seen] == sorted(d for d, _ in seen)
+
+
+def _fails_in_a_child(x):
+    time.sleep(ITEM_S)
+    if os.getpid() != PARENT:
+        raise ValueError(f"item {x} failed")
+    return x
+
+
+def test_an_exception_in_a_child_is_raised_as_itself_with_its_traceback():
+    with pytest.raises(ValueError, match="item .* failed") as e:
+        map_forked(_fails_in_a_child, range(4), 2)
+    assert any("forked planning process" in n and "_fails_in_a_child" in n for n in e.value.__notes__)
+
+
+def _dies_in_a_child(x):
+    time.sleep(ITEM_S)
+    if os.getpid() != PARENT:
+        os._exit(3)
+    return x
+
+
+def test_a_child_that_dies_is_a_named_error_not_a_short_list():
+    with pytest.raises(PlanningProcessDied, match="exit code 3"):
+        map_forked(_dies_in_a_child, range(4), 2)
+
+
+def test_one_item_or_one_process_runs_here():
+    assert map_forked(_square_and_pid, [3], 4) == [(9, PARENT)]
+    assert map_forked(_square_and_pid, [], 2) == []
