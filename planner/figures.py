@@ -28,7 +28,7 @@ def save_figure(fig, path: Path, laid_out: bool = False) -> Path:
 
     The canvas is cropped to what is drawn (`bbox_inches="tight"`), unless `laid_out`: the
     figure's own layout (tight_layout, fixed margins) already fills it, and the crop would only
-    add a second full draw (40 % of a flight figure's time)."""
+    add another full draw (about a fifth of a tight-laid-out flight figure's time)."""
     crop = None if laid_out else "tight"
     try:
         return write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, bbox_inches=crop),

@@ -110,7 +110,11 @@ def _child(fn, items: list, taken, send) -> None:
             message = ("ok", list(_take(fn, items, taken)), "")
         except BaseException as e:   # sent to the parent, which raises it
             message = ("error", e, traceback.format_exc())
-        send.send(message)
+        try:
+            send.send(message)
+        except Exception as e:       # an exception or result that does not pickle: say so
+            send.send(("error", PlanningProcessDied(f"a planning process could not send its results: {e!r}"),
+                       message[2] or traceback.format_exc()))
     finally:
         send.close()
         # no interpreter shutdown: it would flush stdio buffers copied from the parent and run

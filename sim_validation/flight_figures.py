@@ -14,7 +14,7 @@ from planner.figures import save_figure  # noqa: E402
 
 # planned_vs_flown's margins (figure fractions): its labels are fixed strings and its ticks short
 # numbers, so fixed margins hold them, and the figure skips the two layout passes (tight_layout
-# and the crop: a full draw each, 60 % of its time)
+# and the crop: a full draw each, half of its time: 0.62 s instead of 1.1-1.3 s on 2026-12-19)
 FLIGHT_FIGURE_MARGINS = dict(left=0.08, right=0.985, bottom=0.065, top=0.935, hspace=0.1)
 
 

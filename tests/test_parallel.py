@@ -69,3 +69,13 @@ def test_a_child_that_dies_is_a_named_error_not_a_short_list():
 def test_one_item_or_one_process_runs_here():
     assert map_forked(_square_and_pid, [3], 4) == [(9, PARENT)]
     assert map_forked(_square_and_pid, [], 2) == []
+
+
+def _unpicklable_in_a_child(x):
+    time.sleep(ITEM_S)
+    return x if os.getpid() == PARENT else (lambda: x)
+
+
+def test_a_result_that_does_not_pickle_is_a_named_error():
+    with pytest.raises(PlanningProcessDied, match="could not send its results"):
+        map_forked(_unpicklable_in_a_child, range(4), 2)

@@ -35,7 +35,7 @@ MAX_N_ENERGIES = 1001
 MAX_STEADY_RANGE_KM = 5000.0
 # Longest --wavelength-km (km): a period is one profile segment (planner.profile.MAX_SEGMENT_RANGE_M)
 MAX_WAVELENGTH_KM = MAX_SEGMENT_RANGE_M / 1e3
-# Most --processes: beyond the transient energies of a plan (12) more processes have nothing to do
+# Most --processes, against typos (a plan's 12 transient energies keep at most 12 busy)
 MAX_PROCESSES = 64
 
 
