@@ -15,6 +15,12 @@ os.environ["CRUISE_DASH_CACHE"] = "off"
 from aircraft.registry import AIRCRAFT_NAMES  # noqa: E402
 from aircraft.tables import TABLES_DIR  # noqa: E402
 
+# `python -m sim_validation.cli` as a terminal starts it: with Python's Ctrl-C handler. A command
+# started with SIGINT ignored (a background job of a non-interactive shell, e.g. `(make test &)`)
+# inherits the ignore, and Python then installs no handler: the Ctrl-C tests would see nothing.
+TERMINAL_CLI = [sys.executable, "-c", "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                "runpy.run_module('sim_validation.cli', run_name='__main__')"]
+
 
 def stored_aircraft() -> list[str]:
     """The registry's aircraft whose identified tables are stored."""

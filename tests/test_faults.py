@@ -15,12 +15,11 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import psutil
 import pytest
-from conftest import ROOT
+from conftest import ROOT, TERMINAL_CLI
 
 import sim_validation.cli.plan as cli_plan
 from planner.profile import Profile
@@ -411,7 +410,7 @@ def test_failed_trim_prints_nothing_on_stdout(capfd):
 def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
     out = tmp_path / "plan.json"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.Popen([sys.executable, "-m", "sim_validation.cli", "plan", "--theta", "0", "--quick",
+    p = subprocess.Popen([*TERMINAL_CLI, "plan", "--theta", "0", "--quick",
                           "--methods", "relaxation", "--processes", "2", "--out", str(out)], cwd=ROOT, env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6.0)          # model loaded, curves done: the relaxation's IPOPT solves are running

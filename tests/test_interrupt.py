@@ -2,17 +2,15 @@
 import os
 import signal
 import subprocess
-import sys
 import time
 
-from conftest import ROOT
+from conftest import ROOT, TERMINAL_CLI
 from rerun.chunk import RrdReader
 
 
 def test_interrupted_validate_leaves_no_partial_outputs(tmp_path):
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "sim_validation.cli", "validate", "--quick", "--theta", "0", "--methods", "periodic",
-           "--out", str(out)]
+    cmd = [*TERMINAL_CLI, "validate", "--quick", "--theta", "0", "--methods", "periodic", "--out", str(out)]
     p = subprocess.Popen(cmd,
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
