@@ -328,6 +328,21 @@ def _flight_jobs(plan: PlanOutcome, out_dir: Path, figures: bool = True) -> list
             for pp in plan.profiles for sim in SIMULATORS]
 
 
+# a flight's work per simulated second against a JSBSim flight's: the point mass did the cached
+# make validate's flights in 19.3 s against JSBSim's 31.9 s (2026-12-19, serial)
+FLIGHT_WORK_SHARE = {"jsbsim": 1.0, "pointmass": 0.6}
+
+
+def longest_first(fjobs: list[FlightJob]) -> list[FlightJob]:
+    """The flights in the order to submit them: the most work first (planned time of a cycle
+    times its cycles and the settling pass, times the simulator's share), so that no long flight
+    is left alone at the end of a run while the other workers idle."""
+    def work(fj: FlightJob) -> float:
+        t_cycle_s = Profile.from_dict(fj.planned.profile).cycle_prediction().time_s
+        return t_cycle_s * (fj.planned.cycles + 1) * FLIGHT_WORK_SHARE[fj.sim]
+    return sorted(fjobs, key=work, reverse=True)
+
+
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
                  energy_range_m: tuple[float, float] | None = None, workers: int = 2, progress=None,
                  figures: bool = True, scheduler: str | None = None, engine: str = "processes",
@@ -372,7 +387,7 @@ def _run_plans_and_flights(pool, jobs: list[PlanJob], out_dir: Path, figures: bo
             if job is None:
                 plan = f.result()
                 plans.append(plan)
-                fjobs = _flight_jobs(plan, out_dir, figures)
+                fjobs = longest_first(_flight_jobs(plan, out_dir, figures))
                 pending.update({pool.submit(fly_one, fj): fj for fj in fjobs})
                 n_steps[1] += len(fjobs)
                 note = f"planned {plan.aircraft} theta {plan.theta_N_per_s:.2f} N/s"

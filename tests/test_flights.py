@@ -22,7 +22,7 @@ from sim_validation.fast_model import fast_model
 from sim_validation.jsbsim_runner import fly_jsbsim
 from sim_validation.measurement import FlightResult, energy_cost_N_per_m
 from sim_validation.measurement import measure as measure_with
-from sim_validation.pipeline import add_splits
+from sim_validation.pipeline import FlightJob, PlannedProfile, add_splits, longest_first
 from sim_validation.pointmass_runner import fly_pointmass
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -318,3 +318,16 @@ def test_cli_bad_cycles_and_json_output(tmp_path):
               "status_reason"):
         assert k in d
     assert d["status"] == "ok" and abs(d["gap_pct"]) < 1.0 and d["lag_share_pp"] == 0.0
+
+
+def test_flights_are_submitted_longest_first():
+    # planned flight time x (cycles + settling) x the simulator's share: a 300 km steady flight in
+    # either simulator before a 30 km one, and JSBSim before the point mass at the same profile
+    m = load_model("F4PM")
+    jobs = []
+    for rng_m in (30e3, 300e3):
+        prof = steady_profile(m, 0.0, 9000.0, 0.8, range_m=rng_m)
+        pp = PlannedProfile("F4PM", "steady", f"{rng_m / 1e3:.0f} km", 0.0, prof.to_dict(), 1)
+        jobs += [FlightJob(pp, sim, f"/nowhere/{sim}.rrd") for sim in ("pointmass", "jsbsim")]
+    order = [(j.planned.label, j.sim) for j in longest_first(jobs)]
+    assert order == [("300 km", "jsbsim"), ("300 km", "pointmass"), ("30 km", "jsbsim"), ("30 km", "pointmass")]
