@@ -83,19 +83,25 @@ def cl_top_list(model, mach_list: list[float]) -> list[float]:
     return [float(x) for x in np.minimum(model.cl_max(m), model.cl_range[1])]
 
 
-def time_limit_for(profile: Profile, cycles: int, model) -> float:
-    """The flight's time limit (s): 3 x (settling pass + `cycles` cycles) of planned time, + 300 s.
+def planned_flight_time_s(profile: Profile, cycles: int, model) -> float:
+    """The planned time (s) of a flight: its settling pass and `cycles` cycles.
 
     A settling distance (`notes["settling_range_m"]`, m) is timed at the initial Mach and the
-    model's speed of sound at the initial altitude (the initial state must lie in the tables).
+    model's speed of sound at the initial altitude (the initial state must lie in the tables);
+    without one the settling pass is a cycle.
     """
-    t_cycle = sum(s.predicted.time_s for s in profile.segments)
+    t_cycle = profile.cycle_prediction().time_s
     if "settling_range_m" in profile.notes:
         speed = profile.initial_mach * float(model.sound_speed_m_s(profile.initial_altitude_m))
         settle = profile.notes["settling_range_m"] / speed
     else:
         settle = t_cycle
-    return TIME_LIMIT_FACTOR * (settle + cycles * t_cycle) + TIME_LIMIT_MARGIN_S
+    return settle + cycles * t_cycle
+
+
+def time_limit_for(profile: Profile, cycles: int, model) -> float:
+    """The flight's time limit (s): 3 x its planned time (`planned_flight_time_s`), + 300 s."""
+    return TIME_LIMIT_FACTOR * planned_flight_time_s(profile, cycles, model) + TIME_LIMIT_MARGIN_S
 
 
 def initial_state_failure(model, altitude_m: float, mach: float) -> Failure | None:

@@ -28,6 +28,7 @@ from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 
 from .conditions import FlightConditions
+from .envelope import planned_flight_time_s
 from .executor import open_pool
 from .measurement import energy_cost_at, measure, measured_switches
 from .method_table import segment_breakdown
@@ -334,12 +335,13 @@ FLIGHT_WORK_SHARE = {"jsbsim": 1.0, "pointmass": 0.6}
 
 
 def longest_first(fjobs: list[FlightJob]) -> list[FlightJob]:
-    """The flights in the order to submit them: the most work first (planned time of a cycle
-    times its cycles and the settling pass, times the simulator's share), so that no long flight
-    is left alone at the end of a run while the other workers idle."""
+    """The flights in the order to submit them: the most work first (the planned flight time,
+    `envelope.planned_flight_time_s`, times the simulator's share), so that no long flight is
+    left alone at the end of a run while the other workers idle."""
     def work(fj: FlightJob) -> float:
-        t_cycle_s = Profile.from_dict(fj.planned.profile).cycle_prediction().time_s
-        return t_cycle_s * (fj.planned.cycles + 1) * FLIGHT_WORK_SHARE[fj.sim]
+        pp = fj.planned
+        t_s = planned_flight_time_s(Profile.from_dict(pp.profile), pp.cycles, load_model(pp.aircraft))
+        return t_s * FLIGHT_WORK_SHARE[fj.sim]
     return sorted(fjobs, key=work, reverse=True)
 
 

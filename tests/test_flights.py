@@ -321,7 +321,7 @@ def test_cli_bad_cycles_and_json_output(tmp_path):
 
 
 def test_flights_are_submitted_longest_first():
-    # planned flight time x (cycles + settling) x the simulator's share: a 300 km steady flight in
+    # planned flight time (settling + cycles) x the simulator's share: a 300 km steady flight in
     # either simulator before a 30 km one, and JSBSim before the point mass at the same profile
     m = load_model("F4PM")
     jobs = []
