@@ -1,8 +1,8 @@
 """Fly a Profile in JSBSim (F4PM default, F4N) at 120 Hz under the shared guidance (DESIGN 6).
 
-Two rates. JSBSim runs the fast loops itself at every step, in C++: the load-factor loop through
-the elevator, the n-command slew and the wings leveller, and the unlagged-fuel integral
-(`sim_validation.loop_system`, a `<system>` loaded with the aircraft). Python wakes every
+Two rates. JSBSim runs the fast loops itself at 40 Hz, in C++: the load-factor loop through
+the elevator, the n-command slew and the wings leveller (`sim_validation.loop_system`, a
+`<system>` loaded with the aircraft). Python wakes every
 `control_every` steps (5 Hz by default) and runs the rest: the guidance, the altitude and
 flight-path loops (which write the load-factor command), the autothrottle and lever, the
 envelope checks, the range and fuel counts and the history rows (at `record_hz`, reading the
@@ -23,8 +23,8 @@ engines burn it (FGTurbine's lagged fuel flow), F4PM's fuel system drains it thr
 external flow at thrust / Isp. The recorded `fuel_flow_N_per_s` is the same drain as a rate:
 the engines' `fuel-flow-rate-pps` plus the tanks' external drain.
 
-Beside it JSBSim integrates the unlagged fuel it computes itself (`loop_system.UnlaggedFuelLaw`);
-the switches carry it as `unlagged_fuel_N`.
+Beside it JSBSim integrates the unlagged fuel it computes itself (`unlagged_fuel.UnlaggedFuelLaw`,
+in the loop system); the switches carry it as `unlagged_fuel_N`.
 
 Any divergence ends the flight as status "failed" with a named reason (`sim_validation.envelope`),
 never an exception: trim failure, the envelope's checks (NaN, below 100 m, above the model's
@@ -62,6 +62,7 @@ from .envelope import (
 )
 from .guidance import Guidance, interp
 from .measurement import FlightResult, Recorder, build_flight_result
+from .unlagged_fuel import UnlaggedFuelLaw
 
 N_SLEW_PER_S = 1.0            # load-factor command slew limit (g/s), applied by the loop system
 # JSBSim steps per Python wake (5 Hz at 120 Hz): the path loops' fastest mode is the gamma loop
@@ -71,27 +72,6 @@ DEFAULT_RECORD_HZ = 10.0      # history rows (a whole number of JSBSim steps apa
 MIN_PATH_GAIN_SCALE = 0.4     # the path loops slow with sqrt(qbar / q_ref), to this share at most
 WEIGHT_RATIO_EVERY_ROWS = 20  # the apparent-weight ratio (it drifts with h, V) is refreshed per so many rows
 FUEL_RESERVE_SHARE = 0.005    # burning fuel: out of fuel below this share of the full tanks
-
-
-class UnlaggedFuel:
-    """`loop_system.UnlaggedFuelLaw` evaluated in Python from a session's properties (lb/s): the
-    check of the law against JSBSim's settled fuel flow, on a session without the loop system."""
-
-    def __init__(self, sess: Session) -> None:
-        nd = sess.node
-        self._terms = [(nd(thr).get_double_value, nd(tsfc).get_double_value, idle,
-                        nd(ideal).get_double_value if ideal else None)
-                       for thr, tsfc, idle, ideal in ls.UnlaggedFuelLaw.of(sess.files).terms()]
-
-    def pps(self) -> float:
-        """The unlagged fuel flow now, lb/s."""
-        tot = 0.0
-        for thr, tsfc, idle, ideal in self._terms:
-            f = thr() * tsfc() / ls.S_PER_H
-            tot += f if f > idle else idle
-            if ideal is not None:
-                tot += ideal()
-        return tot
 
 
 @dataclass
@@ -111,8 +91,8 @@ class _Nodes:
 
 # read at every wake (the guidance, the path loops, the envelope); the rest only for a row
 _READ = ("position/h-sl-ft", "velocities/vt-fps", "velocities/mach", "flight-path/gamma-rad", "aero/alpha-rad",
-         "aero/qbar-psf", "velocities/vg-fps")
-_ROW = ("accelerations/Nz", ls.N_SLEWED, ls.ELEVATOR, ls.UNLAGGED_FLOW_PPS, ls.UNLAGGED_LBS)
+         "aero/qbar-psf", "velocities/vg-fps", ls.UNLAGGED_FLOW_PPS, ls.UNLAGGED_LBS)
+_ROW = ("accelerations/Nz", ls.N_SLEWED, ls.ELEVATOR)
 
 
 def _bind(sess: Session) -> _Nodes:
@@ -135,7 +115,7 @@ def loop_session(name: str, nominal_weight_N: float, conditions: FlightCondition
                  pitch_gains: PitchGains | None = None) -> Session:
     """A JSBSim session of aircraft `name` under `conditions`, loaded with the loop system
     (`loop_system`) built from `pitch_gains` (the registry's by default): one flight's session."""
-    xml = ls.loop_system_xml(pitch_gains or facts(name).pitch_gains, ls.UnlaggedFuelLaw.of(AircraftFiles.find(name)),
+    xml = ls.loop_system_xml(pitch_gains or facts(name).pitch_gains, UnlaggedFuelLaw.of(AircraftFiles.find(name)),
                              N_SLEW_PER_S)
     return conditioned_session(name, nominal_weight_N, conditions, systems=(xml,))
 
@@ -244,16 +224,16 @@ def _sum_of(getters: list[Callable[[], float]]) -> float:
 
 
 def _row(t: float, rng: float, h: float, energy: float, mach: float, v: float, gam: float, alpha: float,
-         lever: float, tau: float, guid: Guidance, gamma_cmd: float, fuel_N: float, wr: float,
-         thrust_lbf: list[Callable[[], float]], drain_pps: list[Callable[[], float]],
+         lever: float, tau: float, guid: Guidance, gamma_cmd: float, fuel_N: float, unl_pps: float, unl_lbs: float,
+         wr: float, thrust_lbf: list[Callable[[], float]], drain_pps: list[Callable[[], float]],
          row_get: tuple[Callable[[], float], ...]) -> tuple:
     """One history row in `measurement.CHANNELS` order (SI units): the state the wake read, and
-    the channels only a row needs read now (thrust, tank drain, n, the loop system's commands
-    and unlagged fuel)."""
-    g_nz, g_ns, g_elev, g_unl_pps, g_unl_lbs = row_get
+    the channels only a row needs read now (thrust, tank drain, n, the loop system's commands),
+    and the unlagged fuel flow and integral (lb/s, lb) of the wake."""
+    g_nz, g_ns, g_elev = row_get
     return (t, rng, h, energy, mach, v, gam, alpha, _sum_of(thrust_lbf) * LBF_TO_N, lever,
-            _sum_of(drain_pps) * PPS_TO_N_PER_S, g_unl_pps() * PPS_TO_N_PER_S, guid.altitude_cmd_m, gamma_cmd, tau,
-            guid.mach_cmd, g_ns(), g_nz() * wr, g_elev(), guid.segment, guid.cycle, fuel_N, g_unl_lbs() * LBF_TO_N)
+            _sum_of(drain_pps) * PPS_TO_N_PER_S, unl_pps * PPS_TO_N_PER_S, guid.altitude_cmd_m, gamma_cmd, tau,
+            guid.mach_cmd, g_ns(), g_nz() * wr, g_elev(), guid.segment, guid.cycle, fuel_N, unl_lbs * LBF_TO_N)
 
 
 def _weight_ratio(model, h: float, v: float) -> float:
@@ -276,7 +256,8 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     g_gam, g_alpha = g["flight-path/gamma-rad"], g["aero/alpha-rad"]
     g_qbar, g_vg = g["aero/qbar-psf"], g["velocities/vg-fps"]
     row_get = tuple(g[k] for k in _ROW)
-    g_unl_lbs = g[ls.UNLAGGED_LBS]
+    g_unl_pps, g_unl_lbs = g[ls.UNLAGGED_FLOW_PPS], g[ls.UNLAGGED_LBS]
+    unlagged_lbs = ls.unlagged_lbs
     g_thr, tanks = nodes.thrust_lbf, nodes.tanks
     g_drain = nodes.fuel_flow_pps + [lambda f=f: -f() for f in nodes.external_flow_pps]   # what the tanks lose, lb/s
     full_total = sum(full for full, _, _ in tanks)
@@ -335,6 +316,8 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
         vg_prev = vg
         e_prev = energy
         energy = h + v * v / two_g0
+        unl_pps = g_unl_pps()
+        unl_lbs = unlagged_lbs(g_unl_lbs(), unl_pps, steps, dt)
         # fuel: JSBSim's own, from the tanks (then topped up unless burning)
         if burn_fuel:
             left = 0.0
@@ -359,12 +342,12 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
                 break
         if guid_update(t, rng, h, energy, v):
             sw = switches[-1]
-            sw.fuel_N, sw.unlagged_fuel_N = fuel, g_unl_lbs() * lbf_n
+            sw.fuel_N, sw.unlagged_fuel_N = fuel, unl_lbs * lbf_n
             sw.row = add_row(_row(t, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid,
-                                  path.gamma_cmd_rad, fuel, wr, g_thr, g_drain, row_get))
+                                  path.gamma_cmd_rad, fuel, unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
             break
         if len(switches) > nsw:
-            unl = g_unl_lbs() * lbf_n
+            unl = unl_lbs * lbf_n
             for sw in switches[nsw:]:
                 sw.fuel_N, sw.unlagged_fuel_N = fuel, unl
             nsw = len(switches)
@@ -373,7 +356,8 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
             if guid.mach_cmd == guid.mach_cmd:
                 at.reset(tau)
             switches[-1].row = add_row(_row(t, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid,
-                                            path.gamma_cmd_rad, fuel, wr, g_thr, g_drain, row_get))
+                                            path.gamma_cmd_rad, fuel, unl_pps, unl_lbs, wr, g_thr, g_drain,
+                                            row_get))
         h_cmd = guid.altitude_cmd_m
         if abs(h - h_cmd) > max_err:
             failure = env.altitude_error_failure(t, h, h_cmd, guid.segment, guid.cycle)
@@ -402,7 +386,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
         if steps >= next_row:
             next_row += rec_steps
             add_row(_row(t, rng, h, energy, mach, v, gam, alpha, lever_cmd, tau, guid, path.gamma_cmd_rad, fuel,
-                         wr, g_thr, g_drain, row_get))
+                         unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
             if steps >= next_wr:
                 next_wr += wr_steps
                 wr = _weight_ratio(model, h, v)
@@ -418,5 +402,5 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     wall = time.perf_counter() - wall0
     if failure is not None:
         add_row(_row(steps * dt, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid, path.gamma_cmd_rad,
-                     fuel, wr, g_thr, g_drain, row_get))
+                     fuel, unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
     return failure, steps, wall

@@ -1,51 +1,59 @@
-"""The JSBSim flight's fast loops as a JSBSim `<system>`, run in C++ at every step (DESIGN 6).
+"""The JSBSim flight's fast loops as a JSBSim `<system>`, run in C++ between the Python wakes (DESIGN 6).
 
-What runs here every JSBSim step (120 Hz), in this order, before the aircraft's own systems and
-flight control (so the commands reach the surfaces in the same step):
+What runs here every FAST_LOOPS_EVERY_STEPS JSBSim steps (40 Hz of the 120 Hz), in this order,
+before the aircraft's own systems and flight control (so the commands reach the surfaces in the
+same step; in the steps between, the surfaces hold the last commands, as a digital FCS's do):
 
     n-command slew     n_s = n_c rate-limited to N_SLEW (g/s)              (<actuator>; n_c from Python)
-    gain schedule      s = clip(q_ref / qbar, s_min, s_max)
+    gain schedule      s = clip(q_ref / qbar, s_min, s_max)                (every SCHEDULE_EVERY_STEPS steps)
     load-factor error  se = s (n_s - Nz W / W_app)                          (W / W_app from Python)
     anti-windup        hold = u_prev on a limit and se pushing further into it
     elevator           J += -Ki_n se dt unless hold                        (<pid>, rectangular)
                        u = clip(J - Kp_n se + Kq s q, -1 - trim, 1 - trim)  -> fcs/elevator-cmd-norm
     wings leveller     aileron = -(K_phi phi + K_p p)                       (<pid> as a PD) -> fcs/aileron-cmd-norm
-    unlagged fuel      F += f_unlagged dt, every FUEL_EVERY_STEPS steps     (`UnlaggedFuelLaw`, trapezoid)
+    unlagged fuel      f = `UnlaggedFuelLaw`, F += f dt                     (<pid>, rectangular)
 
-u is `controllers.ElevatorLoop`'s command (J = -I: nose-up integral, JSBSim's elevator is positive
-nose-down), with two differences of one step (1/120 s) that a discrete PI has to choose: the
-integral enters u in the step it is updated, and the anti-windup tests the previous step's
-(clipped) u. The gains are the registry's `PitchGains`, written into the XML here and nowhere
-else. The Python loop writes the load-factor command before the slew, the weight ratio and the
-throttle levers at its own rate, and reads the unlagged fuel integral when it needs it.
+u is a discrete PI with pitch-rate damping (J = -I: nose-up integral, JSBSim's elevator is
+positive nose-down) with two choices a discrete PI has to make: the integral enters u in the run
+it is updated, and the anti-windup tests the previous run's (clipped) u. dt is the channel's,
+FAST_LOOPS_EVERY_STEPS / 120 s. The gains are the registry's `PitchGains`, written into the XML
+here and nowhere else. The Python loop writes the load-factor command before the slew, the
+weight ratio and the throttle levers at its own rate, and reads the unlagged fuel when it needs
+it (`unlagged_lbs`: the integral of the last run plus the steps since at its flow).
+
+The unlagged flow is computed where F4PM's tank drain is (a system, before propulsion: the
+thrust of the previous step), so on F4PM the two agree to the drain's own rounding; integrated at
+the loops' rate (a rectangle per run) it differs from the per-step sum by dt times the flow's net
+change between two reads, which a whole cycle returns to zero.
+
+Why 40 Hz: the load-factor loop's crossover is a few rad/s (the F-4's short period), where a
+zero-order hold at 40 Hz lags by a few degrees; the whole system at every step cost 8 % of a bare
+F4PM step in instructions (callgrind, 1000 steps), this one 2 %
+(`benchmarks/flight_loop.py` counts it against the flight loop, DESIGN 8). The unlagged fuel
+is integrated here at the same rate.
 
 Component semantics (JSBSim 1.3: FGPID.cpp, FGActuator.cpp, FGFCSChannel.h, FGFCS.cpp): a `<pid>`
-outputs Kp input + total + Kd pvdot, adds Ki dt input to its total per run (`type="rect"`; `trap`
-adds Ki dt (input + previous input) / 2) unless its `<trigger>` is non-zero, and takes a new
-total when `<name>/initial-integrator-value` is written; its dt is the channel's (the step times
-`execrate`). An `<actuator>`'s rate limit starts from its input on its first run. JSBSim runs
+outputs Kp input + total + Kd pvdot, adds Ki dt input to its total per run (`type="rect"`)
+unless its `<trigger>` is non-zero, and takes a new total when
+`<name>/initial-integrator-value` is written; its dt is the channel's (the step times
+`execrate`). An `<actuator>`'s rate limit starts from its input on its first run. A channel with
+`execrate` k runs on the k-th step it is enabled, and every k-th after. JSBSim runs
 FGPropagate first in a step and FGAuxiliary after the systems, so a component reads this step's
 states (q, phi, p) but the previous step's Nz and qbar, and this step's output of a component
-above it. A channel with `execute=` runs only while that property
-is non-zero, so the loops stay off through the set-up, the trim and the engines' settling;
-`engage` starts them.
+above it. A channel with `execute=` runs only while that property is non-zero, so the loops
+stay off through the set-up, the trim and the engines' settling; `engage` starts them.
 
-The per-step cost counts against the flight loop (DESIGN 8; benchmarks/flight_loop.py): JSBSim's
-function trees cost ~15-30 ns a node, so the loops here are few and small; the range (a
-trapezoid in Python at every wake, as exact as JSBSim's integrator at this size) and the guidance
-stay in Python.
+JSBSim's function trees cost ~15-30 ns a node, so the loops here are few and small; the range
+(a trapezoid in Python at every wake) and the guidance stay in Python.
 
 All properties carry the `cruise-dash/` prefix; JSBSim units (ft, lb, psf) at this edge only.
 """
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass
-from pathlib import Path
-
 from aircraft.registry import PitchGains
-from aircraft.session import AircraftFiles
 from aircraft.units import PSF_TO_PA
+
+from .unlagged_fuel import UnlaggedFuelLaw
 
 PREFIX = "cruise-dash"
 ENGAGED = f"{PREFIX}/engaged"
@@ -67,91 +75,20 @@ UNLAGGED_FLOW_PPS = f"{PREFIX}/unlagged-fuel-flow-pps"
 UNLAGGED_LBS = f"{PREFIX}/unlagged-fuel-lbs"
 # the integrators `engage` resets (their totals start at 0)
 INTEGRATORS = (ELEVATOR, UNLAGGED_LBS)
-# qbar changes over seconds: the schedule at 10 Hz is the 120 Hz one to a fraction of a percent
-SCHEDULE_EVERY_STEPS = 12
-FUEL_EVERY_STEPS = 1          # every step: read between runs the integral is stale (at 4, a +0.11 pp fake lag on F4PM)
-
-# FGTurbine (JSBSim 1.3) floors its fuel flow at IdleFF = milthrust^0.2 * 107 pph per engine
-IDLE_FF_EXPONENT = 0.2
-IDLE_FF_PPH_COEFF = 107.0
-S_PER_H = 3600.0
-IDEAL_FUEL_FLOW = "ideal-fuel-flow-pps"
-
-
-def idle_fuel_flow_pps(engine_xml: Path) -> float:
-    """FGTurbine's idle fuel-flow floor (lb/s) of one engine: milthrust^0.2 * 107 pph, milthrust
-    (lbf) read from the engine XML JSBSim loaded. Raises ValueError if it has no <milthrust>."""
-    el = ET.parse(engine_xml).getroot().find("milthrust")
-    if el is None or el.text is None:
-        raise ValueError(f"{engine_xml}: no <milthrust>, cannot compute FGTurbine's idle fuel flow")
-    return float(el.text) ** IDLE_FF_EXPONENT * IDLE_FF_PPH_COEFF / S_PER_H
-
-
-def engine_xml_per_engine(files: AircraftFiles) -> list[Path]:
-    """The engine XML of each engine, in JSBSim's engine order (the aircraft XML's <engine> tags)."""
-    by_stem = {p.stem: p for p in files.engine_xmls}
-    refs = [e.get("file") for e in ET.parse(files.aircraft_xml).getroot().iter("engine")]
-    if not refs or any(r not in by_stem for r in refs):
-        raise ValueError(f"{files.name}: engine files {refs} do not match the engine XMLs {sorted(by_stem)}")
-    return [by_stem[r] for r in refs]
-
-
-def _defines_ideal_flow(engine_xml: Path) -> bool:
-    """True if the engine XML defines `propulsion/engine[#]/ideal-fuel-flow-pps` (F4PM's T / Isp)."""
-    return any((f.get("name") or "").endswith("/" + IDEAL_FUEL_FLOW)
-               for f in ET.parse(engine_xml).getroot().iter("function"))
-
-
-@dataclass(frozen=True)
-class UnlaggedFuelLaw:
-    """The fuel flow JSBSim itself computes with no lag (lb/s), summed over engines:
-
-    per engine max(thrust-lbs x tsfc / 3600, IdleFF), the target FGTurbine's lagged fuel flow
-    seeks (at +1000 pph/s) and its idle floor, plus the engine's `ideal-fuel-flow-pps` where its
-    XML defines it (F4PM: thrust / Isp, which its fuel system drains through the tanks; its tsfc
-    is 0, so the engine term is just the 0.0024 % idle floor). IdleFF is computed from the engine
-    XML's <milthrust> (`idle_fuel_flow_pps`), not measured; the settled-fuel test checks it
-    against JSBSim. "Unlagged" removes the fuel-flow seek only: thrust still follows JSBSim's N2
-    spool, and thrust-lbs is JSBSim's net thrust. Dry only: FGTurbine's afterburner burns
-    thrust x atsfc instead, and the controllers never light it (lever <= 0.99).
-
-    One law, two evaluations: `xml_function` for the loop system (integrated at every step) and
-    `terms` for Python (`jsbsim_runner.UnlaggedFuel`, the settled-fuel check).
-    """
-
-    idle_pps: tuple[float, ...]    # per engine, lb/s
-    ideal: tuple[bool, ...]        # per engine: its XML defines ideal-fuel-flow-pps
-
-    @classmethod
-    def of(cls, files: AircraftFiles) -> "UnlaggedFuelLaw":
-        """The law of the aircraft whose files JSBSim loads."""
-        xmls = engine_xml_per_engine(files)
-        return cls(tuple(idle_fuel_flow_pps(p) for p in xmls), tuple(_defines_ideal_flow(p) for p in xmls))
-
-    def terms(self) -> list[tuple[str, str, float, str | None]]:
-        """Per engine: (thrust property, tsfc property, idle floor lb/s, ideal-flow property or None)."""
-        return [(f"propulsion/engine[{i}]/thrust-lbs", f"propulsion/engine[{i}]/tsfc", idle,
-                 f"propulsion/engine[{i}]/{IDEAL_FUEL_FLOW}" if ideal else None)
-                for i, (idle, ideal) in enumerate(zip(self.idle_pps, self.ideal, strict=True))]
-
-    def xml_function(self) -> str:
-        """The law as a JSBSim <function> body (lb/s)."""
-        parts = []
-        for thrust, tsfc, idle, ideal in self.terms():
-            parts.append(f"<max><product><p>{thrust}</p><p>{tsfc}</p><v>{1.0 / S_PER_H!r}</v></product>"
-                         f"<v>{idle!r}</v></max>")
-            if ideal:
-                parts.append(f"<p>{ideal}</p>")
-        return "<sum>" + "".join(parts) + "</sum>" if len(parts) > 1 else parts[0]
+FAST_LOOPS_EVERY_STEPS = 3    # 40 Hz (see the module docstring)
+# qbar changes over seconds: the schedule at 5 Hz is the 120 Hz one to a fraction of a percent
+SCHEDULE_EVERY_STEPS = 24
 
 
 def loop_system_xml(gains: PitchGains, fuel: UnlaggedFuelLaw, n_slew_per_s: float,
-                    schedule_every_steps: int = SCHEDULE_EVERY_STEPS, fuel_every_steps: int = FUEL_EVERY_STEPS) -> str:
+                    fast_every_steps: int = FAST_LOOPS_EVERY_STEPS,
+                    schedule_every_steps: int = SCHEDULE_EVERY_STEPS) -> str:
     """The `<system>` element (XML text) of the fast loops for one aircraft.
 
-    `n_slew_per_s` (g/s) bounds the rate of the load-factor command; `gains` are the registry's;
-    the gain schedule runs every `schedule_every_steps` JSBSim steps, the unlagged fuel is
-    integrated every `fuel_every_steps` (trapezoid).
+    `n_slew_per_s` (g/s) bounds the rate of the load-factor command; `gains` are the registry's,
+    `fuel` the aircraft's unlagged-fuel law;
+    the fast loops run every `fast_every_steps` JSBSim steps, the gain schedule every
+    `schedule_every_steps`.
     """
     g = gains
     q_ref_psf = g.q_ref_Pa / PSF_TO_PA
@@ -175,7 +112,7 @@ def loop_system_xml(gains: PitchGains, fuel: UnlaggedFuelLaw, n_slew_per_s: floa
   {scheduled(KI, -g.ki_n)}
   {scheduled(KD, g.kq)}
  </channel>
- <channel name="{PREFIX} fast loops" execute="{ENGAGED}">
+ <channel name="{PREFIX} fast loops" execute="{ENGAGED}" execrate="{int(fast_every_steps)}">
   <actuator name="{N_SLEWED}"><input>{N_CMD}</input><rate_limit>{float(n_slew_per_s)!r}</rate_limit></actuator>
   <fcs_function name="{N_ERROR}">
    <function><difference><p>{N_SLEWED}</p><product><p>accelerations/Nz</p><p>{WEIGHT_RATIO}</p></product></difference></function>
@@ -195,10 +132,8 @@ def loop_system_xml(gains: PitchGains, fuel: UnlaggedFuelLaw, n_slew_per_s: floa
    <input>attitude/phi-rad</input><kp>{-g.k_phi!r}</kp><kd>{-g.k_p!r}</kd><pvdot>velocities/p-rad_sec</pvdot>
    <output>fcs/aileron-cmd-norm</output>
   </pid>
- </channel>
- <channel name="{PREFIX} unlagged fuel" execute="{ENGAGED}" execrate="{int(fuel_every_steps)}">
   <fcs_function name="{UNLAGGED_FLOW_PPS}"><function>{fuel.xml_function()}</function></fcs_function>
-  <pid name="{UNLAGGED_LBS}"><input>{UNLAGGED_FLOW_PPS}</input><ki type="trap">1</ki></pid>
+  <pid name="{UNLAGGED_LBS}"><input>{UNLAGGED_FLOW_PPS}</input><ki type="rect">1</ki></pid>
  </channel>
 </system>
 """
@@ -225,3 +160,11 @@ def engage(sess, weight_ratio: float) -> None:
     for name in INTEGRATORS:
         f[f"{name}/initial-integrator-value"] = 0.0
     f[ENGAGED] = 1.0
+
+
+def unlagged_lbs(integral_lbs: float, flow_pps: float, steps_since_engage: int, dt_s: float,
+                 fast_every_steps: int = FAST_LOOPS_EVERY_STEPS) -> float:
+    """The unlagged fuel (lb) burnt since `engage`, `steps_since_engage` steps of `dt_s` s later:
+    the loops' integral (UNLAGGED_LBS) up to their last run plus the steps since at its flow
+    (UNLAGGED_FLOW_PPS, lb/s). The loops run on every `fast_every_steps`-th engaged step."""
+    return integral_lbs + (steps_since_engage % fast_every_steps) * dt_s * flow_pps

@@ -10,7 +10,7 @@ exact cumulative fuel (headline and unlagged), time and range at each, and the l
   lost: JSBSim's own tank drain on both aircraft (F4N: its J79s' lagged fuel flow; F4PM: its
   fuel system's thrust / Isp drain, no lag), the point mass: the model's steady fuel flow;
 - `cost_sim_unlagged_N_per_km`: the same with the unlagged fuel JSBSim itself computes
-  (`loop_system.UnlaggedFuelLaw`, integrated by JSBSim at every step: thrust x tsfc floored at
+  (`unlagged_fuel.UnlaggedFuelLaw`, integrated at every wake of the loop: thrust x tsfc floored at
   FGTurbine's idle fuel flow, plus F4PM's ideal-fuel-flow-pps); the point mass has no lag, its
   unlagged is its own fuel;
 - `lag_share_pp` = 100 (headline - unlagged) / predicted: what the engine's fuel-flow lag

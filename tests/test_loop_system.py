@@ -15,7 +15,8 @@ from aircraft.tables import load_model
 from aircraft.units import FT_TO_M, LBF_TO_N, PSF_TO_PA
 from sim_validation import loop_system as ls
 from sim_validation.conditions import FlightConditions
-from sim_validation.jsbsim_runner import N_SLEW_PER_S, UnlaggedFuel, loop_session
+from sim_validation.jsbsim_runner import N_SLEW_PER_S, loop_session
+from sim_validation.unlagged_fuel import UnlaggedFuel
 
 POINTS = {"F4PM": (8850.0, 0.80), "F4N": (13450.0, 0.8925)}
 
@@ -65,9 +66,10 @@ def test_pitch_loop_matches_reference_step_by_step(name):
     f, g = sess.fdm, facts(name).pitch_gains
     wr = 1.0007
     ls.engage(sess, wr)
-    ref = ReferencePitchLoop(g, f["fcs/pitch-trim-cmd-norm"], sess.dt_s, N_SLEW_PER_S)
+    k = ls.FAST_LOOPS_EVERY_STEPS
+    ref = ReferencePitchLoop(g, f["fcs/pitch-trim-cmd-norm"], k * sess.dt_s, N_SLEW_PER_S)
     q_ref_psf = g.q_ref_Pa / PSF_TO_PA
-    qbars, saturated, held = [], 0, 0
+    qbars, saturated, held, engaged_steps = [], 0, 0, 0
     plan = [(1.0, 240), (1.4, 240), (0.7, 240), (1.0, 120), ("freeze", 0), (2.5, 1200), (-0.5, 1200)]
     for n_cmd, steps in plan:
         if n_cmd == "freeze":
@@ -80,15 +82,17 @@ def test_pitch_loop_matches_reference_step_by_step(name):
             nz_w = f["accelerations/Nz"] * wr
             qbars.append(f["aero/qbar-psf"])
             f.run()
+            engaged_steps += 1
             q = f["velocities/q-rad_sec"]
             s = f[ls.SCHEDULE]
             # the schedule runs every SCHEDULE_EVERY_STEPS steps: it is the clip of one of them
             assert any(s == min(max(q_ref_psf / qb, g.s_min), g.s_max) for qb in qbars[-ls.SCHEDULE_EVERY_STEPS:])
             assert (f[ls.KP], f[ls.KI], f[ls.KD]) == (-g.kp_n * s, -g.ki_n * s, g.kq * s)
-            want = ref.step(n_cmd, nz_w, q, s)
+            # the loops run on the k-th engaged step and every k-th after; between, u holds
+            want = ref.step(n_cmd, nz_w, q, s) if engaged_steps % k == 0 else ref.u
             assert f[ls.ELEVATOR] == pytest.approx(want, abs=1e-12)
             assert f["fcs/elevator-cmd-norm"] == f[ls.ELEVATOR]
-            assert f[ls.N_SLEWED] == pytest.approx(ref.n_s, abs=1e-12)
+            assert f[ls.N_SLEWED] == pytest.approx(ref.n_s if ref.n_s is not None else 0.0, abs=1e-12)
             saturated += want in (ref.lo, ref.hi)
             held += f[ls.HOLD] == 1.0
     sess.freeze(False)
@@ -97,26 +101,65 @@ def test_pitch_loop_matches_reference_step_by_step(name):
 
 
 @pytest.mark.parametrize("name", AIRCRAFT_NAMES)
-def test_wings_leveller_and_unlagged_fuel(name):
+def test_wings_leveller_at_the_loops_rate(name):
     sess = _trimmed(name)
     f, g = sess.fdm, facts(name).pitch_gains
     ls.engage(sess, 1.0)
     f["ic/phi-deg"] = 0.0
-    unlagged = UnlaggedFuel(sess)
-    flows = []
-    for _ in range(600):
-        flows.append(unlagged.pps())
+    k = ls.FAST_LOOPS_EVERY_STEPS
+    want = f[ls.AILERON]
+    for i in range(1, 601):
         f.run()
         phi, p = f["attitude/phi-rad"], f["velocities/p-rad_sec"]   # the states of this step (Propagate runs first)
-        assert f[ls.AILERON] == pytest.approx(-(g.k_phi * phi + g.k_p * p), abs=1e-15)
-        assert f["fcs/aileron-cmd-norm"] == f[ls.AILERON]
-    # the integral: a trapezoid of the Python law's flow at the fuel channel's steps (every
-    # FUEL_EVERY_STEPS, the first with a zero previous flow: JSBSim's PID starts its trapezoid there)
-    k = ls.FUEL_EVERY_STEPS
-    runs = flows[k - 1::k]
-    want = sum(0.5 * (a + b) * k * sess.dt_s for a, b in zip([0.0, *runs[:-1]], runs, strict=True))
-    assert f[ls.UNLAGGED_LBS] == pytest.approx(want, rel=1e-9)
-    assert f[ls.UNLAGGED_FLOW_PPS] == pytest.approx(runs[-1], rel=1e-12)
+        if i % k == 0:
+            want = -(g.k_phi * phi + g.k_p * p)
+        assert f[ls.AILERON] == pytest.approx(want, abs=1e-15)
+        if i >= k:   # from the loops' first run on, they hold the aileron
+            assert f["fcs/aileron-cmd-norm"] == f[ls.AILERON]
+
+
+@pytest.mark.parametrize("name", AIRCRAFT_NAMES)
+def test_unlagged_fuel_is_the_per_step_integral_at_any_step(name):
+    """`loop_system.unlagged_lbs` read at every step, against the Python law's flow times the step
+    summed over every step (shifted by one: the loops, like F4PM's drain, see the thrust of the
+    previous step), through a lever step down to 30 % and back up. A rectangle per run of the
+    loops weights each step's change of the flow by 0, 1 or 2 instead of 1, and a read between
+    runs misses at most k steps' changes: the gap is at most dt times (the flow's total variation
+    + k times its largest step)."""
+    sess = _trimmed(name)
+    ls.engage(sess, 1.0)
+    unlagged = UnlaggedFuel(sess)
+    f, dt, k = sess.fdm, sess.dt_s, ls.FAST_LOOPS_EVERY_STEPS
+    lever = sess["fcs/throttle-cmd-norm[0]"]
+    flows, per_step, steps, worst = [unlagged.pps()], 0.0, 0, 0.0
+    for lv, n in ((lever, 241), (0.3 * lever, 601), (lever, 601)):
+        for i in range(sess.n_engines):
+            sess[f"fcs/throttle-cmd-norm[{i}]"] = lv
+        for _ in range(n):
+            sess.run()
+            steps += 1
+            per_step += flows[-1] * dt
+            flows.append(unlagged.pps())
+            got = ls.unlagged_lbs(f[ls.UNLAGGED_LBS], f[ls.UNLAGGED_FLOW_PPS], steps, dt)
+            if steps < k:      # before the loops' first run: nothing counted yet (a constant offset)
+                assert got == 0.0
+                continue
+            last_run = flows[-1 - steps % k - 1]            # the flow the loops' last run saw
+            assert f[ls.UNLAGGED_FLOW_PPS] == pytest.approx(last_run, rel=1e-9)
+            worst = max(worst, abs(got - per_step) / (dt * (variation(flows) + k * max_step(flows))))
+    assert max(flows) > 1.3 * min(flows)                 # the flow moved
+    assert worst <= 1.0
+    assert f[ls.UNLAGGED_LBS] > 0.9 * per_step           # and the integral is the fuel, not a rounding
+
+
+def max_step(flows: list[float]) -> float:
+    """The largest change of the flow from one step to the next (lb/s)."""
+    return max(abs(b - a) for a, b in zip(flows[:-1], flows[1:], strict=True))
+
+
+def variation(flows: list[float]) -> float:
+    """The total variation of the flow over the steps (lb/s)."""
+    return sum(abs(b - a) for a, b in zip(flows[:-1], flows[1:], strict=True))
 
 
 def test_a_session_flies_its_loops_once():
@@ -133,7 +176,7 @@ def test_loops_off_until_engaged():
     f = sess.fdm
     for _ in range(240):
         f.run()
-    assert f["fcs/elevator-cmd-norm"] == 0.0 and f[ls.UNLAGGED_LBS] == 0.0 and f[ls.ELEVATOR] == 0.0
+    assert f["fcs/elevator-cmd-norm"] == 0.0 and f[ls.ELEVATOR] == 0.0 and f[ls.AILERON] == 0.0
 
 
 def test_system_runs_before_the_aircraft_fcs():
