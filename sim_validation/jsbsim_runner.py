@@ -21,7 +21,7 @@ weight stays within a few lb of the start). `burn_fuel=True` lets the weight fal
 the fuel from the tank contents. That tank drain is the headline fuel on both aircraft: F4N's
 engines burn it (FGTurbine's lagged fuel flow), F4PM's fuel system drains it through the tanks'
 external flow at thrust / Isp. The recorded `fuel_flow_N_per_s` is the same drain as a rate:
-what the tanks lost since the last wake over the time since.
+the engines' `fuel-flow-rate-pps` plus the tanks' external drain.
 
 Beside it JSBSim integrates the unlagged fuel it computes itself (`unlagged_fuel.UnlaggedFuelLaw`,
 in the loop system); the switches carry it as `unlagged_fuel_N`.
@@ -80,6 +80,8 @@ class _Nodes:
 
     get: dict[str, Callable[[], float]]
     thrust_lbf: list[Callable[[], float]]
+    fuel_flow_pps: list[Callable[[], float]]
+    external_flow_pps: list[Callable[[], float]]   # per tank, JSBSim's sign: positive INTO the tank
     tanks: list[tuple[float, Callable[[], float], Callable[[float], None]]]   # (full lb, get, set)
     n_cmd: Callable[[float], None]
     weight_ratio: Callable[[float], None]
@@ -99,6 +101,9 @@ def _bind(sess: Session) -> _Nodes:
     return _Nodes(
         get={k: nd(k).get_double_value for k in _READ + _ROW},
         thrust_lbf=[nd(f"propulsion/engine[{i}]/thrust-lbs").get_double_value for i in range(ne)],
+        fuel_flow_pps=[nd(f"propulsion/engine[{i}]/fuel-flow-rate-pps").get_double_value for i in range(ne)],
+        external_flow_pps=[nd(f"propulsion/tank[{i}]/external-flow-rate-pps").get_double_value
+                           for i in range(sess.n_tanks)],
         tanks=[(full, t.get_double_value, t.set_double_value)
                for full, t in zip(sess.tank_full_lbs, tanks, strict=True)],
         n_cmd=nd(ls.N_CMD).set_double_value, weight_ratio=nd(ls.WEIGHT_RATIO).set_double_value,
@@ -220,14 +225,14 @@ def _sum_of(getters: list[Callable[[], float]]) -> float:
 
 def _row(t: float, rng: float, h: float, energy: float, mach: float, v: float, gam: float, alpha: float,
          lever: float, tau: float, guid: Guidance, gamma_cmd: float, fuel_N: float, unl_pps: float, unl_lbs: float,
-         wr: float, thrust_lbf: list[Callable[[], float]], drain_N_per_s: float,
+         wr: float, thrust_lbf: list[Callable[[], float]], drain_pps: list[Callable[[], float]],
          row_get: tuple[Callable[[], float], ...]) -> tuple:
     """One history row in `measurement.CHANNELS` order (SI units): the state the wake read, and
-    the channels only a row needs read now (thrust, n, the loop system's commands), and the tank
-    drain rate (N/s), unlagged fuel flow and integral (lb/s, lb) of the wake."""
+    the channels only a row needs read now (thrust, tank drain, n, the loop system's commands),
+    and the unlagged fuel flow and integral (lb/s, lb) of the wake."""
     g_nz, g_ns, g_elev = row_get
     return (t, rng, h, energy, mach, v, gam, alpha, _sum_of(thrust_lbf) * LBF_TO_N, lever,
-            drain_N_per_s, unl_pps * PPS_TO_N_PER_S, guid.altitude_cmd_m, gamma_cmd, tau,
+            _sum_of(drain_pps) * PPS_TO_N_PER_S, unl_pps * PPS_TO_N_PER_S, guid.altitude_cmd_m, gamma_cmd, tau,
             guid.mach_cmd, g_ns(), g_nz() * wr, g_elev(), guid.segment, guid.cycle, fuel_N, unl_lbs * LBF_TO_N)
 
 
@@ -254,6 +259,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     g_unl_pps, g_unl_lbs = g[ls.UNLAGGED_FLOW_PPS], g[ls.UNLAGGED_LBS]
     unlagged_lbs = ls.unlagged_lbs
     g_thr, tanks = nodes.thrust_lbf, nodes.tanks
+    g_drain = nodes.fuel_flow_pps + [lambda f=f: -f() for f in nodes.external_flow_pps]   # what the tanks lose, lb/s
     full_total = sum(full for full, _, _ in tanks)
     s_ncmd, s_wr, s_thr = nodes.n_cmd, nodes.weight_ratio, nodes.throttles
     run = sess.fdm.run
@@ -313,22 +319,20 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
         unl_pps = g_unl_pps()
         unl_lbs = unlagged_lbs(g_unl_lbs(), unl_pps, steps, dt)
         # fuel: JSBSim's own, from the tanks (then topped up unless burning)
-        fuel_before = fuel
         if burn_fuel:
             left = 0.0
             for _, get, _ in tanks:
                 left += get()
             fuel = (full_total - left) * lbf_n
+            if left < FUEL_RESERVE_SHARE * full_total:
+                failure = out_of_fuel(t)
+                break
         else:
             used = 0.0
             for full, get, put in tanks:
                 used += full - get()
                 put(full)
             fuel += used * lbf_n
-        drain = (fuel - fuel_before) / dt_w      # what the tanks lost since the last wake, N/s
-        if burn_fuel and left < FUEL_RESERVE_SHARE * full_total:
-            failure = out_of_fuel(t)
-            break
         mach = g_mach()
         alpha = g_alpha()
         # one chained test for the common case; NaN fails it (JSBSim's Mach is NaN with V)
@@ -340,7 +344,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
             sw = switches[-1]
             sw.fuel_N, sw.unlagged_fuel_N = fuel, unl_lbs * lbf_n
             sw.row = add_row(_row(t, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid,
-                                  path.gamma_cmd_rad, fuel, unl_pps, unl_lbs, wr, g_thr, drain, row_get))
+                                  path.gamma_cmd_rad, fuel, unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
             break
         if len(switches) > nsw:
             unl = unl_lbs * lbf_n
@@ -352,7 +356,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
             if guid.mach_cmd == guid.mach_cmd:
                 at.reset(tau)
             switches[-1].row = add_row(_row(t, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid,
-                                            path.gamma_cmd_rad, fuel, unl_pps, unl_lbs, wr, g_thr, drain,
+                                            path.gamma_cmd_rad, fuel, unl_pps, unl_lbs, wr, g_thr, g_drain,
                                             row_get))
         h_cmd = guid.altitude_cmd_m
         if abs(h - h_cmd) > max_err:
@@ -382,7 +386,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
         if steps >= next_row:
             next_row += rec_steps
             add_row(_row(t, rng, h, energy, mach, v, gam, alpha, lever_cmd, tau, guid, path.gamma_cmd_rad, fuel,
-                         unl_pps, unl_lbs, wr, g_thr, drain, row_get))
+                         unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
             if steps >= next_wr:
                 next_wr += wr_steps
                 wr = _weight_ratio(model, h, v)
@@ -398,5 +402,5 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     wall = time.perf_counter() - wall0
     if failure is not None:
         add_row(_row(steps * dt, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid, path.gamma_cmd_rad,
-                     fuel, unl_pps, unl_lbs, wr, g_thr, drain, row_get))
+                     fuel, unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
     return failure, steps, wall
