@@ -60,6 +60,7 @@ from .envelope import (
     time_limit_for,
     trim_failure,
 )
+from .fast_model import ApparentWeight
 from .guidance import Guidance, interp
 from .measurement import FlightResult, Recorder, build_flight_result
 from .unlagged_fuel import UnlaggedFuelLaw
@@ -146,6 +147,7 @@ class _Loops:
     throttle: AutoThrottle
     lever: LeverMap
     tau0: float               # the thrust fraction of the trimmed lever
+    w_app: ApparentWeight     # the weight level flight must lift (the load-factor loop's reference)
     path_q_ref_Pa: float      # below this qbar the path loops slow with sqrt(qbar / path_q_ref_Pa)
 
 
@@ -195,8 +197,8 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     lever_of = LeverMap(model)
     tau0 = lever_of.inverse(nodes.lever)
     loops = _Loops(path=PathController(path_gains), throttle=AutoThrottle(autothrottle_authority(model, h0, m0), tau0),
-                   lever=lever_of, tau0=tau0, path_q_ref_Pa=pg.path_q_ref_Pa)
-    ls.engage(sess, _weight_ratio(model, sess.altitude_m(), sess["velocities/vt-fps"] * FT_TO_M))
+                   lever=lever_of, tau0=tau0, w_app=ApparentWeight(model), path_q_ref_Pa=pg.path_q_ref_Pa)
+    ls.engage(sess, _weight_ratio(loops.w_app, sess.altitude_m(), sess["velocities/vt-fps"] * FT_TO_M))
     with _gc_paused():
         failure, steps, wall_s = _fly(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_steps)
     return result(failure, rec, steps, wall_s)
@@ -236,9 +238,9 @@ def _row(t: float, rng: float, h: float, energy: float, mach: float, v: float, g
             guid.mach_cmd, g_ns(), g_nz() * wr, g_elev(), guid.segment, guid.cycle, fuel_N, unl_lbs * LBF_TO_N)
 
 
-def _weight_ratio(model, h: float, v: float) -> float:
+def _weight_ratio(w_app: ApparentWeight, h: float, v: float) -> float:
     """W / W_app at altitude h (m) and airspeed v (m/s): n measured against the apparent weight."""
-    return model.weight_N / float(model.apparent_weight_N(h, v))
+    return w_app.weight_N / w_app(h, v)
 
 
 def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec: Recorder, loops: _Loops,
@@ -264,7 +266,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     s_ncmd, s_wr, s_thr = nodes.n_cmd, nodes.weight_ratio, nodes.throttles
     run = sess.fdm.run
     dt = sess.dt_s
-    path, at, lever_of = loops.path, loops.throttle, loops.lever
+    path, at, lever_of, w_app = loops.path, loops.throttle, loops.lever, loops.w_app
     load_factor, at_update, guid_update, to_end = path.load_factor, at.update, guid.update, guid.time_to_end_s
     add_row = rec.add
     q_ref = loops.path_q_ref_Pa
@@ -280,7 +282,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     h = g_h() * ft_m
     v = g_vt() * ft_m
     energy = h + v * v / two_g0
-    wr = _weight_ratio(model, h, v)
+    wr = _weight_ratio(w_app, h, v)
     rng = 0.0
     vg_prev = g_vg() * ft_m
     fuel = 0.0
@@ -351,7 +353,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
             for sw in switches[nsw:]:
                 sw.fuel_N, sw.unlagged_fuel_N = fuel, unl
             nsw = len(switches)
-            wr = _weight_ratio(model, h, v)
+            wr = _weight_ratio(w_app, h, v)
             s_wr(wr)
             if guid.mach_cmd == guid.mach_cmd:
                 at.reset(tau)
@@ -389,7 +391,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
                          unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
             if steps >= next_wr:
                 next_wr += wr_steps
-                wr = _weight_ratio(model, h, v)
+                wr = _weight_ratio(w_app, h, v)
                 s_wr(wr)
         if steps >= max_steps:
             failure = env.time_limit_failure(steps, dt, guid.segment, guid.cycle)
