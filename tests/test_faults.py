@@ -15,6 +15,7 @@ import math
 import os
 import signal
 import subprocess
+import threading
 import time
 
 import psutil
@@ -412,15 +413,31 @@ def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     p = subprocess.Popen([*TERMINAL_CLI, "plan", "--theta", "0", "--quick",
                           "--methods", "relaxation", "--processes", "2", "--out", str(out)], cwd=ROOT, env=env,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6.0)          # model loaded, curves done: the relaxation's IPOPT solves are running
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    # wait for the plan's own word that the transients' IPOPT solves have started (a fixed sleep
+    # was too short on a loaded machine: the signal then landed in the imports)
+    started = threading.Event()
+
+    def drain() -> None:
+        for line in p.stderr:                # progress lines end in "\r": universal newlines
+            if "relaxation transients" in line:
+                started.set()
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    assert started.wait(120.0), "the plan never reached its transients"
+    deadline = time.monotonic() + 60.0
+    while not (forked := psutil.Process(p.pid).children(recursive=True)) and time.monotonic() < deadline:
+        time.sleep(0.1)      # the transients' second process, forked once their NLPs are built
+    assert forked, "the plan never forked its second planning process"
+    time.sleep(0.5)          # inside the solves
     assert p.poll() is None, "the plan ended before it could be interrupted"
-    forked = psutil.Process(p.pid).children(recursive=True)   # the transients' second process
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)   # as a terminal does it: to the child too (same process group)
     for q in forked:
         q.send_signal(signal.SIGINT)
-    p.communicate(timeout=30)
+    p.wait(timeout=30)
+    reader.join(timeout=5.0)
     assert p.returncode == 130
     assert time.monotonic() - t0 < 3.0
     assert psutil.wait_procs(forked, timeout=3.0)[1] == [], "a forked planning process outlived the plan"
