@@ -15,6 +15,7 @@ runs about 50 times slower under valgrind (about 2 minutes each, 8 per aircraft)
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import subprocess
@@ -42,7 +43,9 @@ def instructions(name: str, mode: str, steps: int) -> int:
     """Instructions callgrind counts in one process of `mode` ("loop" or "bare") over `steps`."""
     cmd = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable, "-c",
            CHILD.format(root=str(ROOT)), name, mode, str(steps)]
-    out = subprocess.run(cmd, capture_output=True, text=True, errors="replace")
+    # a fixed hash seed: with a random one the set-up's count varies by ~1e7 between processes
+    env = dict(os.environ, PYTHONHASHSEED="0")
+    out = subprocess.run(cmd, capture_output=True, text=True, errors="replace", env=env)
     if out.returncode != 0:
         raise RuntimeError(f"{name} {mode} {steps}: exit {out.returncode}\n{out.stderr[-2000:]}")
     counts = [int(c.replace(",", "")) for c in re.findall(r"Collected : ([\d,]+)", out.stderr)]

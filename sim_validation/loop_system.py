@@ -27,10 +27,10 @@ the loops' rate (a rectangle per run) it differs from the per-step sum by dt tim
 change between two reads, which a whole cycle returns to zero.
 
 Why 40 Hz: the load-factor loop's crossover is a few rad/s (the F-4's short period), where a
-zero-order hold at 40 Hz lags by a few degrees; the whole system at every step cost 8 % of a bare
-F4PM step in instructions (callgrind, 1000 steps), this one 2 %
-(`benchmarks/flight_loop.py` counts it against the flight loop, DESIGN 8). The unlagged fuel
-is integrated here at the same rate.
+zero-order hold at 40 Hz lags by a few degrees. Its cost counts against the flight loop (DESIGN 8,
+`benchmarks/flight_loop.py`): in instructions inside FGFDMExec::Run (callgrind, 8000 steps of
+F4PM's trimmed benchmark flight) bare JSBSim takes 42,400 a step, with this system 44,700
+(+5.4 %); the same loops and the unlagged fuel at every step took 47,070 (+11 %).
 
 Component semantics (JSBSim 1.3: FGPID.cpp, FGActuator.cpp, FGFCSChannel.h, FGFCS.cpp): a `<pid>`
 outputs Kp input + total + Kd pvdot, adds Ki dt input to its total per run (`type="rect"`)
