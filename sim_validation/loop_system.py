@@ -22,9 +22,10 @@ weight ratio and the throttle levers at its own rate, and reads the unlagged fue
 it (`unlagged_lbs`: the integral of the last run plus the steps since at its flow).
 
 The unlagged flow is computed where F4PM's tank drain is (a system, before propulsion: the
-thrust of the previous step), so on F4PM the two agree to the drain's own rounding; integrated at
-the loops' rate (a rectangle per run) it differs from the per-step sum by dt times the flow's net
-change between two reads, which a whole cycle returns to zero.
+thrust of the previous step), so on F4PM the two agree to 0.001 pp of the cost. Integrated at
+the loops' rate (a rectangle per run) it differs from the per-step sum by at most dt times the
+flow's total variation between two reads (for a smooth flow, dt times its net change, which a
+whole cycle returns to zero).
 
 Why 40 Hz: the load-factor loop's crossover is a few rad/s (the F-4's short period), where a
 zero-order hold at 40 Hz lags by a few degrees. Its cost counts against the flight loop (DESIGN 8,
@@ -166,5 +167,6 @@ def unlagged_lbs(integral_lbs: float, flow_pps: float, steps_since_engage: int, 
                  fast_every_steps: int = FAST_LOOPS_EVERY_STEPS) -> float:
     """The unlagged fuel (lb) burnt since `engage`, `steps_since_engage` steps of `dt_s` s later:
     the loops' integral (UNLAGGED_LBS) up to their last run plus the steps since at its flow
-    (UNLAGGED_FLOW_PPS, lb/s). The loops run on every `fast_every_steps`-th engaged step."""
+    (UNLAGGED_FLOW_PPS, lb/s). The loops run on every `fast_every_steps`-th engaged step, so
+    before their first run this is 0 (a constant offset of k - 1 steps' fuel at the start)."""
     return integral_lbs + (steps_since_engage % fast_every_steps) * dt_s * flow_pps
