@@ -85,8 +85,8 @@ class UnlaggedFuelLaw:
 
 
 class UnlaggedFuel:
-    """`UnlaggedFuelLaw` evaluated in Python from a session's properties (lb/s): the check of the
-    law against JSBSim's settled fuel flow, on a session without the loop system."""
+    """`UnlaggedFuelLaw` evaluated in Python from a session's properties (lb/s): the independent
+    evaluation the tests hold JSBSim's settled fuel flow and the loop system's integral against."""
 
     def __init__(self, sess: Session) -> None:
         nd = sess.node
