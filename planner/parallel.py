@@ -5,11 +5,15 @@ a fork inherits the loaded model, its derivative tables and every NLP already bu
 fresh process would have to rebuild (seconds each). Only the results travel back (pickled).
 
     map_forked(fn, items, processes) -> [fn(item) for item in items], in order
+    with beside(fn, processes) as job: ...; job.result() -> fn(progress), computed meanwhile
 
 Each process (the parent one of them) takes the next item not yet taken, until none is left, so
 that items of unequal cost (a long F4N transient sweep beside a short one) keep every process
-busy. With `processes` <= 1 or a single item it is the plain loop in this process: the same
-calls, the same numbers. A fork runs the same code on the same inputs, so a plan is the same
+busy. `beside` runs one call in a forked process while this one goes on with other work (the
+averaging sweep while the relaxation transients are solved); the child's progress reaches the
+parent through shared counters, shown while the parent waits for its result. With `processes`
+<= 1 (or a single item) both are the plain calls in this process, in the order the caller asks
+for them: the same calls, the same numbers. A fork runs the same code on the same inputs, so a plan is the same
 whatever the process count and whichever process solved an item.
 
 An exception in a child (a planner's named error, a programming error, a Ctrl-C) is raised in
@@ -25,7 +29,10 @@ import os
 import sys
 import traceback
 from collections.abc import Callable, Iterable
+from contextlib import contextmanager
 from typing import Any
+
+_MISSING = object()   # an item no process has returned yet
 
 
 class PlanningProcessDied(RuntimeError):
@@ -59,7 +66,7 @@ def map_forked(fn: Callable[[Any], Any], items: Iterable, processes: int,
             proc.start()
             send.close()
             children.append((proc, recv))
-        out: list = [None] * n
+        out: list = [_MISSING] * n
         for i, value in _take(fn, items, taken):
             out[i] = value
             if progress is not None:
@@ -67,6 +74,9 @@ def map_forked(fn: Callable[[Any], Any], items: Iterable, processes: int,
         for proc, recv in children:
             for i, value in _receive(proc, recv):
                 out[i] = value
+        lost = [i for i, v in enumerate(out) if v is _MISSING]
+        if lost:     # taken by no process: the shared counter was counted by someone else
+            raise PlanningProcessDied(f"items {lost} of {n} were taken by no planning process")
     except BaseException:
         for proc, _ in children:
             if proc.is_alive():
@@ -77,6 +87,69 @@ def map_forked(fn: Callable[[Any], Any], items: Iterable, processes: int,
     if progress is not None:
         progress(n, n)
     return out
+
+
+class Beside:
+    """One call, `fn(progress)`, computed in a forked process while this one does other work
+    (`beside`); `result()` waits for it. With one process it is computed by `result()` itself."""
+
+    POLL_S = 0.2     # how often a waiting parent shows the child's progress
+
+    def __init__(self, fn: Callable[[Callable[[int, int], None]], Any], processes: int) -> None:
+        self._fn = fn
+        self._proc = None
+        if int(processes) <= 1:
+            return
+        ctx = mp.get_context("fork")
+        self._done, self._total = ctx.Value("i", 0), ctx.Value("i", 0)
+        # held as long as the child may run: a shared value freed here would be handed to the next
+        # one allocated (map_forked's counter), which the child would then count up
+        self._taken = ctx.Value("i", 0)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        self._recv, send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_child, args=(self._in_child, [None], self._taken, send), daemon=True)
+        self._proc.start()
+        send.close()
+
+    def _in_child(self, _item) -> Any:
+        def progress(done: int, total: int) -> None:
+            self._total.value, self._done.value = total, done
+        return self._fn(progress)
+
+    def result(self, progress: Callable[[int, int], None] | None = None) -> Any:
+        """fn's value (or its exception, raised here as map_forked raises a child's);
+        `progress(done, total)` as the child reports it while this waits."""
+        if self._proc is None:
+            return self._fn(progress or (lambda done, total: None))
+        shown = None
+        while not self._recv.poll(self.POLL_S if progress is not None else None):
+            now = (self._done.value, self._total.value)
+            if progress is not None and now != shown and now[1] > 0:
+                shown = now
+                progress(*now)
+        (_, value), = _receive(self._proc, self._recv)
+        if progress is not None and self._total.value > 0:
+            progress(self._total.value, self._total.value)
+        return value
+
+    def end(self) -> None:
+        """End the child if it still runs (a caller leaving on an exception)."""
+        if self._proc is not None and self._proc.is_alive():
+            self._proc.terminate()
+        if self._proc is not None:
+            self._proc.join()
+
+
+@contextmanager
+def beside(fn: Callable[[Callable[[int, int], None]], Any], processes: int):
+    """A `Beside` running fn(progress) in a forked process (`processes` > 1), ended on leaving
+    the block: a Ctrl-C or an error in this process's own work stops the child too."""
+    job = Beside(fn, processes)
+    try:
+        yield job
+    finally:
+        job.end()
 
 
 def _take(fn, items: list, taken):

@@ -527,27 +527,32 @@ class PeriodicSolver:
             f"J {out.cost_N_per_m * 1e3:.4f} N/km, P {out.period_m / 1e3:.1f} km" if out.converged else out.status)]
         return out, attempts
 
-    def sweep(self, best: CycleSolution, theta_N_per_s: float, periods_m) -> list[SweepPoint]:
+    def sweep(self, best: CycleSolution, theta_N_per_s: float, periods_m, processes: int = 1) -> list[SweepPoint]:
         """Fixed periods, outward from the best's period, each from its neighbour (rescaled), on
-        its structure, on the coarser SWEEP_STEP_M mesh (J(P) is a figure, not the answer)."""
+        its structure, on the coarser SWEEP_STEP_M mesh (J(P) is a figure, not the answer). The
+        two chains (up from the best, down from it) are independent: on `processes` > 1 they are
+        solved in forked processes (`planner.parallel`), the same points."""
         periods = sorted(float(p) for p in periods_m)
         up = [p for p in periods if p >= best.period_m]
         down = [p for p in reversed(periods) if p < best.period_m]
-        out = []
-        for chain in (up, down):
-            last = best
-            for p in chain:
-                n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MIN_INTERVALS, SWEEP_MAX_INTERVALS)
-                sol, H, _ = self.on_structure(rescaled(last, p, self.energy_range_m),
-                                              switching.from_guess(last, SPLIT, True), n, theta_N_per_s, p, False,
-                                              [], max_changes=0, warm=True)
-                ok = sol.converged and H is not None
-                out.append(SweepPoint(p, ok, sol.status, sol.cost_N_per_m if ok else math.nan,
-                                      sol.structure if ok else "none", bool(ok and _mp_ok(sol, H)),
-                                      sol if ok else None))
-                if ok:
-                    last = sol
-        return sorted(out, key=lambda w: w.period_m)
+        chains = map_forked(lambda chain: self._chain(best, chain, theta_N_per_s), (up, down), processes)
+        return sorted((w for chain in chains for w in chain), key=lambda w: w.period_m)
+
+    def _chain(self, best: CycleSolution, periods_m: list[float], theta_N_per_s: float) -> list[SweepPoint]:
+        """The sweep's points at `periods_m` in order, each from the last converged one (or `best`)."""
+        out, last = [], best
+        for p in periods_m:
+            n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MIN_INTERVALS, SWEEP_MAX_INTERVALS)
+            sol, H, _ = self.on_structure(rescaled(last, p, self.energy_range_m),
+                                          switching.from_guess(last, SPLIT, True), n, theta_N_per_s, p, False,
+                                          [], max_changes=0, warm=True)
+            ok = sol.converged and H is not None
+            out.append(SweepPoint(p, ok, sol.status, sol.cost_N_per_m if ok else math.nan,
+                                  sol.structure if ok else "none", bool(ok and _mp_ok(sol, H)),
+                                  sol if ok else None))
+            if ok:
+                last = sol
+        return out
 
 
 # -- checks ------------------------------------------------------------------------------------
@@ -636,7 +641,8 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
     start is not made, and a note says so). `mesh_check_on` False (the quick preset): no mesh
     doubling and no structure refinement of the best (its minimum-principle check is still
     reported). The starts are independent and run on `processes` forked processes
-    (`planner.parallel`; the same outcomes). Raises InfeasibleError if no start converges."""
+    (`planner.parallel`; the same outcomes), and so do the period sweep's two chains. Raises
+    InfeasibleError if no start converges."""
     t0 = time.perf_counter()
     solver = solver or PeriodicSolver(model, energy_range_m)
     starts, notes = make_starts(model, theta_N_per_s, steady_point, relaxation, averaging, command, start_classes)
@@ -664,7 +670,7 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
         checks["minimum_principle"] = minimum_principle(best, H, rises)
         timings["checks"] = time.perf_counter() - t1
         t2 = time.perf_counter()
-        sweep = solver.sweep(best, theta_N_per_s, periods_m)
+        sweep = solver.sweep(best, theta_N_per_s, periods_m, processes)
         timings["sweep"] = time.perf_counter() - t2
     else:
         notes.append("every start collapsed to steady flight (one throttle arc): no cycle to check")

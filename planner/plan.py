@@ -30,6 +30,7 @@ from .command_altitudes import CommandAltitudes, command_altitudes_from_curve
 from .dynamics import specific_energy_m
 from .errors import InfeasibleError, PlanningError
 from .hodograph import ChatteringCurve, GlobalBound, chattering_curve, global_relaxed_bound
+from .parallel import beside
 from .periodic import (
     DEFAULT_PERIODS_M,
     QUICK_PERIODS_M,
@@ -191,9 +192,11 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     where chattering gains most) and an extra wavelength (m) added to the sweep. `progress(done,
     total)`: called as the relaxation transients are solved (the long part of a plan);
     `averaging_progress(done, total)`: as the averaging wavelengths are solved. `processes`: the
-    relaxation's transient sweeps and the periodic starts run on this many forked processes
+    relaxation's transient sweeps, the periodic starts and its period sweep's two chains run on
+    this many forked processes, and the averaging sweep in one more beside the relaxation's
     (`planner.parallel`; the same plan for any number; more than 1 only where the caller is not
-    itself a pool's worker)."""
+    itself a pool's worker). Each stage's timing is its own wall time: on more than one process
+    the averaging's overlaps the relaxation's."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
@@ -214,10 +217,17 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                 timings_s={"table_derivatives": t0 - tp, "steady_state": t1 - t0, "chattering": t2 - t1,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])))
-    if "relaxation" in methods:
-        _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes)
-    if "averaging" in methods:
-        _plan_averaging(model, plan, quick, averaging_energy_m, wavelength_m, averaging_progress)
+    # the averaging sweep needs nothing of the relaxation: on more than one process it is solved
+    # beside the relaxation's transients, in a forked process of its own
+    both = "relaxation" in methods and "averaging" in methods
+    with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog),
+                processes if both else 1) as averaging:
+        if "relaxation" in methods:
+            _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes)
+        if "averaging" in methods:
+            plan.averaging, failure, plan.timings_s["averaging"] = averaging.result(averaging_progress)
+            if failure is not None:
+                plan.failures["averaging"] = failure
     _plan_global_bound(model, plan)
     if "periodic" in methods:
         _plan_periodic(model, plan, quick, processes)
@@ -289,19 +299,20 @@ def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> t
     return wl
 
 
-def _plan_averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None,
-                    wavelength_m: float | None, progress=None) -> None:
+def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None,
+               wavelength_m: float | None, progress=None) -> tuple[AveragingResult | None, MethodFailure | None, float]:
+    """(the averaging sweep or None, its failure or None, wall time in s) of this plan's theta."""
     t0 = time.perf_counter()
     # on the default energy grid the plan's chattering curve is the one plan_averaging would
     # compute to choose its energy (the same candidates): reuse it, a hodograph sweep less
     curve = plan.chattering if np.array_equal(plan.steady.energy_m, default_energies()) else None
     try:
-        plan.averaging = plan_averaging(model, plan.theta_N_per_s, energy_m=energy_m,
-                                        wavelengths_m=averaging_wavelengths_m(quick, wavelength_m),
-                                        curve=curve, progress=progress)
+        result = plan_averaging(model, plan.theta_N_per_s, energy_m=energy_m,
+                                wavelengths_m=averaging_wavelengths_m(quick, wavelength_m),
+                                curve=curve, progress=progress)
     except PlanningError as e:
-        plan.failures["averaging"] = MethodFailure.of(e)
-    plan.timings_s["averaging"] = time.perf_counter() - t0
+        return None, MethodFailure.of(e), time.perf_counter() - t0
+    return result, None, time.perf_counter() - t0
 
 
 def method_figures(plan: Plan, model: AircraftModel, folder: Path) -> list[Path]:

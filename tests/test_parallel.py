@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from planner.parallel import PlanningProcessDied, map_forked
+from planner.parallel import PlanningProcessDied, beside, map_forked
 
 PARENT = os.getpid()
 ITEM_S = 0.1     # long enough that every forked process gets items before the parent takes them all
@@ -79,3 +79,58 @@ def _unpicklable_in_a_child(x):
 def test_a_result_that_does_not_pickle_is_a_named_error():
     with pytest.raises(PlanningProcessDied, match="could not send its results"):
         map_forked(_unpicklable_in_a_child, range(4), 2)
+
+
+def _counts_to_three(progress):
+    for done in (1, 2, 3):
+        time.sleep(ITEM_S)
+        progress(done, 3)
+    return os.getpid()
+
+
+def test_beside_computes_in_another_process_while_this_one_works():
+    seen = []
+    with beside(_counts_to_three, 2) as job:
+        started = os.getpid()        # this process's own work, meanwhile
+        pid = job.result(lambda done, total: seen.append((done, total)))
+    assert started == PARENT and pid != PARENT
+    assert seen[-1] == (3, 3) and [d for d, _ in seen] == sorted(d for d, _ in seen)
+
+
+def test_map_forked_beside_a_running_child_solves_every_item():
+    # the child of `beside` ends while map_forked's processes work: every item done, once
+    for _ in range(3):
+        with beside(lambda progress: time.sleep(0.3) or os.getpid(), 2) as job:
+            got = map_forked(_square_and_pid, range(12), 2)
+            assert job.result() != PARENT
+        assert [v for v, _ in got] == [x * x for x in range(12)]
+
+
+def test_beside_on_one_process_is_the_plain_call_at_result():
+    calls = []
+
+    def fn(progress):
+        calls.append("fn")
+        return _counts_to_three(progress)
+
+    seen = []
+    with beside(fn, 1) as job:
+        calls.append("work")
+        assert job.result(lambda done, total: seen.append(done)) == PARENT
+    assert calls == ["work", "fn"] and seen == [1, 2, 3]
+
+
+def test_beside_raises_the_childs_exception_as_itself():
+    def fails(progress):
+        raise ValueError("the averaging failed")
+
+    with pytest.raises(ValueError, match="the averaging failed") as e, beside(fails, 2) as job:
+        job.result()
+    assert any("forked planning process" in n for n in e.value.__notes__)
+
+
+def test_leaving_beside_on_an_error_ends_its_child():
+    with pytest.raises(RuntimeError, match="the relaxation failed"), beside(lambda p: time.sleep(60), 2) as job:
+        child = job._proc
+        raise RuntimeError("the relaxation failed")
+    assert not child.is_alive() and child.exitcode is not None
