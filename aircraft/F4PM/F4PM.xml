@@ -63,59 +63,10 @@
    </location>
  </mass_balance>
 
- <!-- Gear from the F4N. Retractable; with gear/gear-pos-norm = 0 the contacts are inert.
-      There is no gear drag term in the aerodynamics at all. -->
- <ground_reactions>
-
-  <contact type="BOGEY" name="NOSE">
-   <location unit="IN">
-     <x>  -261.59 </x>
-     <y>   0.00 </y>
-     <z> -62.72 </z>
-   </location>
-   <static_friction>  0.80 </static_friction>
-   <dynamic_friction> 0.50 </dynamic_friction>
-   <rolling_friction> 0.02 </rolling_friction>
-   <spring_coeff unit="LBS/FT">      18538.50 </spring_coeff>
-   <damping_coeff unit="LBS/FT/SEC">  5179.50 </damping_coeff>
-   <max_steer unit="DEG"> 75.00 </max_steer>
-   <brake_group>NONE</brake_group>
-   <retractable>1</retractable>
-  </contact>
-
-  <contact type="BOGEY" name="LEFT_MAIN">
-   <location unit="IN">
-     <x> 30.22</x>
-     <y> -71.47 </y>
-     <z> -63.72 </z>
-   </location>
-   <static_friction>  0.80 </static_friction>
-   <dynamic_friction> 0.50 </dynamic_friction>
-   <rolling_friction> 0.02 </rolling_friction>
-   <spring_coeff unit="LBS/FT">      41795.00 </spring_coeff>
-   <damping_coeff unit="LBS/FT/SEC">  5359.00 </damping_coeff>
-   <max_steer unit="DEG">0</max_steer>
-   <brake_group>LEFT</brake_group>
-   <retractable>1</retractable>
-  </contact>
-
-  <contact type="BOGEY" name="RIGHT_MAIN">
-   <location unit="IN">
-     <x> 30.22 </x>
-     <y>  71.47 </y>
-     <z> -63.72 </z>
-   </location>
-   <static_friction>  0.80 </static_friction>
-   <dynamic_friction> 0.50 </dynamic_friction>
-   <rolling_friction> 0.02 </rolling_friction>
-   <spring_coeff unit="LBS/FT">      41795.00 </spring_coeff>
-   <damping_coeff unit="LBS/FT/SEC">  5359.00 </damping_coeff>
-   <max_steer unit="DEG">0</max_steer>
-   <brake_group>RIGHT</brake_group>
-   <retractable>1</retractable>
-  </contact>
-
- </ground_reactions>
+ <!-- No contacts: the point mass never touches the ground, and a contact costs JSBSim its
+      height above the terrain at every step even retracted (13 % of a cruise step with the F4N's
+      three). -->
+ <ground_reactions/>
 
  <propulsion>
 
