@@ -195,18 +195,21 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     relaxation's transient sweeps, the periodic starts and its period sweep's two chains run on
     this many forked processes, and the averaging sweep in one more beside the relaxation's
     (`planner.parallel`; the same plan for any number; more than 1 only where the caller is not
-    itself a pool's worker). Each stage's timing is its own wall time: on more than one process
-    the averaging's overlaps the relaxation's."""
+    itself a pool's worker), and the steady-state and chattering curves in one more beside the
+    tables' derivatives. Each stage's timing is its own wall time: on more than one process the
+    averaging's overlaps the relaxation's, and the curves' the derivatives'."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
     tp = time.perf_counter()
-    if methods:     # the methods' NLPs differentiate the tables
-        model.prepare_symbolic()
-    t0 = time.perf_counter()
-    ss = steady_state_curve(model, theta_N_per_s, energy_range_m=energy_range_m, n_energies=n_energies)
-    t1 = time.perf_counter()
-    ch = chattering_curve(model, theta_N_per_s, energies_m=ss.energy_m, steady=ss.points)
+    # the steady-state and chattering curves are numpy: on more than one process they are computed
+    # beside the tables' CasADi derivatives (seconds of C++), which the NLPs below need in this one
+    with beside(lambda _: _curves(model, theta_N_per_s, energy_range_m, n_energies),
+                processes if methods else 1) as curves:
+        if methods:     # the methods' NLPs differentiate the tables
+            model.prepare_symbolic()
+        t0 = time.perf_counter()
+        ss, ch, ss_s, ch_s = curves.result()
     t2 = time.perf_counter()
     cmd = command_altitudes_from_curve(ch)
     _note_edge_optimum("steady state", ss, energy_range_m, n_energies)
@@ -214,7 +217,7 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     plan = Plan(aircraft=model.name, theta_N_per_s=theta_N_per_s, weight_N=float(model.weight_N),
                 energy_range_m=(float(energy_range_m[0]), float(energy_range_m[1])), steady=ss,
                 chattering=ch, command=cmd, methods=tuple(methods),
-                timings_s={"table_derivatives": t0 - tp, "steady_state": t1 - t0, "chattering": t2 - t1,
+                timings_s={"table_derivatives": t0 - tp, "steady_state": ss_s, "chattering": ch_s,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])))
     # the averaging sweep needs nothing of the relaxation: on more than one process it is solved
@@ -232,6 +235,16 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     if "periodic" in methods:
         _plan_periodic(model, plan, quick, processes)
     return plan
+
+
+def _curves(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[float, float],
+            n_energies: int) -> tuple[SteadyStateCurve, ChatteringCurve, float, float]:
+    """(steady-state curve, chattering curve, their wall times in s) at theta (N/s)."""
+    t0 = time.perf_counter()
+    ss = steady_state_curve(model, theta_N_per_s, energy_range_m=energy_range_m, n_energies=n_energies)
+    t1 = time.perf_counter()
+    ch = chattering_curve(model, theta_N_per_s, energies_m=ss.energy_m, steady=ss.points)
+    return ss, ch, t1 - t0, time.perf_counter() - t1
 
 
 def _plan_global_bound(model: AircraftModel, plan: Plan) -> None:
