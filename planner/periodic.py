@@ -4,10 +4,11 @@ The NLP is `planner.periodic_ocp.PeriodicOCP` (states h, V, gamma over range, co
 period P fixed or free, minimise (fuel + theta time) / P) on the one transcription. This module
 finds its optimum the way `planner.averaging` finds the frozen-energy one:
 
-1. starts (`make_starts`): the steady-state optimum with an altitude sinusoid at constant energy,
-   the zeroth-order relaxation cycle of the same plan (energy rising along h_c1(E) over the thrust
-   arc's share of the period, falling along h_c0(E), smoothstep climbs and dives between), the
-   longest converged averaging wave (its h, gamma, n, tau at its frozen energy);
+1. starts (`make_start`; `explore_starts` runs step 2 on each): the steady-state optimum with an
+   altitude sinusoid at constant energy, the zeroth-order relaxation cycle of the same plan
+   (energy rising along h_c1(E) over the thrust arc's share of the period, falling along h_c0(E),
+   smoothstep climbs and dives between), the longest converged averaging wave (its h, gamma, n,
+   tau at its frozen energy);
 2. per start (`PeriodicSolver.optimise`, on the coarser exploration mesh EXPLORE_*): one
    single-phase solve at the start's period, the throttle structure read off it
    (`planner.switching.from_guess`: where tau crosses SPLIT; the period starts on the arc holding
@@ -609,44 +610,61 @@ def mesh_check(solver: PeriodicSolver, sol: CycleSolution, theta_N_per_s: float)
 
 
 # -- the method --------------------------------------------------------------------------------
-def make_starts(model, theta_N_per_s: float, steady_point, relaxation, averaging, command,
-                classes=START_CLASSES) -> tuple[list, list[str]]:
-    """[(class, guess, period)] for the start classes that can be made, and why others cannot."""
-    out, notes = [], []
+def make_start(model, theta_N_per_s: float, start_class: str, steady_point, relaxation, averaging,
+               command) -> tuple[CycleSolution, float]:
+    """(guess, period [m]) of one start class; InfeasibleError where the plan cannot make it."""
+    if start_class == "steady":
+        return steady_start(model, theta_N_per_s, steady_point), STEADY_START_PERIOD_M
+    if start_class == "relaxation":
+        if relaxation is None or not relaxation.feasible:
+            raise InfeasibleError("no feasible relaxation cycle in the plan")
+        return relaxation_start(model, theta_N_per_s, relaxation, command)
+    if start_class == "averaging":
+        if averaging is None:
+            raise InfeasibleError("no averaging result in the plan")
+        return averaging_start(model, theta_N_per_s, averaging)
+    raise ValueError(f"start class {start_class!r} unknown; allowed: {', '.join(START_CLASSES)}")
+
+
+def explore_starts(model, theta_N_per_s: float, energy_range_m, steady_point, relaxation=None, averaging=None,
+                   command=None, classes=START_CLASSES, solver: PeriodicSolver | None = None,
+                   processes: int = 1) -> dict[str, StartOutcome | str]:
+    """Each start class's outcome on the exploration mesh (`PeriodicSolver.optimise`), or why the
+    plan cannot make it (a note). The starts are independent: they run on `processes` forked
+    processes, and a plan may explore one before the others (`planner.plan` explores the
+    averaging start beside the relaxation, as soon as the averaging sweep is done)."""
+    solver = solver or PeriodicSolver(model, energy_range_m)
+    out: dict[str, StartOutcome | str] = {}
+    starts = []
     for c in classes:
         try:
-            if c == "steady":
-                out.append((c, steady_start(model, theta_N_per_s, steady_point), STEADY_START_PERIOD_M))
-            elif c == "relaxation":
-                if relaxation is None or not relaxation.feasible:
-                    raise InfeasibleError("no feasible relaxation cycle in the plan")
-                out.append((c, *relaxation_start(model, theta_N_per_s, relaxation, command)))
-            elif c == "averaging":
-                if averaging is None:
-                    raise InfeasibleError("no averaging result in the plan")
-                out.append((c, *averaging_start(model, theta_N_per_s, averaging)))
-            else:
-                raise ValueError(f"start class {c!r} unknown; allowed: {', '.join(START_CLASSES)}")
+            starts.append((c, *make_start(model, theta_N_per_s, c, steady_point, relaxation, averaging, command)))
         except InfeasibleError as e:
-            notes.append(f"start {c}: {e}")
-    return out, notes
+            out[c] = f"start {c}: {e}"
+    for o in map_forked(lambda start: solver.optimise(*start, theta_N_per_s), starts, processes):
+        out[o.start] = o
+    return out
 
 
 def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, relaxation=None, averaging=None,
                   command=None, periods_m=DEFAULT_PERIODS_M, start_classes=START_CLASSES,
                   solver: PeriodicSolver | None = None, mesh_check_on: bool = True,
-                  processes: int = 1) -> PeriodicResult:
+                  processes: int = 1, explored: dict[str, StartOutcome | str] | None = None) -> PeriodicResult:
     """The periodic optimum at theta [N/s] (module docstring). `steady_point` is the plan's steady
     optimum; `relaxation`, `averaging`, `command` the plan's results for their starts (None: that
     start is not made, and a note says so). `mesh_check_on` False (the quick preset): no mesh
     doubling and no structure refinement of the best (its minimum-principle check is still
     reported). The starts are independent and run on `processes` forked processes
-    (`planner.parallel`; the same outcomes), and so do the period sweep's two chains. Raises
+    (`planner.parallel`; the same outcomes), and so do the period sweep's two chains; `explored`
+    holds start classes already explored (`explore_starts`), which are not explored again. Raises
     InfeasibleError if no start converges."""
     t0 = time.perf_counter()
     solver = solver or PeriodicSolver(model, energy_range_m)
-    starts, notes = make_starts(model, theta_N_per_s, steady_point, relaxation, averaging, command, start_classes)
-    outcomes = map_forked(lambda start: solver.optimise(*start, theta_N_per_s), starts, processes)
+    explored = dict(explored or {})
+    explored.update(explore_starts(model, theta_N_per_s, energy_range_m, steady_point, relaxation, averaging,
+                                   command, [c for c in start_classes if c not in explored], solver, processes))
+    outcomes = [explored[c] for c in start_classes if isinstance(explored[c], StartOutcome)]
+    notes = [explored[c] for c in start_classes if isinstance(explored[c], str)]
     timings = {"starts": time.perf_counter() - t0}
     cycles = [o for o in outcomes if o.is_cycle and o.solution.phase_shares is not None
               and len(o.solution.phase_shares) > 1]

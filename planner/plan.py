@@ -37,6 +37,7 @@ from .periodic import (
     QUICK_START_CLASSES,
     START_CLASSES,
     PeriodicResult,
+    explore_starts,
     plan_periodic,
 )
 from .relaxation import RelaxationResult, plan_relaxation
@@ -197,7 +198,9 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     (`planner.parallel`; the same plan for any number; more than 1 only where the caller is not
     itself a pool's worker), and the steady-state and chattering curves in one more beside the
     tables' derivatives. Each stage's timing is its own wall time: on more than one process the
-    averaging's overlaps the relaxation's, and the curves' the derivatives'."""
+    averaging's overlaps the relaxation's, and so does the periodic averaging start's
+    (`periodic_averaging_start`: explored beside the relaxation, after the averaging sweep), and
+    the curves' the derivatives'."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
@@ -221,19 +224,25 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])))
     # the averaging sweep needs nothing of the relaxation: on more than one process it is solved
-    # beside the relaxation's transients, in a forked process of its own
-    both = "relaxation" in methods and "averaging" in methods
-    with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog),
-                processes if both else 1) as averaging:
+    # beside the relaxation's transients, in a forked process of its own, and the periodic start
+    # made from it is explored there too (the longest of the starts: its wave is the longest)
+    beside_relaxation = "relaxation" in methods and "averaging" in methods and processes > 1
+    explore = (beside_relaxation and "periodic" in methods and plan.steady.best is not None
+               and "averaging" in (QUICK_START_CLASSES if quick else START_CLASSES))
+    with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog, explore),
+                processes if beside_relaxation else 1) as averaging:
         if "relaxation" in methods:
             _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes)
+        explored = None
         if "averaging" in methods:
-            plan.averaging, failure, plan.timings_s["averaging"] = averaging.result(averaging_progress)
+            plan.averaging, failure, plan.timings_s["averaging"], explored = averaging.result(averaging_progress)
             if failure is not None:
                 plan.failures["averaging"] = failure
+            if isinstance(explored, dict) and not isinstance(explored.get("averaging"), str | None):
+                plan.timings_s["periodic_averaging_start"] = explored["averaging"].solve_time_s
     _plan_global_bound(model, plan)
     if "periodic" in methods:
-        _plan_periodic(model, plan, quick, processes)
+        _plan_periodic(model, plan, quick, processes, explored)
     return plan
 
 
@@ -257,17 +266,20 @@ def _plan_global_bound(model: AircraftModel, plan: Plan) -> None:
     plan.timings_s["global_bound"] = time.perf_counter() - t0
 
 
-def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool, processes: int = 1) -> None:
-    """The periodic optimum, started from this plan's steady optimum, relaxation and averaging."""
+def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool, processes: int = 1, explored=None) -> None:
+    """The periodic optimum, started from this plan's steady optimum, relaxation and averaging;
+    `explored`: starts explored already (`_averaging`), or the PlanningError exploring raised."""
     t0 = time.perf_counter()
     try:
         if plan.steady.best is None:
             raise InfeasibleError("periodic: no steady state to start from")
+        if isinstance(explored, PlanningError):
+            raise explored
         plan.periodic = plan_periodic(model, plan.theta_N_per_s, plan.energy_range_m, plan.steady.best,
                                       plan.relaxation, plan.averaging, plan.command,
                                       periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
                                       start_classes=QUICK_START_CLASSES if quick else START_CLASSES,
-                                      mesh_check_on=not quick, processes=processes)
+                                      mesh_check_on=not quick, processes=processes, explored=explored)
     except PlanningError as e:
         plan.failures["periodic"] = MethodFailure.of(e)
     plan.timings_s["periodic"] = time.perf_counter() - t0
@@ -312,9 +324,11 @@ def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> t
     return wl
 
 
-def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None,
-               wavelength_m: float | None, progress=None) -> tuple[AveragingResult | None, MethodFailure | None, float]:
-    """(the averaging sweep or None, its failure or None, wall time in s) of this plan's theta."""
+def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None, wavelength_m: float | None,
+               progress=None, explore_start: bool = False) -> tuple:
+    """(the averaging sweep or None, its failure or None, its wall time in s, the periodic start
+    made from it explored: `explore_starts`' dict, the PlanningError it raised, or None where
+    `explore_start` is False or the sweep failed) at this plan's theta."""
     t0 = time.perf_counter()
     # on the default energy grid the plan's chattering curve is the one plan_averaging would
     # compute to choose its energy (the same candidates): reuse it, a hodograph sweep less
@@ -324,8 +338,16 @@ def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | 
                                 wavelengths_m=averaging_wavelengths_m(quick, wavelength_m),
                                 curve=curve, progress=progress)
     except PlanningError as e:
-        return None, MethodFailure.of(e), time.perf_counter() - t0
-    return result, None, time.perf_counter() - t0
+        return None, MethodFailure.of(e), time.perf_counter() - t0, None
+    t_s = time.perf_counter() - t0
+    explored = None
+    if explore_start:
+        try:
+            explored = explore_starts(model, plan.theta_N_per_s, plan.energy_range_m, plan.steady.best,
+                                      averaging=result, classes=("averaging",))
+        except PlanningError as e:     # the periodic method's failure, raised where it is planned
+            explored = e
+    return result, None, t_s, explored
 
 
 def method_figures(plan: Plan, model: AircraftModel, folder: Path) -> list[Path]:

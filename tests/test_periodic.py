@@ -208,3 +208,21 @@ def test_thrust_arcs_counted_cyclically():
     assert thrust_arcs(SimpleNamespace(thrust_fraction=tau)) == 2
     assert thrust_arcs(SimpleNamespace(thrust_fraction=np.zeros(5))) == 0
     assert thrust_arcs(SimpleNamespace(thrust_fraction=np.ones(5))) == 0
+
+
+def test_a_start_explored_beforehand_gives_the_same_plan():
+    # planner.plan explores the averaging start beside the relaxation and hands it to plan_periodic:
+    # the same outcome, reported in the class order, and the same optimum as exploring it there
+    ac = _symbolic(syn.nonconvex_aircraft)
+    ans = syn.nonconvex_answer(ac)
+    h_ss = ans["steady_altitude_m"]
+    ss = _steady_point(ac, h_ss + 250.0**2 / (2 * 9.80665), h_ss, ans["steady_thrust_fraction"],
+                       ans["steady_cost_N_per_m"])
+    kw = dict(periods_m=(), start_classes=("steady", "relaxation"), mesh_check_on=False)
+    plain = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, **kw)
+    early = periodic.explore_starts(ac, 0.0, (6e3, 17e3), ss, classes=("steady",))
+    later = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, explored=early, **kw)
+    assert later.starts[0] is early["steady"]
+    assert [s.cost_N_per_m for s in later.starts] == [s.cost_N_per_m for s in plain.starts]
+    assert later.notes == plain.notes and any("start relaxation" in n for n in later.notes)
+    assert later.best.cost_N_per_m == plain.best.cost_N_per_m
