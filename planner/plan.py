@@ -192,27 +192,19 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     (m) evaluate that cycle instead of the optimum. Averaging: the frozen energy (m; default
     where chattering gains most) and an extra wavelength (m) added to the sweep. `progress(done,
     total)`: called as the relaxation transients are solved (the long part of a plan);
-    `averaging_progress(done, total)`: as the averaging wavelengths are solved. `processes`: the
-    relaxation's transient sweeps, the periodic starts and its period sweep's two chains run on
-    this many forked processes, and the averaging sweep in one more beside the relaxation's
+    `averaging_progress(done, total)`: as the averaging wavelengths are solved. `processes`
     (`planner.parallel`; the same plan for any number; more than 1 only where the caller is not
-    itself a pool's worker), and the steady-state and chattering curves in one more beside the
-    tables' derivatives. Each stage's timing is its own wall time: on more than one process the
-    averaging's overlaps the relaxation's, and so does the periodic averaging start's
-    (`periodic_averaging_start`: explored beside the relaxation, after the averaging sweep), and
-    the curves' the derivatives'."""
+    itself a pool's worker): the relaxation's transient sweeps, the periodic starts and the two
+    chains of its period sweep run on this many forked processes; the curves beside the tables'
+    derivatives, and the averaging sweep and its periodic start beside the relaxation, in one
+    more. Each stage's timing is its own wall time, so on more than one process those overlap
+    (`periodic_averaging_start`: the averaging start's, explored beside the relaxation)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
     tp = time.perf_counter()
-    # the steady-state and chattering curves are numpy: on more than one process they are computed
-    # beside the tables' CasADi derivatives (seconds of C++), which the NLPs below need in this one
-    with beside(lambda _: _curves(model, theta_N_per_s, energy_range_m, n_energies),
-                processes if methods else 1) as curves:
-        if methods:     # the methods' NLPs differentiate the tables
-            model.prepare_symbolic()
-        t0 = time.perf_counter()
-        ss, ch, ss_s, ch_s = curves.result()
+    ss, ch, t0, ss_s, ch_s = _curves_beside_derivatives(model, theta_N_per_s, energy_range_m, n_energies,
+                                                        bool(methods), processes)
     t2 = time.perf_counter()
     cmd = command_altitudes_from_curve(ch)
     _note_edge_optimum("steady state", ss, energy_range_m, n_energies)
@@ -223,9 +215,35 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                 timings_s={"table_derivatives": t0 - tp, "steady_state": ss_s, "chattering": ch_s,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])))
-    # the averaging sweep needs nothing of the relaxation: on more than one process it is solved
-    # beside the relaxation's transients, in a forked process of its own, and the periodic start
-    # made from it is explored there too (the longest of the starts: its wave is the longest)
+    explored = _relaxation_beside_averaging(model, plan, methods, quick, E1_m, dE_m, averaging_energy_m,
+                                            wavelength_m, progress, averaging_progress, processes)
+    _plan_global_bound(model, plan)
+    if "periodic" in methods:
+        _plan_periodic(model, plan, quick, processes, explored)
+    return plan
+
+
+def _curves_beside_derivatives(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[float, float],
+                               n_energies: int, symbolic: bool, processes: int) -> tuple:
+    """(steady-state curve, chattering curve, the time the tables' derivatives were done, the
+    curves' wall times in s). The curves are numpy: on more than one process they are computed
+    beside the tables' CasADi derivatives (seconds of C++; built where `symbolic`), which the
+    NLPs of the plan need in this process."""
+    with beside(lambda _: _curves(model, theta_N_per_s, energy_range_m, n_energies),
+                processes if symbolic else 1) as curves:
+        if symbolic:     # the methods' NLPs differentiate the tables
+            model.prepare_symbolic()
+        t0 = time.perf_counter()
+        ss, ch, ss_s, ch_s = curves.result()
+    return ss, ch, t0, ss_s, ch_s
+
+
+def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quick: bool, E1_m, dE_m,
+                                 averaging_energy_m, wavelength_m, progress, averaging_progress, processes: int):
+    """The relaxation and the averaging into `plan`; returns the periodic starts explored on the
+    way (`_averaging`) or None. The averaging sweep needs nothing of the relaxation: on more than
+    one process it is solved beside the relaxation's transients, in a forked process of its own,
+    and the periodic start made from it is explored there too (the longest of the starts)."""
     beside_relaxation = "relaxation" in methods and "averaging" in methods and processes > 1
     explore = (beside_relaxation and "periodic" in methods and plan.steady.best is not None
                and "averaging" in (QUICK_START_CLASSES if quick else START_CLASSES))
@@ -233,17 +251,14 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                 processes if beside_relaxation else 1) as averaging:
         if "relaxation" in methods:
             _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes)
-        explored = None
-        if "averaging" in methods:
-            plan.averaging, failure, plan.timings_s["averaging"], explored = averaging.result(averaging_progress)
-            if failure is not None:
-                plan.failures["averaging"] = failure
-            if isinstance(explored, dict) and not isinstance(explored.get("averaging"), str | None):
-                plan.timings_s["periodic_averaging_start"] = explored["averaging"].solve_time_s
-    _plan_global_bound(model, plan)
-    if "periodic" in methods:
-        _plan_periodic(model, plan, quick, processes, explored)
-    return plan
+        if "averaging" not in methods:
+            return None
+        plan.averaging, failure, plan.timings_s["averaging"], explored = averaging.result(averaging_progress)
+    if failure is not None:
+        plan.failures["averaging"] = failure
+    if isinstance(explored, dict) and not isinstance(explored.get("averaging"), str | None):
+        plan.timings_s["periodic_averaging_start"] = explored["averaging"].solve_time_s
+    return explored
 
 
 def _curves(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[float, float],
