@@ -83,12 +83,18 @@ def test_convex_aircraft_periodic_optimum_is_steady_flight():
     assert res.cost_N_per_m == ss.cost_N_per_m
 
 
-def test_nonconvex_aircraft_a_cycle_wins_above_the_chord():
+def _nonconvex_steady():
+    """The nonconvex synthetic aircraft, its hand-worked answer and its steady point at 250 m/s."""
     ac = _symbolic(syn.nonconvex_aircraft)
     ans = syn.nonconvex_answer(ac)
     h_ss = ans["steady_altitude_m"]
     ss = _steady_point(ac, h_ss + 250.0**2 / (2 * 9.80665), h_ss, ans["steady_thrust_fraction"],
                        ans["steady_cost_N_per_m"])
+    return ac, ans, ss
+
+
+def test_nonconvex_aircraft_a_cycle_wins_above_the_chord():
+    ac, ans, ss = _nonconvex_steady()
     res = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, periods_m=(), start_classes=("steady",),
                                  mesh_check_on=True)
     assert res.beats_steady
@@ -213,11 +219,7 @@ def test_thrust_arcs_counted_cyclically():
 def test_a_start_explored_beforehand_gives_the_same_plan():
     # planner.plan explores the averaging start beside the relaxation and hands it to plan_periodic:
     # the same outcome, reported in the class order, and the same optimum as exploring it there
-    ac = _symbolic(syn.nonconvex_aircraft)
-    ans = syn.nonconvex_answer(ac)
-    h_ss = ans["steady_altitude_m"]
-    ss = _steady_point(ac, h_ss + 250.0**2 / (2 * 9.80665), h_ss, ans["steady_thrust_fraction"],
-                       ans["steady_cost_N_per_m"])
+    ac, _, ss = _nonconvex_steady()
     kw = dict(periods_m=(), start_classes=("steady", "relaxation"), mesh_check_on=False)
     plain = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, **kw)
     early = periodic.explore_starts(ac, 0.0, (6e3, 17e3), ss, classes=("steady",))
