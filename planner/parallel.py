@@ -13,8 +13,8 @@ busy. `beside` runs one call in a forked process while this one goes on with oth
 averaging sweep while the relaxation transients are solved); the child's progress reaches the
 parent through shared counters, shown while the parent waits for its result. With `processes`
 <= 1 (or a single item) both are the plain calls in this process, in the order the caller asks
-for them: the same calls, the same numbers. A fork runs the same code on the same inputs, so a plan is the same
-whatever the process count and whichever process solved an item.
+for them: the same calls, the same numbers. A fork runs the same code on the same inputs, so a
+plan is the same whatever the process count and whichever process solved an item.
 
 An exception in a child (a planner's named error, a programming error, a Ctrl-C) is raised in
 the parent as itself, the child's traceback added as a note; on any exception the parent ends
