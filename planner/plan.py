@@ -246,7 +246,7 @@ def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quic
     and the periodic start made from it is explored there too (the longest of the starts)."""
     beside_relaxation = "relaxation" in methods and "averaging" in methods and processes > 1
     explore = (beside_relaxation and "periodic" in methods and plan.steady.best is not None
-               and "averaging" in (QUICK_START_CLASSES if quick else START_CLASSES))
+               and "averaging" in _start_classes(quick))
     with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog, explore),
                 processes if beside_relaxation else 1) as averaging:
         if "relaxation" in methods:
@@ -281,6 +281,11 @@ def _plan_global_bound(model: AircraftModel, plan: Plan) -> None:
     plan.timings_s["global_bound"] = time.perf_counter() - t0
 
 
+def _start_classes(quick: bool) -> tuple[str, ...]:
+    """The periodic method's start classes of the quick or the full preset."""
+    return QUICK_START_CLASSES if quick else START_CLASSES
+
+
 def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool, processes: int = 1, explored=None) -> None:
     """The periodic optimum, started from this plan's steady optimum, relaxation and averaging;
     `explored`: starts explored already (`_averaging`), or the PlanningError exploring raised."""
@@ -293,7 +298,7 @@ def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool, processes: int
         plan.periodic = plan_periodic(model, plan.theta_N_per_s, plan.energy_range_m, plan.steady.best,
                                       plan.relaxation, plan.averaging, plan.command,
                                       periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
-                                      start_classes=QUICK_START_CLASSES if quick else START_CLASSES,
+                                      start_classes=_start_classes(quick),
                                       mesh_check_on=not quick, processes=processes, explored=explored)
     except PlanningError as e:
         plan.failures["periodic"] = MethodFailure.of(e)
