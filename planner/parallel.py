@@ -16,6 +16,12 @@ parent through shared counters, shown while the parent waits for its result. Wit
 for them: the same calls, the same numbers. A fork runs the same code on the same inputs, so a
 plan is the same whatever the process count and whichever process solved an item.
 
+`processes` is a budget of cores, and a `beside` child still computing holds one of it: a
+`map_forked` started meanwhile forks a child for each process left (at least one), this process
+only waits, forks another as each such child is done, and then takes items itself. The averaging
+sweep beside the relaxation's transients thus keeps its own core rather than three processes
+sharing two.
+
 An exception in a child (a planner's named error, a programming error, a Ctrl-C) is raised in
 the parent as itself, the child's traceback added as a note; on any exception the parent ends
 its children before it re-raises, so that a Ctrl-C stops everything within the current solves.
@@ -27,12 +33,15 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import sys
+import time
 import traceback
 from collections.abc import Callable, Iterable
 from contextlib import contextmanager
 from typing import Any
 
 _MISSING = object()   # an item no process has returned yet
+POLL_S = 0.2          # how often a waiting parent looks at its children (progress, a process freed)
+_computing_beside: list["Beside"] = []   # this process's Beside jobs whose child may still compute
 
 
 class PlanningProcessDied(RuntimeError):
@@ -56,16 +65,21 @@ def map_forked(fn: Callable[[Any], Any], items: Iterable, processes: int,
         return out
     ctx = mp.get_context("fork")
     taken = ctx.Value("i", 0)       # the next item's index, shared by every process
-    sys.stdout.flush()
-    sys.stderr.flush()
     children = []
+
+    def fork() -> None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        recv, send = ctx.Pipe(duplex=False)
+        proc = ctx.Process(target=_child, args=(fn, items, taken, send), daemon=True)
+        proc.start()
+        send.close()
+        children.append((proc, recv))
+
     try:
-        for _ in range(processes - 1):
-            recv, send = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_child, args=(fn, items, taken, send), daemon=True)
-            proc.start()
-            send.close()
-            children.append((proc, recv))
+        _fork_while_beside(fork, children, processes, taken, n, progress)
+        for _ in range(processes - 1 - len(children)):
+            fork()
         out: list = [_MISSING] * n
         for i, value in _take(fn, items, taken):
             out[i] = value
@@ -89,11 +103,31 @@ def map_forked(fn: Callable[[Any], Any], items: Iterable, processes: int,
     return out
 
 
+def _beside_computing() -> int:
+    """How many of this process's `Beside` children are still computing."""
+    _computing_beside[:] = [job for job in _computing_beside if job.computing()]
+    return len(_computing_beside)
+
+
+def _fork_while_beside(fork: Callable[[], None], children: list, processes: int, taken, n: int,
+                       progress) -> None:
+    """While `Beside` children of this process compute, each holds one of the `processes`: this
+    process forks one child for each process left (at least one) and only waits, forking another
+    as each `Beside` child is done; it returns when none computes (or every item is taken), to
+    take items itself."""
+    shown = -1
+    while _beside_computing() and taken.value < n:
+        for _ in range(max(1, processes - len(_computing_beside)) - len(children)):
+            fork()
+        if progress is not None and taken.value != shown:
+            shown = taken.value
+            progress(min(n - 1, max(0, shown - len(children))), n)
+        time.sleep(POLL_S)
+
+
 class Beside:
     """One call, `fn(progress)`, computed in a forked process while this one does other work
     (`beside`); `result()` waits for it. With one process it is computed by `result()` itself."""
-
-    POLL_S = 0.2     # how often a waiting parent shows the child's progress
 
     def __init__(self, fn: Callable[[Callable[[int, int], None]], Any], processes: int) -> None:
         self._fn = fn
@@ -105,17 +139,28 @@ class Beside:
         # held as long as the child may run: a shared value freed here would be handed to the next
         # one allocated (map_forked's counter), which the child would then count up
         self._taken = ctx.Value("i", 0)
+        self._computed = ctx.Value("b", 0)   # fn has returned (or raised) in the child
         sys.stdout.flush()
         sys.stderr.flush()
         self._recv, send = ctx.Pipe(duplex=False)
         self._proc = ctx.Process(target=_child, args=(self._in_child, [None], self._taken, send), daemon=True)
         self._proc.start()
         send.close()
+        _computing_beside.append(self)
 
     def _in_child(self, _item) -> Any:
+        _computing_beside.clear()    # the parent's jobs, this one among them, are not the child's
+
         def progress(done: int, total: int) -> None:
             self._total.value, self._done.value = total, done
-        return self._fn(progress)
+        try:
+            return self._fn(progress)
+        finally:
+            self._computed.value = 1
+
+    def computing(self) -> bool:
+        """Whether the child still computes fn (not once it has its value, or has ended)."""
+        return self._proc is not None and not self._computed.value and self._proc.exitcode is None
 
     def result(self, progress: Callable[[int, int], None] | None = None) -> Any:
         """fn's value (or its exception, raised here as map_forked raises a child's);
@@ -123,7 +168,7 @@ class Beside:
         if self._proc is None:
             return self._fn(progress or (lambda done, total: None))
         shown = None
-        while not self._recv.poll(self.POLL_S if progress is not None else None):
+        while not self._recv.poll(POLL_S if progress is not None else None):
             now = (self._done.value, self._total.value)
             if progress is not None and now != shown and now[1] > 0:
                 shown = now
@@ -135,6 +180,8 @@ class Beside:
 
     def end(self) -> None:
         """End the child if it still runs (a caller leaving on an exception)."""
+        if self in _computing_beside:
+            _computing_beside.remove(self)
         if self._proc is not None and self._proc.is_alive():
             self._proc.terminate()
         if self._proc is not None:

@@ -106,6 +106,22 @@ def test_map_forked_beside_a_running_child_solves_every_item():
         assert [v for v, _ in got] == [x * x for x in range(12)]
 
 
+def _started_by(x):
+    time.sleep(0.25)
+    return os.getpid(), time.monotonic()
+
+
+def test_map_forked_leaves_a_computing_beside_child_its_process():
+    # 2 processes, one of them the beside child's for its first 1.5 s: until then one forked
+    # process takes the items and this one only waits; then this one takes items too
+    with beside(lambda progress: time.sleep(1.5) or time.monotonic(), 2) as job:
+        got = map_forked(_started_by, range(16), 2)
+        beside_done = job.result()
+    here = [t for pid, t in got if pid == PARENT]
+    assert len(got) == 16 and len({pid for pid, _ in got}) == 2
+    assert here and min(here) - 0.25 >= beside_done - 1e-3
+
+
 def test_beside_on_one_process_is_the_plain_call_at_result():
     calls = []
 
