@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aircraft.fileio import strict_json
+from aircraft.fileio import strict_json, write_atomic
 from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
@@ -99,7 +99,8 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     model = load_model(job.aircraft)
     key = PlanKey(job.theta_N_per_s, tuple(job.energy_range_m), QUICK_N_ENERGIES if job.quick else DEFAULT_N_ENERGIES,
                   tuple(job.methods), job.quick, steady_range_m=QUICK_STEADY_RANGE_M if job.quick else DEFAULT_RANGE_M)
-    plan, flights, not_flown = plan_cache(not job.use_cache).plan_and_flights(model, key)
+    cache = plan_cache(not job.use_cache)
+    plan, flights, not_flown = cache.plan_and_flights(model, key)
     profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles)
                 for f in flights]
     skipped = [{"method": n.method, "label": n.label, "reason": n.reason} for n in not_flown]
@@ -107,13 +108,18 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     fig_dir = Path(job.out_dir) / "figures" / tag
     figures = []
     if job.figures:
-        figures = [str(p) for p in write_figures(fig_dir, model, plan.steady, plan.chattering)]
-        figures += [str(p) for p in method_figures(plan, model, fig_dir)]
+        drawn = cache.figures(model, key, lambda folder: plan_figures(folder, model, plan))
+        figures = [str(write_atomic(fig_dir / name, png)) for name, png in drawn]
     energies = {(f.method, f.label): flown_energy(model, f.profile) for f in flights}
     return PlanOutcome(job.aircraft, job.theta_N_per_s, plan.to_json(), profiles, skipped,
                        plan_series(model, plan, job.quick) if job.series else {}, figures,
                        time.perf_counter() - t0,
                        {k: v for k, v in energies.items() if v is not None})
+
+
+def plan_figures(folder: Path, model, plan: Plan) -> list[Path]:
+    """The plan's PNG figures into `folder`: the curves and hodographs, then each method's."""
+    return write_figures(folder, model, plan.steady, plan.chattering) + method_figures(plan, model, folder)
 
 
 def plan_series(model, plan: Plan, quick: bool) -> dict:

@@ -19,6 +19,10 @@ or `off`: the test suite sets it off, so that its Ctrl-C and regression runs rea
 cached plan has no `relaxation_solver` (CasADi solvers are rebuilt where needed, never stored).
 `cruise-dash cache clear` empties the store; `validate --no-cache` and `plan --no-cache` bypass
 it (neither read nor written).
+
+`validate`'s figures of a plan are stored beside it (`PlanCache.figures`, PNG bytes keyed by the
+plan's key and matplotlib's version): drawn from the plan alone, they are the same on every
+re-run, and drawing them was most of a cached plan's time (F4PM theta 0: about 14 of 16 s).
 """
 from __future__ import annotations
 
@@ -29,6 +33,8 @@ import json
 import os
 import platform
 import shutil
+import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -40,6 +46,7 @@ CACHE_DIR = ROOT / "logs" / ".cache"
 PLANNER_DIR = ROOT / "planner"
 AIRCRAFT_DIR = ROOT / "aircraft"
 LIBRARIES = ("casadi", "numpy", "scipy")
+FIGURE_LIBRARIES = ("matplotlib",)   # beside the planner's: what draws a plan's figures
 CACHE_ENV = "CRUISE_DASH_CACHE"   # a folder for the store, or "off"
 # the store is cut back to this size (least recently used entries first) after each new plan:
 # a full plan is about 2 MB, and every edit of the planner keys new entries
@@ -101,14 +108,19 @@ def planner_sources() -> list[Path]:
 def planner_version() -> str:
     """sha256 (hex) of `planner_sources()` (paths and bytes) and of the numerical libraries'
     and Python's versions: the honest version of what computes a plan."""
-    import importlib.metadata as md
-
     h = hashlib.sha256()
     for p in planner_sources():
         h.update(str(p.relative_to(ROOT)).encode() + b"\0" + p.read_bytes() + b"\0")
-    h.update(json.dumps({lib: md.version(lib) for lib in LIBRARIES} | {"python": platform.python_version()},
+    h.update(json.dumps(library_versions(LIBRARIES) | {"python": platform.python_version()},
                         sort_keys=True).encode())
     return h.hexdigest()
+
+
+def library_versions(names) -> dict[str, str]:
+    """The installed versions of the packages `names`."""
+    import importlib.metadata as md
+
+    return {lib: md.version(lib) for lib in names}
 
 
 @dataclass(frozen=True)
@@ -158,6 +170,13 @@ def _compute(model, what: str, key: dict, model_hash: str, version: str, progres
     return out
 
 
+def _figures(key: dict, model_hash: str, version: str, libraries: dict, draw: Callable[[Path], list[Path]]):
+    """The cached figures of the plan of `key` (joblib keys them by every argument but `draw`):
+    `draw(folder)` draws them into an empty folder; [(path relative to it, PNG bytes)] in its order."""
+    with tempfile.TemporaryDirectory(prefix="cruise-dash-figures-") as tmp:
+        return [(str(p.relative_to(tmp)), p.read_bytes()) for p in draw(Path(tmp))]
+
+
 @dataclass
 class PlanCache:
     """joblib's Memory under `folder` (default `CACHE_DIR`); `enabled=False` computes every time
@@ -202,6 +221,18 @@ class PlanCache:
         if key.steady_range_m is None:
             raise ValueError("plan_and_flights needs key.steady_range_m (m)")
         return self._get(model, "flights", key)
+
+    def figures(self, model, key: PlanKey, draw: Callable[[Path], list[Path]]) -> list[tuple[str, bytes]]:
+        """The figures of the plan of (`model`, `key`) as [(relative path, PNG bytes)]: `draw(folder)`
+        (which must draw that plan's) where they are not stored yet, or the cache is off."""
+        args = (dataclasses.asdict(key), model_sha256(model), planner_version(), library_versions(FIGURE_LIBRARIES))
+        if not self.enabled:
+            self.misses += 1
+            return _figures(*args, draw)
+        f = self._memory().cache(_figures, ignore=["draw"])
+        hit = f.check_call_in_cache(*args, draw)
+        self.hits, self.misses = self.hits + hit, self.misses + (not hit)
+        return f(*args, draw)
 
     def clear(self) -> tuple[int, int]:
         """Empty the store: (files removed, bytes freed)."""

@@ -120,3 +120,34 @@ def test_no_cache_neither_reads_nor_writes(filled, f4pm, tmp_path, monkeypatch, 
     assert not off.enabled and (off.hits, off.misses, len(counted)) == (0, 1, 1)
     assert plan.to_json()["steady_state"] == filled[1][0].to_json()["steady_state"]
     assert pc.plan_cache().size() == before
+
+
+def _drawn_figures(plan, model):
+    """A `draw` for PlanCache.figures that draws the plan's own figures and counts its calls."""
+    from sim_validation.pipeline import plan_figures
+
+    calls = []
+
+    def draw(folder):
+        calls.append(folder)
+        return plan_figures(folder, model, plan)
+    return draw, calls
+
+
+def test_a_plans_figures_are_drawn_once_and_then_read_byte_for_byte(filled, f4pm, tmp_path):
+    plan = filled[1][0]
+    draw, calls = _drawn_figures(plan, f4pm)
+    first = pc.PlanCache(folder=filled[0]).figures(f4pm, KEY, draw)
+    again = pc.PlanCache(folder=filled[0])          # another process's look-up
+    second = again.figures(f4pm, KEY, draw)
+    assert len(calls) == 1 and (again.hits, again.misses) == (1, 0)
+    assert [name for name, _ in first] == ["hodograph.png", "cost_vs_energy.png", "command_altitudes.png"]
+    assert second == first
+    # what the store gives is what drawing gives: matplotlib's PNG of the same plan, to the byte
+    fresh = [(p.name, p.read_bytes()) for p in _drawn_figures(plan, f4pm)[0](tmp_path)]
+    assert fresh == first
+    other = pc.PlanCache(folder=filled[0])
+    other.figures(f4pm, dataclasses.replace(KEY, theta_N_per_s=15.69064), draw)   # another plan's: drawn
+    assert len(calls) == 2 and (other.hits, other.misses) == (0, 1)
+    off = pc.PlanCache(enabled=False)
+    assert off.figures(f4pm, KEY, draw) == first and len(calls) == 3
