@@ -3,8 +3,8 @@
 Runs `cruise-dash validate` (default: the full validation of `make validate`, F4PM, both theta,
 every method, both simulators, figures) as a subprocess twice, on an empty plan cache of its own
 (CRUISE_DASH_CACHE points at a temporary folder; the real logs/.cache is not touched): the first
-run plans (cold), the second finds every plan in the cache (warm) and only flies, records and
-draws. Prints both wall times, judged in the one run.
+run plans (cold), the second finds every plan and its figures in the cache (warm) and only
+flies, records and draws the flights' figures. Prints both wall times, judged in the one run.
 
     .venv/bin/python benchmarks/validate_time.py [--quick] [--aircraft F4PM|F4N|all] [--keep]
 """
