@@ -149,8 +149,6 @@ class Beside:
         _computing_beside.append(self)
 
     def _in_child(self, _item) -> Any:
-        _computing_beside.clear()    # the parent's jobs, this one among them, are not the child's
-
         def progress(done: int, total: int) -> None:
             self._total.value, self._done.value = total, done
         try:
@@ -225,6 +223,7 @@ def _receive(proc, recv) -> list:
 
 
 def _child(fn, items: list, taken, send) -> None:
+    _computing_beside.clear()    # the parent's Beside jobs are not this process's to wait for
     try:
         try:
             message = ("ok", list(_take(fn, items, taken)), "")
