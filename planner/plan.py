@@ -370,6 +370,15 @@ def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | 
     return result, None, t_s, explored
 
 
+def plan_figures(plan: Plan, model: AircraftModel, folder: Path, hodograph_energy_m: float | None = None) -> list[Path]:
+    """Every PNG figure of the plan into `folder`: the curves, the hodograph (at
+    `hodograph_energy_m`, m; `planner.figures.write_figures`' default if None), then each method's."""
+    from .figures import write_figures  # matplotlib only when drawing
+
+    return (write_figures(folder, model, plan.steady, plan.chattering, hodograph_energy_m)
+            + method_figures(plan, model, folder))
+
+
 def method_figures(plan: Plan, model: AircraftModel, folder: Path) -> list[Path]:
     """PNG figures of the oscillation methods into `folder` (after the paper's 2-4 and 6-14, and the
     periodic optimum's: `planner.periodic_figures`)."""

@@ -19,10 +19,9 @@ from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
 from planner.dynamics import specific_energy_m
-from planner.figures import write_figures
 from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.hodograph import hodographs
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, method_figures
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, plan_figures
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
@@ -108,18 +107,13 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     fig_dir = Path(job.out_dir) / "figures" / tag
     figures = []
     if job.figures:
-        drawn = cache.figures(model, key, lambda folder: plan_figures(folder, model, plan))
+        drawn = cache.figures(model, key, lambda folder: plan_figures(plan, model, folder))
         figures = [str(write_atomic(fig_dir / name, png)) for name, png in drawn]
     energies = {(f.method, f.label): flown_energy(model, f.profile) for f in flights}
     return PlanOutcome(job.aircraft, job.theta_N_per_s, plan.to_json(), profiles, skipped,
                        plan_series(model, plan, job.quick) if job.series else {}, figures,
                        time.perf_counter() - t0,
                        {k: v for k, v in energies.items() if v is not None})
-
-
-def plan_figures(folder: Path, model, plan: Plan) -> list[Path]:
-    """The plan's PNG figures into `folder`: the curves and hodographs, then each method's."""
-    return write_figures(folder, model, plan.steady, plan.chattering) + method_figures(plan, model, folder)
 
 
 def plan_series(model, plan: Plan, quick: bool) -> dict:

@@ -123,7 +123,7 @@ DISK_FULL_CASES = [
     ("out-json", ["--out", "{out}"], ("sim_validation.cli.plan", "write_json_atomic")),
     ("out-profile", ["--profile", "steady", "--steady-range-km", "60", "--out", "{out}"],
      ("planner.profile", "write_atomic")),
-    ("figures", ["--figures", "{tmp}/figs"], ("sim_validation.cli.plan", "write_figures")),
+    ("figures", ["--figures", "{tmp}/figs"], ("planner.figures", "write_figures")),
 ]
 
 
@@ -445,8 +445,10 @@ def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
 
 
 def test_cli_plan_module_is_the_patched_one():
-    # the disk-full cases patch names looked up in these modules at call time
-    assert hasattr(cli_plan, "write_json_atomic") and hasattr(cli_plan, "write_figures")
+    # the disk-full cases patch names looked up in these modules at call time (`plan_figures`
+    # imports write_figures from planner.figures when it draws)
+    assert hasattr(cli_plan, "write_json_atomic") and hasattr(importlib.import_module("planner.figures"),
+                                                              "write_figures")
 
 
 # -- simulate --out and a failed flight's reason ----------------------------------------------------

@@ -124,13 +124,13 @@ def test_no_cache_neither_reads_nor_writes(filled, f4pm, tmp_path, monkeypatch, 
 
 def _drawn_figures(plan, model):
     """A `draw` for PlanCache.figures that draws the plan's own figures and counts its calls."""
-    from sim_validation.pipeline import plan_figures
+    from planner.plan import plan_figures
 
     calls = []
 
     def draw(folder):
         calls.append(folder)
-        return plan_figures(folder, model, plan)
+        return plan_figures(plan, model, folder)
     return draw, calls
 
 

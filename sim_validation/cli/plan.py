@@ -13,8 +13,7 @@ from aircraft.model import AircraftModel
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts
 from planner import flyable
 from planner.errors import PlanningError
-from planner.figures import write_figures
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, Plan, method_figures, model_energy_range_m
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, Plan, model_energy_range_m, plan_figures
 from planner.profile import MAX_SEGMENT_RANGE_M, Profile
 from planner.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
 from sim_validation.executor import default_workers
@@ -191,8 +190,7 @@ def run(args) -> int:
     doc = plan.to_json()
     if inp.figures is not None:
         with checks.writing("--figures", inp.figures):
-            paths = write_figures(inp.figures, model, plan.steady, plan.chattering, inp.hodograph_energy_m)
-            doc["figures"] = [str(p) for p in paths + method_figures(plan, model, inp.figures)]
+            doc["figures"] = [str(p) for p in plan_figures(plan, model, inp.figures, inp.hodograph_energy_m)]
     if inp.out is not None:
         with checks.writing("--out", inp.out):
             write_json_atomic(inp.out, doc)
