@@ -13,11 +13,13 @@ live here and nowhere else:
   pairs where both transitions exist (`relaxation_flights`).
 
 `flyable_profiles` applies all three to a plan and says, for what is not flown, why (the
-planner's named errors, `planner.errors`); the CLI's `plan --profile` uses the single-method
+planner's named errors, `planner.errors`), and checks each profile it makes as `simulate`
+checks a profile file (`FlyableProfile.refusal`); the CLI's `plan --profile` uses the single-method
 functions and turns the same errors into its one-line message.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +32,8 @@ from .errors import InfeasibleError, PlanningError
 from .paper import PAPER_PAIRS_M
 from .periodic import periodic_profile
 from .plan import Plan
-from .profile import Profile
+from .profile import Profile, ProfileError
+from .profile_check import check_against
 from .relaxation import DEFAULT_FINITE_RANGE_M, cycle_at
 from .steady_profile import DEFAULT_RANGE_M, steady_profile
 
@@ -64,6 +67,10 @@ class FlyableProfile:
     label: str           # e.g. "best energy", "optimum", "paper (11.84, 3.155) km", "wavelength 80 km"
     profile: Profile
     cycles: int          # measured cycles to fly
+    # `profile_check.check_against` on the model it was planned on: None where the profile passes,
+    # else the check's one line (the flight is refused with it). Checked once here, where the
+    # plan cache keeps the outcome, rather than before each simulator's flight
+    refusal: str | None = None
 
 
 @dataclass(frozen=True)
@@ -227,7 +234,16 @@ def flyable_profiles(model: AircraftModel, plan: Plan, steady_range_m: float = D
         lambda p: f"wavelength {p.notes['wavelength_m'] / 1e3:.0f} km", OSCILLATION_CYCLES, "all")
     one("periodic", lambda: periodic_flyable(model, plan),
         lambda p: f"optimum, period {p.notes['period_m'] / 1e3:.0f} km", OSCILLATION_CYCLES, "optimum")
-    return flights, skipped
+    return [dataclasses.replace(f, refusal=refusal(f.profile, model)) for f in flights], skipped
+
+
+def refusal(profile: Profile, model: AircraftModel) -> str | None:
+    """Why `profile_check.check_against` refuses `profile` on `model` (its one line), None if it passes."""
+    try:
+        check_against(profile, model)
+    except ProfileError as e:
+        return (str(e).splitlines() or ["refused"])[0]
+    return None
 
 
 def periodic_flyable(model: AircraftModel, plan: Plan, cycles: int = OSCILLATION_CYCLES) -> Profile:

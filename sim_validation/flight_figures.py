@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 from planner.figures import save_figure  # noqa: E402
@@ -37,9 +38,11 @@ def planned_vs_flown(path: Path, profile, res, meas, status: str | None = None) 
     ax[2].plot(r_km, h["energy_m"] / 1e3, color="tab:green", lw=1.0)
     ax[2].set_ylabel("energy (km)")
     ax[2].set_xlabel("range (km)")
-    for s in res.switches:
-        for a in ax:
-            a.axvline(s.range_m / 1e3, color="0.85", lw=0.6, zorder=0)
+    switches_km = [s.range_m / 1e3 for s in res.switches]
+    for a in ax:   # one collection per panel, not a line per switch (a relaxation flight has dozens)
+        a.add_collection(LineCollection([[(x, 0.0), (x, 1.0)] for x in switches_km], colors="0.85",
+                                        linewidths=0.6, zorder=0, transform=a.get_xaxis_transform()),
+                         autolim=False)
     gap = f", corrected gap {meas.gap_pct:+.2f} %, lag {meas.lag_share_pp:+.2f} pp" if meas is not None else ""
     fig.suptitle(f"{profile.aircraft} {profile.method} on {res.simulator}, theta "
                  f"{profile.theta_N_per_s:.2f} N/s: {status or res.status}{gap}")

@@ -71,6 +71,11 @@ class PlannedProfile:
     theta_N_per_s: float
     profile: dict        # Profile.to_dict()
     cycles: int
+    # `check_against` done by the planner on this aircraft's model (`FlyableProfile.refusal`):
+    # `refusal` is then its outcome, and the flights do not check again; a profile from anywhere
+    # else (a saved file) is checked before it flies
+    checked: bool = False
+    refusal: str | None = None
 
 
 @dataclass
@@ -100,8 +105,8 @@ def plan_one(job: PlanJob) -> PlanOutcome:
                   tuple(job.methods), job.quick, steady_range_m=QUICK_STEADY_RANGE_M if job.quick else DEFAULT_RANGE_M)
     cache = plan_cache(not job.use_cache)
     plan, flights, not_flown = cache.plan_and_flights(model, key)
-    profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles)
-                for f in flights]
+    profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles,
+                               checked=True, refusal=f.refusal) for f in flights]
     skipped = [{"method": n.method, "label": n.label, "reason": n.reason} for n in not_flown]
     tag = f"{job.aircraft}_theta{job.theta_N_per_s:.2f}"
     fig_dir = Path(job.out_dir) / "figures" / tag
@@ -213,7 +218,10 @@ def fly_one(job: FlightJob) -> dict:
     try:
         prof = Profile.from_dict(pp.profile)
         model = load_model(prof.aircraft)
-        check_against(prof, model)   # the same refusal `simulate` applies, before anything flies
+        if not pp.checked:
+            check_against(prof, model)   # the same refusal `simulate` applies, before anything flies
+        elif pp.refusal is not None:
+            raise ProfileError(pp.refusal)
         name = Path(job.rrd_path).name.replace(f"_{job.sim}.rrd", ".json")
         ppath = Path(job.profile_path) if job.profile_path else Path(job.rrd_path).parent.parent / "profiles" / name
         if job.sim == "jsbsim" and not job.profile_path:  # one file per profile, flown by both simulators

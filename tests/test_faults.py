@@ -395,6 +395,33 @@ def test_valid_profiles_pass_the_check(shape, steady_doc):
     check_against(Profile.from_dict(d), load_model("F4PM"))
 
 
+def test_a_planned_profiles_refusal_is_checked_once_and_flown_nowhere(steady_doc, tmp_path, monkeypatch, no_flight):
+    """The planner checks each profile it makes (`flyable.refusal`, what `check_against` says);
+    `fly_one` then refuses a refused one on that line without checking again, and checks a
+    profile nobody checked (a saved file) itself."""
+    import sim_validation.pipeline as pl
+    from aircraft.tables import load_model
+    from planner.flyable import refusal
+
+    model = load_model("F4PM")
+    assert refusal(Profile.from_dict(steady_doc), model) is None
+    d = copy.deepcopy(steady_doc)
+    d["tables_sha256"] = None
+    why = refusal(Profile.from_dict(d), model)
+    assert why is not None and "no tables_sha256" in why
+
+    def job(checked: bool) -> pl.FlightJob:
+        pp = pl.PlannedProfile("F4PM", "steady", "tampered", 0.0, d, 1, checked=checked,
+                               refusal=why if checked else None)
+        return pl.FlightJob(pp, "pointmass", str(tmp_path / "recordings" / "x_pointmass.rrd"))
+
+    unchecked = pl.fly_one(job(False))
+    monkeypatch.setattr(pl, "check_against", lambda *a: pytest.fail("a checked profile was checked again"))
+    checked = pl.fly_one(job(True))
+    for row in (unchecked, checked):
+        assert (row["status"], row["failure_reason"]) == ("refused", why) and row["rrd"] is None
+
+
 # -- JSBSim prints and Ctrl-C -------------------------------------------------------------------
 def test_failed_trim_prints_nothing_on_stdout(capfd):
     from aircraft.session import Session
