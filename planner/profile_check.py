@@ -45,7 +45,7 @@ SPEED_SLACK = 2.0
 # chattering bound is exact only to the hull's resolution (grid hull, Newton-polished tangent:
 # ~1e-5 relative); 0.1 % is beyond that and far below any tampering that matters.
 CHATTERING_REL_TOL = 1e-3
-# Energies (m) at which c_ch is evaluated over [E1, E2] (~80 ms each, vectorised): c_ch(E) is
+# Energies (m) at which c_ch is evaluated over [E1, E2] (0.4-0.6 s for the five, vectorised): c_ch(E) is
 # smooth over a cycle's few km, so its minimum there is within the tolerance above of the grid's.
 CHATTERING_SAMPLES = 5
 # Largest ratio of the zeroth-order cost to the finite-transient one. The zeroth order gives the

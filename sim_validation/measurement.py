@@ -164,7 +164,8 @@ def _cum_at(history: dict[str, np.ndarray], key: str, t: float) -> float:
 def energy_cost_N_per_m(model, theta_N_per_s: float, energy_m: float) -> float:
     """k = dc/dr (N per m of energy) of the lower convex hull of the hodograph at r = 0, at one
     energy (m): the plan's marginal cost of energy, -lambda_E of `planner.hodograph` (module
-    docstring: why). NaN where the hull does not reach r = 0 there. About 80 ms."""
+    docstring: why). NaN where the hull does not reach r = 0 there. 0.25-0.37 s a call here
+    (2026-12-20; half of it the steady state at that energy, which decides the convex case)."""
     p = chattering_points(model, [float(energy_m)], theta_N_per_s)[0]
     return -p.lambda_E if p.feasible else math.nan
 

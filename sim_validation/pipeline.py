@@ -208,9 +208,10 @@ def fly_one(job: FlightJob) -> dict:
     """Fly, measure and record one profile; the row of the report (no big arrays).
 
     The energy correction's k is computed here from the hull at the flown mean energy, with the
-    plan's model and theta (`measurement.energy_cost_N_per_m`, one energy, ~80 ms): the same k the
+    plan's model and theta (`measurement.energy_cost_N_per_m`, one energy, ~0.3 s): the same k the
     plan's chattering curve holds at its sampled energies, but at the energy actually flown rather
     than interpolated between plan energies, and the same code `simulate` uses for a profile file.
+    A profile the planner checked (`PlannedProfile.checked`) is not checked again.
     """
     pp = job.planned
     row = {"aircraft": pp.aircraft, "method": pp.method, "label": pp.label, "theta_N_per_s": pp.theta_N_per_s,

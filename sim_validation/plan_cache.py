@@ -31,6 +31,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import pickle
 import platform
 import shutil
 import tempfile
@@ -150,10 +151,9 @@ class PlanKey:
 # -- the store ----------------------------------------------------------------------------------
 def _compute(model, what: str, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None,
              processes: int = 1):
-    """The cached computation (joblib keys it by every argument but `model`, the progress
-    callbacks and `processes`, which change how a plan is computed, not what): the plan, or for
-    `what` = "flights" (plan, flyable profiles, not flown). The model's own hash and the planner
-    version are arguments so that they are part of the key; they are checked, not trusted."""
+    """The plan of `key`, or for `what` = "flights" (plan, flyable profiles, not flown). The
+    model's own hash and the planner version are arguments so that they are part of the key
+    (`_stored`); they are checked, not trusted."""
     from planner.flyable import flyable_profiles
     from planner.plan import compute_plan
 
@@ -168,6 +168,17 @@ def _compute(model, what: str, key: dict, model_hash: str, version: str, progres
         out = (plan, flights, not_flown)
     plan.relaxation_solver = None   # CasADi solvers are rebuilt where needed, never stored
     return out
+
+
+def _stored(model, what: str, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None,
+            processes: int = 1) -> bytes:
+    """The cached computation (joblib keys it by every argument but `model`, the progress
+    callbacks and `processes`, which change how a plan is computed, not what): `_compute`'s
+    result as one pickle. joblib would store the plan's objects with its own pickler, which it
+    reads back with Python's pure-Python unpickler: 0.9-1.1 s for a full F4PM plan against 0.02 s
+    for these bytes (2026-12-20)."""
+    out = _compute(model, what, key, model_hash, version, progress, averaging_progress, processes)
+    return pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 def _figures(key: dict, model_hash: str, version: str, libraries: dict, draw: Callable[[Path], list[Path]]):
@@ -193,7 +204,7 @@ class PlanCache:
         return Memory(location=str(self.folder), verbose=0)
 
     def _func(self):
-        return self._memory().cache(_compute, ignore=["model", "progress", "averaging_progress", "processes"])
+        return self._memory().cache(_stored, ignore=["model", "progress", "averaging_progress", "processes"])
 
     def _get(self, model, what: str, key: PlanKey, progress=None, averaging_progress=None, processes: int = 1):
         args = (model, what, dataclasses.asdict(key), model_sha256(model), planner_version())
@@ -203,11 +214,12 @@ class PlanCache:
         f = self._func()
         if f.check_call_in_cache(*args):
             self.hits += 1
-            return f(*args, progress=progress, averaging_progress=averaging_progress, processes=processes)
+            return pickle.loads(f(*args, progress=progress, averaging_progress=averaging_progress,
+                                  processes=processes))
         self.misses += 1
         out = f(*args, progress=progress, averaging_progress=averaging_progress, processes=processes)
         self._memory().reduce_size(bytes_limit=CACHE_BYTES_LIMIT)
-        return out
+        return pickle.loads(out)
 
     def plan(self, model, key: PlanKey, progress=None, averaging_progress=None, processes: int = 1):
         """The `Plan` of `model` for `key` (its `steady_range_m` is not used); the progress
