@@ -57,7 +57,8 @@ class PlanJob:
     quick: bool
     figures: bool = True     # PNG figures of the plan (paper's figures); off for speed
     methods: tuple[str, ...] = METHODS   # the oscillation methods planned (planner.plan.METHODS)
-    series: bool = True      # the arrays of plan.rrd (hodographs); off where no plan.rrd is written
+    series: bool = True      # the arrays of plan.rrd (curves, periodic optimum); off where no plan.rrd is written
+    hodographs: bool = True  # with them the hodographs, which plan.rrd draws for its first plan only
     use_cache: bool = True   # the plan cache (sim_validation.plan_cache); False: plan afresh, store nothing
 
 
@@ -116,24 +117,16 @@ def plan_one(job: PlanJob) -> PlanOutcome:
         figures = [str(write_atomic(fig_dir / name, png)) for name, png in drawn]
     energies = {(f.method, f.label): flown_energy(model, f.profile) for f in flights}
     return PlanOutcome(job.aircraft, job.theta_N_per_s, plan.to_json(), profiles, skipped,
-                       plan_series(model, plan, job.quick) if job.series else {}, figures,
+                       plan_series(model, plan, job.quick, job.hodographs) if job.series else {}, figures,
                        time.perf_counter() - t0,
                        {k: v for k, v in energies.items() if v is not None})
 
 
-def plan_series(model, plan: Plan, quick: bool) -> dict:
-    """The arrays of plan.rrd: cost curves (N/km), command altitudes (m) and hodographs at a few
-    energies (rate dE/dR dimensionless, cost N/km)."""
+def plan_series(model, plan: Plan, quick: bool, with_hodographs: bool = True) -> dict:
+    """The arrays of plan.rrd: cost curves (N/km), command altitudes (m) and, `with_hodographs`,
+    hodographs at a few energies (`rrd_hodographs`, about 1 s of work)."""
     ch = plan.chattering.points
-    hods = []
-    lo, hi = plan.energy_range_m
-    energies = np.linspace(lo, hi, QUICK_PLAN_RRD_HODOGRAPHS if quick else PLAN_RRD_HODOGRAPHS)
-    for E, hg in zip(energies, hodographs(model, energies, plan.theta_N_per_s), strict=True):
-        lines = [np.column_stack([hg.energy_rate_m_per_m[i], hg.cost_N_per_m[i] * 1e3])
-                 for i in range(0, len(hg.altitude_m), max(1, len(hg.altitude_m) // HODOGRAPH_LINES))]
-        lines = [line[np.all(np.isfinite(line), axis=1)] for line in lines]
-        hull = np.column_stack([hg.hull_energy_rate, hg.hull_cost_N_per_m * 1e3])
-        hods.append((float(E), [line for line in lines if len(line) >= 2], hull))
+    hods = rrd_hodographs(model, plan, quick) if with_hodographs else []
     return {
         "energy_m": np.asarray(plan.steady.energy_m, float),
         "curves": {"steady_state": np.array([p.cost_N_per_m * 1e3 if p.feasible else np.nan
@@ -145,6 +138,21 @@ def plan_series(model, plan: Plan, quick: bool) -> dict:
         "hodographs": hods,
         "periodic": periodic_series(model, plan),
     }
+
+
+def rrd_hodographs(model, plan: Plan, quick: bool) -> list:
+    """Hodographs at a few energies over the plan's range, as [(E in m, [lines of (r, c)], hull (r, c))]
+    with the rate r = dE/dR dimensionless and the cost c in N/km; a line per few grid altitudes."""
+    out = []
+    lo, hi = plan.energy_range_m
+    energies = np.linspace(lo, hi, QUICK_PLAN_RRD_HODOGRAPHS if quick else PLAN_RRD_HODOGRAPHS)
+    for E, hg in zip(energies, hodographs(model, energies, plan.theta_N_per_s), strict=True):
+        lines = [np.column_stack([hg.energy_rate_m_per_m[i], hg.cost_N_per_m[i] * 1e3])
+                 for i in range(0, len(hg.altitude_m), max(1, len(hg.altitude_m) // HODOGRAPH_LINES))]
+        lines = [line[np.all(np.isfinite(line), axis=1)] for line in lines]
+        hull = np.column_stack([hg.hull_energy_rate, hg.hull_cost_N_per_m * 1e3])
+        out.append((float(E), [line for line in lines if len(line) >= 2], hull))
+    return out
 
 
 def periodic_series(model, plan: Plan) -> dict | None:
@@ -365,7 +373,8 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
     local processes unless asked."""
     t0 = time.perf_counter()
     jobs = [PlanJob(a, th, energy_range_m or facts(a).energy_range_m, str(out_dir), quick, figures,
-                    methods=tuple(methods), use_cache=use_cache)
+                    methods=tuple(methods), use_cache=use_cache,
+                    hodographs=(a, th) == (aircraft[0], min(thetas)))   # the plan plan.rrd draws them of
             for a in aircraft for th in thetas]   # each aircraft's own range unless one is given
     plans: list[PlanOutcome] = []
     rows: list[dict] = []
