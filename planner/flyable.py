@@ -242,7 +242,7 @@ def refusal(profile: Profile, model: AircraftModel) -> str | None:
     try:
         check_against(profile, model)
     except ProfileError as e:
-        return (str(e).splitlines() or ["refused"])[0]
+        return _first_line(e)
     return None
 
 
