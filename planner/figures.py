@@ -23,8 +23,9 @@ from .hodograph import ChatteringCurve, hodograph  # noqa: E402
 from .steady_state import SteadyStateCurve  # noqa: E402
 
 
-def save_figure(fig, path: Path, laid_out: bool = False) -> Path:
-    """PNG written atomically (aircraft.fileio); the figure is closed either way.
+def save_figure(fig, path: Path, laid_out: bool = False, close: bool = True) -> Path:
+    """PNG written atomically (aircraft.fileio); the figure is closed either way, unless not
+    `close` (a figure redrawn for the next file).
 
     The canvas is cropped to what is drawn (`bbox_inches="tight"`), unless `laid_out`: the
     figure's own layout (tight_layout, fixed margins) already fills it, and the crop would only
@@ -34,7 +35,8 @@ def save_figure(fig, path: Path, laid_out: bool = False) -> Path:
         return write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, bbox_inches=crop),
                           suffix=".png.tmp")
     finally:
-        plt.close(fig)
+        if close:
+            plt.close(fig)
 
 
 def _kg_axis(ax):

@@ -19,35 +19,62 @@ from planner.figures import save_figure  # noqa: E402
 FLIGHT_FIGURE_MARGINS = dict(left=0.08, right=0.985, bottom=0.065, top=0.935, hspace=0.1)
 
 
+class _FlightFigure:
+    """planned_vs_flown's figure, built once per process and redrawn for every flight: its three
+    panels with their ticks and legends are built once, and each flight only sets the data, the
+    limits and the title. Building them was over half of a fresh figure's time (0.66 s against
+    0.29 s on 2026-12-20); the PNG is the same as a fresh figure's (`tests/test_recordings.py`)."""
+
+    def __init__(self) -> None:
+        fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+        self.fig, self.ax = fig, ax
+        self.lines = [ax[0].plot([], [], color="tab:orange", lw=1.2, label="planned (command)")[0],
+                      ax[0].plot([], [], color="tab:blue", lw=0.9, label="flown")[0],
+                      ax[1].plot([], [], color="tab:orange", lw=1.2, label="commanded")[0],
+                      ax[1].plot([], [], color="tab:blue", lw=0.9, label="produced")[0],
+                      ax[2].plot([], [], color="tab:green", lw=1.0)[0]]
+        ax[0].set_ylabel("altitude (km)")
+        ax[0].legend(loc="best", fontsize=8)
+        ax[1].set_ylabel("thrust fraction (-)")
+        ax[1].set_ylim(-0.05, 1.05)
+        ax[1].legend(loc="best", fontsize=8)
+        ax[2].set_ylabel("energy (km)")
+        ax[2].set_xlabel("range (km)")
+        # one collection per panel, not a line per switch (a relaxation flight has dozens)
+        self.switches = [a.add_collection(LineCollection([], colors="0.85", linewidths=0.6, zorder=0,
+                                                         transform=a.get_xaxis_transform()), autolim=False)
+                         for a in ax]
+        fig.subplots_adjust(**FLIGHT_FIGURE_MARGINS)
+
+    def draw(self, path: Path, range_km, series: list, switches_km: list[float], title: str) -> Path:
+        """The PNG at `path` of the five curves `series` (against `range_km`), the switches and the title."""
+        for line, y in zip(self.lines, series, strict=True):
+            line.set_data(range_km, y)
+        for c in self.switches:
+            c.set_segments([[(x, 0.0), (x, 1.0)] for x in switches_km])
+        for a in self.ax:
+            a.relim()
+            a.autoscale_view()
+        self.fig.suptitle(title)
+        return save_figure(self.fig, path, laid_out=True, close=False)
+
+
+_FIGURE: list[_FlightFigure] = []   # this process's planned_vs_flown figure, built on first use
+
+
 def planned_vs_flown(path: Path, profile, res, meas, status: str | None = None) -> Path:
     """Planned against flown altitude (km), thrust fraction and energy (km) over range (km);
     the title gives `status` (the measured flight's, `status.flight_status`; default the
     runner's) and the gap of the corrected cost."""
     h = res.history
-    r_km = h["range_m"] / 1e3
-    fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    ax[0].plot(r_km, h["altitude_cmd_m"] / 1e3, color="tab:orange", lw=1.2, label="planned (command)")
-    ax[0].plot(r_km, h["altitude_m"] / 1e3, color="tab:blue", lw=0.9, label="flown")
-    ax[0].set_ylabel("altitude (km)")
-    ax[0].legend(loc="best", fontsize=8)
-    ax[1].plot(r_km, h["thrust_fraction_cmd"], color="tab:orange", lw=1.2, label="commanded")
-    ax[1].plot(r_km, h["thrust_fraction"], color="tab:blue", lw=0.9, label="produced")
-    ax[1].set_ylabel("thrust fraction (-)")
-    ax[1].set_ylim(-0.05, 1.05)
-    ax[1].legend(loc="best", fontsize=8)
-    ax[2].plot(r_km, h["energy_m"] / 1e3, color="tab:green", lw=1.0)
-    ax[2].set_ylabel("energy (km)")
-    ax[2].set_xlabel("range (km)")
-    switches_km = [s.range_m / 1e3 for s in res.switches]
-    for a in ax:   # one collection per panel, not a line per switch (a relaxation flight has dozens)
-        a.add_collection(LineCollection([[(x, 0.0), (x, 1.0)] for x in switches_km], colors="0.85",
-                                        linewidths=0.6, zorder=0, transform=a.get_xaxis_transform()),
-                         autolim=False)
+    if not _FIGURE:
+        _FIGURE.append(_FlightFigure())
     gap = f", corrected gap {meas.gap_pct:+.2f} %, lag {meas.lag_share_pp:+.2f} pp" if meas is not None else ""
-    fig.suptitle(f"{profile.aircraft} {profile.method} on {res.simulator}, theta "
-                 f"{profile.theta_N_per_s:.2f} N/s: {status or res.status}{gap}")
-    fig.subplots_adjust(**FLIGHT_FIGURE_MARGINS)
-    return save_figure(fig, path, laid_out=True)
+    title = (f"{profile.aircraft} {profile.method} on {res.simulator}, theta "
+             f"{profile.theta_N_per_s:.2f} N/s: {status or res.status}{gap}")
+    series = [h["altitude_cmd_m"] / 1e3, h["altitude_m"] / 1e3, h["thrust_fraction_cmd"], h["thrust_fraction"],
+              h["energy_m"] / 1e3]
+    return _FIGURE[0].draw(path, h["range_m"] / 1e3, series, [s.range_m / 1e3 for s in res.switches], title)
 
 
 def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], energies: dict) -> Path:
