@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
+from planner.flyable import QUICK_STEADY_RANGE_M
+from planner.steady_profile import DEFAULT_RANGE_M
 from sim_validation.baselines import record
 from sim_validation.pipeline import run_pipeline
 from sim_validation.progress import Progress
@@ -24,7 +26,9 @@ def add_arguments(p) -> None:
     p.add_argument("--theta", action="append", default=None,
                    help="time weight with unit, repeatable (default: 0 and 1.6kg/s)")
     p.add_argument("--out", default=None, help="output folder (default logs/<timestamp>)")
-    p.add_argument("--quick", action="store_true", help="coarser plans, shorter flights (<= 90 s)")
+    p.add_argument("--quick", action="store_true",
+                   help=f"coarser plans (the planner's quick preset) and a {QUICK_STEADY_RANGE_M / 1e3:g} km "
+                        f"steady flight instead of {DEFAULT_RANGE_M / 1e3:g} km")
     p.add_argument("--methods", default="all",
                    help="oscillation methods planned and flown beside steady state: a comma list of "
                         "relaxation, averaging, periodic, or all (default), both (relaxation,averaging), none")
