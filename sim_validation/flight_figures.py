@@ -22,8 +22,9 @@ FLIGHT_FIGURE_MARGINS = dict(left=0.08, right=0.985, bottom=0.065, top=0.935, hs
 class _FlightFigure:
     """planned_vs_flown's figure, built once per process and redrawn for every flight: its three
     panels with their ticks and legends are built once, and each flight only sets the data, the
-    limits and the title. Building them was over half of a fresh figure's time (0.66 s against
-    0.29 s on 2026-12-20); the PNG is the same as a fresh figure's (`tests/test_recordings.py`)."""
+    limits and the title. Building them was about half of a fresh figure's time (a relaxation
+    flight: 0.62-0.78 s fresh, 0.33-0.52 s redrawn, 2026-12-20). A flight gets the PNG a figure
+    built for it alone gives (`tests/test_flight_figures.py`)."""
 
     def __init__(self) -> None:
         fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
