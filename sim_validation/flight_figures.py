@@ -1,6 +1,7 @@
 """Figures of flights: planned against flown altitude and thrust, and costs on the energy axis."""
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import matplotlib
@@ -20,7 +21,7 @@ FLIGHT_FIGURE_MARGINS = dict(left=0.08, right=0.985, bottom=0.065, top=0.935, hs
 
 
 class _FlightFigure:
-    """planned_vs_flown's figure, built once per process and redrawn for every flight: its three
+    """planned_vs_flown's figure, built once per thread and redrawn for every flight: its three
     panels with their ticks and legends are built once, and each flight only sets the data, the
     limits and the title. Building them was about half of a fresh figure's time (a relaxation
     flight: 0.62-0.78 s fresh, 0.33-0.52 s redrawn, 2026-12-20). A flight gets the PNG a figure
@@ -60,7 +61,9 @@ class _FlightFigure:
         return save_figure(self.fig, path, laid_out=True, close=False)
 
 
-_FIGURE: list[_FlightFigure] = []   # this process's planned_vs_flown figure, built on first use
+# this thread's planned_vs_flown figure (`figure`), built on first use: one per thread, so that a
+# Dask worker given more than one thread (README: `--nthreads 1`) never draws two flights on one
+_LOCAL = threading.local()
 
 
 def planned_vs_flown(path: Path, profile, res, meas, status: str | None = None) -> Path:
@@ -68,14 +71,14 @@ def planned_vs_flown(path: Path, profile, res, meas, status: str | None = None) 
     the title gives `status` (the measured flight's, `status.flight_status`; default the
     runner's) and the gap of the corrected cost."""
     h = res.history
-    if not _FIGURE:
-        _FIGURE.append(_FlightFigure())
+    if not hasattr(_LOCAL, "figure"):
+        _LOCAL.figure = _FlightFigure()
     gap = f", corrected gap {meas.gap_pct:+.2f} %, lag {meas.lag_share_pp:+.2f} pp" if meas is not None else ""
     title = (f"{profile.aircraft} {profile.method} on {res.simulator}, theta "
              f"{profile.theta_N_per_s:.2f} N/s: {status or res.status}{gap}")
     series = [h["altitude_cmd_m"] / 1e3, h["altitude_m"] / 1e3, h["thrust_fraction_cmd"], h["thrust_fraction"],
               h["energy_m"] / 1e3]
-    return _FIGURE[0].draw(path, h["range_m"] / 1e3, series, [s.range_m / 1e3 for s in res.switches], title)
+    return _LOCAL.figure.draw(path, h["range_m"] / 1e3, series, [s.range_m / 1e3 for s in res.switches], title)
 
 
 def cost_vs_energy_with_flights(path: Path, plan_doc: dict, rows: list[dict], energies: dict) -> Path:

@@ -1,5 +1,6 @@
-"""The planned-against-flown figure: one figure per process, redrawn for every flight, must give
+"""The planned-against-flown figure: one figure per thread, redrawn for every flight, must give
 each flight the PNG a figure of its own gives it (nothing of the flight before leaks in)."""
+import threading
 from types import SimpleNamespace
 
 import matplotlib.image as mpimg
@@ -25,14 +26,14 @@ def test_a_flights_figure_is_the_same_after_another_flight_as_on_its_own(tmp_pat
     second = _flight(60.0, 4.0, [12.0], "off-plan")
     ff.planned_vs_flown(tmp_path / "first.png", *first, None)
     after = ff.planned_vs_flown(tmp_path / "after.png", *second, None)
-    monkeypatch.setattr(ff, "_FIGURE", [])          # a process that draws `second` first
+    monkeypatch.setattr(ff, "_LOCAL", threading.local())   # a process that draws `second` first
     alone = ff.planned_vs_flown(tmp_path / "alone.png", *second, None)
     a, b = mpimg.imread(after), mpimg.imread(alone)
     assert a.shape == b.shape and np.array_equal(a, b)
     assert not np.array_equal(mpimg.imread(tmp_path / "first.png"), a)   # the two flights do differ
     # and what is drawn is the second flight: its range, altitudes and energies inside the panels'
     # limits, hugging them within matplotlib's 5 % margins, and one line per switch in each panel
-    fig, (_, res) = ff._FIGURE[0], second
+    fig, (_, res) = ff._LOCAL.figure, second
     h = res.history
     panels = (np.r_[h["altitude_m"], h["altitude_cmd_m"]] / 1e3, h["energy_m"] / 1e3)
     for ax, y in zip(fig.ax[[0, 2]], panels, strict=True):
@@ -41,3 +42,16 @@ def test_a_flights_figure_is_the_same_after_another_flight_as_on_its_own(tmp_pat
             assert lo <= d_lo <= lo + pad and hi - pad <= d_hi <= hi
     assert fig.ax[1].get_ylim() == (-0.05, 1.05)
     assert [len(c.get_segments()) for c in fig.switches] == [1, 1, 1]
+
+
+def test_each_thread_draws_on_a_figure_of_its_own(tmp_path):
+    # a Dask worker may run flights on several threads: they must not share one figure
+    prof, res = _flight(60.0, 4.0, [12.0], "ok")
+    ff.planned_vs_flown(tmp_path / "main.png", prof, res, None)
+    seen = []
+    t = threading.Thread(target=lambda: (ff.planned_vs_flown(tmp_path / "thread.png", prof, res, None),
+                                         seen.append(ff._LOCAL.figure)))
+    t.start()
+    t.join()
+    assert seen and seen[0] is not ff._LOCAL.figure
+    assert np.array_equal(mpimg.imread(tmp_path / "main.png"), mpimg.imread(tmp_path / "thread.png"))
