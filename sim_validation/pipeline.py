@@ -372,10 +372,15 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
     The work goes through `executor.open_pool(workers, scheduler, engine)`:
     local processes unless asked."""
     t0 = time.perf_counter()
+
+    def order(p) -> tuple:   # the report's order of the plans: aircraft as given, then theta
+        return aircraft.index(p.aircraft), p.theta_N_per_s
+
     jobs = [PlanJob(a, th, energy_range_m or facts(a).energy_range_m, str(out_dir), quick, figures,
-                    methods=tuple(methods), use_cache=use_cache,
-                    hodographs=(a, th) == (aircraft[0], min(thetas)))   # the plan plan.rrd draws them of
+                    methods=tuple(methods), use_cache=use_cache, hodographs=False)
             for a in aircraft for th in thetas]   # each aircraft's own range unless one is given
+    if jobs:   # plan.rrd draws the first plan's hodographs (report.write_plan_recording)
+        min(jobs, key=order).hodographs = True
     plans: list[PlanOutcome] = []
     rows: list[dict] = []
     try:
@@ -385,7 +390,7 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
         for tmp in Path(out_dir).rglob(".*.tmp"):   # aircraft.fileio's temporary names a killed worker left
             tmp.unlink(missing_ok=True)
         raise
-    plans.sort(key=lambda p: (aircraft.index(p.aircraft), p.theta_N_per_s))
+    plans.sort(key=order)
     fjobs = [fj for p in plans for fj in _flight_jobs(p, out_dir, figures)]
     key = {(j.planned.aircraft, j.planned.method, j.planned.label, j.planned.theta_N_per_s, j.sim): i
            for i, j in enumerate(fjobs)}

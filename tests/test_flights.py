@@ -331,3 +331,18 @@ def test_flights_are_submitted_longest_first():
         jobs += [FlightJob(pp, sim, f"/nowhere/{sim}.rrd") for sim in ("pointmass", "jsbsim")]
     order = [(j.planned.label, j.sim) for j in longest_first(jobs)]
     assert order == [("300 km", "jsbsim"), ("300 km", "pointmass"), ("30 km", "jsbsim"), ("30 km", "pointmass")]
+
+
+def test_only_the_plan_whose_hodographs_plan_rrd_draws_computes_them(monkeypatch, tmp_path):
+    # plan.rrd draws the first plan of the report's order (aircraft as given, then theta):
+    # F4N at the lower theta here, though it is not the first job made
+    import contextlib
+
+    import sim_validation.pipeline as pl
+
+    jobs = []
+    monkeypatch.setattr(pl, "open_pool", lambda *a, **k: contextlib.nullcontext())
+    monkeypatch.setattr(pl, "_run_plans_and_flights", lambda pool, js, *a, **k: jobs.extend(js))
+    pl.run_pipeline(["F4N", "F4PM"], [15.69, 0.0], tmp_path, True)
+    assert [(j.aircraft, j.theta_N_per_s) for j in jobs if j.hodographs] == [("F4N", 0.0)]
+    assert len(jobs) == 4
