@@ -4,7 +4,7 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 
-.PHONY: validate test lint install clean baselines
+.PHONY: validate test test-all lint install clean baselines
 
 $(VPY):
 	$(PY) -m venv $(VENV)
@@ -23,9 +23,14 @@ validate: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# Two workers (this machine has 2 cores); the consumers of the shared quick validation share one
-# worker (xdist_group "quick_validation"), so it is computed once.
+# Two workers (this machine has 2 cores); a module's shared fixtures stay on one worker
+# (xdist_group), so each is computed once. `test` is the fast tier CI runs: every test but
+# those marked slow (pyproject.toml). `test-all` adds them: the quick validation of both
+# aircraft against the regression baselines, full plans, the Dask cluster, Ctrl-C in IPOPT.
 test: lint
+	$(VPY) -m pytest -q -n 2 --dist loadgroup -m "not slow" --durations=10
+
+test-all: lint
 	$(VPY) -m pytest -q -n 2 --dist loadgroup --durations=15
 
 # Re-record the regression baselines of the predicted-vs-simulated gaps, on purpose.

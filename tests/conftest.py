@@ -48,8 +48,16 @@ def quick_validation(tmp_path_factory):
     return {"rc": rc, "out": out, "report": rep}
 
 
+# session fixtures computed once per xdist worker: their consumers share one worker
+SHARED_FIXTURES = ("quick_validation", "steady_doc")
+
+
 def pytest_collection_modifyitems(config, items):
-    """Every consumer of the shared quick validation runs on one xdist worker, so it is computed once."""
+    """The consumers of each shared session fixture run on one xdist worker, so it is computed
+    once; the quick validation's are slow (it alone takes 3-5 minutes of that worker)."""
     for item in items:
-        if "quick_validation" in getattr(item, "fixturenames", ()):
-            item.add_marker(pytest.mark.xdist_group("quick_validation"))
+        names = getattr(item, "fixturenames", ())
+        for shared in (f for f in SHARED_FIXTURES if f in names):
+            item.add_marker(pytest.mark.xdist_group(shared))
+        if "quick_validation" in names:
+            item.add_marker(pytest.mark.slow)

@@ -36,12 +36,28 @@ def result(f4pm, solver):
     return plan_averaging(f4pm, 0.0, energy_m=E_M, solver=solver)
 
 
+def test_one_wave_converges_reintegrates_and_lies_between_the_bounds(f4pm, solver):
+    """The fast tier's averaging check (the sweep's tests are slow): one 40 km wave at E = 6 km
+    converges, the re-integrated ODE closes it and gives its cost, and the cost lies between the
+    hodograph's chattering bound and its steady state (both computed without collocation)."""
+    from planner.averaging import check_solution, plan_averaging
+    res = plan_averaging(f4pm, 0.0, energy_m=E_M, wavelengths_m=(40e3,), solver=solver)
+    (w,) = res.wavelengths
+    assert w.converged, w.status
+    c = check_solution(f4pm, w)
+    assert abs(c["altitude_closure_m"]) <= 1.0 and abs(c["gamma_closure_rad"]) <= 1e-3, c
+    assert c["reintegrated_cost_N_per_km"] == pytest.approx(w.cost_N_per_m * 1e3, rel=1e-3)
+    assert res.chattering_cost_N_per_m * (1 - 1e-6) <= w.cost_N_per_m <= res.steady_cost_N_per_m * (1 + 1e-6)
+
+
+@pytest.mark.slow
 def test_all_converged(result):
     assert len(result.wavelengths) >= 8
     bad = [(w.wavelength_m, w.status) for w in result.wavelengths if not w.converged]
     assert not bad, bad
 
 
+@pytest.mark.slow
 def test_cost_monotone_and_above_chattering(result):
     j = np.array([w.cost_N_per_m for w in result.wavelengths])
     assert np.all(np.diff(j) <= SOLVER_TOL_N_PER_M), j * 1e3
@@ -51,6 +67,7 @@ def test_cost_monotone_and_above_chattering(result):
     assert j[-1] <= c_ch * 1.01, f"longest wavelength {j[-1] * 1e3:.3f} N/km vs c_ch {c_ch * 1e3:.3f}"
 
 
+@pytest.mark.slow
 def test_dwell_at_chattering_altitudes(result):
     w = result.wavelengths[-1]
     assert w.share_near_h_c0 + w.share_near_h_c1 > 0.8
@@ -58,6 +75,7 @@ def test_dwell_at_chattering_altitudes(result):
     assert abs(w.share_near_h_c1 - result.chattering.thrust_share) < 0.05
 
 
+@pytest.mark.slow
 def test_hamiltonian_consistent(result):
     """mu -> lambda_E of the hull; H < J; H - J = R_f dJ/dR_f across the sweep; H -> J at long waves."""
     for w in result.wavelengths[3:]:       # from 40 km on: the oscillation reaches the hull's altitudes
@@ -70,12 +88,14 @@ def test_hamiltonian_consistent(result):
     assert result.free_wavelength()["holds"] is False
 
 
+@pytest.mark.slow
 def test_hamiltonian_spread(result):
     """H is constant along an optimal arc of this autonomous problem: <= 1 % of its mean."""
     for w in result.wavelengths:
         assert w.hamiltonian.spread_pct <= 1.0, (w.wavelength_m, w.hamiltonian.spread_pct)
 
 
+@pytest.mark.slow
 def test_throttle_minimum_principle(result):
     """The thrust-coast-thrust structure the phase mesh imposes is the optimal one: at every midpoint
     the solved tau minimises H over tau in [0, 1] (costates from the multipliers), the switching
@@ -98,6 +118,7 @@ def test_throttle_minimum_principle(result):
             assert abs(zero - r_sw) <= 0.25 * (r1 - r0), (w.wavelength_m, zero, r_sw)
 
 
+@pytest.mark.slow
 def test_mesh_converged(f4pm, result, solver):
     """Doubling the mesh at 40 km moves the cost by < 1e-4 of itself and keeps H flat."""
     w40 = next(w for w in result.wavelengths if w.wavelength_m == 40e3)
@@ -107,6 +128,7 @@ def test_mesh_converged(f4pm, result, solver):
     assert fine.hamiltonian.spread_pct <= 1.0
 
 
+@pytest.mark.slow
 def test_profile_steps_at_switches(f4pm, result):
     """The flown table increases strictly and the throttle steps at the planned switches."""
     from planner.averaging import averaging_profile
@@ -120,6 +142,7 @@ def test_profile_steps_at_switches(f4pm, result):
     np.testing.assert_allclose(r[steps], w.solution.switch_ranges_m, atol=0.02)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("index", [0, 2, 4, 7])
 def test_reintegration(f4pm, result, index):
     from planner.averaging import check_solution
@@ -131,6 +154,7 @@ def test_reintegration(f4pm, result, index):
     assert c["reintegrated_cost_N_per_km"] == pytest.approx(c["collocation_cost_N_per_km"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_failed_solve_reported(f4pm, result):
     from planner.averaging import AveragingSolver
     s = AveragingSolver(f4pm, ipopt_options={"max_iter": 2})
@@ -143,6 +167,7 @@ def test_failed_solve_reported(f4pm, result):
     assert d["status"] == w.status
 
 
+@pytest.mark.slow
 def test_json(result):
     d = result.to_json()
     text = json.dumps(d, allow_nan=False)
@@ -155,6 +180,7 @@ def test_json(result):
     assert back["chattering_cost_N_per_km"] < back["steady_cost_N_per_km"]
 
 
+@pytest.mark.slow
 def test_profile_round_trip(f4pm, result, tmp_path):
     from planner.averaging import averaging_profile
     from planner.profile import Profile
@@ -171,6 +197,7 @@ def test_profile_round_trip(f4pm, result, tmp_path):
     assert Profile.load(tmp_path / "avg.json") == p
 
 
+@pytest.mark.slow
 def test_figures(result, tmp_path):
     from planner.averaging_figures import averaging_figures
     out = averaging_figures(result, tmp_path)

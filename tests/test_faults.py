@@ -127,6 +127,7 @@ DISK_FULL_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv,target", [c[1:] for c in DISK_FULL_CASES], ids=[c[0] for c in DISK_FULL_CASES])
 def test_plan_disk_full_is_one_line(argv, target, tmp_path, capfd, monkeypatch):
     monkeypatch.setattr(importlib.import_module(target[0]), target[1], _disk_full)
@@ -435,6 +436,7 @@ def test_failed_trim_prints_nothing_on_stdout(capfd):
     assert "trimmable" in err
 
 
+@pytest.mark.slow
 def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
     out = tmp_path / "plan.json"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
@@ -564,6 +566,7 @@ def test_completed_validation_removes_the_marker(tmp_path, monkeypatch):
 
 
 # -- progress on long work: the averaging wavelength sweep ---------------------------------------
+@pytest.mark.slow
 def test_averaging_sweep_reports_progress(monkeypatch):
     """plan_averaging calls progress(done, total) before the sweep and after each wavelength
     (the solves stubbed as failed: no IPOPT); a further energy tried extends the total."""

@@ -266,6 +266,7 @@ def test_pointmass_conserves_energy_when_thrust_equals_drag(ac):
 
 
 # -- relaxation-like cycles -------------------------------------------------------------------
+@pytest.mark.slow
 def test_relaxation_like_profile_flies_three_cycles(ac):
     name, model = ac
     p = relaxation_like(model, h1=RELAX_LINES[name][0], h0=RELAX_LINES[name][1])
@@ -299,6 +300,7 @@ def test_cli_corrupt_profile_exits_2_one_line(tmp_path):
         assert len(r.stderr.strip().splitlines()) == 1 and r.stdout == ""
 
 
+@pytest.mark.slow
 def test_cli_bad_cycles_and_json_output(tmp_path):
     model = load_model(AIRCRAFT[0])
     h, mach = best_steady_point(model)

@@ -81,6 +81,7 @@ def test_level_flight_check_against_jsbsim_trims(name):
     assert r["lever_err_max"] <= 0.01
 
 
+@pytest.mark.slow
 def test_identify_bad_argument_exits_2_with_one_line():
     r = subprocess.run([sys.executable, "-m", "sim_validation.cli", "identify", "--aircraft", "B52"],
                        cwd=ROOT, capture_output=True, text=True)

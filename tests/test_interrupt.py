@@ -4,10 +4,12 @@ import signal
 import subprocess
 import time
 
+import pytest
 from conftest import ROOT, TERMINAL_CLI
 from rerun.chunk import RrdReader
 
 
+@pytest.mark.slow
 def test_interrupted_validate_leaves_no_partial_outputs(tmp_path):
     out = tmp_path / "run"
     cmd = [*TERMINAL_CLI, "validate", "--quick", "--theta", "0", "--methods", "periodic", "--out", str(out)]

@@ -146,6 +146,7 @@ def f4pm_theta_16():
     return ss, res
 
 
+@pytest.mark.slow
 def test_f4pm_theta_16_every_start_class_gives_the_same_answer(f4pm_theta_16):
     ss, res = f4pm_theta_16
     assert [s.start for s in res.starts] == list(periodic.START_CLASSES)
@@ -216,6 +217,7 @@ def test_thrust_arcs_counted_cyclically():
     assert thrust_arcs(SimpleNamespace(thrust_fraction=np.ones(5))) == 0
 
 
+@pytest.mark.slow
 def test_a_start_explored_beforehand_gives_the_same_plan():
     # planner.plan explores the averaging start beside the relaxation and hands it to plan_periodic:
     # the same outcome, reported in the class order, and the same optimum as exploring it there

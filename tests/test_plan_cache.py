@@ -2,8 +2,9 @@
 key misses, `cruise-dash cache clear` empties the store, `--no-cache` neither reads nor writes.
 
 Cheap: one plan of the stored F4PM model (steady state and chattering at 5 energies, no
-oscillation method, ~1.5 s) is computed into a store shared by the module; the misses are
-looked up without computing (`check_call_in_cache`), and one plan more is computed uncached.
+oscillation method, 5-6 s) is computed into a store shared by the module (on one xdist worker);
+the misses are looked up without computing (`check_call_in_cache`), and one plan more is
+computed uncached.
 """
 import dataclasses
 import shutil
@@ -15,6 +16,8 @@ import planner.plan as plan_mod
 from aircraft.tables import load_model
 from sim_validation import plan_cache as pc
 from sim_validation.cli import main
+
+pytestmark = pytest.mark.xdist_group("plan_cache")   # the module's store is filled once
 
 KEY = pc.PlanKey(theta_N_per_s=0.0, energy_range_m=(9e3, 13e3), n_energies=5, methods=(), quick=True,
                  steady_range_m=30e3)
@@ -134,6 +137,7 @@ def _drawn_figures(plan, model):
     return draw, calls
 
 
+@pytest.mark.slow
 def test_a_plans_figures_are_drawn_once_and_then_read_byte_for_byte(filled, f4pm, tmp_path):
     plan = filled[1][0]
     draw, calls = _drawn_figures(plan, f4pm)

@@ -76,6 +76,7 @@ def _main(argv, capsys):
     return code, out.out, out.err
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not stored_aircraft(), reason="no stored tables")
 def test_steady_profile_file(tmp_path, capsys):
     out = tmp_path / "steady.json"
@@ -109,6 +110,7 @@ def test_bad_method_arguments_exit_2(args, tmp_path, capsys, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not stored_aircraft(), reason="no stored tables")
 def test_console_entry_point_end_to_end(tmp_path):
     """The console script of pyproject.toml, run as a process: one JSON object on stdout."""
@@ -141,6 +143,7 @@ def test_a_missing_command_module_is_not_swallowed(monkeypatch):
         importlib.import_module("sim_validation.cli")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not stored_aircraft(), reason="no stored tables")
 def test_only_named_planning_errors_become_outcomes(monkeypatch):
     """A planning outcome (InfeasibleError) is recorded in the plan's JSON; a programming error

@@ -136,8 +136,9 @@ def test_hodographs_over_energies_are_each_energys_own():
 
 # -- properties: c_ch <= c_ss, hull exact, infeasible kept ------------------------------------
 
-def _models():
-    return [("SYN-GENERIC", syn.generic_aircraft)] + [(n, None) for n in STORED]
+def _models(stored_marks=()):
+    """The synthetic aircraft and the stored ones; `stored_marks` mark the stored ones (e.g. slow)."""
+    return [("SYN-GENERIC", syn.generic_aircraft)] + [pytest.param(n, None, marks=stored_marks) for n in STORED]
 
 
 def _load(name, factory):
@@ -148,7 +149,7 @@ def _load(name, factory):
 
 
 @pytest.mark.parametrize("theta", [0.0, THETA_16])
-@pytest.mark.parametrize("name, factory", _models())
+@pytest.mark.parametrize("name, factory", _models(pytest.mark.slow))   # 7-8 s per stored aircraft
 def test_chattering_never_above_steady_state(name, factory, theta):
     m = _load(name, factory)
     ss = steady_state_curve(m, theta, n_energies=45)
@@ -288,6 +289,7 @@ def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(argv, capsys, tm
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not STORED, reason="no stored tables")
 def test_cli_plan_json_out_and_figures(tmp_path, capsys):
     name = STORED[-1]
@@ -318,6 +320,7 @@ def test_cli_plan_json_out_and_figures(tmp_path, capsys):
     assert all((figs / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not STORED, reason="no stored tables")
 def test_cli_readable_table(capsys):
     code, stdout, stderr = _cli(["plan", "--aircraft", STORED[0], "--theta", "0", "--n-energies", "12",

@@ -61,6 +61,7 @@ def test_transition_tables_are_additive(f4pm, cmd0):
     assert d.cost_N > 10 * b.cost_N
 
 
+@pytest.mark.slow
 def test_infeasible_transition_is_no_number():
     m = load_model("F4N")
     tr = energy_transitions(m, 0.0, command_altitudes(m, 0.0))
@@ -105,6 +106,7 @@ def test_failed_solve_is_reported_not_a_number(solver, cmd0):
     assert solver.collocation.log[-1]["cost_N"] is None
 
 
+@pytest.mark.slow
 def test_relaxation_not_below_chattering(plan):
     assert plan.feasible
     assert all(s.converged for s in plan.transients.sweeps)
@@ -126,6 +128,7 @@ def test_relaxation_not_below_chattering(plan):
     assert float(splice_cost(tr, plan.transients, plan.E1_m, plan.dE_m)) == pytest.approx(plan.cost_N_per_m)
 
 
+@pytest.mark.slow
 def test_transients_on_two_processes_are_the_serial_ones(f4pm, cmd0, plan):
     # the sweeps are independent: forked, they are the same solves, so the same numbers to the bit
     two = plan_relaxation(f4pm, 0.0, (6000.0, 17000.0), cmd0, n_transient_energies=5, processes=2)
@@ -139,6 +142,7 @@ def test_transients_on_two_processes_are_the_serial_ones(f4pm, cmd0, plan):
     assert [[e[k] for k in keys] for e in two.solve_log] == [[e[k] for k in keys] for e in plan.solve_log]
 
 
+@pytest.mark.slow
 def test_profile_round_trip_and_json(plan):
     p = plan.profile
     assert p is not None

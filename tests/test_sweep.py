@@ -59,6 +59,7 @@ def serial_copy(src: Path, dst: Path) -> MonteCarlo:
     return MonteCarlo((0, 1, 2), 11, 0.0, "F4PM", ("steady",), ("pointmass",), True, str(dst))
 
 
+@pytest.mark.slow
 def test_cluster_results_identical_to_serial(mc_run, tmp_path):
     rows = rows_of(mc_run)
     flights = {k: r for k, r in rows.items() if r["kind"] == "flight"}
@@ -81,6 +82,7 @@ def test_cluster_results_identical_to_serial(mc_run, tmp_path):
     assert (mc_run / "figures" / "mc_gap_vs_perturbation.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_resume_redoes_nothing_finished(mc_run, tmp_path, capsys):
     out = tmp_path / "again"
     shutil.copytree(mc_run, out)
@@ -99,6 +101,7 @@ def test_resume_redoes_nothing_finished(mc_run, tmp_path, capsys):
     assert main(MC_ARGS + ["--workers", "1", "--out", str(out)]) == 2   # not without --resume
 
 
+@pytest.mark.slow
 def test_killed_worker_loses_no_result(mc_run, tmp_path):
     mc = serial_copy(mc_run, tmp_path / "killed")
     log = ResultsLog(tmp_path / "killed")
@@ -133,6 +136,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_sweep_through_hand_started_scheduler_and_worker(mc_run, tmp_path, capsys):
     port = free_port()
     dask = str(Path(sys.executable).parent / "dask")
@@ -207,6 +211,7 @@ def test_conditioned_model_against_jsbsim_trims(name):
         assert abs(float(nominal.fuel_flow_N_per_s) / j["fuel_flow_N_per_s"] - 1) > 0.03
 
 
+@pytest.mark.slow
 def test_pointmass_tailwind_shortens_the_cost_per_ground_km(mc_run):
     """A steady hold at airspeed V in a tailwind w covers (V + w) per second of the same fuel: the
     cost per km of ground range is V / (V + w) of the still-air one, per km of air range the same."""
