@@ -27,11 +27,13 @@ lint: $(STAMP)
 # (xdist_group), so each is computed once. `test` is the fast tier CI runs: every test but
 # those marked slow (pyproject.toml). `test-all` adds them: the quick validation of both
 # aircraft against the regression baselines, full plans, the Dask cluster, Ctrl-C in IPOPT.
+PYTEST  := $(VPY) -m pytest -q -n 2 --dist loadgroup
+
 test: lint
-	$(VPY) -m pytest -q -n 2 --dist loadgroup -m "not slow" --durations=10
+	$(PYTEST) -m "not slow" --durations=10
 
 test-all: lint
-	$(VPY) -m pytest -q -n 2 --dist loadgroup --durations=15
+	$(PYTEST) --durations=15
 
 # Re-record the regression baselines of the predicted-vs-simulated gaps, on purpose.
 baselines: $(STAMP)

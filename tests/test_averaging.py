@@ -38,15 +38,13 @@ def result(f4pm, solver):
 
 def test_one_wave_converges_reintegrates_and_lies_between_the_bounds(f4pm, solver):
     """The fast tier's averaging check (the sweep's tests are slow): one 40 km wave at E = 6 km
-    converges, the re-integrated ODE closes it and gives its cost, and the cost lies between the
-    hodograph's chattering bound and its steady state (both computed without collocation)."""
-    from planner.averaging import check_solution, plan_averaging
+    converges, the re-integrated ODE closes it, keeps its balance and gives its cost, and the cost
+    lies between the hodograph's chattering bound and its steady state (both without collocation)."""
+    from planner.averaging import plan_averaging
     res = plan_averaging(f4pm, 0.0, energy_m=E_M, wavelengths_m=(40e3,), solver=solver)
     (w,) = res.wavelengths
     assert w.converged, w.status
-    c = check_solution(f4pm, w)
-    assert abs(c["altitude_closure_m"]) <= 1.0 and abs(c["gamma_closure_rad"]) <= 1e-3, c
-    assert c["reintegrated_cost_N_per_km"] == pytest.approx(w.cost_N_per_m * 1e3, rel=1e-3)
+    _assert_reintegrates(f4pm, w)
     assert res.chattering_cost_N_per_m * (1 - 1e-6) <= w.cost_N_per_m <= res.steady_cost_N_per_m * (1 + 1e-6)
 
 
@@ -145,8 +143,13 @@ def test_profile_steps_at_switches(f4pm, result):
 @pytest.mark.slow
 @pytest.mark.parametrize("index", [0, 2, 4, 7])
 def test_reintegration(f4pm, result, index):
+    _assert_reintegrates(f4pm, result.wavelengths[index])
+
+
+def _assert_reintegrates(f4pm, w):
+    """The wave re-integrated by the ODE closes (altitude, gamma), keeps its energy balance and
+    gives the collocation's cost."""
     from planner.averaging import check_solution
-    w = result.wavelengths[index]
     c = check_solution(f4pm, w)
     assert abs(c["altitude_closure_m"]) <= 1.0, c
     assert abs(c["gamma_closure_rad"]) <= 1e-3, c
