@@ -138,15 +138,18 @@ class AircraftModel:
         return table_groups(self.tables)
 
     def prepare_symbolic(self) -> None:
-        """Build every table group's first and second derivative B-splines now (CasADi caches
-        them in the group's function, so the NLPs built later reuse them).
+        """Make the tables ready for the NLPs now: registered with the compiled library
+        (`aircraft.bspline_c`), or, on the plain casadi.bspline path, every group's first and
+        second derivative B-splines built (CasADi caches them in the group's function, so the
+        NLPs built later reuse them).
 
-        The first NLP built on a model would otherwise build them inside `casadi.nlpsol`: 1.7 s
-        for F4PM's 3-D fuel table (2 x 10^6 coefficients), one C++ call each that a Ctrl-C cannot
-        interrupt. A plan calls this first, so that later in the plan every NLP build and IPOPT
-        solve stops within a fraction of a second."""
+        The first NLP built on a model would otherwise do this inside `casadi.nlpsol`: on the
+        plain path 1.7 s for F4PM's 3-D fuel table (2 x 10^6 coefficients), one C++ call each
+        that a Ctrl-C cannot interrupt. A plan calls this first, so that later in the plan every
+        NLP build and IPOPT solve stops within a fraction of a second."""
         for grp in {id(g): g for g in self._groups.values()}.values():
-            grp.function.jacobian().jacobian()
+            if not grp.register_compiled():
+                grp.function.jacobian().jacobian()
 
     def table(self, key: str, *args):
         """Table `key` at the arguments: numpy through the table itself, CasADi MX through its

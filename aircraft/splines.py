@@ -24,6 +24,8 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import BSpline, NdBSpline, RegularGridInterpolator
 
+from . import bspline_c
+
 DEGREE = 3
 # relative slack of the out-of-table check: a query off by rounding is inside, and is clipped
 RANGE_TOLERANCE = 1e-9
@@ -181,14 +183,18 @@ class SmoothTable:
         return y if n == 1 else ca.reshape(y, *target)
 
 
+def _casadi_layout(coeffs: list[np.ndarray]) -> np.ndarray:
+    """The coefficient arrays of k outputs as one vector in casadi.bspline's layout: the output
+    index runs fastest, then the basis indices in Fortran order (`bspline_c` reads the same)."""
+    return np.stack([a.ravel(order="F") for a in coeffs], axis=0).ravel(order="F")
+
+
 def _bspline_function(name: str, knots, coeffs: list[np.ndarray]) -> ca.Function:
     """One CasADi B-spline Function of a point (a column of the inputs) with one output per
     coefficient array (all on `knots`): outputs share the basis, so k tables cost about one."""
     d = len(knots)
     x = ca.MX.sym("x", d)
-    # casadi's layout: the output index runs fastest, then the basis indices in Fortran order
-    c = np.stack([a.ravel(order="F") for a in coeffs], axis=0).ravel(order="F")
-    y = ca.bspline(x, ca.DM(c), [list(k) for k in knots], [DEGREE] * d, len(coeffs), {})
+    y = ca.bspline(x, ca.DM(_casadi_layout(coeffs)), [list(k) for k in knots], [DEGREE] * d, len(coeffs), {})
     return ca.Function(name, [x], [y])
 
 
@@ -199,22 +205,31 @@ def _points(args) -> tuple[int, tuple[int, int]]:
     return n, next(s for s in shapes if int(np.prod(s)) == n)
 
 
-def call_mapped(function: ca.Function, args, name: str):
-    """`function` (inputs: one column, outputs: m rows) at MX arguments broadcast to n points,
-    mapped: an (m, n) block (a column at one point)."""
+def _no_sx(args, name: str) -> None:
     if any(isinstance(a, ca.SX) for a in args):
         # casadi's BSpline node has no SX evaluation; the planner's problems are MX (Opti).
         raise TypeError(f"{name}: symbolic evaluation needs casadi.MX, not SX")
-    n, _ = _points(args)
-    if n == 1:
-        return function(ca.vertcat(*args))
+
+
+def _point_rows(args, n: int):
+    """The arguments broadcast to n points: a (d, n) matrix, a column per point."""
     rows = []
     for a in args:
         if int(np.prod(a.shape if hasattr(a, "shape") else (1, 1))) == 1:
             rows.append(ca.repmat(a, 1, n) if hasattr(a, "shape") else ca.DM.ones(1, n) * a)
         else:
             rows.append(ca.reshape(a, 1, n))
-    return function.map(n)(ca.vertcat(*rows))
+    return ca.vertcat(*rows)
+
+
+def call_mapped(function: ca.Function, args, name: str):
+    """`function` (inputs: one column, outputs: m rows) at MX arguments broadcast to n points,
+    mapped: an (m, n) block (a column at one point)."""
+    _no_sx(args, name)
+    n, _ = _points(args)
+    if n == 1:
+        return function(ca.vertcat(*args))
+    return function.map(n)(_point_rows(args, n))
 
 
 def _node_key(a):
@@ -254,22 +269,48 @@ class TableGroup:
         its own)."""
         if len(self.tables) == 1:
             return self.tables[0].function
-        name = "_".join(t.name for t in self.tables)
-        return _bspline_function(name, self.tables[0].knots, [t.coeffs for t in self.tables])
+        return _bspline_function(self.name, self.tables[0].knots, [t.coeffs for t in self.tables])
 
     @cached_property
     def _memo(self) -> OrderedDict:
         return OrderedDict()
 
+    @property
+    def name(self) -> str:
+        """The members' names joined (the CasADi function's name)."""
+        return "_".join(t.name for t in self.tables)
+
+    @cached_property
+    def coefficients(self) -> np.ndarray:
+        """The members' coefficients as one vector in casadi.bspline's layout."""
+        return _casadi_layout([t.coeffs for t in self.tables])
+
+    @cached_property
+    def _content_key(self) -> str:
+        return bspline_c.content_key(self.tables[0].knots, self.coefficients)
+
+    def register_compiled(self) -> bool:
+        """Register the group with the compiled library now; False where it takes the plain path."""
+        return bspline_c.register(self._content_key, self.tables[0].knots, self.coefficients, len(self.tables))
+
+    def _symbolic(self, args):
+        """The group at MX arguments: through the compiled library (`aircraft.bspline_c`) where it
+        is available, else casadi.bspline mapped over the points."""
+        _no_sx(args, self.name)
+        n, _ = _points(args)
+        y = bspline_c.evaluate(self._content_key, self.tables[0].knots, self.coefficients, len(self.tables),
+                               _point_rows(args, n))
+        return y if y is not None else call_mapped(self.function, args, self.function.name())
+
     def _evaluated(self, args):
         keys = tuple(_node_key(a) for a in args)
         if any(k is None for k in keys):
-            return call_mapped(self.function, args, self.function.name())
+            return self._symbolic(args)
         hit = self._memo.get(keys)
         if hit is not None:
             self._memo.move_to_end(keys)
             return hit[0]
-        y = call_mapped(self.function, args, self.function.name())
+        y = self._symbolic(args)
         self._memo[keys] = (y, args)   # the arguments stay alive: the keys hold their node addresses
         if len(self._memo) > MEMO_SIZE:
             self._memo.popitem(last=False)
@@ -283,7 +324,7 @@ class TableGroup:
         return y[k] if n == 1 else ca.reshape(y[k, :], *target)
 
     def __getstate__(self):
-        return {"tables": self.tables}   # the CasADi function and memo are rebuilt, not stored
+        return {"tables": self.tables}   # the CasADi function, memo and layout are rebuilt, not stored
 
 
 def table_groups(tables: dict[str, SmoothTable]) -> dict[str, TableGroup]:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aircraft import bspline_c
 from aircraft.fileio import finite_or_none, strict_json
 from aircraft.model import AircraftModel
 from aircraft.registry import DEFAULT_ENERGY_RANGE_M
@@ -89,6 +90,7 @@ class Plan:
     failures: dict[str, MethodFailure] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
     model_warnings: list[str] = field(default_factory=list)
+    table_evaluation: str = ""                        # how the NLPs evaluated the tables (aircraft.bspline_c)
     # the transient solver of the relaxation tables, kept to solve further cycles (the paper's);
     # a cached plan keeps none, and `transient_solver` builds one on the same mesh
     relaxation_solver: TransientSolver | None = field(default=None, repr=False)
@@ -125,6 +127,7 @@ class Plan:
             "command_altitudes": {"points": cmd.raw_points(),
                                   "max_spline_deviation_m": finite_or_none(cmd.max_spline_error_m())},
             "model_warnings": list(self.model_warnings),
+            "table_evaluation": self.table_evaluation,
             "timing_s": self.timings_s,
         }
         if "relaxation" in self.methods:
@@ -214,7 +217,8 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                 chattering=ch, command=cmd, methods=tuple(methods),
                 timings_s={"table_derivatives": t0 - tp, "steady_state": ss_s, "chattering": ch_s,
                            "command_altitudes": time.perf_counter() - t2},
-                model_warnings=list(getattr(model, "warnings", [])))
+                model_warnings=list(getattr(model, "warnings", [])),
+                table_evaluation=bspline_c.backend() if methods else "no NLP (no method planned)")
     explored = _relaxation_beside_averaging(model, plan, methods, quick, E1_m, dE_m, averaging_energy_m,
                                             wavelength_m, progress, averaging_progress, processes)
     _plan_global_bound(model, plan)
