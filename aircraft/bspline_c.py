@@ -1,12 +1,12 @@
 """The tables' B-splines compiled for CasADi where a C compiler is present (`bspline_c.c`).
 
 The NLPs spend most of their time in the tables' derivatives: `casadi.bspline` differentiates a
-B-spline into other B-splines, evaluated point by point through CasADi's virtual machine (an
-exact Hessian of a 120-interval transient: 9.6 ms, two thirds of it in the tables). The C
-functions here evaluate the basis functions and their first and second derivatives once per
-point and contract them with the coefficients in one call for a chunk of points: the same
-piecewise polynomial (values agree to rounding, derivatives to 1e-12 relative), the Hessian
-3.4 times faster, a whole transient solve 2 times (`benchmarks/table_backends.py`).
+B-spline into other B-splines, evaluated point by point through CasADi's virtual machine (the
+exact Hessian of F4PM's 120-interval transient NLP: 9.3-9.9 ms, two thirds of it in the tables).
+The C functions here evaluate the basis functions and their first and second derivatives once
+per point and contract them with the coefficients in one call for a chunk of points: the same
+piecewise polynomial (values agree to rounding, derivatives to ~1e-12 relative), that Hessian
+3.6-4.1 ms, a transient solve 1.5-1.7 times faster (`benchmarks/table_backends.py`).
 
 A table group (`aircraft.splines.TableGroup`) is registered once per process (its knots and
 coefficients copied into the library) and called as `evaluate` on a d x n MX matrix of
@@ -14,7 +14,7 @@ points, in chunks of 1 to 256 points (`_Library.chunk`; the last padded with its
 
 Where the library cannot be had (no compiler, the compiler fails, or CRUISE_DASH_SPLINES=casadi),
 `available()` is False, `backend()` says why, and the tables take the plain `casadi.bspline`
-path: the same numbers, slower. The plan records `backend()` (planner.plan). The library is
+path: the same numbers to rounding, slower. The plan records `backend()` (planner.plan). The library is
 built once per source, compiler and machine into CACHE_DIR (CRUISE_DASH_BUILD_DIR overrides).
 """
 from __future__ import annotations
