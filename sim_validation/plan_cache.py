@@ -42,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from aircraft import bspline_c
+
 ROOT = Path(__file__).resolve().parents[1]
 CACHE_DIR = ROOT / "logs" / ".cache"
 PLANNER_DIR = ROOT / "planner"
@@ -107,11 +109,14 @@ def planner_sources() -> list[Path]:
 
 @lru_cache(maxsize=1)
 def planner_version() -> str:
-    """sha256 (hex) of `planner_sources()` (paths and bytes) and of the numerical libraries'
-    and Python's versions: the honest version of what computes a plan."""
+    """sha256 (hex) of `planner_sources()` (paths and bytes), of the compiled tables' C source and
+    which path the tables take (`aircraft.bspline_c`: the same polynomials to rounding, but a
+    rounding-level change can send IPOPT to another local optimum of F4N's transients), and of
+    the numerical libraries' and Python's versions: the honest version of what computes a plan."""
     h = hashlib.sha256()
     for p in planner_sources():
         h.update(str(p.relative_to(ROOT)).encode() + b"\0" + p.read_bytes() + b"\0")
+    h.update(bspline_c.SOURCE.read_bytes() + (b"compiled" if bspline_c.available() else b"casadi.bspline"))
     h.update(json.dumps(library_versions(LIBRARIES) | {"python": platform.python_version()},
                         sort_keys=True).encode())
     return h.hexdigest()
