@@ -107,10 +107,18 @@ def _compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
 
 
-def _library_path(cc: str) -> Path:
+def _library_name(cc: str) -> str:
     src = SOURCE.read_bytes()
     tag = hashlib.sha256(src + " ".join((cc, *CFLAGS, platform.machine(), platform.system())).encode())
-    return Path(os.environ.get(BUILD_DIR_ENV) or CACHE_DIR) / f"libcdbs-{tag.hexdigest()[:16]}.so"
+    return f"libcdbs-{tag.hexdigest()[:16]}.so"
+
+
+def _build_dirs() -> list[Path]:
+    """Where the library may be built: CRUISE_DASH_BUILD_DIR alone if set, else CACHE_DIR and,
+    where that cannot be written, a folder of this user's in the temporary directory."""
+    if os.environ.get(BUILD_DIR_ENV):
+        return [Path(os.environ[BUILD_DIR_ENV])]
+    return [CACHE_DIR, Path(tempfile.gettempdir()) / f"cruise-dash-{os.getuid()}"]
 
 
 def _build(cc: str, target: Path) -> None:
@@ -150,12 +158,15 @@ def _load() -> tuple[_Library | None, str]:
     cc = _compiler()
     if cc is None:
         return None, "no C compiler (cc, gcc or $CC) found"
-    try:
-        path = _library_path(cc)
-        _build(cc, path)
-        return _Library(path), ""
-    except (OSError, subprocess.SubprocessError) as e:
-        return None, f"the compiled tables could not be built: {e}"
+    failures = []
+    for folder in _build_dirs():
+        try:
+            path = folder / _library_name(cc)
+            _build(cc, path)
+            return _Library(path), ""
+        except (OSError, subprocess.SubprocessError) as e:
+            failures.append(str(e))
+    return None, f"the compiled tables could not be built: {'; '.join(failures)}"
 
 
 def available() -> bool:
