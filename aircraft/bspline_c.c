@@ -46,6 +46,14 @@ EXPORT int cdbs_n_sizes(void) { return N_SIZES; }
 EXPORT int cdbs_size(int i) { return i >= 0 && i < N_SIZES ? SIZES[i] : 0; }
 EXPORT int cdbs_max_outputs(void) { return MAXM; }
 
+static int free_table(Table* t) {
+  int i;
+  for (i = 0; i < MAXD; ++i) free(t->knots[i]);
+  free(t->coef);
+  free(t);
+  return -1;
+}
+
 /* copy a table in; its id, or -1 (bad sizes, no memory, registry full) */
 EXPORT int cdbs_register(int d, int m, const long long* nk, const double* k0, const double* k1,
                          const double* k2, const double* coef) {
@@ -61,13 +69,13 @@ EXPORT int cdbs_register(int d, int m, const long long* nk, const double* k0, co
   for (i = 0; i < d; ++i) {
     t->nk[i] = nk[i];
     t->knots[i] = malloc(sizeof(double) * nk[i]);
-    if (!t->knots[i]) return -1;
+    if (!t->knots[i]) return free_table(t);
     memcpy(t->knots[i], ks[i], sizeof(double) * nk[i]);
     t->stride[i] = n_coef;
     n_coef *= nk[i] - DEG - 1;
   }
   t->coef = malloc(sizeof(double) * n_coef);
-  if (!t->coef) return -1;
+  if (!t->coef) return free_table(t);
   memcpy(t->coef, coef, sizeof(double) * n_coef);
   tables[n_tables] = t;
   return n_tables++;

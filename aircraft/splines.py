@@ -296,11 +296,12 @@ class TableGroup:
     def _symbolic(self, args):
         """The group at MX arguments: through the compiled library (`aircraft.bspline_c`) where it
         is available, else casadi.bspline mapped over the points."""
+        if not self.register_compiled():
+            return call_mapped(self.function, args, self.name)
         _no_sx(args, self.name)
         n, _ = _points(args)
-        y = bspline_c.evaluate(self._content_key, self.tables[0].knots, self.coefficients, len(self.tables),
-                               _point_rows(args, n))
-        return y if y is not None else call_mapped(self.function, args, self.function.name())
+        return bspline_c.evaluate(self._content_key, self.tables[0].knots, self.coefficients, len(self.tables),
+                                  _point_rows(args, n))
 
     def _evaluated(self, args):
         keys = tuple(_node_key(a) for a in args)
