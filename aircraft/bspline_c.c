@@ -15,7 +15,10 @@
  *
  * Why: casadi.bspline's derivatives are other B-splines evaluated point by point through
  * CasADi's virtual machine; here one call evaluates the basis functions and their derivatives
- * once per point and contracts them with the coefficients dimension by dimension.
+ * once per point and contracts them with the coefficients dimension by dimension. And IPOPT
+ * evaluates the constraints, their Jacobian and the Hessian at the same iterate, each asking
+ * for the tables at the same points: the last chunks evaluated are kept per thread (`lookup`),
+ * so a table's value, Jacobian and second derivatives are computed once per iterate.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -193,41 +196,92 @@ static int point_derivatives(const Table* t, const double* x, int order, double 
   return 1;
 }
 
-/* n points of table `id` into `res`: order 0 the values (m a point), 1 the Jacobian's
-   nonzeros (column k of point p: the m outputs), 2 the second derivatives' nonzeros (column j
-   of point p: for each k, the m outputs). 1 if `id` is not a table of this d and m. */
-static int evaluate(int n_pts, int d, int m, const double* x, const double* id, int order, double* res) {
+/* The n points' outputs of one order into `out` (layouts as `evaluate` gives them). */
+static void fill(const Table* t, int n_pts, const double* x, int order, double* y, double* J, double* H) {
   double D[3][3][3][MAXM];
-  int p, i, j, o, per = order == 0 ? m : (order == 1 ? m * d : m * d * d);
-  int n = id ? (int)id[0] : -1;
-  const Table* t;
-  if (n < 0 || n >= n_tables || (double)n != id[0]) return 1;
-  t = tables[n];
-  if (t->d != d || t->m != m) return 1;
-  if (!res) return 0;
+  int p, i, j, o, d = t->d, m = t->m;
   for (p = 0; p < n_pts; ++p) {
-    double* r = res + per * p;
     if (!point_derivatives(t, x + d * p, order, D)) {
-      memset(r, 0, sizeof(double) * per);
+      memset(y + m * p, 0, sizeof(double) * m);
+      if (order > 0) {
+        memset(J + m * d * p, 0, sizeof(double) * m * d);
+        memset(H + m * d * d * p, 0, sizeof(double) * m * d * d);
+      }
       continue;
     }
-    if (order == 0) {
-      for (o = 0; o < m; ++o) r[o] = D[0][0][0][o];
-    } else if (order == 1) {
-      for (i = 0; i < d; ++i) {
-        int e[3] = {0, 0, 0};
-        e[i] = 1;
-        for (o = 0; o < m; ++o) r[m * i + o] = D[e[0]][e[1]][e[2]][o];
-      }
-    } else {
-      for (j = 0; j < d; ++j) for (i = 0; i < d; ++i) {
-        int e[3] = {0, 0, 0};
-        e[i] += 1;
-        e[j] += 1;
-        for (o = 0; o < m; ++o) r[m * d * j + m * i + o] = D[e[0]][e[1]][e[2]][o];
-      }
+    for (o = 0; o < m; ++o) y[m * p + o] = D[0][0][0][o];
+    if (order == 0) continue;
+    for (i = 0; i < d; ++i) {
+      int e[3] = {0, 0, 0};
+      e[i] = 1;
+      for (o = 0; o < m; ++o) J[m * d * p + m * i + o] = D[e[0]][e[1]][e[2]][o];
+    }
+    for (j = 0; j < d; ++j) for (i = 0; i < d; ++i) {
+      int e[3] = {0, 0, 0};
+      e[i] += 1;
+      e[j] += 1;
+      for (o = 0; o < m; ++o) H[m * d * d * p + m * d * j + m * i + o] = D[e[0]][e[1]][e[2]][o];
     }
   }
+}
+
+/* Per thread, the last chunks evaluated: CasADi asks for the value, the Jacobian (twice) and
+   the second derivatives of a chunk at the same points within one Hessian evaluation. A
+   derivative request computes value, Jacobian and second derivatives together. */
+#define N_ENTRIES 96
+typedef struct {
+  int id, n_pts, order;           /* order 0: values only; 2: all three */
+  unsigned long stamp;
+  size_t cap;                      /* doubles allocated in buf */
+  double* buf;                     /* x, then y, J, H */
+} Entry;
+static __thread Entry* entries;
+static __thread unsigned long now;
+
+static Entry* lookup(int id, int n_pts, int d, int m, const double* x, int order, double** y, double** J, double** H) {
+  int k, victim = 0;
+  size_t nx = (size_t)d * n_pts, ny = (size_t)m * n_pts, nJ = ny * d, nH = nJ * d, need = nx + ny + nJ + nH;
+  Entry* e;
+  if (!entries) {
+    entries = calloc(N_ENTRIES, sizeof(Entry));
+    if (!entries) return 0;
+  }
+  ++now;
+  for (k = 0; k < N_ENTRIES; ++k) {
+    e = &entries[k];
+    if (e->buf && e->id == id && e->n_pts == n_pts && e->order >= order && !memcmp(e->buf, x, sizeof(double) * nx)) {
+      e->stamp = now;
+      *y = e->buf + nx; *J = *y + ny; *H = *J + nJ;
+      return e;
+    }
+    if (e->stamp < entries[victim].stamp) victim = k;
+  }
+  e = &entries[victim];
+  if (e->cap < need) {
+    double* b = realloc(e->buf, sizeof(double) * need);
+    if (!b) return 0;
+    e->buf = b;
+    e->cap = need;
+  }
+  e->id = id; e->n_pts = n_pts; e->order = order > 0 ? 2 : 0; e->stamp = now;
+  memcpy(e->buf, x, sizeof(double) * nx);
+  *y = e->buf + nx; *J = *y + ny; *H = *J + nJ;
+  fill(tables[id], n_pts, x, e->order, *y, *J, *H);
+  return e;
+}
+
+/* n points of table `id` into `res`: order 0 the values (m a point), 1 the Jacobian's
+   nonzeros (column k of point p: the m outputs), 2 the second derivatives' nonzeros (column j
+   of point p: for each k, the m outputs). 1 if `id` is not a table of this d and m, or memory
+   runs out. */
+static int evaluate(int n_pts, int d, int m, const double* x, const double* id, int order, double* res) {
+  int n = id ? (int)id[0] : -1;
+  double *y, *J, *H;
+  if (n < 0 || n >= n_tables || (double)n != id[0]) return 1;
+  if (tables[n]->d != d || tables[n]->m != m) return 1;
+  if (!res) return 0;
+  if (!lookup(n, n_pts, d, m, x, order, &y, &J, &H)) return 1;
+  memcpy(res, order == 0 ? y : (order == 1 ? J : H), sizeof(double) * m * n_pts * (order == 0 ? 1 : (order == 1 ? d : d * d)));
   return 0;
 }
 

@@ -34,6 +34,20 @@ def _value_grad_hess(group: TableGroup, pts: np.ndarray, weights: np.ndarray, co
     return [np.array(v) for v in ca.Function("f", [X], [Y, g, H])(pts)]
 
 
+def _assert_paths_agree(grp: TableGroup, pts: np.ndarray, w: np.ndarray) -> None:
+    """Compiled against casadi.bspline at `pts`: values to 1e-13 and derivatives to 1e-9 of their
+    largest entry. Where a derivative is ~0 (a linear stretch) both are rounding: the floor is
+    rounding of the coefficients over the finest knot spacing, to the derivative's order."""
+    got = _value_grad_hess(grp, pts, w, compiled=True)
+    ref = _value_grad_hess(grp, pts, w, compiled=False)
+    inv_h = max(1.0 / np.min(np.diff(np.unique(k))) for k in grp.tables[0].knots)
+    c_max = np.max(np.abs(grp.coefficients)) * np.sum(w)
+    for order, (what, a, b, tol) in enumerate(zip(("value", "gradient", "Hessian"), got, ref, (1e-13, 1e-9, 1e-9),
+                                                  strict=True)):
+        err, allowed = np.max(np.abs(a - b)), tol * np.max(np.abs(b)) + 1e-13 * c_max * inv_h**order
+        assert err <= allowed, f"{grp.name} {what}: |difference| {err:.2e} > {allowed:.2e}"
+
+
 def _points(group: TableGroup, n: int, seed: int) -> np.ndarray:
     t = group.tables[0]
     lo, hi = np.array(t.lows), np.array(t.highs)
@@ -53,16 +67,30 @@ def test_compiled_tables_match_casadi_bspline(model, n):
     for k, grp in enumerate(_groups(model)):
         pts = _points(grp, max(n, 3), seed=k)[:, :n]
         w = np.random.default_rng(100 + k).random((len(grp.tables), n))
-        got = _value_grad_hess(grp, pts, w, compiled=True)
-        ref = _value_grad_hess(grp, pts, w, compiled=False)
-        # where a derivative is ~0 (a linear stretch) both are rounding: the floor is rounding
-        # of the coefficients over the finest knot spacing, to the derivative's order
-        inv_h = max(1.0 / np.min(np.diff(np.unique(k))) for k in grp.tables[0].knots)
-        c_max = np.max(np.abs(grp.coefficients)) * np.sum(w)
-        for order, (what, a, b, tol) in enumerate(zip(("value", "gradient", "Hessian"), got, ref, (1e-13, 1e-9, 1e-9),
-                                                      strict=True)):
-            err, allowed = np.max(np.abs(a - b)), tol * np.max(np.abs(b)) + 1e-13 * c_max * inv_h**order
-            assert err <= allowed, f"{grp.name} {what}: |difference| {err:.2e} > {allowed:.2e}"
+        _assert_paths_agree(grp, pts, w)
+
+
+@needs_compiler
+def test_compiled_tables_kept_chunks_never_answer_for_other_points(model):
+    """The library keeps the chunks it evaluated (IPOPT asks at the same iterate several times):
+    two point sets that differ in one coordinate of one point by 1e-9, evaluated in turn, and a
+    function that calls the table at both in one graph, each give casadi.bspline's numbers."""
+    grp = max(_groups(model), key=lambda g: len(g.tables[0].knots))     # the 3-D fuel table
+    pts = _points(grp, 70, seed=3)
+    other = pts.copy()
+    other[-1, -1] *= 1.0 + 1e-9
+    w = np.ones((len(grp.tables), 70))
+    for p in (pts, other, pts, other):
+        _assert_paths_agree(grp, p, w)
+    X = ca.MX.sym("X", pts.shape[0], 70)
+    both = []
+    for compiled in (True, False):
+        f = (lambda Z: bspline_c.evaluate(grp._content_key, grp.tables[0].knots, grp.coefficients, 1, Z)) if compiled \
+            else (lambda Z: grp.function.map(70)(Z))
+        y = f(X) - f(X * (1.0 + 1e-9))
+        both.append(np.array(ca.Function("d", [X], [y])(pts)))
+    np.testing.assert_allclose(both[0], both[1], rtol=1e-6, atol=1e-12 * np.max(np.abs(grp.coefficients)))
+    assert np.any(both[0] != 0.0)     # the two calls were not answered from one kept chunk
 
 
 @needs_compiler
