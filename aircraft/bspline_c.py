@@ -2,11 +2,13 @@
 
 The NLPs spend most of their time in the tables' derivatives: `casadi.bspline` differentiates a
 B-spline into other B-splines, evaluated point by point through CasADi's virtual machine (the
-exact Hessian of F4PM's 120-interval transient NLP: 9.3-9.9 ms, two thirds of it in the tables).
+exact Hessian of F4PM's 120-interval transient NLP: about 10 ms, two thirds of it in the tables).
 The C functions here evaluate the basis functions and their first and second derivatives once
-per point and contract them with the coefficients in one call for a chunk of points: the same
-piecewise polynomial (values agree to rounding, derivatives to ~1e-12 relative), that Hessian
-3.6-4.1 ms, a transient solve 1.5-1.7 times faster (`benchmarks/table_backends.py`).
+per point and contract them with the coefficients in one call for a chunk of points, and keep
+the last chunks (IPOPT asks at the same iterate for the constraints, their Jacobian and the
+Hessian): the same piecewise polynomial (values agree to rounding, derivatives to ~1e-12
+relative); that Hessian about 2.7 ms, everything one iterate evaluates 14.4 -> 4.2 ms, a
+transient solve 2 times faster (`benchmarks/table_backends.py`).
 
 A table group (`aircraft.splines.TableGroup`) is registered once per process (its knots and
 coefficients copied into the library) and called as `evaluate` on a d x n MX matrix of

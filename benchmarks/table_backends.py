@@ -2,8 +2,11 @@
 
 Per aircraft, the transient NLP (`planner.collocation.FrozenEnergyOCP`, one phase) at 40 and 120
 intervals: the median wall time of its exact Hessian of the Lagrangian and of its constraint
-Jacobian at the default guess, and of three IPOPT solves (E, R_f = 20 and 60 km, h0 -> hf) with
-their iterations and costs, on each path; the ratios plain / compiled are the figures.
+Jacobian, each at a new point every call (near the default guess: the library keeps the chunks
+it evaluated, so a call at the same point again would cost nothing), and of everything IPOPT
+evaluates at one iterate (f, g, their gradient and Jacobian, the Hessian, at one new point);
+then two IPOPT solves (R_f = 20 and 60 km, h0 -> hf) with their iterations and costs, on each
+path. The ratios plain / compiled are the figures.
 
     .venv/bin/python benchmarks/table_backends.py [--aircraft all|F4PM|F4N] [--repeats 20]
 """
@@ -28,15 +31,38 @@ from planner.collocation import CollocationSolver, FrozenEnergyOCP  # noqa: E402
 SOLVES = ((20e3,), (60e3,))
 
 
-def timed(f, args, repeats: int) -> float:
-    """Median wall time (s) of f(*args)."""
-    f(*args)
+def timed(calls, x0: np.ndarray, repeats: int) -> float:
+    """Median wall time (s) of calling each of `calls` (functions of x) at one point, a new
+    point near x0 each repeat."""
+    for c in calls:
+        c(x0)
     runs = []
-    for _ in range(repeats):
+    for k in range(repeats):
+        x = x0 * (1.0 + 1e-9 * (k + 1))
         t0 = time.perf_counter()
-        f(*args)
+        for c in calls:
+            c(x)
         runs.append(time.perf_counter() - t0)
     return statistics.median(runs)
+
+
+def nlp_timings(ocp: FrozenEnergyOCP, x0: np.ndarray, p: np.ndarray, repeats: int) -> dict[str, float]:
+    """Median wall times (s) of the NLP's Hessian, its Jacobian and one iterate's evaluations."""
+    get = ocp.solver.get_function
+    hess, jac, f, g, grad = (get(k) for k in ("nlp_hess_l", "nlp_jac_g", "nlp_f", "nlp_g", "nlp_grad_f"))
+    lam = np.random.default_rng(0).random(hess.size1_in(3))
+
+    def h_of(x):
+        return hess(x, p, 1.0, lam)
+
+    def j_of(x):
+        return jac(x, p)
+
+    def rest(x):
+        return f(x, p), g(x, p), grad(x, p)
+
+    return {"Hessian": timed([h_of], x0, repeats), "Jacobian": timed([j_of], x0, repeats),
+            "one iterate": timed([rest, j_of, h_of], x0, repeats)}
 
 
 def measure(name: str, path: str, repeats: int) -> dict:
@@ -55,10 +81,8 @@ def measure(name: str, path: str, repeats: int) -> dict:
         ocp = FrozenEnergyOCP(model, N)
         x0 = ocp.initial_guess(h0, hf, N * 500.0)
         p = np.array([E, N * 500.0, h0, hf, 0.0, 0.0])
-        hess = ocp.solver.get_function("nlp_hess_l")
-        lam = np.random.default_rng(0).random(hess.size1_in(3))
-        out[f"Hessian, N={N}"] = timed(hess, (x0, p, 1.0, lam), repeats)
-        out[f"Jacobian, N={N}"] = timed(ocp.solver.get_function("nlp_jac_g"), (x0, p), repeats)
+        for label, t in nlp_timings(ocp, x0, p, repeats).items():
+            out[f"{label}, N={N}"] = t
     solver = CollocationSolver(model)
     solves = []
     t0 = time.perf_counter()
