@@ -8,10 +8,11 @@
  *     jac_jac_cdbs_n<N>d<D>m<M>            its Jacobian (the second derivatives, M x D x D a point)
  *
  * with the names, inputs and outputs CasADi's External expects of a function and its
- * Jacobians, for chunks of N = 1, 4, 16, 64 and 256 points (a sparsity is fixed when CasADi
- * loads a function, so each chunk size is a function of its own). The coefficients are in CasADi's casadi.bspline layout (the output index fastest,
- * then the basis indices, the first dimension fastest), so a table here and its casadi.bspline
- * are the same piecewise polynomial; like casadi.bspline, a point outside the knots is 0.
+ * Jacobians, for chunks of N = 1, 4, 8, 16, 32, 64, 128 and 256 points (SIZES: a sparsity is
+ * fixed when CasADi loads a function, so each chunk size is a function of its own). The
+ * coefficients are in casadi.bspline's layout (the output index fastest, then the basis
+ * indices, the first dimension fastest), so a table here and its casadi.bspline are the same
+ * piecewise polynomial; like casadi.bspline, a point outside the knots is 0.
  *
  * Why: casadi.bspline's derivatives are other B-splines evaluated point by point through
  * CasADi's virtual machine; here one call evaluates the basis functions and their derivatives
@@ -20,6 +21,7 @@
  * for the tables at the same points: the last chunks evaluated are kept per thread (`lookup`),
  * so a table's value, Jacobian and second derivatives are computed once per iterate.
  */
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -292,6 +294,9 @@ typedef struct {
 } Patterns;
 
 static Patterns patterns[N_SIZES][MAXD + 1][MAXM + 1];
+/* CasADi asks for sparsities when it loads a function or builds a derivative, which threads
+   (a Dask worker's) may do at once: the patterns are made under this lock */
+static pthread_mutex_t patterns_lock = PTHREAD_MUTEX_INITIALIZER;
 
 static casadi_int* dense(casadi_int nr, casadi_int nc) {
   casadi_int j, *s = malloc(sizeof(casadi_int) * (3 + nc + nr * nc));
@@ -308,10 +313,8 @@ static casadi_int* empty(casadi_int nr, casadi_int nc) {
   return s;
 }
 
-static const Patterns* sp(int size_index, int d, int m) {
-  Patterns* P = &patterns[size_index][d][m];
+static void make_patterns(Patterns* P, int size_index, int d, int m) {
   casadi_int n = SIZES[size_index], mn = m * n, dn = d * n, c, k, o, z;
-  if (P->x) return P;
   P->id = dense(1, 1);
   P->y = dense(m, n);
   P->empty_y = empty(m, n);
@@ -339,6 +342,13 @@ static const Patterns* sp(int size_index, int d, int m) {
   P->empty_i_1 = empty(mn, 1);
   P->empty_i_y = empty(mn, mn);
   P->x = dense(d, n);   /* last: the flag that the patterns are made */
+}
+
+static const Patterns* sp(int size_index, int d, int m) {
+  Patterns* P = &patterns[size_index][d][m];
+  pthread_mutex_lock(&patterns_lock);
+  if (!P->x) make_patterns(P, size_index, d, m);
+  pthread_mutex_unlock(&patterns_lock);
   return P;
 }
 

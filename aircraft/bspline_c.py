@@ -12,11 +12,13 @@ transient solve 2 times faster (`benchmarks/table_backends.py`).
 
 A table group (`aircraft.splines.TableGroup`) is registered once per process (its knots and
 coefficients copied into the library) and called as `evaluate` on a d x n MX matrix of
-points, in chunks of 1 to 256 points (`_Library.chunk`; the last padded with its last point).
+points (`table_id`, then `evaluate`), in chunks of 1 to 256 points (`_Library.chunk`; the last
+padded with its last point).
 
 Where the library cannot be had (no compiler, the compiler fails, or CRUISE_DASH_SPLINES=casadi),
 `available()` is False, `backend()` says why, and the tables take the plain `casadi.bspline`
-path: the same numbers to rounding, slower. The plan records `backend()` (planner.plan). The library is
+path: the same polynomials, slower (rounding differs, and that can send IPOPT to another of
+F4N's nearby transient optima). The plan records `backend()` (planner.plan). The library is
 built once per source, compiler and machine into CACHE_DIR (CRUISE_DASH_BUILD_DIR overrides).
 """
 from __future__ import annotations
@@ -61,9 +63,9 @@ class _Library:
         """The library's id of the table `key` (`content_key`; knots per dimension, coefficients
         in casadi.bspline's layout, `m` outputs), registered on first sight; None if the library
         refuses it."""
-        d = len(knots)
         if key in self.ids:
             return self.ids[key]
+        d = len(knots)
         ks = [np.ascontiguousarray(k, float) for k in knots]
         c = np.ascontiguousarray(coeffs, float)
         nk = (ctypes.c_longlong * 3)(*[len(k) for k in ks], *[0] * (3 - d))
@@ -190,32 +192,24 @@ def reset() -> None:
         _state.clear()
 
 
-def _registered(key: str, knots, coeffs: np.ndarray, m: int) -> tuple[_Library, int] | None:
+def table_id(key: str, knots, coeffs: np.ndarray, m: int) -> int | None:
+    """The library's id of a table (`content_key`, knots per dimension, coefficients in
+    casadi.bspline's layout, m outputs), registered on first sight; None where the library is
+    not available or refuses the table (the caller takes the plain path)."""
     lib = library()
     if lib is None or m > lib.max_outputs:
         return None
     with _lock:
-        tid = lib.register(key, knots, coeffs, m)
-    return None if tid is None else (lib, tid)
+        return lib.register(key, knots, coeffs, m)
 
 
-def register(key: str, knots, coeffs: np.ndarray, m: int) -> bool:
-    """Register a table (`content_key`, knots per dimension, coefficients in casadi.bspline's
-    layout, m outputs) with the library now; False if the library is not available or refuses it."""
-    return _registered(key, knots, coeffs, m) is not None
-
-
-def evaluate(key: str, knots, coeffs: np.ndarray, m: int, X: ca.MX) -> ca.MX | None:
-    """The m outputs (m x n) of the table `key` at the points X (d x n MX) through the library,
-    or None if it is not available or refuses the table (the caller takes the plain path)."""
-    got = _registered(key, knots, coeffs, m)
-    if got is None:
-        return None
-    lib, tid = got
+def evaluate(tid: int, d: int, m: int, X: ca.MX) -> ca.MX:
+    """The m outputs (m x n) of table `tid` (`table_id`, d inputs) at the points X (d x n MX)."""
+    lib = library()
     n = X.shape[1]
     k = lib.chunk(n)
     with _lock:
-        f = lib.external(k, len(knots), m)
+        f = lib.external(k, d, m)
     chunks = -(-n // k)
     pad = chunks * k - n
     Xp = ca.horzcat(X, ca.repmat(X[:, -1], 1, pad)) if pad else X

@@ -148,7 +148,7 @@ class AircraftModel:
         that a Ctrl-C cannot interrupt. A plan calls this first, so that later in the plan every
         NLP build and IPOPT solve stops within a fraction of a second."""
         for grp in {id(g): g for g in self._groups.values()}.values():
-            if not grp.register_compiled():
+            if grp.compiled_id() is None:
                 grp.function.jacobian().jacobian()
 
     def table(self, key: str, *args):

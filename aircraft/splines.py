@@ -289,19 +289,20 @@ class TableGroup:
     def _content_key(self) -> str:
         return bspline_c.content_key(self.tables[0].knots, self.coefficients)
 
-    def register_compiled(self) -> bool:
-        """Register the group with the compiled library now; False where it takes the plain path."""
-        return bspline_c.register(self._content_key, self.tables[0].knots, self.coefficients, len(self.tables))
+    def compiled_id(self) -> int | None:
+        """The group's id in the compiled library (registered on first call), or None where it
+        takes the plain path."""
+        return bspline_c.table_id(self._content_key, self.tables[0].knots, self.coefficients, len(self.tables))
 
     def _symbolic(self, args):
         """The group at MX arguments: through the compiled library (`aircraft.bspline_c`) where it
         is available, else casadi.bspline mapped over the points."""
-        if not self.register_compiled():
+        tid = self.compiled_id()
+        if tid is None:
             return call_mapped(self.function, args, self.name)
         _no_sx(args, self.name)
         n, _ = _points(args)
-        return bspline_c.evaluate(self._content_key, self.tables[0].knots, self.coefficients, len(self.tables),
-                                  _point_rows(args, n))
+        return bspline_c.evaluate(tid, len(self.tables[0].knots), len(self.tables), _point_rows(args, n))
 
     def _evaluated(self, args):
         keys = tuple(_node_key(a) for a in args)

@@ -23,8 +23,9 @@ def _value_grad_hess(group: TableGroup, pts: np.ndarray, weights: np.ndarray, co
     X = ca.MX.sym("X", d, n)
     args = [X[i, :] for i in range(d)]
     if compiled:
-        Y = bspline_c.evaluate(group._content_key, group.tables[0].knots, group.coefficients, len(group.tables), X)
-        assert Y is not None, bspline_c.backend()
+        tid = group.compiled_id()
+        assert tid is not None, bspline_c.backend()
+        Y = bspline_c.evaluate(tid, d, len(group.tables), X)
     else:
         from aircraft.splines import call_mapped
         Y = call_mapped(group.function, args, group.name)
@@ -85,7 +86,7 @@ def test_compiled_tables_kept_chunks_never_answer_for_other_points(model):
     X = ca.MX.sym("X", pts.shape[0], 70)
     both = []
     for compiled in (True, False):
-        f = (lambda Z: bspline_c.evaluate(grp._content_key, grp.tables[0].knots, grp.coefficients, 1, Z)) if compiled \
+        f = (lambda Z: bspline_c.evaluate(grp.compiled_id(), pts.shape[0], 1, Z)) if compiled \
             else (lambda Z: grp.function.map(70)(Z))
         y = f(X) - f(X * (1.0 + 1e-9))
         both.append(np.array(ca.Function("d", [X], [y])(pts)))
@@ -156,7 +157,7 @@ def test_plain_path_when_asked_or_without_a_compiler(monkeypatch, tmp_path):
         monkeypatch.setenv(bspline_c.BACKEND_ENV, "casadi")
         bspline_c.reset()
         assert not bspline_c.available() and bspline_c.backend() == f"casadi.bspline ({bspline_c.BACKEND_ENV}=casadi)"
-        assert bspline_c.evaluate("k", t.knots, t.coeffs, 1, ca.MX.sym("X", 1, 3)) is None
+        assert bspline_c.table_id("k", t.knots, t.coeffs, 1) is None
 
         monkeypatch.delenv(bspline_c.BACKEND_ENV)
         monkeypatch.setenv("CC", shutil.which("false") or "/bin/false")
