@@ -5,8 +5,8 @@ the elevator, the n-command slew and the wings leveller (`sim_validation.loop_sy
 `<system>` loaded with the aircraft). Python wakes every
 `control_every` steps (5 Hz by default) and runs the rest: the guidance, the altitude and
 flight-path loops (which write the load-factor command), the autothrottle and lever, the
-envelope checks, the range and fuel counts and the history rows (at `record_hz`, reading the
-channels only a row needs). Between wakes JSBSim runs alone: no Python but the step call.
+envelope checks, the range and fuel counts and the history rows (at `record_hz`, by default the
+control rate, reading the channels only a row needs). Between wakes JSBSim runs alone: no Python but the step call.
 Ahead of a segment's end (by range or energy) Python wakes early, at the step its ground speed
 or energy rate says the end is reached, so that a switch lands within a step or two of the
 crossing instead of up to a whole wake late.
@@ -42,7 +42,7 @@ from typing import Callable
 import numpy as np
 
 from aircraft.registry import PitchGains, facts
-from aircraft.session import AircraftFiles, Session
+from aircraft.session import DT_S, AircraftFiles, Session
 from aircraft.tables import load_model
 from aircraft.units import FT_TO_M, G0_M_PER_S2, LBF_TO_N, PPS_TO_N_PER_S, PSF_TO_PA
 from planner.profile import Profile
@@ -69,9 +69,12 @@ N_SLEW_PER_S = 1.0            # load-factor command slew limit (g/s), applied by
 # JSBSim steps per Python wake (5 Hz at 120 Hz): the path loops' fastest mode is the gamma loop
 # (0.65 rad/s) and the autothrottle's 0.12 rad/s, both far below 5 Hz; the n loop runs in JSBSim
 DEFAULT_CONTROL_EVERY = 24
-DEFAULT_RECORD_HZ = 10.0      # history rows (a whole number of JSBSim steps apart; a row wakes Python)
+# history rows (a whole number of JSBSim steps apart): at the control rate, so that a row never
+# wakes Python on its own (a wake costs ~9 us of Python, twice bare JSBSim's step on F4PM); 5 Hz
+# resolves the slowest loop's response (0.65 rad/s) and the short period (~0.4 Hz) alike
+DEFAULT_RECORD_HZ = 1.0 / (DEFAULT_CONTROL_EVERY * DT_S)
 MIN_PATH_GAIN_SCALE = 0.4     # the path loops slow with sqrt(qbar / q_ref), to this share at most
-WEIGHT_RATIO_EVERY_ROWS = 20  # the apparent-weight ratio (it drifts with h, V) is refreshed per so many rows
+WEIGHT_RATIO_EVERY_S = 2.0    # the apparent-weight ratio (it drifts with h, V) is refreshed this often (at a row)
 FUEL_RESERVE_SHARE = 0.005    # burning fuel: out of fuel below this share of the full tanks
 
 
@@ -277,7 +280,7 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
     max_err = env.max_altitude_error_m
     max_steps = env.max_steps(dt)
     lbf_n, ft_m, two_g0 = LBF_TO_N, FT_TO_M, 2 * G0_M_PER_S2
-    wr_steps = rec_steps * WEIGHT_RATIO_EVERY_ROWS
+    wr_steps = rec_steps * max(1, round(WEIGHT_RATIO_EVERY_S / (rec_steps * dt)))
 
     h = g_h() * ft_m
     v = g_vt() * ft_m

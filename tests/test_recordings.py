@@ -3,6 +3,11 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+from sim_validation.jsbsim_runner import DEFAULT_RECORD_HZ
+from sim_validation.pointmass_runner import DEFAULT_DT_S
+
+RECORD_HZ = {"jsbsim": DEFAULT_RECORD_HZ, "pointmass": 1.0 / DEFAULT_DT_S}   # the runners' row rates
+
 FLOWN = ["altitude/flown", "altitude/planned", "energy/flown", "mach/flown", "flight_path_angle/flown",
          "thrust_fraction/flown", "thrust_fraction/planned", "lever/flown", "fuel_flow/flown", "fuel_flow/unlagged",
          "cumulative_cost/flown", "tracking_error/altitude", "speed/flown"]
@@ -34,19 +39,20 @@ def test_every_flight_has_a_complete_recording(quick_validation):
         t, _ = _scalars(r["rrd"], "altitude/flown")
         rows = [line for line in summary.splitlines() if line.startswith("/altitude/flown ") and "static=False" in line]
         assert sum(int(line.split("rows=")[1].split()[0]) for line in rows) == len(t)
-        # 10 Hz records over the whole flight
-        assert len(t) == pytest.approx(r["flight_time_s"] * 10, rel=0.02)
+        # rows at the runner's rate over the whole flight
+        assert len(t) == pytest.approx(r["flight_time_s"] * RECORD_HZ[r["sim"]], rel=0.02)
 
 
 def test_logged_fuel_flow_and_speed_integrate_to_the_report(quick_validation):
-    """Trapezoids of the logged 10 Hz fuel flow (what the tanks lose: on F4PM the fuel system's
+    """Trapezoids of the logged fuel flow (what the tanks lose: on F4PM the fuel system's
     external drain) and V cos(gamma) over the measured window give the fuel and range the report
     measured (from the runners' exact switch records)."""
     for r in quick_validation["report"]["runs"]:
         t, ff = _scalars(r["rrd"], "fuel_flow/flown")
         _, v = _scalars(r["rrd"], "speed/flown")
         _, g = _scalars(r["rrd"], "flight_path_angle/flown")
-        w = (t >= r["measured_from_s"]) & (t <= r["measured_to_s"])
+        # the recording's clock is whole nanoseconds: the window's end rows are within 1 us of it
+        w = (t >= r["measured_from_s"] - 1e-6) & (t <= r["measured_to_s"] + 1e-6)
         fuel = np.trapezoid(ff[w], t[w])
         rng = np.trapezoid(v[w] * np.cos(np.radians(g[w])), t[w])
         assert fuel == pytest.approx(r["fuel_N"], rel=5e-3), r["rrd"]
