@@ -7,8 +7,8 @@ finds its optimum the way `planner.averaging` finds the frozen-energy one:
 1. starts (`make_start`; `explore_starts` runs step 2 on each): the steady-state optimum with an
    altitude sinusoid at constant energy, the zeroth-order relaxation cycle of the same plan
    (energy rising along h_c1(E) over the thrust arc's share of the period, falling along h_c0(E),
-   smoothstep climbs and dives between), the longest converged averaging wave (its h, gamma, n,
-   tau at its frozen energy);
+   smoothstep climbs and dives between), the longest converged averaging wave the exploration
+   mesh resolves (its h, gamma, n, tau at its frozen energy);
 2. per start (`PeriodicSolver.optimise`, on the coarser exploration mesh EXPLORE_*): one
    single-phase solve at the start's period, the throttle structure read off it
    (`planner.switching.from_guess`: where tau crosses SPLIT; the period starts on the arc holding
@@ -313,13 +313,20 @@ def relaxation_start(model, theta_N_per_s: float, relaxation, command, n_points:
     return consistent_guess(theta_N_per_s, period, h, e, tau, model), float(period)
 
 
-def averaging_start(model, theta_N_per_s: float, averaging) -> tuple:
-    """(guess, period [m]) of the longest converged averaging wave: its h, gamma, n, tau with
-    V from its frozen energy."""
+def averaging_start(model, theta_N_per_s: float, averaging,
+                    max_period_m: float = EXPLORE_MAX_INTERVALS * EXPLORE_STEP_M) -> tuple:
+    """(guess, period [m]) of the longest converged averaging wave the exploration mesh resolves
+    (wavelength <= `max_period_m`, m: EXPLORE_STEP_M per interval at most; the shortest converged
+    wave where none does): its h, gamma, n, tau with V from its frozen energy.
+
+    A longer wave is squeezed onto EXPLORE_MAX_INTERVALS: F4PM's 500 km wave at theta = 0, 5.2 km
+    an interval, took 307 IPOPT iterations to break into 7 thrust arcs, whose fundamental then
+    polished to J 39.9926 N/km; its 160 km wave takes 126 and leads to a lower cycle, 39.9741."""
     ok = averaging.converged()
     if not ok:
         raise InfeasibleError("averaging start: no converged averaging wavelength")
-    w = max(ok, key=lambda x: x.wavelength_m)
+    fit = [x for x in ok if x.wavelength_m <= max_period_m * (1.0 + 1e-9)]
+    w = max(fit, key=lambda x: x.wavelength_m) if fit else min(ok, key=lambda x: x.wavelength_m)
     s = w.solution
     V = np.asarray(model.speed_from_energy_m_s(s.energy_m, s.altitude_m), float)
     g = guess_solution(theta_N_per_s, s.final_range_m, s.range_m, s.altitude_m, V, s.gamma_rad, s.load_factor,
