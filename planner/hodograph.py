@@ -402,6 +402,17 @@ def chattering_points(model, energies_m, theta_N_per_s: float, n_alt: int = DEFA
     return out
 
 
+def joined_points(parts):
+    """`chattering_points(..., return_grid=True)` of consecutive energy ranges, in order, as one
+    call over all of them would give it: each energy's points, grid and hull are its own (the
+    evaluation is vectorised energy by energy, nothing is shared between energies)."""
+    pts = [p for part, _ in parts for p in part]
+    grids = [g for _, g in parts]
+    evs = [g[2] for g in grids]
+    ev = type(evs[0])(**{k: np.concatenate([vars(x)[k] for x in evs]) for k in vars(evs[0])})
+    return pts, (np.concatenate([g[0] for g in grids]), grids[0][1], ev, [h for g in grids for h in g[3]])
+
+
 def _finite(v):
     return np.where(np.isfinite(v), v, np.inf)
 
@@ -440,13 +451,15 @@ def hodographs(model, energies_m, theta_N_per_s: float, n_alt: int = DEFAULT_N_A
 
 def chattering_curve(model, theta_N_per_s: float, energies_m=None, energy_range_m=DEFAULT_ENERGY_RANGE_M,
                      n_energies: int = DEFAULT_N_ENERGIES, n_alt: int = DEFAULT_N_ALT, n_tau: int = DEFAULT_N_TAU,
-                     steady: list[SteadyStatePoint] | None = None) -> ChatteringCurve:
+                     steady: list[SteadyStatePoint] | None = None, points=None) -> ChatteringCurve:
     """c_ch(E) at one theta (N/s) over `energies_m` (m), or `n_energies` evenly spaced energies
     over `energy_range_m`, best energy polished. Pass the steady-state points at the same
-    energies as `steady` to reuse them. Raises SolverError where the hull value came out above
-    c_ss, which a lower convex hull cannot do: the hull is wrong there."""
+    energies as `steady` to reuse them, and `chattering_points(..., return_grid=True)` at them
+    as `points` if already computed (`joined_points`: in parts). Raises SolverError where the
+    hull value came out above c_ss, which a lower convex hull cannot do: the hull is wrong there."""
     e = default_energies(energy_range_m, n_energies) if energies_m is None else np.asarray(energies_m, float)
-    pts, grid = chattering_points(model, e, theta_N_per_s, n_alt, n_tau, steady=steady, return_grid=True)
+    pts, grid = points if points is not None else chattering_points(model, e, theta_N_per_s, n_alt, n_tau,
+                                                                     steady=steady, return_grid=True)
     costs = np.array([p.cost_N_per_m for p in pts])
     best = best_energy(lambda ee: chattering_points(model, ee, theta_N_per_s, n_alt, n_tau), e, costs, levels=7)
     notes = []

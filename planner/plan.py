@@ -30,7 +30,14 @@ from .collocation import MESH_STEP_M
 from .command_altitudes import CommandAltitudes, command_altitudes_from_curve
 from .dynamics import specific_energy_m
 from .errors import InfeasibleError, PlanningError
-from .hodograph import ChatteringCurve, GlobalBound, chattering_curve, global_relaxed_bound
+from .hodograph import (
+    ChatteringCurve,
+    GlobalBound,
+    chattering_curve,
+    chattering_points,
+    global_relaxed_bound,
+    joined_points,
+)
 from .parallel import beside
 from .periodic import (
     DEFAULT_PERIODS_M,
@@ -42,11 +49,14 @@ from .periodic import (
     plan_periodic,
 )
 from .relaxation import RelaxationResult, plan_relaxation
-from .steady_state import SteadyStateCurve, default_energies, steady_state_curve
-from .transients import TransientSolver
+from .steady_state import SteadyStateCurve, default_energies, steady_state_curve, steady_state_points
+from .transients import DEFAULT_EXTRA_RANGES_M, DEFAULT_FIT_RANGES_M, TransientSolver
 
 METHODS = ("relaxation", "averaging", "periodic")
 DEFAULT_N_ENERGIES = 111
+# the share of the energies whose chattering points a forked process computes while this one
+# polishes the steady-state optimum, computes the rest and builds the transient NLPs
+CHATTERING_SPLIT = 0.7
 # The quick preset (tests, `validate --quick`): a coarser energy grid for validate, coarser
 # transient tables on a 1 km mesh (the full plan's is 500 m), a short wavelength sweep; the
 # periodic optimum from the steady start only, a two-period sweep and no mesh-doubling check
@@ -198,16 +208,19 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     `averaging_progress(done, total)`: as the averaging wavelengths are solved. `processes`
     (`planner.parallel`; the same plan for any number; more than 1 only where the caller is not
     itself a pool's worker): the relaxation's transient sweeps, the periodic starts and the two
-    chains of its period sweep run on this many forked processes; the curves beside the tables'
-    derivatives, and the averaging sweep and its periodic start beside the relaxation, in one
-    more. Each stage's timing is its own wall time, so on more than one process those overlap
-    (`periodic_averaging_start`: the averaging start's, explored beside the relaxation)."""
+    chains of its period sweep run on this many forked processes; most energies' chattering
+    points beside the rest and the transient NLPs' builds, and the averaging sweep and its
+    periodic start beside the relaxation, in one more. Each stage's timing is its own wall
+    time, so on more than one process those overlap (`periodic_averaging_start`: the averaging
+    start's, explored beside the relaxation)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
     tp = time.perf_counter()
+    transients = _transient_solver(model, quick) if "relaxation" in methods else None
     ss, ch, t0, ss_s, ch_s = _curves_beside_derivatives(model, theta_N_per_s, energy_range_m, n_energies,
-                                                        bool(methods), processes)
+                                                        bool(methods), processes,
+                                                        transients.build_all if transients else None)
     t2 = time.perf_counter()
     cmd = command_altitudes_from_curve(ch)
     _note_edge_optimum("steady state", ss, energy_range_m, n_energies)
@@ -220,7 +233,7 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                 model_warnings=list(getattr(model, "warnings", [])),
                 table_evaluation=bspline_c.backend() if methods else "no NLP (no method planned)")
     explored = _relaxation_beside_averaging(model, plan, methods, quick, E1_m, dE_m, averaging_energy_m,
-                                            wavelength_m, progress, averaging_progress, processes)
+                                            wavelength_m, progress, averaging_progress, processes, transients)
     _plan_global_bound(model, plan)
     if "periodic" in methods:
         _plan_periodic(model, plan, quick, processes, explored)
@@ -228,22 +241,36 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
 
 
 def _curves_beside_derivatives(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[float, float],
-                               n_energies: int, symbolic: bool, processes: int) -> tuple:
+                               n_energies: int, symbolic: bool, processes: int, prepare=None) -> tuple:
     """(steady-state curve, chattering curve, the time the tables' derivatives were done, the
-    curves' wall times in s). The curves are numpy: on more than one process they are computed
-    beside the tables' CasADi derivatives (seconds of C++; built where `symbolic`), which the
-    NLPs of the plan need in this process."""
-    with beside(lambda _: _curves(model, theta_N_per_s, energy_range_m, n_energies),
-                processes if symbolic else 1) as curves:
-        if symbolic:     # the methods' NLPs differentiate the tables
-            model.prepare_symbolic()
-        t0 = time.perf_counter()
-        ss, ch, ss_s, ch_s = curves.result()
-    return ss, ch, t0, ss_s, ch_s
+    curves' wall times in s). The tables' CasADi derivatives, which the NLPs of the plan need in
+    this process, are prepared first (where `symbolic`); the curves are numpy, vectorised energy
+    by energy: on more than one process the upper CHATTERING_SPLIT of the energies' chattering
+    points are computed in a forked process while this one polishes the steady-state optimum,
+    computes the lower energies' points and calls `prepare()` (the NLP builds the methods will
+    need), and the curves are those of one process (`hodograph.joined_points`)."""
+    if symbolic:     # the methods' NLPs differentiate the tables
+        model.prepare_symbolic()
+    t0 = time.perf_counter()
+    e = default_energies(energy_range_m, n_energies)
+    steady_points = steady_state_points(model, e, theta_N_per_s)
+    k = int(round(len(e) * (1.0 - CHATTERING_SPLIT))) if processes > 1 else len(e)
+    with beside(lambda _: chattering_points(model, e[k:], theta_N_per_s, steady=steady_points[k:],
+                                            return_grid=True), processes if k < len(e) else 1) as upper:
+        ss = steady_state_curve(model, theta_N_per_s, energies_m=e, points=steady_points)
+        t1 = time.perf_counter()
+        parts = [chattering_points(model, e[:k], theta_N_per_s, steady=steady_points[:k], return_grid=True)]
+        if prepare is not None:
+            prepare()
+        if k < len(e):
+            parts.append(upper.result())
+        ch = chattering_curve(model, theta_N_per_s, energies_m=e, steady=steady_points, points=joined_points(parts))
+    return ss, ch, t0, t1 - t0, time.perf_counter() - t1
 
 
 def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quick: bool, E1_m, dE_m,
-                                 averaging_energy_m, wavelength_m, progress, averaging_progress, processes: int):
+                                 averaging_energy_m, wavelength_m, progress, averaging_progress, processes: int,
+                                 transients: _RelaxationSolver | None = None):
     """The relaxation and the averaging into `plan`; returns the periodic starts explored on the
     way (`_averaging`) or None. The averaging sweep needs nothing of the relaxation: on more than
     one process it is solved beside the relaxation's transients, in a forked process of its own,
@@ -254,7 +281,7 @@ def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quic
     with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog, explore),
                 processes if beside_relaxation else 1) as averaging:
         if "relaxation" in methods:
-            _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes)
+            _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes, transients)
         if "averaging" not in methods:
             return None
         plan.averaging, failure, plan.timings_s["averaging"], explored = averaging.result(averaging_progress)
@@ -263,16 +290,6 @@ def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quic
     if isinstance(explored, dict) and not isinstance(explored.get("averaging"), str | None):
         plan.timings_s["periodic_averaging_start"] = explored["averaging"].solve_time_s
     return explored
-
-
-def _curves(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[float, float],
-            n_energies: int) -> tuple[SteadyStateCurve, ChatteringCurve, float, float]:
-    """(steady-state curve, chattering curve, their wall times in s) at theta (N/s)."""
-    t0 = time.perf_counter()
-    ss = steady_state_curve(model, theta_N_per_s, energy_range_m=energy_range_m, n_energies=n_energies)
-    t1 = time.perf_counter()
-    ch = chattering_curve(model, theta_N_per_s, energies_m=ss.energy_m, steady=ss.points)
-    return ss, ch, t1 - t0, time.perf_counter() - t1
 
 
 def _plan_global_bound(model: AircraftModel, plan: Plan) -> None:
@@ -324,16 +341,38 @@ def _note_edge_optimum(what: str, curve, energy_range_m: tuple[float, float], n_
                            "--energy-range-km)")
 
 
+@dataclass
+class _RelaxationSolver:
+    """The relaxation's transient solver on its preset's mesh, and the keyword arguments of
+    `plan_relaxation` that preset takes."""
+
+    solver: TransientSolver
+    mesh_step_m: float
+    options: dict
+
+    def build_all(self) -> None:
+        """Build the NLPs of every final range the transient sweeps solve (before they start)."""
+        self.solver.build((*self.options.get("fit_ranges_m", DEFAULT_FIT_RANGES_M),
+                           *self.options.get("extra_ranges_m", DEFAULT_EXTRA_RANGES_M)))
+
+
+def _transient_solver(model: AircraftModel, quick: bool) -> _RelaxationSolver:
+    """The relaxation's transient solver of the quick or the full preset."""
+    step = QUICK_TRANSIENT_MESH_STEP_M if quick else MESH_STEP_M
+    return _RelaxationSolver(TransientSolver(model, mesh_step_m=step), step, dict(QUICK_RELAXATION if quick else {}))
+
+
 def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float | None,
-                     dE_m: float | None, progress=None, processes: int = 1) -> None:
+                     dE_m: float | None, progress=None, processes: int = 1,
+                     transients: _RelaxationSolver | None = None) -> None:
     t0 = time.perf_counter()
-    plan.transient_mesh_step_m = QUICK_TRANSIENT_MESH_STEP_M if quick else MESH_STEP_M
-    solver = TransientSolver(model, mesh_step_m=plan.transient_mesh_step_m)
+    rs = transients or _transient_solver(model, quick)
+    plan.transient_mesh_step_m = rs.mesh_step_m
     try:
         plan.relaxation = plan_relaxation(model, plan.theta_N_per_s, plan.energy_range_m, plan.command,
-                                          E1_m=E1_m, dE_m=dE_m, solver=solver, progress=progress, processes=processes,
-                                          **(QUICK_RELAXATION if quick else {}))
-        plan.relaxation_solver = solver
+                                          E1_m=E1_m, dE_m=dE_m, solver=rs.solver, progress=progress,
+                                          processes=processes, **rs.options)
+        plan.relaxation_solver = rs.solver
     except PlanningError as e:
         plan.failures["relaxation"] = MethodFailure.of(e)
     plan.timings_s["relaxation"] = time.perf_counter() - t0

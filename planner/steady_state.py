@@ -172,11 +172,13 @@ def best_energy(points_fn, energies_m: np.ndarray, costs: np.ndarray, levels: in
 
 def steady_state_curve(model, theta_N_per_s: float, energies_m=None,
                        energy_range_m=DEFAULT_ENERGY_RANGE_M, n_energies: int = DEFAULT_N_ENERGIES,
-                       n_altitudes: int = DEFAULT_N_ALTITUDES) -> SteadyStateCurve:
+                       n_altitudes: int = DEFAULT_N_ALTITUDES,
+                       points: list[SteadyStatePoint] | None = None) -> SteadyStateCurve:
     """c_ss(E) at one theta (N/s) over `energies_m` (m), or `n_energies` evenly spaced energies
-    over `energy_range_m`, with the best energy polished (`best_energy`)."""
+    over `energy_range_m`, with the best energy polished (`best_energy`); `points`: the
+    `steady_state_points` at those energies, if already computed."""
     e = default_energies(energy_range_m, n_energies) if energies_m is None else np.asarray(energies_m, float)
-    pts = steady_state_points(model, e, theta_N_per_s, n_altitudes)
+    pts = steady_state_points(model, e, theta_N_per_s, n_altitudes) if points is None else points
     costs = np.array([p.cost_N_per_m for p in pts])
     best = best_energy(lambda ee: steady_state_points(model, ee, theta_N_per_s, n_altitudes), e, costs)
     notes = []

@@ -134,6 +134,25 @@ def test_hodographs_over_energies_are_each_energys_own():
         assert many.chattering.cost_N_per_m == pytest.approx(one.chattering.cost_N_per_m, rel=1e-12)
 
 
+@pytest.mark.parametrize("theta", [0.0, THETA_16])
+def test_curves_computed_in_two_processes_are_those_of_one(theta):
+    """A plan on two processes computes most energies' chattering points in a forked process
+    (`planner.plan.CHATTERING_SPLIT`) and joins them to its own: every number of both curves
+    (points, hull grid, polished optima, command altitudes) is the one process's."""
+    from aircraft.tables import load_model
+    from planner.plan import compute_plan
+
+    model = load_model("F4PM")
+
+    def curves(processes):
+        doc = compute_plan(model, theta, DEFAULT_ENERGY_RANGE_M, 23, methods=(), processes=processes).to_json()
+        return {k: doc[k] for k in ("steady_state", "chattering", "command_altitudes")}
+
+    one, two = curves(1), curves(2)
+    assert json.dumps(two, sort_keys=True) == json.dumps(one, sort_keys=True)
+    assert one["chattering"]["best"] is not None and len(one["chattering"]["curve"]) == 23
+
+
 # -- properties: c_ch <= c_ss, hull exact, infeasible kept ------------------------------------
 
 def _models(stored_marks=()):
