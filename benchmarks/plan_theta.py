@@ -2,12 +2,13 @@
 
 The whole `compute_plan` of `cruise-dash plan` (steady state, chattering, command altitudes and
 every method of `planner.plan.METHODS`, the full preset unless --quick) on both F-4s, uncached,
-in this process and, as `plan` does, on this machine's cores (--processes: the relaxation
-transients and the periodic starts are forked, `planner.parallel`), repeats interleaved between
-the aircraft (the model is loaded once:
-its tables' derivative B-splines, 1.7 s on F4PM, are built in the first run only, the
-`table_derivatives` stage, and a `cruise-dash plan` pays them every time); the median per aircraft is the
-figure judged, with the plan's own per-stage timings (median) beside it.
+in this process and, as `plan` does, on this machine's cores (--processes: the chattering
+points, the relaxation transients, the averaging sweep and the periodic starts are forked,
+`planner.parallel`), repeats interleaved between the aircraft (the model is loaded once; the
+first run loads the compiled tables, `aircraft.bspline_c`, and registers them, the
+`table_derivatives` stage, which a `cruise-dash plan` pays every time: ~0.03 s once the
+library is built); the median per aircraft is the figure judged, with the plan's own per-stage
+timings (median) beside it.
 
     .venv/bin/python benchmarks/plan_theta.py [--aircraft all|F4PM|F4N] [--theta 0] [--repeats 3] [--quick]
                                               [--processes N]
