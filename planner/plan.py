@@ -218,9 +218,8 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
     tp = time.perf_counter()
     transients = _transient_solver(model, quick) if "relaxation" in methods else None
-    ss, ch, t0, ss_s, ch_s = _curves_beside_derivatives(model, theta_N_per_s, energy_range_m, n_energies,
-                                                        bool(methods), processes,
-                                                        transients.build_all if transients else None)
+    ss, ch, t0, ss_s, ch_s = _curves(model, theta_N_per_s, energy_range_m, n_energies, bool(methods), processes,
+                                     transients.build_all if transients else None)
     t2 = time.perf_counter()
     cmd = command_altitudes_from_curve(ch)
     _note_edge_optimum("steady state", ss, energy_range_m, n_energies)
@@ -240,8 +239,8 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     return plan
 
 
-def _curves_beside_derivatives(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[float, float],
-                               n_energies: int, symbolic: bool, processes: int, prepare=None) -> tuple:
+def _curves(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[float, float],
+            n_energies: int, symbolic: bool, processes: int, prepare=None) -> tuple:
     """(steady-state curve, chattering curve, the time the tables' derivatives were done, the
     curves' wall times in s). The tables' CasADi derivatives, which the NLPs of the plan need in
     this process, are prepared first (where `symbolic`); the curves are numpy, vectorised energy
@@ -254,7 +253,7 @@ def _curves_beside_derivatives(model: AircraftModel, theta_N_per_s: float, energ
     t0 = time.perf_counter()
     e = default_energies(energy_range_m, n_energies)
     steady_points = steady_state_points(model, e, theta_N_per_s)
-    k = int(round(len(e) * (1.0 - CHATTERING_SPLIT))) if processes > 1 else len(e)
+    k = max(1, int(round(len(e) * (1.0 - CHATTERING_SPLIT)))) if processes > 1 else len(e)
     with beside(lambda _: chattering_points(model, e[k:], theta_N_per_s, steady=steady_points[k:],
                                             return_grid=True), processes if k < len(e) else 1) as upper:
         ss = steady_state_curve(model, theta_N_per_s, energies_m=e, points=steady_points)

@@ -6,7 +6,8 @@ the elevator, the n-command slew and the wings leveller (`sim_validation.loop_sy
 `control_every` steps (5 Hz by default) and runs the rest: the guidance, the altitude and
 flight-path loops (which write the load-factor command), the autothrottle and lever, the
 envelope checks, the range and fuel counts and the history rows (at `record_hz`, by default the
-control rate, reading the channels only a row needs). Between wakes JSBSim runs alone: no Python but the step call.
+control rate, reading the channels only a row needs). Between wakes JSBSim runs alone: no Python
+but the step call.
 Ahead of a segment's end (by range or energy) Python wakes early, at the step its ground speed
 or energy rate says the end is reached, so that a switch lands within a step or two of the
 crossing instead of up to a whole wake late.
@@ -70,8 +71,8 @@ N_SLEW_PER_S = 1.0            # load-factor command slew limit (g/s), applied by
 # (0.65 rad/s) and the autothrottle's 0.12 rad/s, both far below 5 Hz; the n loop runs in JSBSim
 DEFAULT_CONTROL_EVERY = 24
 # history rows (a whole number of JSBSim steps apart): at the control rate, so that a row never
-# wakes Python on its own (a wake costs ~9 us of Python, twice bare JSBSim's step on F4PM); 5 Hz
-# resolves the slowest loop's response (0.65 rad/s) and the short period (~0.4 Hz) alike
+# wakes Python on its own (a wake costs ~5 us of Python, more than a bare JSBSim step of F4PM);
+# 5 Hz still samples the pitch loop's few rad/s ten times a period
 DEFAULT_RECORD_HZ = 1.0 / (DEFAULT_CONTROL_EVERY * DT_S)
 MIN_PATH_GAIN_SCALE = 0.4     # the path loops slow with sqrt(qbar / q_ref), to this share at most
 WEIGHT_RATIO_EVERY_S = 2.0    # the apparent-weight ratio (it drifts with h, V) is refreshed this often (at a row)
