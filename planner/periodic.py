@@ -535,19 +535,16 @@ class PeriodicSolver:
             f"J {out.cost_N_per_m * 1e3:.4f} N/km, P {out.period_m / 1e3:.1f} km" if out.converged else out.status)]
         return out, attempts
 
-    def sweep(self, best: CycleSolution, theta_N_per_s: float, periods_m, processes: int = 1) -> list[SweepPoint]:
-        """Fixed periods, outward from the best's period, each from its neighbour (rescaled), on
-        its structure, on the coarser SWEEP_STEP_M mesh (J(P) is a figure, not the answer). The
-        two chains (up from the best, down from it) are independent: on `processes` > 1 they are
-        solved in forked processes (`planner.parallel`), the same points."""
+    def chains(self, best: CycleSolution, periods_m) -> tuple[list[float], list[float]]:
+        """The period sweep's two chains (periods in m, each in the order solved): up from the
+        best's period and down from it. They are independent (`chain`): fixed periods outward
+        from the best, on the coarser SWEEP_STEP_M mesh (J(P) is a figure, not the answer)."""
         periods = sorted(float(p) for p in periods_m)
-        up = [p for p in periods if p >= best.period_m]
-        down = [p for p in reversed(periods) if p < best.period_m]
-        chains = map_forked(lambda chain: self._chain(best, chain, theta_N_per_s), (up, down), processes)
-        return sorted((w for chain in chains for w in chain), key=lambda w: w.period_m)
+        return ([p for p in periods if p >= best.period_m], [p for p in reversed(periods) if p < best.period_m])
 
-    def _chain(self, best: CycleSolution, periods_m: list[float], theta_N_per_s: float) -> list[SweepPoint]:
-        """The sweep's points at `periods_m` in order, each from the last converged one (or `best`)."""
+    def chain(self, best: CycleSolution, periods_m: list[float], theta_N_per_s: float) -> list[SweepPoint]:
+        """The sweep's points at fixed periods `periods_m` in order, each from the last converged one
+        (or `best`), rescaled (`rescaled`), on its structure, with IPOPT's WARM_START_OPTIONS."""
         out, last = [], best
         for p in periods_m:
             n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MIN_INTERVALS, SWEEP_MAX_INTERVALS)
@@ -688,15 +685,8 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
                          f"({best.status}): its exploration solution is reported and checked")
             best, H, rises = best_start.solution, hamiltonian(model, best_start.solution), []
         timings["polish"] = time.perf_counter() - t1
-        t1 = time.perf_counter()
-        checks["reintegration"] = reintegration_check(model, best)
-        checks["mesh"] = mesh_check(solver, best, theta_N_per_s)[0] if mesh_check_on else {
-            "ok": None, "skipped": "quick preset"}
-        checks["minimum_principle"] = minimum_principle(best, H, rises)
-        timings["checks"] = time.perf_counter() - t1
-        t2 = time.perf_counter()
-        sweep = solver.sweep(best, theta_N_per_s, periods_m, processes)
-        timings["sweep"] = time.perf_counter() - t2
+        checks, sweep = _checks_beside_sweep(model, solver, best, H, rises, theta_N_per_s, periods_m,
+                                             mesh_check_on, processes, timings)
     else:
         notes.append("every start collapsed to steady flight (one throttle arc): no cycle to check")
     beats = bool(best is not None and best.cost_N_per_m < ss_cost * (1.0 - BEAT_REL_TOL))
@@ -708,6 +698,31 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, rel
     return PeriodicResult(model.name, float(theta_N_per_s), ss_cost, float(steady_point.energy_m), best, beats,
                           checks, H, outcomes, sweep, timings, notes,
                           best_start.start if best_start is not None else None, best_attempts)
+
+
+def _checks_beside_sweep(model, solver: PeriodicSolver, best: CycleSolution, H, rises, theta_N_per_s: float,
+                         periods_m, mesh_check_on: bool, processes: int, timings: dict) -> tuple[dict, list]:
+    """(the best's checks, the period sweep): three independent jobs, the sweep's two chains
+    (`PeriodicSolver.chains`, the longer first) and the checks (whose mesh doubling is a solve
+    too), on `processes` forked processes; `timings` gets the checks' and the longer chain's own
+    wall times (s)."""
+    def checks_job() -> dict:
+        return {"reintegration": reintegration_check(model, best),
+                "mesh": mesh_check(solver, best, theta_N_per_s)[0] if mesh_check_on else {
+                    "ok": None, "skipped": "quick preset"},
+                "minimum_principle": minimum_principle(best, H, rises)}
+
+    jobs = [lambda c=c: solver.chain(best, c, theta_N_per_s)
+            for c in sorted(solver.chains(best, periods_m), key=len, reverse=True)] + [checks_job]
+    *chains, (checks, timings["checks"]) = map_forked(_timed, jobs, processes)
+    timings["sweep"] = max(t for _, t in chains)
+    return checks, sorted((w for points, _ in chains for w in points), key=lambda w: w.period_m)
+
+
+def _timed(job) -> tuple:
+    """(job(), its wall time in s)."""
+    t0 = time.perf_counter()
+    return job(), time.perf_counter() - t0
 
 
 # -- the flyable profile -------------------------------------------------------------------------

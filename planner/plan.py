@@ -57,6 +57,9 @@ DEFAULT_N_ENERGIES = 111
 # the share of the energies whose chattering points a forked process computes while this one
 # polishes the steady-state optimum, computes the rest and builds the transient NLPs
 CHATTERING_SPLIT = 0.7
+# the periodic start classes explored beside the relaxation, after the averaging sweep (the
+# averaging start needs it, the steady start nothing; the relaxation start needs the relaxation)
+BESIDE_RELAXATION_STARTS = ("averaging", "steady")
 # The quick preset (tests, `validate --quick`): a coarser energy grid for validate, coarser
 # transient tables on a 1 km mesh (the full plan's is 500 m), a short wavelength sweep; the
 # periodic optimum from the steady start only, a two-period sweep and no mesh-doubling check
@@ -209,10 +212,11 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     (`planner.parallel`; the same plan for any number; more than 1 only where the caller is not
     itself a pool's worker): the relaxation's transient sweeps, the periodic starts and the two
     chains of its period sweep run on this many forked processes; most energies' chattering
-    points beside the rest and the transient NLPs' builds, and the averaging sweep and its
-    periodic start beside the relaxation, in one more. Each stage's timing is its own wall
-    time, so on more than one process those overlap (`periodic_averaging_start`: the averaging
-    start's, explored beside the relaxation)."""
+    points beside the rest and the transient NLPs' builds, and the averaging sweep and the
+    periodic averaging and steady starts beside the relaxation, in one more. Each stage's timing
+    is its own wall time, so on more than one process those overlap (`periodic_<class>_start`:
+    the starts explored beside the relaxation)."""
+
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
@@ -273,10 +277,11 @@ def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quic
     """The relaxation and the averaging into `plan`; returns the periodic starts explored on the
     way (`_averaging`) or None. The averaging sweep needs nothing of the relaxation: on more than
     one process it is solved beside the relaxation's transients, in a forked process of its own,
-    and the periodic start made from it is explored there too (the longest of the starts)."""
+    and the periodic starts that need nothing of the relaxation (BESIDE_RELAXATION_STARTS) are
+    explored there too, while the transients are still being solved."""
     beside_relaxation = "relaxation" in methods and "averaging" in methods and processes > 1
-    explore = (beside_relaxation and "periodic" in methods and plan.steady.best is not None
-               and "averaging" in _start_classes(quick))
+    explore = tuple(c for c in BESIDE_RELAXATION_STARTS if c in _start_classes(quick)) if (
+        beside_relaxation and "periodic" in methods and plan.steady.best is not None) else ()
     with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog, explore),
                 processes if beside_relaxation else 1) as averaging:
         if "relaxation" in methods:
@@ -286,8 +291,9 @@ def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quic
         plan.averaging, failure, plan.timings_s["averaging"], explored = averaging.result(averaging_progress)
     if failure is not None:
         plan.failures["averaging"] = failure
-    if isinstance(explored, dict) and not isinstance(explored.get("averaging"), str | None):
-        plan.timings_s["periodic_averaging_start"] = explored["averaging"].solve_time_s
+    for c, outcome in (explored.items() if isinstance(explored, dict) else ()):
+        if not isinstance(outcome, str):
+            plan.timings_s[f"periodic_{c}_start"] = outcome.solve_time_s
     return explored
 
 
@@ -387,10 +393,11 @@ def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> t
 
 
 def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None, wavelength_m: float | None,
-               progress=None, explore_start: bool = False) -> tuple:
-    """(the averaging sweep or None, its failure or None, its wall time in s, the periodic start
-    made from it explored: `explore_starts`' dict, the PlanningError it raised, or None where
-    `explore_start` is False or the sweep failed) at this plan's theta."""
+               progress=None, explore_starts_of: tuple[str, ...] = ()) -> tuple:
+    """(the averaging sweep or None, its failure or None, its wall time in s, the periodic starts
+    of the classes `explore_starts_of` explored after it: `explore_starts`' dict, the
+    PlanningError it raised, or None where there are none or the sweep failed) at this plan's
+    theta."""
     t0 = time.perf_counter()
     # on the default energy grid the plan's chattering curve is the one plan_averaging would
     # compute to choose its energy (the same candidates): reuse it, a hodograph sweep less
@@ -403,10 +410,10 @@ def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | 
         return None, MethodFailure.of(e), time.perf_counter() - t0, None
     t_s = time.perf_counter() - t0
     explored = None
-    if explore_start:
+    if explore_starts_of:
         try:
             explored = explore_starts(model, plan.theta_N_per_s, plan.energy_range_m, plan.steady.best,
-                                      averaging=result, classes=("averaging",))
+                                      averaging=result, classes=explore_starts_of)
         except PlanningError as e:     # the periodic method's failure, raised where it is planned
             explored = e
     return result, None, t_s, explored
