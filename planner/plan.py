@@ -216,7 +216,6 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     periodic averaging and steady starts beside the relaxation, in one more. Each stage's timing
     is its own wall time, so on more than one process those overlap (`periodic_<class>_start`:
     the starts explored beside the relaxation)."""
-
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
@@ -278,7 +277,7 @@ def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quic
     way (`_averaging`) or None. The averaging sweep needs nothing of the relaxation: on more than
     one process it is solved beside the relaxation's transients, in a forked process of its own,
     and the periodic starts that need nothing of the relaxation (BESIDE_RELAXATION_STARTS) are
-    explored there too, while the transients are still being solved."""
+    explored there too."""
     beside_relaxation = "relaxation" in methods and "averaging" in methods and processes > 1
     explore = tuple(c for c in BESIDE_RELAXATION_STARTS if c in _start_classes(quick)) if (
         beside_relaxation and "periodic" in methods and plan.steady.best is not None) else ()
@@ -352,7 +351,6 @@ class _RelaxationSolver:
     `plan_relaxation` that preset takes."""
 
     solver: TransientSolver
-    mesh_step_m: float
     options: dict
 
     def build_all(self) -> None:
@@ -364,7 +362,7 @@ class _RelaxationSolver:
 def _transient_solver(model: AircraftModel, quick: bool) -> _RelaxationSolver:
     """The relaxation's transient solver of the quick or the full preset."""
     step = QUICK_TRANSIENT_MESH_STEP_M if quick else MESH_STEP_M
-    return _RelaxationSolver(TransientSolver(model, mesh_step_m=step), step, dict(QUICK_RELAXATION if quick else {}))
+    return _RelaxationSolver(TransientSolver(model, mesh_step_m=step), dict(QUICK_RELAXATION if quick else {}))
 
 
 def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float | None,
@@ -372,7 +370,7 @@ def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float 
                      transients: _RelaxationSolver | None = None) -> None:
     t0 = time.perf_counter()
     rs = transients or _transient_solver(model, quick)
-    plan.transient_mesh_step_m = rs.mesh_step_m
+    plan.transient_mesh_step_m = rs.solver.collocation.mesh_step_m
     try:
         plan.relaxation = plan_relaxation(model, plan.theta_N_per_s, plan.energy_range_m, plan.command,
                                           E1_m=E1_m, dE_m=dE_m, solver=rs.solver, progress=progress,
