@@ -17,7 +17,11 @@ with J_A = J_C the zero-range transient cost in N (`transients`), and the total 
 J_B, J_D (N, fuel + theta time) and ranges R_B, R_D (m) from the cumulative transition tables
 (`transitions`). The cost map is evaluated on an (E1, dE) grid (NaN where infeasible); the
 best cycle is the grid minimum polished by bounded Nelder-Mead from the three best grid points
-(dE >= `MIN_DELTA_E_M`). The finite-transient prediction of the same cycle keeps A (at E2) and
+(dE >= `MIN_DELTA_E_M`, the smallest swing a flight can tell from one energy:
+`planner.tolerances`). An optimum that is not a relaxation cycle is named degenerate
+(`degeneracy`) and not flown: on the dE bound, within DEGENERATE_REL of the chattering cost at
+E1 (the splice's limit as dE -> 0 when the transients cost nothing: chattering in disguise), or
+resting on a clipped transient intercept. The finite-transient prediction of the same cycle keeps A (at E2) and
 C (at E1) at a finite final range R_f, with their range and total cost (N) in the average:
 
     J_fin = (J_A(E2; R_f) + J_B + J_C(E1; R_f) + J_D) / (R_B + R_D + 2 R_f)    (N/m)
@@ -42,6 +46,7 @@ from .collocation import CollocationSolution
 from .errors import InfeasibleError, SolverError
 from .profile import EndCondition, Prediction, Profile, Segment
 from .profile_check import tables_sha256
+from .tolerances import MIN_DELTA_E_M
 from .transients import (
     DEFAULT_EXTRA_RANGES_M,
     DEFAULT_FIT_RANGES_M,
@@ -52,7 +57,6 @@ from .transients import (
 )
 from .transitions import Transitions, energy_transitions
 
-MIN_DELTA_E_M = 50.0            # smallest energy swing dE of a cycle (m)
 DEFAULT_FINITE_RANGE_M = 20e3   # R_f of each transient in the finite-transient prediction (m)
 MAP_E1_STEP_M = 100.0           # cost-map grid steps (m)
 MAP_DE_STEP_M = 50.0
@@ -125,6 +129,7 @@ class CycleOptimum:
     cost_N_per_m: float           # zeroth-order J at (E1, dE)
     grid_cost_N_per_m: float      # the cost map's own minimum, before polishing
     polish: str                   # what the local search reported (method, success, message)
+    degenerate: list[str] = field(default_factory=list)   # why it is not a relaxation cycle (`degeneracy`)
 
 
 def _fixed_cost_line(transitions, transients, cmap: CostMap, hi: float, E1_m, dE_m):
@@ -142,6 +147,8 @@ def _fixed_cost_line(transitions, transients, cmap: CostMap, hi: float, E1_m, dE
 
 
 POLISH_XATOL_M = 1.0            # the polish resolves E1 and dE to 1 m
+ON_BOUND_M = 5.0                # an optimum within this of the dE bound rests on it (a few polish tolerances)
+DEGENERATE_REL = 1e-3           # ... or within this share of the chattering cost at E1
 POLISH_FATOL_N_PER_KM = 1e-6
 POLISH_STARTS = 3               # the best grid points the polish starts from
 
@@ -196,7 +203,27 @@ def best_cycle(transitions, transients, span, dE_min=MIN_DELTA_E_M, E1_m=None, d
     (e1, de), j_km, nit = best
     return CycleOptimum(e1, de, j_km / 1e3, float(np.nanmin(J)),
                         f"Nelder-Mead converged in {nit} iterations"
-                        + (f"; {len(failures)} start(s) failed: {'; '.join(failures)}" if failures else ""))
+                        + (f"; {len(failures)} start(s) failed: {'; '.join(failures)}" if failures else ""),
+                        degeneracy(transitions, transients, e1, de, j_km / 1e3, dE_min if free[1] else None))
+
+
+def degeneracy(transitions: Transitions, transients: TransientTable, E1_m: float, dE_m: float,
+               cost_N_per_m: float, dE_min_m: float | None) -> list[str]:
+    """Why the optimum (E1, dE) (m) of zeroth-order cost J (N/m) is not a relaxation cycle, one
+    line each (empty: it is one): on the dE bound `dE_min_m` (None: dE was given), J within
+    DEGENERATE_REL of the chattering cost at E1, or J_A(E2) / J_C(E1) splined from a clipped
+    intercept."""
+    out = []
+    if dE_min_m is not None and dE_m - dE_min_m <= ON_BOUND_M:
+        out.append(f"dE {dE_m:.0f} m rests on its lower bound {dE_min_m:.0f} m")
+    c_ch = float(transitions.chattering_cost_N_per_m(np.array([E1_m]))[0])
+    if np.isfinite(c_ch) and cost_N_per_m <= c_ch * (1.0 + DEGENERATE_REL):
+        out.append(f"J {cost_N_per_m * 1e3:.4f} N/km is within {100 * DEGENERATE_REL:g} % of the chattering cost "
+                   f"{c_ch * 1e3:.4f} N/km at E1: chattering, not a relaxation cycle")
+    on = [f"E{k} {e / 1e3:.2f} km" for k, e in ((1, E1_m), (2, E1_m + dE_m)) if transients.on_clipped(e)[0]]
+    if on:
+        out.append(f"its transient cost at {', '.join(on)} is splined from a clipped (negative) intercept")
+    return out
 
 
 # -- result -----------------------------------------------------------------------------------
@@ -222,6 +249,8 @@ class RelaxationResult:
     solve_log: list = field(default_factory=list, repr=False)   # the collocation solver's log entries
     notes: list = field(default_factory=list)
     optimum_search: str = ""              # how the best (E1, dE) was found (CycleOptimum.polish)
+    degenerate: list = field(default_factory=list)   # why the optimum is not a relaxation cycle (empty: it is)
+    dE_min_m: float = MIN_DELTA_E_M       # the smallest dE sought (m)
 
     @property
     def feasible(self) -> bool:
@@ -240,25 +269,45 @@ class RelaxationResult:
             "best": {"E1_m": finite_or_none(self.E1_m), "dE_m": finite_or_none(self.dE_m),
                      "E2_m": finite_or_none(self.E1_m + self.dE_m),
                      "cost_N_per_km": finite_or_none(self.cost_N_per_m, 1e3),
-                     "cost_kg_per_km": finite_or_none(self.cost_N_per_m, 1e3 / G0_M_PER_S2)},
+                     "cost_kg_per_km": finite_or_none(self.cost_N_per_m, 1e3 / G0_M_PER_S2),
+                     "degenerate": bool(self.degenerate), "degenerate_reasons": list(self.degenerate)},
+            "dE_min_m": self.dE_min_m,
+            "dE_min_reason": "twice the flown switch-energy tolerance (planner.tolerances): a smaller swing "
+                             "cannot be told from an averaging oscillation at one energy",
             "finite_transient": {"final_range_m": finite_or_none(self.finite_range_m),
                                  "cost_N_per_km": finite_or_none(self.finite_cost_N_per_m, 1e3),
                                  "cost_kg_per_km": finite_or_none(self.finite_cost_N_per_m, 1e3 / G0_M_PER_S2),
                                  "A": self.finite_A.summary() if self.finite_A is not None else None,
                                  "C": self.finite_C.summary() if self.finite_C is not None else None},
             "chattering_min_over_cycle_N_per_km": finite_or_none(self.chattering_min_N_per_m, 1e3),
-            "transients": [{"energy_m": s.energy_m, "zero_range_cost_N": finite_or_none(s.intercept_N),
-                            "fit_residual_N": finite_or_none(s.residual_N),
-                            "fit_sensitivity_N": finite_or_none(s.sensitivity_N),
-                            "slope_N_per_km": finite_or_none(s.slope_N_per_m, 1e3), "converged": s.converged,
-                            "fit_ranges_m": list(s.fit_ranges_m),
-                            "statuses": s.statuses} for s in self.transients.sweeps],
+            "transients": [_sweep_json(s, self.transients) for s in self.transients.sweeps],
+            "transient_start_rounds": self.transients.grid.rounds if self.transients.grid is not None else None,
             "solve_statuses": statuses,
             "n_solves": len(self.solve_log),
             "optimum_search": self.optimum_search,
             "timings_s": self.timings_s,
             "notes": self.notes,
         }
+
+
+def _sweep_json(s, table: TransientTable) -> dict:
+    """One transient sweep for the plan JSON: its fit, whether the table uses it, and per range
+    the kept solve's start and how many starts were solved and skipped."""
+    per_range = []
+    for sol, starts in zip(s.solutions, s.starts or [[] for _ in s.solutions], strict=True):
+        kept = [t.source for t in starts
+                if t.solved and sol.converged and abs(t.cost_N - sol.cost_N) <= 1e-9 * abs(sol.cost_N)]
+        per_range.append({"final_range_m": float(sol.final_range_m), "cost_N": finite_or_none(sol.cost_N),
+                          "status": sol.status, "kept_from": kept[0] if kept else None,
+                          "starts_solved": sum(1 for t in starts if t.solved),
+                          "starts_skipped": sum(1 for t in starts if not t.solved),
+                          "start_costs_N": [finite_or_none(t.cost_N) for t in starts if t.solved]})
+    return {"energy_m": s.energy_m, "zero_range_cost_N": finite_or_none(s.intercept_N),
+            "clipped": any(abs(s.energy_m - c) < 1e-6 for c in table.clipped_energies_m),
+            "excluded": s.excluded, "fit_residual_N": finite_or_none(s.residual_N),
+            "fit_sensitivity_N": finite_or_none(s.sensitivity_N),
+            "slope_N_per_km": finite_or_none(s.slope_N_per_m, 1e3), "converged": s.converged,
+            "fit_ranges_m": list(s.fit_ranges_m), "statuses": s.statuses, "solves": per_range}
 
 
 def _tau_mean(fn, e1, e2):
@@ -327,6 +376,22 @@ class Cycle:
     reason: str | None = None        # why there is no profile (None when there is one)
 
 
+def _finite_transient(solver: TransientSolver, tt: TransientTable, energy_m: float, final_range_m: float,
+                      command_altitudes, theta_N_per_s: float) -> CollocationSolution:
+    """The transient A at E (m) over R_f (m): the lowest converged cost from the default guess and
+    the table's solutions at the two energies around E, at the range nearest R_f."""
+    e = tt.energies_m
+    near = sorted(range(len(e)), key=lambda i: abs(e[i] - energy_m))[:2]
+    guesses = {}
+    for i in near:
+        sols = [s for s in tt.sweeps[i].solutions if s.converged]
+        if sols:
+            g = min(sols, key=lambda s: abs(s.final_range_m - final_range_m))
+            guesses[f"E {e[i]:.0f} m, R_f {g.final_range_m / 1e3:g} km"] = g
+    return solver.best_of(energy_m, final_range_m, float(command_altitudes.h_c1(energy_m)),
+                          float(command_altitudes.h_c0(energy_m)), theta_N_per_s, guesses).solution
+
+
 def cycle_at(model, theta_N_per_s, command_altitudes, tr: Transitions, tt: TransientTable,
              solver: TransientSolver | None, E1_m: float, dE_m: float, finite_range_m: float,
              cost_N_per_m: float | None = None) -> Cycle:
@@ -345,13 +410,8 @@ def cycle_at(model, theta_N_per_s, command_altitudes, tr: Transitions, tt: Trans
         return Cycle(E1, dE, nan, nan, chat, None, None, None,
                      f"(E1, dE) = ({E1:.0f}, {dE:.0f}) m: the splice has an infeasible part")
 
-    def nearest_guess(e):
-        sw = min(tt.sweeps, key=lambda s: abs(s.energy_m - e))
-        cands = [s for s in sw.solutions if s.converged]
-        return min(cands, key=lambda s: abs(s.final_range_m - finite_range_m)) if cands else None
-    sol_a = solver.solve_a(E2, finite_range_m, command_altitudes, theta_N_per_s, guess=nearest_guess(E2))
-    sol_a1 = solver.solve_a(E1, finite_range_m, command_altitudes, theta_N_per_s, guess=nearest_guess(E1))
-    sol_c = sol_a1.mirrored()
+    sol_a = _finite_transient(solver, tt, E2, finite_range_m, command_altitudes, theta_N_per_s)
+    sol_c = _finite_transient(solver, tt, E1, finite_range_m, command_altitudes, theta_N_per_s).mirrored()
     if not (sol_a.converged and sol_c.converged):
         return Cycle(E1, dE, J, nan, chat, sol_a, sol_c, None,
                      f"finite transients did not converge (A: {sol_a.status}; C: {sol_c.status}): no profile")
@@ -404,7 +464,7 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
         return res
     E1, dE, J = best.E1_m, best.dE_m, best.cost_N_per_m
     res.E1_m, res.dE_m, res.cost_N_per_m = E1, dE, J
-    res.optimum_search = best.polish
+    res.optimum_search, res.degenerate, res.dE_min_m = best.polish, list(best.degenerate), float(dE_min_m)
     t3 = time.perf_counter()
     cyc = cycle_at(model, theta_N_per_s, command_altitudes, tr, tt, solver, E1, dE, finite_range_m, J)
     timings["finite"] = time.perf_counter() - t3
@@ -414,6 +474,9 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
     res.profile = cyc.profile
     if cyc.reason:
         notes.append(cyc.reason)
+    if res.degenerate:
+        res.profile = None
+        notes.append("degenerate optimum, not flown: " + "; ".join(res.degenerate))
     res.solve_log = solver.collocation.log[n_log0:]
     timings["total"] = time.perf_counter() - t0
     return res

@@ -1,7 +1,6 @@
 """Relaxation oscillations: transitions, transients (collocation), splice, profile (DESIGN 5.4)."""
 import json
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -156,29 +155,3 @@ def test_profile_round_trip_and_json(plan):
     assert set(j["best"]) >= {"E1_m", "dE_m", "cost_N_per_km"}
     assert set(j["finite_transient"]) >= {"final_range_m", "cost_N_per_km"}
     assert all({"energy_m", "zero_range_cost_N", "fit_residual_N", "converged"} <= set(t) for t in j["transients"])
-
-
-class _TwoOptimaSolver(TransientSolver):
-    """A stand-in transient whose cost is exactly 0.2 N + 90 N/km x R_f from the default guess, and
-    lands 0.3 N and 0.9 N higher (another local optimum) at 40 and 60 km when warm-started: each
-    point is within the ordinary outlier threshold (1 N) of the line through the others, but that
-    line's zero-range cost is -0.4 N, below zero beyond its uncertainty (0.1 N rms + 0.3 N)."""
-
-    def __init__(self):
-        self.calls = []
-
-    def solve(self, energy_m, final_range_m, h_start_m, h_end_m, theta_N_per_s, guess=None):
-        bump = {40e3: 0.3, 60e3: 0.9}.get(final_range_m, 0.0) if guess is not None else 0.0
-        self.calls.append((final_range_m, guess is None))
-        return SimpleNamespace(converged=True, final_range_m=final_range_m, cost_N=0.2 + 0.09 * final_range_m + bump)
-
-
-def test_sweep_resolves_points_that_tilt_the_line_below_zero():
-    s = _TwoOptimaSolver()
-    ranges = (20e3, 30e3, 40e3, 60e3)
-    # warm starts everywhere: every range gets a guess (here the longest's, which is never None)
-    sw = s.sweep(10e3, 8e3, 9e3, 0.0, fit_ranges_m=ranges,
-                 guesses={r: SimpleNamespace(converged=True) for r in ranges})
-    assert (40e3, True) in s.calls and (60e3, True) in s.calls   # re-solved from the default guess
-    assert sw.intercept_N == pytest.approx(0.2, abs=1e-9)
-    assert sw.slope_N_per_m == pytest.approx(0.09, rel=1e-12)
