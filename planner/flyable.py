@@ -27,6 +27,7 @@ import numpy as np
 from aircraft.model import AircraftModel
 
 from .averaging import AveragingResult, averaging_profile
+from .cycle_profile import cycle_profile
 from .dynamics import energy_rate_per_m
 from .errors import InfeasibleError, PlanningError
 from .paper import PAPER_PAIRS_M
@@ -34,7 +35,8 @@ from .periodic import periodic_profile
 from .plan import Plan
 from .profile import Profile, ProfileError
 from .profile_check import check_against
-from .relaxation import DEFAULT_FINITE_RANGE_M, cycle_at
+from .realisable import RealisableCycle
+from .relaxation import DEFAULT_FINITE_RANGE_M, Cycle, cycle_at
 from .steady_profile import DEFAULT_RANGE_M, steady_profile
 
 # Peak-to-peak energy (m) a flown averaging period may gain and lose. The frozen-energy solution
@@ -148,22 +150,48 @@ def steady_flyable(model: AircraftModel, plan: Plan, range_m: float = DEFAULT_RA
     return prof
 
 
-def relaxation_flyable(plan: Plan) -> Profile:
-    """The profile of the planner's optimum relaxation cycle. Raises InfeasibleError naming why
-    there is none (the planning failure, or the cycle's notes)."""
+REALISABLE = "realisable"      # the label suffix and law name of a realisable relaxation flight
+RELAXATION_LAWS = ("command", REALISABLE)
+
+
+def relaxation_flyable(model: AircraftModel, plan: Plan, law: str = "command",
+                       cycles: int = OSCILLATION_CYCLES) -> Profile:
+    """The profile of the planner's optimum relaxation cycle, flown by `law`: "command" (the
+    paper's command altitudes with the transients between them) or REALISABLE (the same cycle on
+    the full point mass, `planner.realisable`, tracked). Raises InfeasibleError naming why there
+    is none (the planning failure, a degenerate optimum, the cycle's notes)."""
     rel = plan.relaxation
     if rel is None:
         raise InfeasibleError(plan.failure_reason("relaxation"))
+    if rel.degenerate:
+        raise InfeasibleError("degenerate optimum: " + "; ".join(rel.degenerate))
+    if law == REALISABLE:
+        return realisable_profile(model, rel.realisable, rel.cost_N_per_m, rel.finite_cost_N_per_m, cycles)
     if rel.profile is None:
         raise InfeasibleError("; ".join(rel.notes) or "infeasible")
-    return rel.profile
+    return dataclasses.replace(rel.profile, cycles_default=int(cycles))
+
+
+def realisable_profile(model: AircraftModel, rc: RealisableCycle | None, cost_N_per_m: float,
+                       finite_cost_N_per_m: float, cycles: int = OSCILLATION_CYCLES) -> Profile:
+    """The realisable cycle's profile (`planner.cycle_profile`), the zeroth-order and
+    finite-transient costs (N/m) of its relaxation cycle in its notes; InfeasibleError where
+    it did not converge or failed a check."""
+    if rc is None:
+        raise InfeasibleError("no realisable cycle was solved for this relaxation cycle")
+    if not rc.converged:
+        raise InfeasibleError(f"realisable cycle: {rc.reason}")
+    return cycle_profile(model, rc.solution, "relaxation", cycles,
+                         {"relaxation_law": REALISABLE, "E1_m": rc.E1_m, "dE_m": rc.dE_m, "E2_m": rc.E1_m + rc.dE_m,
+                          "zeroth_order_cost_N_per_km": float(cost_N_per_m * 1e3),
+                          "finite_cost_N_per_km": float(finite_cost_N_per_m * 1e3)})
 
 
 def paper_cycle(model: AircraftModel, plan: Plan, E1_m: float, dE_m: float,
-                finite_range_m: float = DEFAULT_FINITE_RANGE_M) -> Profile:
-    """The relaxation profile of a given cycle (E1, dE in m) from the plan's tables, with finite
-    transients of `finite_range_m` (m). Raises InfeasibleError outside the energies where both
-    transitions exist or when the cycle has no profile."""
+                finite_range_m: float = DEFAULT_FINITE_RANGE_M, realisable: bool = True) -> Cycle:
+    """The relaxation cycle (E1, dE in m) from the plan's tables, with finite transients of
+    `finite_range_m` (m) and, `realisable`, its realisable cycle. Raises InfeasibleError outside
+    the energies where both transitions exist or when the cycle has no profile."""
     rel = plan.relaxation
     if rel is None:
         raise InfeasibleError(plan.failure_reason("relaxation"))
@@ -172,27 +200,46 @@ def paper_cycle(model: AircraftModel, plan: Plan, E1_m: float, dE_m: float,
         where = "none" if span is None else f"{span[0] / 1e3:.2f}-{span[1] / 1e3:.2f} km"
         raise InfeasibleError(f"outside the energies where both transitions exist ({where})")
     cyc = cycle_at(model, plan.theta_N_per_s, plan.command, rel.transitions, rel.transients,
-                   plan.transient_solver(model), E1_m, dE_m, finite_range_m)
+                   plan.transient_solver(model), E1_m, dE_m, finite_range_m, realisable=realisable)
     if cyc.profile is None:
         raise InfeasibleError(cyc.reason)
-    return cyc.profile
+    return cyc
 
 
 def relaxation_flights(model: AircraftModel, plan: Plan,
                        pairs_m=PAPER_PAIRS_M) -> tuple[list[FlyableProfile], list[NotFlown]]:
-    """The optimum cycle and the given (E1, dE) pairs (m; default the paper's), each flown or
-    named as not flown."""
-    if plan.relaxation is None:
+    """The optimum cycle and the given (E1, dE) pairs (m; default the paper's), each flown by both
+    laws (the command altitudes, label as the cycle's; the realisable cycle, label + ", realisable"),
+    or named as not flown."""
+    rel = plan.relaxation
+    if rel is None:
         return [], [NotFlown("relaxation", "all", plan.failure_reason("relaxation"))]
     flights, skipped = [], []
-    cycles = [("optimum", lambda: relaxation_flyable(plan))]
+
+    def optimum():
+        if rel.degenerate:
+            raise InfeasibleError("degenerate optimum: " + "; ".join(rel.degenerate))
+        if rel.profile is None:
+            raise InfeasibleError("; ".join(rel.notes) or "infeasible")
+        return Cycle(rel.E1_m, rel.dE_m, rel.cost_N_per_m, rel.finite_cost_N_per_m, rel.chattering_min_N_per_m,
+                     rel.finite_A, rel.finite_C, rel.profile, realisable=rel.realisable)
+
+    cycles = [("optimum", optimum)]
     cycles += [(f"paper ({e1 / 1e3:.2f}, {de / 1e3:.3f}) km",
                 lambda e1=e1, de=de: paper_cycle(model, plan, e1, de)) for e1, de in pairs_m]
     for label, make in cycles:
         try:
-            flights.append(FlyableProfile("relaxation", label, make(), OSCILLATION_CYCLES))
+            cyc = make()
         except PlanningError as e:
-            skipped.append(NotFlown("relaxation", label, _first_line(e)))
+            skipped += [NotFlown("relaxation", label, _first_line(e)),
+                        NotFlown("relaxation", f"{label}, {REALISABLE}", _first_line(e))]
+            continue
+        flights.append(FlyableProfile("relaxation", label, cyc.profile, OSCILLATION_CYCLES))
+        try:
+            prof = realisable_profile(model, cyc.realisable, cyc.cost_N_per_m, cyc.finite_cost_N_per_m)
+            flights.append(FlyableProfile("relaxation", f"{label}, {REALISABLE}", prof, OSCILLATION_CYCLES))
+        except PlanningError as e:
+            skipped.append(NotFlown("relaxation", f"{label}, {REALISABLE}", _first_line(e)))
     return flights, skipped
 
 

@@ -51,12 +51,13 @@ from aircraft.units import G0_M_PER_S2
 from . import switching
 from .averaging import HamiltonianEstimate
 from .collocation import MIN_PHASE_SHARE, Phase, integrate_controls
+from .cycle_profile import cycle_profile
 from .dynamics import PointMass
 from .errors import InfeasibleError, SolverError
 from .parallel import map_forked
 from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
-from .profile import EndCondition, Prediction, Profile, Segment
-from .profile_check import tables_sha256
+from .profile import Profile
+from .realisable import relaxation_guess
 
 SPLIT = 0.5                    # tau above it: a thrust arc, below: a coast arc
 MESH_STEP_M = 1500.0           # about one interval per MESH_STEP_M of period ...
@@ -76,7 +77,6 @@ START_CLASSES = ("steady", "relaxation", "averaging")
 QUICK_START_CLASSES = ("steady",)
 STEADY_START_PERIOD_M = 80e3
 STEADY_START_AMPLITUDE_M = 500.0
-RELAXATION_TRANSIENT_SHARE = 0.12   # relaxation start: each climb / dive over this share of P
 # IPOPT in the period sweep, each solve from its neighbour's solution stretched: the interior point
 # starts near the guess (bound push) with a small barrier, monotone, instead of re-centring a
 # bang-bang throttle that already sits on its bounds (150 km from the 92 km optimum: 26 to 44
@@ -290,27 +290,11 @@ def steady_start(model, theta_N_per_s: float, steady_point, period_m: float = ST
     return consistent_guess(theta_N_per_s, period_m, h, e, np.full_like(s, steady_point.thrust_fraction), model)
 
 
-def relaxation_start(model, theta_N_per_s: float, relaxation, command, n_points: int = 801) -> tuple:
-    """(guess, period [m]) of the zeroth-order relaxation cycle (E1, dE): thrust along h_c1(E)
-    from E1 to E2, climb at E2, coast along h_c0(E) down to E1, dive at E1; each transient over
-    RELAXATION_TRANSIENT_SHARE of the period P = R_B + R_D + the transients; R = 0 mid-thrust."""
-    E1, E2 = relaxation.E1_m, relaxation.E1_m + relaxation.dE_m
-    b = relaxation.transitions.coast.interval(E1, E2)
-    d = relaxation.transitions.thrust.interval(E1, E2)
-    if not (b.feasible and d.feasible):
-        raise InfeasibleError("relaxation start: a transition of the best cycle is infeasible")
-    share_t = RELAXATION_TRANSIENT_SHARE
-    period = (b.range_m + d.range_m) / (1.0 - 2.0 * share_t)
-    sD, sB = (1.0 - 2 * share_t) * d.range_m / (b.range_m + d.range_m), (1.0 - 2 * share_t) * b.range_m / (
-        b.range_m + d.range_m)
-    u = (np.linspace(0.0, 1.0, n_points) + 0.5 * sD) % 1.0       # R = 0 in the middle of the thrust arc
-    k = np.array([0.0, sD, sD + share_t, sD + share_t + sB, 1.0])
-    e = np.interp(u, k, [E1, E2, E2, E1, E1])
-    w = np.interp(u, k, [0.0, 0.0, 1.0, 1.0, 0.0])
-    w = w * w * (3.0 - 2.0 * w)
-    h = (1.0 - w) * command.h_c1(e) + w * command.h_c0(e)
-    tau = np.where(w < 0.5, command.tau_c1(e), command.tau_c0(e))
-    return consistent_guess(theta_N_per_s, period, h, e, tau, model), float(period)
+def relaxation_start(model, theta_N_per_s: float, relaxation, command) -> tuple:
+    """(guess, period [m]) of the zeroth-order relaxation cycle (E1, dE) (`planner.realisable.
+    relaxation_guess`, R = 0 mid-thrust)."""
+    return relaxation_guess(model, theta_N_per_s, relaxation.E1_m, relaxation.E1_m + relaxation.dE_m,
+                            relaxation.transitions, command)
 
 
 def averaging_start(model, theta_N_per_s: float, averaging,
@@ -726,33 +710,12 @@ def _timed(job) -> tuple:
 
 
 # -- the flyable profile -------------------------------------------------------------------------
-PROFILE_STEP_M = 0.01          # a throttle switch in the flown table: a step over 1 cm
-
-
 def periodic_profile(model, result: PeriodicResult, cycles: int = 3) -> Profile:
-    """One "track" period of the best cycle (h, gamma, tau, n and V against range, so E(R) too)
-    flown `cycles` times after a settling period. InfeasibleError where no cycle beats steady
-    flight: the optimum is then the steady profile, flown as such."""
+    """One "track" period of the best cycle (`planner.cycle_profile`) flown `cycles` times after
+    a settling period. InfeasibleError where no cycle beats steady flight: the optimum is then
+    the steady profile, flown as such."""
     if not result.beats_steady or result.best is None:
         raise InfeasibleError("periodic: no cycle beats steady flight; the optimum is the steady state "
                               "(fly --profile steady)")
-    sol = result.best
-    rng = np.asarray(sol.range_m, float).copy()
-    dup = np.nonzero(np.diff(rng) <= 0.0)[0] + 1      # a phase boundary: one range, two control values
-    rng[dup] += PROFILE_STEP_M
-    seg = Segment(label="period", law="track", end=EndCondition(type="range", range_m=float(sol.period_m)),
-                  predicted=Prediction(fuel_N=float(sol.fuel_N), time_s=float(sol.time_s), range_m=float(sol.period_m)),
-                  range_table_m=[float(v) for v in rng], altitude_track_m=[float(v) for v in sol.altitude_m],
-                  gamma_track_rad=[float(v) for v in sol.gamma_rad],
-                  thrust_fraction_track=[float(min(max(v, 0.0), 1.0)) for v in sol.thrust_fraction],
-                  load_factor_track=[float(v) for v in sol.load_factor],
-                  speed_track_m_s=[float(v) for v in sol.speed_m_s])
-    return Profile(aircraft=model.name, method="periodic", theta_N_per_s=float(result.theta_N_per_s),
-                   weight_N=float(model.weight_N), initial_altitude_m=float(sol.altitude_m[0]),
-                   initial_mach=float(sol.mach[0]), segments=[seg], cycles_default=int(cycles),
-                   predicted_cost_N_per_m=float(sol.cost_N_per_m),
-                   notes={"period_m": float(sol.period_m), "throttle_structure": sol.structure,
-                          "cost_per_period_N": float(sol.cost_N), "n_intervals": int(sol.n_intervals),
-                          "steady_cost_N_per_km": float(result.steady_cost_N_per_m * 1e3),
-                          "controls": "n and tau piecewise linear between nodes (collocation)"},
-                   tables_sha256=tables_sha256(model)).validate()
+    return cycle_profile(model, result.best, "periodic", cycles,
+                         {"steady_cost_N_per_km": float(result.steady_cost_N_per_m * 1e3)})

@@ -214,16 +214,19 @@ class PeriodicOCP(PhaseMeshNLP):
         return np.concatenate([x[:-1]] + mids + [x[-1:]])
 
     def solve(self, guess: CycleSolution, period_m: float, theta_N_per_s: float, energy_range_m,
-              period_free: bool = False, shares=None) -> CycleSolution:
+              period_free: bool = False, shares=None, *, energy_bounds_m=None) -> CycleSolution:
         """One IPOPT solve from `guess` (sampled onto this mesh), period fixed at `period_m` [m]
-        or free from there; energies inside `energy_range_m` [m]. Every status kept."""
+        or free from there; energies inside `energy_range_m` [m], or point by point inside
+        `energy_bounds_m` = (lower, upper) [m], arrays over the P collocation points (equal bounds
+        pin a point's energy). Every status kept."""
         lbx, ubx = self.bounds(period_m, period_free)
         x0 = self.guess_from(guess, shares)
         x0[-1] = period_m / PERIOD_SCALE
         x0 = np.clip(x0, lbx, ubx)
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
-        lbg[self._i_energy:self._i_energy + self.P] = energy_range_m[0] / _H_SCALE
-        ubg[self._i_energy:self._i_energy + self.P] = energy_range_m[1] / _H_SCALE
+        lo, hi = energy_bounds_m if energy_bounds_m is not None else energy_range_m
+        lbg[self._i_energy:self._i_energy + self.P] = np.broadcast_to(np.asarray(lo, float), (self.P,)) / _H_SCALE
+        ubg[self._i_energy:self._i_energy + self.P] = np.broadcast_to(np.asarray(hi, float), (self.P,)) / _H_SCALE
         res, status, ok, iters, dt = run_ipopt(self.solver, dict(x0=x0, p=float(theta_N_per_s), lbx=lbx, ubx=ubx,
                                                                  lbg=lbg, ubg=ubg))
         nan = float("nan")

@@ -46,6 +46,7 @@ from .collocation import CollocationSolution
 from .errors import InfeasibleError, SolverError
 from .profile import EndCondition, Prediction, Profile, Segment
 from .profile_check import tables_sha256
+from .realisable import RealisableCycle, realisable_cycle
 from .tolerances import MIN_DELTA_E_M
 from .transients import (
     DEFAULT_EXTRA_RANGES_M,
@@ -251,6 +252,7 @@ class RelaxationResult:
     optimum_search: str = ""              # how the best (E1, dE) was found (CycleOptimum.polish)
     degenerate: list = field(default_factory=list)   # why the optimum is not a relaxation cycle (empty: it is)
     dE_min_m: float = MIN_DELTA_E_M       # the smallest dE sought (m)
+    realisable: RealisableCycle | None = field(default=None, repr=False)   # the optimum on the full point mass
 
     @property
     def feasible(self) -> bool:
@@ -280,6 +282,7 @@ class RelaxationResult:
                                  "A": self.finite_A.summary() if self.finite_A is not None else None,
                                  "C": self.finite_C.summary() if self.finite_C is not None else None},
             "chattering_min_over_cycle_N_per_km": finite_or_none(self.chattering_min_N_per_m, 1e3),
+            "realisable": self.realisable.to_json() if self.realisable is not None else None,
             "transients": [_sweep_json(s, self.transients) for s in self.transients.sweeps],
             "transient_start_rounds": self.transients.grid.rounds if self.transients.grid is not None else None,
             "solve_statuses": statuses,
@@ -374,6 +377,7 @@ class Cycle:
     finite_C: CollocationSolution | None
     profile: Profile | None
     reason: str | None = None        # why there is no profile (None when there is one)
+    realisable: RealisableCycle | None = None   # the same cycle on the full point mass (`cycle_at(realisable=True)`)
 
 
 def _finite_transient(solver: TransientSolver, tt: TransientTable, energy_m: float, final_range_m: float,
@@ -394,11 +398,12 @@ def _finite_transient(solver: TransientSolver, tt: TransientTable, energy_m: flo
 
 def cycle_at(model, theta_N_per_s, command_altitudes, tr: Transitions, tt: TransientTable,
              solver: TransientSolver | None, E1_m: float, dE_m: float, finite_range_m: float,
-             cost_N_per_m: float | None = None) -> Cycle:
+             cost_N_per_m: float | None = None, realisable: bool = False) -> Cycle:
     """The cycle at a given (E1, dE) from the plan's tables: finite transients A at E2 and C at
-    E1 (warm-started from the nearest sweep), the finite-transient cost and the flyable profile.
-    Infeasible parts give NaN costs with the reason, never a number. `solver` None (a plan from
-    the plan cache keeps none) builds one."""
+    E1 (multi-started: `_finite_transient`), the finite-transient cost and the flyable profile,
+    and, `realisable`, the same cycle on the full point mass (`planner.realisable`). Infeasible
+    parts give NaN costs with the reason, never a number. `solver` None (a plan from the plan
+    cache keeps none) builds one."""
     nan = float("nan")
     solver = solver or TransientSolver(model)
     E1, dE = float(E1_m), float(dE_m)
@@ -418,7 +423,8 @@ def cycle_at(model, theta_N_per_s, command_altitudes, tr: Transitions, tt: Trans
     b, d = tr.coast.interval(E1, E2), tr.thrust.interval(E1, E2)
     jf = (sol_a.cost_N + b.cost_N + sol_c.cost_N + d.cost_N) / (b.range_m + d.range_m + 2 * finite_range_m)
     prof = relaxation_profile(model, theta_N_per_s, command_altitudes, tr, E1, dE, sol_a, sol_c, J, jf)
-    return Cycle(E1, dE, J, float(jf), chat, sol_a, sol_c, prof)
+    rc = realisable_cycle(model, theta_N_per_s, E1, dE, tr, command_altitudes) if realisable else None
+    return Cycle(E1, dE, J, float(jf), chat, sol_a, sol_c, prof, realisable=rc)
 
 
 def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitudes, E1_m=None, dE_m=None,
@@ -466,7 +472,8 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
     res.E1_m, res.dE_m, res.cost_N_per_m = E1, dE, J
     res.optimum_search, res.degenerate, res.dE_min_m = best.polish, list(best.degenerate), float(dE_min_m)
     t3 = time.perf_counter()
-    cyc = cycle_at(model, theta_N_per_s, command_altitudes, tr, tt, solver, E1, dE, finite_range_m, J)
+    cyc = cycle_at(model, theta_N_per_s, command_altitudes, tr, tt, solver, E1, dE, finite_range_m, J,
+                   realisable=not res.degenerate)
     timings["finite"] = time.perf_counter() - t3
     res.chattering_min_N_per_m = cyc.chattering_min_N_per_m
     res.finite_A, res.finite_C = cyc.finite_A, cyc.finite_C
@@ -477,6 +484,9 @@ def plan_relaxation(model, theta_N_per_s: float, energy_range_m, command_altitud
     if res.degenerate:
         res.profile = None
         notes.append("degenerate optimum, not flown: " + "; ".join(res.degenerate))
+    res.realisable = cyc.realisable
+    if cyc.realisable is not None and cyc.realisable.reason:
+        notes.append(f"realisable cycle: {cyc.realisable.reason}")
     res.solve_log = solver.collocation.log[n_log0:]
     timings["total"] = time.perf_counter() - t0
     return res

@@ -46,9 +46,11 @@ from typing import Callable
 import numpy as np
 
 from aircraft.fileio import strict_json
+from planner.cycle_energies import PlannedEnergies
 from planner.errors import PlanningError
 from planner.hodograph import chattering_points
 from planner.profile import Profile
+from planner.tolerances import switch_energy_tolerance_m
 
 from .envelope import Failure
 from .guidance import Guidance, SwitchEvent
@@ -249,6 +251,12 @@ class Measurement:
     switch_energies_m: list[float]
     energy_drift_per_cycle_m: float
     cycle_costs_N_per_km: list[float]
+    # the flown cycle against the planned one (`cycle_energy_check`), m; None without a plan's energies
+    energy_span_planned_m: float | None = None
+    energy_span_flown_m: list[float] | None = None       # per measured cycle
+    switch_energy_errors_m: dict[str, float] | None = None   # per planned switch, the largest |flown - planned|
+    cycle_energy_error_m: float | None = None             # the largest of those and of the span's
+    cycle_energy_tolerance_m: float | None = None         # `planner.tolerances.switch_energy_tolerance_m`
 
     def to_json(self) -> dict:
         """A JSON-ready dict (NaN as null)."""
@@ -273,11 +281,46 @@ def _altitude_errors(result: FlightResult, a: SwitchEvent, b: SwitchEvent) -> tu
     return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err))), by_law
 
 
-def measure(result: FlightResult, energy_cost: Callable[[float], float]) -> Measurement | None:
+def cycle_energy_check(result: FlightResult, planned: PlannedEnergies, n: int) -> dict:
+    """The flown energies of measured cycles 1..n against the plan's (`planner.cycle_energies`):
+    each cycle's span (max - min of the recorded energy, and of the switches' exact energies), the
+    energy at each planned switch (a segment start: the switch event's; inside a track: the energy
+    at its range from the segment's start), the largest deviation and its bound (m)."""
+    h = result.history
+    spans = []
+    for c in range(1, n + 1):
+        e = h["energy_m"][h["cycle"] == c]
+        e = np.concatenate([e[np.isfinite(e)], [s.energy_m for s in result.switches
+                                                 if s.cycle == c or (s.cycle == c + 1 and s.segment == 0)]])
+        spans.append(float(np.ptp(e)) if e.size else math.nan)
+    errors = {}
+    for sp in planned.switches:
+        flown = []
+        for c in range(1, n + 1):
+            starts = [s for s in result.switches if s.cycle == c and s.segment == sp.segment]
+            if not starts:
+                continue
+            if sp.offset_m is None:
+                flown.append(starts[0].energy_m)
+                continue
+            rows = (h["cycle"] == c) & (h["segment"] == sp.segment)
+            r, e = h["range_m"][rows], h["energy_m"][rows]
+            if r.size >= 2:
+                flown.append(float(np.interp(starts[0].range_m + sp.offset_m, r, e)))
+        errors[sp.label] = max((abs(f - sp.energy_m) for f in flown), default=math.nan)
+    span_err = max((abs(x - planned.span_m) for x in spans), default=math.nan)
+    worst = max([span_err, *errors.values()])
+    return {"energy_span_planned_m": planned.span_m, "energy_span_flown_m": spans, "switch_energy_errors_m": errors,
+            "cycle_energy_error_m": worst, "cycle_energy_tolerance_m": switch_energy_tolerance_m(planned.span_m)}
+
+
+def measure(result: FlightResult, energy_cost: Callable[[float], float],
+            planned: PlannedEnergies | None = None) -> Measurement | None:
     """The flight's `Measurement` (units there); None when no measured cycle was completed.
 
     `energy_cost(E)`: k (N per m of energy) at energy E (m), e.g.
     `lambda E: energy_cost_N_per_m(model, theta, E)`; called once, at the flown mean energy.
+    `planned`: the profile's planned cycle energies, which the flown cycle is checked against.
     """
     w = measured_switches(result)
     if w is None:
@@ -315,7 +358,8 @@ def measure(result: FlightResult, energy_cost: Callable[[float], float]) -> Meas
         gap_pct=100 * (cc - jp) / jp, gap_finite_pct=None if jf is None else 100 * (cc - jf) / jf,
         gap_raw_pct=100 * (c - jp) / jp,
         altitude_err_rms_m=rms, altitude_err_max_m=emax, altitude_err_max_by_law_m=by_law,
-        switch_energies_m=sw, energy_drift_per_cycle_m=d_e / n, cycle_costs_N_per_km=cyc)
+        switch_energies_m=sw, energy_drift_per_cycle_m=d_e / n, cycle_costs_N_per_km=cyc,
+        **(cycle_energy_check(result, planned, n) if planned is not None else {}))
 
 def derive_model_channels(history: dict, model) -> None:
     """Fill thrust_fraction (-), model_fuel_flow_N_per_s (N/s) and model_fuel_N (N, cumulative

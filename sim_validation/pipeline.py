@@ -18,7 +18,7 @@ from aircraft.fileio import strict_json, write_atomic
 from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
-from planner.dynamics import specific_energy_m
+from planner.cycle_energies import hold_energy_m, planned_energies
 from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.hodograph import hodographs
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, plan_figures
@@ -194,11 +194,6 @@ def flown_energy(model, profile: Profile) -> tuple[float, tuple[float, float] | 
     return (s.energy_m, None) if s.energy_m is not None else None
 
 
-def hold_energy_m(model, altitude_m: float, mach: float) -> float:
-    """Specific energy (m) of flight at (altitude m, Mach) in the model's atmosphere."""
-    return float(specific_energy_m(altitude_m, mach * float(model.sound_speed_m_s(altitude_m))))
-
-
 # -- flights ------------------------------------------------------------------------------------
 @dataclass
 class FlightJob:
@@ -246,7 +241,7 @@ def fly_one(job: FlightJob) -> dict:
             from sim_validation.pointmass_runner import fly_pointmass
             res = fly_pointmass(prof, cycles=pp.cycles, model=model, conditions=job.conditions)
         k_errors: list[str] = []
-        m = measure(res, energy_cost_at(model, prof.theta_N_per_s, k_errors))
+        m = measure(res, energy_cost_at(model, prof.theta_N_per_s, k_errors), planned_energies(prof, model))
         if k_errors:
             row["energy_cost_error"] = k_errors[0]
         row.update(status=res.status, failure_kind=res.failure_kind, failure_reason=res.failure_reason,

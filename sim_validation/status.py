@@ -5,6 +5,10 @@ A report row (or `simulate`'s report) is `ok` only where the flight
 - closed its measured cycles (else `open-cycles`);
 - tracked its plan: the largest |h - h_cmd| over the measured cycles stays within the bound of
   each guidance law flown (else `off-plan`, with the error found);
+- flew its plan's cycle: its energy span and its energies at the planned switches within
+  `planner.tolerances.switch_energy_tolerance_m` of the plan's (`planner.cycle_energies`; else
+  `off-plan`, whatever its altitude error: a small altitude error on another cycle is no
+  measurement of the plan);
 - has an energy correction (else `no-energy-cost`: the hull has no k at the flown energy);
 - is not dominated by the engine's fuel-flow lag: |lag share| <= `MAX_LAG_SHARE_PP` (else
   `engine-lag`: the gap is then mostly JSBSim's J79 fuel-flow lag, not the plan).
@@ -45,6 +49,19 @@ def _finite(v) -> bool:
     return v is not None and isinstance(v, (int, float)) and math.isfinite(v)
 
 
+def _cycle_difference(row: dict) -> str:
+    """Which planned quantity the flown cycle misses most: its energy span or a switch energy."""
+    spans = [v for v in (row.get("energy_span_flown_m") or []) if _finite(v)]
+    planned = row.get("energy_span_planned_m")
+    worst_switch = max(((k, v) for k, v in (row.get("switch_energy_errors_m") or {}).items() if _finite(v)),
+                       key=lambda kv: kv[1], default=None)
+    span_err = max((abs(v - planned) for v in spans), default=-1.0) if _finite(planned) else -1.0
+    if worst_switch is None or span_err >= worst_switch[1]:
+        far = max(spans, key=lambda v: abs(v - planned)) if spans else math.nan
+        return f"energy span {far:.0f} m flown, {planned:.0f} m planned"
+    return f"energy at {worst_switch[0]} off by {worst_switch[1]:.0f} m"
+
+
 def flight_status(row: dict) -> tuple[str, str | None]:
     """(status, reason or None) of a measured flight from its report row.
 
@@ -71,6 +88,12 @@ def flight_status(row: dict) -> tuple[str, str | None]:
             broken.append((OFF_PLAN, f"{law} altitude error not measured (non-finite)"))
         elif err > bound:
             broken.append((OFF_PLAN, f"{law} altitude error {err:.0f} m > {bound:.0f} m"))
+    err, tol = row.get("cycle_energy_error_m"), row.get("cycle_energy_tolerance_m")
+    if not (_finite(err) and _finite(tol)):
+        broken.append((OFF_PLAN, "flown cycle energies not compared with the plan's"))
+    elif err > tol:
+        broken.append((OFF_PLAN, f"flown cycle differs from the planned one by {err:.0f} m of energy > {tol:.0f} m "
+                                 f"({_cycle_difference(row)})"))
     if not _finite(row.get("energy_cost_N_per_m")):
         broken.append((NO_ENERGY_COST, "no energy cost k at the flown mean energy: cost not corrected"))
     lag = row.get("lag_share_pp")

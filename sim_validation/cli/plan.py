@@ -66,6 +66,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="relaxation: evaluate this lower energy (with --dE-km) instead of the optimum")
     p.add_argument("--dE-km", type=float, default=None, dest="dE_km",
                    help="relaxation: energy increase of the evaluated cycle (km, > 0)")
+    p.add_argument("--law", choices=flyable.RELAXATION_LAWS, default=None,
+                   help="--profile relaxation: how the cycle is flown: command (default: the paper's command "
+                        "altitudes with the transients between them) or realisable (the same cycle made "
+                        "dynamically consistent on the full point mass, tracked like the periodic optimum)")
     p.add_argument("--averaging-energy-km", type=float, default=None,
                    help="averaging: the frozen energy (default: where chattering gains most)")
     p.add_argument("--wavelength-km", type=float, default=None,
@@ -73,7 +77,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"whose energy excursion stays under {flyable.MAX_FLOWN_EXCURSION_M / 1e3:g} km; "
                         f"<= {MAX_WAVELENGTH_KM:g} km)")
     p.add_argument("--cycles", type=int, default=None,
-                   help=f"--profile averaging or periodic: periods flown (cycles, as simulate calls them), "
+                   help=f"--profile averaging, periodic or relaxation: periods flown (cycles, as simulate calls them), "
                         f"1 to {checks.MAX_CYCLES} "
                         f"(default {flyable.OSCILLATION_CYCLES})")
     p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
@@ -142,7 +146,8 @@ def _check_profile_options(args) -> None:
     checks.bounded_float(args.wavelength_km, "--wavelength-km", 0.0, MAX_WAVELENGTH_KM, " km")
     checks.bounded_int(args.cycles, "--cycles", 1, checks.MAX_CYCLES)
     for option, value, kinds in (("--steady-range-km", args.steady_range_km, ("steady",)),
-                                 ("--cycles", args.cycles, ("averaging", "periodic"))):
+                                 ("--cycles", args.cycles, ("averaging", "periodic", "relaxation")),
+                                 ("--law", args.law, ("relaxation",))):
         if value is not None and args.profile not in kinds:
             want = " or ".join(f"--profile {k}" for k in kinds)
             raise UsageError(f"{option} is used only with {want}; drop it or add {want.split(' or ')[0]}")
@@ -150,6 +155,8 @@ def _check_profile_options(args) -> None:
         args.steady_range_km = DEFAULT_RANGE_M / 1e3
     if args.cycles is None:
         args.cycles = flyable.OSCILLATION_CYCLES
+    if args.law is None:
+        args.law = "command"
 
 
 def _check_methods(args, e_range: tuple[float, float]) -> tuple[str, ...]:
@@ -213,7 +220,7 @@ def _profile(args, inp: PlanInputs, plan: Plan, model: AircraftModel) -> Profile
                 print(f"note: {prof.notes['thrust_margin']}", file=sys.stderr)
             return prof
         if args.profile == "relaxation":
-            return flyable.relaxation_flyable(plan)
+            return flyable.relaxation_flyable(model, plan, args.law, args.cycles)
         if args.profile == "periodic":
             return flyable.periodic_flyable(model, plan, args.cycles)
         return flyable.averaging_flyable(model, plan, inp.wavelength_m, args.cycles)

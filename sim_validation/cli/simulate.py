@@ -5,6 +5,7 @@ import json
 import sys
 
 from aircraft.fileio import write_json_atomic
+from planner.cycle_energies import planned_energies
 from sim_validation.measurement import energy_cost_at, measure
 from sim_validation.status import flight_status
 
@@ -17,6 +18,8 @@ MEASURED_FIELDS = (
     "cost_sim_corrected_N_per_km", "cost_pred_N_per_km", "cost_pred_finite_N_per_km", "gap_pct",
     "gap_finite_pct", "gap_raw_pct", "cost_model_check_N_per_km", "altitude_err_rms_m", "altitude_err_max_m",
     "altitude_err_max_by_law_m", "energy_drift_per_cycle_m", "switch_energies_m", "cycle_costs_N_per_km",
+    "energy_span_planned_m", "energy_span_flown_m", "switch_energy_errors_m", "cycle_energy_error_m",
+    "cycle_energy_tolerance_m",
 )
 
 
@@ -47,7 +50,7 @@ def run(args) -> int:
     # k from the hull at the flown mean energy (one energy): the profile file needs no planner
     # state, hand-made and older profiles are corrected the same way, and validate does the same
     k_errors: list[str] = []
-    m = measure(result, energy_cost_at(model, profile.theta_N_per_s, k_errors))
+    m = measure(result, energy_cost_at(model, profile.theta_N_per_s, k_errors), planned_energies(profile, model))
     report = {
         "status": result.status, "failure_kind": result.failure_kind, "failure_reason": result.failure_reason,
         "simulator": result.simulator,
@@ -96,5 +99,9 @@ def _print(r: dict) -> None:
     print(f"  cost predicted            {_fmt(r['cost_pred_N_per_km'])} N/km   gap {_fmt(r['gap_pct'], '{:+.2f}')} % "
           f"(uncorrected {_fmt(r['gap_raw_pct'], '{:+.2f}')} %)")
     print(f"  model check (identified F along the flown states) {_fmt(r['cost_model_check_N_per_km'])} N/km")
+    spans = r.get("energy_span_flown_m") or []
+    print(f"  energy span planned {_fmt(r['energy_span_planned_m'], '{:.0f}')} m, flown "
+          f"{', '.join(_fmt(v, '{:.0f}') for v in spans) or '-'} m; flown cycle off the planned one by "
+          f"{_fmt(r['cycle_energy_error_m'], '{:.0f}')} m (bound {_fmt(r['cycle_energy_tolerance_m'], '{:.0f}')} m)")
     print(f"  altitude error RMS {_fmt(r['altitude_err_rms_m'], '{:.2f}')} m, "
           f"max {_fmt(r['altitude_err_max_m'], '{:.2f}')} m; {_fmt(r['steps_per_s'], '{:.0f}')} steps/s")
