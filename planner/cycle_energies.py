@@ -68,12 +68,6 @@ def hold_energy_m(model, altitude_m: float, mach: float) -> float:
     return float(specific_energy_m(altitude_m, mach * float(model.sound_speed_m_s(altitude_m))))
 
 
-def _track_energies(s: Segment) -> np.ndarray | None:
-    if not s.speed_track_m_s:
-        return None
-    return np.asarray(specific_energy_m(np.asarray(s.altitude_track_m, float), np.asarray(s.speed_track_m_s, float)))
-
-
 def _throttle_switches(s: Segment, e: np.ndarray) -> list[tuple[float, float]]:
     """(range from the segment's start m, energy m) where the track's tau crosses THROTTLE_SPLIT."""
     r = np.asarray(s.range_table_m, float)
@@ -89,7 +83,7 @@ def planned_energies(profile: Profile, model) -> PlannedEnergies:
     previous_end = hold_energy_m(model, profile.initial_altitude_m, profile.initial_mach)
     for i, s in enumerate(profile.segments):
         name = f"segment {i} ({s.label})"
-        e_track = _track_energies(s) if s.law == "track" else None
+        e_track = np.asarray(s.track_energies_m(), float) if s.law == "track" and s.speed_track_m_s else None
         if s.law == "hold":
             start = end = hold_energy_m(model, s.altitude_m, s.mach)
         elif s.law == "command":

@@ -131,7 +131,23 @@ def test_energy_cost_is_the_slope_of_the_supporting_line():
 # -- statuses ---------------------------------------------------------------------------------
 CLEAN = {"status": "ok", "failure_reason": None, "cycles": 3, "cycles_completed": 3, "cost_sim_N_per_km": 40.0,
          "altitude_err_max_by_law_m": {"command": 60.0, "track": 70.0}, "energy_cost_N_per_m": 0.4,
-         "lag_share_pp": 0.3}
+         "lag_share_pp": 0.3, "energy_span_planned_m": 3155.0, "energy_span_flown_m": [3160.0, 3150.0],
+         "switch_energy_errors_m": {"segment 1 (A) start": 12.0}, "cycle_energy_error_m": 12.0,
+         "cycle_energy_tolerance_m": 157.75}
+
+
+def test_a_flight_on_another_cycle_is_off_plan_whatever_its_altitude_error():
+    # the case: a 50 m relaxation cycle flown as a 620 m one with 43 m of altitude error
+    row = {**CLEAN, "altitude_err_max_by_law_m": {"command": 43.0}, "energy_span_planned_m": 50.0,
+           "energy_span_flown_m": [620.0, 618.0], "switch_energy_errors_m": {"segment 2 (B) start": 30.0},
+           "cycle_energy_error_m": 570.0, "cycle_energy_tolerance_m": 100.0}
+    status, reason = flight_status(row)
+    assert status == "off-plan"
+    assert "570 m of energy > 100 m" in reason and "energy span 620 m flown, 50 m planned" in reason
+    switch = {**row, "energy_span_flown_m": [60.0], "switch_energy_errors_m": {"segment 3 (C) start": 570.0}}
+    assert "energy at segment 3 (C) start off by 570 m" in flight_status(switch)[1]
+    unjudged = {k: v for k, v in CLEAN.items() if k != "cycle_energy_error_m"}
+    assert flight_status(unjudged) == ("off-plan", "left its plan: flown cycle energies not compared with the plan's")
 
 
 def test_status_ok_for_a_clean_flight():
