@@ -35,9 +35,12 @@ test: lint
 test-all: lint
 	$(PYTEST) --durations=15
 
-# Re-record the regression baselines of the predicted-vs-simulated gaps, on purpose.
+# Re-record the regression baselines, on purpose: the main job (make test) and the quick
+# validation of both aircraft (make test-all); each prints every number it moves.
 baselines: $(STAMP)
-	$(VENV)/bin/cruise-dash validate --quick --aircraft all --out logs/baselines \
+	$(VENV)/bin/cruise-dash validate --no-figures --no-cache --out logs/baselines/main_job \
+		--record-baselines tests/baselines/validate_F4PM.json
+	$(VENV)/bin/cruise-dash validate --quick --aircraft all --no-figures --no-cache --out logs/baselines/quick \
 		--record-baselines tests/baselines/validate_quick.json
 
 clean:

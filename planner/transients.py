@@ -32,13 +32,14 @@ The table cannot go wrong quietly (`transient_table`):
   normalised altitude profiles w(s) = (h - h_start)/(h_end - h_start) within
   SAME_BASIN_MAX_DW of each other everywhere (a start from the same shape converges to the same
   optimum; the starts that find another optimum differ by ~1 in w somewhere).
-- Outliers. A fit point is tested twice against robust scales pooled over the whole table
-  (modified z-scores, median absolute deviation): its leave-one-out residual against its
-  neighbouring energies' residuals at the same R_f (smooth curvature of J in R_f cancels), and
-  its cost against the line between its neighbouring energies' costs at that R_f (two adjacent
-  bad points cannot hide each other in one energy's line). An outlier is re-solved from a wider
-  set of starts; one that stays an outlier takes its energy out of the table (NaN, with a note),
-  never a number.
+- Outliers (`fit_outliers`). A fit point is tested twice against robust scales pooled over the
+  whole table (modified z-scores, median absolute deviation): its leave-one-out residual against
+  its neighbouring energies' residuals at the same R_f (the smooth curvature of J in R_f
+  cancels), and its cost against its neighbouring energies' costs at that R_f (two adjacent bad
+  points cannot hide each other in one energy's line). A flagged point is re-solved from its
+  neighbours' starts that were skipped as same-basin; one still off its line from a wider set of
+  starts; one that stays off its line takes its energy out of the table (NaN, with a note), never
+  a number (a point only above its neighbours may sit on a kink of the hull).
 - Negative intercepts. A transient's zero-range cost is not negative (its average cost is
   bounded below by the hull), so a negative intercept is fit error or a bad optimum. It is
   clipped to zero only where it lies within the fit's uncertainty, the fit is clean (rms within
@@ -67,7 +68,7 @@ DEFAULT_N_TRANSIENT_ENERGIES = 12   # energies swept across the transitions' fea
 DEFAULT_START = "default guess"
 
 SAME_BASIN_MAX_DW = 0.5     # normalised-altitude distance under which two solutions share a basin ...
-SAME_BASIN_MIN_SPAN_M = 500.0   # ... normalised by no less than this altitude change (m)
+SAME_BASIN_MIN_SPAN_M = 1000.0  # ... normalised by no less than this altitude change (m)
 MAX_START_ROUNDS = 12       # neighbour rounds before the table says it did not settle
 WIDE_ENERGY_REACH = 2       # the wider starts of a re-solve: energies up to this many away, every range
 MAX_RESOLVE_PASSES = 4      # outlier tests and wider re-solves, in turn, before the verdict
@@ -116,7 +117,8 @@ class TransientPoint:
     solution: CollocationSolution | None = None
     starts: list[Start] = field(default_factory=list)
     version: int = 0                                         # bumped when `solution` is replaced
-    tried: set = field(default_factory=set, repr=False)      # (i, j, version) of neighbours offered
+    tried: set = field(default_factory=set, repr=False)      # (i, j, version) of neighbours solved from
+    skipped: set = field(default_factory=set, repr=False)    # ... and recorded as in a basin already solved
     guesses: list = field(default_factory=list, repr=False)  # the neighbours' solutions solved from
 
     @property
@@ -472,10 +474,11 @@ class TransientGrid:
         return [_Task(i, j, DEFAULT_START, None) for i in range(len(self.energies_m))
                 for j in range(len(self.ranges_m))]
 
-    def neighbour_tasks(self, cells=None, wide: bool = False) -> list[_Task]:
-        """The neighbours' kept solutions not yet offered to each point of `cells` (default all);
-        one in the basin of a solution or start already solved there is recorded as skipped,
-        unless `wide` (a re-solve)."""
+    def neighbour_tasks(self, cells=None, wide: bool = False, pruned: bool = True) -> list[_Task]:
+        """The neighbours' kept solutions not yet solved from at each point of `cells` (default
+        all): its four neighbours in energy and range, or with `wide` the energies up to
+        WIDE_ENERGY_REACH away and every range. `pruned`: one in the basin of a solution or start
+        already solved there is recorded as skipped instead (a re-solve offers those again)."""
         cells = cells if cells is not None else [(i, j) for i in range(len(self.energies_m))
                                                  for j in range(len(self.ranges_m))]
         tasks = []
@@ -484,14 +487,15 @@ class TransientGrid:
             for k, m in self._neighbours(i, j, wide):
                 q = self.points[k][m]
                 key = (k, m, q.version)
-                if not q.converged or key in p.tried:
+                if not q.converged or key in p.tried or (pruned and key in p.skipped):
                     continue
-                p.tried.add(key)
-                d = None if wide else p.same_basin(q.solution)
+                d = p.same_basin(q.solution) if pruned else None
                 if d is not None:
+                    p.skipped.add(key)
                     p.starts.append(Start(self._source(k, m), f"skipped: the basin of a solution or start "
                                           f"already solved here (max |dw| {d:.2f})", math.nan))
                     continue
+                p.tried.add(key)
                 p.guesses.append(q.solution)
                 tasks.append(_Task(i, j, self._source(k, m), q.solution))
         return tasks
@@ -550,11 +554,14 @@ class _GridRunner:
             log.extend(entries)
         g.apply(tasks, [s for s, _ in out])
 
-    def settle(self, cells=None, wide: bool = False) -> None:
-        """Neighbour rounds until no start is left (the first one `wide` at `cells`, if asked)."""
+    def settle(self, cells=None, wide: bool = False, pruned: bool = True) -> None:
+        """Neighbour rounds until no start is left; the first one at `cells` only, `wide` and
+        `pruned` as asked (`TransientGrid.neighbour_tasks`), the rounds after it everywhere,
+        ordinary."""
         first = True
         for _ in range(MAX_START_ROUNDS):
-            tasks = self.grid.neighbour_tasks(cells if first else None, wide=wide and first)
+            tasks = (self.grid.neighbour_tasks(cells, wide=wide, pruned=pruned) if first
+                     else self.grid.neighbour_tasks())
             first = False
             if not tasks:
                 return
@@ -655,16 +662,22 @@ def _settle_table(runner: _GridRunner, fit_ranges: list[float]) -> tuple[list[Tr
         return [i for i, s in enumerate(sw) if s.converged and s.intercept_N < 0.0 and not (
             _clean(sw, i) and all(grid.point(i, j).confirmed() for j in cols) and not s.intercept_below_zero)]
 
-    resolved: set = set()        # cells re-solved from the wider starts
+    near_done, wide_done = set(), set()   # cells re-solved from their skipped neighbours, from the wider starts
     for _ in range(MAX_RESOLVE_PASSES):
         off_line, above = fit_outliers(grid.energies_m, fit_ranges, grid.costs_N(fit_ranges))
-        bad = [(i, cols[j]) for i, j in zip(*np.nonzero(off_line | above), strict=True)]
-        bad += [(i, j) for i in negative(sweeps()) for j in cols]
-        bad = [c for c in dict.fromkeys(bad) if c not in resolved]
-        if not bad:
+        suspect = [(i, cols[j]) for i, j in zip(*np.nonzero(off_line), strict=True)]
+        suspect += [(i, j) for i in negative(sweeps()) for j in cols]
+        flagged = suspect + [(i, cols[j]) for i, j in zip(*np.nonzero(above), strict=True)]
+        near = [c for c in dict.fromkeys(flagged) if c not in near_done]
+        wide = [c for c in dict.fromkeys(suspect) if c in near_done and c not in wide_done]
+        if not near and not wide:
             break
-        resolved.update(bad)
-        runner.settle(bad, wide=True)
+        near_done.update(near)
+        wide_done.update(wide)
+        if near:     # first their neighbours' starts that were skipped as same-basin
+            runner.settle(near, pruned=False)
+        if wide:     # still off the line or under a negative intercept: the wider starts
+            runner.settle(wide, wide=True, pruned=False)
     sw = sweeps()
     costs = grid.costs_N(fit_ranges)
     off_line, _ = fit_outliers(grid.energies_m, fit_ranges, costs)

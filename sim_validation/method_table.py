@@ -73,10 +73,22 @@ def planned_methods(plan: dict) -> list[dict]:
     rx = plan.get("relaxation")
     if rx is not None:
         b = rx.get("best") or {}
+        ok = rx.get("feasible") and not b.get("degenerate")
         label = (f"zeroth order, E1 {_km(b.get('E1_m'))} km, dE {_km(b.get('dE_m'))} km" if rx.get("feasible")
                  else "zeroth order: no feasible cycle")
-        out.append(_planned("relaxation", label, b.get("cost_N_per_km") if rx.get("feasible") else None, True,
-                            rx.get("error")))
+        note = rx.get("error") or ("degenerate: " + "; ".join(b.get("degenerate_reasons") or []) if
+                                   b.get("degenerate") else None)
+        out.append(_planned("relaxation", label, b.get("cost_N_per_km") if rx.get("feasible") else None, bool(ok),
+                            note))
+        fin = rx.get("finite_transient") or {}
+        if ok and _finite(fin.get("cost_N_per_km")):
+            out.append(_planned("relaxation", f"finite transients (R_f {_km(fin.get('final_range_m'))} km)",
+                                fin["cost_N_per_km"], False, "a prediction of the same flights"))
+        real = rx.get("realisable") or {}
+        if ok:
+            out.append(_planned("relaxation", f"realisable cycle ({real.get('throttle_structure') or 'none'}, "
+                                f"period {_km(real.get('period_m'))} km)", real.get("cost_N_per_km"), True,
+                                None if real.get("converged") else real.get("reason")))
     av = plan.get("averaging")
     if av is not None:
         wl = av.get("best_wavelength_m")
@@ -106,19 +118,36 @@ def _flown_cell(row: dict | None, pred: float, ref: float | None) -> dict:
             "total_pct": 100.0 * (J - ref) / ref if ok else None}
 
 
-def _flights_of(method: str, runs: list[dict]) -> dict[str, dict]:
-    """The flights that fly `method`'s planned point, by simulator (relaxation: its optimum cycle,
-    not the paper's pairs)."""
+# why a flyable method's prediction can lie below J*, the exact optimum of the point mass it flies on
+BELOW_J_STAR = {
+    "relaxation": "the zeroth-order splice (transients of zero range, corners at the switches) promises more "
+                  "than the point mass can fly",
+    "averaging": "a frozen-energy wave balances its energy only over the period; it is no closed point-mass cycle",
+}
+REALISABLE = "realisable"     # planner.flyable.REALISABLE: the label suffix of a realisable relaxation flight
+
+
+def _flight_label(row: dict) -> str | None:
+    """The flight label of a side-by-side row: the relaxation optimum's command-law flight for its
+    zeroth-order row, its realisable flight for the realisable row; None for the other methods."""
+    if row["method"] != "relaxation":
+        return None
+    return f"optimum, {REALISABLE}" if row["label"].startswith("realisable") else "optimum"
+
+
+def _flights_of(method: str, label: str | None, runs: list[dict]) -> dict[str, dict]:
+    """The flights that fly `method`'s planned point, by simulator (relaxation: the flights of
+    `label`, not the paper's pairs)."""
     out = {}
     for r in runs:
-        if r.get("method") == method and (method != "relaxation" or r.get("label") == "optimum"):
+        if r.get("method") == method and (label is None or r.get("label") == label):
             out.setdefault(r.get("sim"), r)
     return out
 
 
-def _not_flown(method: str, skipped: list[dict]) -> str:
+def _not_flown(method: str, label: str | None, skipped: list[dict]) -> str:
     for s in skipped:
-        if s.get("method") == method and (method != "relaxation" or s.get("label") in ("optimum", "all")):
+        if s.get("method") == method and (label is None or s.get("label") in (label, "all")):
             return f"not flown: {s.get('reason')}"
     return "not flown"
 
@@ -138,12 +167,14 @@ def method_table(plan: dict, runs: list[dict], skipped: list[dict]) -> dict:
     ref, what = reference(plan)
     rows = []
     for p in planned_methods(plan):
-        flights = _flights_of(p["method"], runs) if p["flyable"] else {}
+        label = _flight_label(p)
+        flights = _flights_of(p["method"], label, runs) if p["flyable"] else {}
         if not p["flyable"]:
-            rows.append(_entry(p, p["planned_N_per_km"], ref, None, BOUND_STATUS))
+            status = BOUND_STATUS if p["method"] != "relaxation" else "a prediction, not a flight"
+            rows.append(_entry(p, p["planned_N_per_km"], ref, None, status))
             continue
         if not flights:
-            rows.append(_entry(p, p["planned_N_per_km"], ref, None, _not_flown(p["method"], skipped)))
+            rows.append(_entry(p, p["planned_N_per_km"], ref, None, _not_flown(p["method"], label, skipped)))
             continue
         r0 = next(iter(flights.values()))
         pred = r0.get("cost_pred_N_per_km")
@@ -153,8 +184,53 @@ def method_table(plan: dict, runs: list[dict], skipped: list[dict]) -> dict:
             continue
         rows.append(_entry(p, plan_J, ref, None, f"not flown as planned: flown as {r0.get('label')}"))
         rows.append(_entry(dict(p, label=f"as flown: {r0.get('label')}", note=None), pred, ref, flights, None))
+    for r in rows:
+        below = _finite(r["planned_N_per_km"]) and _finite(ref) and r["planned_N_per_km"] < ref * (1 - 1e-9)
+        if r["flyable"] and below:
+            why = f"below J*: {BELOW_J_STAR.get(r['method'], 'an approximation that promises too much')}"
+            r["note"] = f"{r['note']}; {why}" if r.get("note") else why
     return {"aircraft": plan["aircraft"], "theta_N_per_s": plan["theta_N_per_s"],
-            "reference_N_per_km": ref, "reference": what, "rows": rows}
+            "reference_N_per_km": ref, "reference": what, "rows": rows,
+            "relaxation_chains": relaxation_chains(runs, ref)}
+
+
+CHAIN_STEPS = ("zeroth order", "finite transients", "realisable cycle", "flown point mass", "flown JSBSim")
+
+
+def relaxation_chains(runs: list[dict], ref: float | None) -> list[dict]:
+    """Per relaxation cycle flown by both laws (the optimum, the paper's pairs): the chain zeroth
+    order (the paper) -> finite transients -> realisable cycle (exact point mass, same structure)
+    -> its flight on the point mass -> in JSBSim, each step's cost (N/km), its share of J*
+    ((this - previous) / J*, %) and, for the flights, their status; the command-law flights
+    beside it (corrected cost and status per simulator)."""
+    by = {}
+    for r in runs:
+        if r.get("method") == "relaxation":
+            by.setdefault(r["label"], {})[r.get("sim")] = r
+    chains = []
+    for label, command in by.items():
+        real = by.get(f"{label}, {REALISABLE}")
+        if label.endswith(REALISABLE) or real is None:
+            continue
+        any_cmd = next(iter(command.values()))
+        any_real = next(iter(real.values()))
+        costs = [any_cmd.get("cost_pred_N_per_km"), any_cmd.get("cost_pred_finite_N_per_km"),
+                 any_real.get("cost_pred_N_per_km"),
+                 (real.get("pointmass") or {}).get("cost_sim_corrected_N_per_km"),
+                 (real.get("jsbsim") or {}).get("cost_sim_corrected_N_per_km")]
+        statuses = [None, None, None, (real.get("pointmass") or {}).get("status"),
+                    (real.get("jsbsim") or {}).get("status")]
+        steps, prev = [], None
+        for name, c, st in zip(CHAIN_STEPS, costs, statuses, strict=True):
+            ok = _finite(c) and _finite(ref)
+            steps.append({"step": name, "cost_N_per_km": c if _finite(c) else None, "status": st,
+                          "vs_J_star_pct": 100.0 * (c - ref) / ref if ok else None,
+                          "step_pct": 100.0 * (c - prev) / ref if ok and _finite(prev) else None})
+            prev = c if _finite(c) else prev
+        chains.append({"cycle": label, "steps": steps,
+                       "command_law": {sim: {"cost_N_per_km": r.get("cost_sim_corrected_N_per_km"),
+                                             "status": r.get("status")} for sim, r in command.items()}})
+    return chains
 
 
 # -- where a flight loses: per segment -----------------------------------------------------------
@@ -242,6 +318,29 @@ def markdown_lines(tables: list[dict]) -> list[str]:
             L.append(f"| {r['method']} | {label} | {_f(r['planned_N_per_km'], '{:.3f}')} | "
                      f"{_f(r['theory_pct'], '{:+.2f}')} | " + " | ".join(cells) + " |")
         L.append("")
+        L += chain_lines(t.get("relaxation_chains") or [])
+    return L
+
+
+def chain_lines(chains: list[dict]) -> list[str]:
+    """The relaxation chains of one table as Markdown: one line per cycle."""
+    if not chains:
+        return []
+    L = ["Relaxation, step by step (cost N/km, then the step's share of J* in %; flights with their "
+         "status; the command-altitude flight of the same cycle beside it):", ""]
+    for c in chains:
+        parts = []
+        for s in c["steps"]:
+            cell = f"{s['step']} {_f(s['cost_N_per_km'], '{:.3f}')}"
+            if s["step_pct"] is not None:
+                cell += f" ({s['step_pct']:+.2f})"
+            if s["status"]:
+                cell += f" {s['status']}"
+            parts.append(cell)
+        cmd = ", ".join(f"{sim} {_f(v['cost_N_per_km'], '{:.3f}')} {v['status']}"
+                        for sim, v in sorted(c["command_law"].items()))
+        L.append(f"- {c['cycle']}: " + " -> ".join(parts) + f"; command altitudes: {cmd}")
+    L.append("")
     return L
 
 

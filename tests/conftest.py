@@ -48,8 +48,22 @@ def quick_validation(tmp_path_factory):
     return {"rc": rc, "out": out, "report": rep}
 
 
+@pytest.fixture(scope="session")
+def main_job(tmp_path_factory):
+    """The main job once: `cruise-dash validate` as `make validate` runs it (F4PM, theta 0 and
+    1.6 kg/s, every method, both simulators, the full preset), without figures."""
+    from sim_validation.cli import main
+
+    out = tmp_path_factory.mktemp("main_job") / "run"
+    rc = main(["validate", "--no-figures", "--out", str(out)])
+    import json
+
+    rep = json.loads((out / "report.json").read_text())
+    return {"rc": rc, "out": out, "report": rep}
+
+
 # session fixtures computed once per xdist worker: their consumers share one worker
-SHARED_FIXTURES = ("quick_validation", "steady_doc")
+SHARED_FIXTURES = ("quick_validation", "main_job", "steady_doc")
 
 
 def pytest_collection_modifyitems(config, items):

@@ -1,82 +1,184 @@
-"""Regression on the status and the (energy-corrected) predicted-versus-simulated cost gap of
-every validated profile; a run that is not `ok` is pinned by its status alone.
+"""Regression on every number of the main job and of the quick validation (sim_validation.baselines).
 
-Baselines: tests/baselines/validate_quick.json. Re-record them on purpose (after a change that
-is meant to move the gaps) with
-
-    PYTHONPATH=$PWD .venv/bin/python -m sim_validation.cli validate --quick --aircraft all \
-        --out logs/baselines --record-baselines tests/baselines/validate_quick.json
+The main job -- the full `cruise-dash validate` of F4PM at theta 0 and 1.6 kg/s, every method,
+both simulators, as `make validate` runs it -- is flown once by `make test` (the `main_job`
+fixture) and compared with tests/baselines/validate_F4PM.json: every flight's status,
+prediction, corrected flown cost and gap, and the plans' optima. The quick validation of both
+aircraft is compared with tests/baselines/validate_quick.json in `make test-all`. Re-record on
+purpose with `make baselines`, and say in the commit why each number moved.
 """
 import json
+import math
 
 import pytest
 from conftest import ROOT
 
-from aircraft.registry import AIRCRAFT_NAMES
-from sim_validation.baselines import compare
+from sim_validation.baselines import PLAN_FIELDS, RERECORD, baseline_doc, compare
 
-BASELINE = ROOT / "tests" / "baselines" / "validate_quick.json"
+MAIN_JOB_BASELINE = ROOT / "tests" / "baselines" / "validate_F4PM.json"
+QUICK_BASELINE = ROOT / "tests" / "baselines" / "validate_quick.json"
+J_STAR_MARGIN = 1e-3      # a flown point-mass cycle may undercut J* by the energy correction's error only
 
 
-def test_gaps_match_the_baselines(quick_validation):
-    baseline = json.loads(BASELINE.read_text())
-    moved = compare(baseline, quick_validation["report"])
+def test_the_main_job_matches_its_baselines(main_job):
+    moved = compare(json.loads(MAIN_JOB_BASELINE.read_text()), main_job["report"])
     assert not moved, "\n".join(moved)
 
 
-def test_baselines_cover_both_aircraft_and_both_thetas():
-    runs = json.loads(BASELINE.read_text())["runs"]
-    keys = [k.split("|") for k in runs]
-    assert {k[0] for k in keys} == set(AIRCRAFT_NAMES)
+@pytest.mark.slow
+def test_the_quick_validation_matches_its_baselines(quick_validation):
+    moved = compare(json.loads(QUICK_BASELINE.read_text()), quick_validation["report"])
+    assert not moved, "\n".join(moved)
+
+
+def test_the_main_job_baseline_covers_every_flight_and_plan():
+    doc = json.loads(MAIN_JOB_BASELINE.read_text())
+    keys = [k.split("|") for k in doc["runs"]]
+    assert {k[0] for k in keys} == {"F4PM"} and {k[4] for k in keys} == {"jsbsim", "pointmass"}
     assert {round(float(k[3]), 2) for k in keys} == {0.0, 15.69}
-    assert {k[4] for k in keys} == {"jsbsim", "pointmass"}
+    assert {k[1] for k in keys} == {"steady", "relaxation", "averaging", "periodic"}
+    assert any(k[2].endswith("realisable") for k in keys)
+    assert set(doc["plans"]) == {"F4PM|0.0000", "F4PM|15.6906"}
+    # an off-plan row keeps its numbers
+    off = [b for b in doc["runs"].values() if b["status"] != "ok"]
+    assert off and all(math.isfinite(b["cost_pred_N_per_km"]) for b in off)
 
 
-def test_steady_state_gap_within_one_percent(quick_validation):
-    """The flights issue's acceptance, on every aircraft and theta validated."""
-    rows = [r for r in quick_validation["report"]["runs"] if r["method"] == "steady"]
-    assert len(rows) == 8
-    for r in rows:
-        assert r["status"] == "ok", r
-        assert abs(r["gap_pct"]) <= 1.0, r
-    for a in AIRCRAFT_NAMES:
-        for th in (0.0, 15.69064):
-            pair = {r["sim"]: r["cost_sim_N_per_km"] for r in rows
-                    if r["aircraft"] == a and abs(r["theta_N_per_s"] - th) < 1e-3}
-            assert pair["jsbsim"] == pytest.approx(pair["pointmass"], rel=0.01)
-
-
-def test_compare_flags_a_moved_gap():
-    baseline = json.loads(BASELINE.read_text())
-    rep = {"runs": []}
-    for k, b in baseline["runs"].items():
+def _report_like(doc: dict) -> dict:
+    """A report whose rows and plans are the baseline's own numbers."""
+    runs = []
+    for k, b in doc["runs"].items():
         a, method, label, theta, sim = k.split("|")
-        rep["runs"].append({"aircraft": a, "method": method, "label": label, "theta_N_per_s": float(theta),
-                            "sim": sim, "status": b["status"], "cost_pred_N_per_km": b.get("cost_pred_N_per_km"),
-                            "gap_pct": b["gap_pct"] + 2 * b["tolerance_pct"] if b["status"] == "ok" else None})
-    moved = compare(baseline, rep)
-    assert len(moved) == sum(1 for b in baseline["runs"].values() if b["status"] == "ok")
+        runs.append({"aircraft": a, "method": method, "label": label, "theta_N_per_s": float(theta), "sim": sim,
+                     "status": b["status"], "cost_pred_N_per_km": b["cost_pred_N_per_km"],
+                     "cost_sim_corrected_N_per_km": b["cost_sim_corrected_N_per_km"], "gap_pct": b["gap_pct"]})
+    plans = []
+    for k, b in doc["plans"].items():
+        a, theta = k.split("|")
+        p = {"aircraft": a, "theta_N_per_s": float(theta)}
+        for path, *_ in PLAN_FIELDS:
+            d = p
+            for part in path[:-1]:
+                d = d.setdefault(part, {})
+            d[path[-1]] = b[".".join(path)]
+        plans.append(p)
+    return {"inputs": doc["inputs"], "runs": runs, "plans": plans}
 
 
-def test_compare_pins_a_non_ok_run_by_its_status_only():
-    baseline = {"runs": {"A|relaxation|x|0.0000|jsbsim": {"status": "engine-lag", "reason": "lag -7 pp"}}}
-    row = {"aircraft": "A", "method": "relaxation", "label": "x", "theta_N_per_s": 0.0, "sim": "jsbsim",
-           "status": "engine-lag", "gap_pct": -40.0, "cost_pred_N_per_km": 1.0}
-    assert compare(baseline, {"runs": [row]}) == []
-    moved = compare(baseline, {"runs": [{**row, "status": "ok"}]})
-    assert len(moved) == 1 and "engine-lag -> ok" in moved[0]
+def test_compare_names_the_row_the_field_both_values_and_how_to_rerecord():
+    doc = json.loads(MAIN_JOB_BASELINE.read_text())
+    rep = _report_like(doc)
+    assert compare(doc, rep) == []
+    k = next(k for k, b in doc["runs"].items() if b["status"] != "ok" and b["gap_pct"] is not None)
+    row = next(r for r in rep["runs"] if f"{r['aircraft']}|{r['method']}|{r['label']}" in k and k.endswith(r["sim"]))
+    row["gap_pct"] += 2 * doc["runs"][k]["tolerance_pp"]           # an off-plan row's number moves
+    rep["plans"][0]["relaxation"]["best"]["cost_N_per_km"] *= 1.01  # the transients scaled by 1 %
+    moved = compare(doc, rep)
+    assert len(moved) == 2, moved
+    gap = next(m for m in moved if "gap_pct" in m)
+    assert gap.startswith(k) and f"recorded {doc['runs'][k]['gap_pct']:.6g}" in gap and RERECORD in gap
+    assert any(m.startswith("F4PM|0.0000: relaxation.best.cost_N_per_km recorded") for m in moved)
 
 
-def test_no_ok_run_with_a_gap_beyond_15_percent(quick_validation):
-    """Issue 13's acceptance: an `ok` number is a result; a gap that large is an artefact."""
+def test_compare_flags_a_status_change_a_missing_and_a_new_flight():
+    doc = json.loads(MAIN_JOB_BASELINE.read_text())
+    rep = _report_like(doc)
+    gone = rep["runs"].pop(0)
+    rep["runs"][0] = dict(rep["runs"][0], status="failed", status_reason="diverged")
+    rep["runs"].append(dict(gone, label="a new one"))
+    moved = compare(doc, rep)
+    assert any("not flown any more" in m for m in moved)
+    assert any("status recorded" in m and "now failed (diverged)" in m for m in moved)
+    assert any("a new flight without a baseline" in m for m in moved)
+
+
+def test_baseline_doc_keeps_the_numbers_of_every_row(main_job):
+    doc = baseline_doc(main_job["report"])
+    assert len(doc["runs"]) == len(main_job["report"]["runs"])
+    for r in main_job["report"]["runs"]:
+        if r.get("cost_sim_corrected_N_per_km") is not None:
+            assert doc["runs"][f"{r['aircraft']}|{r['method']}|{r['label']}|{r['theta_N_per_s']:.4f}|{r['sim']}"][
+                "gap_pct"] == r["gap_pct"]
+
+
+def _j_star(rep: dict) -> dict:
+    return {(t["aircraft"], t["theta_N_per_s"]): t["reference_N_per_km"] for t in rep["methods_side_by_side"]}
+
+
+def _no_point_mass_flight_beats_j_star(rep: dict) -> None:
+    """J* is a lower bound for every closed point-mass cycle, up to the energy correction."""
+    ref = _j_star(rep)
+    for r in rep["runs"]:
+        J = r.get("cost_sim_corrected_N_per_km")
+        if r["sim"] == "pointmass" and J is not None and r.get("cycles_completed") == r.get("cycles"):
+            assert J >= ref[(r["aircraft"], r["theta_N_per_s"])] * (1 - J_STAR_MARGIN), r["label"]
+
+
+def _flyable_predictions_below_j_star_say_why(rep: dict) -> None:
+    for t in rep["methods_side_by_side"]:
+        ref = t["reference_N_per_km"]
+        for row in t["rows"]:
+            if row["flyable"] and row["planned_N_per_km"] is not None and row["planned_N_per_km"] < ref * (1 - 1e-9):
+                assert row["note"] and "below J*" in row["note"], row
+
+
+def test_no_point_mass_flight_of_the_main_job_beats_j_star(main_job):
+    _no_point_mass_flight_beats_j_star(main_job["report"])
+    _flyable_predictions_below_j_star_say_why(main_job["report"])
+
+
+@pytest.mark.slow
+def test_no_point_mass_flight_of_the_quick_validation_beats_j_star(quick_validation):
+    _no_point_mass_flight_beats_j_star(quick_validation["report"])
+    _flyable_predictions_below_j_star_say_why(quick_validation["report"])
+
+
+def _steady_and_realisable_flights_measure_their_plans(rep: dict, steady_pct: float) -> None:
+    """Steady flights within `steady_pct` of their prediction and both simulators within 1 % of
+    each other; the realisable relaxation flights `ok` within 0.5 % (point mass) / 1.5 % (JSBSim)."""
+    for r in rep["runs"]:
+        if r["method"] == "steady":
+            assert r["status"] == "ok" and abs(r["gap_pct"]) <= steady_pct, r
+        if r["method"] == "relaxation" and r["label"].endswith("realisable"):
+            bound = 0.5 if r["sim"] == "pointmass" else 1.5
+            assert r["status"] == "ok" and abs(r["gap_pct"]) <= bound, (r["label"], r["sim"], r["status_reason"])
+            assert r["cycle_energy_error_m"] <= r["cycle_energy_tolerance_m"]
+    pairs = {}
+    for r in rep["runs"]:
+        if r["method"] == "steady":
+            pairs.setdefault((r["aircraft"], r["theta_N_per_s"]), {})[r["sim"]] = r["cost_sim_corrected_N_per_km"]
+    for p in pairs.values():
+        assert p["jsbsim"] == pytest.approx(p["pointmass"], rel=0.01)
+
+
+def test_the_main_job_flies_its_steady_and_realisable_flights_as_planned(main_job):
+    _steady_and_realisable_flights_measure_their_plans(main_job["report"], 0.5)
+
+
+@pytest.mark.slow
+def test_the_quick_validation_flies_its_steady_flights_as_planned(quick_validation):
     for r in quick_validation["report"]["runs"]:
+        if r["method"] == "steady":
+            assert r["status"] == "ok" and abs(r["gap_pct"]) <= 1.0, r
+
+
+def test_no_ok_run_with_a_gap_beyond_15_percent(main_job):
+    """An `ok` number is a result; a gap that large is an artefact."""
+    for r in main_job["report"]["runs"]:
         if r["status"] == "ok":
             assert abs(r["gap_pct"]) <= 15.0, r
 
 
-def test_relaxation_never_below_chattering(quick_validation):
-    """Relaxation pays for its transients: its cost is >= the chattering bound over its energies."""
-    for p in quick_validation["report"]["plans"]:
+def test_relaxation_optimum_is_a_relaxation_cycle(main_job):
+    """Not degenerate, at or above the chattering bound over its energies and the global relaxed
+    bound, and its realisable cycle at or above J*."""
+    ref = _j_star(main_job["report"])
+    for p in main_job["report"]["plans"]:
         rx = p["relaxation"]
-        if rx and rx.get("feasible"):
-            assert rx["best"]["cost_N_per_km"] >= rx["chattering_min_over_cycle_N_per_km"] - 1e-9, p["aircraft"]
+        b = rx["best"]
+        assert rx["feasible"] and not b["degenerate"], b
+        assert b["dE_m"] > rx["dE_min_m"] + 100.0
+        assert b["cost_N_per_km"] >= rx["chattering_min_over_cycle_N_per_km"] - 1e-9
+        assert b["cost_N_per_km"] >= p["global_relaxed_bound"]["cost_N_per_km"]
+        assert rx["realisable"]["converged"]
+        assert rx["realisable"]["cost_N_per_km"] >= ref[(p["aircraft"], p["theta_N_per_s"])] * (1 - 1e-6)

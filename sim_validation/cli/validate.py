@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import sys
 from pathlib import Path
 
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
@@ -76,7 +77,9 @@ def run(args) -> int:
     except KeyboardInterrupt:
         raise Interrupted(f"{out} is incomplete (marked by {out / INCOMPLETE_NAME})") from None
     if args.record_baselines:
-        record(Path(args.record_baselines), rep)
+        moved = record(Path(args.record_baselines), rep)
+        print(f"baselines {args.record_baselines} re-recorded; {len(moved)} numbers moved" +
+              "".join(f"\n  {line.split('; re-record')[0]}" for line in moved), file=sys.stderr)
     if args.json:
         print(json.dumps(rep, indent=1))
     else:
