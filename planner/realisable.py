@@ -49,6 +49,8 @@ MESH_STEP_M = 1500.0                # about one interval per so many metres of p
 MIN_INTERVALS, MAX_INTERVALS = 48, 144
 SHARE_POWER = 0.75                  # the short thrust arc gets more than its share of the intervals
 THROTTLE_LATITUDE = 0.01           # each arc flies the hull's throttle within this (`arc_throttle`)
+MAX_REFINEMENTS = 2                # mesh doublings adopted before the mesh check's verdict ...
+MAX_REFINED_INTERVALS = 600        # ... within this many intervals
 MESH_TOL = 5e-4                     # mesh doubling moves J by less than this (relative)
 REINTEGRATION_TOL = 5e-4            # the re-integrated cost within this of the NLP's (relative)
 
@@ -161,16 +163,21 @@ def _solve_on(model, guess: CycleSolution, phases: tuple[Phase, ...], theta: flo
 
 
 def _mesh_doubled(model, sol: CycleSolution, phases: tuple[Phase, ...], theta: float, E1: float,
-                  E2: float) -> dict:
-    """The cycle re-solved on `phases` (its own with every phase's intervals doubled): J must
-    move < MESH_TOL."""
+                  E2: float) -> tuple[dict, CycleSolution]:
+    """(check, the doubled solution): the cycle re-solved on `phases` (its own with every phase's
+    intervals doubled): J must move < MESH_TOL."""
     fine = _solve_on(model, sol, phases, theta, E1, E2, sol.period_m, sol.phase_shares)
     if not fine.converged:
-        return {"ok": False, "status": fine.status}
+        return {"ok": False, "status": fine.status}, fine
     rel = (fine.cost_N_per_m - sol.cost_N_per_m) / sol.cost_N_per_m
-    return {"ok": bool(abs(rel) <= MESH_TOL), "n_intervals": int(sol.n_intervals),
-            "n_intervals_doubled": int(fine.n_intervals), "cost_doubled_N_per_km": float(fine.cost_N_per_m * 1e3),
-            "cost_rel_diff": float(rel), "limit_rel": MESH_TOL}
+    return ({"ok": bool(abs(rel) <= MESH_TOL), "n_intervals": int(sol.n_intervals),
+             "n_intervals_doubled": int(fine.n_intervals), "cost_doubled_N_per_km": float(fine.cost_N_per_m * 1e3),
+             "cost_rel_diff": float(rel), "limit_rel": MESH_TOL}, fine)
+
+
+def _doubled(sol: CycleSolution, throttle: dict) -> tuple[Phase, ...]:
+    return tuple(Phase(2 * n, throttle[k], k, switching.PHASE_GRADING)
+                 for n, k in zip(sol.phase_intervals, sol.phase_labels, strict=True))
 
 
 def realisable_cycle(model, theta_N_per_s: float, E1_m: float, dE_m: float, transitions: Transitions,
@@ -206,10 +213,17 @@ def realisable_cycle(model, theta_N_per_s: float, E1_m: float, dE_m: float, tran
     if not sol.converged:
         out.reason = f"the periodic NLP from the relaxation cycle did not converge ({sol.status})"
         return out
-    doubled = tuple(Phase(2 * ph_n, throttle[k], k, switching.PHASE_GRADING)
-                    for ph_n, k in zip(sol.phase_intervals, sol.phase_labels, strict=True))
-    out.checks = {"reintegration": reintegration_check(model, sol),
-                  "mesh": _mesh_doubled(model, sol, doubled, theta_N_per_s, E1, E2),
+    # refined while mesh doubling moves J by more than MESH_TOL: the doubled solution is the more
+    # accurate one, and its own doubling is its check
+    for _ in range(MAX_REFINEMENTS + 1):
+        mesh, fine = _mesh_doubled(model, sol, _doubled(sol, throttle), theta_N_per_s, E1, E2)
+        if mesh["ok"] or not fine.converged or fine.n_intervals > MAX_REFINED_INTERVALS:
+            break
+        out.attempts.append(f"mesh doubling moved J by {mesh['cost_rel_diff']:+.1e}: refined to N={fine.n_intervals}, "
+                            f"J {fine.cost_N_per_m * 1e3:.4f} N/km")
+        sol = fine
+    out.solution = sol
+    out.checks = {"reintegration": reintegration_check(model, sol), "mesh": mesh,
                   "throttle_bounds": {k: list(v) for k, v in throttle.items()}}
     failed = [k for k in ("reintegration", "mesh") if not out.checks[k].get("ok")]
     if failed:

@@ -212,8 +212,8 @@ def degeneracy(transitions: Transitions, transients: TransientTable, E1_m: float
                cost_N_per_m: float, dE_min_m: float | None) -> list[str]:
     """Why the optimum (E1, dE) (m) of zeroth-order cost J (N/m) is not a relaxation cycle, one
     line each (empty: it is one): on the dE bound `dE_min_m` (None: dE was given), J within
-    DEGENERATE_REL of the chattering cost at E1, or J_A(E2) / J_C(E1) splined from a clipped
-    intercept."""
+    DEGENERATE_REL of the chattering cost at E1, or J_A(E2) / J_C(E1) resting on a clipped
+    intercept (`TransientTable.on_clipped`)."""
     out = []
     if dE_min_m is not None and dE_m - dE_min_m <= ON_BOUND_M:
         out.append(f"dE {dE_m:.0f} m rests on its lower bound {dE_min_m:.0f} m")
@@ -223,7 +223,8 @@ def degeneracy(transitions: Transitions, transients: TransientTable, E1_m: float
                    f"{c_ch * 1e3:.4f} N/km at E1: chattering, not a relaxation cycle")
     on = [f"E{k} {e / 1e3:.2f} km" for k, e in ((1, E1_m), (2, E1_m + dE_m)) if transients.on_clipped(e)[0]]
     if on:
-        out.append(f"its transient cost at {', '.join(on)} is splined from a clipped (negative) intercept")
+        out.append(f"its transient cost at {', '.join(on)} rests on a clipped (negative) intercept: zero within "
+                   "that fit's uncertainty")
     return out
 
 

@@ -626,13 +626,19 @@ class TransientTable:
         return (flags[i] & flags[i - 1]) if how is all else (flags[i] | flags[i - 1])
 
     def on_clipped(self, energy_m) -> np.ndarray:
-        """Whether J_A(E) at E (m) is splined from a clipped intercept (E within the spline
-        interval beside a clipped energy): a cycle resting there rests on fit error set to 0."""
+        """Whether J_A(E) at E (m) rests on a clipped intercept: E within the spline interval
+        beside a clipped energy, and J_A(E) no larger than that clipped fit's uncertainty (N),
+        so that within its own error it is the zero the clipping set (a cycle resting there
+        costs its transients nothing: the splice's limit of chattering)."""
         e = np.atleast_1d(np.asarray(energy_m, float))
-        clipped = np.array([any(abs(g - c) < 1e-6 for c in self.clipped_energies_m) for g in self.energies_m], bool)
-        if not clipped.any():
+        grid = self.energies_m
+        unc = np.array([s.intercept_uncertainty_N if any(abs(s.energy_m - c) < 1e-6 for c in self.clipped_energies_m)
+                        else np.nan for s in self.sweeps])
+        if not np.isfinite(unc).any():
             return np.zeros(e.shape, bool)
-        return self._bracket(e, clipped, any)
+        i = np.clip(np.searchsorted(grid, e), 1, len(grid) - 1)
+        bound = np.fmax(unc[i], unc[i - 1])
+        return np.isfinite(bound) & (np.asarray(self.cost_N(e), float) <= bound)
 
     def to_json(self) -> list[dict]:
         """The sweeps as TransientSweep.to_json."""

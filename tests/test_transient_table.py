@@ -138,7 +138,10 @@ def test_a_clean_confirmed_negative_intercept_is_clipped():
     s = tt.sweeps[10]
     assert s.intercept_N == pytest.approx(-0.22, abs=1e-6) and s.usable
     assert tt.clipped_energies_m == [s.energy_m] and tt.cost_N(s.energy_m) == pytest.approx(0.0, abs=1e-12)
+    # near the clipped energy J_A is the clipped zero within its fit's uncertainty; a neighbour's
+    # positive intercept further on is not
     assert tt.on_clipped(np.array([s.energy_m - 10.0]))[0] and not tt.on_clipped(np.array([12000.0]))[0]
+    assert not tt.on_clipped(np.array([tt.energies_m[9] + 10.0]))[0]
     assert any("clipped to 0" in n for n in tt.notes)
 
 
