@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
 
 from .figures import save_figure  # noqa: E402
+from .theta import plan_tag  # noqa: E402
 from .transients import linear_fit  # noqa: E402
 
 
@@ -156,7 +157,7 @@ def write_relaxation_figures(result, out_dir, tag: str | None = None, model=None
     """All relaxation figures for one result; `model` (optional) gives Mach in figure 14."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    tag = tag or f"{result.aircraft}_theta{result.theta_N_per_s / G0_M_PER_S2:.2g}kgs".replace(".", "p")
+    tag = tag or plan_tag(result.aircraft, result.theta_N_per_s)
     paths = fig_transitions(result, out, tag) + fig_transients(result, out, tag) + fig_cost_map(result, out, tag)
     paths += fig_best_cycle(result, out, tag, model=model, command_altitudes=command_altitudes)
     return paths

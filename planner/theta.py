@@ -31,3 +31,19 @@ def parse_theta(text: str | float | int) -> float:
     if not math.isfinite(value) or value < 0:
         raise ValueError(f"theta {text!r} must be finite and >= 0; allowed: {ALLOWED}")
     return value * THETA_UNITS.get(unit, 1.0)
+
+
+def theta_tag(theta_N_per_s: float) -> str:
+    """theta as every folder, file and recording name writes it, in N/s with its unit:
+    `theta15.69N_per_s` (1.6 kg/s), `theta0.00N_per_s`."""
+    return f"theta{theta_N_per_s:.2f}N_per_s"
+
+
+def plan_tag(aircraft: str, theta_N_per_s: float) -> str:
+    """One plan's name in folders, files and recordings: `F4PM_theta15.69N_per_s`."""
+    return f"{aircraft}_{theta_tag(theta_N_per_s)}"
+
+
+def plan_title(aircraft: str, theta_N_per_s: float) -> str:
+    """One plan's name in views and legends, theta in both units: `F4PM, θ 15.69 N/s (1.60 kg/s)`."""
+    return f"{aircraft}, θ {theta_N_per_s:.2f} N/s ({theta_N_per_s / G0_M_PER_S2:.2f} kg/s)"

@@ -7,7 +7,6 @@ closes it before returning, so no data are lost when the pool ends its processes
 """
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,13 +17,13 @@ from aircraft.fileio import strict_json, write_atomic
 from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
-from planner.dynamics import specific_energy_m
 from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.hodograph import hodographs
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, plan_figures
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
+from planner.theta import plan_tag, plan_title, theta_tag
 
 from .conditions import FlightConditions
 from .envelope import planned_flight_time_s
@@ -32,14 +31,14 @@ from .executor import open_pool
 from .measurement import energy_cost_at, measure, measured_switches
 from .method_table import segment_breakdown
 from .plan_cache import PlanKey, plan_cache
-from .recording import PLANNED_COLOUR, Event, Series, write_flight
+from .recording import HodographCurves, PlanCurves, hold_energy_m, write_flight_recording
 from .status import flight_status
 
 SIMULATORS = ("jsbsim", "pointmass")
 # hodographs drawn into plan.rrd per plan, spread over the energy range
-PLAN_RRD_HODOGRAPHS = 12
+PLAN_RRD_HODOGRAPHS = 8
 QUICK_PLAN_RRD_HODOGRAPHS = 6
-HODOGRAPH_LINES = 24       # altitude lines drawn per hodograph
+HODOGRAPH_LINES = 12       # altitude lines drawn per hodograph
 
 
 # how often the driver loops look up from waiting (s): Ctrl-C is seen within this
@@ -88,7 +87,7 @@ class PlanOutcome:
     plan: dict                               # Plan.to_json()
     profiles: list[PlannedProfile]
     skipped: list[dict]                      # methods/pairs not flown, with the reason
-    plan_series: dict                        # for plan.rrd (energies, curves, hodographs)
+    plan_series: dict                        # for plan.rrd (`plan_series`)
     figures: list[str]
     wall_s: float
     # (method, label) -> (energy drawn at in m, (E_lo, E_hi) span in m or None), for the figure
@@ -109,8 +108,7 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles,
                                checked=True, refusal=f.refusal) for f in flights]
     skipped = [{"method": n.method, "label": n.label, "reason": n.reason} for n in not_flown]
-    tag = f"{job.aircraft}_theta{job.theta_N_per_s:.2f}"
-    fig_dir = Path(job.out_dir) / "figures" / tag
+    fig_dir = Path(job.out_dir) / "figures" / plan_tag(job.aircraft, job.theta_N_per_s)
     figures = []
     if job.figures:
         drawn = cache.figures(model, key, lambda folder: plan_figures(plan, model, folder))
@@ -123,26 +121,43 @@ def plan_one(job: PlanJob) -> PlanOutcome:
 
 
 def plan_series(model, plan: Plan, quick: bool, with_hodographs: bool = True) -> dict:
-    """The arrays of plan.rrd: cost curves (N/km), command altitudes (m) and, `with_hodographs`,
-    hodographs at a few energies (`rrd_hodographs`, about 1 s of work)."""
+    """What plan.rrd draws of one plan: its curves (`recording.PlanCurves`: costs in N/km,
+    command altitudes in m, the relaxation cycle's and the periodic cycle's energy spans at their
+    costs), with `with_hodographs` hodographs at a few energies (`rrd_hodographs`, about 1 s of
+    work), and the periodic optimum (`periodic_series`)."""
     ch = plan.chattering.points
-    hods = rrd_hodographs(model, plan, quick) if with_hodographs else []
-    return {
-        "energy_m": np.asarray(plan.steady.energy_m, float),
-        "curves": {"steady_state": np.array([p.cost_N_per_m * 1e3 if p.feasible else np.nan
-                                             for p in plan.steady.points]),
-                   "chattering": np.array([p.cost_N_per_m * 1e3 if p.feasible else np.nan for p in ch])},
-        "command_altitudes": {
-            "h_c0_coast": np.array([p.coast.altitude_m if p.feasible and p.coast else np.nan for p in ch]),
-            "h_c1_thrust": np.array([p.thrust.altitude_m if p.feasible and p.thrust else np.nan for p in ch])},
-        "hodographs": hods,
-        "periodic": periodic_series(model, plan),
-    }
+    periodic = periodic_series(model, plan)
+    curves = PlanCurves(
+        tag=plan_tag(plan.aircraft, plan.theta_N_per_s), title=plan_title(plan.aircraft, plan.theta_N_per_s),
+        energy_m=np.asarray(plan.steady.energy_m, float),
+        costs={"steady state": np.array([p.cost_N_per_m * 1e3 if p.feasible else np.nan for p in plan.steady.points]),
+               "chattering bound": np.array([p.cost_N_per_m * 1e3 if p.feasible else np.nan for p in ch])},
+        command_altitudes={
+            "h_c0 (coast, A)": np.array([p.coast.altitude_m if p.feasible and p.coast else np.nan for p in ch]),
+            "h_c1 (thrust, B)": np.array([p.thrust.altitude_m if p.feasible and p.thrust else np.nan for p in ch])},
+        spans=energy_spans(plan, periodic))
+    return {"curves": curves, "hodographs": rrd_hodographs(model, plan, quick) if with_hodographs else [],
+            "periodic": periodic}
 
 
-def rrd_hodographs(model, plan: Plan, quick: bool) -> list:
-    """Hodographs at a few energies over the plan's range, as [(E in m, [lines of (r, c)], hull (r, c))]
-    with the rate r = dE/dR dimensionless and the cost c in N/km; a line per few grid altitudes."""
+def energy_spans(plan: Plan, periodic: dict | None) -> dict[str, tuple[float, float, float]]:
+    """The energy spans (E_lo m, E_hi m, cost N/km) drawn over the cost curves: the relaxation
+    cycle's E1 to E2 at its zeroth-order cost, the periodic cycle's energy range at its cost."""
+    out = {}
+    rx = plan.relaxation
+    if rx is not None and rx.feasible:
+        out["relaxation cycle E1 to E2 (zeroth order)"] = (float(rx.E1_m), float(rx.E1_m + rx.dE_m),
+                                                           float(rx.cost_N_per_m * 1e3))
+    if periodic is not None:
+        name = "periodic cycle" if periodic["beats_steady"] else "best non-steady cycle"
+        e = periodic["energy_m"]
+        out[f"{name}'s energy span"] = (float(np.min(e)), float(np.max(e)), periodic["cost_N_per_km"])
+    return out
+
+
+def rrd_hodographs(model, plan: Plan, quick: bool) -> list[HodographCurves]:
+    """Hodographs at a few energies over the plan's range (`recording.HodographCurves`: the rate
+    r = dE/dR in m/m, the cost c in N/km), a line per few grid altitudes."""
     out = []
     lo, hi = plan.energy_range_m
     energies = np.linspace(lo, hi, QUICK_PLAN_RRD_HODOGRAPHS if quick else PLAN_RRD_HODOGRAPHS)
@@ -151,7 +166,12 @@ def rrd_hodographs(model, plan: Plan, quick: bool) -> list:
                  for i in range(0, len(hg.altitude_m), max(1, len(hg.altitude_m) // HODOGRAPH_LINES))]
         lines = [line[np.all(np.isfinite(line), axis=1)] for line in lines]
         hull = np.column_stack([hg.hull_energy_rate, hg.hull_cost_N_per_m * 1e3])
-        out.append((float(E), [line for line in lines if len(line) >= 2], hull))
+        cp = hg.chattering
+        tangent = cp.feasible and not cp.convex
+        out.append(HodographCurves(
+            float(E), [line for line in lines if len(line) >= 2], hull,
+            coast=(cp.coast.energy_rate_m_per_m, cp.coast.cost_N_per_m * 1e3) if tangent and cp.coast else None,
+            thrust=(cp.thrust.energy_rate_m_per_m, cp.thrust.cost_N_per_m * 1e3) if tangent and cp.thrust else None))
     return out
 
 
@@ -192,11 +212,6 @@ def flown_energy(model, profile: Profile) -> tuple[float, tuple[float, float] | 
     if s.law == "hold":
         return hold_energy_m(model, s.altitude_m, s.mach), None
     return (s.energy_m, None) if s.energy_m is not None else None
-
-
-def hold_energy_m(model, altitude_m: float, mach: float) -> float:
-    """Specific energy (m) of flight at (altitude m, Mach) in the model's atmosphere."""
-    return float(specific_energy_m(altitude_m, mach * float(model.sound_speed_m_s(altitude_m))))
 
 
 # -- flights ------------------------------------------------------------------------------------
@@ -273,67 +288,10 @@ def fly_one(job: FlightJob) -> dict:
     return row
 
 
-def planned_energy(profile: Profile, history: dict, model) -> np.ndarray:
-    """The energy (m) the profile plans at each recorded row: a hold's energy in the model's
-    atmosphere, a track's frozen energy; NaN on command segments (there the law follows the
-    flown energy down or up its table)."""
-    seg = np.nan_to_num(history["segment"], nan=-1).astype(int)
-    out = np.full(len(seg), np.nan)
-    for i, s in enumerate(profile.segments):
-        if s.law == "hold":
-            out[seg == i] = hold_energy_m(model, s.altitude_m, s.mach)
-        elif s.law == "track" and s.energy_m is not None:
-            out[seg == i] = s.energy_m
-    return out
-
-
-def write_flight_recording(path: Path, profile: Profile, res, model) -> None:
-    """The flight's Rerun recording: planned and flown channels, the path, switches as events."""
-    h = res.history
-    t = h["time_s"]
-    if len(t) < 2:  # failed before it flew: a recording that says why
-        t = np.zeros(0)
-        h = {k: np.zeros(0) for k in h}
-    th = res.theta_N_per_s
-    cost = h["fuel_N"] + th * t
-    planned = {"altitude": h["altitude_cmd_m"], "flight_path_angle": np.degrees(h["gamma_cmd_rad"]),
-               "thrust_fraction": h["thrust_fraction_cmd"], "mach": h["mach_cmd"],
-               "energy": planned_energy(profile, h, model)}
-    series = [
-        Series("altitude/flown", "flown altitude (m)", h["altitude_m"]),
-        Series("altitude/planned", "planned altitude (m)", planned["altitude"], PLANNED_COLOUR),
-        Series("energy/flown", "flown energy (m)", h["energy_m"]),
-        Series("energy/planned", "planned energy (m)", planned["energy"], PLANNED_COLOUR),
-        Series("mach/flown", "flown Mach", h["mach"]),
-        Series("mach/planned", "held Mach (hold segments)", planned["mach"], PLANNED_COLOUR),
-        Series("flight_path_angle/flown", "flown gamma (deg)", np.degrees(h["gamma_rad"])),
-        Series("flight_path_angle/planned", "commanded gamma (deg)", planned["flight_path_angle"], PLANNED_COLOUR),
-        Series("thrust_fraction/flown", "produced thrust fraction", h["thrust_fraction"]),
-        Series("thrust_fraction/planned", "commanded thrust fraction", planned["thrust_fraction"], PLANNED_COLOUR),
-        Series("lever/flown", "JSBSim lever" if res.simulator == "jsbsim" else "lever (model map)", h["lever"]),
-        Series("fuel_flow/flown", "fuel the tanks lose (N/s)", h["fuel_flow_N_per_s"]),
-        Series("fuel_flow/unlagged", "unlagged fuel flow JSBSim computes (N/s)", h["unlagged_fuel_flow_N_per_s"]),
-        Series("fuel_flow/model_check", "model check: identified model's steady F (N/s)",
-               h["model_fuel_flow_N_per_s"], PLANNED_COLOUR),
-        Series("speed/flown", "true airspeed (m/s)", h["speed_m_s"]),
-        Series("cumulative_cost/flown", "fuel + theta t (N)", cost),
-        Series("tracking_error/altitude", "altitude - command (m)", h["altitude_m"] - h["altitude_cmd_m"]),
-    ]
-    pos = np.column_stack([h["range_m"], np.zeros_like(t), h["altitude_m"]])
-    events = [Event(s.time_s, s.range_m, f"cycle {s.cycle} segment {s.segment} "
-                    f"({profile.segments[s.segment].label}) at E {s.energy_m:.0f} m, h {s.altitude_m:.0f} m")
-              for s in res.switches if 0 <= s.segment < len(profile.segments)]
-    if res.status != "ok":
-        events.append(Event(float(t[-1]) if len(t) else 0.0, float(h["range_m"][-1]) if len(t) else 0.0,
-                            f"FAILED: {res.failure_reason}"))
-    rid = f"{profile.aircraft}-{profile.method}-{res.simulator}-{os.getpid()}-{time.time_ns()}"
-    write_flight(path, rid, t, h["range_m"], pos, series, events)
-
-
 def rrd_name(pp: PlannedProfile, sim: str) -> str:
-    """The recording's file name: aircraft, method, label, theta (N/s) and simulator."""
+    """The recording's file name: aircraft, method, label, theta (`planner.theta.theta_tag`) and simulator."""
     label = "".join(c if c.isalnum() else "_" for c in pp.label).strip("_")
-    return f"{pp.aircraft}_{pp.method}_{label}_theta{pp.theta_N_per_s:.2f}_{sim}.rrd"
+    return f"{pp.aircraft}_{pp.method}_{label}_{theta_tag(pp.theta_N_per_s)}_{sim}.rrd"
 
 
 def _flight_jobs(plan: PlanOutcome, out_dir: Path, figures: bool = True) -> list[FlightJob]:

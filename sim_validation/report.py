@@ -8,6 +8,7 @@ import numpy as np
 from aircraft.fileio import strict_json, write_atomic, write_json_atomic
 from aircraft.units import G0_M_PER_S2
 from planner.paper import PAPER_TABLE1, table1_row
+from planner.theta import plan_tag
 
 from .flight_figures import cost_vs_energy_with_flights
 from .method_table import markdown_lines, method_table, segment_lines
@@ -150,21 +151,13 @@ def summary_table(rep: dict) -> str:
 
 
 def write_plan_recording(path: Path, plans) -> None:
-    """plan.rrd of the first plan (default aircraft, first theta) plus the curves and periodic optima of
-    the same aircraft's other thetas."""
+    """plan.rrd of the first plan's aircraft: every theta's curves and periodic optimum, the
+    first plan's hodographs (default aircraft, first theta)."""
     first = plans[0]
-    curves, cmds, periodic = {}, {}, {}
-    for p in plans:
-        tag = f"{p.aircraft}_theta{p.theta_N_per_s:.2f}"
-        if p.aircraft != first.aircraft:
-            continue
-        for k, v in p.plan_series["curves"].items():
-            curves[f"{tag}/{k}"] = v
-        for k, v in p.plan_series["command_altitudes"].items():
-            cmds[f"{tag}/{k}"] = v
-        periodic[tag] = p.plan_series.get("periodic")
-    write_plan(path, f"plan-{first.aircraft}", first.plan_series["energy_m"], curves, cmds,
-               first.plan_series["hodographs"], periodic)
+    mine = [p for p in plans if p.aircraft == first.aircraft]
+    write_plan(path, f"plan-{first.aircraft}", [p.plan_series["curves"] for p in mine],
+               first.plan_series["hodographs"], first.plan_series["curves"].title,
+               {p.plan_series["curves"].tag: p.plan_series.get("periodic") for p in mine})
 
 
 def write_report(out: Path, rep: dict) -> None:
@@ -197,7 +190,7 @@ def write_validation(out: Path, result: dict, inputs: dict) -> dict:
     rep["plan_rrd"] = str(out / "plan.rrd")
     for p in result["plans"] if result["figures"] else []:
         rows = [r for r in rep["runs"] if r["aircraft"] == p.aircraft and r["theta_N_per_s"] == p.theta_N_per_s]
-        f = cost_vs_energy_with_flights(out / "figures" / f"{p.aircraft}_theta{p.theta_N_per_s:.2f}" /
+        f = cost_vs_energy_with_flights(out / "figures" / plan_tag(p.aircraft, p.theta_N_per_s) /
                                         "cost_vs_energy_flown.png", p.plan, rows, p.flown_energies)
         rep.setdefault("figures", []).append(str(f))
     write_report(out, rep)

@@ -38,8 +38,9 @@ class ThetaSweep:
 
 
 def plan_prefix(aircraft: str, quick: bool, theta_N_per_s: float) -> str:
-    """The deterministic id prefix of one plan: aircraft, preset, theta in N/s."""
-    return f"{aircraft}/{'quick' if quick else 'full'}/theta{theta_N_per_s:.6g}"
+    """The deterministic id prefix of one plan: aircraft, preset, theta in N/s (its unit in the
+    name, as in every file name: planner.theta.theta_tag; six digits, so that ids stay distinct)."""
+    return f"{aircraft}/{'quick' if quick else 'full'}/theta{theta_N_per_s:.6g}N_per_s"
 
 
 def theta_tasks(sweep: ThetaSweep, finished: dict[str, dict]) -> tuple[list[Task], int]:

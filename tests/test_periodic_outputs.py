@@ -1,17 +1,19 @@
-"""The periodic optimum's outputs without planning: its series in plan.rrd read back against what
-was logged (the one-period channels on the integer `period_range_m` timeline, J(P) on `period_m`,
-the reference costs constant over the sweep), and the thrust-arc runs the figures and the
-recording colour by, on a hand-made throttle history."""
+"""The periodic optimum's outputs without planning: its plots in plan.rrd read back against what
+was logged (the one-period curves against the range, J(P) against the period, the reference
+costs constant over the sweep, the thrust arcs of the cycle in Mach), and the thrust-arc runs the
+figures and the recording colour by, on a hand-made throttle history."""
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
+from rrd_read import blueprint, static
 
 from planner.periodic_figures import thrust_arcs
-from sim_validation.recording import _arc_strips, write_plan
+from sim_validation.recording import MACH_SCALE, PERIODIC_ALONG, PlanCurves, _arc_strips, periodic_plots, write_plan
 
-TAG = "F4PM_theta0.00"
+TAG = "F4PM_theta0.00N_per_s"
 
 
 def _series():
@@ -30,36 +32,41 @@ def _series():
             "reference_N_per_km": {"steady state": 42.1, "global relaxed bound": 38.9}}
 
 
-def _scalars(path, entity, timeline):
-    t, v = [], []
-    for ch in RrdReader(str(path)).stream().filter(content=entity, is_static=False, components="Scalars:scalars"):
-        b = ch.to_record_batch()
-        t.append(b.column(timeline).to_numpy().astype("int64"))
-        v.append(np.concatenate([np.asarray(x, float) for x in b.column("Scalars:scalars").to_pylist()]))
-    return np.concatenate(t), np.concatenate(v)
+def _strip(path, entity):
+    """The one static line strip of `entity` as an (N, 3) array of scene points."""
+    (strip,) = static(path, entity, "LineStrips3D:strips")
+    return np.asarray(strip)
 
 
 def test_plan_recording_holds_the_periodic_series(tmp_path):
     rr.set_strict_mode(True)
     ps = _series()
     path = tmp_path / "plan.rrd"
-    write_plan(path, "test", np.array([6e3, 11e3, 17e3]), {"steady_state": np.array([45.0, 42.0, 44.0])},
-               {"h_c0_coast": np.array([8e3, 9e3, 10e3])}, [], {TAG: ps, "F4PM_theta15.69": None})
+    curves = PlanCurves(TAG, "F4PM, theta 0", np.array([6e3, 11e3, 17e3]),
+                        {"steady state": np.array([45.0, 42.0, 44.0])}, {"h_c0": np.array([8e3, 9e3, 10e3])})
+    write_plan(path, "test", [curves], [], "F4PM", {TAG: ps, "F4PM_theta15.69N_per_s": None})
     summary = RrdReader(str(path)).store().summary()
     for e in ("thrust", "coast", "relaxation", "steady"):
         assert f"/periodic_cycle/{TAG}/{e} " in summary, e
     assert "theta15.69" not in summary          # a plan without a cycle logs none
-    t, v = _scalars(path, f"/periodic_along/energy_km/{TAG}", "period_range_m")
-    np.testing.assert_array_equal(t, np.round(ps["range_m"]).astype(int))
-    np.testing.assert_allclose(v, ps["energy_m"] / 1e3)
-    t, v = _scalars(path, f"/periodic_cost/{TAG}/sweep", "period_m")
-    np.testing.assert_array_equal(t, [20000, 40000, 80000, 150000])
-    np.testing.assert_allclose(v, ps["sweep_cost_N_per_km"])
-    t, v = _scalars(path, f"/periodic_cost/{TAG}/reference_1", "period_m")   # the bound over all periods
-    np.testing.assert_array_equal(t, [20000, 150000])
-    np.testing.assert_allclose(v, [38.9, 38.9])
-    t, v = _scalars(path, f"/periodic_cost/{TAG}/free_period", "period_m")
-    assert list(t) == [90000] and list(v) == [40.0]
+    plots = periodic_plots({TAG: ps})
+    # the planar plots hold the data in their axes' units times their scales
+    e = _strip(path, f"/periodic_along/energy_km/{TAG}")
+    np.testing.assert_allclose(e[:, 0], ps["range_m"] / 1e3, rtol=1e-6)
+    np.testing.assert_allclose(e[:, 2] / plots["energy_km"].z.scale, ps["energy_m"] / 1e3, rtol=1e-6)
+    j = _strip(path, f"/periodic_cost/{TAG}/sweep")
+    np.testing.assert_allclose(j[:, 0], [20, 40, 80, 150], rtol=1e-6)
+    np.testing.assert_allclose(j[:, 2] / plots["cost"].z.scale, ps["sweep_cost_N_per_km"], rtol=1e-6)
+    ref = _strip(path, f"/periodic_cost/{TAG}/reference_1")   # the bound over all periods
+    np.testing.assert_allclose(ref[:, 0], [20, 150], rtol=1e-6)
+    np.testing.assert_allclose(ref[:, 2] / plots["cost"].z.scale, [38.9, 38.9], rtol=1e-6)
+    free = np.asarray(static(path, f"/periodic_cost/{TAG}/free_period", "Points3D:positions"))
+    np.testing.assert_allclose(free[0, [0, 2]], [90.0, 40.0 * plots["cost"].z.scale], rtol=1e-6)
+    cycle = np.vstack([np.asarray(x) for x in static(path, f"/periodic_cycle/{TAG}/thrust", "LineStrips3D:strips")])
+    assert cycle[:, 0] / MACH_SCALE == pytest.approx(ps["mach"][31:63], rel=1e-6)
+    views, _ = blueprint(path)
+    assert {v.origin for v in views.values() if v.kind == "3D"} == {
+        "/hodograph", "/periodic_cycle", "/periodic_cost", *(f"/periodic_along/{k}" for k, _, _ in PERIODIC_ALONG)}
 
 
 def test_thrust_arcs_split_at_the_switches():

@@ -1,31 +1,199 @@
-"""Rerun recordings read back: entities, row counts, and the logged physics against the report."""
+"""Rerun recordings read back: the layout each opens on (the default blueprint: views, visible
+ranges, cameras, panels, the path's exaggeration), entities, row counts, and the logged physics
+against the report."""
+import json
+import math
+
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
+from rrd_read import blueprint, scalars, static
+from test_flights import RELAX_LINES, relaxation_like
 
+from aircraft.tables import load_model
+from planner.hodograph import chattering_points
+from planner.plan import compute_plan
+from planner.steady_profile import steady_profile
 from sim_validation.jsbsim_runner import DEFAULT_RECORD_HZ
-from sim_validation.pointmass_runner import DEFAULT_DT_S
+from sim_validation.planar_view import FOV_Y_RAD
+from sim_validation.pointmass_runner import DEFAULT_DT_S, fly_pointmass
+from sim_validation.recording import (
+    FLIGHT_PATH_ASPECT,
+    FLIGHT_VIEWS,
+    HODOGRAPH_ASPECT,
+    write_flight_recording,
+    write_plan,
+)
 
 RECORD_HZ = {"jsbsim": DEFAULT_RECORD_HZ, "pointmass": 1.0 / DEFAULT_DT_S}   # the runners' row rates
 
 FLOWN = ["altitude/flown", "altitude/planned", "energy/flown", "mach/flown", "flight_path_angle/flown",
          "thrust_fraction/flown", "thrust_fraction/planned", "lever/flown", "fuel_flow/flown", "fuel_flow/unlagged",
          "cumulative_cost/flown", "tracking_error/altitude", "speed/flown"]
+WHOLE = (("Infinite", None), ("Infinite", None))
 
 
 def _scalars(path, entity):
-    """(time_s, values) of one scalar entity, concatenated over its chunks."""
-    ts, vs = [], []
-    for ch in RrdReader(str(path)).stream().filter(content="/" + entity, is_static=False,
-                                                   components="Scalars:scalars"):
-        b = ch.to_record_batch()
-        t = b.column("time").to_numpy().astype("int64") / 1e9
-        v = np.concatenate([np.asarray(x, float) for x in b.column("Scalars:scalars").to_pylist()])
-        ts.append(t)
-        vs.append(v)
-    t, v = np.concatenate(ts), np.concatenate(vs)
-    o = np.argsort(t, kind="stable")
-    return t[o], v[o]
+    """(time_s, values) of one scalar entity of a flight recording."""
+    return scalars(path, "/" + entity, "time")
+
+
+def _in_view(eye: dict, aspect: float, points: np.ndarray) -> np.ndarray:
+    """Whether each scene point lies inside the field of view of a camera looking along +y at the
+    plane y = 0 (a planar plot): the half-extents there are d tan(fov/2) high, aspect times that wide."""
+    pos, target = np.asarray(eye["position"]), np.asarray(eye["look_target"])
+    d = target[1] - pos[1]
+    half_h = d * math.tan(FOV_Y_RAD / 2)
+    return (np.abs(points[:, 0] - target[0]) <= aspect * half_h) & (np.abs(points[:, 2] - target[2]) <= half_h)
+
+
+@pytest.fixture(scope="module")
+def flight(tmp_path_factory):
+    """A hand-made relaxation-like cycle (D, A, B, C) flown on the point mass, and its recording."""
+    model = load_model("F4PM")
+    prof = relaxation_like(model, h1=RELAX_LINES["F4PM"][0], h0=RELAX_LINES["F4PM"][1])
+    res = fly_pointmass(prof, cycles=1, model=model)
+    assert res.ok, res.failure_reason
+    path = tmp_path_factory.mktemp("rrd") / "flight.rrd"
+    write_flight_recording(path, prof, res, model)
+    return path, prof, res
+
+
+def test_flight_recording_opens_on_the_whole_flight(flight):
+    path, _, _ = flight
+    views, panels = blueprint(path)
+    series = {n: v for n, v in views.items() if v.kind == "TimeSeries"}
+    assert set(series) == set(FLIGHT_VIEWS.values())
+    for v in series.values():
+        assert v.properties["TimeAxis"]["view_range"] == WHOLE, v.name     # the x axis over the whole flight
+        ranges = {r["timeline"]: r["range"] for r in v.properties["VisibleTimeRanges"]["ranges"]}
+        assert set(ranges) == {"time", "range_m"}                            # all data on both timelines
+        assert all(r == {"start": None, "end": None} for r in ranges.values())
+    assert panels["time_panel"]["state"] == "expanded" and panels["time_panel"]["timeline"] == "time"
+    assert panels["blueprint_panel"]["state"] == "collapsed" and panels["selection_panel"]["state"] == "collapsed"
+    assert views["segment switches"].kind == "TextLog"
+
+
+def test_flight_path_is_exaggerated_as_its_name_says_and_framed_whole(flight):
+    path, prof, res = flight
+    views, _ = blueprint(path)
+    (view,) = [v for v in views.values() if v.kind == "3D"]
+    assert view.origin == "/path" and view.properties["LineGrid3D"]["visible"] is False
+    k = float(view.name.split("altitude ×")[1])
+    assert k in (1, 2, 5, 10, 20, 50, 100)
+    # the drawn path against the recorded altitude and range: z = k h (km), x = range (km)
+    t, h = _scalars(path, "altitude/flown")
+    rng, _ = scalars(path, "/altitude/flown", "range_m")
+    flown = np.asarray(static(path, "/path/flown", "LineStrips3D:strips")[0])
+    np.testing.assert_allclose(flown[:, 2], k * h / 1e3, rtol=1e-6)
+    np.testing.assert_allclose(flown[:, 0], rng / 1e3, atol=5e-4)         # range_m is in whole metres
+    # a 1.5 km swing over ~100 km is not flat: drawn 1/7.5 to 1/3 of the range (1-2-5 steps)
+    aspect = np.ptp(flown[:, 2]) / np.ptp(flown[:, 0])
+    assert 1 / 7.5 <= aspect <= 1 / 3 + 1e-9, aspect
+    planned = np.vstack([np.asarray(s) for s in static(path, "/path/planned", "LineStrips3D:strips")])
+    np.testing.assert_allclose(np.sort(planned[:, 2]), np.sort(k * res.history["altitude_cmd_m"] / 1e3), rtol=1e-6)
+    eye = view.properties["EyeControls3D"]
+    assert eye["eye_up"] == [0.0, 0.0, 1.0] and eye["position"][1] < 0.0     # square on, altitude up
+    assert _in_view(eye, FLIGHT_PATH_ASPECT, np.vstack([flown, planned])).all()
+    # the switches marked where the runner switched, labelled by the segment entered
+    marks = np.asarray(static(path, "/path/switches", "Points3D:positions"))
+    labels = static(path, "/path/switches", "Points3D:labels")
+    sw = [s for s in res.switches if 0 <= s.segment < len(prof.segments)]
+    assert labels == [prof.segments[s.segment].label for s in sw] and set(labels) == {"A", "B", "C", "D"}
+    np.testing.assert_allclose(marks[:, 0], [s.range_m / 1e3 for s in sw], rtol=1e-6)
+    np.testing.assert_allclose(marks[:, 2], [k * s.altitude_m / 1e3 for s in sw], rtol=1e-6)
+    assert _in_view(eye, FLIGHT_PATH_ASPECT, marks).all()
+
+
+@pytest.fixture(scope="module")
+def plan_rrd(tmp_path_factory):
+    """plan.rrd of a small F4PM plan at theta = 0 (steady state and chattering on 9 energies,
+    its hodographs) beside a made-up second plan with a relaxation span."""
+    from sim_validation.pipeline import plan_series
+
+    model = load_model("F4PM")
+    plan = compute_plan(model, 0.0, (6000.0, 17000.0), 9, methods=(), quick=True)
+    s = plan_series(model, plan, quick=True)
+    other = plan_series(model, plan, quick=True, with_hodographs=False)["curves"]
+    other.tag, other.title = "F4PM_theta15.69N_per_s", "F4PM, made up"
+    other.spans = {"relaxation cycle E1 to E2 (zeroth order)": (8000.0, 13000.0, 41.0)}
+    path = tmp_path_factory.mktemp("rrd") / "plan.rrd"
+    write_plan(path, "test-plan", [s["curves"], other], s["hodographs"], s["curves"].title)
+    return path, model, s
+
+
+def test_plan_recording_opens_on_the_whole_energy_range(plan_rrd):
+    path, _, s = plan_rrd
+    views, panels = blueprint(path)
+    series = [v for v in views.values() if v.kind == "TimeSeries"]
+    assert sorted(v.origin for v in series) == ["/command_altitude/F4PM_theta0.00N_per_s",
+                                                "/command_altitude/F4PM_theta15.69N_per_s",
+                                                "/cost/F4PM_theta0.00N_per_s", "/cost/F4PM_theta15.69N_per_s"]
+    for v in series:
+        assert v.properties["TimeAxis"]["view_range"] == WHOLE, v.name
+        assert v.properties["VisibleTimeRanges"]["ranges"] == [{"timeline": "energy_m",
+                                                                "range": {"start": None, "end": None}}]
+    assert panels["time_panel"]["state"] == "expanded" and panels["time_panel"]["timeline"] == "energy_m"
+    assert panels["blueprint_panel"]["state"] == "collapsed" and panels["selection_panel"]["state"] == "collapsed"
+    e, c = scalars(path, "/cost/F4PM_theta0.00N_per_s/steady_state", "energy_m")
+    assert e[0] == 6000 and e[-1] == 17000 and len(e) == 9
+    e, c = scalars(path, "/cost/F4PM_theta15.69N_per_s/relaxation_cycle_E1_to_E2__zeroth_order", "energy_m")
+    assert list(e) == [8000, 13000] and list(c) == [41.0, 41.0]
+
+
+def test_plan_hodographs_coloured_by_energy_with_their_tangency_points(plan_rrd):
+    path, model, s = plan_rrd
+    views, _ = blueprint(path)
+    (view,) = [v for v in views.values() if v.kind == "3D"]
+    assert view.origin == "/hodograph" and "blue" in view.name and "yellow" in view.name
+    summary = RrdReader(str(path)).store().summary()
+    energies = [h.energy_m for h in s["hodographs"]]
+    assert len(energies) >= 4
+    colours = [static(path, f"/hodograph/E{e:05.0f}m/hull", "LineStrips3D:colors")[0] for e in energies]
+    assert len(set(colours)) == len(energies)                               # one colour per energy
+    # A and B where the chattering points computed on their own put them (r m/km across, c N/km up, 1:1)
+    ref = chattering_points(model, energies, 0.0)
+    eye = view.properties["EyeControls3D"]
+    for e, cp in zip(energies, ref, strict=True):
+        for lab, p in (("A", cp.coast), ("B", cp.thrust)):
+            at = np.asarray(static(path, f"/hodograph/E{e:05.0f}m/{lab}", "Points3D:positions"))
+            np.testing.assert_allclose(at[0], [p.energy_rate_m_per_m * 1e3, 0.0, p.cost_N_per_m * 1e3],
+                                       rtol=2e-3, atol=0.05)
+            assert _in_view(eye, HODOGRAPH_ASPECT, at).all(), (e, lab)
+        assert f"/hodograph/E{e:05.0f}m/lines " in summary
+    labels = static(path, "/hodograph/axes/labels", "Points3D:labels")
+    assert "r (m/km)" in labels and "c (N/km)" in labels
+
+
+def test_simulate_writes_the_recording_asked_for(tmp_path, capsys):
+    from sim_validation.cli import main
+
+    model = load_model("F4PM")
+    prof = tmp_path / "steady.json"
+    steady_profile(model, 0.0, 9000.0, 0.8, range_m=20e3, settling_range_m=5e3).save(prof)
+    rrd = tmp_path / "my flights" / "steady.rrd"
+    assert main(["simulate", str(prof), "--sim", "pointmass", "--rrd", str(rrd), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["rrd"] == str(rrd) and rrd.is_file() and not list(rrd.parent.glob("*.tmp"))
+    views, _ = blueprint(rrd)
+    assert {v.name for v in views.values() if v.kind == "TimeSeries"} == set(FLIGHT_VIEWS.values())
+    t, _ = _scalars(rrd, "altitude/flown")
+    assert t[-1] == pytest.approx(rep["flight_time_s"], abs=0.2)
+    assert main(["simulate", str(prof), "--sim", "pointmass", "--rrd", str(rrd)]) == 0
+    out = capsys.readouterr().out
+    assert f"'{rrd.resolve()}'" in out.splitlines()[-1]                   # quoted for the shell: a space in it
+
+
+@pytest.mark.parametrize("bad, why", [("x.txt", "not a .rrd file name"), ("", "empty path")])
+def test_simulate_refuses_a_bad_rrd_before_flying(bad, why, tmp_path, capsys):
+    from sim_validation.cli import main
+
+    prof = tmp_path / "steady.json"
+    steady_profile(load_model("F4PM"), 0.0, 9000.0, 0.8, range_m=20e3).save(prof)
+    assert main(["simulate", str(prof), "--rrd", str(tmp_path / bad) if bad else ""]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and why in err[0] and "--rrd" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["steady.json"]
 
 
 def test_every_flight_has_a_complete_recording(quick_validation):
@@ -59,7 +227,7 @@ def test_logged_fuel_flow_and_speed_integrate_to_the_report(quick_validation):
         assert rng == pytest.approx(r["range_m"], rel=2e-3), r["rrd"]
 
 
-def test_plan_recording(quick_validation):
+def test_plan_recording_of_the_validation(quick_validation):
     s = RrdReader(str(quick_validation["out"] / "plan.rrd")).store().summary()
     for e in ("/hodograph/points", "/hodograph/hull"):
         assert e in s

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -70,6 +72,22 @@ def output_file(text: str | None, option: str = "--out") -> Path | None:
     if out.exists() and not os.access(out, os.W_OK):
         raise UsageError(f"{option} {text}: exists and is not writable")
     return out
+
+
+def recording_file(text: str | None, option: str) -> Path | None:
+    """A Rerun recording to write (None when not given): a file path ending in .rrd (the viewer
+    opens files by their suffix)."""
+    out = output_file(text, option)
+    if out is not None and out.suffix != ".rrd":
+        raise UsageError(f"{option} {text}: not a .rrd file name; allowed: a file path ending in .rrd")
+    return out
+
+
+def viewer_command(path: Path) -> str:
+    """The shell command that opens the recording `path` in the Rerun viewer from any folder:
+    this installation's `rerun` and the recording, both absolute and quoted for the shell."""
+    viewer = Path(sys.executable).parent / "rerun"   # rerun-sdk installs it beside this Python
+    return f"{shlex.quote(str(viewer) if viewer.is_file() else 'rerun')} {shlex.quote(str(Path(path).resolve()))}"
 
 
 def output_folder(text: str | None, option: str) -> Path | None:

@@ -27,8 +27,11 @@ def add_arguments(p) -> None:
     p.add_argument("--cycles", default=None, help="measured cycles after the settling pass (default: the profile's)")
     p.add_argument("--burn-fuel", action="store_true", help="let the weight fall (JSBSim); default: tank refilled")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.add_argument("--out", default=None, metavar="PATH",
-                   help="also write the report (the --json object) to PATH, atomically")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="also write the report (the --json object) to the file FILE, atomically")
+    p.add_argument("--rrd", default=None, metavar="FILE.rrd",
+                   help="also write the flight's Rerun recording to the file FILE.rrd (the layout of validate's "
+                        "flight recordings; open it with the printed command)")
 
 
 def run(args) -> int:
@@ -37,7 +40,8 @@ def run(args) -> int:
     profile, model = checks.flyable_profile(args.profile)  # refused before anything flies
     cycles = checks.cycles(args.cycles)
     out = checks.output_file(args.out)  # checked before the flight, not after it
-    checks.make_folders(files=(out,))
+    rrd = checks.recording_file(args.rrd, "--rrd")
+    checks.make_folders(files=(out, rrd))
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
         from sim_validation.jsbsim_runner import fly_jsbsim
         result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
@@ -67,6 +71,12 @@ def run(args) -> int:
     if out is not None:
         with checks.writing("--out", out):
             write_json_atomic(out, report)
+    if rrd is not None:
+        from sim_validation.recording import write_flight_recording
+
+        with checks.writing("--rrd", rrd):
+            write_flight_recording(rrd, profile, result, model)
+        report["rrd"] = str(rrd)
     if not result.ok:  # the table stays on stdout; why the flight failed is the error stream's
         reason = " ".join(str(result.failure_reason).split())  # one line, whatever the runner wrote
         print(f"flight failed: {result.failure_kind}: {reason}", file=sys.stderr)
@@ -74,6 +84,8 @@ def run(args) -> int:
         print(json.dumps(report, indent=1))
     else:
         _print(report)
+        if rrd is not None:
+            print(f"recording: {rrd}; open with {checks.viewer_command(rrd)}")
     return 0 if result.ok else 1
 
 

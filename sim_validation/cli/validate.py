@@ -81,6 +81,6 @@ def run(args) -> int:
         print(json.dumps(rep, indent=1))
     else:
         print(summary_table(rep))
-        print(f"report: {out / 'report.md'}; recordings: {out / 'recordings'}; open with "
-              f".venv/bin/rerun {out / 'plan.rrd'}")
+        print(f"report: {out / 'report.md'}; recordings: {out / 'recordings'}; open the plan with "
+              f"{checks.viewer_command(out / 'plan.rrd')}")
     return 1 if any(r["status"] in ("failed", "refused") for r in rep["runs"]) else 0
