@@ -45,14 +45,14 @@ def nice_ticks(lo: float, hi: float, ticks: int = 5) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Axis:
-    """One axis of the plot: data span (lo, hi) in data units, scene units per data unit,
-    the tick label's format (e.g. "{:g} km") and the axis name written at its end."""
+    """One axis of the plot: data span (lo, hi) in data units, scene units per data unit, and
+    the tick label's format with its unit (e.g. "{:g} km"): the view's name says which quantity
+    is on which axis, so the plot carries no axis names to crowd its ticks."""
 
     lo: float
     hi: float
     scale: float
     tick_format: str
-    name: str
 
     @property
     def ticks(self) -> np.ndarray:
@@ -86,9 +86,8 @@ class PlanarPlot:
         (x0, _, z0), (x1, _, z1) = self.scene([x.lo, x.hi], [z.lo, z.hi])
         sx, sz = xt * x.scale, zt * z.scale
         at = np.vstack([np.column_stack([sx, np.zeros(len(sx)), np.full(len(sx), z0 - 2.5 * u)]),
-                        np.column_stack([np.full(len(sz), x0 - 3.5 * u), np.zeros(len(sz)), sz]),
-                        [[x1 + 4.0 * u, 0.0, z0 - 2.5 * u], [x0, 0.0, z1 + 3.5 * u]]])
-        labels = [x.tick_format.format(v) for v in xt] + [z.tick_format.format(v) for v in zt] + [x.name, z.name]
+                        np.column_stack([np.full(len(sz), x0 - 4.5 * u), np.zeros(len(sz)), sz])])
+        labels = [x.tick_format.format(v) for v in xt] + [z.tick_format.format(v) for v in zt]
         rec.log(f"{path}/labels", rr.Points3D(at, labels=labels, show_labels=True, colors=[AXIS_COLOUR],
                                               radii=ui_points(0.1)), static=True)
 
@@ -101,7 +100,7 @@ class PlanarPlot:
         """The scene box (lower, upper corner) the camera frames: the data box and its labels."""
         u = self.label_offset()
         lo, hi = self.scene([self.x.lo, self.x.hi], [self.z.lo, self.z.hi])
-        return lo - np.array([8 * u, 0.0, 4 * u]), hi + np.array([8 * u, 0.0, 5 * u])
+        return lo - np.array([9 * u, 0.0, 5 * u]), hi + np.array([2 * u, 0.0, 2 * u])
 
     def eye(self, aspect: float) -> rrb.EyeControls3D:
         """A camera square on to the plot from -y, z up, framing the data box and its tick labels
@@ -116,8 +115,8 @@ class PlanarPlot:
                                  look_target=tuple(float(c) for c in centre), eye_up=(0.0, 0.0, 1.0))
 
 
-def fitted(x: tuple[float, float], z: tuple[float, float], x_format: str, x_name: str, z_format: str, z_name: str,
-           aspect: float, pad: float = 0.05) -> PlanarPlot:
+def fitted(x: tuple[float, float], z: tuple[float, float], x_format: str, z_format: str, aspect: float,
+           pad: float = 0.05) -> PlanarPlot:
     """A plot of x (scene units = data units) against z scaled so that the box is `aspect` times
     as wide as high: for curves whose axes have unrelated units (the ticks carry their values)."""
     (xl, xh), (zl, zh) = x, z
@@ -128,8 +127,7 @@ def fitted(x: tuple[float, float], z: tuple[float, float], x_format: str, x_name
         zl, zh = zl - half, zh + half
     px, pz = pad * (xh - xl), pad * (zh - zl)
     xl, xh, zl, zh = xl - px, xh + px, zl - pz, zh + pz
-    return PlanarPlot(x=Axis(xl, xh, 1.0, x_format, x_name), z=Axis(zl, zh, (xh - xl) / (zh - zl) / aspect, z_format,
-                                                                          z_name))
+    return PlanarPlot(x=Axis(xl, xh, 1.0, x_format), z=Axis(zl, zh, (xh - xl) / (zh - zl) / aspect, z_format))
 
 
 def exaggeration(range_span_km: float, altitude_span_km: float, aspect: float = 3.0, most: float = 100.0) -> float:

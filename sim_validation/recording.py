@@ -70,7 +70,7 @@ def headroom_range(values: list) -> tuple[float, float] | None:
     lo, hi = float(v.min()), float(v.max())
     span = hi - lo if hi > lo else max(abs(hi) * 0.05, 1e-3)
     share = min(0.6, LEGEND_ROW_SHARE * len(values))
-    return lo - 0.04 * span, hi + span * share / (1.0 - share)
+    return lo - 0.08 * span, hi + span * share / (1.0 - share)
 
 
 def panels(timeline: str) -> list:
@@ -123,6 +123,7 @@ class Series:
     name: str              # legend name
     values: np.ndarray
     colour: list[int] = field(default_factory=lambda: list(FLOWN_COLOUR))
+    width: float = 2.0     # UI points: a flown line shows beside the thinner planned one drawn over it
 
 
 @dataclass
@@ -156,13 +157,12 @@ def flight_plot(range_m: np.ndarray, altitudes_m: list[np.ndarray]) -> PlanarPlo
     # a span too small for the largest factor is widened about its middle, not drawn as a slab
     half = max(h_hi - h_lo, (r_hi - r_lo) / (PATH_ASPECT * k)) / 2
     mid = (h_lo + h_hi) / 2
-    return PlanarPlot(x=Axis(r_lo, r_hi, 1.0, "{:g} km", "range"),
-                      z=Axis(mid - half, mid + half, k, "{:g} km", f"altitude ×{k:g}"))
+    return PlanarPlot(x=Axis(r_lo, r_hi, 1.0, "{:g} km"), z=Axis(mid - half, mid + half, k, "{:g} km"))
 
 
 def path_view_name(plot: PlanarPlot) -> str:
     """The 3-D path's view name, stating the altitude exaggeration."""
-    return f"path: planned (orange) and flown (blue), altitude ×{plot.z.scale:g}"
+    return f"path: altitude ×{plot.z.scale:g} against range; planned orange, flown blue"
 
 
 def flight_blueprint(series: list[Series], plot: PlanarPlot) -> rrb.Blueprint:
@@ -197,7 +197,7 @@ def write_flight(path: Path, recording_id: str, time_s: np.ndarray, range_m: np.
             v = np.asarray(s.values, float)
             if v.shape != time_s.shape:
                 raise ValueError(f"series {s.entity}: {v.shape} samples for {time_s.shape} times")
-            rec.log(s.entity, rr.SeriesLines(names=s.name, colors=[s.colour]), static=True)
+            rec.log(s.entity, rr.SeriesLines(names=s.name, colors=[s.colour], widths=s.width), static=True)
             rec.send_columns(s.entity, indexes=idx, columns=rr.Scalars.columns(scalars=v))
         _log_path(rec, plot, rng, np.asarray(altitude_m, float), np.asarray(planned_altitude_m, float), marks, idx)
         for e in events:
@@ -259,20 +259,20 @@ def flight_series(profile: Profile, res, model) -> list[Series]:
     t = h["time_s"]
     return [
         Series("altitude/flown", "flown", h["altitude_m"]),
-        Series("altitude/planned", "planned (command)", h["altitude_cmd_m"], PLANNED_COLOUR),
+        Series("altitude/planned", "planned (command)", h["altitude_cmd_m"], PLANNED_COLOUR, 1.0),
         Series("energy/flown", "flown", h["energy_m"]),
-        Series("energy/planned", "planned (hold, track)", planned_energy(profile, h, model), PLANNED_COLOUR),
+        Series("energy/planned", "planned (hold, track)", planned_energy(profile, h, model), PLANNED_COLOUR, 1.0),
         Series("mach/flown", "flown", h["mach"]),
-        Series("mach/planned", "held (hold segments)", h["mach_cmd"], PLANNED_COLOUR),
+        Series("mach/planned", "held (hold segments)", h["mach_cmd"], PLANNED_COLOUR, 1.0),
         Series("flight_path_angle/flown", "flown", np.degrees(h["gamma_rad"])),
-        Series("flight_path_angle/planned", "commanded", np.degrees(h["gamma_cmd_rad"]), PLANNED_COLOUR),
+        Series("flight_path_angle/planned", "commanded", np.degrees(h["gamma_cmd_rad"]), PLANNED_COLOUR, 1.0),
         Series("thrust_fraction/flown", "produced", h["thrust_fraction"]),
-        Series("thrust_fraction/planned", "commanded", h["thrust_fraction_cmd"], PLANNED_COLOUR),
+        Series("thrust_fraction/planned", "commanded", h["thrust_fraction_cmd"], PLANNED_COLOUR, 1.0),
         Series("lever/flown", "JSBSim lever" if res.simulator == "jsbsim" else "lever (model map)", h["lever"]),
         Series("fuel_flow/flown", "the tanks' loss", h["fuel_flow_N_per_s"]),
         Series("fuel_flow/unlagged", "unlagged (JSBSim's thrust x tsfc)", h["unlagged_fuel_flow_N_per_s"]),
         Series("fuel_flow/model_check", "model check: identified steady F", h["model_fuel_flow_N_per_s"],
-               PLANNED_COLOUR),
+               PLANNED_COLOUR, 1.0),
         Series("speed/flown", "flown", h["speed_m_s"]),
         Series("cumulative_cost/flown", "flown", h["fuel_N"] + res.theta_N_per_s * t),
         Series("tracking_error/altitude", "flown - command", h["altitude_m"] - h["altitude_cmd_m"]),
@@ -308,14 +308,14 @@ def _empty_history(res):
 
 # -- the plan -----------------------------------------------------------------------------------
 # The periodic tab's curves over one period, against the range flown in it (km): key, axis name, unit format
-PERIODIC_ALONG = (("thrust_fraction", "thrust fraction tau", "{:g}"), ("gamma_deg", "gamma (deg)", "{:g}°"),
-                  ("energy_km", "energy E (km)", "{:g} km"), ("altitude_km", "altitude h (km)", "{:g} km"))
+PERIODIC_ALONG = (("thrust_fraction", "thrust fraction tau", "{:g}"), ("gamma_deg", "flight-path angle gamma", "{:g}°"),
+                  ("energy_km", "energy E", "{:g} km"), ("altitude_km", "altitude h", "{:g} km"))
 MACH_SCALE = 20.0      # the cycle's x axis is 20 x Mach, so that Mach and altitude (km) span alike
 # the plan layout's planar views (measured on a 1600 x 900 window): width over height, for the
 # cameras' framing; the fitted plots' boxes a little narrower, for their labels
 HODOGRAPH_SHARE = 1.5          # the hodographs' width beside one plan's column
-HODOGRAPH_ASPECT, CYCLE_ASPECT, PERIOD_COST_ASPECT, ALONG_ASPECT = 1.15, 2.3, 3.7, 6.3
-PERIOD_COST_BOX, ALONG_BOX = 2.8, 4.8
+HODOGRAPH_ASPECT, CYCLE_ASPECT, PERIOD_COST_ASPECT, ALONG_ASPECT = 1.15, 2.3, 3.7, 1.45
+PERIOD_COST_BOX, ALONG_BOX = 2.8, 1.5
 HODOGRAPH_MARGIN = 0.25       # the hodograph view frames the tangency points' span and this share more
 ENERGY_COLOURMAP, ENERGY_COLOUR_SPAN = "viridis", (0.3, 1.0)   # its dark end is lost on the dark background
 
@@ -363,15 +363,15 @@ def hodograph_plot(hods: list[HodographCurves]) -> PlanarPlot:
     r = np.append(pts[:, 0] * 1e3, 0.0)
     c = np.append(pts[:, 1], 0.0)
     pad_r, pad_c = HODOGRAPH_MARGIN * max(np.ptp(r), 1.0), HODOGRAPH_MARGIN * max(np.ptp(c), 1.0)
-    return PlanarPlot(x=Axis(r.min() - pad_r, r.max() + pad_r, 1.0, "{:g}", "r (m/km)"),
-                      z=Axis(max(0.0, c.min() - pad_c), c.max() + pad_c, 1.0, "{:g}", "c (N/km)"))
+    return PlanarPlot(x=Axis(r.min() - pad_r, r.max() + pad_r, 1.0, "{:g} m/km"),
+                      z=Axis(max(0.0, c.min() - pad_c), c.max() + pad_c, 1.0, "{:g} N/km"))
 
 
 def hodograph_view_name(title: str, hods: list[HodographCurves]) -> str:
     """The hodograph view's name: whose, and the energy its colours stand for (the axes carry
     their units)."""
     e = [h.energy_m / 1e3 for h in hods]
-    return (f"hodographs {title}: E {min(e):g} km blue to {max(e):g} km yellow" if e
+    return (f"hodographs {title}: cost c against energy rate r; E {min(e):g} km blue to {max(e):g} km yellow" if e
             else f"hodographs {title}: none")
 
 
@@ -390,18 +390,18 @@ def periodic_plots(periodic: dict[str, dict]) -> dict[str, PlanarPlot]:
             h.append(ps["steady_point"][1] / 1e3)
     m, h = np.asarray(m or [0.8], float), np.asarray(h or [9.0], float)
     pm, ph = 0.08 * max(np.ptp(m), 0.05), 0.08 * max(np.ptp(h), 0.5)
-    out = {"cycle": PlanarPlot(x=Axis(m.min() - pm, m.max() + pm, MACH_SCALE, "{:.2f}", f"Mach (×{MACH_SCALE:g})"),
-                               z=Axis(h.min() - ph, h.max() + ph, 1.0, "{:g} km", "altitude"))}
+    out = {"cycle": PlanarPlot(x=Axis(m.min() - pm, m.max() + pm, MACH_SCALE, "M {:.2f}"),
+                               z=Axis(h.min() - ph, h.max() + ph, 1.0, "{:g} km"))}
     periods = np.array([v for ps in every for v in [*ps["sweep_period_m"], ps["period_m"]]], float) / 1e3
     costs = np.array([v for ps in every for v in [*ps["sweep_cost_N_per_km"], ps["cost_N_per_km"],
                                                   *ps["reference_N_per_km"].values()]], float)
-    out["cost"] = fitted((periods.min(), periods.max()), (costs.min(), costs.max()), "{:g} km", "period P",
-                         "{:g}", "J (N/km)", PERIOD_COST_BOX)
+    out["cost"] = fitted((periods.min(), periods.max()), (costs.min(), costs.max()), "{:g} km", "{:g} N/km",
+                         PERIOD_COST_BOX)
     length = max(float(np.max(ps["range_m"])) for ps in every) / 1e3
     values = {k: np.concatenate([_along(ps)[k] for ps in every]) for k, _, _ in PERIODIC_ALONG}
-    for k, name, fmt in PERIODIC_ALONG:
-        out[k] = fitted((0.0, length), (float(values[k].min()), float(values[k].max())), "{:g} km", "range",
-                        fmt, name, ALONG_BOX)
+    for k, _, fmt in PERIODIC_ALONG:
+        out[k] = fitted((0.0, length), (float(values[k].min()), float(values[k].max())), "{:g} km", fmt,
+                        ALONG_BOX)
     return out
 
 
@@ -431,14 +431,15 @@ def plan_blueprint(plans: list[PlanCurves], hods: list[HodographCurves], hodogra
     if not periodic:
         return rrb.Blueprint(energy, *panels(PLAN_TIMELINES[0]))
     cycle = rrb.Horizontal(
-        rrb.Vertical(planar_view("/periodic_cycle", f"periodic cycle in (Mach, altitude), Mach ×{MACH_SCALE:g}: "
-                                 "thrust red, coast blue, relaxation grey, steady orange", periodic["cycle"],
+        rrb.Vertical(planar_view("/periodic_cycle", f"periodic cycle: altitude against Mach (×{MACH_SCALE:g}); thrust "
+                                 "red, coast blue, relaxation grey, steady orange", periodic["cycle"],
                                  CYCLE_ASPECT),
-                     planar_view("/periodic_cost", "J against period P (N/km): sweep, free period, references",
+                     planar_view("/periodic_cost", "cost J against the period P: fixed-period sweep, free period, "
+                                 "references",
                                  periodic["cost"], PERIOD_COST_ASPECT),
                      row_shares=[3, 2]),
-        rrb.Vertical(*[planar_view(f"/periodic_along/{k}", f"{name} over one period", periodic[k], ALONG_ASPECT)
-                       for k, name, _ in PERIODIC_ALONG]),
+        rrb.Grid(*[planar_view(f"/periodic_along/{k}", f"{name} over the range of one period", periodic[k],
+                               ALONG_ASPECT) for k, name, _ in PERIODIC_ALONG], grid_columns=2),
         name="periodic optimum")
     return rrb.Blueprint(rrb.Tabs(energy, cycle), *panels(PLAN_TIMELINES[0]))
 
@@ -504,7 +505,7 @@ def _periodic_cost(rec, tag: str, ps: dict, plot: PlanarPlot, colour: list[int])
     for k, (name, c) in enumerate(ps["reference_N_per_km"].items()):
         colour = REFERENCE_COLOURS[k % len(REFERENCE_COLOURS)]
         rec.log(f"{base}/reference_{k}", rr.LineStrips3D([plot.scene(span, [c, c])], colors=[colour],
-                                                         radii=ui_points(0.8)), static=True)
+                                                         radii=ui_points(1.1)), static=True)
         rec.log(f"{base}/reference_{k}/label", rr.Points3D(plot.scene([span[k % 2]], [c]), colors=[colour],
                                                            radii=ui_points(2.0), labels=[f"{name} {c:.2f}"],
                                                            show_labels=True), static=True)

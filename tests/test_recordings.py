@@ -79,7 +79,7 @@ def test_flight_path_is_exaggerated_as_its_name_says_and_framed_whole(flight):
     views, _ = blueprint(path)
     (view,) = [v for v in views.values() if v.kind == "3D"]
     assert view.origin == "/path" and view.properties["LineGrid3D"]["visible"] is False
-    k = float(view.name.split("altitude ×")[1])
+    k = float(view.name.split("altitude ×")[1].split()[0])
     assert k in (1, 2, 5, 10, 20, 50, 100)
     # the drawn path against the recorded altitude and range: z = k h (km), x = range (km)
     t, h = _scalars(path, "altitude/flown")
@@ -162,7 +162,7 @@ def test_plan_hodographs_coloured_by_energy_with_their_tangency_points(plan_rrd)
             assert _in_view(eye, HODOGRAPH_ASPECT, at).all(), (e, lab)
         assert f"/hodograph/E{e:05.0f}m/lines " in summary
     labels = static(path, "/hodograph/axes/labels", "Points3D:labels")
-    assert "r (m/km)" in labels and "c (N/km)" in labels
+    assert "0 m/km" in labels and any(x.endswith(" N/km") for x in labels)   # ticks carry their units
 
 
 def test_simulate_writes_the_recording_asked_for(tmp_path, capsys):
