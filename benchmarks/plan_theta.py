@@ -2,7 +2,7 @@
 
 The whole `compute_plan` of `cruise-dash plan` (steady state, chattering, command altitudes and
 every method of `planner.plan.METHODS`, the full preset unless --quick) on both F-4s, uncached,
-in this process and, as `plan` does, on this machine's cores (--processes: the chattering
+in this process and, as `plan` does, on this machine's cores (--workers: the chattering
 points, the relaxation transients, the averaging sweep and the periodic starts are forked,
 `planner.parallel`), repeats interleaved between the aircraft (the model is loaded once; the
 first run loads the compiled tables, `aircraft.bspline_c`, and registers them, the
@@ -11,7 +11,7 @@ library is built); the median per aircraft is the figure judged, with the plan's
 timings (median) beside it.
 
     .venv/bin/python benchmarks/plan_theta.py [--aircraft all|F4PM|F4N] [--theta 0] [--repeats 3] [--quick]
-                                              [--processes N]
+                                              [--workers N]
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--theta", default="0")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="the quick preset (validate --quick)")
-    ap.add_argument("--processes", type=int, default=default_workers(),
+    ap.add_argument("--workers", type=int, default=default_workers(),
                     help=f"planning processes (default this machine's cores, {default_workers()}, as `plan`)")
     a = ap.parse_args(argv)
     theta = parse_theta(a.theta)
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         for n in names:
             t0 = time.perf_counter()
             plan = compute_plan(models[n], theta, facts(n).energy_range_m, n_e, METHODS, a.quick,
-                                processes=a.processes)
+                                processes=a.workers)
             runs[n].append(time.perf_counter() - t0)
             for k, v in plan.timings_s.items():
                 stages[n].setdefault(k, []).append(v)
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         med = statistics.median(runs[n])
         st = ", ".join(f"{k} {statistics.median(v):.1f}" for k, v in stages[n].items())
         print(f"{n} theta {theta:g} N/s, methods {', '.join(METHODS)}{' (quick)' if a.quick else ''}, "
-              f"{a.processes} process{'es' if a.processes > 1 else ''}: "
+              f"{a.workers} process{'es' if a.workers > 1 else ''}: "
               f"median {med:.1f} s of {len(runs[n])} (runs {', '.join(f'{x:.1f}' for x in runs[n])}); "
               f"target {TARGET_S.get(n, float('nan')):g} s, ratio {med / TARGET_S.get(n, float('nan')):.2f}")
         print(f"  stages (median s): {st}")

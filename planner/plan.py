@@ -200,7 +200,7 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                  n_energies: int = DEFAULT_N_ENERGIES, methods: Sequence[str] = METHODS, quick: bool = False,
                  E1_m: float | None = None, dE_m: float | None = None,
                  averaging_energy_m: float | None = None, wavelength_m: float | None = None,
-                 progress=None, averaging_progress=None, processes: int = 1) -> Plan:
+                 progress=None, averaging_progress=None, processes: int = 1, stage=None) -> Plan:
     """Plan every method at theta (N/s) over `energy_range_m` (m) sampled at `n_energies`.
 
     `methods`: the oscillations beside steady state and chattering (a subset of METHODS).
@@ -215,11 +215,14 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     points beside the rest and the transient NLPs' builds, and the averaging sweep and the
     periodic averaging and steady starts beside the relaxation, in one more. Each stage's timing
     is its own wall time, so on more than one process those overlap (`periodic_<class>_start`:
-    the starts explored beside the relaxation)."""
+    the starts explored beside the relaxation). `stage(name)`: called as each stage starts
+    ("steady state and chattering", then the methods' stages), for a progress display."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
     tp = time.perf_counter()
+    if stage:
+        stage("steady state and chattering")
     transients = _transient_solver(model, quick) if "relaxation" in methods else None
     ss, ch, t0, ss_s, ch_s = _curves(model, theta_N_per_s, energy_range_m, n_energies, bool(methods), processes,
                                      transients.build_all if transients else None)
@@ -234,10 +237,14 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])),
                 table_evaluation=bspline_c.backend() if methods else "no NLP (no method planned)")
+    if stage and {"relaxation", "averaging"} & set(methods):
+        stage(" and ".join(m for m in ("relaxation", "averaging") if m in methods))
     explored = _relaxation_beside_averaging(model, plan, methods, quick, E1_m, dE_m, averaging_energy_m,
                                             wavelength_m, progress, averaging_progress, processes, transients)
     _plan_global_bound(model, plan)
     if "periodic" in methods:
+        if stage:
+            stage("periodic optimum")
         _plan_periodic(model, plan, quick, processes, explored)
     return plan
 

@@ -52,10 +52,11 @@ class Pool:
     def close(self, cancel: bool = False) -> None:
         raise NotImplementedError
 
-    def describe(self) -> str:
-        """One line for the terminal: the engine, its workers and the dashboard when there is one."""
+    def describe(self, dashboard: bool = True) -> str:
+        """One line: the engine and its workers, with `dashboard` the dashboard when there is one
+        (for the terminal; a report outlives the cluster and its dashboard)."""
         where = f" at {self.address}" if self.address else ""
-        dash = f"; dashboard {self.dashboard_link}" if self.dashboard_link else ""
+        dash = f"; dashboard {self.dashboard_link}" if dashboard and self.dashboard_link else ""
         return f"{self.engine}{where}: {self.workers} worker{'s' if self.workers != 1 else ''}{dash}"
 
     def __enter__(self) -> Pool:

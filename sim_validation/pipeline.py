@@ -7,6 +7,7 @@ closes it before returning, so no data are lost when the pool ends its processes
 """
 from __future__ import annotations
 
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,7 @@ from .executor import open_pool
 from .measurement import energy_cost_at, measure, measured_switches
 from .method_table import segment_breakdown
 from .plan_cache import PlanKey, plan_cache
+from .progress import StageFile, read_stages
 from .recording import HodographCurves, PlanCurves, hold_energy_m, write_flight_recording
 from .status import flight_status
 
@@ -59,6 +61,7 @@ class PlanJob:
     series: bool = True      # the arrays of plan.rrd (curves, periodic optimum); off where no plan.rrd is written
     hodographs: bool = True  # with them the hodographs, which plan.rrd draws for its first plan only
     use_cache: bool = True   # the plan cache (sim_validation.plan_cache); False: plan afresh, store nothing
+    stage_file: str | None = None   # where the job says which stage it is in (progress.StageFile)
 
 
 @dataclass
@@ -104,7 +107,12 @@ def plan_one(job: PlanJob) -> PlanOutcome:
     key = PlanKey(job.theta_N_per_s, tuple(job.energy_range_m), QUICK_N_ENERGIES if job.quick else DEFAULT_N_ENERGIES,
                   tuple(job.methods), job.quick, steady_range_m=QUICK_STEADY_RANGE_M if job.quick else DEFAULT_RANGE_M)
     cache = plan_cache(not job.use_cache)
-    plan, flights, not_flown = cache.plan_and_flights(model, key)
+    sf = StageFile(job.stage_file) if job.stage_file else None
+    plan, flights, not_flown = cache.plan_and_flights(
+        model, key, progress=sf and sf.counter("relaxation transients"),
+        averaging_progress=sf and sf.counter("averaging wavelengths"), stage=sf and sf.stage)
+    if sf:
+        sf.stage("figures and recordings' series")
     profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles,
                                checked=True, refusal=f.refusal) for f in flights]
     skipped = [{"method": n.method, "label": n.label, "reason": n.reason} for n in not_flown]
@@ -320,13 +328,17 @@ def longest_first(fjobs: list[FlightJob]) -> list[FlightJob]:
     return sorted(fjobs, key=work, reverse=True)
 
 
+STAGES_FOLDER = ".progress"   # under a run's folder: the plan jobs' stage files (removed at the end)
+
+
 def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick: bool,
                  energy_range_m: tuple[float, float] | None = None, workers: int = 2, progress=None,
                  figures: bool = True, scheduler: str | None = None, engine: str = "processes",
                  use_cache: bool = True, methods: tuple[str, ...] = METHODS) -> dict:
     """Everything `validate` does short of writing the report files (`figures`: the PNG figures
     of the plans and flights; recordings and reports are always written; `use_cache`: plans
-    from the plan cache; `methods`: the oscillation methods planned).
+    from the plan cache; `methods`: the oscillation methods planned; `progress(text)`: a one-line
+    status of the plans' stages and the flights, about every WAIT_TIMEOUT_S).
     The work goes through `executor.open_pool(workers, scheduler, engine)`:
     local processes unless asked."""
     t0 = time.perf_counter()
@@ -334,8 +346,10 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
     def order(p) -> tuple:   # the report's order of the plans: aircraft as given, then theta
         return aircraft.index(p.aircraft), p.theta_N_per_s
 
+    stages = Path(out_dir) / STAGES_FOLDER
     jobs = [PlanJob(a, th, energy_range_m or facts(a).energy_range_m, str(out_dir), quick, figures,
-                    methods=tuple(methods), use_cache=use_cache, hodographs=False)
+                    methods=tuple(methods), use_cache=use_cache, hodographs=False,
+                    stage_file=str(stages / f"{plan_tag(a, th)}.json"))
             for a in aircraft for th in thetas]   # each aircraft's own range unless one is given
     if jobs:   # plan.rrd draws the first plan's hodographs (report.write_plan_recording)
         min(jobs, key=order).hodographs = True
@@ -348,6 +362,8 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
         for tmp in Path(out_dir).rglob(".*.tmp"):   # aircraft.fileio's temporary names a killed worker left
             tmp.unlink(missing_ok=True)
         raise
+    finally:
+        shutil.rmtree(stages, ignore_errors=True)
     plans.sort(key=order)
     fjobs = [fj for p in plans for fj in _flight_jobs(p, out_dir, figures)]
     key = {(j.planned.aircraft, j.planned.method, j.planned.label, j.planned.theta_N_per_s, j.sim): i
@@ -360,25 +376,41 @@ def run_pipeline(aircraft: list[str], thetas: list[float], out_dir: Path, quick:
 def _run_plans_and_flights(pool, jobs: list[PlanJob], out_dir: Path, figures: bool, plans: list, rows: list,
                            progress=None) -> None:
     """Plan every job and fly each plan's flights as soon as it is planned, beside the plans still
-    running; appends to `plans` and `rows`."""
+    running; appends to `plans` and `rows`, and gives `progress` the run's status each time it
+    looks up from waiting."""
     pending = {pool.submit(plan_one, j): None for j in jobs}
-    n_steps = [0, len(jobs)]
+    flights = 0
     while pending:
         for f in pool.wait_first(pending, WAIT_TIMEOUT_S):
             job = pending.pop(f)
-            n_steps[0] += 1
             if job is None:
                 plan = f.result()
                 plans.append(plan)
                 fjobs = longest_first(_flight_jobs(plan, out_dir, figures))
                 pending.update({pool.submit(fly_one, fj): fj for fj in fjobs})
-                n_steps[1] += len(fjobs)
-                note = f"planned {plan.aircraft} theta {plan.theta_N_per_s:.2f} N/s"
+                flights += len(fjobs)
             else:
                 rows.append(f.result())
-                note = f"flew {rows[-1]['method']} {rows[-1]['sim']}"
-            if progress:
-                progress(n_steps[0], n_steps[1], note)
+        if progress:
+            progress(run_status(jobs, plans, len(rows), flights, read_stages(Path(out_dir) / STAGES_FOLDER)))
+
+
+def run_status(jobs: list[PlanJob], plans: list, flown: int, flights: int, stages: dict[str, dict]) -> str:
+    """One line: the plans done and the stage each running plan is in, the flights flown of
+    those known (a plan's flights are known once it is planned)."""
+    done = {plan_tag(p.aircraft, p.theta_N_per_s) for p in plans}
+    running = []
+    for j in jobs:
+        tag = plan_tag(j.aircraft, j.theta_N_per_s)
+        if tag in done:
+            continue
+        st = stages.get(tag, {"stage": "waiting for a worker"})
+        counts = f" {st['done']}/{st['total']}" if st.get("total") else ""
+        running.append(f"{j.aircraft} θ {j.theta_N_per_s:.4g} N/s: {st['stage']}{counts}")
+    text = f"plans {len(plans)}/{len(jobs)}" + (f" [{'; '.join(running)}]" if running else "")
+    more = f" (and those of {len(jobs) - len(plans)} plan{'s' if len(jobs) - len(plans) > 1 else ''})" \
+        if len(plans) < len(jobs) else ""
+    return f"{text}, flights {flown}/{flights}{more}"
 
 
 def add_splits(rows: list[dict]) -> None:

@@ -6,17 +6,19 @@ Planning is the long part of `validate` and `plan`; flying is short. A plan depe
   (knots and coefficients), the weight, wing area, lever map and the identification provenance
   (whose hash, `planner.profile_check.tables_sha256`, every profile carries);
 - the planner's inputs: theta (N/s), energy range (m), energies sampled, methods, the quick
-  preset, and the options of one evaluated cycle or wavelength, and for `validate` the steady
-  range flown;
+  preset, and the options of one evaluated cycle or wavelength;
 - the planner's version: `planner_version`, the sha256 of the planner package's source and of
   the aircraft modules it imports (found by reading their imports), with the versions of the
   numerical libraries (CasADi, numpy, scipy) and of Python.
 
-Those are the key, and nothing else: sim_validation's code is not in it, so a changed controller
-or runner re-flies a cached plan without re-planning. The store is joblib's `Memory` under
-`logs/.cache/` (`CACHE_DIR`; the environment variable `CRUISE_DASH_CACHE` names another folder,
-or `off`: the test suite sets it off, so that its Ctrl-C and regression runs really plan). A
-cached plan has no `relaxation_solver` (CasADi solvers are rebuilt where needed, never stored).
+Those are the plan's key, and nothing else, so `plan` and `validate` share it: one plan, one key.
+The profiles `validate` flies from a plan are stored beside it under the plan's key and the
+steady range flown. sim_validation's code is in neither key, so a changed controller or runner
+re-flies a cached plan without re-planning. The store is joblib's `Memory` under logs/.cache of
+the working folder (`cache_folder`; the environment variable `CRUISE_DASH_CACHE` names another
+folder, or `off`: the test suite sets it off, so that its Ctrl-C and regression runs really
+plan); `PlanCache.entries` says what it holds (`cruise-dash cache info`). A cached plan has no
+`relaxation_solver` (CasADi solvers are rebuilt where needed, never stored).
 `cruise-dash cache clear` empties the store; `validate --no-cache` and `plan --no-cache` bypass
 it (neither read nor written).
 
@@ -36,7 +38,7 @@ import platform
 import shutil
 import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -45,7 +47,7 @@ import numpy as np
 from aircraft import bspline_c
 
 ROOT = Path(__file__).resolve().parents[1]
-CACHE_DIR = ROOT / "logs" / ".cache"
+CACHE_SUBDIR = Path("logs") / ".cache"    # under the working folder, as every default output
 PLANNER_DIR = ROOT / "planner"
 AIRCRAFT_DIR = ROOT / "aircraft"
 LIBRARIES = ("casadi", "numpy", "scipy")
@@ -154,51 +156,82 @@ class PlanKey:
 
 
 # -- the store ----------------------------------------------------------------------------------
-def _compute(model, what: str, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None,
-             processes: int = 1):
-    """The plan of `key`, or for `what` = "flights" (plan, flyable profiles, not flown). The
-    model's own hash and the planner version are arguments so that they are part of the key
-    (`_stored`); they are checked, not trusted."""
-    from planner.flyable import flyable_profiles
-    from planner.plan import compute_plan
-
+# The stored computations, each keyed by joblib by every argument but those it ignores (the model,
+# whose hash is in the key, the plan of the flights, whose key is, and the callbacks and
+# `processes`, which change how a plan is computed, not what). The model's own hash and the
+# planner version are arguments so that they are part of the key; they are checked, not trusted.
+# Each returns one pickle: joblib would store the plan's objects with its own pickler, which it
+# reads back with Python's pure-Python unpickler: 0.9-1.1 s for a full F4PM plan against 0.02 s
+# for these bytes (2026-12-20).
+def _checked(model, model_hash: str, version: str) -> None:
     if model_sha256(model) != model_hash or planner_version() != version:
         raise RuntimeError("plan cache: the model or the planner changed between keying and computing")
-    k = PlanKey(**key)
-    plan = compute_plan(model, **k.plan_args(), progress=progress, averaging_progress=averaging_progress,
-                        processes=processes)
-    out = plan
-    if what == "flights":
-        flights, not_flown = flyable_profiles(model, plan, k.steady_range_m)
-        out = (plan, flights, not_flown)
+
+
+def _compute(model, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None,
+             processes: int = 1, stage=None):
+    """The plan of `key` (a PlanKey without its steady range), its solvers dropped."""
+    from planner.plan import compute_plan
+
+    _checked(model, model_hash, version)
+    plan = compute_plan(model, **PlanKey(**key).plan_args(), progress=progress, averaging_progress=averaging_progress,
+                        processes=processes, stage=stage)
     plan.relaxation_solver = None   # CasADi solvers are rebuilt where needed, never stored
-    return out
+    return plan
 
 
-def _stored(model, what: str, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None,
-            processes: int = 1) -> bytes:
-    """The cached computation (joblib keys it by every argument but `model`, the progress
-    callbacks and `processes`, which change how a plan is computed, not what): `_compute`'s
-    result as one pickle. joblib would store the plan's objects with its own pickler, which it
-    reads back with Python's pure-Python unpickler: 0.9-1.1 s for a full F4PM plan against 0.02 s
-    for these bytes (2026-12-20)."""
-    out = _compute(model, what, key, model_hash, version, progress, averaging_progress, processes)
+def _stored_plan(model, aircraft: str, key: dict, model_hash: str, version: str, progress=None,
+                 averaging_progress=None, processes: int = 1, stage=None) -> bytes:
+    """The plan of `key`, pickled (`aircraft` is in the key for `PlanCache.entries`)."""
+    return pickle.dumps(_compute(model, key, model_hash, version, progress, averaging_progress, processes, stage),
+                        protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def _stored_flights(model, plan, aircraft: str, key: dict, model_hash: str, version: str) -> bytes:
+    """The flyable profiles and the not flown of `plan` (the plan of `key` without its steady
+    range) for the steady range `key["steady_range_m"]`, pickled."""
+    from planner.flyable import flyable_profiles
+
+    _checked(model, model_hash, version)
+    out = flyable_profiles(model, plan, key["steady_range_m"])
+    plan.relaxation_solver = None
     return pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL)
 
 
-def _figures(key: dict, model_hash: str, version: str, libraries: dict, draw: Callable[[Path], list[Path]]):
-    """The cached figures of the plan of `key` (joblib keys them by every argument but `draw`):
-    `draw(folder)` draws them into an empty folder; [(path relative to it, PNG bytes)] in its order."""
+def _figures(aircraft: str, key: dict, model_hash: str, version: str, libraries: dict,
+             draw: Callable[[Path], list[Path]]):
+    """The cached figures of the plan of `key`: `draw(folder)` draws them into an empty folder;
+    [(path relative to it, PNG bytes)] in its order."""
     with tempfile.TemporaryDirectory(prefix="cruise-dash-figures-") as tmp:
         return [(str(p.relative_to(tmp)), p.read_bytes()) for p in draw(Path(tmp))]
 
 
+# what each stored function holds, for `cache info`, and the arguments joblib does not key by
+STORED = {"plan": (_stored_plan, ["model", "progress", "averaging_progress", "processes", "stage"]),
+          "flights": (_stored_flights, ["model", "plan"]),
+          "figures": (_figures, ["draw"])}
+
+
+@dataclass(frozen=True)
+class CacheEntry:
+    """One stored computation: what (plan, flights, figures), of which aircraft and key (SI
+    units, as PlanKey), when it was stored (s since the epoch), its size (bytes), and whether
+    the installed planner and model are the ones it was computed with."""
+
+    kind: str
+    aircraft: str
+    key: PlanKey
+    stored_s: float
+    bytes: int
+    current: bool
+
+
 @dataclass
 class PlanCache:
-    """joblib's Memory under `folder` (default `CACHE_DIR`); `enabled=False` computes every time
-    and neither reads nor writes the store. `hits` and `misses` count this object's look-ups."""
+    """joblib's Memory under `folder` (default `cache_folder()`); `enabled=False` computes every
+    time and neither reads nor writes the store. `hits` and `misses` count this object's look-ups."""
 
-    folder: Path = CACHE_DIR
+    folder: Path = field(default_factory=lambda: cache_folder())
     enabled: bool = True
     hits: int = 0
     misses: int = 0
@@ -208,57 +241,90 @@ class PlanCache:
 
         return Memory(location=str(self.folder), verbose=0)
 
-    def _func(self):
-        return self._memory().cache(_stored, ignore=["model", "progress", "averaging_progress", "processes"])
+    def _func(self, kind: str):
+        fn, ignore = STORED[kind]
+        return self._memory().cache(fn, ignore=ignore)
 
-    def _get(self, model, what: str, key: PlanKey, progress=None, averaging_progress=None, processes: int = 1):
-        args = (model, what, dataclasses.asdict(key), model_sha256(model), planner_version())
+    def _get(self, kind: str, args: tuple, callbacks: dict, loads=pickle.loads):
+        """The stored result of `kind` for `args` (computed and stored on a miss), counted."""
+        fn = STORED[kind][0]
         if not self.enabled:
             self.misses += 1
-            return _compute(*args, progress, averaging_progress, processes)
-        f = self._func()
-        if f.check_call_in_cache(*args):
-            self.hits += 1
-            return pickle.loads(f(*args, progress=progress, averaging_progress=averaging_progress,
-                                  processes=processes))
-        self.misses += 1
-        out = f(*args, progress=progress, averaging_progress=averaging_progress, processes=processes)
-        self._memory().reduce_size(bytes_limit=CACHE_BYTES_LIMIT)
-        return pickle.loads(out)
+            return loads(fn(*args, **callbacks))
+        f = self._func(kind)
+        hit = f.check_call_in_cache(*args, **callbacks)
+        self.hits, self.misses = self.hits + hit, self.misses + (not hit)
+        out = f(*args, **callbacks)
+        if not hit:
+            self._memory().reduce_size(bytes_limit=CACHE_BYTES_LIMIT)
+        return loads(out)
 
-    def plan(self, model, key: PlanKey, progress=None, averaging_progress=None, processes: int = 1):
-        """The `Plan` of `model` for `key` (its `steady_range_m` is not used); the progress
-        callbacks and `processes` are `compute_plan`'s, used only when it computes."""
-        return self._get(model, "plan", dataclasses.replace(key, steady_range_m=None), progress, averaging_progress,
-                         processes)
+    @staticmethod
+    def _plan_key(key: PlanKey) -> dict:
+        return dataclasses.asdict(dataclasses.replace(key, steady_range_m=None))
 
-    def plan_and_flights(self, model, key: PlanKey):
-        """(plan, flyable profiles, not flown) as `planner.flyable.flyable_profiles` gives them, for
-        the steady range `key.steady_range_m` (m)."""
+    def plan(self, model, key: PlanKey, progress=None, averaging_progress=None, processes: int = 1, stage=None):
+        """The `Plan` of `model` for `key` (its `steady_range_m` is not part of a plan: `plan` and
+        `validate` share the key); the callbacks and `processes` are `compute_plan`'s, used only
+        when it computes."""
+        return self._get("plan", (model, model.name, self._plan_key(key), model_sha256(model), planner_version()),
+                         {"progress": progress, "averaging_progress": averaging_progress, "processes": processes,
+                          "stage": stage})
+
+    def plan_and_flights(self, model, key: PlanKey, progress=None, averaging_progress=None, stage=None):
+        """(plan, flyable profiles, not flown) as `planner.flyable.flyable_profiles` gives them
+        for the steady range `key.steady_range_m` (m): the plan under the plan's own key, the
+        flights under the key with the steady range."""
         if key.steady_range_m is None:
             raise ValueError("plan_and_flights needs key.steady_range_m (m)")
-        return self._get(model, "flights", key)
+        plan = self.plan(model, key, progress, averaging_progress, stage=stage)
+        if stage:
+            stage("flyable profiles")
+        flights, not_flown = self._get("flights", (model, plan, model.name, dataclasses.asdict(key),
+                                                   model_sha256(model), planner_version()), {})
+        return plan, flights, not_flown
+
+    def holds(self, model, key: PlanKey, version: str | None = None) -> bool:
+        """Whether the plan of `key` (and, with `key.steady_range_m`, its flights) is stored for
+        `model` and the planner `version` (default the installed one)."""
+        version = version or planner_version()
+        h = model_sha256(model)
+        ok = self._func("plan").check_call_in_cache(model, model.name, self._plan_key(key), h, version)
+        if ok and key.steady_range_m is not None:
+            ok = self._func("flights").check_call_in_cache(model, None, model.name, dataclasses.asdict(key), h, version)
+        return ok
 
     def figures(self, model, key: PlanKey, draw: Callable[[Path], list[Path]]) -> list[tuple[str, bytes]]:
         """The figures of the plan of (`model`, `key`) as [(relative path, PNG bytes)]: `draw(folder)`
         (which must draw that plan's) where they are not stored yet, or the cache is off."""
-        args = (dataclasses.asdict(key), model_sha256(model), planner_version(), library_versions(FIGURE_LIBRARIES))
-        if not self.enabled:
-            self.misses += 1
-            return _figures(*args, draw)
-        f = self._memory().cache(_figures, ignore=["draw"])
-        hit = f.check_call_in_cache(*args, draw)
-        self.hits, self.misses = self.hits + hit, self.misses + (not hit)
-        return f(*args, draw)
+        args = (model.name, self._plan_key(key), model_sha256(model), planner_version(),
+                library_versions(FIGURE_LIBRARIES))
+        return self._get("figures", args, {"draw": draw}, loads=lambda x: x)
+
+    def entries(self) -> list[CacheEntry]:
+        """Every stored computation, read from joblib's records (metadata.json beside each), newest first."""
+        current = planner_version()
+        out = []
+        for kind, (fn, _) in STORED.items():
+            folder = self.folder / "joblib" / Path(*fn.__module__.split(".")) / fn.__name__
+            for meta in folder.glob("*/metadata.json"):
+                try:
+                    rec = json.loads(meta.read_text())
+                    a = {k: ast.literal_eval(v) for k, v in rec["input_args"].items()}
+                    key = PlanKey(**a["key"])
+                except (OSError, ValueError, KeyError, TypeError, SyntaxError):
+                    continue   # an entry joblib is writing, or of an older layout: not listed
+                size = sum(p.stat().st_size for p in meta.parent.iterdir() if p.is_file())
+                out.append(CacheEntry(kind, a.get("aircraft", "?"), key, float(rec.get("time", 0.0)), size,
+                                      a.get("version") == current))
+        return sorted(out, key=lambda e: -e.stored_s)
 
     def clear(self) -> tuple[int, int]:
         """Empty the store: (files removed, bytes freed)."""
-        if not self.folder.is_dir():
-            return 0, 0
-        files = [p for p in self.folder.rglob("*") if p.is_file()]
-        size = sum(p.stat().st_size for p in files)
-        shutil.rmtree(self.folder)
-        return len(files), size
+        n, size = self.size()
+        if self.folder.is_dir():
+            shutil.rmtree(self.folder)
+        return n, size
 
     def size(self) -> tuple[int, int]:
         """(files, bytes) in the store now."""
@@ -268,10 +334,16 @@ class PlanCache:
         return len(files), sum(p.stat().st_size for p in files)
 
 
-def plan_cache(no_cache: bool = False) -> PlanCache:
-    """The cache the commands use: `CACHE_DIR`, or the folder `CRUISE_DASH_CACHE` names; off
-    with `no_cache` (`--no-cache`) or `CRUISE_DASH_CACHE=off`."""
+def cache_folder() -> Path:
+    """The store's folder: `CRUISE_DASH_CACHE`, or logs/.cache under the working folder (where
+    every command writes what it is not told where to write: README, "Where things go")."""
     where = os.environ.get(CACHE_ENV, "")
-    if no_cache or where == "off":
+    return Path(where) if where and where != "off" else Path.cwd() / CACHE_SUBDIR
+
+
+def plan_cache(no_cache: bool = False) -> PlanCache:
+    """The cache the commands use (`cache_folder()`); off with `no_cache` (`--no-cache`) or
+    `CRUISE_DASH_CACHE=off`."""
+    if no_cache or os.environ.get(CACHE_ENV, "") == "off":
         return PlanCache(enabled=False)
-    return PlanCache(folder=Path(where) if where else CACHE_DIR)
+    return PlanCache(folder=cache_folder())

@@ -46,15 +46,43 @@ def sweep_markdown(rep: dict) -> str:
     L += ["", "## Flights", "", head + "status | predicted N/km | headline N/km | corrected N/km | gap % | "
           "fuel N/km | time s/km |", "|---" * (10 + (4 if mc else 0)) + "|"]
     L += [_flight_line(r) for r in rep["rows"] if r.get("kind") != "plan"]
-    L += ["", "## Summary", "", "```", _summary_text(rep["summary"]), "```", "", "## Figures", ""]
-    L += [f"- `{f}`" for f in rep["figures"]]
+    L += ["", "## Summary", ""] + (_mc_summary_lines(rep["summary"]) if mc else _theta_summary_lines(rep["summary"]))
+    L += ["", "## Figures", ""] + [f"- `{f}`" for f in rep["figures"]]
     return "\n".join(L) + "\n"
 
 
-def _summary_text(summary) -> str:
-    import json
+def _spread(p: dict | None, fmt: str = "{:.3f}") -> str:
+    """median (5th to 95th percentile) of a `sweep_mc._percentiles` summary."""
+    return "-" if not p else f"{fmt.format(p['median'])} ({fmt.format(p['p5'])} to {fmt.format(p['p95'])})"
 
-    return json.dumps(summary, indent=1)
+
+def _mc_summary_lines(summary: dict) -> list[str]:
+    """The Monte Carlo summary (`sweep_mc.mc_summary`) as a table: per method and simulator."""
+    L = ["Over `ok` flights: median (5th to 95th percentile). Saving: over the steady flight of the same sample "
+         "and simulator; survives: the share of samples where it is > 0.", "",
+         "| method | sim | flights | statuses | flown corrected N/km | gap % | saving % | saving survives |",
+         "|---|---|---|---|---|---|---|---|"]
+    for key, e in summary.items():
+        method, sim = key.split("/")
+        statuses = ", ".join(f"{k} {v}" for k, v in sorted(e["statuses"].items()))
+        share = e.get("saving_survives_share")
+        survives = "-" if share is None else f"{100 * share:.0f} % of {e['paired_with_steady']}"
+        L.append(f"| {method} | {sim} | {e['flights']} | {statuses} | {_spread(e['cost_N_per_km'])} | "
+                 f"{_spread(e['gap_pct'], '{:+.2f}')} | {_spread(e.get('saving_pct'), '{:+.2f}')} | {survives} |")
+    return L
+
+
+def _theta_summary_lines(summary: list[dict]) -> list[str]:
+    """The theta sweep's summary (`sweep_theta.theta_summary`) as a table: per theta and method."""
+    L = ["Savings over steady state at the same theta: planned, and flown (corrected costs, same simulator).", "",
+         "| theta N/s | method | plan | predicted N/km | saving % | JSBSim N/km | saving % | point mass N/km | "
+         "saving % |", "|---|---|---|---|---|---|---|---|---|"]
+    for e in summary:
+        L.append(f"| {e['theta_N_per_s']:.2f} | {e['method']} | {e['plan_status']} | {_n(e['cost_pred_N_per_km'])} | "
+                 f"{_n(e['saving_pred_pct'], '{:+.2f}')} | {_n(e['jsbsim_cost_N_per_km'])} | "
+                 f"{_n(e['jsbsim_saving_pct'], '{:+.2f}')} | {_n(e['pointmass_cost_N_per_km'])} | "
+                 f"{_n(e['pointmass_saving_pct'], '{:+.2f}')} |")
+    return L
 
 
 def write_sweep_report(out: Path, rep: dict) -> None:

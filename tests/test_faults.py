@@ -58,7 +58,7 @@ PLAN_CASES = [
     ("n-energies-small", ["--theta", "0", "--n-energies", "2"], "from 3 to 1001"),
     ("n-energies-huge", ["--theta", "0", "--n-energies", "20000"], "from 3 to 1001"),
     ("n-energies-word", ["--theta", "0", "--n-energies", "many"], "invalid int"),
-    ("processes-zero", ["--theta", "0", "--processes", "0"], "--processes 0: must be an integer from 1 to 64"),
+    ("workers-zero", ["--theta", "0", "--workers", "0"], "--workers 0: must be an integer from 1 to 64"),
     ("steady-range-inf", ["--theta", "0", "--profile", "steady", "--steady-range-km", "inf", "--out", "{out}"],
      "finite"),
     ("steady-range-1e300", ["--theta", "0", "--profile", "steady", "--steady-range-km", "1e300",
@@ -441,7 +441,7 @@ def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
     out = tmp_path / "plan.json"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     p = subprocess.Popen([*TERMINAL_CLI, "plan", "--theta", "0", "--quick",
-                          "--methods", "relaxation", "--processes", "2", "--out", str(out)], cwd=ROOT, env=env,
+                          "--methods", "relaxation", "--workers", "2", "--out", str(out)], cwd=ROOT, env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     # wait for the plan's own word that the transients' IPOPT solves have started (a fixed sleep
     # was too short on a loaded machine: the signal then landed in the imports)

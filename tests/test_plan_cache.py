@@ -34,7 +34,7 @@ def filled(tmp_path_factory, f4pm):
     folder = tmp_path_factory.mktemp("plan_cache")
     cache = pc.PlanCache(folder=folder)
     computed = cache.plan_and_flights(f4pm, KEY)
-    assert (cache.misses, cache.hits) == (1, 0)
+    assert (cache.misses, cache.hits) == (2, 0)        # the plan, then its flights
     return folder, computed
 
 
@@ -48,15 +48,14 @@ def counted(monkeypatch):
 
 
 def _in_cache(folder, model, key, version=None) -> bool:
-    return pc.PlanCache(folder=folder)._func().check_call_in_cache(
-        model, "flights", dataclasses.asdict(key), pc.model_sha256(model), version or pc.planner_version())
+    return pc.PlanCache(folder=folder).holds(model, key, version)
 
 
 def test_unchanged_input_hits_with_the_computed_plan_and_flights(filled, f4pm, counted):
     folder, (plan, flights, not_flown) = filled
     cache = pc.PlanCache(folder=folder)      # another object on the folder: another process
     plan2, flights2, not_flown2 = cache.plan_and_flights(f4pm, KEY)
-    assert (cache.hits, cache.misses, len(counted)) == (1, 0, 0)
+    assert (cache.hits, cache.misses, len(counted)) == (2, 0, 0)
     assert plan2.to_json() == plan.to_json()
     assert [f.profile.to_dict() for f in flights2] == [f.profile.to_dict() for f in flights]
     assert not_flown2 == not_flown
@@ -68,8 +67,20 @@ def test_unchanged_input_hits_with_the_computed_plan_and_flights(filled, f4pm, c
 def test_the_planning_processes_are_not_part_of_the_key(filled, f4pm):
     # how many processes computed a plan does not change it (planner.parallel), so a plan computed
     # on one process is found by a call on two
-    assert pc.PlanCache(folder=filled[0])._func().check_call_in_cache(
-        f4pm, "flights", dataclasses.asdict(KEY), pc.model_sha256(f4pm), pc.planner_version(), processes=2)
+    key = dataclasses.asdict(dataclasses.replace(KEY, steady_range_m=None))
+    assert pc.PlanCache(folder=filled[0])._func("plan").check_call_in_cache(
+        f4pm, f4pm.name, key, pc.model_sha256(f4pm), pc.planner_version(), processes=2)
+
+
+def test_plan_and_validate_share_one_key(filled, f4pm, counted):
+    # validate's look-up stored the plan under the plan's own key: `plan` (no steady range) hits,
+    # and another steady range flown re-makes only the flights, from the stored plan
+    cache = pc.PlanCache(folder=filled[0])
+    plan = cache.plan(f4pm, dataclasses.replace(KEY, steady_range_m=None))
+    assert (cache.hits, cache.misses, len(counted)) == (1, 0, 0)
+    assert plan.to_json() == filled[1][0].to_json()
+    longer = dataclasses.replace(KEY, steady_range_m=45e3)
+    assert not cache.holds(f4pm, longer) and cache.holds(f4pm, dataclasses.replace(longer, steady_range_m=None))
 
 
 @pytest.mark.parametrize("change", [{"theta_N_per_s": 15.69064}, {"n_energies": 6}, {"energy_range_m": (9e3, 13.5e3)},

@@ -15,6 +15,9 @@ from types import ModuleType
 from . import cache, identify, plan, simulate, sweep, validate
 from .errors import Interrupted, UsageError
 
+DESCRIPTION = ("A JSBSim-verified validation harness for cruise-dash optimisation: plan periodic cruise-dash "
+               "profiles of an F-4 (steady state, chattering, relaxation and averaging oscillations, the periodic "
+               "optimum), fly them in JSBSim and on a point mass, and compare flown and predicted costs.")
 COMMANDS: dict[str, ModuleType] = {"identify": identify, "plan": plan, "simulate": simulate,
                                    "validate": validate, "sweep": sweep, "cache": cache}
 
@@ -27,12 +30,39 @@ class OneLineParser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
+def summary(doc: str | None) -> str:
+    """A module docstring's first paragraph as one line: a command's description in `--help`."""
+    return " ".join((doc or "").strip().split("\n\n")[0].split())
+
+
+def version() -> str:
+    """This installation's version and the versions of the libraries its numbers come from."""
+    import importlib.metadata as md
+
+    libs = ", ".join(f"{n} {md.version(n)}" for n in ("jsbsim", "casadi", "numpy", "scipy", "rerun-sdk"))
+    return f"cruise-dash {md.version('cruise-dash')} ({libs})"
+
+
+class _Version(argparse.Action):
+    """--version: `version()` as one line (argparse's own action would wrap it), then exit 0."""
+
+    def __init__(self, option_strings, dest, **kw):
+        super().__init__(option_strings, dest, nargs=0, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The `cruise-dash` parser with one sub-parser per command."""
-    parser = OneLineParser(prog="cruise-dash", description=__doc__.splitlines()[0])
+    """The `cruise-dash` parser with one sub-parser per command, each described by its module's
+    docstring (`--help` of the command shows all of it)."""
+    parser = OneLineParser(prog="cruise-dash", description=DESCRIPTION)
+    parser.add_argument("--version", action=_Version,
+                        help="print the versions of cruise-dash and of the libraries its numbers come from")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     for name, module in COMMANDS.items():
-        p = sub.add_parser(name, help=(module.__doc__ or "").strip().splitlines()[0])
+        p = sub.add_parser(name, help=summary(module.__doc__), description=summary(module.__doc__))
         module.add_arguments(p)
     return parser
 
@@ -65,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command; exit code 0 on success, 1 on a failed run, 2 on bad input, 130 on Ctrl-C."""
     try:
         parser = build_parser()
-        args = parser.parse_args(_join_negative_values(parser, list(sys.argv[1:] if argv is None else argv)))
+        argv = list(sys.argv[1:] if argv is None else argv)
+        args = parser.parse_args(_join_negative_values(parser, argv))
         return int(COMMANDS[args.command].run(args) or 0)
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -14,16 +14,19 @@ from .errors import UsageError
 # Trim points of --check: fewer than 25 give no useful error statistics (median and max of a
 # handful); 2000 trims take about a minute of JSBSim (each 3.3 ms plus its settling) and say no more.
 MIN_POINTS, MAX_POINTS = 25, 2000
+CHECK_SEED = 20261212
 
 
 def add_arguments(p) -> None:
     """The options of `cruise-dash identify`."""
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=AIRCRAFT_NAMES)
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=AIRCRAFT_NAMES,
+                   help=f"the JSBSim aircraft to identify (default {DEFAULT_AIRCRAFT})")
     p.add_argument("--force", action="store_true", help="re-identify even if stored tables match")
     p.add_argument("--check", action="store_true", help="compare the model with JSBSim trims")
     p.add_argument("--points", type=int, default=None,
                    help=f"--check: random trim points, {MIN_POINTS} to {MAX_POINTS} (default {MIN_POINTS})")
-    p.add_argument("--seed", type=int, default=20261212)
+    p.add_argument("--seed", type=int, default=CHECK_SEED,
+                   help=f"--check: seed of the random trim points (default {CHECK_SEED}: the same points every run)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 

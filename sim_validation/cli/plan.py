@@ -3,6 +3,7 @@ periodic optimum, profiles."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from dataclasses import dataclass
@@ -34,8 +35,12 @@ MAX_N_ENERGIES = 1001
 MAX_STEADY_RANGE_KM = 5000.0
 # Longest --wavelength-km (km): a period is one profile segment (planner.profile.MAX_SEGMENT_RANGE_M)
 MAX_WAVELENGTH_KM = MAX_SEGMENT_RANGE_M / 1e3
-# Most --processes, against typos (a plan's 12 transient energies keep at most 12 busy)
-MAX_PROCESSES = 64
+# Most --workers, against typos (a plan's 12 transient energies keep at most 12 busy)
+MAX_WORKERS = 64
+# The oscillation methods a --profile needs planned (without --methods): the periodic optimum
+# starts from the relaxation cycle and the averaging waves (planner.plan._plan_periodic), so it
+# needs them all to be the optimum the full plan finds
+PROFILE_METHODS = {"steady": (), "relaxation": ("relaxation",), "averaging": ("averaging",), "periodic": METHODS}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -50,8 +55,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n-energies", type=int, default=DEFAULT_N_ENERGIES,
                    help=f"energies sampled over the range, 3 to {MAX_N_ENERGIES} (default {DEFAULT_N_ENERGIES})")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--out", metavar="PATH", help="also write the JSON to PATH")
-    p.add_argument("--figures", metavar="DIR", help="write PNG figures into DIR")
+    p.add_argument("--out", metavar="FILE",
+                   help="also write the plan JSON to the file FILE (with --profile: the profile, which needs it)")
+    p.add_argument("--figures", metavar="DIR", help="write PNG figures into the folder DIR (made if missing)")
     p.add_argument("--hodograph-energy-km", type=float, default=None,
                    help="energy of the hodograph figure (default: best chattering energy)")
     p.add_argument("--profile", choices=PROFILE_KINDS, default=None,
@@ -59,9 +65,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steady-range-km", type=float, default=None,
                    help=f"--profile steady: measured range, <= {MAX_STEADY_RANGE_KM:g} km (default "
                         f"{DEFAULT_RANGE_M / 1e3:g} km, after {DEFAULT_SETTLING_RANGE_M / 1e3:g} km settling)")
-    p.add_argument("--methods", default="all",
+    p.add_argument("--methods", default=None,
                    help="oscillation methods to plan beside steady state and chattering: a comma list of "
-                        "relaxation, averaging, periodic; all (default), both (relaxation,averaging) or none")
+                        "relaxation, averaging, periodic; all, both (relaxation,averaging) or none (default all; "
+                        "with --profile only what that profile needs, or a stored plan that holds it)")
     p.add_argument("--E1-km", type=float, default=None, dest="E1_km",
                    help="relaxation: evaluate this lower energy (with --dE-km) instead of the optimum")
     p.add_argument("--dE-km", type=float, default=None, dest="dE_km",
@@ -79,9 +86,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
     p.add_argument("--no-cache", action="store_true",
                    help="plan afresh: neither read nor write the plan cache (logs/.cache)")
-    p.add_argument("--processes", type=int, default=default_workers(),
+    p.add_argument("--workers", type=int, default=default_workers(),
                    help=f"processes the relaxation transients and the periodic starts are solved on, 1 to "
-                        f"{MAX_PROCESSES} (default this machine's cores, {default_workers()}); the same plan for any "
+                        f"{MAX_WORKERS} (default this machine's cores, {default_workers()}); the same plan for any "
                         "number")
 
 
@@ -112,7 +119,7 @@ def check(args) -> tuple[PlanInputs, AircraftModel]:
         args.energy_range_km = ",".join(f"{e / 1e3:g}" for e in facts(args.aircraft).energy_range_m)
     e_range = checks.energy_range_m(args.energy_range_km)
     checks.bounded_int(args.n_energies, "--n-energies", 3, MAX_N_ENERGIES)
-    checks.bounded_int(args.processes, "--processes", 1, MAX_PROCESSES)
+    checks.bounded_int(args.workers, "--workers", 1, MAX_WORKERS)
     out = checks.output_file(args.out)
     figures = checks.output_folder(args.figures, "--figures")
     _check_profile_options(args)
@@ -153,12 +160,17 @@ def _check_profile_options(args) -> None:
 
 
 def _check_methods(args, e_range: tuple[float, float]) -> tuple[str, ...]:
-    methods = checks.method_list(args.methods)
+    """The methods to plan: --methods, else what --profile needs (PROFILE_METHODS), else all."""
+    if args.methods is not None:
+        methods, asked = checks.method_list(args.methods), f"got {args.methods!r}"
+    else:
+        methods = PROFILE_METHODS[args.profile] if args.profile else METHODS
+        asked = f"--profile {args.profile} plans {', '.join(methods) or 'no oscillation method'}"
     for option, value, method in (("--E1-km", args.E1_km, "relaxation"), ("--dE-km", args.dE_km, "relaxation"),
                                   ("--averaging-energy-km", args.averaging_energy_km, "averaging"),
                                   ("--wavelength-km", args.wavelength_km, "averaging")):
         if value is not None and method not in methods:
-            raise UsageError(f"{option} is used only when --methods includes {method} (got {args.methods!r})")
+            raise UsageError(f"{option} is used only when --methods includes {method} ({asked})")
     if (args.E1_km is None) != (args.dE_km is None):
         raise UsageError("--E1-km and --dE-km go together")
     if args.dE_km is not None and not args.dE_km > 0:
@@ -180,9 +192,12 @@ def run(args) -> int:
     bar = Progress(f"plan {model.name}", quiet=args.json)
     key = PlanKey(inp.theta_N_per_s, inp.energy_range_m, args.n_energies, inp.methods, args.quick, E1_m=inp.E1_m,
                   dE_m=inp.dE_m, averaging_energy_m=inp.averaging_energy_m, wavelength_m=inp.wavelength_m)
-    plan = plan_cache(args.no_cache).plan(model, key, progress=bar.stage("relaxation transients"),
-                                          averaging_progress=bar.stage("averaging wavelengths"),
-                                          processes=args.processes)
+    cache = plan_cache(args.no_cache)
+    if args.profile and args.methods is None and cache.enabled:
+        every = dataclasses.replace(key, methods=METHODS)   # a stored plan of every method holds the profile's
+        key = every if cache.holds(model, every) else key
+    plan = cache.plan(model, key, progress=bar.stage("relaxation transients"),
+                      averaging_progress=bar.stage("averaging wavelengths"), processes=args.workers, stage=bar.begin)
     bar.done()
     if args.profile:
         _write_profile(_profile(args, inp, plan, model), inp.out, args.json)

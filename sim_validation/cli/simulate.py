@@ -22,8 +22,10 @@ MEASURED_FIELDS = (
 
 def add_arguments(p) -> None:
     """The options of `cruise-dash simulate`."""
-    p.add_argument("profile", help="profile JSON file (cruise-dash-profile/1)")
-    p.add_argument("--sim", choices=("jsbsim", "pointmass"), default="jsbsim")
+    p.add_argument("profile", help="profile JSON file (cruise-dash-profile/1, from `cruise-dash plan --profile`)")
+    p.add_argument("--sim", choices=("jsbsim", "pointmass"), default="jsbsim",
+                   help="the simulator: jsbsim (default; 6-DOF, the engine's dynamics) or pointmass (the planner's "
+                        "own point-mass model)")
     p.add_argument("--cycles", default=None, help="measured cycles after the settling pass (default: the profile's)")
     p.add_argument("--burn-fuel", action="store_true", help="let the weight fall (JSBSim); default: tank refilled")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")

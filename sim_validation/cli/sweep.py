@@ -19,6 +19,8 @@ from sim_validation.sweep_theta import ThetaSweep, cost_figure, plan_prefix, the
 from . import args as checks
 from .errors import Interrupted, UsageError
 
+THETA_HELP = "Plan every method at each theta and fly each method's optimum: the fuel-time trade."
+MC_HELP = "Fly the nominal plans under random weight, ISA offset and wind: how far the plans' numbers survive."
 MAX_THETAS = 1000
 MAX_SAMPLES = 100_000
 SIM_CHOICES = ("both",) + SIMULATORS
@@ -31,7 +33,9 @@ def _common(p) -> None:
                    help=f"comma-separated subset of {','.join(sweep_methods())} (default all)")
     p.add_argument("--sim", default="both", help="both (default), jsbsim or pointmass")
     p.add_argument("--quick", action="store_true", help="coarser plans, shorter steady flights")
-    p.add_argument("--out", default=None, help="output folder (default logs/sweep-<kind>-<timestamp>)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="the sweep's folder DIR (made if missing; default logs/sweep-<kind>-<timestamp> under the "
+                        "working folder)")
     who = p.add_mutually_exclusive_group()
     who.add_argument("--workers", type=int, default=None,
                      help=f"processes of a local Dask cluster (default this machine's cores, {default_workers()})")
@@ -43,11 +47,11 @@ def _common(p) -> None:
 def add_arguments(p) -> None:
     """`cruise-dash sweep theta ...` and `cruise-dash sweep monte-carlo ...`."""
     sub = p.add_subparsers(dest="sweep", required=True)
-    t = sub.add_parser("theta", help="plan every method at each theta, fly each method's optimum")
+    t = sub.add_parser("theta", help=THETA_HELP, description=THETA_HELP)
     t.add_argument("--theta", required=True, help="a list (0,5,1.6kg/s) or A:B:N (N values from A to B; N/s "
                                                   "unless a unit is given)")
     _common(t)
-    m = sub.add_parser("monte-carlo", help="fly the nominal plans under random weight, ISA offset and wind")
+    m = sub.add_parser("monte-carlo", help=MC_HELP, description=MC_HELP)
     m.add_argument("--samples", type=int, required=True, help=f"number of samples, 1 to {MAX_SAMPLES}")
     m.add_argument("--seed", type=int, required=True, help="the sweep's seed (an integer >= 0)")
     m.add_argument("--sample", type=int, default=None, help="re-fly sample K alone (0 <= K < samples)")
@@ -145,7 +149,7 @@ def _run(args, s: dict, tasks: list, log: ResultsLog, skipped: int) -> tuple[Swe
         bar.done()
     except KeyboardInterrupt:
         raise Interrupted(f"{log.path} holds every finished task; --resume continues") from None
-    return res, pool.describe()
+    return res, pool.describe(dashboard=False)
 
 
 def run(args) -> int:

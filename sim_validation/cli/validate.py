@@ -9,6 +9,7 @@ from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.steady_profile import DEFAULT_RANGE_M
 from sim_validation.baselines import record
+from sim_validation.executor import default_workers
 from sim_validation.pipeline import run_pipeline
 from sim_validation.progress import Progress
 from sim_validation.report import INCOMPLETE_NAME, mark_incomplete, summary_table, write_validation
@@ -25,14 +26,18 @@ def add_arguments(p) -> None:
     p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, help=f"{DEFAULT_AIRCRAFT} (default), {others} or all")
     p.add_argument("--theta", action="append", default=None,
                    help="time weight with unit, repeatable (default: 0 and 1.6kg/s)")
-    p.add_argument("--out", default=None, help="output folder (default logs/<timestamp>)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="the run's folder DIR: report, figures, profiles, recordings (made if missing; default "
+                        "logs/<timestamp> under the working folder)")
     p.add_argument("--quick", action="store_true",
                    help=f"coarser plans (the planner's quick preset) and a {QUICK_STEADY_RANGE_M / 1e3:g} km "
                         f"steady flight instead of {DEFAULT_RANGE_M / 1e3:g} km")
     p.add_argument("--methods", default="all",
                    help="oscillation methods planned and flown beside steady state: a comma list of "
                         "relaxation, averaging, periodic, or all (default), both (relaxation,averaging), none")
-    p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    p.add_argument("--workers", type=int, default=default_workers(),
+                   help=f"processes that plan (one theta each) and fly in parallel (default this machine's cores, "
+                        f"{default_workers()})")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on the Dask cluster whose scheduler is at ADDRESS (e.g. tcp://127.0.0.1:8786) "
                         "instead of local processes")
@@ -67,7 +72,7 @@ def run(args) -> int:
                         " ".join(f"{k} {v}" for k, v in inputs.items() if k != "out"))
     bar = Progress("validate", quiet=args.json)
     try:
-        result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
+        result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.status,
                               figures=not args.no_figures, scheduler=scheduler,
                               engine="dask" if scheduler else "processes", use_cache=not args.no_cache,
                               methods=methods)
