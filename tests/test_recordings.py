@@ -229,8 +229,7 @@ def test_logged_fuel_flow_and_speed_integrate_to_the_report(quick_validation):
 
 def test_plan_recording_of_the_validation(quick_validation):
     s = RrdReader(str(quick_validation["out"] / "plan.rrd")).store().summary()
-    for e in ("/hodograph/points", "/hodograph/hull"):
-        assert e in s
+    assert "/hodograph/E06000m/hull " in s and "/hodograph/E17000m/lines " in s
     assert s.count("/cost/") >= 4 and s.count("/command_altitude/") >= 4
 
 

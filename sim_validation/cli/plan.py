@@ -14,7 +14,7 @@ from aircraft.model import AircraftModel
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts
 from planner import flyable
 from planner.errors import PlanningError
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, Plan, model_energy_range_m, plan_figures
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, model_energy_range_m, plan_figures
 from planner.profile import MAX_SEGMENT_RANGE_M, Profile
 from planner.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
 from sim_validation.executor import default_workers
@@ -52,8 +52,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--energy-range-km", default=None, metavar="A,B",
                    help=f"specific-energy range in km (default: the aircraft's, {checks.DEFAULT_ENERGY_RANGE_KM} for "
                         "both F-4s)")
-    p.add_argument("--n-energies", type=int, default=DEFAULT_N_ENERGIES,
-                   help=f"energies sampled over the range, 3 to {MAX_N_ENERGIES} (default {DEFAULT_N_ENERGIES})")
+    p.add_argument("--n-energies", type=int, default=None,
+                   help=f"energies sampled over the range, 3 to {MAX_N_ENERGIES} (default {DEFAULT_N_ENERGIES}, "
+                        f"{QUICK_N_ENERGIES} with --quick: validate's plans)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", metavar="FILE",
                    help="also write the plan JSON to the file FILE (with --profile: the profile, which needs it)")
@@ -83,7 +84,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"--profile averaging or periodic: periods flown (cycles, as simulate calls them), "
                         f"1 to {checks.MAX_CYCLES} "
                         f"(default {flyable.OSCILLATION_CYCLES})")
-    p.add_argument("--quick", action="store_true", help="coarser relaxation tables, short wavelength sweep")
+    p.add_argument("--quick", action="store_true",
+                   help="the quick preset (validate --quick's): fewer energies, coarser relaxation tables, short "
+                        "wavelength sweep")
     p.add_argument("--no-cache", action="store_true",
                    help="plan afresh: neither read nor write the plan cache (logs/.cache)")
     p.add_argument("--workers", type=int, default=default_workers(),
@@ -118,6 +121,8 @@ def check(args) -> tuple[PlanInputs, AircraftModel]:
     if args.energy_range_km is None:   # the aircraft's own range (aircraft.registry)
         args.energy_range_km = ",".join(f"{e / 1e3:g}" for e in facts(args.aircraft).energy_range_m)
     e_range = checks.energy_range_m(args.energy_range_km)
+    if args.n_energies is None:   # the presets validate plans with, so that both read one cached plan
+        args.n_energies = QUICK_N_ENERGIES if args.quick else DEFAULT_N_ENERGIES
     checks.bounded_int(args.n_energies, "--n-energies", 3, MAX_N_ENERGIES)
     checks.bounded_int(args.workers, "--workers", 1, MAX_WORKERS)
     out = checks.output_file(args.out)
