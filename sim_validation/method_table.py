@@ -84,8 +84,8 @@ def planned_methods(plan: dict) -> list[dict]:
         if ok and _finite(fin.get("cost_N_per_km")):
             out.append(_planned("relaxation", f"finite transients (R_f {_km(fin.get('final_range_m'))} km)",
                                 fin["cost_N_per_km"], False, "a prediction of the same flights"))
-        real = rx.get("realisable") or {}
-        if ok:
+        real = rx.get("realisable")
+        if ok and real is not None:
             out.append(_planned("relaxation", f"realisable cycle ({real.get('throttle_structure') or 'none'}, "
                                 f"period {_km(real.get('period_m'))} km)", real.get("cost_N_per_km"), True,
                                 None if real.get("converged") else real.get("reason")))
@@ -127,7 +127,7 @@ BELOW_J_STAR = {
 REALISABLE = "realisable"     # planner.flyable.REALISABLE: the label suffix of a realisable relaxation flight
 
 
-def _flight_label(row: dict) -> str | None:
+def flight_label(row: dict) -> str | None:
     """The flight label of a side-by-side row: the relaxation optimum's command-law flight for its
     zeroth-order row, its realisable flight for the realisable row; None for the other methods."""
     if row["method"] != "relaxation":
@@ -167,7 +167,7 @@ def method_table(plan: dict, runs: list[dict], skipped: list[dict]) -> dict:
     ref, what = reference(plan)
     rows = []
     for p in planned_methods(plan):
-        label = _flight_label(p)
+        label = flight_label(p)
         flights = _flights_of(p["method"], label, runs) if p["flyable"] else {}
         if not p["flyable"]:
             status = BOUND_STATUS if p["method"] != "relaxation" else "a prediction, not a flight"

@@ -7,7 +7,14 @@ from types import SimpleNamespace
 import pytest
 
 from sim_validation.guidance import SwitchEvent
-from sim_validation.method_table import BOUND_STATUS, markdown_lines, method_table, segment_breakdown, segment_lines
+from sim_validation.method_table import (
+    BOUND_STATUS,
+    flight_label,
+    markdown_lines,
+    method_table,
+    segment_breakdown,
+    segment_lines,
+)
 
 
 def _plan(beats=True, periodic_error=None):
@@ -51,7 +58,7 @@ def _by(table, method, label_start=""):
 def test_split_adds_up_to_hand_worked_percentages():
     t = method_table(_plan(), RUNS, [])
     assert t["reference_N_per_km"] == 40.0 and t["reference"].startswith("periodic optimum: period 92.2 km")
-    rx = _by(t, "relaxation")
+    rx = _by(t, "relaxation", "zeroth order")
     # J* = 40: theory (40.4 - 40) / 40 = +1 %; point mass (44.4 - 40.4) / 40 = +10 %, JSBSim 4.2 / 40 = +10.5 %
     assert rx["theory_pct"] == pytest.approx(1.0)
     assert rx["flown"]["pointmass"]["realisation_pct"] == pytest.approx(10.0)
@@ -95,7 +102,7 @@ def test_no_cycle_beating_steady_flight_makes_steady_the_reference():
     per = _by(t, "periodic")
     assert per["flown"]["jsbsim"]["status"] == "not flown: periodic: no cycle beats steady flight"
     assert per["note"] == "best non-steady cycle 42.100 N/km, period 60.00 km"
-    assert _by(t, "relaxation")["theory_pct"] == pytest.approx(100 * (40.4 / 42 - 1))
+    assert _by(t, "relaxation", "zeroth order")["theory_pct"] == pytest.approx(100 * (40.4 / 42 - 1))
 
 
 def test_without_a_periodic_optimum_no_gap_is_invented():
@@ -163,14 +170,39 @@ def test_side_by_side_of_the_quick_validation(quick_validation):
         assert ref is not None, t["reference"]
         methods = list(dict.fromkeys(r["method"] for r in t["rows"]))   # a flown point's own row repeats its method
         assert methods[:3] == ["steady", "chattering", "global bound"] and methods[-1] == "periodic"
-        runs = {(r["method"], r["sim"]): r for r in rep["runs"]
-                if (r["aircraft"], r["theta_N_per_s"]) == (t["aircraft"], t["theta_N_per_s"])
-                and (r["method"] != "relaxation" or r["label"] == "optimum")}
+        runs = {(r["method"], r["label"] if r["method"] == "relaxation" else None, r["sim"]): r
+                for r in rep["runs"] if (r["aircraft"], r["theta_N_per_s"]) == (t["aircraft"], t["theta_N_per_s"])}
         for r in t["rows"]:
             for sim, c in r["flown"].items():
                 if c["cost_N_per_km"] is None:
                     continue
-                run = runs[(r["method"], sim)]
+                run = runs[(r["method"], flight_label(r), sim)]
                 assert c["status"] == run["status"]
                 assert r["planned_N_per_km"] == run["cost_pred_N_per_km"]
                 assert r["theory_pct"] + c["realisation_pct"] == pytest.approx(100 * (c["cost_N_per_km"] / ref - 1))
+
+
+def test_relaxation_chain_against_hand_worked_shares_of_j_star():
+    """zeroth order 40.4 -> finite transients 40.2 -> realisable 40.1 -> flown point mass 40.12 ->
+    JSBSim 40.5 N/km, J* = 40: steps -0.5, -0.25, +0.05, +0.95 % of J*; the command-altitude
+    flights (44.4, 44.6) beside the chain; the realisable row flown by the realisable flights."""
+    plan = _plan()
+    plan["relaxation"]["finite_transient"] = {"final_range_m": 20e3, "cost_N_per_km": 40.2}
+    plan["relaxation"]["realisable"] = {"converged": True, "cost_N_per_km": 40.1, "period_m": 80e3,
+                                        "throttle_structure": "coast-thrust-coast"}
+    runs = [dict(r, cost_pred_finite_N_per_km=40.2) if r["label"] == "optimum" else r for r in RUNS]
+    runs += [_row("relaxation", "optimum, realisable", "pointmass", 40.1, 40.12),
+             _row("relaxation", "optimum, realisable", "jsbsim", 40.1, 40.5)]
+    t = method_table(plan, runs, [])
+    chain, = t["relaxation_chains"]
+    assert chain["cycle"] == "optimum"
+    assert [s["cost_N_per_km"] for s in chain["steps"]] == [40.4, 40.2, 40.1, 40.12, 40.5]
+    steps = [s["step_pct"] for s in chain["steps"]]
+    assert steps[0] is None and steps[1:] == pytest.approx([-0.5, -0.25, 0.05, 0.95], abs=1e-9)
+    assert chain["steps"][-1]["vs_J_star_pct"] == pytest.approx(1.25)
+    assert chain["command_law"]["jsbsim"] == {"cost_N_per_km": 44.6, "status": "off-plan"}
+    real = _by(t, "relaxation", "realisable cycle")
+    assert real["flown"]["pointmass"]["realisation_pct"] == pytest.approx(0.05)
+    assert _by(t, "relaxation", "finite transients")["flyable"] is False
+    text = "\n".join(markdown_lines([t]))
+    assert "- optimum: zeroth order 40.400 -> finite transients 40.200 (-0.50)" in text
