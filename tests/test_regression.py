@@ -182,3 +182,36 @@ def test_relaxation_optimum_is_a_relaxation_cycle(main_job):
         assert b["cost_N_per_km"] >= p["global_relaxed_bound"]["cost_N_per_km"]
         assert rx["realisable"]["converged"]
         assert rx["realisable"]["cost_N_per_km"] >= ref[(p["aircraft"], p["theta_N_per_s"])] * (1 - 1e-6)
+
+
+# the quick preset against the full one, per method: where the quick plan's coarser grids and
+# shorter sweeps may move an optimum, and by how much at most (issue 30: the relaxation optimum
+# within 0.3 % in cost and 0.3 km in E1 and dE)
+QUICK_AGREES = {
+    ("steady_state", "best", "cost_N_per_km"): 1e-4,       # the same polish from a coarser energy grid
+    ("chattering", "best", "cost_N_per_km"): 2e-3,         # a coarser energy grid under the same hull
+    ("relaxation", "best", "cost_N_per_km"): 3e-3,
+    ("periodic", "best", "cost_N_per_km"): 2e-3,           # fewer starts and no mesh-doubling check
+}
+QUICK_RELAXATION_KM = 0.3
+
+
+@pytest.mark.slow
+def test_the_quick_preset_agrees_with_the_full_one(main_job):
+    from aircraft.tables import load_model
+    from planner.plan import QUICK_N_ENERGIES, compute_plan
+
+    model = load_model("F4PM")
+    for p in main_job["report"]["plans"]:
+        quick = compute_plan(model, p["theta_N_per_s"], n_energies=QUICK_N_ENERGIES, quick=True).to_json()
+        full = {"steady_state": {"best": p["steady_state_best"]}, "chattering": {"best": p["chattering_best"]},
+                "relaxation": p["relaxation"], "periodic": p["periodic"]}
+        for path, rel in QUICK_AGREES.items():
+            a, b = full, quick
+            for k in path:
+                a, b = a[k], b[k]
+            assert b == pytest.approx(a, rel=rel), (p["theta_N_per_s"], path, a, b)
+        for k in ("E1_m", "dE_m"):
+            assert abs(quick["relaxation"]["best"][k] - full["relaxation"]["best"][k]) <= QUICK_RELAXATION_KM * 1e3
+        # the quick averaging sweep stops at 80 km: it cannot go below the full sweep's best
+        assert quick["averaging"]["best_cost_N_per_km"] >= p["averaging"]["best_cost_N_per_km"] * (1 - 1e-9)
