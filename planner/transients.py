@@ -38,8 +38,9 @@ The table cannot go wrong quietly (`transient_table`):
   cancels), and its cost against its neighbouring energies' costs at that R_f (two adjacent bad
   points cannot hide each other in one energy's line). A flagged point is re-solved from its
   neighbours' starts that were skipped as same-basin; one still off its line from a wider set of
-  starts; one that stays off its line takes its energy out of the table (NaN, with a note), never
-  a number (a point only above its neighbours may sit on a kink of the hull).
+  starts; one that stays off its line, and off its own energy's line too (`_off_own_line`),
+  takes its energy out of the table (NaN, with a note), never a number (a point only above its
+  neighbours may sit on a kink of the hull).
 - Negative intercepts. A transient's zero-range cost is not negative (its average cost is
   bounded below by the hull), so a negative intercept is fit error or a bad optimum. It is
   clipped to zero only where it lies within the fit's uncertainty, the fit is clean (rms within
@@ -78,6 +79,7 @@ ROBUST_SCALE_FLOOR_N = 0.2  # ... the median absolute deviation taken no smaller
 OUTLIER_FLOOR_N = 1.0       # ... and only where it is also this far above (N) ...
 OUTLIER_REL = 2e-4          # ... or this share of its cost, whichever is larger: solver noise
 PATTERN_SHARE = 0.15        # ... and above this share of the curvature pattern its neighbours explain
+SELF_OUTLIER_FACTOR = 3.0   # an energy is excluded only for a point this far off its own line's scatter
 CLEAN_RMS_RATIO = 3.0       # a fit is clean when its rms is within this factor of its neighbours'
 # IPOPT's adaptive barrier drops mu to 1e-9 within ten iterations of a transient's default guess
 # and then crawls with short steps; a monotone barrier from 1e-3 takes a third fewer iterations
@@ -318,6 +320,22 @@ def _lagrange(x: np.ndarray, y: np.ndarray, at: float) -> float:
         others = np.delete(x, k)
         total += y[k] * float(np.prod((at - others) / (x[k] - others)))
     return total
+
+
+def _off_own_line(ranges_m: np.ndarray, costs_N: np.ndarray) -> np.ndarray:
+    """Points whose leave-one-out residual exceeds SELF_OUTLIER_FACTOR times the rms scatter of
+    the other points about their line (and the noise floor): off their own energy's line, not
+    only unlike their neighbours' pattern (at the table's edges that pattern is extrapolated)."""
+    out = np.zeros(costs_N.shape, bool)
+    for i, row in enumerate(costs_N):
+        if not np.all(np.isfinite(row)) or len(row) < 4:
+            continue
+        for j in range(len(row)):
+            keep = np.arange(len(row)) != j
+            j0, k, rms = linear_fit(ranges_m[keep], row[keep])
+            res = row[j] - (j0 + k * ranges_m[j])
+            out[i, j] = res > max(SELF_OUTLIER_FACTOR * rms, OUTLIER_FLOOR_N, OUTLIER_REL * abs(row[j]))
+    return out
 
 
 def _robust_z(x: np.ndarray) -> np.ndarray:
@@ -687,6 +705,7 @@ def _settle_table(runner: _GridRunner, fit_ranges: list[float]) -> tuple[list[Tr
     sw = sweeps()
     costs = grid.costs_N(fit_ranges)
     off_line, _ = fit_outliers(grid.energies_m, fit_ranges, costs)
+    off_line &= _off_own_line(np.asarray(fit_ranges, float), costs)
     for i in sorted(set(np.nonzero(off_line)[0])):
         s = sw[i]
         where = ", ".join(f"{fit_ranges[j] / 1e3:g} km ({costs[i, j]:.1f} N)" for j in np.nonzero(off_line[i])[0])
