@@ -38,9 +38,10 @@ The table cannot go wrong quietly (`transient_table`):
   cancels), and its cost against its neighbouring energies' costs at that R_f (two adjacent bad
   points cannot hide each other in one energy's line). A flagged point is re-solved from its
   neighbours' starts that were skipped as same-basin; one still off its line from a wider set of
-  starts; one that stays off its line, and off its own energy's line too (`_off_own_line`),
-  takes its energy out of the table (NaN, with a note), never a number (a point only above its
-  neighbours may sit on a kink of the hull).
+  starts; one that stays on every count a bad point -- off its neighbours' pattern, off its own
+  energy's line (`_off_own_line`) and above its neighbours' costs -- takes its energy out of the
+  table (NaN, with a note), never a number (a point only above its neighbours may sit on a kink
+  of the hull; one only off its line, on the table's curved edge).
 - Negative intercepts. A transient's zero-range cost is not negative (its average cost is
   bounded below by the hull), so a negative intercept is fit error or a bad optimum. It is
   clipped to zero only where it lies within the fit's uncertainty, the fit is clean (rms within
@@ -704,8 +705,8 @@ def _settle_table(runner: _GridRunner, fit_ranges: list[float]) -> tuple[list[Tr
             runner.settle(wide, wide=True, pruned=False)
     sw = sweeps()
     costs = grid.costs_N(fit_ranges)
-    off_line, _ = fit_outliers(grid.energies_m, fit_ranges, costs)
-    off_line &= _off_own_line(np.asarray(fit_ranges, float), costs)
+    off_line, above = fit_outliers(grid.energies_m, fit_ranges, costs)
+    off_line &= above & _off_own_line(np.asarray(fit_ranges, float), costs)
     for i in sorted(set(np.nonzero(off_line)[0])):
         s = sw[i]
         where = ", ".join(f"{fit_ranges[j] / 1e3:g} km ({costs[i, j]:.1f} N)" for j in np.nonzero(off_line[i])[0])
