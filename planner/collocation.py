@@ -220,11 +220,12 @@ class _StopFlag:
 
 
 class _IterationCheck(ca.Callback):
-    """IPOPT iteration callback: returns 1 (stop the solve) once Ctrl-C has been pressed."""
+    """IPOPT iteration callback: returns 1 (stop the solve) once Ctrl-C has been pressed. It reads
+    none of the iterate: every input is declared empty, so that CasADi copies nothing into Python
+    at each iteration (the iterate's vectors cost a fifth of a transient solve's time)."""
 
-    def __init__(self, nx: int, ng: int, n_p: int):
+    def __init__(self):
         ca.Callback.__init__(self)
-        self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "p": n_p, "lam_p": n_p, "f": 1}
         self.construct("interrupt_check", {})
 
     def get_n_in(self):
@@ -240,7 +241,7 @@ class _IterationCheck(ca.Callback):
         return "stop"
 
     def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self._sizes.get(ca.nlpsol_out(i), 0), 1)
+        return ca.Sparsity(0, 0)
 
     def eval(self, arg):
         return [1 if _StopFlag.requested else 0]
@@ -415,7 +416,7 @@ class PhaseMeshNLP:
         # the build calls back into Python (the iteration check's sparsities), where CasADi would
         # swallow a KeyboardInterrupt: a Ctrl-C during the build sets the flag and is raised after it
         with _sigint_sets_flag():
-            self._stop_check = _IterationCheck(x.numel(), sum(e.numel() for e in g), p.numel())
+            self._stop_check = _IterationCheck()
             opts = {"ipopt": {**IPOPT_OPTIONS, **extra_opts}, "print_time": False, "error_on_fail": False,
                     "iteration_callback": self._stop_check}
             self.solver = ca.nlpsol(name, "ipopt", nlp, opts)
