@@ -61,6 +61,9 @@ def thrust_lift_fixed_point(alpha_rad: Callable, mach, lift_N, qs_N, sin: Callab
     return cl, alpha, thrust
 
 
+ENERGY_ROUNDING_M = 1e-6    # E - h this far below 0 is rounding, not a state above its energy
+
+
 @dataclass
 class LevelFlight:
     """Steady level flight (gamma = 0, thrust = drag along the path) at given altitude and Mach.
@@ -192,12 +195,14 @@ class AircraftModel:
 
     @staticmethod
     def speed_from_energy_m_s(energy_m, altitude_m):
-        """V = sqrt(2 g0 (E - h)) [m/s]; E below h raises (numpy) since no such state exists."""
+        """V = sqrt(2 g0 (E - h)) [m/s]; E below h by more than ENERGY_ROUNDING_M raises (numpy)
+        since no such state exists; within it (h = E at a grid's top, rounded) V is 0."""
         if not is_symbolic(energy_m, altitude_m):
             e = np.asarray(energy_m, float) - np.asarray(altitude_m, float)
-            if np.any(e < 0):
+            if np.any(e < -ENERGY_ROUNDING_M):
                 raise ValueError("altitude above the specific energy: no kinetic energy left "
                                  f"(E - h min {np.min(e):.1f} m, must be >= 0)")
+            return np.sqrt(2.0 * G0_M_PER_S2 * np.maximum(e, 0.0))
         return _sqrt(2.0 * G0_M_PER_S2 * (energy_m - altitude_m))
 
     def apparent_weight_N(self, altitude_m, speed_m_s):

@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aircraft.fileio import strict_json
+from aircraft.model import AircraftModel
 
 from ._eval import altitude_bounds, hodograph_eval, zoom_search
 from .errors import SolverError
@@ -484,7 +485,7 @@ def _grid_hull_points(energies, hgrid, tgrid, ev, hulls) -> list[np.ndarray]:
         a, b = np.unravel_index(hv, (hgrid.shape[1], len(tgrid)))
         h = hgrid[i, a]
         rows.append((np.full(len(hv), energies[i]), h, tgrid[b], ev.energy_rate_m_per_m[i].flat[hv],
-                     ev.cost_N_per_m[i].flat[hv], np.sqrt(np.maximum(2.0 * 9.80665 * (energies[i] - h), 0.0))))
+                     ev.cost_N_per_m[i].flat[hv], AircraftModel.speed_from_energy_m_s(energies[i], h)))
     return [np.concatenate(c) for c in zip(*rows, strict=True)] if rows else [np.array([])] * 6
 
 
@@ -527,7 +528,7 @@ def _flat_points(model, energies, theta, n_alt, n_tau, window=None):
     E = np.broadcast_to(np.asarray(energies, float)[:, None, None], (k, na, nt))
     H = np.broadcast_to(hgrid[:, :, None], (k, na, nt))
     T = np.broadcast_to(tgrid[None, None, :], (k, na, nt))
-    V = np.sqrt(np.maximum(2.0 * 9.80665 * (E - H), 0.0))
+    V = AircraftModel.speed_from_energy_m_s(E, H)
     return [np.ravel(a) for a in (E, H, T, ev.energy_rate_m_per_m, ev.cost_N_per_m, V)]
 
 

@@ -57,6 +57,9 @@ from .guidance import Guidance, SwitchEvent
 
 # the recorder keeps its rows as tuples in chunks of this many, each then made one array
 RECORDER_CHUNK_ROWS = 65536
+# a produced thrust fraction this far outside [0, 1] is the tables' identification error (its
+# fuel is taken at the bound); beyond it the model check has no fuel flow for the row
+MODEL_TAU_TOLERANCE = 0.01
 
 # history channels, in column order of the recorder: fuel flows in N/s, fuel in N (cumulative)
 CHANNELS = (
@@ -364,7 +367,7 @@ def measure(result: FlightResult, energy_cost: Callable[[float], float],
 def derive_model_channels(history: dict, model) -> None:
     """Fill thrust_fraction (-), model_fuel_flow_N_per_s (N/s) and model_fuel_N (N, cumulative
     trapezoid) in place, from the recorded altitude, Mach and thrust through the model; NaN on
-    rows outside the model's tables (and the cumulative fuel from there on)."""
+    rows outside the model's tables or its thrust span (and the cumulative fuel from there on)."""
     n = len(history["time_s"])
     if n == 0:
         for k in DERIVED:
@@ -381,7 +384,11 @@ def derive_model_channels(history: dict, model) -> None:
     mm = np.clip(np.nan_to_num(mach, nan=mmin), mmin, mmax)
     ti, tm = model.thrust_idle_N(hh, mm), model.thrust_mil_N(hh, mm)
     tau = np.where(valid, (np.nan_to_num(thrust) - ti) / (tm - ti), np.nan)
-    ff = np.where(valid, model.fuel_flow_N_per_s(hh, mm, np.clip(np.nan_to_num(tau), 0.0, 1.0)), np.nan)
+    # the model has no fuel flow beyond its thrust span: a row produced beyond it by more than the
+    # identification's own error (an afterburner, a spool overshoot) gets none rather than the
+    # fuel at the bound beside a thrust fraction that is not there
+    inside = (tau >= -MODEL_TAU_TOLERANCE) & (tau <= 1.0 + MODEL_TAU_TOLERANCE)
+    ff = np.where(valid & inside, model.fuel_flow_N_per_s(hh, mm, np.clip(np.nan_to_num(tau), 0.0, 1.0)), np.nan)
     t = history["time_s"]
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (ff[1:] + ff[:-1]) * np.diff(t))])
     history["thrust_fraction"] = tau
