@@ -100,17 +100,29 @@ class Phase:
     uniform u, so the intervals at both ends are (1 - a) times the mean and those in the middle
     (1 + a) times: where a switch ends a phase the costates have a kink and the states a jump in
     curvature, and the local error grows with the interval there. a = 0 is the uniform mesh.
+
+    nodes: the N + 1 node positions on the phase's normalised range (0 first, 1 last, increasing)
+    instead of the graded ones: a mesh refined locally (`planner.periodic` bisects the intervals
+    where the minimum-principle check fails).
     """
     n_intervals: int
     tau_range: tuple[float, float] = (0.0, 1.0)
     label: str = ""
     grading: float = 0.0
+    nodes: tuple[float, ...] | None = None
 
-    def local_points(self) -> np.ndarray:
-        """Nodes and midpoints (2 N + 1) of this phase on its own normalised range [0, 1]."""
+    def node_positions(self) -> np.ndarray:
+        """The N + 1 nodes of this phase on its own normalised range [0, 1]."""
+        if self.nodes is not None:
+            return np.asarray(self.nodes, float)
         u = np.linspace(0.0, 1.0, self.n_intervals + 1)
         s = u - self.grading * np.sin(2.0 * np.pi * u) / (2.0 * np.pi)
         s[0], s[-1] = 0.0, 1.0
+        return s
+
+    def local_points(self) -> np.ndarray:
+        """Nodes and midpoints (2 N + 1) of this phase on its own normalised range [0, 1]."""
+        s = self.node_positions()
         pts = np.empty(2 * self.n_intervals + 1)
         pts[0::2] = s
         pts[1::2] = 0.5 * (s[:-1] + s[1:])
@@ -272,6 +284,11 @@ def checked_phases(phases: tuple[Phase, ...] | None, n_intervals: int | None) ->
         if ph.n_intervals < 1 or not 0.0 <= lo < hi <= 1.0 or not 0.0 <= ph.grading < 1.0:
             raise ValueError(f"phase {ph}: needs n_intervals >= 1, 0 <= tau_min < tau_max <= 1 "
                              "and 0 <= grading < 1")
+        if ph.nodes is not None:
+            u = np.asarray(ph.nodes, float)
+            if len(u) != ph.n_intervals + 1 or u[0] != 0.0 or u[-1] != 1.0 or np.any(np.diff(u) <= 0.0):
+                raise ValueError(f"phase {ph.label or ph}: nodes must be n_intervals + 1 increasing positions "
+                                 "from 0 to 1")
     return phases
 
 

@@ -2,35 +2,45 @@
 
 The NLP is `planner.periodic_ocp.PeriodicOCP` (states h, V, gamma over range, controls n, tau,
 period P fixed or free, minimise (fuel + theta time) / P) on the one transcription. This module
-finds its optimum the way `planner.averaging` finds the frozen-energy one:
+finds its optimum:
 
-1. starts (`make_start`; `explore_starts` runs step 2 on each): the steady-state optimum with an
-   altitude sinusoid at constant energy, the zeroth-order relaxation cycle of the same plan
-   (energy rising along h_c1(E) over the thrust arc's share of the period, falling along h_c0(E),
-   smoothstep climbs and dives between), the longest converged averaging wave the exploration
-   mesh resolves (its h, gamma, n, tau at its frozen energy);
+1. starts (`make_start`; `explore_starts` runs step 2 on each), made only of what every plan
+   computes (the steady optimum, the chattering bound, the command altitudes and the energy
+   transitions along them), so the answer does not depend on which other methods ran: the
+   steady-state optimum with an altitude cosine at constant energy ("steady"); a zeroth-order
+   relaxation cycle about the best chattering energy ("relaxation": energy rising along h_c1(E)
+   over the thrust arc's share of the period, falling along h_c0(E), smoothstep climbs and dives
+   between); the long-wavelength averaging wave at that energy ("averaging": dwells at the hull's
+   two altitudes in their range shares); and, in a theta continuation (`planner.periodic_theta`),
+   the cycles of neighbouring thetas ("seeds");
 2. per start (`PeriodicSolver.optimise`, on the coarser exploration mesh EXPLORE_*): one
-   single-phase solve at the start's period, the throttle structure read off it
-   (`planner.switching.from_guess`: where tau crosses SPLIT; the period starts on the arc holding
-   gamma = 0), then one multi-phase solve with the switches on free phase boundaries and the
-   period free; a start whose single-phase solution has no throttle switch collapsed to one arc
-   (steady flight, or a singular cycle): that solution is its outcome;
+   single-phase solve at the start's period, cut to its fundamental period if it repeats, turned
+   so that R = 0 is its lowest or highest point (gamma = 0 there: the phase condition holds at a
+   true extremum, not at a level-off the solver would have to add), its phases read off its throttle
+   (`planner.switching.cycle_phases`: thrust and coast phases split at its bang-bang switches,
+   a partial throttle -- a singular arc -- free inside them), then one solve on those phases
+   with the period free. A cycle whose throttle never switches is one free phase: a singular
+   cycle, or steady flight where it has collapsed (no span);
 3. the best start's cycle is polished (`PeriodicSolver.polish`) on the answer's mesh (MESH_*,
-   phases ~ share^SHARE_POWER), checked against the minimum principle (`hamiltonian`) and refined
-   from the switching function (`planner.switching.refine`) while it fails; phases squeezed to
-   nothing are merged away (`without_squeezed`);
+   phases ~ share^SHARE_POWER) and refined until its minimum-principle check passes or nothing
+   more can be done: its phases re-read after each solve, the intervals where the check fails
+   bisected (`bisected`), the arcs its switching function still asks for inserted (kept where J
+   falls or the check improves), up to MAX_REFINEMENTS solves and MAX_ANSWER_INTERVALS. The
+   answer's arcs (`planner.switching.cycle_arcs`: full, partial, idle) are reported beside its
+   phases;
 4. its checks (`checks`): DOP853 re-integration of the full ODE under its controls (closure of h,
-   V, gamma and the cost against the NLP's), every phase's intervals doubled (J must move
-   < MESH_TOL), the minimum principle on it (H flat, tau minimising H pointwise or the refinement
-   it asks for rejected, the switching function ~0 at the switches);
+   V, gamma and the cost against the NLP's), every interval bisected (J must move < MESH_TOL), the
+   minimum principle (`minimum_principle`: H flat, tau minimising H pointwise, the switching
+   function ~0 at the switches and along the singular arcs, H = J at the free period). An answer
+   that fails one is reported with `checks_passed` false and the failing checks: the best found,
+   never "the optimum";
 5. the period sweep: fixed periods from the best one outward, each warm-started from its
    neighbour (`rescaled`: h(s), V(s) kept, their excursions grown with the period, tan(gamma) and
-   n - 1 rescaled; IPOPT's WARM_START_OPTIONS), on the best's structure, on the coarser SWEEP_* mesh.
+   n - 1 rescaled; IPOPT's WARM_START_OPTIONS), on the best's arcs, on the coarser SWEEP_* mesh.
 
-Speed (issues 14, 17): the NLP's exact Hessian is most of a solve (the tables' second derivatives),
-so the midpoint controls are variables (`PeriodicOCP`: 6 colours, not 10); the meshes are as coarse
-as the checks allow (the answer's mesh check moves J by ~1e-6 against a limit of 5e-4); the
-starts explore coarse and only the best is polished, refined and checked.
+The NLP's exact Hessian is most of a solve (the tables' second derivatives), so the midpoint
+controls are variables (`PeriodicOCP`: 6 colours, not 10), the starts explore coarse and only the
+best is polished, refined and checked.
 
 Where no cycle beats steady flight by BEAT_REL_TOL, the answer is the steady state
 (`beats_steady` False) and the best non-steady cycle is reported beside it.
@@ -50,15 +60,16 @@ from aircraft.units import G0_M_PER_S2
 
 from . import switching
 from .averaging import HamiltonianEstimate
-from .collocation import MIN_PHASE_SHARE, Phase, integrate_controls
+from .collocation import Phase, integrate_controls
 from .dynamics import PointMass
 from .errors import InfeasibleError, SolverError
 from .parallel import map_forked
 from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
 from .profile import EndCondition, Prediction, Profile, Segment
 from .profile_check import tables_sha256
+from .transitions import energy_transitions
 
-SPLIT = 0.5                    # tau above it: a thrust arc, below: a coast arc
+SPLIT = 0.5                    # tau above it: a powered arc (the figures' colour, the arc count)
 MESH_STEP_M = 1500.0           # about one interval per MESH_STEP_M of period ...
 MIN_INTERVALS = 48             # ... between these
 MAX_INTERVALS = 120
@@ -75,8 +86,15 @@ QUICK_PERIODS_M = (40e3,)
 START_CLASSES = ("steady", "relaxation", "averaging")
 QUICK_START_CLASSES = ("steady",)
 STEADY_START_PERIOD_M = 80e3
-STEADY_START_AMPLITUDE_M = 500.0
+STEADY_START_AMPLITUDE_M = 1000.0   # F4PM at theta 12.5 N/s: 300 and 500 m collapse to steady flight
+# relaxation start: E1 = E_ch - the first, E2 = E_ch + the second, of the first pair whose energy
+# transitions exist (F4PM's cycles reach further above the best chattering energy E_ch than below:
+# 7.5-14.1 km about 9.9 at theta 0, 10.2-13.5 about 11.5 at 12.5 N/s, where E_ch -/+ 1.5 km
+# collapses to steady flight)
+RELAXATION_START_SPANS_M = ((1000.0, 2500.0), (1000.0, 1500.0), (500.0, 500.0))
 RELAXATION_TRANSIENT_SHARE = 0.12   # relaxation start: each climb / dive over this share of P
+AVERAGING_START_PERIOD_M = 80e3
+AVERAGING_TRANSIENT_SHARE = 0.1     # averaging start: each change of altitude over this share of P
 # IPOPT in the period sweep, each solve from its neighbour's solution stretched: the interior point
 # starts near the guess (bound push) with a small barrier, monotone, instead of re-centring a
 # bang-bang throttle that already sits on its bounds (150 km from the 92 km optimum: 26 to 44
@@ -85,13 +103,17 @@ RELAXATION_TRANSIENT_SHARE = 0.12   # relaxation start: each climb / dive over t
 WARM_START_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6}
 BEAT_REL_TOL = 1e-4            # a cycle beats steady flight when it is this much cheaper
 MIN_CYCLE_SPAN_M = 5.0         # below this energy + altitude span a "cycle" is steady flight
-MAX_STRUCTURE_CHANGES = 3
 TAU_CHECK_POINTS = 51
 TAU_VIOLATION_LIMIT_PCT = 0.1  # tau minimises H within this (% of |mean H|)
-H_SPREAD_LIMIT_PCT = 1.0       # H flat within this (max - min, % of |mean H|)
+H_SPREAD_LIMIT_PCT = 0.5       # H flat within this (max - min, % of |mean H|)
+H_MINUS_J_LIMIT_PCT = 0.1      # the free period's H = J within this (% of J)
+SINGULAR_LIMIT_PCT = 0.1       # |switching function| along a singular arc within this (% of |mean H|)
 SWITCH_LIMIT = 0.05            # |switching function| at a switch, of its largest |value| on the period
 MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relative)
 REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
+MAX_REFINEMENTS = 6            # solves of the polish after its first (arcs re-read, inserted, mesh bisected)
+MAX_ANSWER_INTERVALS = 320     # the bisection stops short of this many intervals
+REFINE_SHARE_OF_LIMIT = 0.5    # an interval is bisected where its H or tau is off by this share of a limit
 
 
 def periodic_intervals(period_m: float, step_m: float = MESH_STEP_M, min_intervals: int = MIN_INTERVALS,
@@ -104,7 +126,7 @@ def periodic_intervals(period_m: float, step_m: float = MESH_STEP_M, min_interva
 # -- results ----------------------------------------------------------------------------------
 @dataclass
 class StartOutcome:
-    """One start class: where it began, every attempt, and what it converged to."""
+    """One start: where it began, every attempt, and what it converged to."""
     start: str
     period_start_m: float
     converged: bool
@@ -166,7 +188,7 @@ class PeriodicResult:
     sweep: list[SweepPoint]
     timings_s: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
-    best_start: str | None = None         # the start class whose cycle was polished into `best`
+    best_start: str | None = None         # the start whose cycle was polished into `best`
     best_attempts: list[str] = field(default_factory=list)   # the polish's solves on the answer's mesh
 
     @property
@@ -174,26 +196,39 @@ class PeriodicResult:
         """The periodic optimum's cost [N/m]: the best cycle's, or the steady state's if none wins."""
         return self.best.cost_N_per_m if self.beats_steady else self.steady_cost_N_per_m
 
+    @property
+    def failed_checks(self) -> list[str]:
+        """The names of the best cycle's checks that did not pass (a skipped one included)."""
+        return [k for k, c in self.checks.items() if c.get("ok") is not True]
+
+    @property
+    def checks_passed(self) -> bool:
+        """Every check of the best cycle ran and passed."""
+        return bool(self.best is not None and self.checks and not self.failed_checks)
+
     def to_json(self) -> dict:
         """The `periodic` section of the plan JSON."""
         b = self.best
-        cycle = _cycle_json(b, self.checks) if b is not None else None
+        cycle = _cycle_json(b, self.checks, self.failed_checks) if b is not None else None
         if self.beats_steady:
             best = cycle
         else:
             best = {"period_m": None, "cost_N_per_km": finite_or_none(self.steady_cost_N_per_m, 1e3),
                     "energy_span_m": 0.0, "altitude_span_m": 0.0, "throttle_structure": "steady",
-                    "energy_m": finite_or_none(self.steady_energy_m), "checks": {}}
+                    "energy_m": finite_or_none(self.steady_energy_m), "checks": {}, "checks_passed": None,
+                    "failed_checks": []}
         return {"aircraft": self.aircraft, "theta_N_per_s": self.theta_N_per_s,
                 "beats_steady": bool(self.beats_steady), "best": best, "best_cycle": cycle,
                 "steady_cost_N_per_km": finite_or_none(self.steady_cost_N_per_m, 1e3),
+                "gain_over_steady": finite_or_none(1.0 - b.cost_N_per_m / self.steady_cost_N_per_m)
+                if b is not None else None,
                 "sweep": [p.to_json() for p in self.sweep], "starts": [s.to_json() for s in self.starts],
                 "best_start": self.best_start, "best_attempts": list(self.best_attempts),
                 "timings_s": self.timings_s, "notes": self.notes}
 
 
-def _cycle_json(b: CycleSolution, checks: dict) -> dict:
-    e = b.energy_m
+def _cycle_json(b: CycleSolution, checks: dict, failed: list[str]) -> dict:
+    e, arcs = b.energy_m, switching.cycle_arcs(b)
     return {"period_m": float(b.period_m), "cost_N_per_km": finite_or_none(b.cost_N_per_m, 1e3),
             "energy_span_m": float(np.ptp(e)), "altitude_span_m": float(np.ptp(b.altitude_m)),
             "energy_range_m": [float(e.min()), float(e.max())],
@@ -201,7 +236,9 @@ def _cycle_json(b: CycleSolution, checks: dict) -> dict:
             "mach_range": [float(b.mach.min()), float(b.mach.max())],
             "throttle_structure": b.structure,
             "phase_shares": [float(v) for v in b.phase_shares] if b.phase_shares is not None else None,
-            "n_intervals": int(b.n_intervals), "checks": checks}
+            "n_intervals": int(b.n_intervals), "throttle_arcs": arcs.name,
+            "arc_shares": [float(v) for v in arcs.shares], "checks": checks,
+            "checks_passed": bool(checks) and not failed, "failed_checks": list(failed)}
 
 
 def cycle_span_m(sol: CycleSolution) -> float:
@@ -240,98 +277,219 @@ def hamiltonian(model, sol: CycleSolution, split: float = SPLIT) -> HamiltonianE
                                switching_N_per_m=sw, tau_violation_pct=float(np.max(Hm - h_min) / abs(mean) * 100.0))
 
 
+def tau_violation_pct(model, sol: CycleSolution, H: HamiltonianEstimate) -> np.ndarray:
+    """Per interval midpoint: H at the solved tau less its least value over tau in [0, 1], in %
+    of |mean H| (`hamiltonian`'s tau_violation_pct is the largest)."""
+    def h_of(pm):
+        return (pm.cost_N_per_m + sol.lambda_h * pm.altitude_rate + sol.lambda_V * pm.speed_rate_per_s
+                + sol.lambda_gamma * pm.gamma_rate_rad_per_m)
+    grid = np.linspace(0.0, 1.0, TAU_CHECK_POINTS)
+    h_grid = np.array([h_of(_at_midpoints(model, sol, t)) for t in grid])
+    Hm = H.value_N_per_m
+    return (Hm - np.minimum(h_grid.min(axis=0), Hm)) / abs(H.mean_N_per_m) * 100.0
+
+
 def switching_at_switches(sol: CycleSolution, H: HamiltonianEstimate) -> float:
-    """Largest, over the switches, of the smaller |switching function| at the two midpoints beside
-    the switch, as a share of its largest |value| on the period (0 if there is no switch)."""
+    """Largest, over the bang-bang switches, of the smaller |switching function| at the two
+    midpoints beside the switch, as a share of its largest |value| on the period (0 if there is
+    no switch; a junction with a singular arc is checked along the arc, `singular_switching_pct`)."""
     if len(sol.phase_intervals) < 2 or H.switching_N_per_m.size == 0:
         return 0.0
     sw = np.abs(H.switching_N_per_m)
     first = np.cumsum([0] + list(sol.phase_intervals))
-    vals = [min(sw[first[p] - 1], sw[first[p]]) for p in range(1, len(sol.phase_intervals))]
-    return float(max(vals) / max(sw.max(), 1e-300))
+    labels = sol.phase_labels
+    vals = [min(sw[first[p] - 1], sw[first[p]]) for p in range(1, len(sol.phase_intervals))
+            if switching.SINGULAR not in (labels[p - 1], labels[p])]
+    return float(max(vals) / max(sw.max(), 1e-300)) if vals else 0.0
 
 
-def minimum_principle(sol: CycleSolution, H: HamiltonianEstimate, rejected_rises=()) -> dict:
-    """The minimum-principle check as JSON: H flat, tau minimising H, switching ~0 at switches.
+def singular_switching_pct(sol: CycleSolution, H: HamiltonianEstimate) -> float:
+    """Largest |switching function| along the singular arcs, % of |mean H| (0 if none): at the
+    midpoints whose throttle is partial, inside its phase's bounds (at a bound, the split of a
+    thrust or coast phase included, the throttle must minimise H instead: `tau_violation_pct`)."""
+    on = singular_midpoints(sol)
+    if not np.any(on) or H.switching_N_per_m.size == 0:
+        return 0.0
+    return float(np.max(np.abs(H.switching_N_per_m[on])) / abs(H.mean_N_per_m) * 100.0)
 
-    A tau violation above its limit still passes when the refinement it suggests was solved and
-    raised J (`rejected_rises`): inserting the arc the switching function asks for does not pay,
-    so the wrong-signed midpoints are a touch of the switching function at zero, resolved only
-    to the costates' accuracy; the JSON says which applied."""
-    at_sw = switching_at_switches(sol, H)
-    tau_ok = H.tau_violation_pct <= TAU_VIOLATION_LIMIT_PCT
-    ok = bool(H.spread_pct <= H_SPREAD_LIMIT_PCT and (tau_ok or len(rejected_rises) > 0)
-              and at_sw <= SWITCH_LIMIT)
+
+def singular_midpoints(sol: CycleSolution) -> np.ndarray:
+    """Per interval: its midpoint's throttle is partial (switching.BANG_TOL from 0 and 1) and
+    inside its phase's bounds by as much."""
+    mid = np.asarray(sol.thrust_fraction)[np.asarray(sol.interval_start) + 1]
+    lo = np.repeat([ph.tau_range[0] for ph in sol.mesh], sol.phase_intervals)
+    hi = np.repeat([ph.tau_range[1] for ph in sol.mesh], sol.phase_intervals)
+    tol = switching.BANG_TOL
+    return (mid > np.maximum(lo, 0.0) + tol) & (mid < np.minimum(hi, 1.0) - tol)
+
+
+def minimum_principle(sol: CycleSolution, H: HamiltonianEstimate) -> dict:
+    """The minimum-principle check as JSON: H flat (spread within H_SPREAD_LIMIT_PCT), tau
+    minimising H at every midpoint (within TAU_VIOLATION_LIMIT_PCT), the switching function ~0
+    at the bang-bang switches (SWITCH_LIMIT) and along the singular arcs (SINGULAR_LIMIT_PCT),
+    and, at a free period, H = J (H_MINUS_J_LIMIT_PCT)."""
     J = sol.cost_N_per_m
-    return {"ok": ok, "evaluated_on_n_intervals": int(sol.n_intervals),
-            "tau_check": "pointwise" if tau_ok else (
-                "refinement rejected (J rose by " + ", ".join(f"{r:.2e}" for r in rejected_rises) + ")"
-                if rejected_rises else "failed"),
+    h_minus_j = (H.mean_N_per_m - J) / J * 100.0
+    parts = {"hamiltonian_flat": H.spread_pct <= H_SPREAD_LIMIT_PCT,
+             "tau_minimises_hamiltonian": H.tau_violation_pct <= TAU_VIOLATION_LIMIT_PCT,
+             "switching_zero_at_switches": switching_at_switches(sol, H) <= SWITCH_LIMIT,
+             "switching_zero_on_singular_arcs": singular_switching_pct(sol, H) <= SINGULAR_LIMIT_PCT,
+             "hamiltonian_equals_cost": (not sol.period_free) or abs(h_minus_j) <= H_MINUS_J_LIMIT_PCT}
+    return {"ok": bool(all(parts.values())), "failed": [k for k, v in parts.items() if not v],
+            "evaluated_on_n_intervals": int(sol.n_intervals),
             "hamiltonian_mean_N_per_km": finite_or_none(H.mean_N_per_m, 1e3),
             "hamiltonian_spread_pct": finite_or_none(H.spread_pct),
-            "hamiltonian_minus_cost_pct": finite_or_none((H.mean_N_per_m - J) / J * 100.0),
+            "hamiltonian_minus_cost_pct": finite_or_none(h_minus_j),
             "tau_violation_pct": finite_or_none(H.tau_violation_pct),
-            "switching_at_switches_rel": finite_or_none(at_sw),
+            "switching_at_switches_rel": finite_or_none(switching_at_switches(sol, H)),
+            "singular_switching_pct": finite_or_none(singular_switching_pct(sol, H)),
             "limits": {"spread_pct": H_SPREAD_LIMIT_PCT, "tau_violation_pct": TAU_VIOLATION_LIMIT_PCT,
-                       "switching_at_switches_rel": SWITCH_LIMIT}}
+                       "switching_at_switches_rel": SWITCH_LIMIT, "singular_switching_pct": SINGULAR_LIMIT_PCT,
+                       "hamiltonian_minus_cost_pct": H_MINUS_J_LIMIT_PCT}}
 
 
 def _mp_ok(sol: CycleSolution, H: HamiltonianEstimate) -> bool:
     return bool(sol.converged and minimum_principle(sol, H)["ok"])
 
 
+def intervals_to_bisect(model, sol: CycleSolution, H: HamiltonianEstimate) -> np.ndarray:
+    """The intervals where the minimum-principle check is off by REFINE_SHARE_OF_LIMIT of a
+    limit: tau further from minimising H than that, H that far from its median, or a switching
+    function that far from 0 on a singular arc."""
+    tol = REFINE_SHARE_OF_LIMIT
+    scale = 100.0 / abs(H.mean_N_per_m)
+    off_h = np.abs(H.value_N_per_m - np.median(H.value_N_per_m)) * scale
+    off_singular = np.where(singular_midpoints(sol), np.abs(H.switching_N_per_m) * scale, 0.0)
+    bad = ((tau_violation_pct(model, sol, H) > tol * TAU_VIOLATION_LIMIT_PCT) | (off_h > tol * H_SPREAD_LIMIT_PCT)
+           | (off_singular > tol * SINGULAR_LIMIT_PCT))
+    return np.nonzero(bad)[0]
+
+
+def bisected(phases: tuple[Phase, ...], intervals, pad: int = 1) -> tuple[Phase, ...]:
+    """The mesh with the given intervals (indices over all phases) and `pad` neighbours either
+    side (within their phase) cut in two; `intervals` "all" cuts every one (the mesh check)."""
+    out, first = [], 0
+    for ph in phases:
+        u = ph.node_positions()
+        n = ph.n_intervals
+        if isinstance(intervals, str):
+            marked = set(range(n))
+        else:
+            marked = {j for i in intervals if first <= i < first + n
+                      for j in range(i - first - pad, i - first + pad + 1) if 0 <= j < n}
+        nodes = [0.0]
+        for j in range(n):
+            if j in marked:
+                nodes.append(0.5 * (u[j] + u[j + 1]))
+            nodes.append(float(u[j + 1]))
+        nodes[-1] = 1.0
+        out.append(Phase(len(nodes) - 1, ph.tau_range, ph.label, ph.grading, tuple(float(v) for v in nodes)))
+        first += n
+    return tuple(out)
+
+
 # -- starts ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class StartInputs:
+    """What the starts are made of, all computed by every plan: the steady-state optimum
+    (`SteadyStatePoint`), the chattering bound's best point (`ChatteringPoint`, None where there
+    is none), the command altitudes and the energy transitions along them."""
+    steady_point: object
+    chattering_point: object | None
+    command: object | None
+    transitions: object | None
+
+
+def start_inputs(model, theta_N_per_s: float, energy_range_m, steady_point, chattering=None,
+                 command=None) -> StartInputs:
+    """StartInputs from a plan's curves (`chattering` the ChatteringCurve, `command` its
+    CommandAltitudes); the energy transitions are tabulated here (a few hundredths of a second)."""
+    best = getattr(chattering, "best", None)
+    transitions = None
+    if command is not None and len(command.energy_m) > 1:
+        transitions = energy_transitions(model, theta_N_per_s, command, energy_range_m)
+    return StartInputs(steady_point, best if best is not None and not best.convex else None, command, transitions)
+
+
 def steady_start(model, theta_N_per_s: float, steady_point, period_m: float = STEADY_START_PERIOD_M,
                  amplitude_m: float = STEADY_START_AMPLITUDE_M, n_points: int = 401) -> CycleSolution:
-    """The steady-state optimum with an altitude sinusoid of `amplitude_m` at its energy."""
+    """The steady-state optimum with an altitude cosine of `amplitude_m` at its energy, lowest
+    (gamma = 0) at R = 0."""
     s = np.linspace(0.0, 1.0, n_points)
-    h = steady_point.altitude_m + amplitude_m * np.sin(2.0 * np.pi * s)
+    h = steady_point.altitude_m - amplitude_m * np.cos(2.0 * np.pi * s)
     e = np.full_like(s, steady_point.energy_m)
     return consistent_guess(theta_N_per_s, period_m, h, e, np.full_like(s, steady_point.thrust_fraction), model)
 
 
-def relaxation_start(model, theta_N_per_s: float, relaxation, command, n_points: int = 801) -> tuple:
-    """(guess, period [m]) of the zeroth-order relaxation cycle (E1, dE): thrust along h_c1(E)
-    from E1 to E2, climb at E2, coast along h_c0(E) down to E1, dive at E1; each transient over
-    RELAXATION_TRANSIENT_SHARE of the period P = R_B + R_D + the transients; R = 0 mid-thrust."""
-    E1, E2 = relaxation.E1_m, relaxation.E1_m + relaxation.dE_m
-    b = relaxation.transitions.coast.interval(E1, E2)
-    d = relaxation.transitions.thrust.interval(E1, E2)
+def relaxation_shaped_start(model, theta_N_per_s: float, E1_m: float, E2_m: float, transitions, command,
+                            n_points: int = 801) -> tuple[CycleSolution, float]:
+    """(guess, period [m]) of the zeroth-order relaxation cycle between E1 < E2 [m]: thrust along
+    h_c1(E) from E1 to E2, climb at E2, coast along h_c0(E) down to E1, dive at E1; each transient
+    over RELAXATION_TRANSIENT_SHARE of the period P = R_B + R_D + the transients; R = 0 mid-thrust.
+    InfeasibleError where a transition between E1 and E2 does not exist."""
+    b = transitions.coast.interval(E1_m, E2_m)
+    d = transitions.thrust.interval(E1_m, E2_m)
     if not (b.feasible and d.feasible):
-        raise InfeasibleError("relaxation start: a transition of the best cycle is infeasible")
+        raise InfeasibleError(f"relaxation start: no energy transition between {E1_m / 1e3:.2f} and "
+                              f"{E2_m / 1e3:.2f} km ({b.reason or d.reason})")
     share_t = RELAXATION_TRANSIENT_SHARE
     period = (b.range_m + d.range_m) / (1.0 - 2.0 * share_t)
     sD, sB = (1.0 - 2 * share_t) * d.range_m / (b.range_m + d.range_m), (1.0 - 2 * share_t) * b.range_m / (
         b.range_m + d.range_m)
     u = (np.linspace(0.0, 1.0, n_points) + 0.5 * sD) % 1.0       # R = 0 in the middle of the thrust arc
     k = np.array([0.0, sD, sD + share_t, sD + share_t + sB, 1.0])
-    e = np.interp(u, k, [E1, E2, E2, E1, E1])
-    w = np.interp(u, k, [0.0, 0.0, 1.0, 1.0, 0.0])
-    w = w * w * (3.0 - 2.0 * w)
+    e = np.interp(u, k, [E1_m, E2_m, E2_m, E1_m, E1_m])
+    w = _smoothstep(np.interp(u, k, [0.0, 0.0, 1.0, 1.0, 0.0]))
     h = (1.0 - w) * command.h_c1(e) + w * command.h_c0(e)
     tau = np.where(w < 0.5, command.tau_c1(e), command.tau_c0(e))
     return consistent_guess(theta_N_per_s, period, h, e, tau, model), float(period)
 
 
-def averaging_start(model, theta_N_per_s: float, averaging,
-                    max_period_m: float = EXPLORE_MAX_INTERVALS * EXPLORE_STEP_M) -> tuple:
-    """(guess, period [m]) of the longest converged averaging wave the exploration mesh resolves
-    (wavelength <= `max_period_m`, m: EXPLORE_STEP_M per interval at most; the shortest converged
-    wave where none does): its h, gamma, n, tau with V from its frozen energy.
+def relaxation_start(model, theta_N_per_s: float, relaxation, command, n_points: int = 801) -> tuple:
+    """(guess, period [m]) of a relaxation method's cycle (`E1_m`, `dE_m`, its `transitions`):
+    `relaxation_shaped_start` at its energies."""
+    return relaxation_shaped_start(model, theta_N_per_s, relaxation.E1_m, relaxation.E1_m + relaxation.dE_m,
+                                   relaxation.transitions, command, n_points)
 
-    A longer wave is squeezed onto EXPLORE_MAX_INTERVALS: F4PM's 500 km wave at theta = 0, 5.2 km
-    an interval, took 307 IPOPT iterations to break into 7 thrust arcs, whose fundamental then
-    polished to J 39.9926 N/km; its 160 km wave takes 126 and leads to a lower cycle, 39.9741."""
-    ok = averaging.converged()
-    if not ok:
-        raise InfeasibleError("averaging start: no converged averaging wavelength")
-    fit = [x for x in ok if x.wavelength_m <= max_period_m * (1.0 + 1e-9)]
-    w = max(fit, key=lambda x: x.wavelength_m) if fit else min(ok, key=lambda x: x.wavelength_m)
-    s = w.solution
-    V = np.asarray(model.speed_from_energy_m_s(s.energy_m, s.altitude_m), float)
-    g = guess_solution(theta_N_per_s, s.final_range_m, s.range_m, s.altitude_m, V, s.gamma_rad, s.load_factor,
-                       s.thrust_fraction)
-    return g, float(s.final_range_m)
+
+def _smoothstep(w):
+    return w * w * (3.0 - 2.0 * w)
+
+
+def chattering_relaxation_start(model, theta_N_per_s: float, inputs: StartInputs) -> tuple[CycleSolution, float]:
+    """The relaxation-shaped start about the best chattering energy E_ch: E1, E2 from the first of
+    RELAXATION_START_SPANS_M whose transitions exist inside the tables."""
+    cp, cmd, tr = inputs.chattering_point, inputs.command, inputs.transitions
+    if cp is None or cmd is None or tr is None:
+        raise InfeasibleError("relaxation start: the chattering bound gains nothing at its best energy")
+    lo, hi = tr.energy_range_m
+    why = ""
+    for below, above in RELAXATION_START_SPANS_M:
+        E1, E2 = max(cp.energy_m - below, lo), min(cp.energy_m + above, hi)
+        try:
+            return relaxation_shaped_start(model, theta_N_per_s, E1, E2, tr, cmd)
+        except InfeasibleError as e:
+            why = str(e)
+    raise InfeasibleError(why)
+
+
+def averaging_start(model, theta_N_per_s: float, inputs: StartInputs, period_m: float = AVERAGING_START_PERIOD_M,
+                    n_points: int = 801) -> tuple[CycleSolution, float]:
+    """(guess, period [m]) of the long-wavelength averaging wave at the best chattering energy:
+    at constant energy, the thrust point's altitude h_c1 and thrust over its range share, the
+    coast point's h_c0 and throttle over the rest, smoothstep changes of altitude over
+    AVERAGING_TRANSIENT_SHARE of the period each; R = 0 mid-thrust (the wave's lowest part)."""
+    cp = inputs.chattering_point
+    if cp is None or cp.thrust is None or cp.coast is None:
+        raise InfeasibleError("averaging start: the chattering bound gains nothing at its best energy")
+    s_b, share_t = float(cp.thrust_share), AVERAGING_TRANSIENT_SHARE
+    dwell_b, dwell_a = s_b * (1.0 - 2 * share_t), (1.0 - s_b) * (1.0 - 2 * share_t)
+    u = (np.linspace(0.0, 1.0, n_points) + 0.5 * dwell_b) % 1.0
+    k = np.array([0.0, dwell_b, dwell_b + share_t, dwell_b + share_t + dwell_a, 1.0])
+    w = _smoothstep(np.interp(u, k, [0.0, 0.0, 1.0, 1.0, 0.0]))
+    h = (1.0 - w) * cp.thrust.altitude_m + w * cp.coast.altitude_m
+    tau = np.where(w < 0.5, cp.thrust.thrust_fraction, cp.coast.thrust_fraction)
+    return consistent_guess(theta_N_per_s, period_m, h, np.full_like(u, cp.energy_m), tau, model), float(period_m)
 
 
 def rescaled(sol: CycleSolution, period_m: float, energy_range_m=None) -> CycleSolution:
@@ -368,20 +526,52 @@ def _excursion_growth(sol: CycleSolution, ratio: float, energy_range_m) -> float
     return float(max(min(caps), 0.0))
 
 
-def without_squeezed(structure: switching.Structure) -> switching.Structure:
-    """`structure` with every inner phase squeezed to <= 2 MIN_PHASE_SHARE merged with its two
-    neighbours (a phase the solver shrank to nothing is no arc; at a free period it is often a
-    second cycle given up), unless fewer than three phases would be left."""
-    kinds, shares = list(structure.kinds), list(structure.shares)
-    p = 1
-    while p < len(kinds) - 1 and len(kinds) > 3:
-        if shares[p] <= 2.0 * MIN_PHASE_SHARE:
-            shares[p - 1:p + 2] = [shares[p - 1] + shares[p] + shares[p + 1]]
-            kinds[p - 1:p + 2] = [kinds[p - 1]]
-            p = max(p - 1, 1)
-        else:
-            p += 1
-    return switching.Structure(tuple(kinds), tuple(shares))
+def turned(sol: CycleSolution, share: float) -> CycleSolution:
+    """A solution turned (a guess, its phases dropped) so that the point `share` of its period
+    becomes R = 0."""
+    P = sol.period_m
+    r = (np.asarray(sol.range_m, float)[:-1] - share * P) % P
+    order = np.argsort(r, kind="stable")
+    cols = [np.asarray(getattr(sol, f), float)[:-1][order] for f in
+            ("altitude_m", "speed_m_s", "gamma_rad", "load_factor", "thrust_fraction")]
+    return guess_solution(sol.theta_N_per_s, P, np.append(r[order], P), *(np.append(c, c[0]) for c in cols))
+
+
+def turned_to_extremum(sol: CycleSolution) -> CycleSolution:
+    """A single-phase solution turned (a guess) so that R = 0 is its lowest or its highest node,
+    whichever lies further from a switch (tau crossing SPLIT): gamma = 0 there at a true
+    extremum of h, so the phase condition gamma(0) = 0 costs nothing (held at a level-off in
+    mid-glide it cost F4PM's theta = 0 cycle 0.05 %), and the arc holding R = 0 is no sliver (a
+    switch pinned at R = 0 spoilt the theta = 14 N/s cycle's minimum principle)."""
+    r, P = np.asarray(sol.range_m, float)[:-1], sol.period_m
+    h_nodes = np.asarray(sol.altitude_m, float)[:-1:2]
+    switches = r[::2][np.nonzero(np.diff((np.asarray(sol.thrust_fraction)[::2] > SPLIT).astype(int)))[0]]
+
+    def clearance(i: int) -> float:
+        d = np.abs(switches - r[i]) if switches.size else np.array([P])
+        return float(np.min(np.minimum(d, P - d)))
+    i = max((2 * int(np.argmin(h_nodes)), 2 * int(np.argmax(h_nodes))), key=clearance)
+    order = np.concatenate([np.arange(i, len(r)), np.arange(0, i), [i]])
+    rr = np.concatenate([(r[order[:-1]] - r[i]) % P, [P]])
+    cols = [np.asarray(getattr(sol, f), float)[order] for f in
+            ("altitude_m", "speed_m_s", "gamma_rad", "load_factor", "thrust_fraction")]
+    g = guess_solution(sol.theta_N_per_s, P, rr, *cols)
+    g.interval_start = np.arange(0, len(rr) - 1, 2)
+    return g
+
+
+def mesh_phases(structure: switching.Structure, n_intervals: int) -> tuple[Phase, ...]:
+    """The transcription's phases of a structure (`switching.cycle_phases`), about `n_intervals`
+    in all, intervals ~ share^SHARE_POWER."""
+    return switching.phases(structure, n_intervals, SPLIT, share_power=SHARE_POWER)
+
+
+def structure_of(sol: CycleSolution) -> switching.Structure:
+    """A solved cycle's own phases (one unlabelled phase: read off its throttle)."""
+    labels = tuple(sol.phase_labels)
+    if len(labels) > 1 or (labels and labels[0]):
+        return switching.Structure(labels, tuple(float(v) for v in sol.phase_shares), wraps=labels[0] == labels[-1])
+    return switching.cycle_phases(sol, SPLIT)[0]
 
 
 # -- the solver --------------------------------------------------------------------------------
@@ -401,12 +591,14 @@ class PeriodicSolver:
         return sum(o.build_time_s for o in self._ocps.values())
 
     def ocp(self, phases: tuple[Phase, ...], warm: bool = False) -> PeriodicOCP:
-        """The cached NLP for a mesh (built on first use); `warm`: its IPOPT takes
-        WARM_START_OPTIONS (the sweep's solves, each from its neighbour)."""
+        """The cached NLP for a mesh (built on first use): on several phases the period starts at
+        the first switch, on one gamma(0) = 0; `warm`: its IPOPT takes WARM_START_OPTIONS (the
+        sweep's solves, each from its neighbour)."""
         key = (phases, bool(warm))
         if key not in self._ocps:
             opts = {**(WARM_START_OPTIONS if warm else {}), **self.ipopt_options}
-            self._ocps[key] = PeriodicOCP(self.model, phases=phases, ipopt_options=opts)
+            self._ocps[key] = PeriodicOCP(self.model, phases=phases, ipopt_options=opts,
+                                          phase_condition="switch" if len(phases) > 1 else "gamma")
         return self._ocps[key]
 
     def solve(self, guess: CycleSolution, period_m: float, theta_N_per_s: float, phases: tuple[Phase, ...],
@@ -416,67 +608,55 @@ class PeriodicSolver:
         self.log.append(sol.summary())
         return sol
 
-    def on_structure(self, guess: CycleSolution, structure: switching.Structure, n_intervals: int,
-                     theta_N_per_s: float, period_m: float, period_free: bool, attempts: list[str],
-                     max_changes: int = MAX_STRUCTURE_CHANGES, warm: bool = False):
-        """Solve on `structure`; while the minimum principle fails, refine the structure from the
-        switching function (`planner.switching.refine`, at most `max_changes`, never one already
-        tried). A refinement that raises J is rejected: the wrong-signed stretch is then a touch
-        of the switching function, not a missing arc (noted in `attempts` and returned).
-        Returns (best solution, its H or None if it failed, J rises of the rejected refinements)."""
-        results, tried, rises = [], set(), []
-        for _ in range(max_changes + 1):
-            tried.add(structure.name)
-            ph = switching.phases(structure, n_intervals, SPLIT, share_power=SHARE_POWER)
-            sol = self.solve(guess, period_m, theta_N_per_s, ph, period_free, structure.shares, warm)
-            if not sol.converged:
-                attempts.append(f"N={sol.n_intervals} {structure.name}: {sol.status}")
-                break
-            H = hamiltonian(self.model, sol)
-            attempts.append(f"N={sol.n_intervals} {structure.name}: J {sol.cost_N_per_m * 1e3:.4f} N/km, "
-                            f"P {sol.period_m / 1e3:.1f} km, tau violation {H.tau_violation_pct:.3g} %")
-            if results and sol.cost_N_per_m > results[0][0].cost_N_per_m:
-                rises.append(float(sol.cost_N_per_m / results[0][0].cost_N_per_m - 1.0))
-                attempts.append(f"refinement rejected: J rose by {rises[-1]:.2e} (a touch of the switching "
-                                "function, not a missing arc)")
-                break
-            results.insert(0, (sol, H))
-            if _mp_ok(sol, H):
-                break
-            better = switching.refine(sol, H.switching_N_per_m, H.mean_N_per_m)
-            if better is None or better.name in tried:
-                break
-            structure, guess = better, sol
-        if not results:
-            return sol, None, rises
-        return results[0][0], results[0][1], rises
+    def solve_arcs(self, guess: CycleSolution, structure: switching.Structure, n_intervals: int,
+                   theta_N_per_s: float, period_m: float, period_free: bool, warm: bool = False) -> CycleSolution:
+        """One solve on the phases of `structure` (about `n_intervals`, SHARE_POWER)."""
+        return self.solve(guess, period_m, theta_N_per_s, mesh_phases(structure, n_intervals), period_free,
+                          structure.shares, warm)
 
     def optimise(self, name: str, guess: CycleSolution, period_m: float, theta_N_per_s: float) -> StartOutcome:
-        """One start, on the exploration mesh (EXPLORE_*): single-phase solve at its period,
-        structure detected, one multi-phase solve with the period free (see the module docstring;
-        the minimum-principle check and the refinement it asks for are the best start's, `polish`)."""
+        """One start on the exploration mesh (EXPLORE_*, the module docstring's step 2): a
+        single-phase solve at its period, its fundamental period, an extremum first, its phases,
+        then one solve on them with the period free."""
         attempts: list[str] = []
         n1 = periodic_intervals(period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         t0 = time.perf_counter()
         sol1 = self.solve(guess, period_m, theta_N_per_s, (Phase(n1),), False)
-        attempts.append(f"N={n1} single phase, P {period_m / 1e3:.1f} km: " + (
-            f"J {sol1.cost_N_per_m * 1e3:.4f} N/km" if sol1.converged else sol1.status))
+        attempts.append(f"N={n1} single phase, P {period_m / 1e3:.1f} km: " + _said(sol1))
         if not sol1.converged:
             return StartOutcome(name, period_m, False, sol1.status, math.nan, math.nan, "none", attempts,
                                 time.perf_counter() - t0)
         k = thrust_arcs(sol1)
         if k > 1:
             sol1, period_m = self.fundamental(sol1, k, theta_N_per_s, attempts)
-        try:
-            structure = switching.from_guess(sol1, SPLIT, coast_first=True)
-        except ValueError:
-            attempts.append("no throttle switch: one arc (steady flight or a singular cycle)")
-            return StartOutcome(name, period_m, True, sol1.status, sol1.cost_N_per_m, sol1.period_m, "single",
-                                attempts, time.perf_counter() - t0, sol1)
-        sol, _, _ = self.on_structure(sol1, structure, n1, theta_N_per_s, period_m, True, attempts, max_changes=0)
-        best = sol if sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1 + 1e-9) else sol1
+        best = self.explored(sol1, theta_N_per_s, attempts)
         return StartOutcome(name, period_m, True, best.status, best.cost_N_per_m, best.period_m, best.structure,
                             attempts, time.perf_counter() - t0, best)
+
+    def explored(self, sol1: CycleSolution, theta_N_per_s: float, attempts: list[str]) -> CycleSolution:
+        """A solved single-phase cycle, an extremum first (`turned_to_extremum`), re-solved on its
+        phases with the period free (no switch: one free phase); the cheaper of the two."""
+        structure, turn = switching.cycle_phases(sol1, SPLIT)
+        guess = turned(sol1, turn) if len(structure.kinds) > 1 else turned_to_extremum(sol1)
+        n = periodic_intervals(sol1.period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
+        sol = self.solve_arcs(guess, structure, n, theta_N_per_s, sol1.period_m, True)
+        attempts.append(f"N={sol.n_intervals} {structure.name}, period free: " + _said(sol))
+        return sol if sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1 + 1e-9) else sol1
+
+    def seeded(self, name: str, cycle: CycleSolution, theta_N_per_s: float) -> StartOutcome:
+        """A start from another theta's solved cycle (a continuation in theta): one solve on its
+        arcs at this theta, period free, on the exploration mesh."""
+        t0 = time.perf_counter()
+        n = periodic_intervals(cycle.period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
+        structure = structure_of(cycle)
+        sol = self.solve_arcs(cycle, structure, n, theta_N_per_s, cycle.period_m, True)
+        attempts = [f"from the cycle at theta {cycle.theta_N_per_s:.4g} N/s ({cycle.structure}, "
+                    f"P {cycle.period_m / 1e3:.1f} km), N={sol.n_intervals}, period free: " + _said(sol)]
+        if not sol.converged:
+            return StartOutcome(name, cycle.period_m, False, sol.status, math.nan, math.nan, "none", attempts,
+                                time.perf_counter() - t0)
+        return StartOutcome(name, cycle.period_m, True, sol.status, sol.cost_N_per_m, sol.period_m, sol.structure,
+                            attempts, time.perf_counter() - t0, sol)
 
     def fundamental(self, sol1: CycleSolution, k: int, theta_N_per_s: float, attempts: list[str]):
         """(solution, period [m]): a single-phase solution holding k thrust arcs re-solved on its
@@ -492,48 +672,80 @@ class PeriodicSolver:
         n = periodic_intervals(P, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         sol = self.solve(g, P, theta_N_per_s, (Phase(n),), False)
         ok = sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1.0 + MESH_TOL)
-        attempts.append(f"{k} thrust arcs: fundamental period {P / 1e3:.1f} km, N={n}: " + (
-            f"J {sol.cost_N_per_m * 1e3:.4f} N/km" if sol.converged else sol.status)
-            + ("" if ok else " -- kept the multi-arc cycle"))
+        attempts.append(f"{k} thrust arcs: fundamental period {P / 1e3:.1f} km, N={n}: " + _said(sol)
+                        + ("" if ok else " -- kept the multi-arc cycle"))
         return (sol, P) if ok else (sol1, sol1.period_m)
 
-    def polish(self, sol: CycleSolution, theta_N_per_s: float, max_changes: int = 1):
-        """The best start's cycle re-solved on the answer's mesh (MESH_*, period free), checked
-        against the minimum principle and refined while it asks (`on_structure`, `max_changes`);
-        phases the solver squeezed to nothing are merged away and the cycle solved again (kept if
-        J does not rise by more than MESH_TOL: the same cycle without its empty phases).
-        Returns (solution, H or None, attempts, J rises of rejected refinements)."""
+    def polish(self, sol: CycleSolution, theta_N_per_s: float, refine: bool = True):
+        """The best start's cycle re-solved on its phases (`switching.cycle_phases`: a phase it
+        squeezed to nothing merged away) on the answer's mesh (MESH_*, period free) and, with
+        `refine`, refined while its minimum-principle check fails (`_next_step`, at most
+        MAX_REFINEMENTS more solves). Returns (solution, H or None if the first solve failed,
+        attempts)."""
         attempts: list[str] = []
-        out, H, rises = sol, None, []
-        structure = without_squeezed(switching.from_guess(sol, SPLIT, coast_first=True))
-        for _ in range(2):
-            n = periodic_intervals(out.period_m)
-            if out is not sol and structure.kinds == out.phase_labels:
+        structure, turn = switching.cycle_phases(sol, SPLIT)
+        step = ("phases", structure, self._answer_mesh(structure, sol.period_m), turn)
+        cur, H, tried = None, None, {structure.name}
+        for _ in range(1 + (MAX_REFINEMENTS if refine else 0)):
+            kind, structure, phases, turn = step
+            src = turned(cur or sol, turn) if turn else (cur or sol)
+            new = self.solve(src, src.period_m, theta_N_per_s, phases, True, structure.shares)
+            attempts.append(f"N={new.n_intervals} {structure.name}: " + _said(new))
+            if cur is None and not new.converged:
+                return new, None, attempts
+            new_H = hamiltonian(self.model, new) if new.converged else None
+            if cur is None or _kept(kind, new, new_H, cur, H):
+                cur, H = new, new_H
+            else:
+                attempts.append(f"not kept ({kind}): the cycle on {cur.structure} stays")
+                if kind == "mesh":
+                    break
+            if not refine:
                 break
-            if out is not sol:
-                attempts.append(f"phases squeezed to nothing: {out.structure} -> {structure.name}")
-            new, new_H, new_rises = self.on_structure(out, structure, n, theta_N_per_s, out.period_m, True, attempts,
-                                                      max_changes=max_changes)
-            if out is not sol and not (new.converged and new.cost_N_per_m <= out.cost_N_per_m * (1 + MESH_TOL)):
-                attempts.append("merged structure rejected: " + (
-                    f"J rose by {new.cost_N_per_m / out.cost_N_per_m - 1:.2e}" if new.converged else new.status))
+            step = self._next_step(cur, H, tried, attempts, after_bisection=kind == "mesh")
+            if step is None:
                 break
-            out, H, rises = new, new_H, new_rises
-            if not out.converged:
-                break
-            structure = without_squeezed(switching.from_guess(out, SPLIT, coast_first=True))
-        return out, H, attempts, rises
+            tried.add(step[1].name)
+        return cur, H, attempts
 
-    def refined_mesh(self, sol: CycleSolution, theta_N_per_s: float, factor: float = 2.0):
-        """A multi-phase solution re-solved on its structure, period free, with every phase's
-        intervals times `factor` (no refinement: the structure is the one checked); returns
-        (solution, attempts)."""
-        phases = tuple(switching.phase(k, int(round(factor * n)), SPLIT)
-                       for n, k in zip(sol.phase_intervals, sol.phase_labels, strict=True))
-        out = self.solve(sol, sol.period_m, theta_N_per_s, phases, True)
-        attempts = [f"N={out.n_intervals} {out.structure}: " + (
-            f"J {out.cost_N_per_m * 1e3:.4f} N/km, P {out.period_m / 1e3:.1f} km" if out.converged else out.status)]
-        return out, attempts
+    @staticmethod
+    def _answer_mesh(structure: switching.Structure, period_m: float) -> tuple[Phase, ...]:
+        return mesh_phases(structure, periodic_intervals(period_m))
+
+    def _next_step(self, sol: CycleSolution, H, tried: set, attempts: list[str], after_bisection: bool = False):
+        """(kind, structure, phases, turn of the guess) of the polish's next solve, or None when the minimum
+        principle holds or nothing is left to try: "phases", the phases read off the solution's
+        throttle where they differ from the ones solved (one squeezed to nothing, a throttle held
+        at the split); "inserted", the arcs its switching function asks for
+        (`switching.refine`), once a bisection has not removed them (a wrong sign over a few
+        midpoints is mostly the mesh: F4PM's climb touches the switching function at the
+        drag-rise Mach); "mesh", the intervals where the check fails bisected (while the mesh
+        stays under MAX_ANSWER_INTERVALS)."""
+        read, turn = switching.cycle_phases(sol, SPLIT)
+        if read.kinds != sol.phase_labels and read.name not in tried:
+            attempts.append(f"phases read off the throttle: {sol.structure} -> {read.name}")
+            return "phases", read, self._answer_mesh(read, sol.period_m), turn
+        if _mp_ok(sol, H):
+            return None
+        ins = (switching.refine(sol, H.switching_N_per_m, H.mean_N_per_m)
+               if after_bisection and len(sol.phase_labels) > 1 else None)
+        if ins is not None and ins.name not in tried:
+            attempts.append(f"arcs the switching function asks for: {sol.structure} -> {ins.name}")
+            return "inserted", ins, self._answer_mesh(ins, sol.period_m), 0.0
+        bad = intervals_to_bisect(self.model, sol, H)
+        if bad.size == 0 or sol.n_intervals + 3 * bad.size > MAX_ANSWER_INTERVALS:
+            if bad.size:
+                attempts.append(f"{bad.size} intervals fail the minimum principle; bisecting them would pass "
+                                f"{MAX_ANSWER_INTERVALS} intervals")
+            return None
+        attempts.append(f"{bad.size} intervals bisected where the minimum principle fails")
+        return "mesh", structure_of(sol), bisected(sol.mesh, bad), 0.0
+
+    def mesh_doubled(self, sol: CycleSolution, theta_N_per_s: float) -> tuple[CycleSolution, list[str]]:
+        """The solution re-solved on its own mesh with every interval bisected, period free (no
+        refinement: the structure is the one checked); returns (solution, attempts)."""
+        out = self.solve(sol, sol.period_m, theta_N_per_s, bisected(sol.mesh, "all"), True, sol.phase_shares)
+        return out, [f"N={out.n_intervals} {out.structure}: " + _said(out)]
 
     def chains(self, best: CycleSolution, periods_m) -> tuple[list[float], list[float]]:
         """The period sweep's two chains (periods in m, each in the order solved): up from the
@@ -544,20 +756,41 @@ class PeriodicSolver:
 
     def chain(self, best: CycleSolution, periods_m: list[float], theta_N_per_s: float) -> list[SweepPoint]:
         """The sweep's points at fixed periods `periods_m` in order, each from the last converged one
-        (or `best`), rescaled (`rescaled`), on its structure, with IPOPT's WARM_START_OPTIONS."""
+        (or `best`), rescaled (`rescaled`), on its arcs, with IPOPT's WARM_START_OPTIONS."""
         out, last = [], best
         for p in periods_m:
             n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MIN_INTERVALS, SWEEP_MAX_INTERVALS)
-            sol, H, _ = self.on_structure(rescaled(last, p, self.energy_range_m),
-                                          switching.from_guess(last, SPLIT, True), n, theta_N_per_s, p, False,
-                                          [], max_changes=0, warm=True)
-            ok = sol.converged and H is not None
+            sol = self.solve_arcs(rescaled(last, p, self.energy_range_m), structure_of(last), n, theta_N_per_s, p,
+                                  False, warm=True)
+            H = hamiltonian(self.model, sol) if sol.converged else None
+            ok = sol.converged
             out.append(SweepPoint(p, ok, sol.status, sol.cost_N_per_m if ok else math.nan,
                                   sol.structure if ok else "none", bool(ok and _mp_ok(sol, H)),
                                   sol if ok else None))
             if ok:
                 last = sol
         return out
+
+
+def _kept(kind: str, new: CycleSolution, new_H, cur: CycleSolution, cur_H) -> bool:
+    """Whether a refinement's solve replaces the current cycle: a bisected mesh whenever it
+    converges (it is the more accurate); phases re-read or arcs inserted if J does not rise by
+    more than MESH_TOL (the same cycle, its phases where its throttle says), inserted ones only where
+    J falls or the throttle's violation of the minimum principle shrinks (otherwise the
+    switching function's wrong sign was no missing arc)."""
+    if not new.converged:
+        return False
+    if kind == "mesh":
+        return True
+    if new.cost_N_per_m > cur.cost_N_per_m * (1.0 + MESH_TOL):
+        return False
+    return kind == "phases" or new.cost_N_per_m < cur.cost_N_per_m or (
+        new_H.tau_violation_pct < cur_H.tau_violation_pct)
+
+
+def _said(sol: CycleSolution) -> str:
+    """One solve in an attempt line: J and P, or its status."""
+    return f"J {sol.cost_N_per_m * 1e3:.4f} N/km, P {sol.period_m / 1e3:.1f} km" if sol.converged else sol.status
 
 
 # -- checks ------------------------------------------------------------------------------------
@@ -591,8 +824,8 @@ def reintegration_check(model, sol: CycleSolution, rtol: float = 1e-9, atol: flo
                 "limit_rel": REINTEGRATION_TOL}
     j_ri = y[3] / sol.period_m
     rel = (j_ri - sol.cost_N_per_m) / sol.cost_N_per_m
-    e0 = sol.altitude_m[0] + sol.speed_m_s[0] ** 2 / (2 * 9.80665)
-    e1 = y[0] + y[1] ** 2 / (2 * 9.80665)
+    e0 = sol.altitude_m[0] + sol.speed_m_s[0] ** 2 / (2 * G0_M_PER_S2)
+    e1 = y[0] + y[1] ** 2 / (2 * G0_M_PER_S2)
     return {"ok": bool(abs(rel) <= REINTEGRATION_TOL), "method": "scipy solve_ivp DOP853, rtol 1e-9",
             "altitude_closure_m": float(y[0] - sol.altitude_m[0]), "speed_closure_m_s": float(y[1] - sol.speed_m_s[0]),
             "gamma_closure_rad": float(y[2] - sol.gamma_rad[0]), "energy_closure_m": float(e1 - e0),
@@ -601,9 +834,9 @@ def reintegration_check(model, sol: CycleSolution, rtol: float = 1e-9, atol: flo
 
 
 def mesh_check(solver: PeriodicSolver, sol: CycleSolution, theta_N_per_s: float):
-    """The best re-solved on its structure with every phase's intervals doubled (period free): J
-    must move < MESH_TOL. Returns (check JSON, the doubled solution or None)."""
-    fine, attempts = solver.refined_mesh(sol, theta_N_per_s, 2.0)
+    """The best re-solved on its arcs with every interval bisected (period free): J must move
+    < MESH_TOL. Returns (check JSON, the doubled solution or None)."""
+    fine, attempts = solver.mesh_doubled(sol, theta_N_per_s)
     if not fine.converged:
         return {"ok": False, "status": fine.status, "attempts": attempts}, None
     rel = (fine.cost_N_per_m - sol.cost_N_per_m) / sol.cost_N_per_m
@@ -614,93 +847,92 @@ def mesh_check(solver: PeriodicSolver, sol: CycleSolution, theta_N_per_s: float)
 
 
 # -- the method --------------------------------------------------------------------------------
-def make_start(model, theta_N_per_s: float, start_class: str, steady_point, relaxation, averaging,
-               command) -> tuple[CycleSolution, float]:
+def make_start(model, theta_N_per_s: float, start_class: str, inputs: StartInputs) -> tuple[CycleSolution, float]:
     """(guess, period [m]) of one start class; InfeasibleError where the plan cannot make it."""
     if start_class == "steady":
-        return steady_start(model, theta_N_per_s, steady_point), STEADY_START_PERIOD_M
+        return steady_start(model, theta_N_per_s, inputs.steady_point), STEADY_START_PERIOD_M
     if start_class == "relaxation":
-        if relaxation is None or not relaxation.feasible:
-            raise InfeasibleError("no feasible relaxation cycle in the plan")
-        return relaxation_start(model, theta_N_per_s, relaxation, command)
+        return chattering_relaxation_start(model, theta_N_per_s, inputs)
     if start_class == "averaging":
-        if averaging is None:
-            raise InfeasibleError("no averaging result in the plan")
-        return averaging_start(model, theta_N_per_s, averaging)
+        return averaging_start(model, theta_N_per_s, inputs)
     raise ValueError(f"start class {start_class!r} unknown; allowed: {', '.join(START_CLASSES)}")
 
 
-def explore_starts(model, theta_N_per_s: float, energy_range_m, steady_point, relaxation=None, averaging=None,
-                   command=None, classes=START_CLASSES, solver: PeriodicSolver | None = None,
-                   processes: int = 1) -> dict[str, StartOutcome | str]:
-    """Each start class's outcome on the exploration mesh (`PeriodicSolver.optimise`), or why the
-    plan cannot make it (a note). The starts are independent: they run on `processes` forked
-    processes, and a plan may explore one before the others (`planner.plan` explores the
-    averaging start beside the relaxation, as soon as the averaging sweep is done)."""
+def explore_starts(model, theta_N_per_s: float, energy_range_m, inputs: StartInputs, classes=START_CLASSES,
+                   solver: PeriodicSolver | None = None, processes: int = 1,
+                   seeds: dict[str, CycleSolution] | None = None) -> dict[str, StartOutcome | str]:
+    """Each start class's outcome on the exploration mesh (`PeriodicSolver.optimise`), or why it
+    cannot be made (a note), and each seed's (`PeriodicSolver.seeded`, by its name). The starts
+    are independent: they run on `processes` forked processes, and a plan may explore them
+    beside its other methods (`planner.plan`)."""
     solver = solver or PeriodicSolver(model, energy_range_m)
     out: dict[str, StartOutcome | str] = {}
-    starts = []
+    jobs = []
     for c in classes:
         try:
-            starts.append((c, *make_start(model, theta_N_per_s, c, steady_point, relaxation, averaging, command)))
+            guess, period = make_start(model, theta_N_per_s, c, inputs)
+            jobs.append(lambda c=c, g=guess, p=period: solver.optimise(c, g, p, theta_N_per_s))
         except InfeasibleError as e:
             out[c] = f"start {c}: {e}"
-    for o in map_forked(lambda start: solver.optimise(*start, theta_N_per_s), starts, processes):
+    for name, cycle in (seeds or {}).items():
+        jobs.append(lambda name=name, cycle=cycle: solver.seeded(name, cycle, theta_N_per_s))
+    for o in map_forked(lambda job: job(), jobs, processes):
         out[o.start] = o
     return out
 
 
-def plan_periodic(model, theta_N_per_s: float, energy_range_m, steady_point, relaxation=None, averaging=None,
-                  command=None, periods_m=DEFAULT_PERIODS_M, start_classes=START_CLASSES,
-                  solver: PeriodicSolver | None = None, mesh_check_on: bool = True,
-                  processes: int = 1, explored: dict[str, StartOutcome | str] | None = None) -> PeriodicResult:
-    """The periodic optimum at theta [N/s] (module docstring). `steady_point` is the plan's steady
-    optimum; `relaxation`, `averaging`, `command` the plan's results for their starts (None: that
-    start is not made, and a note says so). `mesh_check_on` False (the quick preset): no mesh
-    doubling and no structure refinement of the best (its minimum-principle check is still
-    reported). The starts are independent and run on `processes` forked processes
-    (`planner.parallel`; the same outcomes), and so do the period sweep's two chains; `explored`
-    holds start classes already explored (`explore_starts`), which are not explored again. Raises
-    InfeasibleError if no start converges."""
+def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInputs, periods_m=DEFAULT_PERIODS_M,
+                  start_classes=START_CLASSES, solver: PeriodicSolver | None = None, mesh_check_on: bool = True,
+                  processes: int = 1, explored: dict[str, StartOutcome | str] | None = None,
+                  seeds: dict[str, CycleSolution] | None = None) -> PeriodicResult:
+    """The periodic optimum at theta [N/s] (module docstring) from `inputs` (`start_inputs`).
+    `mesh_check_on` False (the quick preset): no refinement of the best and no mesh doubling
+    (the mesh check is then reported as skipped and the checks as not passed). `seeds`: cycles
+    of other thetas to start from too, by name (`planner.periodic_theta`). The starts are
+    independent and run on `processes` forked processes (`planner.parallel`; the same
+    outcomes), and so do the period sweep's two chains beside the checks; `explored` holds starts
+    already explored (`explore_starts`), which are not explored again. Raises InfeasibleError if
+    no start converges."""
     t0 = time.perf_counter()
     solver = solver or PeriodicSolver(model, energy_range_m)
     explored = dict(explored or {})
-    explored.update(explore_starts(model, theta_N_per_s, energy_range_m, steady_point, relaxation, averaging,
-                                   command, [c for c in start_classes if c not in explored], solver, processes))
-    outcomes = [explored[c] for c in start_classes if isinstance(explored[c], StartOutcome)]
-    notes = [explored[c] for c in start_classes if isinstance(explored[c], str)]
+    names = list(start_classes) + list(seeds or {})
+    explored.update(explore_starts(model, theta_N_per_s, energy_range_m, inputs,
+                                   [c for c in start_classes if c not in explored], solver, processes,
+                                   {k: v for k, v in (seeds or {}).items() if k not in explored}))
+    outcomes = [explored[c] for c in names if isinstance(explored[c], StartOutcome)]
+    notes = [explored[c] for c in names if isinstance(explored[c], str)]
     timings = {"starts": time.perf_counter() - t0}
-    cycles = [o for o in outcomes if o.is_cycle and o.solution.phase_shares is not None
-              and len(o.solution.phase_shares) > 1]
     if not any(o.converged for o in outcomes):
         raise InfeasibleError("periodic: no start converged: " + "; ".join(f"{o.start}: {o.status}" for o in outcomes))
-    ss_cost = float(steady_point.cost_N_per_m)
+    ss_cost = float(inputs.steady_point.cost_N_per_m)
+    cycles = [o for o in outcomes if o.is_cycle]
     best_start = min(cycles, key=lambda o: o.cost_N_per_m) if cycles else None
     best, checks, H, sweep, best_attempts = None, {}, None, [], []
     if best_start is not None:
         t1 = time.perf_counter()
-        best, H, best_attempts, rises = solver.polish(best_start.solution, theta_N_per_s, 1 if mesh_check_on else 0)
-        if not best.converged or H is None:
+        best, H, best_attempts = solver.polish(best_start.solution, theta_N_per_s, refine=mesh_check_on)
+        if H is None:
             notes.append(f"the best start's cycle ({best_start.start}) did not converge on the answer's mesh "
                          f"({best.status}): its exploration solution is reported and checked")
-            best, H, rises = best_start.solution, hamiltonian(model, best_start.solution), []
+            best, H = best_start.solution, hamiltonian(model, best_start.solution)
         timings["polish"] = time.perf_counter() - t1
-        checks, sweep = _checks_beside_sweep(model, solver, best, H, rises, theta_N_per_s, periods_m,
-                                             mesh_check_on, processes, timings)
+        checks, sweep = _checks_beside_sweep(model, solver, best, H, theta_N_per_s, periods_m, mesh_check_on,
+                                             processes, timings)
     else:
-        notes.append("every start collapsed to steady flight (one throttle arc): no cycle to check")
+        notes.append("every start collapsed to steady flight: no cycle to check")
     beats = bool(best is not None and best.cost_N_per_m < ss_cost * (1.0 - BEAT_REL_TOL))
     if best is not None and not beats:
         notes.append(f"the best cycle ({best.cost_N_per_m * 1e3:.4f} N/km) does not beat steady flight "
                      f"({ss_cost * 1e3:.4f} N/km): the optimum is the steady state")
     timings["build"] = solver.build_time_s
     timings["total"] = time.perf_counter() - t0
-    return PeriodicResult(model.name, float(theta_N_per_s), ss_cost, float(steady_point.energy_m), best, beats,
+    return PeriodicResult(model.name, float(theta_N_per_s), ss_cost, float(inputs.steady_point.energy_m), best, beats,
                           checks, H, outcomes, sweep, timings, notes,
                           best_start.start if best_start is not None else None, best_attempts)
 
 
-def _checks_beside_sweep(model, solver: PeriodicSolver, best: CycleSolution, H, rises, theta_N_per_s: float,
+def _checks_beside_sweep(model, solver: PeriodicSolver, best: CycleSolution, H, theta_N_per_s: float,
                          periods_m, mesh_check_on: bool, processes: int, timings: dict) -> tuple[dict, list]:
     """(the best's checks, the period sweep): three independent jobs, the sweep's two chains
     (`PeriodicSolver.chains`, the longer first) and the checks (whose mesh doubling is a solve
@@ -709,13 +941,13 @@ def _checks_beside_sweep(model, solver: PeriodicSolver, best: CycleSolution, H, 
     def checks_job() -> dict:
         return {"reintegration": reintegration_check(model, best),
                 "mesh": mesh_check(solver, best, theta_N_per_s)[0] if mesh_check_on else {
-                    "ok": None, "skipped": "quick preset"},
-                "minimum_principle": minimum_principle(best, H, rises)}
+                    "ok": None, "skipped": "quick preset: no mesh doubling"},
+                "minimum_principle": minimum_principle(best, H)}
 
     jobs = [lambda c=c: solver.chain(best, c, theta_N_per_s)
-            for c in sorted(solver.chains(best, periods_m), key=len, reverse=True)] + [checks_job]
+            for c in sorted(solver.chains(best, periods_m), key=len, reverse=True) if c] + [checks_job]
     *chains, (checks, timings["checks"]) = map_forked(_timed, jobs, processes)
-    timings["sweep"] = max(t for _, t in chains)
+    timings["sweep"] = max((t for _, t in chains), default=0.0)
     return checks, sorted((w for points, _ in chains for w in points), key=lambda w: w.period_m)
 
 

@@ -4,7 +4,7 @@ States h [m], V [m/s], gamma [rad] over range R, controls n and tau, the ODE of
 `planner.dynamics.PointMass` (apparent gravity in the path equation, as the flights):
 
     minimise  J = (1 / P) integral_0^P (F + theta) / (V cos gamma) dR          [N/m]
-    subject to  h, V, gamma periodic over P,  gamma(0) = 0 (fixes the phase),
+    subject to  h, V, gamma periodic over P,  gamma(0) = 0 or a switch at R = 0 (fixes the phase),
                 n in LOAD_FACTOR_RANGE, |gamma| <= GAMMA_MAX_RAD, tau in [0, 1] (per phase),
                 the model's envelope (altitude, Mach, CL; `PhaseMeshNLP._envelope`),
                 E = h + V^2 / (2 g0) inside the plan's energy range.
@@ -45,6 +45,10 @@ V_SCALE = 100.0          # V is a decision variable in 100 m/s
 PERIOD_SCALE = 1e5       # the period in 100 km
 SPEED_RANGE_M_S = (50.0, 900.0)   # loose box on V; Mach is bounded by the envelope rows
 PERIOD_RANGE_M = (5e3, 800e3)     # where a free period may go
+# what fixes the period's phase: "gamma", gamma(0) = 0 (a periodic h has a level point); "switch",
+# the first phase boundary at R = 0 (a multi-phase mesh starting at a switch: no state is fixed,
+# so the solver cannot hold a level-off where the phase condition falls)
+PHASE_CONDITIONS = ("gamma", "switch")
 
 
 @dataclass
@@ -76,6 +80,7 @@ class CycleSolution:
     lambda_h: np.ndarray = field(repr=False, default=None)       # N per m
     lambda_V: np.ndarray = field(repr=False, default=None)       # N per (m/s)
     lambda_gamma: np.ndarray = field(repr=False, default=None)   # N per rad
+    mesh: tuple = field(repr=False, default=())                  # the phases solved on (collocation.Phase)
 
     @property
     def final_range_m(self) -> float:
@@ -94,8 +99,9 @@ class CycleSolution:
 
     @property
     def structure(self) -> str:
-        """The throttle phases, e.g. "thrust-coast-thrust" ("single" for one free-tau phase)."""
-        return "-".join(self.phase_labels) if len(self.phase_labels) > 1 else "single"
+        """The throttle phases, e.g. "thrust-coast-thrust" or "singular" ("single" for one
+        unlabelled phase)."""
+        return "-".join(self.phase_labels) if any(self.phase_labels) else "single"
 
     def summary(self) -> dict:
         """The scalars of the solve, JSON-ready."""
@@ -133,10 +139,15 @@ class PeriodicOCP(PhaseMeshNLP):
     n_states = 3
 
     def __init__(self, model, phases: tuple[Phase, ...] | None = None, n_intervals: int | None = None,
-                 ipopt_options: dict | None = None):
+                 ipopt_options: dict | None = None, phase_condition: str = "gamma"):
         import time
 
+        if phase_condition not in PHASE_CONDITIONS:
+            raise ValueError(f"phase condition {phase_condition!r} unknown; allowed: {', '.join(PHASE_CONDITIONS)}")
         self.model, self.phases = model, checked_phases(phases, n_intervals)
+        if phase_condition == "switch" and len(self.phases) < 2:
+            raise ValueError("phase condition 'switch' needs two or more phases (a switch at R = 0)")
+        self.phase_condition = phase_condition
         self.N = sum(ph.n_intervals for ph in self.phases)
         t0 = time.perf_counter()
         self._build(ipopt_options or {})
@@ -163,7 +174,9 @@ class PeriodicOCP(PhaseMeshNLP):
         self._defects(eq, dR, ((pm.altitude_m, pm.altitude_rate, _H_SCALE),
                                (pm.speed_m_s, pm.speed_rate_per_s, V_SCALE),
                                (gam, pm.gamma_rate_rad_per_m, 1.0)))
-        eq(ca.vertcat(hk[-1] - hk[0], vk[-1] - vk[0], gam[-1] - gam[0], gam[0]))
+        eq(ca.vertcat(hk[-1] - hk[0], vk[-1] - vk[0], gam[-1] - gam[0]))
+        if self.phase_condition == "gamma":
+            eq(gam[0])
         if Np > 1:
             self._phase_links(eq, (hk, vk, gam), z)
         self._envelope(pm, g, lbg, ubg)
@@ -230,7 +243,7 @@ class PeriodicOCP(PhaseMeshNLP):
         base = dict(status=status, theta_N_per_s=float(theta_N_per_s), n_intervals=self.N, iterations=iters,
                     solve_time_s=dt, period_free=bool(period_free),
                     phase_labels=tuple(ph.label for ph in self.phases),
-                    phase_intervals=tuple(ph.n_intervals for ph in self.phases))
+                    phase_intervals=tuple(ph.n_intervals for ph in self.phases), mesh=self.phases)
         if res is None:
             return CycleSolution(converged=False, period_m=float(period_m), cost_N=nan, fuel_N=nan, time_s=nan, **base)
         return self._solution(np.asarray(res["x"]).ravel(), np.asarray(res["lam_g"]).ravel(), ok,

@@ -45,8 +45,10 @@ from .periodic import (
     QUICK_START_CLASSES,
     START_CLASSES,
     PeriodicResult,
+    StartInputs,
     explore_starts,
     plan_periodic,
+    start_inputs,
 )
 from .relaxation import RelaxationResult, plan_relaxation
 from .steady_state import SteadyStateCurve, default_energies, steady_state_curve, steady_state_points
@@ -57,9 +59,6 @@ DEFAULT_N_ENERGIES = 111
 # the share of the energies whose chattering points a forked process computes while this one
 # polishes the steady-state optimum, computes the rest and builds the transient NLPs
 CHATTERING_SPLIT = 0.7
-# the periodic start classes explored beside the relaxation, after the averaging sweep (the
-# averaging start needs it, the steady start nothing; the relaxation start needs the relaxation)
-BESIDE_RELAXATION_STARTS = ("averaging", "steady")
 # The quick preset (tests, `validate --quick`): a coarser energy grid for validate, coarser
 # transient tables on a 1 km mesh (the full plan's is 500 m), a short wavelength sweep; the
 # periodic optimum from the steady start only, a two-period sweep and no mesh-doubling check
@@ -213,7 +212,7 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
     itself a pool's worker): the relaxation's transient sweeps, the periodic starts and the two
     chains of its period sweep run on this many forked processes; most energies' chattering
     points beside the rest and the transient NLPs' builds, and the averaging sweep and the
-    periodic averaging and steady starts beside the relaxation, in one more. Each stage's timing
+    periodic starts beside the relaxation, in one more. Each stage's timing
     is its own wall time, so on more than one process those overlap (`periodic_<class>_start`:
     the starts explored beside the relaxation)."""
     unknown = [m for m in methods if m not in METHODS]
@@ -234,11 +233,14 @@ def compute_plan(model: AircraftModel, theta_N_per_s: float,
                            "command_altitudes": time.perf_counter() - t2},
                 model_warnings=list(getattr(model, "warnings", [])),
                 table_evaluation=bspline_c.backend() if methods else "no NLP (no method planned)")
+    inputs = (start_inputs(model, theta_N_per_s, plan.energy_range_m, ss.best, ch, cmd)
+              if "periodic" in methods and ss.best is not None else None)
     explored = _relaxation_beside_averaging(model, plan, methods, quick, E1_m, dE_m, averaging_energy_m,
-                                            wavelength_m, progress, averaging_progress, processes, transients)
+                                            wavelength_m, progress, averaging_progress, processes, transients,
+                                            inputs)
     _plan_global_bound(model, plan)
     if "periodic" in methods:
-        _plan_periodic(model, plan, quick, processes, explored)
+        _plan_periodic(model, plan, quick, processes, explored, inputs)
     return plan
 
 
@@ -272,16 +274,17 @@ def _curves(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[fl
 
 def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quick: bool, E1_m, dE_m,
                                  averaging_energy_m, wavelength_m, progress, averaging_progress, processes: int,
-                                 transients: _RelaxationSolver | None = None):
+                                 transients: _RelaxationSolver | None = None,
+                                 periodic_inputs: StartInputs | None = None):
     """The relaxation and the averaging into `plan`; returns the periodic starts explored on the
-    way (`_averaging`) or None. The averaging sweep needs nothing of the relaxation: on more than
-    one process it is solved beside the relaxation's transients, in a forked process of its own,
-    and the periodic starts that need nothing of the relaxation (BESIDE_RELAXATION_STARTS) are
-    explored there too."""
+    way (`_averaging`) or None. The averaging sweep needs nothing of the relaxation, and the
+    periodic starts need neither (`periodic_inputs`, None where periodic is not planned): on more
+    than one process they are solved beside the relaxation's transients, in a forked process of
+    their own, the averaging sweep first."""
     beside_relaxation = "relaxation" in methods and "averaging" in methods and processes > 1
-    explore = tuple(c for c in BESIDE_RELAXATION_STARTS if c in _start_classes(quick)) if (
-        beside_relaxation and "periodic" in methods and plan.steady.best is not None) else ()
-    with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog, explore),
+    explore = _start_classes(quick) if beside_relaxation and periodic_inputs is not None else ()
+    with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog, explore,
+                                        periodic_inputs),
                 processes if beside_relaxation else 1) as averaging:
         if "relaxation" in methods:
             _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes, transients)
@@ -311,17 +314,19 @@ def _start_classes(quick: bool) -> tuple[str, ...]:
     return QUICK_START_CLASSES if quick else START_CLASSES
 
 
-def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool, processes: int = 1, explored=None) -> None:
-    """The periodic optimum, started from this plan's steady optimum, relaxation and averaging;
-    `explored`: starts explored already (`_averaging`), or the PlanningError exploring raised."""
+def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool, processes: int = 1, explored=None,
+                   inputs: StartInputs | None = None) -> None:
+    """The periodic optimum, started from this plan's curves only (`inputs`: its steady optimum,
+    chattering bound and command altitudes), never from the other methods' results, so that the
+    answer is the same whichever of them ran; `explored`: starts explored already (`_averaging`),
+    or the PlanningError exploring raised."""
     t0 = time.perf_counter()
     try:
-        if plan.steady.best is None:
+        if inputs is None:
             raise InfeasibleError("periodic: no steady state to start from")
         if isinstance(explored, PlanningError):
             raise explored
-        plan.periodic = plan_periodic(model, plan.theta_N_per_s, plan.energy_range_m, plan.steady.best,
-                                      plan.relaxation, plan.averaging, plan.command,
+        plan.periodic = plan_periodic(model, plan.theta_N_per_s, plan.energy_range_m, inputs,
                                       periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
                                       start_classes=_start_classes(quick),
                                       mesh_check_on=not quick, processes=processes, explored=explored)
@@ -391,11 +396,11 @@ def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> t
 
 
 def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None, wavelength_m: float | None,
-               progress=None, explore_starts_of: tuple[str, ...] = ()) -> tuple:
+               progress=None, explore_starts_of: tuple[str, ...] = (),
+               periodic_inputs: StartInputs | None = None) -> tuple:
     """(the averaging sweep or None, its failure or None, its wall time in s, the periodic starts
-    of the classes `explore_starts_of` explored after it: `explore_starts`' dict, the
-    PlanningError it raised, or None where there are none or the sweep failed) at this plan's
-    theta."""
+    of the classes `explore_starts_of` explored after it from `periodic_inputs`: `explore_starts`'
+    dict, the PlanningError it raised, or None where there are none) at this plan's theta."""
     t0 = time.perf_counter()
     # on the default energy grid the plan's chattering curve is the one plan_averaging would
     # compute to choose its energy (the same candidates): reuse it, a hodograph sweep less
@@ -405,16 +410,18 @@ def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | 
                                 wavelengths_m=averaging_wavelengths_m(quick, wavelength_m),
                                 curve=curve, progress=progress)
     except PlanningError as e:
-        return None, MethodFailure.of(e), time.perf_counter() - t0, None
+        result, failure = None, MethodFailure.of(e)
+    else:
+        failure = None
     t_s = time.perf_counter() - t0
     explored = None
     if explore_starts_of:
         try:
-            explored = explore_starts(model, plan.theta_N_per_s, plan.energy_range_m, plan.steady.best,
-                                      averaging=result, classes=explore_starts_of)
+            explored = explore_starts(model, plan.theta_N_per_s, plan.energy_range_m, periodic_inputs,
+                                      classes=explore_starts_of)
         except PlanningError as e:     # the periodic method's failure, raised where it is planned
             explored = e
-    return result, None, t_s, explored
+    return result, failure, t_s, explored
 
 
 def plan_figures(plan: Plan, model: AircraftModel, folder: Path, hodograph_energy_m: float | None = None) -> list[Path]:

@@ -72,7 +72,7 @@ def test_convex_aircraft_periodic_optimum_is_steady_flight():
     E = 11000.0
     ans = syn.convex_answer(ac, E)
     ss = _steady_point(ac, E, ans["altitude_m"], ans["thrust_fraction"], ans["cost_N_per_m"])
-    res = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, periods_m=(), start_classes=("steady",),
+    res = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss), periods_m=(), start_classes=("steady",),
                                  mesh_check_on=False)
     assert not res.beats_steady
     (start,) = res.starts
@@ -81,6 +81,11 @@ def test_convex_aircraft_periodic_optimum_is_steady_flight():
     assert start.cost_N_per_m == pytest.approx(ans["cost_N_per_m"], rel=2e-4)
     assert res.to_json()["best"]["throttle_structure"] == "steady"
     assert res.cost_N_per_m == ss.cost_N_per_m
+
+
+def _inputs(steady_point):
+    """The starts' inputs of a synthetic aircraft: its steady point only (the steady start)."""
+    return periodic.StartInputs(steady_point, None, None, None)
 
 
 def _nonconvex_steady():
@@ -95,7 +100,7 @@ def _nonconvex_steady():
 
 def test_nonconvex_aircraft_a_cycle_wins_above_the_chord():
     ac, ans, ss = _nonconvex_steady()
-    res = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, periods_m=(), start_classes=("steady",),
+    res = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss), periods_m=(), start_classes=("steady",),
                                  mesh_check_on=True)
     assert res.beats_steady
     J = res.best.cost_N_per_m
@@ -116,33 +121,19 @@ def test_nonconvex_aircraft_a_cycle_wins_above_the_chord():
 
 @pytest.fixture(scope="module")
 def f4pm_theta_16():
-    """F4PM at theta = 1.6 kg/s: the plan's pieces the three start classes are made from (the
-    relaxation start at the paper's cycle (15.54, 0.83) km, the averaging start from one 40 km
-    wave at the largest-gain energy)."""
-    from types import SimpleNamespace
-
+    """F4PM at theta = 1.6 kg/s: every start class, from the plan's curves."""
     from aircraft.tables import load_model
-    from planner.averaging import AveragingResult, AveragingSolver, default_energy_candidates
     from planner.command_altitudes import command_altitudes_from_curve
     from planner.hodograph import chattering_curve
-    from planner.paper import PAPER_PAIRS_M
     from planner.steady_state import steady_state_curve
     from planner.theta import parse_theta
-    from planner.transitions import energy_transitions
 
     model = load_model("F4PM")
     theta = parse_theta("1.6kg/s")
     ss = steady_state_curve(model, theta, n_energies=45)
     ch = chattering_curve(model, theta, energies_m=ss.energy_m, steady=ss.points)
-    cmd = command_altitudes_from_curve(ch)
-    E1, dE = PAPER_PAIRS_M[1]
-    relax = SimpleNamespace(E1_m=E1, dE_m=dE, transitions=energy_transitions(model, theta, cmd, (6e3, 17e3)),
-                            feasible=True)
-    cp = default_energy_candidates(model, theta, ch)[0]
-    waves = AveragingSolver(model).sweep(cp, theta, (40e3,))
-    avg = AveragingResult(model.name, theta, cp.energy_m, cp, waves, "test")
-    res = periodic.plan_periodic(model, theta, (6e3, 17e3), ss.best, relax, avg, cmd, periods_m=(),
-                                 mesh_check_on=False)
+    inputs = periodic.start_inputs(model, theta, (6e3, 17e3), ss.best, ch, command_altitudes_from_curve(ch))
+    res = periodic.plan_periodic(model, theta, (6e3, 17e3), inputs, periods_m=(), mesh_check_on=False)
     return ss, res
 
 
@@ -162,21 +153,6 @@ def test_f4pm_theta_16_every_start_class_gives_the_same_answer(f4pm_theta_16):
         # (level flight solved there, T = D, over altitude at each energy)
         np.testing.assert_allclose(costs, ss.best.cost_N_per_m, rtol=1e-3)
         assert res.to_json()["best"]["throttle_structure"] == "steady"
-
-
-def test_phases_squeezed_to_nothing_are_merged_with_their_neighbours():
-    from planner.switching import COAST, THRUST, Structure
-
-    # two cycles per period, the second given up: its thrust and coast arcs squeezed to 0.2 %
-    s = Structure((THRUST, COAST, THRUST, COAST, THRUST), (0.16, 0.656, 0.002, 0.002, 0.18))
-    out = periodic.without_squeezed(s)
-    assert out.kinds == (THRUST, COAST, THRUST)
-    np.testing.assert_allclose(out.shares, (0.16, 0.66, 0.18))
-    # nothing squeezed, or only three phases left: unchanged
-    s3 = Structure((COAST, THRUST, COAST), (0.7, 0.002, 0.298))
-    assert periodic.without_squeezed(s3) == s3
-    s5 = Structure((COAST, THRUST, COAST, THRUST, COAST), (0.3, 0.2, 0.1, 0.2, 0.2))
-    assert periodic.without_squeezed(s5) == s5
 
 
 def test_global_bound_from_the_chattering_grid_hulls_is_the_bound_of_every_grid_point():
@@ -217,15 +193,14 @@ def test_thrust_arcs_counted_cyclically():
     assert thrust_arcs(SimpleNamespace(thrust_fraction=np.ones(5))) == 0
 
 
-@pytest.mark.slow
 def test_a_start_explored_beforehand_gives_the_same_plan():
-    # planner.plan explores the averaging start beside the relaxation and hands it to plan_periodic:
-    # the same outcome, reported in the class order, and the same optimum as exploring it there
+    # planner.plan explores the starts beside the relaxation and hands them to plan_periodic: the
+    # same outcome, reported in the class order, and the same optimum as exploring it there
     ac, _, ss = _nonconvex_steady()
     kw = dict(periods_m=(), start_classes=("steady", "relaxation"), mesh_check_on=False)
-    plain = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, **kw)
-    early = periodic.explore_starts(ac, 0.0, (6e3, 17e3), ss, classes=("steady",))
-    later = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), ss, explored=early, **kw)
+    plain = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss), **kw)
+    early = periodic.explore_starts(ac, 0.0, (6e3, 17e3), _inputs(ss), classes=("steady",))
+    later = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss), explored=early, **kw)
     assert later.starts[0] is early["steady"]
     assert [s.cost_N_per_m for s in later.starts] == [s.cost_N_per_m for s in plain.starts]
     assert later.notes == plain.notes and any("start relaxation" in n for n in later.notes)
