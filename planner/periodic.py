@@ -111,9 +111,11 @@ SINGULAR_LIMIT_PCT = 0.1       # |switching function| along a singular arc withi
 SWITCH_LIMIT = 0.05            # |switching function| at a switch, of its largest |value| on the period
 MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relative)
 REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
-MAX_REFINEMENTS = 6            # solves of the polish after its first (arcs re-read, inserted, mesh bisected)
+MAX_REFINEMENTS = 8            # solves of the polish after its first (phases re-read, arcs inserted, mesh bisected)
+GAIN_REL_TOL = 1e-6            # inserted arcs that lower J by this (relative) are kept
 MAX_ANSWER_INTERVALS = 320     # the bisection stops short of this many intervals
 REFINE_SHARE_OF_LIMIT = 0.5    # an interval is bisected where its H or tau is off by this share of a limit
+STALLED_SHARE = 0.7            # a bisection that leaves this share of the tau violation has stalled
 
 
 def periodic_intervals(period_m: float, step_m: float = MESH_STEP_M, min_intervals: int = MIN_INTERVALS,
@@ -685,7 +687,7 @@ class PeriodicSolver:
         attempts: list[str] = []
         structure, turn = switching.cycle_phases(sol, SPLIT)
         step = ("phases", structure, self._answer_mesh(structure, sol.period_m), turn)
-        cur, H, tried = None, None, {structure.name}
+        cur, H, inserted, stalled = None, None, set(), False
         for _ in range(1 + (MAX_REFINEMENTS if refine else 0)):
             kind, structure, phases, turn = step
             src = turned(cur or sol, turn) if turn else (cur or sol)
@@ -695,6 +697,7 @@ class PeriodicSolver:
                 return new, None, attempts
             new_H = hamiltonian(self.model, new) if new.converged else None
             if cur is None or _kept(kind, new, new_H, cur, H):
+                stalled = kind == "mesh" and new_H.tau_violation_pct > STALLED_SHARE * H.tau_violation_pct
                 cur, H = new, new_H
             else:
                 attempts.append(f"not kept ({kind}): the cycle on {cur.structure} stays")
@@ -702,34 +705,35 @@ class PeriodicSolver:
                     break
             if not refine:
                 break
-            step = self._next_step(cur, H, tried, attempts, after_bisection=kind == "mesh")
+            step = self._next_step(cur, H, inserted, attempts, stalled)
             if step is None:
                 break
-            tried.add(step[1].name)
+            if step[0] == "inserted":
+                inserted.add(step[1].name)
         return cur, H, attempts
 
     @staticmethod
     def _answer_mesh(structure: switching.Structure, period_m: float) -> tuple[Phase, ...]:
         return mesh_phases(structure, periodic_intervals(period_m))
 
-    def _next_step(self, sol: CycleSolution, H, tried: set, attempts: list[str], after_bisection: bool = False):
-        """(kind, structure, phases, turn of the guess) of the polish's next solve, or None when the minimum
-        principle holds or nothing is left to try: "phases", the phases read off the solution's
-        throttle where they differ from the ones solved (one squeezed to nothing, a throttle held
-        at the split); "inserted", the arcs its switching function asks for
-        (`switching.refine`), once a bisection has not removed them (a wrong sign over a few
-        midpoints is mostly the mesh: F4PM's climb touches the switching function at the
-        drag-rise Mach); "mesh", the intervals where the check fails bisected (while the mesh
-        stays under MAX_ANSWER_INTERVALS)."""
+    def _next_step(self, sol: CycleSolution, H, inserted: set, attempts: list[str], stalled: bool = False):
+        """(kind, structure, phases, turn of the guess) of the polish's next solve, or None when
+        the minimum principle holds or nothing is left to try: "phases", the phases read off the
+        solution's throttle where they differ from the ones solved (one squeezed to nothing, a
+        throttle held at the split); "inserted", the arcs its switching function asks for
+        (`switching.refine`, each structure once), when a bisection has `stalled` (a wrong sign
+        over a few midpoints is mostly the mesh: F4PM's climb touches the switching function at
+        the drag-rise Mach); "mesh", the intervals where the check fails bisected (while the
+        mesh stays under MAX_ANSWER_INTERVALS)."""
         read, turn = switching.cycle_phases(sol, SPLIT)
-        if read.kinds != sol.phase_labels and read.name not in tried:
+        if read.kinds != sol.phase_labels:
             attempts.append(f"phases read off the throttle: {sol.structure} -> {read.name}")
             return "phases", read, self._answer_mesh(read, sol.period_m), turn
         if _mp_ok(sol, H):
             return None
         ins = (switching.refine(sol, H.switching_N_per_m, H.mean_N_per_m)
-               if after_bisection and len(sol.phase_labels) > 1 else None)
-        if ins is not None and ins.name not in tried:
+               if stalled and len(sol.phase_labels) > 1 else None)
+        if ins is not None and ins.name not in inserted:
             attempts.append(f"arcs the switching function asks for: {sol.structure} -> {ins.name}")
             return "inserted", ins, self._answer_mesh(ins, sol.period_m), 0.0
         bad = intervals_to_bisect(self.model, sol, H)
@@ -774,18 +778,21 @@ class PeriodicSolver:
 
 def _kept(kind: str, new: CycleSolution, new_H, cur: CycleSolution, cur_H) -> bool:
     """Whether a refinement's solve replaces the current cycle: a bisected mesh whenever it
-    converges (it is the more accurate); phases re-read or arcs inserted if J does not rise by
-    more than MESH_TOL (the same cycle, its phases where its throttle says), inserted ones only where
-    J falls or the throttle's violation of the minimum principle shrinks (otherwise the
-    switching function's wrong sign was no missing arc)."""
+    converges (it is the more accurate); phases re-read if J does not rise by more than MESH_TOL
+    (the same cycle, its phases where its throttle says); inserted arcs where J falls by
+    GAIN_REL_TOL (a phase the solver squeezed to nothing is merged away by the next step), or
+    where the solver kept them (none squeezed) and the throttle's violation of the minimum
+    principle shrinks (otherwise the switching function's wrong sign was no missing arc)."""
     if not new.converged:
         return False
     if kind == "mesh":
         return True
     if new.cost_N_per_m > cur.cost_N_per_m * (1.0 + MESH_TOL):
         return False
-    return kind == "phases" or new.cost_N_per_m < cur.cost_N_per_m or (
-        new_H.tau_violation_pct < cur_H.tau_violation_pct)
+    if kind == "phases" or new.cost_N_per_m < cur.cost_N_per_m * (1.0 - GAIN_REL_TOL):
+        return True
+    squeezed = np.min(new.phase_shares) <= switching.SQUEEZED_SHARE     # the solver gave the arc up
+    return not squeezed and new_H.tau_violation_pct < cur_H.tau_violation_pct
 
 
 def _said(sol: CycleSolution) -> str:

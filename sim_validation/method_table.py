@@ -38,7 +38,9 @@ def _finite(v) -> bool:
 
 def reference(plan: dict) -> tuple[float | None, str]:
     """(J* in N/km or None, what it is): the periodic optimum's cost, the steady state's where no
-    cycle beats it; None with the reason where the plan has no periodic optimum."""
+    cycle beats it; None with the reason where the plan has no periodic optimum. A cycle whose
+    optimality checks did not all pass (`periodic.best.checks_passed`) is the best found, never
+    "the optimum"."""
     per = plan.get("periodic")
     if not per:
         return None, "no periodic optimum: not planned"
@@ -46,8 +48,11 @@ def reference(plan: dict) -> tuple[float | None, str]:
     if per.get("error") or not _finite(best.get("cost_N_per_km")):
         return None, f"no periodic optimum: {per.get('error') or 'no cost'}"
     if per.get("beats_steady"):
-        return best["cost_N_per_km"], (f"periodic optimum: period {best['period_m'] / 1e3:.1f} km, "
-                                       f"{best['throttle_structure']}")
+        cycle = f"period {best['period_m'] / 1e3:.1f} km, {best['throttle_structure']}"
+        if best.get("checks_passed") is True:
+            return best["cost_N_per_km"], f"periodic optimum: {cycle}"
+        failed = ", ".join(best.get("failed_checks") or ["not recorded"])
+        return best["cost_N_per_km"], f"periodic best found (checks failed: {failed}): {cycle}"
     return best["cost_N_per_km"], "steady state (no cycle beats it: periodic.beats_steady false)"
 
 
@@ -209,7 +214,7 @@ def _f(v, fmt: str) -> str:
 
 TABLE_TEXT = (
     "J* is the reference: the exact periodic optimum of the point-mass model (the steady state "
-    "where no cycle beats it). theory % = (planned - J*) / J*; realisation % = (flown - planned) / J*; "
+    "where no cycle beats it; \"best found\" where its optimality checks failed). theory % = (planned - J*) / J*; realisation % = (flown - planned) / J*; "
     "vs J* % = (flown - J*) / J* = theory + realisation. Flown costs are the energy-corrected headline "
     "(as in the flights table, whose gap % is in % of the prediction, not of J*); the status is the "
     "flight's (reasons in the flights table). Chattering and the global bound are relaxed bounds, "

@@ -12,7 +12,8 @@ from sim_validation.method_table import BOUND_STATUS, markdown_lines, method_tab
 
 def _plan(beats=True, periodic_error=None):
     per = {"beats_steady": beats, "steady_cost_N_per_km": 42.0,
-           "best": ({"period_m": 92.2e3, "cost_N_per_km": 40.0, "throttle_structure": "coast-thrust-coast"} if beats
+           "best": ({"period_m": 92.2e3, "cost_N_per_km": 40.0, "throttle_structure": "coast-thrust-coast",
+                     "checks_passed": True, "failed_checks": []} if beats
                     else {"period_m": None, "cost_N_per_km": 42.0, "throttle_structure": "steady"}),
            "best_cycle": None if beats else {"period_m": 60e3, "cost_N_per_km": 42.1}}
     if periodic_error:
@@ -174,3 +175,14 @@ def test_side_by_side_of_the_quick_validation(quick_validation):
                 assert c["status"] == run["status"]
                 assert r["planned_N_per_km"] == run["cost_pred_N_per_km"]
                 assert r["theory_pct"] + c["realisation_pct"] == pytest.approx(100 * (c["cost_N_per_km"] / ref - 1))
+
+
+def test_a_cycle_whose_checks_failed_is_the_best_found_not_the_optimum():
+    plan = _plan()
+    plan["periodic"]["best"].update(checks_passed=False, failed_checks=["minimum_principle"])
+    t = method_table(plan, RUNS, [])
+    assert t["reference_N_per_km"] == 40.0
+    assert t["reference"].startswith("periodic best found (checks failed: minimum_principle): period 92.2 km")
+    assert "optimum" not in t["reference"]
+    text = "\n".join(markdown_lines([t]))
+    assert "J* = 40.000 N/km: periodic best found (checks failed: minimum_principle)" in text
