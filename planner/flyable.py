@@ -232,8 +232,8 @@ def flyable_profiles(model: AircraftModel, plan: Plan, steady_range_m: float = D
     skipped += s
     one("averaging", lambda: averaging_flyable(model, plan),
         lambda p: f"wavelength {p.notes['wavelength_m'] / 1e3:.0f} km", OSCILLATION_CYCLES, "all")
-    one("periodic", lambda: periodic_flyable(model, plan),
-        lambda p: f"optimum, period {p.notes['period_m'] / 1e3:.0f} km", OSCILLATION_CYCLES, "optimum")
+    one("periodic", lambda: periodic_flyable(model, plan), lambda p: periodic_label(plan.periodic, p),
+        OSCILLATION_CYCLES, "optimum")
     return [dataclasses.replace(f, refusal=refusal(f.profile, model)) for f in flights], skipped
 
 
@@ -253,6 +253,13 @@ def periodic_flyable(model: AircraftModel, plan: Plan, cycles: int = OSCILLATION
     if plan.periodic is None:
         raise InfeasibleError(f"no periodic optimum: {plan.failure_reason('periodic')}")
     return periodic_profile(model, plan.periodic, cycles)
+
+
+def periodic_label(result, profile: Profile) -> str:
+    """The flown periodic cycle's name: "optimum" only where every check of it passed
+    (`PeriodicResult.checks_passed`), else "best found"; and its period."""
+    what = "optimum" if result.checks_passed else "best found"
+    return f"{what}, period {profile.notes['period_m'] / 1e3:.0f} km"
 
 
 def _first_line(e: Exception) -> str:

@@ -214,7 +214,8 @@ def _f(v, fmt: str) -> str:
 
 TABLE_TEXT = (
     "J* is the reference: the exact periodic optimum of the point-mass model (the steady state "
-    "where no cycle beats it; \"best found\" where its optimality checks failed). theory % = (planned - J*) / J*; realisation % = (flown - planned) / J*; "
+    "where no cycle beats it; \"best found\" where its optimality checks failed). "
+    "theory % = (planned - J*) / J*; realisation % = (flown - planned) / J*; "
     "vs J* % = (flown - J*) / J* = theory + realisation. Flown costs are the energy-corrected headline "
     "(as in the flights table, whose gap % is in % of the prediction, not of J*); the status is the "
     "flight's (reasons in the flights table). Chattering and the global bound are relaxed bounds, "

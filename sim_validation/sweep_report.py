@@ -38,7 +38,7 @@ def sweep_markdown(rep: dict) -> str:
          "| theta N/s | method | status | predicted N/km | fuel N/km | time s/km | speed m/s |",
          "|---|---|---|---|---|---|---|"]
     for r in (r for r in rep["rows"] if r.get("kind") == "plan"):
-        L.append(f"| {r['theta_N_per_s']:.2f} | {r['method']} | {r['status']}"
+        L.append(f"| {_n(r.get('theta_N_per_s'), '{:.2f}')} | {r['method']} | {r['status']}"
                  f"{': ' + r['reason'] if r.get('reason') else ''} | {_n(r.get('cost_pred_N_per_km'))} | "
                  f"{_n(r.get('fuel_pred_N_per_km'))} | {_n(r.get('time_pred_s_per_km'), '{:.3f}')} | "
                  f"{_n(r.get('speed_pred_m_s'), '{:.1f}')} |")

@@ -68,6 +68,7 @@ class SyntheticAircraft:
     sound_speed_const_m_s: float | None = 300.0   # None: 340 m/s minus 4 m/s per km to 11 km
     drag: str = "polar"                            # "polar" or "constant"
     cd0: float = 0.02
+    cd0_fn: Callable | None = None                 # M -> CD0 (numpy or CasADi); None: constant cd0
     k_induced: float = 0.1
     drag_constant_N: float = 20e3
     cl_alpha_per_rad: float | None = None          # None: alpha = 0 (no thrust lift)
@@ -170,7 +171,11 @@ class SyntheticAircraft:
         """Parabolic polar CD0 + k CL^2."""
         _check("mach", mach, *self.mach_range)
         cl = _check("lift_coefficient", cl, *self.cl_range)
-        return self.cd0 + self.k_induced * cl ** 2
+        return self.zero_lift_drag(mach) + self.k_induced * cl ** 2
+
+    def zero_lift_drag(self, mach):
+        """CD0 at Mach `mach`: `cd0_fn`, or the constant cd0."""
+        return self.cd0 + 0.0 * mach if self.cd0_fn is None else self.cd0_fn(mach)
 
     def drag_N(self, h, mach, n):
         """Drag with the wing carrying all of n W [N] (polar, or D0 n^2)."""
@@ -217,7 +222,7 @@ def convex_aircraft() -> SyntheticAircraft:
     p = CONVEX
     return SyntheticAircraft(
         name="SYN-CONVEX", drag="polar",
-        thrust_mil_fn=lambda h, mach: np.full(np.broadcast(h, mach).shape, p["T1"]),
+        thrust_mil_fn=lambda h, mach: p["T1"] + 0.0 * h * mach,
         thrust_idle_fn=lambda h, mach: np.zeros(np.broadcast(h, mach).shape),
         fuel_fn=lambda h, mach, tau, v, t: v * (p["f0"] + p["f1"] * tau + p["f2"] * tau ** 2))
 
@@ -250,7 +255,7 @@ def nonconvex_aircraft() -> SyntheticAircraft:
 
     return SyntheticAircraft(
         name="SYN-NONCONVEX", drag="constant", drag_constant_N=p["D0"],
-        thrust_mil_fn=lambda h, mach: np.full(np.broadcast(h, mach).shape, p["T1"]),
+        thrust_mil_fn=lambda h, mach: p["T1"] + 0.0 * h * mach,
         thrust_idle_fn=lambda h, mach: np.zeros(np.broadcast(h, mach).shape),
         fuel_fn=fuel)
 
@@ -288,3 +293,38 @@ def generic_aircraft() -> SyntheticAircraft:
         cl_limits=(0.0, 1.6), cl_max_value=1.2, sound_speed_const_m_s=None, rho0_kg_m3=rho0,
         cl_alpha_per_rad=3.4, thrust_mil_fn=tmil, thrust_idle_fn=lambda h, mach: 0.04 * tmil(h, mach),
         fuel_fn=fuel)
+
+
+def _exp(x):
+    import casadi as ca
+
+    return ca.exp(x) if isinstance(x, (ca.MX, ca.SX, ca.DM)) else np.exp(x)
+
+
+def _tanh(x):
+    import casadi as ca
+
+    return ca.tanh(x) if isinstance(x, (ca.MX, ca.SX, ca.DM)) else np.tanh(x)
+
+
+# A drag rise in Mach (CD0 steps up by dCD0 over ~width about M_dd), thrust lapsing with density,
+# fuel weight flow = thrust / Isp: F4PM's physics in closed form. At higher theta its periodic
+# optimum climbs along the drag rise at partial throttle: a singular arc.
+DRAG_RISE = dict(cd0=0.013, dcd0=0.018, mach_dd=0.93, width=0.025, k=0.16, T0=80e3, lapse=0.8, isp_s=1600.0)
+
+
+def drag_rise_aircraft() -> SyntheticAircraft:
+    """Polar drag with a smooth Mach drag rise, thrust T0 (rho/rho0)^lapse, fuel T / Isp; every
+    formula evaluates on numpy arrays and CasADi symbols."""
+    p = DRAG_RISE
+
+    def cd0(mach):
+        return p["cd0"] + p["dcd0"] * 0.5 * (1.0 + _tanh((mach - p["mach_dd"]) / p["width"]))
+
+    def tmil(h, mach):
+        return p["T0"] * _exp(-p["lapse"] * h / 8000.0) + 0.0 * mach
+
+    return SyntheticAircraft(
+        name="SYN-DRAG-RISE", drag="polar", cd0=p["cd0"], cd0_fn=cd0, k_induced=p["k"],
+        thrust_mil_fn=tmil, thrust_idle_fn=lambda h, mach: np.zeros(np.broadcast(h, mach).shape),
+        fuel_fn=lambda h, mach, tau, v, t: t / p["isp_s"])

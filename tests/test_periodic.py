@@ -42,19 +42,19 @@ class SymbolicSynthetic(syn.SyntheticAircraft):
     def forces(self, h, mach, tau, n):
         if not is_symbolic(h, mach, tau, n):
             return super().forces(h, mach, tau, n)
-        thrust = tau * self.thrust_mil_fn(1.0, 1.0)
+        thrust = tau * self.thrust_mil_fn(h, mach)
         if self.drag == "constant":
             drag = self.drag_constant_N * n ** 2
         else:
             qs = self.dynamic_pressure_Pa(h, mach) * self.wing_area_m2
-            drag = qs * (self.cd0 + self.k_induced * (n * self.weight_N / qs) ** 2)
+            drag = qs * (self.zero_lift_drag(mach) + self.k_induced * (n * self.weight_N / qs) ** 2)
         return thrust, drag, thrust - drag, 0 * h
 
     def fuel_flow_N_per_s(self, h, mach, tau):
         if not is_symbolic(h, mach, tau):
             return super().fuel_flow_N_per_s(h, mach, tau)
         v = mach * self.sound_speed_const_m_s
-        return self.fuel_fn(h, mach, tau, v, tau * self.thrust_mil_fn(1.0, 1.0))
+        return self.fuel_fn(h, mach, tau, v, tau * self.thrust_mil_fn(h, mach))
 
 
 def _symbolic(factory) -> SymbolicSynthetic:
@@ -205,3 +205,83 @@ def test_a_start_explored_beforehand_gives_the_same_plan():
     assert [s.cost_N_per_m for s in later.starts] == [s.cost_N_per_m for s in plain.starts]
     assert later.notes == plain.notes and any("start relaxation" in n for n in later.notes)
     assert later.best.cost_N_per_m == plain.best.cost_N_per_m
+
+
+def _trapezoid_reference(ac, theta, guess, n_intervals=240):
+    """An independent solve of the periodic problem on `ac` (SyntheticAircraft fields, flat earth,
+    no thrust lift): the point-mass equations written out here, trapezoidal collocation on a
+    uniform mesh in CasADi Opti, gamma(0) = 0, period free, started from `guess` (a cycle, turned
+    to its lowest node). Returns (J in N/m, period in m, tau and Mach at the nodes)."""
+    g0, W, S, a = 9.80665, ac.weight_N, ac.wing_area_m2, ac.sound_speed_const_m_s
+    p = syn.DRAG_RISE
+    r = np.asarray(guess.range_m) / guess.period_m
+    i = int(np.argmin(guess.altitude_m))
+    s = np.linspace(0.0, 1.0, n_intervals + 1)
+    shifted = (r - r[i]) % 1.0
+    order = np.argsort(shifted, kind="stable")
+
+    def resample(y):
+        return np.interp(s, np.append(shifted[order], 1.0), np.append(np.asarray(y)[order], np.asarray(y)[i]))
+    opti = ca.Opti()
+    h, V, gam = (opti.variable(n_intervals + 1) for _ in range(3))
+    n, tau = opti.variable(n_intervals + 1), opti.variable(n_intervals + 1)
+    P = opti.variable()
+    rho = ac.rho0_kg_m3 * ca.exp(-h / ac.scale_height_m)
+    mach = V / a
+    q = 0.5 * rho * V**2
+    cd0 = p["cd0"] + p["dcd0"] * 0.5 * (1 + ca.tanh((mach - p["mach_dd"]) / p["width"]))
+    drag = q * S * (cd0 + p["k"] * (n * W / (q * S))**2)
+    thrust = tau * p["T0"] * ca.exp(-p["lapse"] * h / 8000.0)
+    cg = ca.cos(gam)
+    rates = [ca.tan(gam), g0 * ((thrust - drag) / W - ca.sin(gam)) / (V * cg), g0 / V**2 * (n / cg - 1)]
+    cost = (thrust / p["isp_s"] + theta) / (V * cg)
+    dR = P / n_intervals
+    for x, f in zip((h, V, gam), rates, strict=True):
+        opti.subject_to(x[1:] - x[:-1] == 0.5 * dR * (f[1:] + f[:-1]))
+    opti.subject_to([h[-1] == h[0], V[-1] == V[0], gam[-1] == gam[0], gam[0] == 0])
+    opti.subject_to(opti.bounded(0, tau, 1))
+    opti.subject_to(opti.bounded(-0.5, n, 3.0))
+    opti.subject_to(opti.bounded(5e3, P, 500e3))
+    J = ca.sum1(0.5 * dR * (cost[1:] + cost[:-1])) / P
+    opti.minimize(J * 1e2)
+    for x, y in ((h, guess.altitude_m), (V, guess.speed_m_s), (gam, guess.gamma_rad), (n, guess.load_factor),
+                 (tau, guess.thrust_fraction)):
+        opti.set_initial(x, resample(y))
+    opti.set_initial(P, guess.period_m)
+    # from a converged cycle: a small barrier and no push off the bounds, or the interior point
+    # re-centres the bang-bang throttle and the cycle collapses to steady flight
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "tol": 1e-9, "max_iter": 1000,
+                                                 "mu_init": 1e-5, "bound_push": 1e-8, "bound_frac": 1e-8,
+                                                 "acceptable_iter": 0})
+    sol = opti.solve()           # raises on a failed solve: the reference must converge
+    assert sol.stats()["return_status"] == "Solve_Succeeded", sol.stats()["return_status"]
+    return float(sol.value(J)), float(sol.value(P)), np.asarray(sol.value(tau)), np.asarray(sol.value(mach))
+
+
+def test_drag_rise_aircraft_cycle_has_a_singular_arc_that_an_independent_solve_confirms():
+    """A closed-form aircraft with F4PM's physics (Mach drag rise, thrust lapse, fuel = T / Isp):
+    its periodic optimum at theta = 0 beats steady flight with a partial-throttle (singular) arc
+    climbing just below the drag rise. An independent solve (the equations written out in
+    `_trapezoid_reference`, another transcription) confirms the cost and the arc."""
+    from planner.steady_state import steady_state_curve
+
+    ac = _symbolic(syn.drag_rise_aircraft)
+    ss = steady_state_curve(ac, 0.0, energy_range_m=(11e3, 16e3), n_energies=21)
+    res = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss.best), periods_m=(), start_classes=("steady",))
+    assert res.beats_steady and res.checks_passed, (res.failed_checks, res.best_attempts)
+    b = res.best
+    arcs = res.to_json()["best"]["throttle_arcs"].split("-")
+    assert "singular" in arcs and "thrust" in arcs and "coast" in arcs
+    partial = (b.thrust_fraction > 0.02) & (b.thrust_fraction < 0.98)
+    J_ref, P_ref, tau_ref, mach_ref = _trapezoid_reference(ac, 0.0, b)
+    # the same cycle: cost within 0.02 % (the gain over steady flight is ~0.4 %), period within 2 %
+    assert J_ref == pytest.approx(b.cost_N_per_m, rel=2e-4)
+    assert P_ref == pytest.approx(b.period_m, rel=0.02)
+    assert b.cost_N_per_m < ss.best.cost_N_per_m * (1 - 2e-3)
+    # its singular arc: partial throttle over a stretch of the period, at the same throttle and
+    # just below the drag rise (M_dd 0.93), in both solves
+    ref_partial = (tau_ref > 0.02) & (tau_ref < 0.98)
+    assert ref_partial.mean() > 0.15
+    assert np.mean(tau_ref[ref_partial]) == pytest.approx(np.mean(b.thrust_fraction[partial]), abs=0.05)
+    for m in (mach_ref[ref_partial], b.mach[partial]):
+        assert 0.84 < m.min() and m.max() < syn.DRAG_RISE["mach_dd"]
