@@ -85,6 +85,13 @@ DEFAULT_PERIODS_M = (20e3, 40e3, 80e3, 150e3, 300e3)
 QUICK_PERIODS_M = (40e3,)
 START_CLASSES = ("steady", "relaxation", "averaging")
 QUICK_START_CLASSES = ("steady",)
+# where none of those beats steady flight, one more: the first of them that can be made, explored
+# at CONTINUATION_FROM * theta and carried up in theta (`PeriodicSolver.continued`): F4PM's cycles
+# pay up to ~15.9 N/s, but above ~14 N/s every start at the plan's own theta collapses
+CONTINUATION = "continuation"
+CONTINUATION_FROM = 0.6
+CONTINUATION_STEP_N_PER_S = 2.0
+CONTINUATION_MIN_STEP_N_PER_S = 0.1
 STEADY_START_PERIOD_M = 80e3
 STEADY_START_AMPLITUDE_M = 1000.0   # F4PM at theta 12.5 N/s: 300 and 500 m collapse to steady flight
 # relaxation start: E1 = E_ch - the first, E2 = E_ch + the second, of the first pair whose energy
@@ -651,14 +658,44 @@ class PeriodicSolver:
         t0 = time.perf_counter()
         n = periodic_intervals(cycle.period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         structure = structure_of(cycle)
-        sol = self.solve_arcs(cycle, structure, n, theta_N_per_s, cycle.period_m, True)
-        attempts = [f"from the cycle at theta {cycle.theta_N_per_s:.4g} N/s ({cycle.structure}, "
-                    f"P {cycle.period_m / 1e3:.1f} km), N={sol.n_intervals}, period free: " + _said(sol)]
+        attempts = []
+        for warm in (True, False):     # near its solution first (as the period sweep); cold if that fails
+            sol = self.solve_arcs(cycle, structure, n, theta_N_per_s, cycle.period_m, True, warm=warm)
+            attempts.append(f"from the cycle at theta {cycle.theta_N_per_s:.4g} N/s ({cycle.structure}, "
+                            f"P {cycle.period_m / 1e3:.1f} km), N={sol.n_intervals}, period free"
+                            f"{', warm' if warm else ''}: " + _said(sol))
+            if sol.converged:
+                break
         if not sol.converged:
             return StartOutcome(name, cycle.period_m, False, sol.status, math.nan, math.nan, "none", attempts,
                                 time.perf_counter() - t0)
         return StartOutcome(name, cycle.period_m, True, sol.status, sol.cost_N_per_m, sol.period_m, sol.structure,
                             attempts, time.perf_counter() - t0, sol)
+
+    def continued(self, name: str, guess: CycleSolution, period_m: float, theta_from_N_per_s: float,
+                  theta_N_per_s: float) -> StartOutcome:
+        """A start explored at a lower theta, where a cycle's basin is wide (`optimise`), then
+        carried up to `theta_N_per_s` by continuation (`seeded`) in steps of at most
+        CONTINUATION_STEP_N_PER_S, halved where the carried cycle collapses or fails, down to
+        CONTINUATION_MIN_STEP_N_PER_S; not converged where no cycle arrives."""
+        t0 = time.perf_counter()
+        first = self.optimise(name, guess, period_m, theta_from_N_per_s)
+        attempts = [f"at theta {theta_from_N_per_s:.4g} N/s: {a}" for a in first.attempts]
+        cycle, at, step = first.solution, theta_from_N_per_s, CONTINUATION_STEP_N_PER_S
+        while first.is_cycle and at < theta_N_per_s and step >= CONTINUATION_MIN_STEP_N_PER_S:
+            nxt = min(theta_N_per_s, at + step)
+            o = self.seeded(name, cycle, nxt)
+            attempts.append(f"to theta {nxt:.4g} N/s: {o.attempts[-1]}" + ("" if o.is_cycle else ": collapsed"))
+            if o.is_cycle:
+                cycle, at = o.solution, nxt
+            else:
+                step /= 2.0
+        if not first.is_cycle or at < theta_N_per_s:
+            why = "no cycle to carry" if not first.is_cycle else f"the cycle collapsed beyond theta {at:.4g} N/s"
+            return StartOutcome(name, period_m, False, why, math.nan, math.nan, "none", attempts,
+                                time.perf_counter() - t0)
+        return StartOutcome(name, period_m, True, cycle.status, cycle.cost_N_per_m, cycle.period_m, cycle.structure,
+                            attempts, time.perf_counter() - t0, cycle)
 
     def fundamental(self, sol1: CycleSolution, k: int, theta_N_per_s: float, attempts: list[str]):
         """(solution, period [m]): a single-phase solution holding k thrust arcs re-solved on its
@@ -691,7 +728,7 @@ class PeriodicSolver:
         for _ in range(1 + (MAX_REFINEMENTS if refine else 0)):
             kind, structure, phases, turn = step
             src = turned(cur or sol, turn) if turn else (cur or sol)
-            new = self.solve(src, src.period_m, theta_N_per_s, phases, True, structure.shares)
+            new = self.from_solution(src, theta_N_per_s, phases, structure.shares)
             attempts.append(f"N={new.n_intervals} {structure.name}: " + _said(new))
             if cur is None and not new.converged:
                 return new, None, attempts
@@ -748,8 +785,21 @@ class PeriodicSolver:
     def mesh_doubled(self, sol: CycleSolution, theta_N_per_s: float) -> tuple[CycleSolution, list[str]]:
         """The solution re-solved on its own mesh with every interval bisected, period free (no
         refinement: the structure is the one checked); returns (solution, attempts)."""
-        out = self.solve(sol, sol.period_m, theta_N_per_s, bisected(sol.mesh, "all"), True, sol.phase_shares)
+        out = self.from_solution(sol, theta_N_per_s, bisected(sol.mesh, "all"))
         return out, [f"N={out.n_intervals} {out.structure}: " + _said(out)]
+
+    def from_solution(self, sol: CycleSolution, theta_N_per_s: float, phases: tuple[Phase, ...],
+                      shares=None) -> CycleSolution:
+        """A solve from a solved cycle, period free: IPOPT's defaults (~10 iterations from a
+        cycle), and where they stop short of Solve_Succeeded (a flat optimum: F4PM's cycles
+        near the crossover end at Solved_To_Acceptable_Level), again with WARM_START_OPTIONS."""
+        shares = sol.phase_shares if shares is None else shares
+        out = self.solve(sol, sol.period_m, theta_N_per_s, phases, True, shares)
+        if not out.converged:
+            again = self.solve(sol, sol.period_m, theta_N_per_s, phases, True, shares, warm=True)
+            again.status = again.status if again.converged else f"{out.status}; warm: {again.status}"
+            out = again
+        return out
 
     def chains(self, best: CycleSolution, periods_m) -> tuple[list[float], list[float]]:
         """The period sweep's two chains (periods in m, each in the order solved): up from the
@@ -891,11 +941,12 @@ def explore_starts(model, theta_N_per_s: float, energy_range_m, inputs: StartInp
 def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInputs, periods_m=DEFAULT_PERIODS_M,
                   start_classes=START_CLASSES, solver: PeriodicSolver | None = None, mesh_check_on: bool = True,
                   processes: int = 1, explored: dict[str, StartOutcome | str] | None = None,
-                  seeds: dict[str, CycleSolution] | None = None) -> PeriodicResult:
+                  seeds: dict[str, CycleSolution] | None = None, continuation: bool = True) -> PeriodicResult:
     """The periodic optimum at theta [N/s] (module docstring) from `inputs` (`start_inputs`).
     `mesh_check_on` False (the quick preset): no refinement of the best and no mesh doubling
     (the mesh check is then reported as skipped and the checks as not passed). `seeds`: cycles
-    of other thetas to start from too, by name (`planner.periodic_theta`). The starts are
+    of other thetas to start from too, by name (`planner.periodic_theta`); `continuation`: where
+    none of the starts beats steady flight, the CONTINUATION start as well. The starts are
     independent and run on `processes` forked processes (`planner.parallel`; the same
     outcomes), and so do the period sweep's two chains beside the checks; `explored` holds starts
     already explored (`explore_starts`), which are not explored again. Raises InfeasibleError if
@@ -913,6 +964,9 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
     if not any(o.converged for o in outcomes):
         raise InfeasibleError("periodic: no start converged: " + "; ".join(f"{o.start}: {o.status}" for o in outcomes))
     ss_cost = float(inputs.steady_point.cost_N_per_m)
+    if continuation and not any(o.is_cycle and o.cost_N_per_m < ss_cost * (1.0 - BEAT_REL_TOL) for o in outcomes):
+        outcomes.append(_continuation_start(model, theta_N_per_s, inputs, solver))
+        timings["continuation"] = outcomes[-1].solve_time_s
     cycles = [o for o in outcomes if o.is_cycle]
     best_start = min(cycles, key=lambda o: o.cost_N_per_m) if cycles else None
     best, checks, H, sweep, best_attempts = None, {}, None, [], []
@@ -937,6 +991,20 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
     return PeriodicResult(model.name, float(theta_N_per_s), ss_cost, float(inputs.steady_point.energy_m), best, beats,
                           checks, H, outcomes, sweep, timings, notes,
                           best_start.start if best_start is not None else None, best_attempts)
+
+
+def _continuation_start(model, theta_N_per_s: float, inputs: StartInputs, solver: PeriodicSolver) -> StartOutcome:
+    """The CONTINUATION start: the first start class that can be made, carried from
+    CONTINUATION_FROM * theta to theta."""
+    for c in START_CLASSES:
+        try:
+            guess, period = make_start(model, theta_N_per_s, c, inputs)
+        except InfeasibleError:
+            continue
+        out = solver.continued(CONTINUATION, guess, period, CONTINUATION_FROM * theta_N_per_s, theta_N_per_s)
+        out.attempts.insert(0, f"the {c} start at theta {CONTINUATION_FROM * theta_N_per_s:.4g} N/s, carried up")
+        return out
+    return StartOutcome(CONTINUATION, math.nan, False, "no start can be made", math.nan, math.nan, "none")
 
 
 def _checks_beside_sweep(model, solver: PeriodicSolver, best: CycleSolution, H, theta_N_per_s: float,

@@ -6,17 +6,21 @@ theta, usually converge to that theta's cycle where its own starts collapse to s
 
 1. upward: each theta in increasing order planned by the periodic method (its own starts from
    the theta's curves, `planner.periodic.plan_periodic`) plus a seed, the best cycle of the
-   theta below it;
+   theta below it. Where a theta's cycle does not pay but the one below it does, the pass
+   marches (`march`): continuation from the paying cycle in steps halved where the continued
+   cycle stops paying, each step retried from nearer once the one below it pays. Either the
+   cycle reaches the theta (it pays there after all) or the march brackets the crossover, the
+   theta where the best cycle's gain over steady flight reaches 0: between a theta whose cycle
+   pays and one at most CROSSOVER_TOL_N_PER_S above it to which that cycle, continued, does not
+   (each step's steady state from its own steady-state curve);
 2. downward: each theta from the top seeded with the best cycle of the theta above it; where that
    seed explores (one solve) cheaper than the theta's best by BEAT_REL_TOL, the theta is planned
-   again from it (polish, checks) and the cheaper answer kept;
-3. the crossover, the theta where the best cycle's gain over steady flight reaches 0: between the
-   last theta whose best cycle beats steady flight and the next, which it does not, bisected to
-   CROSSOVER_TOL_N_PER_S (each midpoint's steady state from its own steady-state curve, its cycle
-   from the cycles at both ends of the bracket).
+   again from it (polish, checks) and the cheaper answer kept.
 
-So a cycle does not blink out at one theta for want of a start. Where no bracket exists (cycles
-pay over the whole range, or nowhere) the family says so, with no number.
+So a cycle does not blink out at one theta for want of a start, nor a crossover mark a jump too
+long for continuation (F4PM: the cycle continued from 14 to 15.69 N/s in one step collapsed;
+from 15.64 N/s it pays at 15.8). Where no bracket exists (cycles pay over the whole range, or
+nowhere) the family says so, with no number.
 
 Units: theta in N/s, costs in N/m (N/km in the JSON), gains as fractions of the steady cost.
 """
@@ -167,26 +171,32 @@ def _better(a: ThetaPoint, b: ThetaPoint) -> ThetaPoint:
 def periodic_family(model, thetas_N_per_s, energy_range_m=DEFAULT_ENERGY_RANGE_M, quick: bool = False,
                     start_classes=START_CLASSES, progress=None) -> PeriodicFamily:
     """The periodic answers at `thetas_N_per_s` (module docstring: own starts, continued up and
-    down) and their crossover; `progress(done, total)` after each solve of the upward pass and
-    each downward re-plan."""
+    down) and their crossover; `progress(done, total)` after each theta of the upward pass and
+    each of the downward one."""
     thetas = sorted(float(t) for t in thetas_N_per_s)
-    inputs = {t: theta_inputs(model, t, energy_range_m) for t in thetas}
+    total = 2 * len(thetas) - 1
     points: list[ThetaPoint] = []
+    found: Crossover | None = None
     for i, t in enumerate(thetas):
         below = points[-1] if points else None
-        points.append(_planned(model, t, energy_range_m, inputs[t], start_classes, _seed(below),
-                               f"continued from theta {below.theta_N_per_s:g} N/s" if below else "", quick))
+        p = _planned(model, t, energy_range_m, theta_inputs(model, t, energy_range_m), start_classes, _seed(below),
+                     f"continued from theta {below.theta_N_per_s:g} N/s" if below else "", quick)
+        if below is not None and below.pays and not p.pays and found is None:
+            reached, found = march(model, below, t, energy_range_m, quick)
+            if reached is not None:
+                p, found = _better(p, reached), None
+        points.append(p)
         if progress:
-            progress(i + 1, 2 * len(thetas) - 1)
+            progress(i + 1, total)
     for i in range(len(thetas) - 2, -1, -1):
         seed = _seed(points[i + 1])
         if seed and _seed_pays_more(model, energy_range_m, points[i], seed):
-            again = _planned(model, thetas[i], energy_range_m, inputs[thetas[i]], (), seed,
-                             f"continued from theta {thetas[i + 1]:g} N/s", quick)
+            again = _planned(model, thetas[i], energy_range_m, theta_inputs(model, thetas[i], energy_range_m), (),
+                             seed, f"continued from theta {thetas[i + 1]:g} N/s", quick)
             points[i] = _better(points[i], again)
         if progress:
-            progress(2 * len(thetas) - 1 - i, 2 * len(thetas) - 1)
-    return PeriodicFamily(model.name, points, crossover(model, points, energy_range_m, quick))
+            progress(total - i, total)
+    return PeriodicFamily(model.name, points, found or _no_bracket(points))
 
 
 def _seed_pays_more(model, energy_range_m, point: ThetaPoint, seed: dict) -> bool:
@@ -198,27 +208,35 @@ def _seed_pays_more(model, energy_range_m, point: ThetaPoint, seed: dict) -> boo
     return point.cycle is None or out.cost_N_per_m < point.cycle.cost_N_per_m * (1.0 - BEAT_REL_TOL)
 
 
-def crossover(model, points: list[ThetaPoint], energy_range_m, quick: bool = False) -> Crossover:
-    """The crossover between the last theta whose cycle pays and the next (module docstring)."""
-    pays = [p.pays for p in points]
-    if not any(pays):
-        return Crossover("no cycle beats steady flight at any theta swept")
-    if all(pays):
-        return Crossover("cycles beat steady flight at every theta swept: the crossover lies above them")
-    first_not = next(i for i, p in enumerate(pays) if not p)
-    if first_not == 0:
-        return Crossover("no cycle beats steady flight at the lowest theta swept: the crossover lies below it")
-    lo, hi = points[first_not - 1], points[first_not]
+def march(model, low: ThetaPoint, target_N_per_s: float, energy_range_m, quick: bool = False
+          ) -> tuple[ThetaPoint | None, Crossover | None]:
+    """From a theta whose cycle pays (`low`) toward `target_N_per_s` above it, by continuation in
+    steps halved where the continued cycle stops paying: (the target's point, None) where the
+    cycle reaches it paying; else (None, the crossover) bracketed by the last paying theta and a
+    theta at most CROSSOVER_TOL_N_PER_S above it whose cycle, continued from it, does not pay
+    (a step that failed is retried from nearer, so a bracket is never the mark of a long jump)."""
     tried: list[ThetaPoint] = []
-    for _ in range(MAX_BISECTIONS):
-        if hi.theta_N_per_s - lo.theta_N_per_s <= CROSSOVER_TOL_N_PER_S + 1e-12:
-            break
-        mid = 0.5 * (lo.theta_N_per_s + hi.theta_N_per_s)
-        seeds = {**_seed(lo), **({f"theta {hi.theta_N_per_s:g} N/s": hi.cycle} if hi.cycle is not None else {})}
-        p = _planned(model, mid, energy_range_m, theta_inputs(model, mid, energy_range_m, with_curves=False),
-                     (), seeds, "continued from the bracket", quick)
+    high = target_N_per_s
+    for _ in range(2 * MAX_BISECTIONS):
+        p = _planned(model, high, energy_range_m, theta_inputs(model, high, energy_range_m, with_curves=False), (),
+                     _seed(low), f"continued from theta {low.theta_N_per_s:g} N/s", quick)
         tried.append(p)
-        lo, hi = (p, hi) if p.pays else (lo, p)
-    again = any(p.pays for p in points[first_not:])
-    status = "bracketed (a cycle pays again above it: this is the first crossover)" if again else "bracketed"
-    return Crossover(status, lo.theta_N_per_s, hi.theta_N_per_s, tried)
+        if p.pays:
+            if high == target_N_per_s:
+                return p, None
+            low, high = p, target_N_per_s
+        elif high - low.theta_N_per_s <= CROSSOVER_TOL_N_PER_S + 1e-12:
+            return None, Crossover("bracketed", low.theta_N_per_s, high, tried)
+        else:
+            high = 0.5 * (low.theta_N_per_s + high)
+    return None, Crossover(f"not bracketed within {2 * MAX_BISECTIONS} continuation steps", low.theta_N_per_s,
+                           None, tried)
+
+
+def _no_bracket(points: list[ThetaPoint]) -> Crossover:
+    """The crossover's status where the sweep holds no bracket."""
+    if not any(p.pays for p in points):
+        return Crossover("no cycle beats steady flight at any theta swept")
+    if all(p.pays for p in points):
+        return Crossover("cycles beat steady flight at every theta swept: the crossover lies above them")
+    return Crossover("no cycle beats steady flight at the lowest theta swept: the crossover lies below it")
