@@ -2,11 +2,11 @@
 
 Cases: F4PM theta 0, F4PM theta 1.6 kg/s, F4N theta 0 (or one `--aircraft`/`--theta`), each
 full (every start class, the five-period sweep, mesh doubling) and quick (the plan's quick
-preset: steady start only, one 40 km sweep period, no mesh doubling). The plan's other methods
-(steady, chattering, relaxation, averaging: the starts come from them) are computed once per
-case, outside the clock (the tables' CasADi derivatives are then built, as in a plan); each timed
-run builds a fresh PeriodicSolver (NLP builds included) and runs the starts, the polish, the
-checks and the sweep. Wall time is what the targets are; CPU time (this process) is printed
+preset: steady start only, one 40 km sweep period, no mesh doubling). The plan's curves (steady
+state, chattering, command altitudes: the starts are made of them) are computed once per case,
+outside the clock (the tables' CasADi derivatives are then built, as in a plan); each timed run
+builds a fresh PeriodicSolver (NLP builds included) and runs the starts, the polish, the checks
+and the sweep. Wall time is what the targets are; CPU time (this process) is printed
 beside it because the machine is shared and wall time moves with its load.
 
     .venv/bin/python benchmarks/plan_periodic.py [--aircraft F4PM --theta 0] [--repeats 3] [--quick-only]
@@ -33,8 +33,9 @@ CASES = (("F4PM", "0"), ("F4PM", "1.6kg/s"), ("F4N", "0"))
 def _run(model, theta, plan, quick: bool) -> tuple[float, float, periodic.PeriodicResult]:
     """One timed periodic plan: (wall s, CPU s, result)."""
     t0, c0 = time.perf_counter(), time.process_time()
+    inputs = periodic.start_inputs(model, theta, plan.energy_range_m, plan.steady.best, plan.chattering, plan.command)
     res = periodic.plan_periodic(
-        model, theta, plan.energy_range_m, plan.steady.best, plan.relaxation, plan.averaging, plan.command,
+        model, theta, plan.energy_range_m, inputs,
         periods_m=periodic.QUICK_PERIODS_M if quick else periodic.DEFAULT_PERIODS_M,
         start_classes=periodic.QUICK_START_CLASSES if quick else periodic.START_CLASSES,
         mesh_check_on=not quick)
@@ -63,7 +64,8 @@ def main() -> None:
     for name, theta_text in cases:
         theta = parse_theta(theta_text)
         model = load_model(name)
-        plan = compute_plan(model, theta, methods=("relaxation", "averaging"), quick=True)
+        plan = compute_plan(model, theta, methods=())
+        model.prepare_symbolic()
         for quick in modes:
             wall, cpu = [], []
             for i in range(a.repeats):

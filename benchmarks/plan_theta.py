@@ -11,7 +11,10 @@ library is built); the median per aircraft is the figure judged, with the plan's
 timings (median) beside it.
 
     .venv/bin/python benchmarks/plan_theta.py [--aircraft all|F4PM|F4N] [--theta 0] [--repeats 3] [--quick]
-                                              [--processes N]
+                                              [--processes N] [--methods periodic]
+
+`--methods` plans those oscillation methods only (a comma list of planner.plan.METHODS; `plan
+--methods periodic` is <= 12 s for F4PM).
 """
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ from planner.theta import parse_theta  # noqa: E402
 from sim_validation.executor import default_workers  # noqa: E402
 
 TARGET_S = {"F4PM": 15.0, "F4N": 20.0}
+PERIODIC_ALONE_TARGET_S = {"F4PM": 12.0}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,7 +45,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="the quick preset (validate --quick)")
     ap.add_argument("--processes", type=int, default=default_workers(),
                     help=f"planning processes (default this machine's cores, {default_workers()}, as `plan`)")
+    ap.add_argument("--methods", default=",".join(METHODS), help=f"a comma list of {', '.join(METHODS)} (default all)")
     a = ap.parse_args(argv)
+    methods = tuple(m for m in METHODS if m in a.methods.split(","))
+    if not methods or len(methods) != len(a.methods.split(",")):
+        ap.error(f"--methods {a.methods!r}: a comma list of {', '.join(METHODS)}")
+    targets = PERIODIC_ALONE_TARGET_S if methods == ("periodic",) else TARGET_S
     theta = parse_theta(a.theta)
     names = list(AIRCRAFT_NAMES) if a.aircraft == "all" else [a.aircraft]
     models = {n: load_model(n) for n in names}
@@ -51,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(max(1, a.repeats)):
         for n in names:
             t0 = time.perf_counter()
-            plan = compute_plan(models[n], theta, facts(n).energy_range_m, n_e, METHODS, a.quick,
+            plan = compute_plan(models[n], theta, facts(n).energy_range_m, n_e, methods, a.quick,
                                 processes=a.processes)
             runs[n].append(time.perf_counter() - t0)
             for k, v in plan.timings_s.items():
@@ -59,10 +68,10 @@ def main(argv: list[str] | None = None) -> int:
     for n in names:
         med = statistics.median(runs[n])
         st = ", ".join(f"{k} {statistics.median(v):.1f}" for k, v in stages[n].items())
-        print(f"{n} theta {theta:g} N/s, methods {', '.join(METHODS)}{' (quick)' if a.quick else ''}, "
+        print(f"{n} theta {theta:g} N/s, methods {', '.join(methods)}{' (quick)' if a.quick else ''}, "
               f"{a.processes} process{'es' if a.processes > 1 else ''}: "
               f"median {med:.1f} s of {len(runs[n])} (runs {', '.join(f'{x:.1f}' for x in runs[n])}); "
-              f"target {TARGET_S.get(n, float('nan')):g} s, ratio {med / TARGET_S.get(n, float('nan')):.2f}")
+              f"target {targets.get(n, float('nan')):g} s, ratio {med / targets.get(n, float('nan')):.2f}")
         print(f"  stages (median s): {st}")
     return 0
 

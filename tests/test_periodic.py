@@ -285,3 +285,59 @@ def test_drag_rise_aircraft_cycle_has_a_singular_arc_that_an_independent_solve_c
     assert np.mean(tau_ref[ref_partial]) == pytest.approx(np.mean(b.thrust_fraction[partial]), abs=0.05)
     for m in (mach_ref[ref_partial], b.mach[partial]):
         assert 0.84 < m.min() and m.max() < syn.DRAG_RISE["mach_dd"]
+
+
+# the independent prototype of issue 32 (the same point-mass problem, many start families, 400 to 800
+# intervals, free period): F4PM at theta 0 and 12.5 N/s
+PROTOTYPE_N_PER_KM = {0.0: 39.9736, 12.5: 90.658}
+
+
+@pytest.fixture(scope="module")
+def f4pm_theta_12_5():
+    """F4PM at theta = 12.5 N/s: the periodic method from its own starts (no period sweep)."""
+    from aircraft.tables import load_model
+    from planner.command_altitudes import command_altitudes_from_curve
+    from planner.hodograph import chattering_curve
+    from planner.steady_state import steady_state_curve
+
+    model = load_model("F4PM")
+    ss = steady_state_curve(model, 12.5, n_energies=45)
+    ch = chattering_curve(model, 12.5, energies_m=ss.energy_m, steady=ss.points)
+    inputs = periodic.start_inputs(model, 12.5, (6e3, 17e3), ss.best, ch, command_altitudes_from_curve(ch))
+    return ss, periodic.plan_periodic(model, 12.5, (6e3, 17e3), inputs, periods_m=())
+
+
+def test_f4pm_theta_12_5_a_cycle_with_a_singular_arc_beats_steady(f4pm_theta_12_5):
+    ss, res = f4pm_theta_12_5
+    assert res.beats_steady and res.checks_passed, (res.failed_checks, res.best_attempts)
+    J = res.best.cost_N_per_m * 1e3
+    # against the steady-state module's own optimum (level flight over altitude at each energy)
+    assert J < ss.best.cost_N_per_km * (1 - 5e-3)
+    assert J == pytest.approx(PROTOTYPE_N_PER_KM[12.5], rel=1e-4)
+    # full, then a long partial arc (the prototype: tau ~ 0.63 over 28 % of the period), then idle
+    best = res.to_json()["best"]
+    arcs = list(zip(best["throttle_arcs"].split("-"), best["arc_shares"], strict=True))
+    assert {k for k, _ in arcs} == {"thrust", "singular", "coast"}
+    longest = max(range(len(arcs)), key=lambda i: arcs[i][1] if arcs[i][0] == "singular" else -1.0)
+    assert 0.2 < arcs[longest][1] < 0.35
+    start = sum(share for _, share in arcs[:longest])
+    s = res.best.range_m / res.best.period_m
+    on_arc = (s > start) & (s < start + arcs[longest][1])
+    assert 0.55 < float(np.mean(res.best.thrust_fraction[on_arc])) < 0.7
+    assert abs(res.checks["reintegration"]["altitude_closure_m"]) < 5.0
+
+
+@pytest.mark.slow
+def test_f4pm_theta_0_the_same_answer_with_or_without_the_other_methods():
+    """`plan --methods periodic` and a plan of every method give the same periodic optimum: its
+    starts are made of the plan's curves only."""
+    from aircraft.tables import load_model
+    from planner.plan import METHODS, compute_plan
+
+    model = load_model("F4PM")
+    alone = compute_plan(model, 0.0, methods=("periodic",), processes=2).periodic
+    every = compute_plan(model, 0.0, methods=METHODS, processes=2).periodic
+    assert alone.checks_passed and every.checks_passed
+    assert alone.best.cost_N_per_m == every.best.cost_N_per_m
+    assert alone.best.period_m == every.best.period_m
+    assert alone.best.cost_N_per_m * 1e3 == pytest.approx(PROTOTYPE_N_PER_KM[0.0], rel=1e-4)

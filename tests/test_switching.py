@@ -89,3 +89,62 @@ def test_phases_follow_shares():
     assert ph[1].n_intervals == 160 and ph[0].n_intervals == 20
     w = ph[1].interval_weights()
     assert w.sum() == pytest.approx(1.0) and w[0] < w[len(w) // 2]        # graded toward the ends
+
+
+# -- periodic cycles: phases from a switch onto thrust, and the throttle's arcs -------------------
+def _cycle(tau_of_s, n=200, period_m=1000.0):
+    """A single-phase periodic solution skeleton: nodes and midpoints over one period, tau given
+    as a function of the normalised range."""
+    from types import SimpleNamespace
+
+    s = np.linspace(0.0, 1.0, 2 * n + 1)
+    return SimpleNamespace(range_m=s * period_m, final_range_m=period_m, thrust_fraction=tau_of_s(s),
+                           interval_start=np.arange(0, 2 * n, 2))
+
+
+def test_cycle_phases_start_at_the_switch_onto_thrust():
+    from planner.switching import cycle_phases
+
+    # coast 0-0.3, thrust 0.3-0.5, coast 0.5-1: the coast at R = 0 wraps round the period's end
+    sol = _cycle(lambda s: np.where((s > 0.3) & (s < 0.5), 1.0, 0.0))
+    st, turn = cycle_phases(sol, 0.5)
+    assert st.kinds == (THRUST, COAST) and not st.wraps
+    np.testing.assert_allclose(st.shares, [0.2, 0.8], atol=0.006)
+    assert turn == pytest.approx(0.3, abs=0.006)          # the switch onto thrust becomes R = 0
+    # a partial throttle above the split stays inside the thrust phase (no phase of its own)
+    sol = _cycle(lambda s: np.where(s < 0.1, 1.0, np.where(s < 0.4, 0.63, 0.0)))
+    st, turn = cycle_phases(sol, 0.5)
+    assert st.kinds == (THRUST, COAST) and turn == 0.0
+    np.testing.assert_allclose(st.shares, [0.4, 0.6], atol=0.006)
+    # never crossing the split: one free phase
+    st, turn = cycle_phases(_cycle(lambda s: 0.3 + 0.1 * np.sin(2 * np.pi * s)), 0.5)
+    assert st.kinds == ("singular",) and turn == 0.0
+
+
+def test_cycle_phases_merge_a_phase_squeezed_to_nothing():
+    from planner.switching import SQUEEZED_SHARE, cycle_phases
+
+    # thrust 0-0.2, a coast sliver of 0.002, thrust again to 0.3, coast to the end
+    sol = _cycle(lambda s: np.where((s < 0.2) | ((s > 0.202) & (s < 0.3)), 1.0, 0.0), n=2000)
+    st, _ = cycle_phases(sol, 0.5)
+    assert st.kinds == (THRUST, COAST)
+    np.testing.assert_allclose(st.shares, [0.3, 0.7], atol=2 * SQUEEZED_SHARE)
+
+
+def test_cycle_arcs_read_full_partial_and_idle_throttle():
+    from planner.switching import SINGULAR, cycle_arcs
+
+    # full 0-0.1, partial 0.63 over 0.1-0.38 (28 %: the F4PM theta 12.5 N/s arc), idle to 0.95, full
+    sol = _cycle(lambda s: np.where(s < 0.1, 1.0, np.where(s < 0.38, 0.63, np.where(s < 0.95, 0.0, 1.0))))
+    arcs = cycle_arcs(sol)
+    assert arcs.kinds == (THRUST, SINGULAR, COAST, THRUST) and arcs.wraps
+    np.testing.assert_allclose(arcs.shares, [0.1, 0.28, 0.57, 0.05], atol=0.006)
+    # a switch smeared over one node (tau 0.5 between full and idle) is no singular arc
+    sol = _cycle(lambda s: np.where(s < 0.3, 1.0, np.where(s < 0.302, 0.5, 0.0)))
+    assert cycle_arcs(sol).kinds == (THRUST, COAST)
+
+
+def test_structure_that_starts_at_a_switch():
+    assert Structure((THRUST, COAST), (0.2, 0.8), wraps=False).name == "thrust-coast"
+    with pytest.raises(ValueError):
+        Structure((THRUST, COAST, THRUST), (0.2, 0.7, 0.1), wraps=False)   # first = last: it wraps
