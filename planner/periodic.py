@@ -946,7 +946,7 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
     `mesh_check_on` False (the quick preset): no refinement of the best and no mesh doubling
     (the mesh check is then reported as skipped and the checks as not passed). `seeds`: cycles
     of other thetas to start from too, by name (`planner.periodic_theta`); `continuation`: where
-    none of the starts beats steady flight, the CONTINUATION start as well. The starts are
+    none of the starts beats steady flight, the CONTINUATION start as well (at theta > 0). The starts are
     independent and run on `processes` forked processes (`planner.parallel`; the same
     outcomes), and so do the period sweep's two chains beside the checks; `explored` holds starts
     already explored (`explore_starts`), which are not explored again. Raises InfeasibleError if
@@ -964,7 +964,8 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
     if not any(o.converged for o in outcomes):
         raise InfeasibleError("periodic: no start converged: " + "; ".join(f"{o.start}: {o.status}" for o in outcomes))
     ss_cost = float(inputs.steady_point.cost_N_per_m)
-    if continuation and not any(o.is_cycle and o.cost_N_per_m < ss_cost * (1.0 - BEAT_REL_TOL) for o in outcomes):
+    if continuation and theta_N_per_s > 0.0 and not any(o.is_cycle and o.cost_N_per_m < ss_cost * (1.0 - BEAT_REL_TOL)
+                                                         for o in outcomes):
         outcomes.append(_continuation_start(model, theta_N_per_s, inputs, solver))
         timings["continuation"] = outcomes[-1].solve_time_s
     cycles = [o for o in outcomes if o.is_cycle]

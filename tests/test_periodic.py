@@ -193,6 +193,7 @@ def test_thrust_arcs_counted_cyclically():
     assert thrust_arcs(SimpleNamespace(thrust_fraction=np.ones(5))) == 0
 
 
+@pytest.mark.slow
 def test_a_start_explored_beforehand_gives_the_same_plan():
     # planner.plan explores the starts beside the relaxation and hands them to plan_periodic: the
     # same outcome, reported in the class order, and the same optimum as exploring it there
@@ -307,6 +308,7 @@ def f4pm_theta_12_5():
     return ss, periodic.plan_periodic(model, 12.5, (6e3, 17e3), inputs, periods_m=())
 
 
+@pytest.mark.slow
 def test_f4pm_theta_12_5_a_cycle_with_a_singular_arc_beats_steady(f4pm_theta_12_5):
     ss, res = f4pm_theta_12_5
     assert res.beats_steady and res.checks_passed, (res.failed_checks, res.best_attempts)
