@@ -123,6 +123,7 @@ GAIN_REL_TOL = 1e-6            # inserted arcs that lower J by this (relative) a
 MAX_ANSWER_INTERVALS = 320     # the bisection stops short of this many intervals
 REFINE_SHARE_OF_LIMIT = 0.5    # an interval is bisected where its H or tau is off by this share of a limit
 STALLED_SHARE = 0.7            # a bisection that leaves this share of the tau violation has stalled
+MIN_INSERT_RUN = 3             # midpoints of wrong sign in a row before an arc is inserted there
 
 
 def periodic_intervals(period_m: float, step_m: float = MESH_STEP_M, min_intervals: int = MIN_INTERVALS,
@@ -758,18 +759,19 @@ class PeriodicSolver:
         the minimum principle holds or nothing is left to try: "phases", the phases read off the
         solution's throttle where they differ from the ones solved (one squeezed to nothing, a
         throttle held at the split); "inserted", the arcs its switching function asks for
-        (`switching.refine`, each structure once), when a bisection has `stalled` (a wrong sign
-        over a few midpoints is mostly the mesh: F4PM's climb touches the switching function at
-        the drag-rise Mach); "mesh", the intervals where the check fails bisected (while the
-        mesh stays under MAX_ANSWER_INTERVALS)."""
+        (`switching.refine`, each structure once), when a bisection has `stalled` and the wrong
+        sign holds over MIN_INSERT_RUN midpoints or more (over fewer it is mostly the mesh:
+        F4PM's climb touches the switching function at the drag-rise Mach); "mesh", the
+        intervals where the check fails bisected (while the mesh stays under
+        MAX_ANSWER_INTERVALS)."""
         read, turn = switching.cycle_phases(sol, SPLIT)
         if read.kinds != sol.phase_labels:
             attempts.append(f"phases read off the throttle: {sol.structure} -> {read.name}")
             return "phases", read, self._answer_mesh(read, sol.period_m), turn
         if _mp_ok(sol, H):
             return None
-        ins = (switching.refine(sol, H.switching_N_per_m, H.mean_N_per_m)
-               if stalled and len(sol.phase_labels) > 1 else None)
+        asks = stalled and switching.longest_wrong_run(sol, H.switching_N_per_m, H.mean_N_per_m) >= MIN_INSERT_RUN
+        ins = switching.refine(sol, H.switching_N_per_m, H.mean_N_per_m) if asks and len(sol.phase_labels) > 1 else None
         if ins is not None and ins.name not in inserted:
             attempts.append(f"arcs the switching function asks for: {sol.structure} -> {ins.name}")
             return "inserted", ins, self._answer_mesh(ins, sol.period_m), 0.0

@@ -261,3 +261,13 @@ def _without_short(arcs: list[list], singular_is_arc: bool) -> list[list]:
                 merged.append(a)
         arcs = merged
     return arcs
+
+
+def longest_wrong_run(sol, switching_N_per_m: np.ndarray, mean_H_N_per_m: float) -> int:
+    """The most consecutive midpoints, inside one thrust or coast phase, where the other throttle
+    would lower H (`wrong_sign`, WRONG_SIGN_TOL * |mean H| counting as zero)."""
+    tol = WRONG_SIGN_TOL * abs(mean_H_N_per_m)
+    first = np.cumsum([0] + list(sol.phase_intervals))
+    runs = [b - a for p, kind in enumerate(sol.phase_labels)
+            for a, b in _runs(wrong_sign(kind, switching_N_per_m[first[p]:first[p + 1]], tol))]
+    return max(runs, default=0)
