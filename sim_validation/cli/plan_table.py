@@ -88,4 +88,21 @@ def _oscillations(doc: dict) -> list[str]:
                            f"H {_num(w.get('hamiltonian_N_per_km'), '8.3f')} N/km, {w.get('status')}")
         else:
             out.append(f"averaging: none ({av.get('error')})")
+    per = doc.get("periodic")
+    if per:
+        out.append(_periodic_line(per))
     return out
+
+
+def _periodic_line(per: dict) -> str:
+    """The periodic answer: the cycle ("optimum" only where every check passed) or the steady state."""
+    if per.get("error"):
+        return f"periodic: none ({per['error']})"
+    c = per.get("best_cycle")
+    if per.get("beats_steady"):
+        what = "optimum" if c["checks_passed"] else f"best found (checks failed: {', '.join(c['failed_checks'])})"
+        return (f"periodic {what}: {c['cost_N_per_km']:.3f} N/km, {100 * per['gain_over_steady']:.3f} % under steady "
+                f"state, period {c['period_m'] / 1e3:.1f} km, phases {c['throttle_structure']}, throttle "
+                f"{c['throttle_arcs']}")
+    return (f"periodic: the steady state, {per['steady_cost_N_per_km']:.3f} N/km (no cycle beats it"
+            + (f"; best cycle {c['cost_N_per_km']:.3f} N/km)" if c else ")"))
