@@ -14,13 +14,16 @@ finds its optimum:
    two altitudes in their range shares); and, in a theta continuation (`planner.periodic_theta`),
    the cycles of neighbouring thetas ("seeds");
 2. per start (`PeriodicSolver.optimise`, on the coarser exploration mesh EXPLORE_*): one
-   single-phase solve at the start's period, cut to its fundamental period if it repeats, turned
-   so that R = 0 is its lowest or highest point (gamma = 0 there: the phase condition holds at a
-   true extremum, not at a level-off the solver would have to add), its phases read off its throttle
+   single-phase solve at the start's period (phase condition gamma(0) = 0), cut to its
+   fundamental period if it repeats, its phases read off its throttle
    (`planner.switching.cycle_phases`: thrust and coast phases split at its bang-bang switches,
    a partial throttle -- a singular arc -- free inside them), then one solve on those phases
-   with the period free. A cycle whose throttle never switches is one free phase: a singular
-   cycle, or steady flight where it has collapsed (no span);
+   with the period free, the period starting at the switch onto thrust (that fixes the phase:
+   gamma(0) = 0 held where the solver had to add a level-off in mid-glide cost F4PM's theta 0
+   cycle 0.05 %). A cycle whose throttle never switches is one free phase, turned so that R = 0
+   is an extremum of h: a singular cycle, or steady flight where it has collapsed (no span).
+   Where no start beats steady flight, one more (CONTINUATION): a start explored at
+   CONTINUATION_FROM * theta and carried up in theta (`PeriodicSolver.continued`);
 3. the best start's cycle is polished (`PeriodicSolver.polish`) on the answer's mesh (MESH_*,
    phases ~ share^SHARE_POWER) and refined until its minimum-principle check passes or nothing
    more can be done: its phases re-read after each solve, the intervals where the check fails
@@ -264,39 +267,43 @@ def _at_midpoints(model, sol: CycleSolution, tau=None) -> PointMass:
                      sol.theta_N_per_s)
 
 
-def hamiltonian(model, sol: CycleSolution, split: float = SPLIT) -> HamiltonianEstimate:
-    """H = c + lambda_h dh/dR + lambda_V dV/dR + lambda_gamma dgamma/dR at the interval midpoints
-    (N/m), from the costates of the total-cost problem; the throttle checked against it over a
-    tau grid (n and the states held), and the switching function (least H above `split` minus
-    least H below it: < 0 where thrust minimises H). At a free period H = J."""
-    if not sol.converged or sol.lambda_h is None:
-        return HamiltonianEstimate.nan()
-
+def _hamiltonian_on_tau_grid(model, sol: CycleSolution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(H at the solved throttle per midpoint, the tau grid, H over it per midpoint) [N/m]: H =
+    c + lambda_h dh/dR + lambda_V dV/dR + lambda_gamma dgamma/dR, the states and n held."""
     def h_of(pm):
         return (pm.cost_N_per_m + sol.lambda_h * pm.altitude_rate + sol.lambda_V * pm.speed_rate_per_s
                 + sol.lambda_gamma * pm.gamma_rate_rad_per_m)
-    Hm = h_of(_at_midpoints(model, sol))
-    mean = float(np.mean(Hm))
     grid = np.linspace(0.0, 1.0, TAU_CHECK_POINTS)
-    h_grid = np.array([h_of(_at_midpoints(model, sol, t)) for t in grid])
-    h_min = np.min(np.vstack([h_grid, Hm]), axis=0)
+    return h_of(_at_midpoints(model, sol)), grid, np.array([h_of(_at_midpoints(model, sol, t)) for t in grid])
+
+
+def hamiltonian(model, sol: CycleSolution, split: float = SPLIT) -> HamiltonianEstimate:
+    """H at the interval midpoints (N/m, `_hamiltonian_on_tau_grid`) from the costates of the
+    total-cost problem; the throttle checked against it over a tau grid, and the switching
+    function (least H above `split` minus least H below it: < 0 where thrust minimises H). At a
+    free period H = J."""
+    if not sol.converged or sol.lambda_h is None:
+        return HamiltonianEstimate.nan()
+    Hm, grid, h_grid = _hamiltonian_on_tau_grid(model, sol)
+    mean = float(np.mean(Hm))
     sw = np.min(h_grid[grid > split], axis=0) - np.min(h_grid[grid <= split], axis=0)
     mid = np.asarray(sol.interval_start) + 1
     return HamiltonianEstimate(sol.range_m[mid], Hm, sol.lambda_h, sol.lambda_gamma, math.nan, mean,
                                float(np.ptp(Hm) / abs(mean) * 100.0), float(np.std(Hm) / abs(mean) * 100.0),
-                               switching_N_per_m=sw, tau_violation_pct=float(np.max(Hm - h_min) / abs(mean) * 100.0))
+                               switching_N_per_m=sw,
+                               tau_violation_pct=float(np.max(_tau_violation(Hm, h_grid)) / abs(mean) * 100.0))
+
+
+def _tau_violation(Hm: np.ndarray, h_grid: np.ndarray) -> np.ndarray:
+    """H at the solved throttle less its least value over the grid (the solved one included) [N/m]."""
+    return Hm - np.minimum(h_grid.min(axis=0), Hm)
 
 
 def tau_violation_pct(model, sol: CycleSolution, H: HamiltonianEstimate) -> np.ndarray:
     """Per interval midpoint: H at the solved tau less its least value over tau in [0, 1], in %
     of |mean H| (`hamiltonian`'s tau_violation_pct is the largest)."""
-    def h_of(pm):
-        return (pm.cost_N_per_m + sol.lambda_h * pm.altitude_rate + sol.lambda_V * pm.speed_rate_per_s
-                + sol.lambda_gamma * pm.gamma_rate_rad_per_m)
-    grid = np.linspace(0.0, 1.0, TAU_CHECK_POINTS)
-    h_grid = np.array([h_of(_at_midpoints(model, sol, t)) for t in grid])
-    Hm = H.value_N_per_m
-    return (Hm - np.minimum(h_grid.min(axis=0), Hm)) / abs(H.mean_N_per_m) * 100.0
+    Hm, _, h_grid = _hamiltonian_on_tau_grid(model, sol)
+    return _tau_violation(Hm, h_grid) / abs(H.mean_N_per_m) * 100.0
 
 
 def switching_at_switches(sol: CycleSolution, H: HamiltonianEstimate) -> float:
