@@ -142,7 +142,8 @@ def figure_cycle(plan, model, path) -> Path:
         ax.plot(mach, h / 1e3, "--", color="0.3", lw=1.2,
                 label=f"relaxation, zeroth order ({rel.cost_N_per_m * 1e3:.2f} N/km)" if k == 0 else None)
     _plot_arcs(ax, sol.mach, sol.altitude_m / 1e3, sol)
-    ax.plot(sol.mach[0], sol.altitude_m[0] / 1e3, "ko", ms=5, label="R = 0 (γ = 0)")
+    start = "the switch onto thrust" if len(sol.phase_labels) > 1 else "γ = 0"
+    ax.plot(sol.mach[0], sol.altitude_m[0] / 1e3, "ko", ms=5, label=f"R = 0 ({start})")
     i = len(sol.mach) // 8
     ax.annotate("", xy=(sol.mach[i + 1], sol.altitude_m[i + 1] / 1e3), xytext=(sol.mach[i], sol.altitude_m[i] / 1e3),
                 arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.5})

@@ -148,7 +148,7 @@ def _planned(model, theta: float, energy_range_m, inputs: StartInputs, classes, 
                             mesh_check_on=not quick, seeds=seeds)
     except PlanningError as e:
         return ThetaPoint(theta, None, "none", (str(e).splitlines() or [type(e).__name__])[0])
-    src = source if res.best_start in seeds else "own starts"
+    src = source if res.best_start in seeds else ("own starts" if res.best_start is not None else "no cycle")
     return ThetaPoint(theta, res, src)
 
 
@@ -210,26 +210,32 @@ def _seed_pays_more(model, energy_range_m, point: ThetaPoint, seed: dict) -> boo
 
 def march(model, low: ThetaPoint, target_N_per_s: float, energy_range_m, quick: bool = False
           ) -> tuple[ThetaPoint | None, Crossover | None]:
-    """From a theta whose cycle pays (`low`) toward `target_N_per_s` above it, by continuation in
-    steps halved where the continued cycle stops paying: (the target's point, None) where the
-    cycle reaches it paying; else (None, the crossover) bracketed by the last paying theta and a
-    theta at most CROSSOVER_TOL_N_PER_S above it whose cycle, continued from it, does not pay
-    (a step that failed is retried from nearer, so a bracket is never the mark of a long jump)."""
+    """From a theta whose cycle pays (`low`) toward `target_N_per_s` above it, by continuation:
+    (the target's point, None) where the cycle reaches it paying; else (None, the crossover)
+    bracketed by the last paying theta and a theta at most CROSSOVER_TOL_N_PER_S above it whose
+    cycle, continued from it, does not pay. A step whose cycle stops paying is halved; once a
+    nearer theta pays, the nearest failure is retried from there (it may have been a jump too long
+    for continuation, not the crossover), and where it then pays the march heads for the target
+    again."""
     tried: list[ThetaPoint] = []
-    high = target_N_per_s
-    for _ in range(2 * MAX_BISECTIONS):
+    high = nearest_fail = target_N_per_s
+    for _ in range(3 * MAX_BISECTIONS):
         p = _planned(model, high, energy_range_m, theta_inputs(model, high, energy_range_m, with_curves=False), (),
                      _seed(low), f"continued from theta {low.theta_N_per_s:g} N/s", quick)
         tried.append(p)
         if p.pays:
             if high == target_N_per_s:
                 return p, None
-            low, high = p, target_N_per_s
-        elif high - low.theta_N_per_s <= CROSSOVER_TOL_N_PER_S + 1e-12:
-            return None, Crossover("bracketed", low.theta_N_per_s, high, tried)
+            low = p
+            if high == nearest_fail:           # a failure retried from nearer pays: on to the target
+                nearest_fail = target_N_per_s
+            high = nearest_fail
         else:
+            nearest_fail = high
+            if high - low.theta_N_per_s <= CROSSOVER_TOL_N_PER_S + 1e-12:
+                return None, Crossover("bracketed", low.theta_N_per_s, high, tried)
             high = 0.5 * (low.theta_N_per_s + high)
-    return None, Crossover(f"not bracketed within {2 * MAX_BISECTIONS} continuation steps", low.theta_N_per_s,
+    return None, Crossover(f"not bracketed within {3 * MAX_BISECTIONS} continuation steps", low.theta_N_per_s,
                            None, tried)
 
 

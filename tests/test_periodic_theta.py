@@ -48,6 +48,8 @@ def test_march_brackets_the_crossover_within_the_tolerance(fake_solves):
     assert c.low_N_per_s < THETA_X <= c.high_N_per_s
     assert c.high_N_per_s - c.low_N_per_s <= pt.CROSSOVER_TOL_N_PER_S
     assert all(p.theta_N_per_s > 15.69 for p in c.bisections)
+    # halving from 17 to a paying 15.85, its nearest failure (16.02) retried once from there, one more halving
+    assert fake_solves == pytest.approx([17.0, 16.345, 16.0175, 15.85375, 16.0175, 15.935625])
 
 
 def test_family_continues_where_its_own_starts_collapse(fake_solves):
