@@ -45,6 +45,7 @@ from .periodic import (
 )
 from .periodic_ocp import CycleSolution
 from .steady_state import steady_state_curve
+from .switching import cycle_arcs
 
 CROSSOVER_TOL_N_PER_S = 0.1
 MAX_BISECTIONS = 12
@@ -86,6 +87,7 @@ class ThetaPoint:
                 "cycle_cost_N_per_km": finite_or_none(b.cost_N_per_m, 1e3) if b is not None else None,
                 "period_m": finite_or_none(b.period_m) if b is not None else None,
                 "throttle_structure": b.structure if b is not None else None,
+                "throttle_arcs": cycle_arcs(b).name if b is not None else None,
                 "checks_passed": r.checks_passed if r is not None and b is not None else None,
                 "failed_checks": r.failed_checks if r is not None and b is not None else []}
 

@@ -186,6 +186,7 @@ def _family_fields(p) -> dict:
     return {"source": j["source"], "gain_over_steady_pct": None if j["gain_over_steady"] is None
             else 100.0 * j["gain_over_steady"], "checks_passed": j["checks_passed"],
             "failed_checks": j["failed_checks"], "cycle_cost_N_per_km": j["cycle_cost_N_per_km"],
+            "throttle_arcs": j["throttle_arcs"],
             "steady_cost_N_per_km": j["steady_cost_N_per_km"]}
 
 

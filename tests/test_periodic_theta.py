@@ -3,6 +3,7 @@ family (no solves): a cycle pays below THETA_X; the plan's own starts find it on
 OWN_UP_TO; continuation from a neighbour's cycle carries it at most STEP_OK of theta."""
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from planner import periodic_theta as pt
@@ -13,7 +14,8 @@ MODEL = SimpleNamespace(name="HAND")
 
 def _point(theta, pays, source):
     cycle = SimpleNamespace(cost_N_per_m=1.0 - (THETA_X - theta) * 1e-3, theta_N_per_s=theta, period_m=55e3,
-                            structure="thrust-coast") if pays else None
+                            structure="thrust-coast", range_m=np.linspace(0.0, 55e3, 5), final_range_m=55e3,
+                            thrust_fraction=np.array([1.0, 1.0, 0.0, 0.0, 1.0]), interval_start=None) if pays else None
     res = SimpleNamespace(beats_steady=pays, best=cycle, steady_cost_N_per_m=1.0, checks_passed=True,
                           failed_checks=[])
     return pt.ThetaPoint(theta, res, source)
