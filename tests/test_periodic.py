@@ -121,7 +121,7 @@ def test_nonconvex_aircraft_a_cycle_wins_above_the_chord():
 
 @pytest.fixture(scope="module")
 def f4pm_theta_16():
-    """F4PM at theta = 1.6 kg/s: every start class, from the plan's curves."""
+    """F4PM at theta = 1.6 kg/s: every start class, from the plan's curves (no period sweep)."""
     from aircraft.tables import load_model
     from planner.command_altitudes import command_altitudes_from_curve
     from planner.hodograph import chattering_curve
@@ -133,26 +133,24 @@ def f4pm_theta_16():
     ss = steady_state_curve(model, theta, n_energies=45)
     ch = chattering_curve(model, theta, energies_m=ss.energy_m, steady=ss.points)
     inputs = periodic.start_inputs(model, theta, (6e3, 17e3), ss.best, ch, command_altitudes_from_curve(ch))
-    res = periodic.plan_periodic(model, theta, (6e3, 17e3), inputs, periods_m=(), mesh_check_on=False)
-    return ss, res
+    return ss, periodic.plan_periodic(model, theta, (6e3, 17e3), inputs, periods_m=())
 
 
 @pytest.mark.slow
-def test_f4pm_theta_16_every_start_class_gives_the_same_answer(f4pm_theta_16):
+def test_f4pm_theta_16_a_cycle_carried_up_in_theta_still_pays(f4pm_theta_16):
+    """At 1.6 kg/s every start made at the plan's own theta collapses onto the steady-state
+    module's optimum (level flight over altitude at each energy); the continuation start, explored
+    at 0.6 theta and carried up, arrives at a cycle that still beats it, by ~0.04 %, and passes
+    every check (the gain is ~200 times what doubling the mesh moves J)."""
     ss, res = f4pm_theta_16
-    assert [s.start for s in res.starts] == list(periodic.START_CLASSES)
-    assert all(s.converged for s in res.starts)
-    # the same answer from every start: whether a cycle beats steady flight, and the cost
-    verdicts = {s.is_cycle and s.cost_N_per_m < ss.best.cost_N_per_m * (1 - periodic.BEAT_REL_TOL)
-                for s in res.starts}
-    assert verdicts == {res.beats_steady}
-    costs = np.array([s.cost_N_per_m for s in res.starts])
-    assert np.ptp(costs) <= 1e-3 * costs.min()
-    if not res.beats_steady:
-        # steady flight is the answer: the starts land on the steady-state module's own optimum
-        # (level flight solved there, T = D, over altitude at each energy)
-        np.testing.assert_allclose(costs, ss.best.cost_N_per_m, rtol=1e-3)
-        assert res.to_json()["best"]["throttle_structure"] == "steady"
+    own = [s for s in res.starts if s.start in periodic.START_CLASSES]
+    assert [s.start for s in own] == list(periodic.START_CLASSES)
+    assert all(s.converged and not s.is_cycle for s in own)
+    np.testing.assert_allclose([s.cost_N_per_m for s in own], ss.best.cost_N_per_m, rtol=1e-4)
+    assert res.best_start == periodic.CONTINUATION and res.beats_steady and res.checks_passed
+    gain = 1 - res.best.cost_N_per_m / ss.best.cost_N_per_m
+    assert 2e-4 < gain < 1e-3
+    assert gain > 50 * abs(res.checks["mesh"]["cost_rel_diff"])
 
 
 def test_global_bound_from_the_chattering_grid_hulls_is_the_bound_of_every_grid_point():
