@@ -799,15 +799,19 @@ class PeriodicSolver:
 
     def from_solution(self, sol: CycleSolution, theta_N_per_s: float, phases: tuple[Phase, ...],
                       shares=None) -> CycleSolution:
-        """A solve from a solved cycle, period free: IPOPT's defaults (~10 iterations from a
-        cycle), and where they stop short of Solve_Succeeded (a flat optimum: F4PM's cycles
-        near the crossover end at Solved_To_Acceptable_Level), again with WARM_START_OPTIONS."""
+        """A solve from a solved cycle at the same theta, period free: IPOPT's defaults (~10
+        iterations from a cycle), and again with WARM_START_OPTIONS where they stop short of
+        Solve_Succeeded (a flat optimum: F4PM's cycles near the crossover end at
+        Solved_To_Acceptable_Level) or leave the cycle (J up by more than MESH_TOL, or collapsed
+        to steady flight: the barrier re-centres a bang-bang throttle, and a cycle that gains
+        0.04 % at 1.6 kg/s does not survive it)."""
         shares = sol.phase_shares if shares is None else shares
         out = self.solve(sol, sol.period_m, theta_N_per_s, phases, True, shares)
-        if not out.converged:
+        if not _stayed(out, sol):
             again = self.solve(sol, sol.period_m, theta_N_per_s, phases, True, shares, warm=True)
-            again.status = again.status if again.converged else f"{out.status}; warm: {again.status}"
-            out = again
+            if again.converged or not out.converged:
+                again.status = again.status if again.converged else f"{out.status}; warm: {again.status}"
+                out = again if not out.converged or again.cost_N_per_m < out.cost_N_per_m else out
         return out
 
     def chains(self, best: CycleSolution, periods_m) -> tuple[list[float], list[float]]:
@@ -833,6 +837,14 @@ class PeriodicSolver:
             if ok:
                 last = sol
         return out
+
+
+def _stayed(out: CycleSolution, src: CycleSolution) -> bool:
+    """A solve from a solved cycle converged on it: not collapsed, J not up by MESH_TOL (a guess
+    without a cost, `turned`, counts by its span alone)."""
+    if not out.converged or (cycle_span_m(src) > MIN_CYCLE_SPAN_M and cycle_span_m(out) <= MIN_CYCLE_SPAN_M):
+        return False
+    return not (src.converged and out.cost_N_per_m > src.cost_N_per_m * (1.0 + MESH_TOL))
 
 
 def _kept(kind: str, new: CycleSolution, new_H, cur: CycleSolution, cur_H) -> bool:
