@@ -211,8 +211,10 @@ class PeriodicResult:
 
     @property
     def failed_checks(self) -> list[str]:
-        """The names of the best cycle's checks that did not pass (a skipped one included)."""
-        return [k for k, c in self.checks.items() if c.get("ok") is not True]
+        """The names of the best cycle's checks that did not pass, a skipped one as "name
+        (skipped)"."""
+        return [k + (" (skipped)" if c.get("skipped") else "") for k, c in self.checks.items()
+                if c.get("ok") is not True]
 
     @property
     def checks_passed(self) -> bool:
