@@ -72,7 +72,7 @@ from .profile import EndCondition, Prediction, Profile, Segment
 from .profile_check import tables_sha256
 from .transitions import energy_transitions
 
-SPLIT = 0.5                    # tau above it: a powered arc (the figures' colour, the arc count)
+SPLIT = 0.5                    # tau above it: a thrust phase, below: a coast phase (and the figures' colours)
 MESH_STEP_M = 1500.0           # about one interval per MESH_STEP_M of period ...
 MIN_INTERVALS = 48             # ... between these
 MAX_INTERVALS = 120
