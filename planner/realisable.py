@@ -64,7 +64,8 @@ def relaxation_guess(model, theta_N_per_s: float, E1_m: float, E2_m: float, tran
     b = transitions.coast.interval(E1_m, E2_m)
     d = transitions.thrust.interval(E1_m, E2_m)
     if not (b.feasible and d.feasible):
-        raise InfeasibleError("relaxation cycle: a transition between its energies is infeasible")
+        raise InfeasibleError(f"relaxation cycle: no energy transition between {E1_m / 1e3:.2f} and "
+                              f"{E2_m / 1e3:.2f} km ({b.reason or d.reason})")
     share_t = RELAXATION_TRANSIENT_SHARE
     period = (b.range_m + d.range_m) / (1.0 - 2.0 * share_t)
     sD = (1.0 - 2 * share_t) * d.range_m / (b.range_m + d.range_m)
