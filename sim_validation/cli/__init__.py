@@ -2,24 +2,29 @@
 
 Each command module holds `add_arguments(parser)` and `run(args) -> int`; it parses and checks
 its arguments (a `UsageError` for bad input, before any long work), calls the library
-(`planner`, `sim_validation`) and prints. The modules are imported here by name: a missing or
-broken one fails the command line loudly instead of hiding a sub-command.
+(`planner`, `sim_validation`) and prints. A command imports its own module only (`COMMANDS`,
+by name): `cruise-dash simulate` does not load Dask, and a refused input costs the command's own
+imports alone; `cruise-dash --help` imports them all, so a broken one fails loudly there.
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import re
 import sys
 from types import ModuleType
 
-from . import cache, identify, plan, simulate, sweep, validate
 from .errors import Interrupted, UsageError
 
 DESCRIPTION = ("A JSBSim-verified validation harness for cruise-dash optimisation: plan periodic cruise-dash "
                "profiles of an F-4 (steady state, chattering, relaxation and averaging oscillations, the periodic "
                "optimum), fly them in JSBSim and on a point mass, and compare flown and predicted costs.")
-COMMANDS: dict[str, ModuleType] = {"identify": identify, "plan": plan, "simulate": simulate,
-                                   "validate": validate, "sweep": sweep, "cache": cache}
+COMMANDS = ("identify", "plan", "simulate", "validate", "sweep", "cache")   # each a module of this package
+
+
+def command_module(name: str) -> ModuleType:
+    """The module of command `name` (imported on first use)."""
+    return importlib.import_module(f"{__name__}.{name}")
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -54,14 +59,15 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The `cruise-dash` parser with one sub-parser per command, each described by its module's
-    docstring (`--help` of the command shows all of it)."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The `cruise-dash` parser with one sub-parser per command (only command `only` if given),
+    each described by its module's docstring (`--help` of the command shows all of it)."""
     parser = OneLineParser(prog="cruise-dash", description=DESCRIPTION)
     parser.add_argument("--version", action=_Version,
                         help="print the versions of cruise-dash and of the libraries its numbers come from")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
-    for name, module in COMMANDS.items():
+    for name in COMMANDS if only is None else (only,):
+        module = command_module(name)
         p = sub.add_parser(name, help=summary(module.__doc__), description=summary(module.__doc__))
         module.add_arguments(p)
     return parser
@@ -94,10 +100,11 @@ def _join_negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> l
 def main(argv: list[str] | None = None) -> int:
     """Run one command; exit code 0 on success, 1 on a failed run, 2 on bad input, 130 on Ctrl-C."""
     try:
-        parser = build_parser()
         argv = list(sys.argv[1:] if argv is None else argv)
+        first = next((a for a in argv if not a.startswith("-")), None)
+        parser = build_parser(first if first in COMMANDS else None)
         args = parser.parse_args(_join_negative_values(parser, argv))
-        return int(COMMANDS[args.command].run(args) or 0)
+        return int(command_module(args.command).run(args) or 0)
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
