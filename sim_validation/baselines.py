@@ -29,6 +29,7 @@ from pathlib import Path
 
 from aircraft.fileio import strict_json, write_json_atomic
 
+BASELINE_FORMAT = 2     # the file's layout; a file of another (older) layout is re-recorded whole
 RERECORD = "re-record on purpose with `make baselines` and say in the commit why it moved"
 
 # The planner is deterministic on one machine; these absorb rounding across machines and nothing
@@ -102,7 +103,8 @@ def _plan_entry(p: dict) -> dict:
 
 def baseline_doc(rep: dict) -> dict:
     """The baseline document of a validate report (module docstring)."""
-    return strict_json({"recorded_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    return strict_json({"format": BASELINE_FORMAT, "recorded_utc": now,
                         "inputs": rep["inputs"], "runs": {run_key(r): _run_entry(r) for r in rep["runs"]},
                         "plans": {plan_key(p): _plan_entry(p) for p in rep["plans"]},
                         "plan_tolerances": {".".join(path): {"tolerance": tol, "kind": kind, "why": why}
@@ -114,8 +116,13 @@ def record(path: Path, rep: dict) -> list[str]:
     against the file it replaces (every number, one line each; empty for a new file)."""
     doc = baseline_doc(rep)
     moved = compare(_read(path), rep) if Path(path).is_file() else []
+    if moved and moved[0].startswith(FORMAT_MOVED):
+        moved = [f"{path}: {moved[0]}; every number re-recorded in format {BASELINE_FORMAT}"]
     write_json_atomic(path, doc)
     return moved
+
+
+FORMAT_MOVED = "the baselines were recorded in format"
 
 
 def _read(path: Path) -> dict:
@@ -160,6 +167,8 @@ def _compare_run(k: str, b: dict, r: dict) -> list[str]:
 def compare(baseline: dict, rep: dict) -> list[str]:
     """What moved: one line per number outside its tolerance, per status changed, per row or
     plan missing or new (module docstring)."""
+    if baseline.get("format") != BASELINE_FORMAT:
+        return [f"{FORMAT_MOVED} {baseline.get('format', 1)}, this code reads format {BASELINE_FORMAT}; {RERECORD}"]
     now = {run_key(r): r for r in rep["runs"]}
     bad = []
     for k, b in baseline["runs"].items():
