@@ -1,7 +1,6 @@
 """Plans with the oscillation methods (on the quick validation's plans), the flyable profiles made
 from them, the plan command's bad arguments (in process), and the command line's structure:
 its entry point, no import cycle from the planner into the CLI, no swallowed import errors."""
-import importlib
 import json
 import subprocess
 import sys
@@ -135,12 +134,12 @@ def test_planner_imports_no_command_line():
 
 def test_a_missing_command_module_is_not_swallowed(monkeypatch):
     """A renamed or broken command module fails the command line, it does not vanish from it."""
-    import sim_validation.cli  # noqa: F401  (the real package, restored after the test)
+    from sim_validation.cli import main
 
-    monkeypatch.delitem(sys.modules, "sim_validation.cli")
     monkeypatch.setitem(sys.modules, "sim_validation.cli.plan", None)   # import of it fails
-    with pytest.raises(ModuleNotFoundError, match="sim_validation.cli.plan"):
-        importlib.import_module("sim_validation.cli")
+    for argv in (["plan", "--theta", "0"], ["--help"]):   # the command's own parser, and every command's
+        with pytest.raises(ModuleNotFoundError, match="sim_validation.cli.plan"):
+            main(argv)
 
 
 @pytest.mark.slow
