@@ -44,6 +44,7 @@ def build_report(result: dict, args_summary: dict) -> dict:
             "global_relaxed_bound": d["chattering"].get("global_relaxed_bound"),
             "relaxation": d.get("relaxation"), "averaging": d.get("averaging"), "periodic": d.get("periodic"),
             "skipped": p.skipped, "figures": p.figures, "wall_s": p.wall_s,
+            "table_evaluation": d.get("table_evaluation"),
         })
         mine = [r for r in runs if r["aircraft"] == p.aircraft and r["theta_N_per_s"] == p.theta_N_per_s]
         tables.append(method_table(d, mine, p.skipped))

@@ -66,12 +66,69 @@ def main_job(tmp_path_factory):
 SHARED_FIXTURES = ("quick_validation", "main_job", "steady_doc")
 
 
+# The fast tier (`make test`, CI, 3 minutes on 2 cores) is the main job against its baselines
+# (about 240 CPU-s of it) plus the tests that take under ~2 s here. These take longer, and each
+# is checked in the fast tier some other way; they are `slow` (`make test-all`): the nodeid's tail
+# (a whole test, or one case of it) and where the fast tier checks what it checks.
+MAIN_JOB = "the main job (every F4PM plan and flight at both theta, against baselines)"
+FAST_TIER_ELSEWHERE = {
+    "test_flights.py::test_steady_state_gap_and_pointmass_agreement[F4PM]": MAIN_JOB,
+    "test_flights.py::test_steady_state_gap_and_pointmass_agreement[F4N]": "F4N: the quick validation (test-all)",
+    "test_flights.py::test_altitude_step_settles[F4N]": "F4PM's case",
+    "test_flights.py::test_pointmass_conserves_energy_when_thrust_equals_drag[F4N]": "F4PM's case",
+    "test_flights.py::test_profile_json_round_trip[F4N]": "F4PM's case",
+    "test_flights.py::test_cli_corrupt_profile_exits_2_one_line": "test_faults.py, in process",
+    "test_planner_jsbsim.py::test_steady_state_cost_matches_jsbsim_trims[F4N]": "F4PM's case",
+    "test_planner_core.py::test_curves_computed_in_two_processes_are_those_of_one[0.0]":
+        "test_parallel.py (map_forked's order and results); the split of the curves in test-all",
+    "test_planner_core.py::test_curves_computed_in_two_processes_are_those_of_one[15.69064]": "theta 0's case",
+    "test_planner_core.py::test_command_altitudes_stored_models[F4PM]": MAIN_JOB,
+    "test_planner_core.py::test_command_altitudes_stored_models[F4N]": "F4PM's case",
+    "test_planner_core.py::test_chattering_never_above_steady_state[SYN-GENERIC-generic_aircraft-15.69064]":
+        "theta 0's case",
+    "test_planner_core.py::test_hull_is_exact_against_a_finer_grid[F4N-None]": "the synthetic and F4PM cases",
+    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-1]": "F4N's other point counts, F4PM's 1",
+    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-5]": "F4N's other point counts",
+    "test_bspline_c.py::test_plan_records_how_its_tables_were_evaluated":
+        "test_regression.py (the main job's plans record their table evaluation)",
+    "test_periodic.py::test_nonconvex_aircraft_a_cycle_wins_above_the_chord":
+        "the drag-rise aircraft's singular-arc cycle, and J* of the main job",
+    "test_relaxation.py::test_transition_tables_are_additive": MAIN_JOB,
+    "test_relaxation.py::test_transient_converges_and_reintegrates": MAIN_JOB,
+    "test_relaxation.py::test_mirror_c_equals_a": MAIN_JOB,
+    "test_relaxation.py::test_failed_solve_is_reported_not_a_number": "test_transient_table.py",
+    "test_relaxation.py::test_relaxation_not_below_chattering": MAIN_JOB,
+    "test_relaxation.py::test_transients_on_two_processes_are_the_serial_ones": "test_parallel.py",
+    "test_relaxation.py::test_profile_round_trip_and_json": MAIN_JOB,
+    "test_cli_help.py::test_cache_info_lists_what_each_entry_holds": "test_plan_cache.py",
+    "test_plan_cache.py::test_no_cache_neither_reads_nor_writes": "the suite itself runs with the cache off",
+    "test_measurement.py::test_f4pm_flight_headline_equals_unlagged": MAIN_JOB,
+    "test_flight_figures.py::test_a_flights_figure_is_the_same_after_another_flight_as_on_its_own":
+        "test_each_thread_draws_on_a_figure_of_its_own",
+    "test_parallel.py::test_map_forked_leaves_a_computing_beside_child_its_process":
+        "test_map_forked_beside_a_running_child_solves_every_item",
+    "test_averaging.py::test_one_wave_converges_reintegrates_and_lies_between_the_bounds": MAIN_JOB,
+}
+
+
 def pytest_collection_modifyitems(config, items):
     """The consumers of each shared session fixture run on one xdist worker, so it is computed
-    once; the quick validation's are slow (it alone takes 3-5 minutes of that worker)."""
+    once; the quick validation's are slow (it alone takes 3-5 minutes of that worker), and so
+    are the cases of FAST_TIER_ELSEWHERE."""
+    elsewhere = set(FAST_TIER_ELSEWHERE)
+    seen = set()
     for item in items:
+        tail = item.nodeid.split("/")[-1]
+        if tail in elsewhere:
+            item.add_marker(pytest.mark.slow)
+            seen.add(tail)
         names = getattr(item, "fixturenames", ())
         for shared in (f for f in SHARED_FIXTURES if f in names):
             item.add_marker(pytest.mark.xdist_group(shared))
         if "quick_validation" in names:
             item.add_marker(pytest.mark.slow)
+
+    # a renamed test or case would silently leave the fast tier: its entry must name a test
+    missing = elsewhere - seen
+    if missing and len(items) > 400:   # the whole suite was collected
+        raise pytest.UsageError(f"FAST_TIER_ELSEWHERE names no collected test: {sorted(missing)}")

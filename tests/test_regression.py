@@ -184,6 +184,16 @@ def test_relaxation_optimum_is_a_relaxation_cycle(main_job):
         assert rx["realisable"]["cost_N_per_km"] >= ref[(p["aircraft"], p["theta_N_per_s"])] * (1 - 1e-6)
 
 
+def test_the_main_job_records_how_its_tables_were_evaluated(main_job):
+    """Each plan says which path its NLPs took (`aircraft.bspline_c`): the compiled C tables
+    where this machine has a C compiler, the plain casadi.bspline otherwise."""
+    from aircraft import bspline_c
+
+    for p in main_job["report"]["plans"]:
+        assert p["table_evaluation"] == bspline_c.backend()
+        assert p["table_evaluation"].startswith("compiled C" if bspline_c._compiler() else "casadi.bspline")
+
+
 # the quick preset against the full one, per method: where the quick plan's coarser grids and
 # shorter sweeps may move an optimum, and by how much at most (issue 30: the relaxation optimum
 # within 0.3 % in cost and 0.3 km in E1 and dE)
