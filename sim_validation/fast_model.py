@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from aircraft.model import thrust_lift_fixed_point
+from aircraft.model import THRUST_LIFT_PASSES
 from aircraft.units import G0_M_PER_S2
 
 # grid steps of the samples (see the module docstring)
@@ -119,35 +119,92 @@ class FastModel:
         return self.w_app(h, v)
 
     def forces(self, h: float, mach: float, tau: float, n: float) -> tuple[float, float, float, float, float]:
-        """(thrust_N, drag_N, excess_N, alpha_rad, apparent weight_N) as AircraftModel.forces.
+        """(thrust_N, drag_N, excess_N, alpha_rad, apparent weight_N) as AircraftModel.forces."""
+        return self.state_forces(h, mach, None, tau, n)[1:]
 
-        The grids' own interpolations written out on shared cells (the runner's hot path: each
-        grid on the same axes finds its cell once; the same arithmetic, the same numbers)."""
-        atm, eng, pol = self.a, self.ti, self.alpha
-        i, t = _cell(h, atm.x0, atm.dx, atm.n)
+    def state_forces(self, h: float, mach: float, speed_m_s: float | None, tau: float,
+                     n: float) -> tuple[float, float, float, float, float, float]:
+        """(Mach, thrust_N, drag_N, excess_N, alpha_rad, apparent weight_N) at altitude h (m) and
+        Mach, or with `speed_m_s` given at that airspeed (Mach = V / a(h) then), thrust fraction
+        tau and load factor n.
+
+        The runner's hot path, so every grid read is written out here (each `_cell` and
+        `_bilinear` inline, the thrust-lift fixed point of `aircraft.model.thrust_lift_fixed_point`
+        unrolled over its THRUST_LIFT_PASSES): the same arithmetic in the same order as the grids'
+        own interpolations, so the same numbers, at half the calls."""
+        atm = self.a
+        f = (h - atm.x0) / atm.dx
+        i = int(f)
+        if i < 0:
+            i, t = 0, 0.0
+        elif i >= atm.n - 1:
+            i, t = atm.n - 2, 1.0
+        else:
+            t = f - i
         av = atm.v
         a = av[i] + (av[i + 1] - av[i]) * t
+        if speed_m_s is not None:
+            mach = speed_m_s / a
         v = mach * a
-        rv = self.rho.v
+        rv, gv, radv = self.rho.v, self.g.v, self.r.v
         qs = 0.5 * (rv[i] + (rv[i + 1] - rv[i]) * t) * v * v * self.S
-        gv, radv = self.g.v, self.r.v
-        w_app = self.w_app.of(gv[i] + (gv[i + 1] - gv[i]) * t, radv[i] + (radv[i + 1] - radv[i]) * t, v)
-        i, tx = _cell(h, eng.x0, eng.dx, eng.nx)
-        j, ty = _cell(mach, eng.y0, eng.dy, eng.ny)
-        ti, tm = _bilinear(eng.v, i, tx, j, ty), _bilinear(self.tm.v, i, tx, j, ty)
+        g = gv[i] + (gv[i + 1] - gv[i]) * t
+        radius = radv[i] + (radv[i + 1] - radv[i]) * t
+        w_app = self.weight_N * (g - v * v / radius) / G0_M_PER_S2
+        eng = self.ti
+        f = (h - eng.x0) / eng.dx
+        i = int(f)
+        if i < 0:
+            i, tx = 0, 0.0
+        elif i >= eng.nx - 1:
+            i, tx = eng.nx - 2, 1.0
+        else:
+            tx = f - i
+        f = (mach - eng.y0) / eng.dy
+        j = int(f)
+        if j < 0:
+            j, ty = 0, 0.0
+        elif j >= eng.ny - 1:
+            j, ty = eng.ny - 2, 1.0
+        else:
+            ty = f - j
+        r0, r1 = eng.v[i], eng.v[i + 1]
+        lo = r0[j] + (r0[j + 1] - r0[j]) * ty
+        ti = lo + (r1[j] + (r1[j + 1] - r1[j]) * ty - lo) * tx
+        r0, r1 = self.tm.v[i], self.tm.v[i + 1]
+        lo = r0[j] + (r0[j + 1] - r0[j]) * ty
+        tm = lo + (r1[j] + (r1[j + 1] - r1[j]) * ty - lo) * tx
         thrust = ti + tau * (tm - ti)
-        i, tx = _cell(mach, pol.x0, pol.dx, pol.nx)
-        c0, dc, nc, alv = pol.y0, pol.dy, pol.ny, pol.v
-
-        def alpha_at(_mach, cl):
-            j, ty = _cell(cl, c0, dc, nc)
-            return _bilinear(alv, i, tx, j, ty)
-
-        cl = thrust_lift_fixed_point(alpha_at, mach, n * w_app, qs, math.sin, thrust)[0]
-        j, ty = _cell(cl, c0, dc, nc)
-        alpha = _bilinear(alv, i, tx, j, ty)
-        drag = qs * _bilinear(self.cd.v, i, tx, j, ty)
-        return thrust, drag, thrust * math.cos(alpha) - drag, alpha, w_app
+        pol = self.alpha
+        f = (mach - pol.x0) / pol.dx
+        i = int(f)
+        if i < 0:
+            i, tx = 0, 0.0
+        elif i >= pol.nx - 1:
+            i, tx = pol.nx - 2, 1.0
+        else:
+            tx = f - i
+        c0, dc, jmax = pol.y0, pol.dy, pol.ny - 1
+        a0, a1 = pol.v[i], pol.v[i + 1]
+        lift = n * w_app
+        cl = lift / qs
+        alpha = 0.0
+        for _ in range(THRUST_LIFT_PASSES + 1):   # the passes, then alpha and drag at the last CL
+            f = (cl - c0) / dc
+            j = int(f)
+            if j < 0:
+                j, ty = 0, 0.0
+            elif j >= jmax:
+                j, ty = jmax - 1, 1.0
+            else:
+                ty = f - j
+            lo = a0[j] + (a0[j + 1] - a0[j]) * ty
+            alpha = lo + (a1[j] + (a1[j + 1] - a1[j]) * ty - lo) * tx
+            cl = (lift - thrust * math.sin(alpha)) / qs
+        d0, d1 = self.cd.v[i], self.cd.v[i + 1]
+        lo = d0[j] + (d0[j + 1] - d0[j]) * ty
+        drag = qs * (lo + (d1[j] + (d1[j + 1] - d1[j]) * ty - lo) * tx)
+        return mach, thrust, drag, thrust * math.cos(alpha) - drag, alpha, w_app
 
 
 def _bilinear(v, i, tx, j, ty):

@@ -313,9 +313,9 @@ def _flight_jobs(plan: PlanOutcome, out_dir: Path, figures: bool = True) -> list
             for pp in plan.profiles for sim in SIMULATORS]
 
 
-# a flight's work per simulated second against a JSBSim flight's: the point mass did the cached
-# make validate's flights in 19.3 s against JSBSim's 31.9 s (2026-12-19, serial)
-FLIGHT_WORK_SHARE = {"jsbsim": 1.0, "pointmass": 0.6}
+# a flight's work per simulated second against a JSBSim flight's: the point mass flies the main
+# job's 18 profiles in 15 s, JSBSim in 50 s (serial, on this project's 2-core machine)
+FLIGHT_WORK_SHARE = {"jsbsim": 1.0, "pointmass": 0.3}
 
 
 def longest_first(fjobs: list[FlightJob]) -> list[FlightJob]:

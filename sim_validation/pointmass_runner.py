@@ -76,8 +76,7 @@ class _PointMass:
             raise _Diverged(h, energy)
         g0, W = G0_M_PER_S2, self.weight_N
         v = math.sqrt(2 * g0 * ke)
-        mach = v / self.fm.a(h)
-        thrust, _, excess, alpha, w_app = self.fm.forces(h, mach, tau, n)
+        mach, thrust, _, excess, alpha, w_app = self.fm.state_forces(h, 0.0, v, tau, n)
         return (v * math.cos(gamma), v * math.sin(gamma), (w_app / W) * g0 / v * (n - math.cos(gamma)),
                 v * excess / W), v, mach, alpha, thrust
 
