@@ -87,8 +87,11 @@ FAST_TIER_ELSEWHERE = {
     "test_planner_core.py::test_chattering_never_above_steady_state[SYN-GENERIC-generic_aircraft-15.69064]":
         "theta 0's case",
     "test_planner_core.py::test_hull_is_exact_against_a_finer_grid[F4N-None]": "the synthetic and F4PM cases",
-    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-1]": "F4N's other point counts, F4PM's 1",
-    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-5]": "F4N's other point counts",
+    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-1]": "F4PM's case",
+    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-5]": "F4PM's case",
+    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-33]": "F4PM's case",
+    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-241]": "F4PM's case",
+    "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-300]": "F4PM's case",
     "test_bspline_c.py::test_plan_records_how_its_tables_were_evaluated":
         "test_regression.py (the main job's plans record their table evaluation)",
     "test_periodic.py::test_nonconvex_aircraft_a_cycle_wins_above_the_chord":
