@@ -115,17 +115,24 @@ class SweepPlanJob:
         return f"{self.task_prefix}/plan/{method}"
 
 
+# The profile a sweep flies for a method, by label: relaxation's optimum as the point mass can fly
+# it (the realisable cycle, planner.realisable); its command-altitude flight leaves its plan by
+# hundreds of metres (validate flies both), so its cost would not be the method's
+FLOWN_OPTIMUM = {"relaxation": "optimum, realisable"}
+
+
 def _optimum(outcome, method: str) -> tuple[PlannedProfile | None, str | None]:
-    """A method's flyable optimum from a plan outcome: its "optimum" profile where it has one
-    (relaxation also flies the paper's cycles in validate: not here), else its first profile;
-    or None and why it is not flown."""
+    """A method's flyable optimum from a plan outcome: its FLOWN_OPTIMUM or "optimum" profile
+    where it has one (relaxation also flies the paper's cycles and its command-altitude flight in
+    validate: not here), else its first profile; or None and why it is not flown."""
     mine = [p for p in outcome.profiles if p.method == method]
-    best = [p for p in mine if p.label == "optimum"]
-    not_optimum = [s for s in outcome.skipped if s["method"] == method and s["label"] in ("optimum", "all")]
-    if best or (mine and not not_optimum):
+    wanted = FLOWN_OPTIMUM.get(method, "optimum")
+    best = [p for p in mine if p.label == wanted]
+    not_optimum = [s for s in outcome.skipped if s["method"] == method and s["label"] in (wanted, "optimum", "all")]
+    if best or (mine and not not_optimum and method not in FLOWN_OPTIMUM):
         return (best or mine)[0], None
     reasons = [s["reason"] for s in outcome.skipped if s["method"] == method]
-    return None, "; ".join(reasons) or "no flyable profile"
+    return None, "; ".join(reasons) or f"no flyable profile{f' labelled {wanted!r}' if method in FLOWN_OPTIMUM else ''}"
 
 
 def _predicted_per_km(profile: Profile) -> dict:
@@ -177,6 +184,9 @@ def plan_task(job: SweepPlanJob) -> list[dict]:
         prof.save(path)
         row.update(status="planned", label=pp.label, cycles=pp.cycles, profile=str(path),
                    cost_pred_N_per_km=prof.predicted_cost_N_per_m * 1e3, **_predicted_per_km(prof))
+        if method == "relaxation":   # the paper's prediction of the same cycle beside the flown one's
+            row["cost_zeroth_order_N_per_km"] = ((outcome.plan.get("relaxation") or {}).get("best") or {}).get(
+                "cost_N_per_km")
         rows.append(row)
     return rows
 

@@ -78,7 +78,11 @@ def _theta_summary_lines(summary: list[dict]) -> list[str]:
          "| theta N/s | method | plan | predicted N/km | saving % | JSBSim N/km | saving % | point mass N/km | "
          "saving % |", "|---|---|---|---|---|---|---|---|---|"]
     for e in summary:
-        L.append(f"| {e['theta_N_per_s']:.2f} | {e['method']} | {e['plan_status']} | {_n(e['cost_pred_N_per_km'])} | "
+        what = e["method"] + (f": {e['label']}" if e.get("label") else "")
+        if e.get("cost_zeroth_order_N_per_km") is not None:
+            what += (f" (zeroth order {e['cost_zeroth_order_N_per_km']:.3f} N/km, "
+                     f"{_n(e.get('saving_zeroth_order_pct'), '{:+.2f}')} %)")
+        L.append(f"| {e['theta_N_per_s']:.2f} | {what} | {e['plan_status']} | {_n(e['cost_pred_N_per_km'])} | "
                  f"{_n(e['saving_pred_pct'], '{:+.2f}')} | {_n(e['jsbsim_cost_N_per_km'])} | "
                  f"{_n(e['jsbsim_saving_pct'], '{:+.2f}')} | {_n(e['pointmass_cost_N_per_km'])} | "
                  f"{_n(e['pointmass_saving_pct'], '{:+.2f}')} |")

@@ -302,10 +302,13 @@ def theta_summary(rows: list[dict], methods: tuple[str, ...]) -> list[dict]:
         ss = (pl.get("steady") or {}).get("cost_pred_N_per_km")
         for m in methods:
             p = pl.get(m, {})
-            entry = {"theta_N_per_s": th, "method": m, "plan_status": p.get("status"),
+            entry = {"theta_N_per_s": th, "method": m, "plan_status": p.get("status"), "label": p.get("label"),
                      "cost_pred_N_per_km": p.get("cost_pred_N_per_km"),
                      "saving_pred_pct": (100 * (1 - p["cost_pred_N_per_km"] / ss)
                                          if ss and p.get("cost_pred_N_per_km") else None)}
+            if p.get("cost_zeroth_order_N_per_km") is not None:
+                z = p["cost_zeroth_order_N_per_km"]
+                entry.update(cost_zeroth_order_N_per_km=z, saving_zeroth_order_pct=100 * (1 - z / ss) if ss else None)
             for sim in ("jsbsim", "pointmass"):
                 f, s = fl.get((m, sim)), fl.get(("steady", sim))
                 ok = f is not None and f["status"] == "ok" and f.get("cost_sim_corrected_N_per_km") is not None

@@ -246,3 +246,26 @@ def test_results_log_cuts_only_a_torn_last_line(tmp_path):
     with pytest.raises(ValueError, match="line 2 is not a result row"):
         ResultsLog(tmp_path).load()
     assert path.read_text() == corrupt
+
+
+def test_a_sweep_flies_relaxation_as_its_realisable_cycle():
+    """A sweep flies the relaxation optimum as the point mass can fly it (its command-altitude
+    flight leaves its plan); without a realisable cycle it says why, and flies no other profile
+    in its place under the method's name."""
+    from types import SimpleNamespace
+
+    from sim_validation.sweep import _optimum
+
+    def pp(label):
+        return SimpleNamespace(method="relaxation", label=label)
+
+    both = SimpleNamespace(profiles=[pp("optimum"), pp("optimum, realisable"), pp("paper (11.84, 3.155) km")],
+                           skipped=[])
+    assert _optimum(both, "relaxation")[0].label == "optimum, realisable"
+    refused = SimpleNamespace(profiles=[pp("optimum")], skipped=[
+        {"method": "relaxation", "label": "optimum, realisable", "reason": "its re-integration does not close"}])
+    assert _optimum(refused, "relaxation") == (None, "its re-integration does not close")
+    assert _optimum(SimpleNamespace(profiles=[pp("optimum")], skipped=[]), "relaxation") == (
+        None, "no flyable profile labelled 'optimum, realisable'")
+    steady = SimpleNamespace(profiles=[SimpleNamespace(method="steady", label="best energy")], skipped=[])
+    assert _optimum(steady, "steady")[0].label == "best energy"
