@@ -63,10 +63,11 @@ from aircraft.units import G0_M_PER_S2
 
 from . import switching
 from .averaging import HamiltonianEstimate
-from .collocation import Phase, integrate_controls
+from .collocation import Phase
+from .cycle_checks import MESH_TOL, reintegration_check
 from .cycle_profile import cycle_profile
 from .dynamics import PointMass
-from .errors import InfeasibleError, SolverError
+from .errors import InfeasibleError
 from .parallel import map_forked
 from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
 from .profile import Profile
@@ -119,8 +120,6 @@ H_SPREAD_LIMIT_PCT = 0.5       # H flat within this (max - min, % of |mean H|)
 H_MINUS_J_LIMIT_PCT = 0.1      # the free period's H = J within this (% of J)
 SINGULAR_LIMIT_PCT = 0.1       # |switching function| along a singular arc within this (% of |mean H|)
 SWITCH_LIMIT = 0.05            # |switching function| at a switch, of its largest |value| on the period
-MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relative)
-REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
 MAX_REFINEMENTS = 8            # solves of the polish after its first (phases re-read, arcs inserted, mesh bisected)
 GAIN_REL_TOL = 1e-6            # inserted arcs that lower J by this (relative) are kept
 MAX_ANSWER_INTERVALS = 320     # the bisection stops short of this many intervals
@@ -852,43 +851,10 @@ def _said(sol: CycleSolution) -> str:
 
 
 # -- checks ------------------------------------------------------------------------------------
-def _full_rhs(model, theta_N_per_s: float):
-    """(h, V, gamma, n, tau) -> (dh, dV, dgamma, cost, fuel, time per metre) as one CasADi
-    function: `planner.dynamics.PointMass`, the NLP's ODE, for the re-integration."""
-    import casadi as ca
-
-    h, v, gam, n, tau = (ca.MX.sym(s) for s in ("h", "V", "gamma", "n", "tau"))
-    pm = PointMass(model, h, v, gam, n, tau, theta_N_per_s)
-    out = ca.vertcat(*pm.derivatives(), pm.cost_N_per_m, pm.fuel_N_per_m, pm.time_s_per_m)
-    return ca.Function("point_mass_rhs", [h, v, gam, n, tau], [out])
-
-
 def thrust_arcs(sol: CycleSolution, split: float = SPLIT) -> int:
     """How many thrust arcs (tau above `split`) one period holds, counted cyclically."""
     above = np.asarray(sol.thrust_fraction, float) > split
     return int(np.count_nonzero(above & ~np.roll(above, 1)))
-
-
-def reintegration_check(model, sol: CycleSolution, rtol: float = 1e-9, atol: float = 1e-9) -> dict:
-    """The solved controls flown through the ODE by DOP853 from the solved initial state: the
-    closure of h [m], V [m/s], gamma [rad] after one period and the cost against the NLP's. An
-    integration that fails is a failed check with its reason."""
-    f = _full_rhs(model, sol.theta_N_per_s)
-    y0 = np.array([sol.altitude_m[0], sol.speed_m_s[0], sol.gamma_rad[0], 0.0, 0.0, 0.0])
-    try:
-        y = integrate_controls(lambda z, n, tau: f(z[0], z[1], z[2], n, tau), y0, sol, rtol, atol)
-    except SolverError as e:
-        return {"ok": False, "method": "scipy solve_ivp DOP853, rtol 1e-9", "error": str(e),
-                "limit_rel": REINTEGRATION_TOL}
-    j_ri = y[3] / sol.period_m
-    rel = (j_ri - sol.cost_N_per_m) / sol.cost_N_per_m
-    e0 = sol.altitude_m[0] + sol.speed_m_s[0] ** 2 / (2 * G0_M_PER_S2)
-    e1 = y[0] + y[1] ** 2 / (2 * G0_M_PER_S2)
-    return {"ok": bool(abs(rel) <= REINTEGRATION_TOL), "method": "scipy solve_ivp DOP853, rtol 1e-9",
-            "altitude_closure_m": float(y[0] - sol.altitude_m[0]), "speed_closure_m_s": float(y[1] - sol.speed_m_s[0]),
-            "gamma_closure_rad": float(y[2] - sol.gamma_rad[0]), "energy_closure_m": float(e1 - e0),
-            "reintegrated_cost_N_per_km": float(j_ri * 1e3), "nlp_cost_N_per_km": float(sol.cost_N_per_m * 1e3),
-            "cost_rel_diff": float(rel), "limit_rel": REINTEGRATION_TOL}
 
 
 def mesh_check(solver: PeriodicSolver, sol: CycleSolution, theta_N_per_s: float):

@@ -38,6 +38,7 @@ from aircraft.fileio import finite_or_none
 
 from . import switching
 from .collocation import Phase
+from .cycle_checks import MESH_TOL, reintegration_check
 from .errors import InfeasibleError
 from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess
 from .tolerances import switch_energy_tolerance_m
@@ -51,8 +52,6 @@ SHARE_POWER = 0.75                  # the short thrust arc gets more than its sh
 THROTTLE_LATITUDE = 0.01           # each arc flies the hull's throttle within this (`arc_throttle`)
 MAX_REFINEMENTS = 2                # mesh doublings adopted before the mesh check's verdict ...
 MAX_REFINED_INTERVALS = 600        # ... within this many intervals
-MESH_TOL = 5e-4                     # mesh doubling moves J by less than this (relative)
-REINTEGRATION_TOL = 5e-4            # the re-integrated cost within this of the NLP's (relative)
 
 
 def relaxation_guess(model, theta_N_per_s: float, E1_m: float, E2_m: float, transitions: Transitions, command,
@@ -185,7 +184,6 @@ def realisable_cycle(model, theta_N_per_s: float, E1_m: float, dE_m: float, tran
                      command) -> RealisableCycle:
     """The realisable cycle of (E1, dE) (m) at theta (N/s) (module docstring), its checks run; a
     solve that fails or a check that fails is its `reason`, never a number."""
-    from .periodic import reintegration_check  # the periodic optimum's own check
 
     E1, E2 = float(E1_m), float(E1_m + dE_m)
     out = RealisableCycle(E1, float(dE_m), float(theta_N_per_s), None)
