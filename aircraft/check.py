@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .model import AircraftModel
-from .registry import DEFAULT_ENERGY_RANGE_M
+from .registry import DEFAULT_ENERGY_RANGE_M, facts
 from .session import Session
 from .units import FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S
 
@@ -36,14 +36,22 @@ class TrimComparison:
         return 100 * (self.drag_model_N / self.drag_jsbsim_N - 1)
 
 
+JSBSIM_TRIM_CL_SHARE = 0.97   # the check's points keep this far below the CL JSBSim's trim reached
+
+
 def sample_envelope(model: AircraftModel, n: int, seed: int = 20261212,
                     energy_range_m=DEFAULT_ENERGY_RANGE_M, tau_margin: float = 0.03):
     """`n` seeded random (h, M) points where the model says dry level flight exists.
 
     Points are drawn uniformly in (E, h) over the energy range, and kept when the model's level
-    flight is feasible with the thrust fraction and CL away from their limits.
+    flight is feasible with the thrust fraction and CL away from their limits: below 0.9 CL_max,
+    and where the identification measured the lift coefficient JSBSim's own trim reaches
+    (`envelope.jsbsim_trim`, aircraft.identification.jsbsim_trim_limit), below
+    JSBSIM_TRIM_CL_SHARE of it.
     """
     rng = np.random.default_rng(seed)
+    trim = (model.provenance.get("envelope") or {}).get("jsbsim_trim")
+    cl_trim = JSBSIM_TRIM_CL_SHARE * trim["lift_coefficient"] if trim else np.inf
     h_lo, h_hi = model.altitude_range_m
     m_lo, m_hi = model.mach_range
     out = []
@@ -55,7 +63,7 @@ def sample_envelope(model: AircraftModel, n: int, seed: int = 20261212,
         h, mach = h[ok], mach[ok]
         lf = model.level_flight(h, mach)
         good = lf.feasible & (lf.thrust_fraction > tau_margin) & (lf.thrust_fraction < 1 - tau_margin) \
-            & (lf.lift_coefficient < 0.9 * model.cl_max(mach))
+            & (lf.lift_coefficient < np.minimum(0.9 * model.cl_max(mach), cl_trim))
         out.extend(zip(h[good], mach[good], strict=True))
     return out[:n]
 
@@ -83,9 +91,11 @@ def trim_and_measure(session: Session, altitude_m: float, mach: float, lever_gue
 
 
 def check_model(model: AircraftModel, points: int = 25, seed: int = 20261212) -> list[TrimComparison]:
+    """The model against `points` JSBSim trims drawn inside its plans' envelope (the registry's
+    energy range, else the measured one, and below the plans' altitude cap)."""
     s = Session(model.name)
     results = []
-    for h, mach in sample_envelope(model, points, seed):
+    for h, mach in sample_envelope(model, points, seed, energy_range_m=facts(model.name).energy_range_m):
         lf = model.level_flight(h, mach)
         c = TrimComparison(float(h), float(mach), False, fuel_flow_model_N_per_s=float(lf.fuel_flow_N_per_s),
                            drag_model_N=float(lf.drag_N), lever_model=float(lf.lever),

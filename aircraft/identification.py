@@ -13,10 +13,12 @@ Every number the planner uses comes from JSBSim itself (DESIGN 4):
 """
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import math
 import re
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +28,9 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import root_scalar
 
-from .registry import facts
+from .envelope import Domain, identification_domain, measure_envelope, reference_point
+from .pitch_path import PitchPath, gains_from_static_gain, measure_path, static_gain_g_per_unit
+from .registry import AIRCRAFT, facts
 from .session import Session, sha256_file
 from .tables import RawTables
 from .units import FT2_TO_M2, FT_TO_M, LBF_TO_N, PPS_TO_N_PER_S, RANKINE_TO_K, SLUG_FT3_TO_KG_M3
@@ -52,12 +56,43 @@ DATA_FILE_REL = "aircraft/F4PM/f4-bryson-1969.json"
 DATA_FILE = (PROJECT_ROOT / DATA_FILE_REL).resolve()
 
 
-def dry_lever_max(session: Session) -> float:
-    """0.99 for an augmented FGTurbine (the afterburner is a step above it), else 1."""
+class IdentificationError(RuntimeError):
+    """An identification that cannot go on: one line naming the aircraft, the stage and the point."""
+
+    def __init__(self, name: str, stage: str, point: str, what: str) -> None:
+        super().__init__(f"{name}: identification failed in {stage} at {point}: {what}")
+
+
+AUGMENTED_DRY_TOP = 0.99    # FGTurbine augmethod 1 lights the afterburner above this throttle position
+
+
+def dry_throttle_top(session: Session) -> float:
+    """The highest throttle position (FGTurbine's, after the FCS) that stays dry: 0.99 for an
+    augmented engine lit by the throttle (augmethod 1: the afterburner is a step above it), else 1
+    (augmethod 2 lights it above 1, augmethod 0 only by its own property)."""
     for p in session.files.engine_xmls:
-        if re.search(r"<augmented>\s*1\s*</augmented>", p.read_text()):
-            return 0.99
+        text = p.read_text()
+        if re.search(r"<augmented>\s*1\s*</augmented>", text) and \
+                not re.search(r"<augmethod>\s*[02]\s*</augmethod>", text):
+            return AUGMENTED_DRY_TOP
     return 1.0
+
+
+def dry_lever_max(session: Session) -> float:
+    """The highest lever (fcs/throttle-cmd-norm, every engine) that keeps every engine dry,
+    measured through the FCS: the throttle position an IC gives at lever 0 and 1 (the F-16 and
+    T-38 double the lever: their afterburners start at lever 0.5), linear in between (checked at
+    0.5), inverted at `dry_throttle_top`."""
+    top = dry_throttle_top(session)
+    pos = {}
+    for lever in (0.0, 0.5, 1.0):
+        session.set_ic(AERO_ALTITUDE_M, 0.6, lever=lever)
+        pos[lever] = [session[f"fcs/throttle-pos-norm[{i}]"] for i in range(session.n_engines)]
+    a, b = np.array(pos[0.0]), np.array(pos[1.0]) - np.array(pos[0.0])
+    if np.any(b <= 0) or np.any(np.abs(a + 0.5 * b - np.array(pos[0.5])) > 1e-9 * np.abs(b)):
+        raise IdentificationError(session.name, "the throttle map", "levers 0, 0.5, 1",
+                                  f"throttle positions {pos} are not an increasing linear map of the lever")
+    return float(np.min(np.clip((top - a) / b, 0.0, 1.0)))
 
 
 # -- atmosphere ---------------------------------------------------------------------------------
@@ -77,8 +112,10 @@ def sweep_atmosphere(s: Session) -> dict[str, np.ndarray]:
 
 # -- aerodynamics --------------------------------------------------------------------------------
 def thrust_pitch_arm_ft(s: Session) -> float:
-    """Pitching moment of the engines per lbf of thrust (frozen airframe, full lever)."""
-    s.set_ic(AERO_ALTITUDE_M, 0.8, lever=dry_lever_max(s))
+    """Pitching moment of the engines per lbf of thrust (frozen airframe, every lever at the
+    engine file's dry throttle top: the ratio is the thrust line's geometry, the same at any
+    thrust, afterburner included where an FCS doubles the lever)."""
+    s.set_ic(AERO_ALTITUDE_M, 0.8, lever=dry_throttle_top(s))
     s.freeze()
     s.settle_engines()
     t = s.thrust_lbf()
@@ -98,8 +135,16 @@ def alphadot_moment_props(s: Session) -> list[str]:
     return [c.split(" ")[0] for c in cat if c.startswith("aero/coefficient/Cm") and "adot" in c]
 
 
-def _aero_point(s: Session, mach: float, alpha_rad: float, elevator: float, adot_props=()):
-    s.set_ic(AERO_ALTITUDE_M, mach, alpha_rad=alpha_rad, elevator_cmd_norm=elevator)
+def _aero_point(s: Session, mach: float, alpha_rad: float, elevator: float, adot_props=(),
+                settle_actuators: bool = False, light: bool = False):
+    """(CL, CD, pitching moment less its alpha-dot terms [lbf ft], drag [lbf]) in an IC at
+    AERO_ALTITUDE_M. `light`: through `Session.set_attitude_ic` where the last IC was at this
+    Mach (the same numbers to rounding, a fifth of the cost)."""
+    if light and s.last_ic == (AERO_ALTITUDE_M, mach):
+        s.set_attitude_ic(alpha_rad, elevator, settle_actuators)
+    else:
+        s.set_ic(AERO_ALTITUDE_M, mach, alpha_rad=alpha_rad, elevator_cmd_norm=elevator,
+                 settle_actuators=settle_actuators)
     qs = s["aero/qbar-psf"] * s["metrics/Sw-sqft"]
     m = s["moments/m-aero-lbsft"] - sum(s[p] for p in adot_props)
     return (s["forces/fwz-aero-lbs"] / qs, s["forces/fwx-aero-lbs"] / qs, m, s["forces/fwx-aero-lbs"])
@@ -110,52 +155,119 @@ class TrimError(RuntimeError):
     untrimmable: that is a fact of the airframe and gives None)."""
 
 
-ELEVATOR_LIMIT_NORM = 1.0   # JSBSim's normalised elevator command range is [-1, 1]
 ELEVATOR_XTOL_NORM = 1e-7   # elevator resolution of the trim: CL moves ~1e-8 per step this small
+BRACKET_POINTS = 11         # commands sampled across the limits to bracket a trim the secant missed
+SECANT_MAXITER = 10         # a linear moment converges in 2 (every F4PM point); a clip's flat never
+UNTRIMMABLE_RUN_END = 2     # this many untrimmable alphas after trimmable ones end a Mach's sweep
+DIRECT = PitchPath()        # a static map over JSBSim's full command range [-1, 1] (both F-4s)
 
 
-def trimmed_point(s: Session, mach: float, alpha_rad: float, arm_ft: float):
-    """(CL, CD, elevator) with total pitching moment zero in level flight, or None where the
-    trimming elevator lies outside its range (the airframe cannot hold this alpha).
+def trimmed_point(s: Session, mach: float, alpha_rad: float, arm_ft: float, path: PitchPath = DIRECT,
+                  light: bool = False):
+    """(CL, CD, elevator) with total pitching moment zero in level flight, or None where no
+    elevator inside `path.command_limits` trims it (the airframe cannot hold this alpha).
 
-    The moment is linear in the elevator up to its |de| drag term, so a secant from 0 and 0.2
-    converges in 3-4 evaluations; a secant that does not converge raises TrimError."""
+    The moment is linear in the elevator up to its |de| drag term and a clip, so a secant from 0
+    and 0.2 converges in 3-4 evaluations. Where it leaves the limits or does not converge (a clip
+    inside them flattens the moment, an elevator whose effect reverses at large deflection), the
+    trim is bracketed on BRACKET_POINTS commands inside the limits (the sign change nearest 0)
+    and found by Brent's method; no sign change inside them is untrimmable. A bracketed solve
+    that does not converge raises TrimError. `light`: the ICs of `_aero_point`'s light path."""
     adot = alphadot_moment_props(s)
+    lo, hi = path.command_limits
 
     def moment(e: float) -> float:
-        cl, cd, m, d = _aero_point(s, mach, alpha_rad, e, adot)
+        cl, cd, m, d = _aero_point(s, mach, alpha_rad, e, adot, path.settle_in_ic, light)
         return m + arm_ft * d / math.cos(alpha_rad)
 
-    sol = root_scalar(moment, method="secant", x0=0.0, x1=0.2, xtol=ELEVATOR_XTOL_NORM, maxiter=30)
-    if abs(sol.root) > ELEVATOR_LIMIT_NORM and sol.converged:
-        return None
-    if not sol.converged:
-        raise TrimError(f"{s.name}: elevator trim at M {mach:.3f}, alpha {math.degrees(alpha_rad):.2f} deg "
-                        f"did not converge: {sol.flag}")
-    cl, cd, _, _ = _aero_point(s, mach, alpha_rad, sol.root, adot)
+    with warnings.catch_warnings():   # a secant run onto a clip's flat diverges; its flag says so
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sol = root_scalar(moment, method="secant", x0=0.0, x1=0.2, xtol=ELEVATOR_XTOL_NORM,
+                          maxiter=SECANT_MAXITER)
+    if not (sol.converged and lo <= sol.root <= hi):
+        sol = _bracketed_trim(moment, lo, hi)
+        if sol is None:
+            return None
+        if not sol.converged:
+            raise TrimError(f"{s.name}: elevator trim at M {mach:.3f}, alpha {math.degrees(alpha_rad):.2f} deg "
+                            f"did not converge: {sol.flag}")
+    cl, cd, _, _ = _aero_point(s, mach, alpha_rad, sol.root, adot, path.settle_in_ic, light)
     return cl, cd, sol.root
 
 
-def sweep_aero(s: Session, arm_ft: float) -> dict[str, np.ndarray]:
+def _bracketed_trim(moment, lo: float, hi: float):
+    """Brent's root of `moment` in the sign change nearest command 0 on a grid over [lo, hi], or
+    None where the moment keeps its sign across the limits."""
+    grid = np.linspace(lo, hi, BRACKET_POINTS)
+    m = np.array([moment(float(e)) for e in grid])
+    change = np.flatnonzero(np.sign(m[:-1]) != np.sign(m[1:]))
+    if change.size == 0:
+        return None
+    k = change[np.argmin(np.abs(grid[change] + grid[change + 1]))]
+    return root_scalar(moment, method="brentq", bracket=(float(grid[k]), float(grid[k + 1])),
+                       xtol=ELEVATOR_XTOL_NORM, maxiter=100)
+
+
+@dataclass
+class TrimmedSweep:
+    """What the aerodynamic sweep trimmed at each Mach of its grid, beside the tables: the
+    trimmable angles of attack and the elevator that trims each (on the rising branch of CL)."""
+
+    mach: np.ndarray
+    alpha_rad: list[np.ndarray]
+    cl: list[np.ndarray]
+    elevator: list[np.ndarray]
+
+    def alpha_range_deg(self) -> tuple[float, float]:
+        """The angles of attack trimmable at every Mach of the grid [deg]."""
+        return (float(np.degrees(max(a[0] for a in self.alpha_rad))),
+                float(np.degrees(min(a[-1] for a in self.alpha_rad))))
+
+
+def _trimmed_at_mach(s: Session, mach: float, arm_ft: float, path: PitchPath, stage: str, light: bool):
+    """(CL, CD, alpha, elevator) arrays of the trimmable alphas at one Mach, rising branch of CL."""
+    cls, cds, als, els = [], [], [], []
+    misses = 0
+    if light:
+        s.set_ic(AERO_ALTITUDE_M, mach, settle_actuators=path.settle_in_ic)
+    for a_deg in AERO_ALPHA_DEG:
+        try:
+            r = trimmed_point(s, mach, math.radians(a_deg), arm_ft, path, light)
+        except TrimError as e:
+            raise IdentificationError(s.name, stage, f"M {mach:.3f}, alpha {a_deg:.1f} deg", str(e)) from None
+        misses = misses + 1 if r is None and cls else 0
+        if misses == UNTRIMMABLE_RUN_END:   # past the top of the trimmable range: more alpha trims less
+            break
+        if r is not None:
+            cls.append(r[0])
+            cds.append(r[1])
+            als.append(math.radians(a_deg))
+            els.append(r[2])
+    if len(cls) < 2:
+        raise IdentificationError(s.name, stage, f"M {mach:.3f}", f"{len(cls)} trimmable angles of attack "
+                                  f"from {AERO_ALPHA_DEG[0]:g} to {AERO_ALPHA_DEG[-1]:g} deg; need 2 or more")
+    return map(np.array, (cls, cds, als, els))
+
+
+def sweep_aero(s: Session, arm_ft: float, mach_grid: np.ndarray | None = None, path: PitchPath = DIRECT,
+               trimmed: TrimmedSweep | None = None, light: bool = False) -> dict[str, np.ndarray]:
+    """The trimmed polar on `mach_grid` (default: the registry's, `aero_mach`); `trimmed`, when
+    given, receives what each Mach trimmed; `light`: the light ICs (`_aero_point`)."""
     n_cl = len(AERO_CL)
-    mach_grid = aero_mach(s.name)
+    mach_grid = aero_mach(s.name) if mach_grid is None else mach_grid
     cd_tab = np.full((len(mach_grid), n_cl), np.nan)
     al_tab = np.full_like(cd_tab, np.nan)
     cl_max = np.zeros(len(mach_grid))
     for i, mach in enumerate(mach_grid):
-        cls, cds, als = [], [], []
-        for a_deg in AERO_ALPHA_DEG:
-            r = trimmed_point(s, float(mach), math.radians(a_deg), arm_ft)
-            if r is None:
-                continue
-            cls.append(r[0])
-            cds.append(r[1])
-            als.append(math.radians(a_deg))
-        cls, cds, als = map(np.array, (cls, cds, als))
+        cls, cds, als, els = _trimmed_at_mach(s, float(mach), arm_ft, path, "the trimmed polar", light)
         # keep the rising branch of CL(alpha): past the stall the polar is not a function of CL
         k = int(np.argmax(cls))
         rising = np.concatenate([[True], np.diff(cls[:k + 1]) > 0])
-        cls, cds, als = cls[:k + 1][rising], cds[:k + 1][rising], als[:k + 1][rising]
+        cls, cds, als, els = (x[:k + 1][rising] for x in (cls, cds, als, els))
+        if trimmed is not None:
+            trimmed.alpha_rad.append(als)
+            trimmed.cl.append(cls)
+            trimmed.elevator.append(els)
         cl_max[i] = cls[-1]
         inside = (AERO_CL >= cls[0]) & (AERO_CL <= cls[-1])
         # shape-preserving cubic, not chords: CD is convex in CL, and chords over the alpha
@@ -165,7 +277,8 @@ def sweep_aero(s: Session, arm_ft: float) -> dict[str, np.ndarray]:
     # rectangular table: CL range common to all Mach numbers
     full = ~np.any(np.isnan(cd_tab), axis=0)
     if not full.any():
-        raise RuntimeError(f"{s.name}: no lift-coefficient range is trimmable at every Mach number")
+        raise IdentificationError(s.name, "the trimmed polar", f"M {mach_grid[0]:.2f} to {mach_grid[-1]:.2f}",
+                                  "no lift-coefficient range is trimmable at every Mach number")
     j0, j1 = np.flatnonzero(full)[[0, -1]]
     return {"aero_mach": mach_grid.astype(float), "aero_cl": AERO_CL[j0:j1 + 1].astype(float),
             "aero_cd": cd_tab[:, j0:j1 + 1], "aero_alpha_rad": al_tab[:, j0:j1 + 1],
@@ -181,25 +294,43 @@ class EngineRow:
     ab_fuel_pps: np.ndarray
 
 
-def _mach_cap(name: str, table_end: float) -> float:
-    """Highest Mach identified: the registry's cap (where the data end), else the grid's end."""
-    cap = facts(name).mach_cap
-    return table_end if cap is None else cap
+@dataclass(frozen=True)
+class Grids:
+    """The identification grids inside a Domain: Mach of the polar and of the engine, engine altitudes [ft]."""
+
+    aero_mach: np.ndarray
+    engine_mach: np.ndarray
+    engine_altitude_ft: np.ndarray
+
+    @classmethod
+    def inside(cls, domain: Domain) -> "Grids":
+        return cls(AERO_MACH[AERO_MACH <= domain.mach_hi + 1e-9], ENG_MACH[ENG_MACH <= domain.mach_hi + 1e-9],
+                   ENG_ALTITUDE_FT[ENG_ALTITUDE_FT * FT_TO_M <= domain.altitude_top_m + 1e-6])
 
 
-def engine_mach(name: str) -> np.ndarray:
-    return ENG_MACH[ENG_MACH <= _mach_cap(name, ENG_MACH[-1]) + 1e-9]
+def domain_of(s: Session) -> Domain:
+    """The identification domain of the session's aircraft (aircraft.envelope), the registry's
+    caps where it has them."""
+    f = facts(s.name)
+    return identification_domain(s.files, f.mach_cap, f.altitude_top_m, float(ENG_MACH[-1]),
+                                 float(ENG_ALTITUDE_FT[-1] * FT_TO_M))
 
 
 def aero_mach(name: str) -> np.ndarray:
-    return AERO_MACH[AERO_MACH <= _mach_cap(name, AERO_MACH[-1]) + 1e-9]
+    """The polar's Mach grid of aircraft `name`."""
+    return Grids.inside(domain_of(Session(name))).aero_mach
+
+
+# Steps between the readings of a settle (Session.settle_engines): the registry's F-4s were
+# identified at 24 (a shorter chunk moves their tables by the settle tolerance, 2e-5); any other
+# aircraft at 12, which halves the engine sweep (it is most of an identification)
+SETTLE_CHUNK_STEPS = {"registered": 24, "other": 12}
 
 
 def _engine_row(args) -> EngineRow:
-    name, h_ft, levers = args
-    mach_grid = engine_mach(name)
+    name, h_ft, levers, mach_grid, top = args
+    chunk = SETTLE_CHUNK_STEPS["registered" if name in AIRCRAFT else "other"]
     s = Session(name)
-    top = dry_lever_max(s)
     thr = np.zeros((len(mach_grid), len(levers)))
     ff = np.zeros_like(thr)
     ab_t = np.full(len(mach_grid), np.nan)
@@ -207,25 +338,41 @@ def _engine_row(args) -> EngineRow:
     for i, mach in enumerate(mach_grid):
         s.set_ic(h_ft * FT_TO_M, float(mach), lever=0.0)
         s.freeze()
-        for j, lv in enumerate(levers):  # ascending: each step spools from the last one
-            s.set_lever(float(lv))
-            s.settle_engines()
-            thr[i, j], ff[i, j] = s.thrust_lbf(), s.fuel_flow_pps()
-        if top < 1.0:
-            s.set_lever(1.0)
-            s.settle_engines()
-            ab_t[i], ab_f[i] = s.thrust_lbf(), s.fuel_flow_pps()
+        try:
+            for j, lv in enumerate(levers):  # ascending: each step spools from the last one
+                s.set_lever(float(lv))
+                s.settle_engines(chunk=chunk)
+                thr[i, j], ff[i, j] = s.thrust_lbf(), s.fuel_flow_pps()
+            if top < 1.0:
+                s.set_lever(1.0)
+                s.settle_engines(chunk=chunk)
+                ab_t[i], ab_f[i] = s.thrust_lbf(), s.fuel_flow_pps()
+        except RuntimeError as e:
+            raise IdentificationError(name, "the engine sweep", f"h {h_ft * FT_TO_M:.0f} m, M {mach:.2f}",
+                                      str(e)) from None
         s.freeze(False)
     return EngineRow(thr, ff, ab_t, ab_f)
 
 
-def sweep_engines(name: str, workers: int = 2, progress=None) -> dict[str, np.ndarray]:
+def _span_failure(name: str, span: np.ndarray, alt_ft: np.ndarray, mach: np.ndarray) -> str | None:
+    """The first (h, M) grid point where the full dry thrust is not above idle, or None."""
+    bad = np.argwhere(span <= 0)
+    if bad.size == 0:
+        return None
+    i, j = bad[0]
+    return f"h {alt_ft[i] * FT_TO_M:.0f} m, M {mach[j]:.2f} (and {len(bad) - 1} more)"
+
+
+def sweep_engines(name: str, workers: int = 2, progress=None, grids: Grids | None = None,
+                  top: float | None = None) -> dict[str, np.ndarray]:
+    """Steady thrust and fuel flow on `grids` (default: the aircraft's domain) up to the dry lever `top`."""
     s = Session(name)
-    top = dry_lever_max(s)
+    grids = grids or Grids.inside(domain_of(s))
+    top = dry_lever_max(s) if top is None else top
     # N2 seeks idle + lever (max - idle) and thrust goes with N2norm^2, so these levers land near
     # the tau grid; the measured tau at each point is used, not this guess.
     levers = top * np.sqrt(ENG_TAU)
-    jobs = [(name, float(h), levers) for h in ENG_ALTITUDE_FT]
+    jobs = [(name, float(h), levers, grids.engine_mach, top) for h in grids.engine_altitude_ft]
     rows: list[EngineRow] = []
     with ProcessPoolExecutor(max_workers=workers) as ex:
         for k, row in enumerate(ex.map(_engine_row, jobs)):
@@ -236,11 +383,14 @@ def sweep_engines(name: str, workers: int = 2, progress=None) -> dict[str, np.nd
     ff = np.stack([r.fuel_pps for r in rows]) * PPS_TO_N_PER_S
     t_idle, t_mil = thr[..., 0], thr[..., -1]
     span = t_mil - t_idle
-    if np.any(span <= 0):
-        raise RuntimeError(f"{name}: maximum dry thrust not above idle somewhere in the grid")
+    where = _span_failure(name, span, grids.engine_altitude_ft, grids.engine_mach)
+    if where is not None:
+        raise IdentificationError(name, "the engine sweep", where, "the full dry thrust is not above idle")
     tau_meas = (thr - t_idle[..., None]) / span[..., None]
     if np.any(np.diff(tau_meas, axis=-1) <= 0):
-        raise RuntimeError(f"{name}: thrust is not increasing with lever everywhere")
+        i, j, _ = np.argwhere(np.diff(tau_meas, axis=-1) <= 0)[0]
+        raise IdentificationError(name, "the engine sweep", f"h {grids.engine_altitude_ft[i] * FT_TO_M:.0f} m, "
+                                  f"M {grids.engine_mach[j]:.2f}", "thrust does not rise with the lever")
     # fuel flow onto the uniform tau grid, per (h, M) point, through the measured tau
     ff_tau = np.empty_like(ff)
     for idx in np.ndindex(*ff.shape[:2]):
@@ -248,7 +398,7 @@ def sweep_engines(name: str, workers: int = 2, progress=None) -> dict[str, np.nd
     tau_of_lever = tau_meas.reshape(-1, len(levers)).mean(axis=0)
     tau_of_lever[0], tau_of_lever[-1] = 0.0, 1.0
     out = {
-        "eng_altitude_m": ENG_ALTITUDE_FT * FT_TO_M, "eng_mach": engine_mach(name).astype(float),
+        "eng_altitude_m": grids.engine_altitude_ft * FT_TO_M, "eng_mach": grids.engine_mach.astype(float),
         "eng_tau": ENG_TAU.astype(float), "eng_thrust_idle_N": t_idle, "eng_thrust_mil_N": t_mil,
         "eng_fuel_flow_N_per_s": ff_tau, "eng_lever": levers, "eng_tau_of_lever": tau_of_lever,
         "eng_tau_spread": tau_meas.reshape(-1, len(levers)).std(axis=0),
@@ -261,14 +411,42 @@ def sweep_engines(name: str, workers: int = 2, progress=None) -> dict[str, np.nd
 
 
 # -- all of it -----------------------------------------------------------------------------------
+PATH_PROBE_MACH = 0.6   # the pitch path is measured here (or at the domain's top Mach, if lower)
+
+
+def measured_pitch_path(s: Session, domain: Domain) -> PitchPath:
+    """The pitch path of the session's aircraft (aircraft.pitch_path), one IdentificationError line
+    for an FCS the harness cannot drive."""
+    mach = min(PATH_PROBE_MACH, domain.mach_hi)
+    try:
+        return measure_path(s, mach, AERO_ALTITUDE_M)
+    except ValueError as e:
+        raise IdentificationError(s.name, "the pitch path", f"M {mach:g}, h {AERO_ALTITUDE_M:g} m",
+                                  str(e).split(": ", 1)[-1]) from None
+
+
 def identify(name: str, workers: int = 2, progress=None) -> RawTables:
+    """Identify aircraft `name` from JSBSim: its tables and their provenance (module docstring)."""
     t0 = time.time()
     s = Session(name)
+    domain = domain_of(s)
+    grids = Grids.inside(domain)
+    # measured on sessions of their own: the sweeps' session sees the same JSBSim history as ever
+    top = dry_lever_max(Session(name))
+    path = measured_pitch_path(Session(name), domain)
+    stages = {"pitch path and throttle map": time.time() - t0}
     arrays = {}
     arrays.update(sweep_atmosphere(s))
     arm = thrust_pitch_arm_ft(s)
-    arrays.update(sweep_aero(s, arm))
-    arrays.update(sweep_engines(name, workers=workers, progress=progress))
+    trimmed = TrimmedSweep(grids.aero_mach, [], [], [])
+    t1 = time.time()
+    # the registry's F-4s keep a full IC at every point: their stored tables were made so, and the
+    # light IC moves their numbers by rounding
+    arrays.update(sweep_aero(s, arm, grids.aero_mach, path, trimmed, light=name not in AIRCRAFT))
+    stages["trimmed polar"] = time.time() - t1
+    t1 = time.time()
+    arrays.update(sweep_engines(name, workers=workers, progress=progress, grids=grids, top=top))
+    stages["engines"] = time.time() - t1
     s.set_ic(AERO_ALTITUDE_M, 0.8)
     weight_lbf = s["inertia/weight-lbs"]
     prov = {
@@ -279,23 +457,80 @@ def identify(name: str, workers: int = 2, progress=None) -> RawTables:
         "weight_lbf": weight_lbf,
         "wing_area_m2": s["metrics/Sw-sqft"] * FT2_TO_M2,
         "thrust_pitch_arm_m": arm * FT_TO_M,
-        "dry_lever_max": dry_lever_max(s),
+        "dry_lever_max": top,
         "date_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "identification_s": round(time.time() - t0, 2),
-        "grids": {
-            "atmosphere_altitude_m": [float(ATM_ALTITUDE_FT[0] * FT_TO_M), float(ATM_ALTITUDE_FT[-1] * FT_TO_M),
-                                      len(ATM_ALTITUDE_FT)],
-            "engine_altitude_m": [float(ENG_ALTITUDE_FT[0] * FT_TO_M), float(ENG_ALTITUDE_FT[-1] * FT_TO_M),
-                                  len(ENG_ALTITUDE_FT)],
-            "engine_mach": [float(arrays["eng_mach"][0]), float(arrays["eng_mach"][-1]), len(arrays["eng_mach"])],
-            "engine_thrust_fraction": [0.0, 1.0, len(ENG_TAU)],
-            "aero_mach": [float(arrays["aero_mach"][0]), float(arrays["aero_mach"][-1]), len(arrays["aero_mach"])],
-            "aero_alpha_deg": [float(AERO_ALPHA_DEG[0]), float(AERO_ALPHA_DEG[-1]), len(AERO_ALPHA_DEG)],
-            "aero_cl": [float(arrays["aero_cl"][0]), float(arrays["aero_cl"][-1]), len(arrays["aero_cl"])],
-            "aero_altitude_m": AERO_ALTITUDE_M,
-        },
+        "grids": _grids_record(arrays, grids),
         "tau_of_lever_spread_max": float(np.max(arrays["eng_tau_spread"])),
+        "domain": domain.as_dict(),
     }
     if name == "F4PM" and DATA_FILE.is_file():
         prov["data_file"] = {"path": DATA_FILE_REL, "sha256": sha256_file(DATA_FILE)}
+    t1 = time.time()
+    prov.update(_measured_envelope_and_pitch(name, RawTables(arrays, prov), trimmed, path))
+    stages["envelope and gains"] = time.time() - t1
+    prov["identification_s"] = round(time.time() - t0, 2)
+    prov["identification_stages_s"] = {k: round(v, 2) for k, v in stages.items()}
     return RawTables(arrays, prov)
+
+
+def _grids_record(arrays: dict, grids: Grids) -> dict:
+    alt = grids.engine_altitude_ft * FT_TO_M
+    return {
+        "atmosphere_altitude_m": [float(ATM_ALTITUDE_FT[0] * FT_TO_M), float(ATM_ALTITUDE_FT[-1] * FT_TO_M),
+                                  len(ATM_ALTITUDE_FT)],
+        "engine_altitude_m": [float(alt[0]), float(alt[-1]), len(alt)],
+        "engine_mach": [float(arrays["eng_mach"][0]), float(arrays["eng_mach"][-1]), len(arrays["eng_mach"])],
+        "engine_thrust_fraction": [0.0, 1.0, len(ENG_TAU)],
+        "aero_mach": [float(arrays["aero_mach"][0]), float(arrays["aero_mach"][-1]), len(arrays["aero_mach"])],
+        "aero_alpha_deg": [float(AERO_ALPHA_DEG[0]), float(AERO_ALPHA_DEG[-1]), len(AERO_ALPHA_DEG)],
+        "aero_cl": [float(arrays["aero_cl"][0]), float(arrays["aero_cl"][-1]), len(arrays["aero_cl"])],
+        "aero_altitude_m": AERO_ALTITUDE_M,
+    }
+
+
+TRIM_LIMIT_MACH_STEP = 0.01
+
+
+def jsbsim_trim_limit(s: Session, model, ref: dict) -> dict:
+    """The slowest level flight JSBSim's own full trim reaches at the reference altitude, stepping
+    down in Mach from the reference point (the model's alpha and lever as the trim's start): its
+    Mach, angle of attack and lift coefficient. JSBSim's trimmer gives up well before the polar's
+    top on some aircraft (the 737 near 8 deg of alpha, where the accelerations at the identified
+    trim are ~1e-2 ft/s^2): above this CL the harness's checks and flights cannot start from a
+    JSBSim trim."""
+    h, last = ref["altitude_m"], None
+    for mach in np.arange(ref["mach"], model.mach_range[0], -TRIM_LIMIT_MACH_STEP):
+        lf = model.level_flight(h, mach)
+        if not bool(lf.feasible):
+            break
+        s.set_ic(h, float(mach), alpha_rad=float(lf.alpha_rad), lever=float(lf.lever))
+        try:
+            s.trim()
+        except RuntimeError:
+            break
+        last = {"altitude_m": h, "mach": float(mach), "alpha_deg": s["aero/alpha-deg"],
+                "lift_coefficient": float(lf.lift_coefficient)}
+    if last is None:
+        raise ValueError(f"{model.name}: JSBSim's trim fails at the reference point h {h:.0f} m, M {ref['mach']:.3f}")
+    return last
+
+
+def _measured_envelope_and_pitch(name: str, raw: RawTables, trimmed: TrimmedSweep, path: PitchPath) -> dict:
+    """The provenance's "envelope" and "pitch" records, measured on the model the tables make."""
+    from .tables import build_model
+
+    model = build_model(raw, name)
+    try:
+        env = measure_envelope(model, trimmed.alpha_range_deg())
+        ref = reference_point(model, env["plan_altitude_max_m"])
+        env["jsbsim_trim"] = jsbsim_trim_limit(Session(name), model, ref)
+        k = static_gain_g_per_unit(model, trimmed, ref)
+        gains = gains_from_static_gain(k, ref["dynamic_pressure_Pa"])
+    except ValueError as e:
+        raise IdentificationError(name, "the envelope and pitch gains", "the identified model", str(e)) from None
+    kind = "surface" if facts(name).pitch_path == "surface" else "direct"
+    pitch = {"path": kind, "fcs_settings": [list(x) for x in facts(name).fcs_settings], **path.as_dict(),
+             "reference_point": ref, "g_per_unit_command": k, "gains": dataclasses.asdict(gains),
+             "how": "static gain of the trimmed polar at the reference point (best theta = 0 level flight), "
+                    "F4PM's gains scaled to it (aircraft.pitch_path)"}
+    return {"envelope": env, "pitch": pitch}

@@ -160,10 +160,19 @@ class AircraftModel:
 
     # -- envelope ---------------------------------------------------------------------------
     @property
-    def altitude_range_m(self) -> tuple[float, float]:
-        """Altitudes covered by every table [m]."""
+    def table_altitude_range_m(self) -> tuple[float, float]:
+        """Altitudes covered by every table [m]: where a flight may go."""
         t = self.tables["thrust_mil_N"]
         return t.lows[0], t.highs[0]
+
+    @property
+    def altitude_range_m(self) -> tuple[float, float]:
+        """Altitudes a plan may use [m]: the tables', below the measured envelope's
+        `plan_altitude_max_m` where the identification recorded one (aircraft.envelope: a margin
+        below the tables' top, so that a flight of the plan's highest point stays inside them)."""
+        lo, hi = self.table_altitude_range_m
+        cap = (self.provenance.get("envelope") or {}).get("plan_altitude_max_m")
+        return lo, hi if cap is None else min(hi, float(cap))
 
     @property
     def mach_range(self) -> tuple[float, float]:

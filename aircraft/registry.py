@@ -8,7 +8,7 @@ the model's gravity, and the JSBSim session starts every flight there, so the tw
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 # Flights start on the equator heading north (JSBSim's WGS84 Earth). The identified gravity
 # removes omega^2 r, the centrifugal relief at this latitude; anywhere else it would be
@@ -44,14 +44,29 @@ class PitchGains:
 
 @dataclass(frozen=True)
 class AircraftFacts:
-    """What the harness knows about one aircraft before identifying it."""
+    """What the harness knows about one aircraft before flying it.
+
+    The two F-4s are written out in full here. Any other JSBSim jet needs no entry: its envelope,
+    pitch path and gains are measured by `cruise-dash identify` and read back from its tables'
+    provenance (`aircraft.measured`); an entry in OVERRIDES replaces only the fields it sets.
+    A field left None is measured.
+    """
 
     name: str
     description: str
-    in_package: bool              # True: aircraft/<name>/ in this package; False: JSBSim's own data root
-    mach_cap: float | None        # identification stops here (the data end), None: the tables' own end
-    energy_range_m: tuple[float, float] = DEFAULT_ENERGY_RANGE_M
-    pitch_gains: PitchGains = field(default_factory=PitchGains)
+    in_package: bool = False      # True: aircraft/<name>/ in this package; False: JSBSim's or a user's folder
+    mach_cap: float | None = None  # identification stops here (the data end); None: measured
+    altitude_top_m: float | None = None  # the engine tables' top [m]; None: measured
+    energy_range_m: tuple[float, float] | None = None   # the plan's energies [m]; None: measured
+    pitch_gains: PitchGains | None = None               # None: derived from the measured response
+    # how the load-factor loop reaches the elevator: "direct" (the FCS passes fcs/elevator-cmd-norm
+    # to the surface as a static map, measured) or "surface" (a fly-by-wire FCS put into its own
+    # direct mode by `fcs_settings`); None: measured ("direct" where the map is static, else refused)
+    pitch_path: str | None = None
+    fcs_settings: tuple[tuple[str, float], ...] = ()    # properties set once in every session
+    # the range of fcs/elevator-cmd-norm + fcs/pitch-trim-cmd-norm the surface follows (where the
+    # FCS clips it); None: measured (aircraft.pitch_path)
+    elevator_limits: tuple[float, float] | None = None
 
 
 AIRCRAFT: dict[str, AircraftFacts] = {
@@ -60,27 +75,51 @@ AIRCRAFT: dict[str, AircraftFacts] = {
         description="F-4 point-mass data of Bryson, Desai & Hoffman (1969) as a JSBSim aircraft",
         in_package=True,
         mach_cap=1.8,             # the published data end at M 1.8; JSBSim's tables clamp beyond
+        altitude_top_m=18288.0,   # 60,000 ft: the identification grid's top
+        energy_range_m=DEFAULT_ENERGY_RANGE_M,
+        pitch_gains=PitchGains(),
+        pitch_path="direct",
+        elevator_limits=(-1.0, 1.0),   # its FCS clips command + trim at +-1
     ),
     "F4N": AircraftFacts(
         name="F4N",
         description="JSBSim's own F-4 (Aeromatic airframe, J79 turbines)",
-        in_package=False,
-        mach_cap=None,
+        mach_cap=2.0,             # the identification grid's end
+        altitude_top_m=18288.0,   # 60,000 ft: the grid's top (the J79's tables hold their 50,000 ft column above)
+        energy_range_m=DEFAULT_ENERGY_RANGE_M,
         # F4N cruises at 13.5 km (qbar ~8 kPa) and was tuned there
         pitch_gains=PitchGains(ki_n=0.1, path_q_ref_Pa=8000.0),
+        pitch_path="direct",
+        elevator_limits=(-1.0, 1.0),   # its FCS clips command + trim at +-1
     ),
 }
 DEFAULT_AIRCRAFT = "F4PM"
+# the harness's own aircraft: `--aircraft all`, the regression baselines
 AIRCRAFT_NAMES: tuple[str, ...] = tuple(AIRCRAFT)
+
+# Partial entries for JSBSim's own aircraft: only what cannot be measured.
+OVERRIDES: dict[str, AircraftFacts] = {
+    "f16": AircraftFacts(
+        name="f16",
+        description="JSBSim's F-16 (fly-by-wire), flown with its FCS's own direct-elevator override",
+        # its FCS integrates the stick into a g and pitch-rate command; fcs/fbw-override = 1 is the
+        # FCS's own switch that passes stick + trim (clipped to -1..0.44) straight to the elevator
+        pitch_path="surface",
+        fcs_settings=(("fcs/fbw-override", 1.0),),
+    ),
+}
+PITCH_PATHS = ("direct", "surface")
 
 
 class UnknownAircraftError(ValueError):
-    """An aircraft name the registry does not hold."""
+    """An aircraft name that names no aircraft the harness can find."""
 
 
 def facts(name: str) -> AircraftFacts:
-    """The registry entry of `name`; an unknown name raises UnknownAircraftError naming the allowed ones."""
-    try:
+    """The facts of `name`: the registry's entry, else what its identification measured with the
+    OVERRIDES entry's fields on top; an unknown name raises UnknownAircraftError (one line)."""
+    if name in AIRCRAFT:
         return AIRCRAFT[name]
-    except KeyError:
-        raise UnknownAircraftError(f"unknown aircraft {name!r}; allowed: {', '.join(AIRCRAFT_NAMES)}") from None
+    from .measured import measured_facts  # reads the stored tables' provenance (and the catalog)
+
+    return measured_facts(name, OVERRIDES.get(name))

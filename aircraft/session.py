@@ -1,8 +1,10 @@
-"""One JSBSim session set-up for any aircraft folder (F4PM in this package, F4N in JSBSim's).
+"""One JSBSim session set-up for any aircraft folder (F4PM in this package, F4N and the other
+JSBSim aircraft in JSBSim's data root, a user's folder: `aircraft.catalog`).
 
 Every trap of notes/jsbsim.md is handled here once: gear up before anything else, latitude and
 longitude before Mach, engines started at the commanded lever, tank refilled, and the airframe
-frozen for measurements. Callers never repeat this set-up.
+frozen for measurements. Callers never repeat this set-up. The aircraft XML is loaded as it is
+but for its sockets and data logs (`strip_io`), which are taken out of the loaded copy only.
 """
 from __future__ import annotations
 
@@ -13,12 +15,14 @@ import re
 import shutil
 import sys
 import tempfile
+import xml.parsers.expat
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import jsbsim
 
+from .catalog import aircraft_folder
 from .registry import (
     AIRCRAFT_NAMES,
     DEFAULT_AIRCRAFT,
@@ -33,7 +37,6 @@ KELVIN_TO_RANKINE = 1.8
 _EMPTY_WEIGHT = re.compile(r'(<emptywt\s+unit="LBS"\s*>)\s*([0-9.eE+-]+)\s*(</emptywt>)')
 
 _LIBC = ctypes.CDLL(None)  # the process's C library: fflush(NULL) flushes every stdio stream
-PACKAGE_AIRCRAFT_DIR = Path(__file__).resolve().parent
 KNOWN_AIRCRAFT = AIRCRAFT_NAMES  # re-exported for callers of the session
 DT_S = 1.0 / 120.0
 _FREEZE_PROPS = (
@@ -69,10 +72,43 @@ def jsbsim_prints_to_stderr():
 
 
 def aircraft_dir(name: str) -> Path:
-    """Folder holding `<name>/<name>.xml`: this package for F4PM, JSBSim's data root otherwise."""
-    if facts(name).in_package:
-        return PACKAGE_AIRCRAFT_DIR / name
-    return Path(jsbsim.get_default_root_dir()) / "aircraft" / name
+    """Folder holding `<name>/<name>.xml` (`aircraft.catalog.aircraft_folder`)."""
+    return aircraft_folder(name)
+
+
+# JSBSim's I/O elements, children of <fdm_config>: a socket (<input port=...>, which binds a TCP
+# port in every session) and data logs (<output ...>, which write files as the aircraft flies)
+_IO_ELEMENTS = ("input", "output")
+
+
+def strip_io(text: str) -> str:
+    """The aircraft XML `text` without its top-level <input> and <output> elements (sockets and
+    data logs), byte for byte otherwise. Component <input>/<output> inside the FCS are deeper in the
+    tree and stay."""
+    data = text.encode()
+    spans: list[tuple[int, int]] = []
+    depth, start = 0, -1
+    parser = xml.parsers.expat.ParserCreate()
+
+    def begin(tag, _attrs):
+        nonlocal depth, start
+        depth += 1
+        if depth == 2 and tag in _IO_ELEMENTS:
+            start = parser.CurrentByteIndex
+
+    def end(tag):
+        nonlocal depth, start
+        if depth == 2 and tag in _IO_ELEMENTS and start >= 0:
+            at = parser.CurrentByteIndex
+            spans.append((start, data.index(b">", at) + 1))
+            start = -1
+        depth -= 1
+
+    parser.StartElementHandler, parser.EndElementHandler = begin, end
+    parser.Parse(data, True)
+    for a, b in reversed(spans):
+        data = data[:a] + data[b:]
+    return data.decode()
 
 
 def sha256_file(path: Path) -> str:
@@ -111,6 +147,11 @@ class AircraftFiles:
         systems = referenced("system", "Systems", "systems", False)
         return cls(name, folder, xml, engines, systems)
 
+    def has_io(self) -> bool:
+        """True if the aircraft XML holds sockets or data logs (`strip_io` changes it)."""
+        text = self.aircraft_xml.read_text()
+        return strip_io(text) != text
+
     def hashes(self) -> dict[str, str]:
         files = [self.aircraft_xml, *self.engine_xmls, *self.system_xmls]
         return {f"{p.parent.name}/{p.name}": sha256_file(p) for p in files}
@@ -138,11 +179,13 @@ class AircraftChanges:
 
     @property
     def none(self) -> bool:
-        """True when the aircraft is loaded as it is."""
+        """True when the aircraft is loaded as it is (its sockets and data logs aside)."""
         return not self.extra_weight_lbf and not self.systems
 
     def apply(self, text: str, source: Path) -> str:
-        """The aircraft XML `text` (read from `source`, named in errors) with the changes made."""
+        """The aircraft XML `text` (read from `source`, named in errors) with the changes made and
+        its sockets and data logs taken out (`strip_io`)."""
+        text = strip_io(text)
         if self.extra_weight_lbf:
             if len(_EMPTY_WEIGHT.findall(text)) != 1:
                 raise RuntimeError(f"{source}: expected one <emptywt unit=\"LBS\">, cannot change the weight")
@@ -207,7 +250,7 @@ class Session:
         if (folder / "Systems").is_dir():
             fdm.set_systems_path(str(folder / "Systems"))
         self.changes = changes or AircraftChanges()
-        if not self.changes.none:
+        if not self.changes.none or self.files.has_io():
             loaded = load_modified(fdm, self.files, self.changes)
         else:
             fdm.set_aircraft_path(str(folder.parent))
@@ -218,6 +261,7 @@ class Session:
         fdm.set_dt(dt_s)
         # steady wind along the flight heading (m/s, + tail), applied by every set_ic
         self.tailwind_m_s = 0.0
+        self.last_ic: tuple[float, float] | None = None   # (altitude m, Mach) of the last set_ic
         self.fdm = fdm
         self.dt_s = dt_s
         self.n_engines = int(fdm.get_propulsion().get_num_engines())
@@ -226,6 +270,8 @@ class Session:
         while self._pm.hasNode(f"propulsion/tank[{self.n_tanks}]/contents-lbs"):
             self.n_tanks += 1
         self.tank_full_lbs = [fdm[f"propulsion/tank[{i}]/contents-lbs"] for i in range(self.n_tanks)]
+        for prop, value in facts(name).fcs_settings:
+            fdm[prop] = value
         self._gear_up()
 
     # -- property access --------------------------------------------------------------------
@@ -263,8 +309,12 @@ class Session:
 
     def set_ic(self, altitude_m: float, mach: float, alpha_rad: float = 0.0,
                gamma_rad: float = 0.0, lever: float | list[float] = 0.0,
-               elevator_cmd_norm: float | None = None) -> None:
-        """Initial conditions in the order JSBSim needs, engines running at `lever`, tank full."""
+               elevator_cmd_norm: float | None = None, settle_actuators: bool = False) -> None:
+        """Initial conditions in the order JSBSim needs, engines running at `lever`, tank full.
+
+        `settle_actuators`: run the IC with JSBSim's trim status set, under which the FCS's
+        actuators and kinematic elements reach their commands at once (FGActuator, FGKinemat), so
+        that a surface behind one is where its command puts it in the same IC."""
         f = self.fdm
         self._gear_up()
         f["ic/lat-geod-deg"] = FLIGHT_LATITUDE_DEG
@@ -291,10 +341,37 @@ class Session:
         f["fcs/elevator-cmd-norm"] = 0.0 if elevator_cmd_norm is None else elevator_cmd_norm
         self.refill()
         f["propulsion/set-running"] = -1
-        with jsbsim_prints_to_stderr():
-            ok = f.run_ic()
+        if settle_actuators:
+            f.set_trim_status(True)
+        try:
+            with jsbsim_prints_to_stderr():
+                ok = f.run_ic()
+        finally:
+            if settle_actuators:
+                f.set_trim_status(False)
         if not ok:
             raise RuntimeError(f"JSBSim run_ic failed at h={altitude_m} m, M={mach}")
+        self._gear_up()
+        self.last_ic = (altitude_m, mach)
+
+    def set_attitude_ic(self, alpha_rad: float, elevator_cmd_norm: float, settle_actuators: bool = False) -> None:
+        """An IC that differs from the last `set_ic` only in alpha (gamma still 0) and the elevator
+        command: the same altitude, Mach, wind and engines, and the same forces and moments as a full
+        `set_ic` (tests/test_identification.py), at a fifth of its cost (no engine restart, no
+        position and speed re-set). For sweeps of the aerodynamics, which need no engine."""
+        f = self.fdm
+        f["ic/alpha-rad"] = alpha_rad
+        f["fcs/elevator-cmd-norm"] = elevator_cmd_norm
+        if settle_actuators:
+            f.set_trim_status(True)
+        try:
+            with jsbsim_prints_to_stderr():
+                ok = f.run_ic()
+        finally:
+            if settle_actuators:
+                f.set_trim_status(False)
+        if not ok:
+            raise RuntimeError(f"JSBSim run_ic failed at alpha {alpha_rad} rad, elevator {elevator_cmd_norm}")
         self._gear_up()
 
     def _wind_ic(self, tailwind_m_s: float) -> None:

@@ -47,7 +47,9 @@ def _knots(grid: np.ndarray, spacing: float) -> np.ndarray:
 
 def _greville(knots: np.ndarray) -> np.ndarray:
     n_basis = len(knots) - DEGREE - 1
-    return np.array([knots[i + 1:i + 1 + DEGREE].mean() for i in range(n_basis)])
+    g = np.array([knots[i + 1:i + 1 + DEGREE].mean() for i in range(n_basis)])
+    # the mean of the repeated end knots can round past them (3 x 0.93 / 3 > 0.93): keep it inside
+    return np.clip(g, knots[0], knots[-1])
 
 
 def is_symbolic(*args) -> bool:

@@ -202,7 +202,7 @@ def conditioned_model(model: AircraftModel, conditions: FlightConditions | None)
     """`model` itself at nominal conditions, else a `ConditionedModel` (weight, atmosphere, engine)."""
     if conditions is None or conditions.nominal:
         return model
-    lo, hi = model.altitude_range_m
+    lo, hi = model.table_altitude_range_m
     atm = (measured_atmosphere(model.name, float(conditions.isa_offset_K), float(lo), float(hi))
            if conditions.isa_offset_K else None)
     return ConditionedModel(name=model.name, weight_N=model.weight_N * conditions.weight_factor,

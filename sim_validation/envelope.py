@@ -106,7 +106,7 @@ def time_limit_for(profile: Profile, cycles: int, model) -> float:
 
 def initial_state_failure(model, altitude_m: float, mach: float) -> Failure | None:
     """An "initial-state" failure if (h in m, Mach) lies outside the model's tables, else None."""
-    hmin, hmax = model.altitude_range_m
+    hmin, hmax = model.table_altitude_range_m
     mmin, mmax = model.mach_range
     if hmin <= altitude_m <= hmax and mmin <= mach <= mmax:
         return None
@@ -135,7 +135,7 @@ class Envelope:
 
     def __init__(self, model, *, max_altitude_error_m: float, time_limit_s: float) -> None:
         self.min_altitude_m = MIN_ALTITUDE_M
-        self.max_altitude_m = float(model.altitude_range_m[1])
+        self.max_altitude_m = float(model.table_altitude_range_m[1])
         self.mach_min, self.mach_max = (float(x) for x in model.mach_range)
         self.mach_grid, self.alpha_lo_rad, self.alpha_hi_rad = alpha_limits(model)
         self.cl_top = cl_top_list(model, self.mach_grid)

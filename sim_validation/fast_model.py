@@ -66,7 +66,7 @@ class ApparentWeight:
     ratio reads it (a scalar call of the tables costs 50-70 us, this 5 us)."""
 
     def __init__(self, model) -> None:
-        h0, h1 = model.altitude_range_m
+        h0, h1 = model.table_altitude_range_m
         n = int(round((h1 - h0) / ATMOSPHERE_STEP_M)) + 1
         hs = np.linspace(h0, h1, n)
         self.g = _Grid1(h0, h1, n, model.tables["gravity_m_s2"](hs))
@@ -91,7 +91,7 @@ class FastModel:
 
     def __init__(self, model) -> None:
         self.model = model
-        h0, h1 = model.altitude_range_m
+        h0, h1 = model.table_altitude_range_m
         m0, m1 = model.mach_range
         c0, c1 = model.cl_range
         nh1 = int(round((h1 - h0) / ATMOSPHERE_STEP_M)) + 1

@@ -202,7 +202,8 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     tau0 = lever_of.inverse(nodes.lever)
     loops = _Loops(path=PathController(path_gains), throttle=AutoThrottle(autothrottle_authority(model, h0, m0), tau0),
                    lever=lever_of, tau0=tau0, w_app=ApparentWeight(model), path_q_ref_Pa=pg.path_q_ref_Pa)
-    ls.engage(sess, _weight_ratio(loops.w_app, sess.altitude_m(), sess["velocities/vt-fps"] * FT_TO_M))
+    ls.engage(sess, _weight_ratio(loops.w_app, sess.altitude_m(), sess["velocities/vt-fps"] * FT_TO_M),
+              facts(name).elevator_limits)
     with _gc_paused():
         failure, steps, wall_s = _fly(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_steps)
     return result(failure, rec, steps, wall_s)

@@ -144,10 +144,11 @@ class LoopsAlreadyFlown(RuntimeError):
     """A session whose loop system has flown once: its slew actuator keeps that flight's state."""
 
 
-def engage(sess, weight_ratio: float) -> None:
+def engage(sess, weight_ratio: float, elevator_limits: tuple[float, float] = (-1.0, 1.0)) -> None:
     """Start the loops of a session loaded with `loop_system_xml`, after its trim: the elevator
-    limits from the pitch trim JSBSim's trim left (held in flight), the load-factor command at
-    level flight, the weight ratio W / W_app, every integrator at 0.
+    limits from the pitch trim JSBSim's trim left (held in flight) and the range of command + trim
+    the aircraft's FCS passes to the surface (`elevator_limits`, registry.AircraftFacts), the
+    load-factor command at level flight, the weight ratio W / W_app, every integrator at 0.
 
     The slew actuator cannot be reset from outside (JSBSim re-initialises it only in a trim or
     a model reset), so a session flies its loops once: a second engage raises LoopsAlreadyFlown."""
@@ -155,7 +156,7 @@ def engage(sess, weight_ratio: float) -> None:
     if f[ENGAGED] != 0.0:
         raise LoopsAlreadyFlown(f"{sess.name}: this session's loops have flown; load a new session")
     trim = f["fcs/pitch-trim-cmd-norm"]
-    f[ELEVATOR_MIN], f[ELEVATOR_MAX] = -1.0 - trim, 1.0 - trim
+    f[ELEVATOR_MIN], f[ELEVATOR_MAX] = elevator_limits[0] - trim, elevator_limits[1] - trim
     f[N_CMD] = 1.0
     f[WEIGHT_RATIO] = float(weight_ratio)
     for name in INTEGRATORS:

@@ -370,7 +370,7 @@ def derive_model_channels(history: dict, model) -> None:
         for k in DERIVED:
             history[k] = np.zeros(0)
         return
-    hmin, hmax = model.altitude_range_m
+    hmin, hmax = model.table_altitude_range_m
     mmin, mmax = model.mach_range
     h, mach, thrust = (np.asarray(history[k], float) for k in ("altitude_m", "mach", "thrust_N"))
     # the tables are queried on clipped states only so that a row outside them can be marked: such

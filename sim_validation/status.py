@@ -11,7 +11,7 @@ A report row (or `simulate`'s report) is `ok` only where the flight
   measurement of the plan);
 - has an energy correction (else `no-energy-cost`: the hull has no k at the flown energy);
 - is not dominated by the engine's fuel-flow lag: |lag share| <= `MAX_LAG_SHARE_PP` (else
-  `engine-lag`: the gap is then mostly JSBSim's J79 fuel-flow lag, not the plan).
+  `engine-lag`: the gap is then mostly the fuel-flow lag of JSBSim's engine, named by its file).
 The first rule broken names the status; the reason lists every rule broken.
 
 Altitude-error bounds (m), per guidance law, over the measured cycles, chosen from the quick
@@ -62,6 +62,16 @@ def _cycle_difference(row: dict) -> str:
     return f"energy at {worst_switch[0]} off by {worst_switch[1]:.0f} m"
 
 
+def _engine(row: dict) -> str:
+    """The engine of the row's aircraft as its files name it ("F4N's J79-GE-11A x2")."""
+    name = row.get("aircraft")
+    if not name:
+        return "the aircraft's engine"
+    from aircraft.catalog import engine_label  # only here: the engine files name the engine
+
+    return f"{name}'s {engine_label(name)}"
+
+
 def flight_status(row: dict) -> tuple[str, str | None]:
     """(status, reason or None) of a measured flight from its report row.
 
@@ -101,7 +111,8 @@ def flight_status(row: dict) -> tuple[str, str | None]:
         broken.append((ENGINE_LAG, "no unlagged fuel measured"))
     elif abs(lag) > MAX_LAG_SHARE_PP:
         broken.append((ENGINE_LAG, f"engine fuel-flow lag moves the cost {lag:+.1f} pp "
-                                   f"(> {MAX_LAG_SHARE_PP:.0f} pp): JSBSim's J79 lag, not the plan"))
+                                   f"(> {MAX_LAG_SHARE_PP:.0f} pp): the lag of {_engine(row)} in JSBSim, "
+                                   "not the plan"))
     if not broken:
         return OK, None
     order = {s: i for i, s in enumerate(STATUSES)}

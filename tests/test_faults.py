@@ -96,7 +96,10 @@ PLAN_CASES = [
     ("out-below-file", ["--theta", "0", "--out", "{file}/plan.json"], "is a file, not a folder"),
     ("figures-below-file", ["--theta", "0", "--figures", "{file}/figs"], "is a file, not a folder"),
     ("figures-is-file", ["--theta", "0", "--figures", "{file}"], "not a folder"),
-    ("aircraft-unknown", ["--theta", "0", "--aircraft", "F16"], "invalid choice"),
+    ("aircraft-unknown", ["--theta", "0", "--aircraft", "F16"], "unknown aircraft 'F16' (did you mean f16?)"),
+    ("aircraft-piston", ["--theta", "0", "--aircraft", "c172p"], "is a piston with a propeller thruster"),
+    ("aircraft-not-identified", ["--theta", "0", "--aircraft", "A4"], "cruise-dash identify --aircraft A4"),
+    ("aircraft-folder-missing", ["--theta", "0", "--aircraft", "{tmp}/nowhere/X"], "does not exist"),
     ("option-unknown", ["--theta", "0", "--speed", "9"], "unrecognized"),
     ("theta-missing", [], "required"),
 ]
@@ -142,7 +145,8 @@ IDENTIFY_CASES = [
     ("points-few", ["--check", "--points", "5"], "from 25 to 2000"),
     ("points-many", ["--check", "--points", "100000"], "from 25 to 2000"),
     ("points-without-check", ["--points", "30"], "only with --check"),
-    ("aircraft-unknown", ["--aircraft", "F16"], "invalid choice"),
+    ("aircraft-unknown", ["--aircraft", "F16"], "unknown aircraft 'F16'"),
+    ("aircraft-turboprop", ["--aircraft", "C130"], "with a propeller thruster; allowed: FGTurbine"),
     ("points-word", ["--check", "--points", "x"], "invalid int"),
 ]
 

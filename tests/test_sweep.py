@@ -166,7 +166,7 @@ def test_sweep_through_hand_started_scheduler_and_worker(mc_run, tmp_path, capsy
     (["sweep", "theta", "--theta", "0:10:x"], "N in A:B:N must be an integer"),
     (["sweep", "theta", "--theta", "0,-1"], "--theta"),
     (["sweep", "theta", "--theta", "0", "--methods", "steady,warp"], "--methods"),
-    (["sweep", "theta", "--theta", "0", "--aircraft", "B747"], "--aircraft 'B747' unknown"),
+    (["sweep", "theta", "--theta", "0", "--aircraft", "B-0"], "--aircraft B-0: unknown aircraft 'B-0'"),
     (["sweep", "theta", "--theta", "0", "--workers", "0"], "--workers must be >= 1"),
     (["sweep", "theta", "--theta", "0", "--workers", "2", "--scheduler", "tcp://h:1"], "not allowed with"),
     (["sweep", "theta", "--theta", "0", "--scheduler", "nowhere"], "--scheduler 'nowhere'"),

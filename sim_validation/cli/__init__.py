@@ -12,14 +12,14 @@ import re
 import sys
 from types import ModuleType
 
-from . import cache, identify, plan, simulate, sweep, validate
-from .errors import Interrupted, UsageError
+from . import aircraft, cache, identify, plan, simulate, sweep, validate
+from .errors import Interrupted, RunFailure, UsageError
 
 DESCRIPTION = ("A JSBSim-verified validation harness for cruise-dash optimisation: plan periodic cruise-dash "
                "profiles of an F-4 (steady state, chattering, relaxation and averaging oscillations, the periodic "
                "optimum), fly them in JSBSim and on a point mass, and compare flown and predicted costs.")
 COMMANDS: dict[str, ModuleType] = {"identify": identify, "plan": plan, "simulate": simulate,
-                                   "validate": validate, "sweep": sweep, "cache": cache}
+                                   "validate": validate, "sweep": sweep, "cache": cache, "aircraft": aircraft}
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -101,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except RunFailure as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt as e:
         print(f"interrupted: {e}" if isinstance(e, Interrupted) else "interrupted", file=sys.stderr)
         return 130

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from aircraft import tables
+from aircraft import catalog, tables
 from aircraft.model import AircraftModel
-from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M
+from aircraft.registry import DEFAULT_ENERGY_RANGE_M, UnknownAircraftError
 from planner.plan import METHODS
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
@@ -163,14 +163,22 @@ def flyable_profile(text: str) -> tuple[Profile, AircraftModel]:
         profile = Profile.load(text)
     except ProfileError as e:
         raise UsageError(str(e).splitlines()[0]) from None
-    if profile.aircraft not in AIRCRAFT_NAMES:
-        raise UsageError(f"profile aircraft {profile.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
+    aircraft_name(profile.aircraft, f"profile {text}: aircraft")
     model = load_aircraft(profile.aircraft)
     try:
         check_against(profile, model)
     except ProfileError as e:
         raise UsageError(f"profile {text}: {str(e).splitlines()[0]}") from None
     return profile, model
+
+
+def aircraft_name(text: str, option: str = "--aircraft") -> str:
+    """The aircraft `text` names (a JSBSim aircraft, a registered one, or a folder path:
+    `aircraft.catalog.resolve`), or one UsageError line saying what is wrong and what is allowed."""
+    try:
+        return catalog.resolve(text)
+    except (UnknownAircraftError, catalog.UnsupportedAircraftError) as e:
+        raise UsageError(f"{option} {text}: {e}") from None
 
 
 def load_aircraft(name: str) -> AircraftModel:

@@ -5,11 +5,12 @@ import json
 import sys
 import time
 
-from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
+from aircraft.registry import DEFAULT_AIRCRAFT
 from aircraft.tables import TABLES_DIR, RawTables, build_model, provenance_mismatches
 from sim_validation.progress import Progress
 
-from .errors import UsageError
+from . import args as checks
+from .errors import RunFailure, UsageError
 
 # Trim points of --check: fewer than 25 give no useful error statistics (median and max of a
 # handful); 2000 trims take about a minute of JSBSim (each 3.3 ms plus its settling) and say no more.
@@ -19,8 +20,9 @@ CHECK_SEED = 20261212
 
 def add_arguments(p) -> None:
     """The options of `cruise-dash identify`."""
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=AIRCRAFT_NAMES,
-                   help=f"the JSBSim aircraft to identify (default {DEFAULT_AIRCRAFT})")
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT,
+                   help=f"the JSBSim aircraft to identify: a name (`cruise-dash aircraft list`) or the path of an "
+                        f"aircraft folder NAME holding NAME.xml (default {DEFAULT_AIRCRAFT})")
     p.add_argument("--force", action="store_true", help="re-identify even if stored tables match")
     p.add_argument("--check", action="store_true", help="compare the model with JSBSim trims")
     p.add_argument("--points", type=int, default=None,
@@ -39,8 +41,8 @@ def run(args) -> int:
     if not MIN_POINTS <= args.points <= MAX_POINTS:
         raise UsageError(f"--points {args.points}: must be an integer from {MIN_POINTS} to {MAX_POINTS}")
     from aircraft.check import check_model, summarise  # JSBSim only when identifying or checking
-    from aircraft.identification import identify
-    name = args.aircraft
+    from aircraft.identification import IdentificationError, identify
+    name = checks.aircraft_name(args.aircraft)
     report: dict = {"aircraft": name}
     stale = None
     try:
@@ -56,7 +58,10 @@ def run(args) -> int:
         log(args, f"identifying {name} from JSBSim ({why})")
         bar = Progress(f"identify {name}", quiet=args.json)
         t0 = time.perf_counter()
-        raw = identify(name, progress=bar.update)
+        try:
+            raw = identify(name, progress=bar.update)
+        except IdentificationError as e:
+            raise RunFailure(str(e)) from None
         bar.done()
         raw.save(name)
         report["identification_s"] = round(time.perf_counter() - t0, 2)

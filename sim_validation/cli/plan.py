@@ -11,7 +11,7 @@ from pathlib import Path
 
 from aircraft.fileio import write_json_atomic
 from aircraft.model import AircraftModel
-from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts
+from aircraft.registry import DEFAULT_AIRCRAFT, facts
 from planner import flyable
 from planner.errors import PlanningError
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, model_energy_range_m, plan_figures
@@ -45,13 +45,14 @@ PROFILE_METHODS = {"steady": (), "relaxation": ("relaxation",), "averaging": ("a
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `cruise-dash plan`."""
-    p.add_argument("--aircraft", choices=AIRCRAFT_NAMES, default=DEFAULT_AIRCRAFT,
-                   help=f"identified aircraft model (default {DEFAULT_AIRCRAFT})")
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT,
+                   help=f"identified aircraft model: a name (`cruise-dash aircraft list`) or an aircraft folder's path "
+                        f"(default {DEFAULT_AIRCRAFT})")
     p.add_argument("--theta", required=True,
                    help="time weight: 0, a bare number (N/s), 15.7N/s or 1.6kg/s")
     p.add_argument("--energy-range-km", default=None, metavar="A,B",
                    help=f"specific-energy range in km (default: the aircraft's, {checks.DEFAULT_ENERGY_RANGE_KM} for "
-                        "both F-4s)")
+                        "both F-4s, the measured envelope's for any other)")
     p.add_argument("--n-energies", type=int, default=None,
                    help=f"energies sampled over the range, 3 to {MAX_N_ENERGIES} (default {DEFAULT_N_ENERGIES}, "
                         f"{QUICK_N_ENERGIES} with --quick: validate's plans)")
@@ -122,7 +123,9 @@ def _km(v: float | None) -> float | None:
 def check(args) -> tuple[PlanInputs, AircraftModel]:
     """Every input checked before any work (UsageError); the inputs and the loaded model."""
     theta = checks.theta_N_per_s(args.theta)
-    if args.energy_range_km is None:   # the aircraft's own range (aircraft.registry)
+    args.aircraft = checks.aircraft_name(args.aircraft)
+    if args.energy_range_km is None:   # the aircraft's own range (the registry's, else its measured envelope's)
+        checks.load_aircraft(args.aircraft)   # not identified: the one line that says so
         args.energy_range_km = ",".join(f"{e / 1e3:g}" for e in facts(args.aircraft).energy_range_m)
     e_range = checks.energy_range_m(args.energy_range_km)
     if args.n_energies is None:   # the presets validate plans with, so that both read one cached plan

@@ -88,8 +88,7 @@ def _methods(text: str) -> tuple[str, ...]:
 
 def _checked(args) -> dict:
     """Every check before any work; the settings of the run."""
-    if args.aircraft not in AIRCRAFT_NAMES:
-        raise UsageError(f"--aircraft {args.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
+    args.aircraft = checks.aircraft_name(args.aircraft)
     if args.sim not in SIM_CHOICES:
         raise UsageError(f"--sim {args.sim!r}; allowed: {', '.join(SIM_CHOICES)}")
     if args.workers is not None and args.workers < 1:

@@ -24,7 +24,9 @@ DEFAULT_THETAS = ("0", "1.6kg/s")
 def add_arguments(p) -> None:
     """The options of `cruise-dash validate`."""
     others = ", ".join(n for n in AIRCRAFT_NAMES if n != DEFAULT_AIRCRAFT)
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, help=f"{DEFAULT_AIRCRAFT} (default), {others} or all")
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT,
+                   help=f"{DEFAULT_AIRCRAFT} (default), {others}, all (the two), or any identified JSBSim aircraft by "
+                        "name or folder path (`cruise-dash aircraft list`)")
     p.add_argument("--theta", action="append", default=None,
                    help="time weight with unit, repeatable (default: 0 and 1.6kg/s)")
     p.add_argument("--out", default=None, metavar="DIR",
@@ -55,10 +57,9 @@ def run(args) -> int:
     """Check the inputs, run the pipeline, write and print the report; 1 if any flight failed
     (status `failed`; a flight with a named status such as `engine-lag` or `off-plan` was measured
     and says what its number is, which is not a failure of the run)."""
-    names = list(AIRCRAFT_NAMES) if args.aircraft == "all" else [args.aircraft]
+    names = list(AIRCRAFT_NAMES) if args.aircraft == "all" else [checks.aircraft_name(args.aircraft)]
     for n in names:
-        if n not in AIRCRAFT_NAMES:
-            raise UsageError(f"--aircraft {n!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}, all")
+        checks.load_aircraft(n)   # identified, or the one line that says how
     thetas = [checks.theta_N_per_s(t) for t in args.theta or DEFAULT_THETAS]
     methods = checks.method_list(args.methods)
     if args.workers < 1:
