@@ -11,15 +11,13 @@ import dataclasses
 import json
 
 from .catalog import aircraft_folder
-from .registry import AircraftFacts, PitchGains
+from .registry import TABLES_DIR, AircraftFacts, PitchGains
 
 _DEFAULTS = AircraftFacts(name="", description="")
 
 
 def stored_provenance(name: str) -> dict | None:
     """The provenance record of `name`'s stored tables, or None where it has none."""
-    from .tables import TABLES_DIR
-
     path = TABLES_DIR / f"{name}.json"
     return json.loads(path.read_text()) if path.is_file() else None
 

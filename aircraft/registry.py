@@ -9,6 +9,12 @@ the model's gravity, and the JSBSim session starts every flight there, so the tw
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+
+# Where `cruise-dash identify` stores each aircraft's tables (aircraft.tables re-exports it): named
+# here so that reading an aircraft's measured facts (aircraft.measured, which the planner's imports
+# reach through `facts`) loads no table or JSBSim-session code, which is no part of a plan
+TABLES_DIR = Path(__file__).resolve().parent / "tables"
 
 # Flights start on the equator heading north (JSBSim's WGS84 Earth). The identified gravity
 # removes omega^2 r, the centrifugal relief at this latitude; anywhere else it would be

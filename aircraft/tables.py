@@ -16,12 +16,10 @@ import numpy as np
 
 from .fileio import atomic_path, write_atomic
 from .model import AircraftModel
-from .registry import DEFAULT_AIRCRAFT, FLIGHT_LATITUDE_DEG, facts
+from .registry import DEFAULT_AIRCRAFT, FLIGHT_LATITUDE_DEG, TABLES_DIR, facts
 from .splines import SmoothTable
 
 EARTH_ROTATION_RAD_S = 7.292115e-5  # JSBSim's (WGS84) rotation rate
-
-TABLES_DIR = Path(__file__).resolve().parent / "tables"
 
 # Fine knot spacings of the smooth model. Kinks of the raw tables are rounded over about two
 # spacings, so these set the worst local error against the raw (linear) tables.
