@@ -60,7 +60,8 @@ class AircraftModelLike(PointMassForces, Protocol):
 
     @property
     def altitude_range_m(self) -> tuple[float, float]:
-        """Altitudes every table covers [m]."""
+        """Altitudes a plan may use [m]: inside every table (AircraftModel: below the measured
+        envelope's plan altitude cap where one is recorded)."""
 
     @property
     def mach_range(self) -> tuple[float, float]:
