@@ -14,12 +14,12 @@ import re
 import sys
 from types import ModuleType
 
-from .errors import Interrupted, UsageError
+from .errors import Interrupted, RunFailure, UsageError
 
 DESCRIPTION = ("A JSBSim-verified validation harness for cruise-dash optimisation: plan periodic cruise-dash "
                "profiles of an F-4 (steady state, chattering, relaxation and averaging oscillations, the periodic "
                "optimum), fly them in JSBSim and on a point mass, and compare flown and predicted costs.")
-COMMANDS = ("identify", "plan", "simulate", "validate", "sweep", "cache")   # each a module of this package
+COMMANDS = ("identify", "plan", "simulate", "validate", "sweep", "cache", "aircraft")   # each a module of this package
 
 
 def command_module(name: str) -> ModuleType:
@@ -108,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except RunFailure as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt as e:
         print(f"interrupted: {e}" if isinstance(e, Interrupted) else "interrupted", file=sys.stderr)
         return 130
