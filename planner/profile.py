@@ -30,13 +30,19 @@ and range R_i (m):
 cycle is not this sum: its transient segments carry a finite range, while the zeroth order
 gives them none, so the sum is the finite-transient estimate `predicted_finite_cost_N_per_m`.
 `validate` refuses a profile that breaks any of these rules, with a `ProfileError` that names
-the segment.
+the segment and the field. Each field's type is its annotation here (`float | None` a number or
+null, `list[float]` a list of numbers, `int` an integer, ...), checked for every field of every
+dataclass (`_check_types`), so a field added to the schema is type-checked with it; the unit is
+the field name's suffix (`UNIT_SUFFIXES`). A law's data fields are `LAW_FIELDS[law]`; a field of
+another law must stay empty (null or []), so a profile written for one law and labelled another
+is refused instead of flown with its data ignored.
 """
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field
+import typing
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 from aircraft.fileio import write_atomic
@@ -51,6 +57,16 @@ FORMAT = "cruise-dash-profile/1"    # the JSON's "format" tag; from_dict refuses
 MAX_SEGMENT_RANGE_M = 10_000e3
 # Notes the runners read as numbers (m): a non-numeric one would fail deep inside a flight
 NUMERIC_NOTES = ("settling_range_m",)
+# The unit a field's name ends in (longest suffix first: "_m_s" before "_s" and "_m")
+UNIT_SUFFIXES = (("_N_per_s", "N/s"), ("_N_per_m", "N/m"), ("_m_s", "m/s"), ("_rad", "rad"), ("_m", "m"),
+                 ("_N", "N"), ("_s", "s"))
+# The data each guidance law flies (module docstring); every other data field stays empty
+LAW_FIELDS = {
+    "hold": ("altitude_m", "mach", "thrust_fraction"),
+    "command": ("thrust_fraction", "energy_table_m", "altitude_table_m"),
+    "track": ("range_table_m", "altitude_track_m", "gamma_track_rad", "thrust_fraction_track",
+              "load_factor_track", "energy_m", "speed_track_m_s"),
+}
 
 
 class ProfileError(ValueError):
@@ -67,6 +83,7 @@ class EndCondition:
 
     def validate(self, where: str) -> None:
         """Raise ProfileError (prefixed with `where`) unless the fields fit the type."""
+        _check_types(self, where, "end.")
         if self.type not in END_TYPES:
             raise ProfileError(f"{where}: end type {self.type!r} unknown; allowed: {', '.join(END_TYPES)}")
         if self.type == "range" and not (_finite(self.range_m) and 0 < self.range_m <= MAX_SEGMENT_RANGE_M):
@@ -77,6 +94,11 @@ class EndCondition:
                 raise ProfileError(f"{where}: energy end needs a finite energy_m, got {self.energy_m!r}")
             if self.direction not in (-1, 1):
                 raise ProfileError(f"{where}: energy end needs direction +1 or -1, got {self.direction!r}")
+            if self.range_m is not None:
+                raise ProfileError(f"{where}: an energy end has no range_m (got {self.range_m!r}); leave it null")
+        elif self.energy_m is not None or self.direction != 0:
+            raise ProfileError(f"{where}: a range end has no energy_m or direction (got {self.energy_m!r}, "
+                               f"{self.direction!r}); leave them null and 0")
 
 
 @dataclass
@@ -121,38 +143,24 @@ class Segment:
         return [self.energy_m] * len(self.altitude_track_m)
 
     def validate(self, where: str) -> None:
-        """Raise ProfileError (prefixed with `where`) unless the law, its data, its end condition
-        and a finite, non-negative prediction fit together."""
+        """Raise ProfileError (prefixed with `where`) unless every field has its type, the law, its
+        data, its end condition and a finite, non-negative prediction fit together, and the data
+        fields of the other laws are empty."""
+        _check_types(self, where)
         if self.law not in LAWS:
             raise ProfileError(f"{where}: guidance law {self.law!r} unknown; allowed: {', '.join(LAWS)}")
+        for name in (n for law in LAWS for n in LAW_FIELDS[law] if n not in LAW_FIELDS[self.law]):
+            if getattr(self, name) not in (None, []):
+                raise ProfileError(f"{where}: {name} is not data of the {self.law} law (it flies "
+                                   f"{', '.join(LAW_FIELDS[self.law])}); leave it empty (null or [])")
         self.end.validate(where)
         if self.law == "hold":
-            if not (_finite(self.altitude_m) and self.altitude_m > 0 and _finite(self.mach) and self.mach > 0):
-                raise ProfileError(f"{where}: hold needs altitude_m > 0 and mach > 0")
-            if self.end.type != "range":
-                raise ProfileError(f"{where}: hold ends on range")
+            self._validate_hold(where)
         elif self.law == "command":
-            if not (_finite(self.thrust_fraction) and 0 <= self.thrust_fraction <= 1):
-                raise ProfileError(f"{where}: command needs thrust_fraction in [0, 1]")
-            _check_table(where, "energy_table_m", self.energy_table_m, increasing=True)
-            _check_table(where, "altitude_table_m", self.altitude_table_m, n=len(self.energy_table_m))
-            if self.end.type != "energy":
-                raise ProfileError(f"{where}: command ends on energy")
+            self._validate_command(where)
         else:
-            _check_table(where, "range_table_m", self.range_table_m, increasing=True)
-            n = len(self.range_table_m)
-            for name in ("altitude_track_m", "gamma_track_rad", "thrust_fraction_track"):
-                _check_table(where, name, getattr(self, name), n=n)
-            if self.load_factor_track:
-                _check_table(where, "load_factor_track", self.load_factor_track, n=n)
-            if self.speed_track_m_s:
-                _check_table(where, "speed_track_m_s", self.speed_track_m_s, n=n)
-                if any(not v > 0 for v in self.speed_track_m_s):
-                    raise ProfileError(f"{where}: speed_track_m_s must be > 0")
-            if any(not 0 <= t <= 1 for t in self.thrust_fraction_track):
-                raise ProfileError(f"{where}: thrust_fraction_track leaves [0, 1]")
-            if self.end.type != "range":
-                raise ProfileError(f"{where}: track ends on range")
+            self._validate_track(where)
+        _check_types(self.predicted, where, "predicted.")
         for k in ("fuel_N", "time_s", "range_m"):
             v = getattr(self.predicted, k)
             if not (_finite(v) and v >= 0):
@@ -160,6 +168,47 @@ class Segment:
         if self.predicted.range_m > MAX_SEGMENT_RANGE_M:
             raise ProfileError(f"{where}: predicted range_m {self.predicted.range_m!r} is over the "
                                f"{MAX_SEGMENT_RANGE_M:.0f} m allowed")
+
+    def _validate_hold(self, where: str) -> None:
+        for name in ("altitude_m", "mach"):
+            if not (_finite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ProfileError(f"{where}: hold needs {name} > 0{_unit(name)}, got {getattr(self, name)!r:.40}")
+        # the planned tau of the hold (the autothrottle flies it): optional, a fraction when given
+        if self.thrust_fraction is not None and not (_finite(self.thrust_fraction) and 0 <= self.thrust_fraction <= 1):
+            raise ProfileError(f"{where}: thrust_fraction {self.thrust_fraction!r} leaves [0, 1]")
+        if self.end.type != "range":
+            raise ProfileError(f"{where}: hold ends on range")
+
+    def _validate_command(self, where: str) -> None:
+        if not (_finite(self.thrust_fraction) and 0 <= self.thrust_fraction <= 1):
+            raise ProfileError(f"{where}: command needs thrust_fraction in [0, 1], got {self.thrust_fraction!r:.40}")
+        _check_table(where, "energy_table_m", self.energy_table_m, increasing=True)
+        _check_table(where, "altitude_table_m", self.altitude_table_m, n=len(self.energy_table_m))
+        if self.end.type != "energy":
+            raise ProfileError(f"{where}: command ends on energy")
+
+    def _validate_track(self, where: str) -> None:
+        _check_table(where, "range_table_m", self.range_table_m, increasing=True)
+        n = len(self.range_table_m)
+        for name in ("altitude_track_m", "gamma_track_rad", "thrust_fraction_track"):
+            _check_table(where, name, getattr(self, name), n=n)
+        if self.load_factor_track:
+            _check_table(where, "load_factor_track", self.load_factor_track, n=n)
+        if self.speed_track_m_s:
+            _check_table(where, "speed_track_m_s", self.speed_track_m_s, n=n)
+            if any(not v > 0 for v in self.speed_track_m_s):
+                raise ProfileError(f"{where}: speed_track_m_s must be > 0")
+        # the energy comes from one of them: a frozen energy, or h + V^2 / (2 g0) along the table
+        if (self.energy_m is None) == (not self.speed_track_m_s):
+            raise ProfileError(f"{where}: track needs exactly one of energy_m (a frozen energy) and "
+                               f"speed_track_m_s, got energy_m {self.energy_m!r:.20} and "
+                               f"{len(self.speed_track_m_s)} speeds")
+        if self.energy_m is not None and not (_finite(self.energy_m) and self.energy_m > 0):
+            raise ProfileError(f"{where}: track energy_m must be finite and > 0 (m), got {self.energy_m!r}")
+        if any(not 0 <= t <= 1 for t in self.thrust_fraction_track):
+            raise ProfileError(f"{where}: thrust_fraction_track leaves [0, 1]")
+        if self.end.type != "range":
+            raise ProfileError(f"{where}: track ends on range")
 
 
 @dataclass
@@ -197,11 +246,13 @@ class Profile:
         """The profile itself if it can be flown, else ProfileError naming what is wrong."""
         if not isinstance(self.segments, list) or not self.segments:
             raise ProfileError(f"profile segments must be a non-empty list, got {self.segments!r:.60}")
-        for k in ("aircraft", "method"):
-            if not isinstance(getattr(self, k), str):
-                raise ProfileError(f"profile {k} must be a string, got {getattr(self, k)!r:.60}")
-        if self.tables_sha256 is not None and not isinstance(self.tables_sha256, str):
-            raise ProfileError(f"profile tables_sha256 must be a string, got {self.tables_sha256!r:.60}")
+        if not isinstance(self.notes, dict):
+            raise ProfileError(f"profile notes must be an object (dict), got {self.notes!r:.60}")
+        _check_types(self, "profile")
+        if self.predicted_finite_cost_N_per_m is not None and not (
+                _finite(self.predicted_finite_cost_N_per_m) and self.predicted_finite_cost_N_per_m > 0):
+            raise ProfileError(f"profile predicted_finite_cost_N_per_m must be finite and > 0 (N/m) or null, "
+                               f"got {self.predicted_finite_cost_N_per_m!r}")
         for k in ("theta_N_per_s", "weight_N", "initial_altitude_m", "initial_mach"):
             v = getattr(self, k)
             if not _finite(v) or v < 0 or (k != "theta_N_per_s" and v == 0):
@@ -215,8 +266,6 @@ class Profile:
         return self
 
     def _validate_notes(self) -> None:
-        if not isinstance(self.notes, dict):
-            raise ProfileError(f"profile notes must be an object (dict), got {self.notes!r:.60}")
         for k in NUMERIC_NOTES:
             if k in self.notes and not (_finite(self.notes[k]) and 0 <= self.notes[k] <= MAX_SEGMENT_RANGE_M):
                 raise ProfileError(f"profile notes {k} must be a number in [0, {MAX_SEGMENT_RANGE_M:.0f}] m, "
@@ -233,6 +282,9 @@ class Profile:
     @classmethod
     def from_dict(cls, d: dict) -> "Profile":
         """The validated profile from `to_dict`'s form; ProfileError if malformed or invalid."""
+        if isinstance(d, dict) and "format" not in d and {"steady_state", "chattering"} <= d.keys():
+            raise ProfileError("this is a plan (the JSON of `cruise-dash plan --out`), not a profile; "
+                               "write a profile with `cruise-dash plan --profile METHOD --out FILE`")
         if not isinstance(d, dict) or d.get("format") != FORMAT:
             found = d.get("format") if isinstance(d, dict) else None
             raise ProfileError(f"not a cruise-dash profile (format {found!r}, expected {FORMAT!r})")
@@ -262,26 +314,20 @@ class Profile:
         try:
             d = json.loads(text)
         except json.JSONDecodeError as e:
-            raise ProfileError(f"profile is not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+            raise ProfileError(f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
         except RecursionError:  # the parser's own depth limit, not a programming error
-            raise ProfileError("profile JSON is nested too deeply; a profile is at most 4 levels deep") from None
+            raise ProfileError("JSON nested too deeply; a profile is at most 4 levels deep") from None
         return cls.from_dict(d)
 
     @classmethod
     def load(cls, path: str | Path) -> "Profile":
-        """The validated profile from a JSON file; ProfileError if missing or invalid."""
+        """The validated profile from a JSON file; ProfileError ("profile <path>: ...") if missing
+        or invalid."""
         p = Path(path)
-        if p.is_dir():
-            raise ProfileError(f"profile {p} is a directory; expected a profile JSON file")
-        if not p.is_file():
-            raise ProfileError(f"profile file {p} does not exist")
         try:
-            text = p.read_text(encoding="utf-8")
-        except UnicodeDecodeError as e:
-            raise ProfileError(f"profile {p} is not UTF-8 text ({e.reason} at byte {e.start})") from None
-        except OSError as e:
-            raise ProfileError(f"cannot read profile {p}: {e.strerror}") from None
-        return cls.from_json(text)
+            return cls.from_json(_read_text(p))
+        except ProfileError as e:
+            raise ProfileError(f"profile {p}: {e}") from None
 
     def save(self, path: str | Path) -> None:
         """Validated, then written under a temporary name and renamed when complete."""
@@ -289,8 +335,66 @@ class Profile:
         write_atomic(Path(path), self.to_json() + "\n")
 
 
+def _read_text(p: Path) -> str:
+    if p.is_dir():
+        raise ProfileError("is a directory; expected a profile JSON file")
+    if not p.is_file():
+        raise ProfileError("file does not exist")
+    try:
+        return p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise ProfileError(f"is not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except OSError as e:
+        raise ProfileError(f"cannot be read: {e.strerror}") from None
+
+
 def _finite(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def unit_of(name: str) -> str:
+    """The unit a field's name ends in (`UNIT_SUFFIXES`), "" for a dimensionless one."""
+    return next((u for suffix, u in UNIT_SUFFIXES if name.endswith(suffix)), "")
+
+
+def _unit(name: str) -> str:
+    u = unit_of(name)
+    return f" ({u})" if u else ""
+
+
+# What a value of each annotated type must be, and how a message says it
+_KINDS = {float: (_is_number, "a number"), int: (lambda v: isinstance(v, int) and not isinstance(v, bool),
+                                                   "an integer"),
+          str: (lambda v: isinstance(v, str), "a string"), dict: (lambda v: isinstance(v, dict), "an object")}
+
+
+def _kind(tp) -> tuple[typing.Callable, str]:
+    """(test, description) of a value of the annotated type `tp`."""
+    args = typing.get_args(tp)
+    if type(None) in args:                                  # X | None
+        (inner,) = [a for a in args if a is not type(None)]
+        ok, what = _kind(inner)
+        return (lambda v: v is None or ok(v)), f"{what} or null"
+    if typing.get_origin(tp) is list:
+        ok, what = _kind(args[0])
+        return (lambda v: isinstance(v, list) and all(ok(x) for x in v)), f"a list of {what.split(' ', 1)[1]}s"
+    if tp in _KINDS:
+        return _KINDS[tp]
+    return (lambda v: isinstance(v, tp)), f"an object ({tp.__name__})"
+
+
+def _check_types(obj, where: str, prefix: str = "") -> None:
+    """ProfileError unless every field of the dataclass `obj` holds a value of its annotated type."""
+    hints = typing.get_type_hints(type(obj))
+    for f in fields(obj):
+        ok, what = _kind(hints[f.name])
+        v = getattr(obj, f.name)
+        if not ok(v):
+            raise ProfileError(f"{where}: {prefix}{f.name} must be {what}{_unit(f.name)}, got {v!r:.40}")
 
 
 def _check_table(where, name, values, increasing=False, n=None) -> None:

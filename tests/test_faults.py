@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import errno
+import functools
 import importlib
 import json
 import math
@@ -21,11 +22,22 @@ import time
 import psutil
 import pytest
 from conftest import ROOT, TERMINAL_CLI
+from scipy.integrate import quad
 
 import sim_validation.cli.plan as cli_plan
 from planner.profile import Profile
 from planner.profile_check import check_against
 from sim_validation.cli import main
+
+G0 = 9.80665   # m/s^2, standard gravity (DESIGN 3)
+
+
+@functools.lru_cache(maxsize=1)
+def f4pm():
+    """The stored F4PM model (loaded once per worker)."""
+    from aircraft.tables import load_model
+
+    return load_model("F4PM")
 
 
 def one_error_line(capfd) -> str:
@@ -43,6 +55,8 @@ def leftovers(folder) -> list[str]:
 
 
 # -- plan ---------------------------------------------------------------------------------------
+# the one message of an unknown aircraft name, in every command (issue 35)
+UNKNOWN_AIRCRAFT = "--aircraft '{}': unknown aircraft; allowed: F4PM, F4N (in any case)"
 PLAN_CASES = [
     ("theta-negative", ["--theta", "-1"], ">= 0"),
     ("theta-negative-unit", ["--theta", "-1.6kg/s"], ">= 0"),
@@ -96,7 +110,7 @@ PLAN_CASES = [
     ("out-below-file", ["--theta", "0", "--out", "{file}/plan.json"], "is a file, not a folder"),
     ("figures-below-file", ["--theta", "0", "--figures", "{file}/figs"], "is a file, not a folder"),
     ("figures-is-file", ["--theta", "0", "--figures", "{file}"], "not a folder"),
-    ("aircraft-unknown", ["--theta", "0", "--aircraft", "F16"], "invalid choice"),
+    ("aircraft-unknown", ["--theta", "0", "--aircraft", "F16"], UNKNOWN_AIRCRAFT.format("F16")),
     ("option-unknown", ["--theta", "0", "--speed", "9"], "unrecognized"),
     ("theta-missing", [], "required"),
 ]
@@ -142,7 +156,7 @@ IDENTIFY_CASES = [
     ("points-few", ["--check", "--points", "5"], "from 25 to 2000"),
     ("points-many", ["--check", "--points", "100000"], "from 25 to 2000"),
     ("points-without-check", ["--points", "30"], "only with --check"),
-    ("aircraft-unknown", ["--aircraft", "F16"], "invalid choice"),
+    ("aircraft-unknown", ["--aircraft", "F16"], UNKNOWN_AIRCRAFT.format("F16")),
     ("points-word", ["--check", "--points", "x"], "invalid int"),
 ]
 
@@ -158,7 +172,7 @@ VALIDATE_CASES = [
     ("out-below-file", ["--out", "{file}/run"], "is a file, not a folder"),
     ("out-empty", ["--out", ""], "empty path"),
     ("workers-zero", ["--workers", "0"], ">= 1"),
-    ("aircraft-unknown", ["--aircraft", "F16"], "unknown"),
+    ("aircraft-unknown", ["--aircraft", "F16"], UNKNOWN_AIRCRAFT.format("F16").replace("F4N (", "F4N, all (")),
     ("theta-negative-unit", ["--theta", "-1.6kg/s"], ">= 0"),
 ]
 
@@ -187,26 +201,59 @@ def _seg(d):
     return d["segments"][0]
 
 
-def _as_track(d, h=None):
-    """The steady hold as one level "track" segment at the same energy (a valid profile)."""
+def _level(d) -> tuple[float, float, float]:
+    """(altitude m, speed m/s, specific energy m) of the steady hold in the model's atmosphere."""
     s = _seg(d)
-    from aircraft.tables import load_model
-    a = float(load_model("F4PM").sound_speed_m_s(s["altitude_m"]))
-    e = s["altitude_m"] + (s["mach"] * a) ** 2 / (2 * 9.80665)
+    v = s["mach"] * float(f4pm().sound_speed_m_s(s["altitude_m"]))
+    return s["altitude_m"], v, s["altitude_m"] + v * v / (2 * G0)
+
+
+def _recost(d) -> None:
+    """The top-level predicted cost made the segments' sum again (after a change of theta or of a
+    segment's predictions): only the change itself can then refuse the profile."""
+    segs = [s["predicted"] for s in d["segments"]]
+    cost = sum(p["fuel_N"] + d["theta_N_per_s"] * p["time_s"] for p in segs) / sum(p["range_m"] for p in segs)
+    d["predicted_finite_cost_N_per_m" if d.get("predicted_finite_cost_N_per_m") else "predicted_cost_N_per_m"] = cost
+
+
+def _as_track(d, h=None, speed_table=False, load_factor=False):
+    """The steady hold as one level "track" segment (a valid profile): at its frozen energy, or
+    with a constant speed table; optionally with a load-factor table (n = 1 keeps gamma 0)."""
+    s = _seg(d)
+    h0, v, e = _level(d)
     r = s["end"]["range_m"]
-    s.update(law="track", range_table_m=[0.0, r / 2, r], altitude_track_m=[h or s["altitude_m"]] * 3,
-             gamma_track_rad=[0.0] * 3, thrust_fraction_track=[s["thrust_fraction"]] * 3, energy_m=e,
-             altitude_m=None, mach=None)
+    s.update(law="track", range_table_m=[0.0, r / 2, r], altitude_track_m=[h or h0] * 3,
+             gamma_track_rad=[0.0] * 3, thrust_fraction_track=[s["thrust_fraction"]] * 3,
+             energy_m=None if speed_table else e, speed_track_m_s=[v] * 3 if speed_table else [],
+             load_factor_track=[1.0] * 3 if load_factor else [], altitude_m=None, mach=None, thrust_fraction=None)
+
+
+def _command_law_by_quadrature(h, e_lo, e_hi, tau) -> dict:
+    """Range (m), time (s) and fuel (N) of level flight at altitude h (m) and thrust fraction tau
+    while the energy rises from e_lo to e_hi (m): dR/dE = W / (T cos(alpha) - D), dt = dR / V,
+    dfuel = F dt, by adaptive quadrature (an integration independent of the check's trapezoids)."""
+    model = f4pm()
+
+    def rate(e, what):
+        v = math.sqrt(2 * G0 * (e - h))
+        mach = v / float(model.sound_speed_m_s(h))
+        _, _, excess, _ = model.forces(h, mach, tau, 1.0)
+        dr = float(model.weight_N) / float(excess)
+        return {"range_m": dr, "time_s": dr / v,
+                "fuel_N": dr * float(model.fuel_flow_N_per_s(h, mach, tau)) / v}[what]
+
+    return {k: quad(rate, e_lo, e_hi, args=(k,), epsrel=1e-10)[0] for k in ("range_m", "time_s", "fuel_N")}
 
 
 def _as_command(d, h=None):
-    """The steady hold as a "command" segment rising 100 m of energy along a flat table."""
-    _as_track(d)
+    """The steady hold as a "command" segment at full thrust, its energy rising 200 m along a flat
+    table from the hold's energy, its predictions those of that law (a valid profile)."""
     s = _seg(d)
-    e = s["energy_m"]
-    s.update(law="command", end={"type": "energy", "range_m": None, "energy_m": e + 100.0, "direction": 1},
-             energy_table_m=[e - 100.0, e + 100.0], altitude_table_m=[h or s["altitude_track_m"][0]] * 2,
-             range_table_m=[], altitude_track_m=[], gamma_track_rad=[], thrust_fraction_track=[], energy_m=None)
+    h0, _, e = _level(d)
+    s.update(law="command", end={"type": "energy", "range_m": None, "energy_m": e + 200.0, "direction": 1},
+             energy_table_m=[e, e + 200.0], altitude_table_m=[h or h0] * 2, thrust_fraction=1.0,
+             altitude_m=None, mach=None, predicted=_command_law_by_quadrature(h0, e, e + 200.0, 1.0))
+    _recost(d)
 
 
 def _set(path, value):
@@ -223,7 +270,7 @@ def _scale(path, factor):
         *head, last = path
         for k in head:
             d = d[k]
-        d[last] = d[last] * factor
+        d[last] = [v * factor for v in d[last]] if isinstance(d[last], list) else d[last] * factor
     return f
 
 
@@ -252,18 +299,16 @@ def _fuel(value=None, factor=None, shape=None):
 
 def _as_relaxation(zeroth_factor=1.0, notes=True):
     """The steady profile dressed as a relaxation one: its finite-transient cost the segments' sum,
-    a cycle of +-500 m around its energy in the notes, its zeroth-order cost `zeroth_factor` x the
+    a cycle of +-100 m around its energy in the notes (within the continuity tolerance of the hold's
+    energy, so the notes are the cycle's energies), its zeroth-order cost `zeroth_factor` x the
     finite one (1: a plausible cycle, which the check accepts)."""
     def f(d):
-        from aircraft.tables import load_model
-        s = _seg(d)
-        a = float(load_model("F4PM").sound_speed_m_s(s["altitude_m"]))
-        e = s["altitude_m"] + (s["mach"] * a) ** 2 / (2 * 9.80665)
+        _, _, e = _level(d)
         d["method"] = "relaxation"
         d["predicted_finite_cost_N_per_m"] = d["predicted_cost_N_per_m"]
         d["predicted_cost_N_per_m"] *= zeroth_factor
         if notes:
-            d["notes"].update(E1_m=e - 500.0, E2_m=e + 500.0)
+            d["notes"].update(E1_m=e - 100.0, E2_m=e + 100.0, dE_m=200.0)
     return f
 
 
@@ -281,13 +326,37 @@ PROFILE_CASES = [
     ("range-1e12", _both(_set((*SEG, "predicted", "range_m"), 1e12), _set((*SEG, "end", "range_m"), 1e12)),
      "10000000 m"),
     # class: fuel the model cannot burn (top-level cost kept consistent)
-    ("hold-fuel-1N", _fuel(1.0), "differs from level flight"),
-    ("hold-fuel-x1.05", _fuel(factor=1.05), "within 2%"),
-    ("hold-fuel-x0.9", _fuel(factor=0.9), "differs from level flight"),
-    ("command-fuel-1N", _fuel(1.0, shape=_as_command), "below the least fuel flow"),
-    ("command-fuel-half", _fuel(factor=0.5, shape=_as_command), "below the least fuel flow"),
-    ("track-fuel-1N", _fuel(1.0, shape=_as_track), "differs from the model's fuel along its track"),
-    ("track-fuel-x2", _fuel(factor=2.0, shape=_as_track), "within 5%"),
+    ("hold-fuel-1N", _fuel(1.0), "predicted fuel_N 1 N disagrees with its hold law"),
+    ("hold-fuel-x1.05", _fuel(factor=1.05), "within 2.0%"),
+    ("hold-fuel-x0.9", _fuel(factor=0.9), "fuel level-flight fuel flow x time"),
+    ("command-fuel-1N", _fuel(1.0, shape=_as_command), "predicted fuel_N 1 N disagrees with its command law"),
+    ("command-fuel-half", _fuel(factor=0.5, shape=_as_command), "within 10.0%"),
+    ("command-fuel-x2", _fuel(factor=2.0, shape=_as_command), "disagrees with its command law"),
+    ("track-fuel-1N", _fuel(1.0, shape=_as_track), "predicted fuel_N 1 N disagrees with its track law"),
+    ("track-fuel-x2", _fuel(factor=2.0, shape=_as_track), "within 5.0%"),
+    # class: a segment's range or time against its own law (issue 35)
+    ("hold-end-range-x10", _set((*SEG, "end", "range_m"), 600e3), "end.range_m 600000 m (the range flown) differs "
+     "from predicted range_m 60000 m"),
+    ("hold-time-x1.5", lambda d: (_scale((*SEG, "predicted", "time_s"), 1.5)(d), _recost(d)),
+     "predicted time_s"),
+    ("track-end-range-x10", lambda d: (_as_track(d), _set((*SEG, "end", "range_m"), 600e3)(d)), "end.range_m"),
+    ("track-table-x10", lambda d: (_as_track(d), _scale((*SEG, "range_table_m"), 10.0)(d)), "range_table_m"),
+    ("command-range-x1.3", lambda d: (_as_command(d), _scale((*SEG, "predicted", "range_m"), 1.3)(d), _recost(d)),
+     "predicted range_m"),
+    ("command-tau-cannot-climb", lambda d: (_as_command(d), _set((*SEG, "thrust_fraction"), 0.0)(d)),
+     "the energy cannot rise"),
+    ("track-gamma-not-dh", lambda d: (_as_track(d), _set((*SEG, "gamma_track_rad"), [0.05] * 3)(d)),
+     "altitude_track_m and gamma_track_rad disagree"),
+    ("track-load-factor-x2", lambda d: (_as_track(d, load_factor=True), _set((*SEG, "load_factor_track"),
+                                                                           [2.0] * 3)(d)),
+     "load_factor_track and gamma_track_rad disagree"),
+    # class: thrust fractions on every law (issue 35: a hold's 0.254 typed 2.54 flew ok)
+    ("hold-tau-2.54", _set((*SEG, "thrust_fraction"), 2.54), "thrust_fraction 2.54 leaves [0, 1]"),
+    ("hold-tau-0.0254", _set((*SEG, "thrust_fraction"), 0.0254), "differs from level flight's"),
+    ("command-tau-1.5", lambda d: (_as_command(d), _set((*SEG, "thrust_fraction"), 1.5)(d)),
+     "thrust_fraction in [0, 1]"),
+    ("track-tau-1.5", lambda d: (_as_track(d), _set((*SEG, "thrust_fraction_track"), [1.5] * 3)(d)),
+     "thrust_fraction_track leaves [0, 1]"),
     # class: relaxation zeroth-order cost outside its physical bounds
     ("zeroth-below-chattering", _as_relaxation(0.5), "below the chattering bound"),
     ("zeroth-zero", _as_relaxation(0.0), "below the chattering bound"),
@@ -302,7 +371,7 @@ PROFILE_CASES = [
     ("hash-wrong", _set(("tables_sha256",), "0" * 64), "differs from the F4PM tables"),
     # class: outside the envelope
     ("hold-mach-4", _set((*SEG, "mach"), 4.0), "leaves the F4PM tables"),
-    ("hold-100m", _both(_set((*SEG, "altitude_m"), 100.0), _set(("initial_altitude_m",), 100.0)), "allowed 300"),
+    ("hold-100m", _both(_set((*SEG, "altitude_m"), 100.0), _set(("initial_altitude_m",), 100.0)), "300 to"),
     ("hold-30km", _both(_set((*SEG, "altitude_m"), 30000.0), _set(("initial_altitude_m",), 30000.0)),
      "envelope"),
     ("track-minus-500m", lambda d: _as_track(d, h=-500.0), "envelope"),
@@ -313,7 +382,8 @@ PROFILE_CASES = [
      "outside its command table"),
     # class: discontinuous
     ("hold-after-8.9km-start", _both(_set((*SEG, "altitude_m"), 4000.0)), "starts at h 4000 m"),
-    ("initial-altitude-elsewhere", _scale(("initial_altitude_m",), 0.5), "initial altitude"),
+    ("initial-altitude-elsewhere", _scale(("initial_altitude_m",), 0.5), "initial state"),
+    ("initial-mach-elsewhere", _scale(("initial_mach",), 0.7), "not at the profile's initial state"),
     # class: malformed file
     ("segments-string", _set(("segments",), "x"), "segments must be a non-empty list"),
     ("segments-empty", _set(("segments",), []), "segments must be a non-empty list"),
@@ -330,6 +400,23 @@ PROFILE_CASES = [
     ("format-wrong", _set(("format",), "other/2"), "not a cruise-dash profile"),
     ("field-unknown", _set(("colour",), "red"), "malformed"),
     ("end-missing", lambda d: _seg(d).pop("end"), "must be an object"),
+    # a field of the wrong type names the field and the file (issue 35: "hold needs altitude_m > 0")
+    ("altitude-string", _set((*SEG, "altitude_m"), "8921"), "bad.json: segment 0 (steady): altitude_m must be a "
+     "number or null (m), got '8921'"),
+    ("label-number", _set((*SEG, "label"), 3), "label must be a string"),
+    ("cycles-float", _set(("cycles_default",), 1.0), "cycles_default must be an integer"),
+    ("finite-cost-word", _set(("predicted_finite_cost_N_per_m",), "low"), "predicted_finite_cost_N_per_m must be"),
+    # data of another law: refused, never silently ignored
+    ("hold-with-command-table", _set((*SEG, "energy_table_m"), [1e4, 1.1e4]), "energy_table_m is not data of the "
+     "hold law"),
+    ("track-with-hold-mach", lambda d: (_as_track(d), _set((*SEG, "mach"), 0.8)(d)), "mach is not data of the "
+     "track law"),
+    ("track-energy-and-speeds", lambda d: (_as_track(d, speed_table=True), _set((*SEG, "energy_m"), 1e4)(d)),
+     "exactly one of energy_m"),
+    ("range-end-with-energy", _set((*SEG, "end", "energy_m"), 1e4), "a range end has no energy_m"),
+    ("relaxation-notes-elsewhere", lambda d: (_as_relaxation()(d), d["notes"].update(E1_m=1e4, E2_m=1.2e4)),
+     "are not its cycle's energies"),
+    ("relaxation-dE-wrong", lambda d: (_as_relaxation()(d), d["notes"].update(dE_m=2000.0)), "dE_m"),
 ]
 
 
@@ -381,19 +468,20 @@ def test_simulate_refuses_cycles(cycles, expect, steady_doc, tmp_path, capfd, no
     assert expect in _simulate(path, capfd, "--cycles", cycles)
 
 
-@pytest.mark.parametrize("shape", [None, _as_track, _as_command, _as_relaxation(), _as_relaxation(0.97),
-                                   _fuel(factor=1.015), _fuel(factor=1.04, shape=_as_track)],
-                         ids=["steady", "track", "command", "relaxation", "relaxation-zeroth-below-finite",
-                              "hold-fuel-within-2pc", "track-fuel-within-5pc"])
+@pytest.mark.parametrize("shape", [None, _as_track, lambda d: _as_track(d, speed_table=True, load_factor=True),
+                                   _as_command, _as_relaxation(), _as_relaxation(0.97),
+                                   _fuel(factor=1.015), _fuel(factor=1.04, shape=_as_track),
+                                   _fuel(factor=1.08, shape=_as_command)],
+                         ids=["steady", "track", "track-speed-table", "command", "relaxation",
+                              "relaxation-zeroth-below-finite", "hold-fuel-within-2pc", "track-fuel-within-5pc",
+                              "command-fuel-within-10pc"])
 def test_valid_profiles_pass_the_check(shape, steady_doc):
     """The controls: the untouched profile, its track, command and relaxation forms, and fuels
     within the stated tolerances are accepted."""
-    from aircraft.tables import load_model
-
     d = copy.deepcopy(steady_doc)
     if shape:
         shape(d)
-    check_against(Profile.from_dict(d), load_model("F4PM"))
+    check_against(Profile.from_dict(d), f4pm())
 
 
 def test_a_planned_profiles_refusal_is_checked_once_and_flown_nowhere(steady_doc, tmp_path, monkeypatch, no_flight):
