@@ -57,6 +57,9 @@ FORMAT = "cruise-dash-profile/1"    # the JSON's "format" tag; from_dict refuses
 MAX_SEGMENT_RANGE_M = 10_000e3
 # Notes the runners read as numbers (m): a non-numeric one would fail deep inside a flight
 NUMERIC_NOTES = ("settling_range_m",)
+# A relaxation cycle's notes (m), read by the figures and the status rules and checked against its
+# segments (`planner.profile_check`); every other note is the planner's record, read by no code
+CYCLE_NOTES = ("E1_m", "E2_m", "dE_m")
 # The unit a field's name ends in (longest suffix first: "_m_s" before "_s" and "_m")
 UNIT_SUFFIXES = (("_N_per_s", "N/s"), ("_N_per_m", "N/m"), ("_m_s", "m/s"), ("_rad", "rad"), ("_m", "m"),
                  ("_N", "N"), ("_s", "s"))

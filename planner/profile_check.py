@@ -86,6 +86,9 @@ COMMAND_LAW_REL_TOL = 0.10
 # Fuel (N) below which the relative fuel tolerances are not applied: a coast at tau = 0 burns F4PM's
 # identified idle flow (~3e-4 N/s), ~0.1 N in a few minutes; 0.01 N (1 g) is rounding.
 FUEL_ABS_TOL_N = 0.01
+# How far a relaxation profile's notes dE_m may be from E2_m - E1_m (m): the planner writes E2_m as
+# E1_m + dE_m; 1 m allows values rounded to metres.
+NOTES_SPAN_TOL_M = 1.0
 # Energy points at which a command segment's law is integrated (trapezoid): the planner's tables
 # (PCHIP on a 10 m grid) and this agree to < 1e-5 relative over a few km of energy.
 COMMAND_LAW_POINTS = 401
@@ -315,9 +318,9 @@ def _check_cycle_notes(profile: Profile, ends) -> None:
         raise ProfileError(f"profile notes E1_m {e1:.6g} m and E2_m {e2:.6g} m are not its cycle's energies "
                            f"({lo:.0f} to {hi:.0f} m at the segments' ends); allowed: within {CONTINUITY_TOL_M:g} m")
     de = profile.notes.get("dE_m")
-    if de is not None and not (_is_number(de) and abs(de - (e2 - e1)) <= CONTINUITY_TOL_M):
+    if de is not None and not (_is_number(de) and abs(de - (e2 - e1)) <= NOTES_SPAN_TOL_M):
         raise ProfileError(f"profile notes dE_m {de!r:.30} is not E2_m - E1_m ({e2 - e1:.6g} m); allowed: within "
-                           f"{CONTINUITY_TOL_M:g} m")
+                           f"{NOTES_SPAN_TOL_M:g} m")
 
 
 def _check_zeroth_order(profile: Profile, model: AircraftModel) -> None:

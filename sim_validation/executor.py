@@ -171,18 +171,23 @@ class DaskPool(Pool):
         from distributed import Client, LocalCluster
 
         self._cluster = None
+        self._client = None
         if scheduler:
             self._client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
             self.address = scheduler
         else:
             n = workers or default_workers()
-            # no memory limit: the machine is shared, and Dask would pause or restart workers
-            # on other people's memory use; dashboard on a free port (":0")
-            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                         memory_limit=0, dashboard_address=":0", silence_logs=logging.ERROR,
-                                         host="127.0.0.1")
-            self._client = Client(self._cluster, set_as_default=False)
-            self._client.register_plugin(_quiet_plugin())
+            try:
+                # no memory limit: the machine is shared, and Dask would pause or restart workers
+                # on other people's memory use; dashboard on a free port (":0")
+                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                             memory_limit=0, dashboard_address=":0", silence_logs=logging.ERROR,
+                                             host="127.0.0.1")
+                self._client = Client(self._cluster, set_as_default=False)
+                self._client.register_plugin(_quiet_plugin())
+            except BaseException:    # Ctrl-C while the cluster starts: none of its processes outlives us
+                self.close(cancel=True)
+                raise
         info = self._client.scheduler_info(n_workers=-1)
         self.workers = len(info["workers"])
         link = self._client.dashboard_link
@@ -206,14 +211,26 @@ class DaskPool(Pool):
         return set(done)
 
     def close(self, cancel: bool = False) -> None:
+        """Close the client (and the LocalCluster); with `cancel` (an exception is unwinding, Ctrl-C
+        included) the tasks in flight are cancelled first and a shutdown that fails or times out
+        is passed over: what is left of our processes is stopped, and the exception that is
+        unwinding stays the one reported."""
         procs = _children() if self._cluster is not None else []
         t0 = time.monotonic()
-        try:
+        steps = []
+        if self._client is not None:
             if cancel:
-                self._client.cancel(list(self._client.futures.values()), force=True)
-            self._client.close(timeout=CLOSE_TIMEOUT_S)
-            if self._cluster is not None:
-                self._cluster.close(timeout=CLOSE_TIMEOUT_S)
+                steps.append(lambda: self._client.cancel(list(self._client.futures.values()), force=True))
+            steps.append(lambda: self._client.close(timeout=CLOSE_TIMEOUT_S))
+        if self._cluster is not None:
+            steps.append(lambda: self._cluster.close(timeout=CLOSE_TIMEOUT_S))
+        try:
+            for step in steps:
+                try:
+                    step()
+                except Exception:
+                    if not cancel:
+                        raise
         finally:
             # a worker busy in a JSBSim flight or an IPOPT solve does not answer the nanny at
             # once: whatever of our processes is left after the cluster's own shutdown is stopped

@@ -8,25 +8,34 @@ A sweep is plan tasks and flight tasks with deterministic ids:
 - a flight task flies one saved profile in one simulator under optional `FlightConditions`
   (`pipeline.fly_one`, the recording as `validate` makes it) and gives one row (`kind`
   "flight").
-Every finished task's rows are appended to `DIR/results.jsonl` as they arrive (one strict-JSON
-line each, flushed and fsynced), by the driver only, so a task Dask reruns after a worker died is
-written once. `--resume` reads the file back: a task whose id is there is not run again, and a
-plan whose rows and profiles are there is not re-planned. A torn last line (the process killed
-mid-write) is dropped on reading. A task whose worker died more often than Dask allows is a
-failed row naming that; a flight that fails is `fly_one`'s failed row; a method the planner
-cannot plan is a plan row with its named error. Anything else is a programming error and stops
-the sweep (what finished is on disk: resume it).
+The driver's memory does not grow with the sweep: tasks are made one at a time from lazy streams
+(`TaskStream`) as a bounded window of them is in flight (`run_tasks`, `window` tasks: two per
+worker by default), and the rows are not kept: every finished task's rows are appended to
+`DIR/results.jsonl` as they arrive (one strict-JSON line each, flushed and fsynced), by the driver
+only, so a task Dask reruns after a worker died is written once; the log keeps only the rows' ids
+(8 bytes each, `TaskIds`) and the few plan rows. `--resume` reads the file back: a task whose id
+is there is not run again, and a plan whose rows and profiles are there is not re-planned; a
+resume whose inputs differ from the sweep's recorded ones (`DIR/sweep.json`, `check_resume`) is
+refused, naming the field. A torn last line (the process killed mid-write) is dropped on reading.
+A task whose worker died more often than Dask allows is a failed row naming that; a flight that
+fails is `fly_one`'s failed row; a method the planner cannot plan is a plan row with its named
+error. Anything else is a programming error and stops the sweep (what finished is on disk:
+resume it).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import time
-from collections.abc import Callable
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from aircraft.fileio import strict_json
+import numpy as np
+
+from aircraft.fileio import strict_json, write_json_atomic
 from aircraft.registry import facts
 from aircraft.units import G0_M_PER_S2
 from planner.plan import METHODS
@@ -36,6 +45,12 @@ from .conditions import FlightConditions
 from .pipeline import WAIT_TIMEOUT_S, FlightJob, PlanJob, PlannedProfile, fly_one, plan_one
 
 RESULTS_NAME = "results.jsonl"
+# The fields of a row the sweeps' summaries and figures read (sweep_mc, sweep_theta): the report
+# holds these of every row, not the whole rows (tests/test_sweep.py checks the summaries agree)
+REPORT_FIELDS = ("task_id", "kind", "status", "method", "sim", "theta_N_per_s", "sample",
+                 "cost_pred_N_per_km", "cost_sim_corrected_N_per_km", "gap_pct", "weight_factor", "isa_offset_K",
+                 "tailwind_m_s", "fuel_pred_N_per_km", "time_pred_s_per_km", "speed_pred_m_s", "fuel_sim_N_per_km",
+                 "time_sim_s_per_km", "speed_sim_m_s")
 SIMULATORS = ("jsbsim", "pointmass")
 # methods a sweep can ask for: steady state, the chattering bound (planned only: no profile),
 # and the planner's oscillation methods (periodic joins when the planner has it)
@@ -53,50 +68,171 @@ def safe_name(task_id: str) -> str:
     return "".join(c if c.isalnum() or c in "-." else "_" for c in task_id)
 
 
+class TaskIds:
+    """A set of task ids held as 8-byte blake2b digests: a sorted array, with the ids added since
+    the last merge in a small Python set (merged every MERGE_EVERY). A 100,000-sample Monte Carlo
+    of 8 flights each holds 6.4 MB of them instead of ~130 MB of strings; two of 10^6 ids share a
+    digest with probability ~3e-8."""
+
+    MERGE_EVERY = 50_000
+
+    def __init__(self) -> None:
+        self._sorted = np.zeros(0, np.uint64)
+        self._new: set[int] = set()
+
+    @staticmethod
+    def _digest(task_id: str) -> int:
+        return int.from_bytes(hashlib.blake2b(task_id.encode(), digest_size=8).digest(), "little")
+
+    def add(self, task_id: str) -> None:
+        self._new.add(self._digest(task_id))
+        if len(self._new) >= self.MERGE_EVERY:
+            self._sorted = np.union1d(self._sorted, np.fromiter(self._new, np.uint64, len(self._new)))
+            self._new.clear()
+
+    def __contains__(self, task_id: str) -> bool:
+        d = self._digest(task_id)
+        if d in self._new:
+            return True
+        i = int(np.searchsorted(self._sorted, np.uint64(d)))
+        return i < len(self._sorted) and int(self._sorted[i]) == d
+
+    def __len__(self) -> int:
+        return len(self._sorted) + len(self._new)
+
+
 class ResultsLog:
-    """DIR/results.jsonl: one JSON line per finished task row, appended and synced as they come."""
+    """DIR/results.jsonl: one JSON line per finished task row, appended and synced as they come.
+    Only the rows' ids (`ids`) and the plan rows (`plan_rows`, a few per sweep: a finished plan's
+    flights are made from them) stay in memory; `rows()` reads the file again."""
 
     def __init__(self, out_dir: Path) -> None:
         self.path = Path(out_dir) / RESULTS_NAME
-        self.rows: dict[str, dict] = {}
+        self.ids = TaskIds()
+        self.plan_rows: dict[str, dict] = {}
 
-    def load(self) -> dict[str, dict]:
-        """The rows on disk by task id. A torn LAST line (a kill mid-write) is cut off the file; a
-        bad line anywhere else is a corrupt file (ValueError naming the line), never a silent cut
-        of the finished rows after it."""
-        self.rows = {}
+    def load(self) -> ResultsLog:
+        """Read the ids and plan rows on disk, line by line. A torn LAST line (a kill mid-write)
+        is cut off the file; a bad line anywhere else is a corrupt file (ValueError naming the
+        line), never a silent cut of the finished rows after it."""
+        self.ids, self.plan_rows = TaskIds(), {}
         if not self.path.exists():
-            return self.rows
-        text = self.path.read_bytes()
-        lines = text.splitlines(keepends=True)
-        good = 0
-        for k, line in enumerate(lines, start=1):
-            try:
-                row = json.loads(line) if line.endswith(b"\n") else None
-            except json.JSONDecodeError:
-                row = None
-            if row is None or not isinstance(row, dict) or "task_id" not in row:
-                if k == len(lines):
-                    break
-                raise ValueError(f"{self.path}: line {k} is not a result row; only the last line may be "
-                                 "torn (by a kill); mend or remove the file")
-            self.rows[row["task_id"]] = row
-            good += len(line)
-        if good < len(text):
+            return self
+        good, torn = 0, None
+        with open(self.path, "rb") as f:
+            for k, line in enumerate(f, start=1):
+                if torn is not None:
+                    raise ValueError(f"{self.path}: line {torn} is not a result row; only the last line may be "
+                                     "torn (by a kill); mend or remove the file")
+                row = _row(line)
+                if row is None:
+                    torn = k
+                    continue
+                self._remember(row)
+                good += len(line)
+        if torn is not None:
             with open(self.path, "r+b") as f:
                 f.truncate(good)
-        return self.rows
+        return self
 
     def append(self, row: dict) -> None:
         """Write one row as a line, flushed and fsynced; a task id already written is not rewritten."""
-        if row["task_id"] in self.rows:
+        if row["task_id"] in self.ids:
             return
         line = json.dumps(strict_json(row), allow_nan=False) + "\n"
         with open(self.path, "a") as f:
             f.write(line)
             f.flush()
             os.fsync(f.fileno())
-        self.rows[row["task_id"]] = row
+        self._remember(row)
+
+    def _remember(self, row: dict) -> None:
+        self.ids.add(row["task_id"])
+        if row.get("kind") == "plan":
+            self.plan_rows[row["task_id"]] = row
+
+    def rows(self, keys: tuple[str, ...] | None = None) -> Iterator[dict]:
+        """Every row on disk, read one line at a time (a torn last line skipped); with `keys`,
+        only those fields of each (the summaries' REPORT_FIELDS: a tenth of a row's size)."""
+        if not self.path.exists():
+            return
+        with open(self.path, "rb") as f:
+            for line in f:
+                row = _row(line)
+                if row is not None:
+                    yield row if keys is None else {k: row[k] for k in keys if k in row}
+
+    def by_task_id(self) -> RowsByTaskId:
+        """The rows on disk in task-id order, read again from the file at each iteration."""
+        return RowsByTaskId(self.path)
+
+
+class RowsByTaskId:
+    """The rows of a results file in task-id order without holding them: (task id, offset) of each
+    line (~200 bytes a row), each row read back from its offset as it is iterated; re-iterable."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        index = []
+        if path.exists():
+            with open(path, "rb") as f:
+                offset = 0
+                for line in f:
+                    row = _row(line)
+                    if row is not None:
+                        index.append((row["task_id"], offset))
+                    offset += len(line)
+        self._offsets = [off for _, off in sorted(index)]
+
+    def __len__(self) -> int:
+        return len(self._offsets)
+
+    def __iter__(self) -> Iterator[dict]:
+        with open(self.path, "rb") as f:
+            for off in self._offsets:
+                f.seek(off)
+                yield json.loads(f.readline())
+
+
+def _row(line: bytes) -> dict | None:
+    """The result row a line holds, or None if it is torn or not a row."""
+    try:
+        row = json.loads(line) if line.endswith(b"\n") else None
+    except json.JSONDecodeError:
+        return None
+    return row if isinstance(row, dict) and "task_id" in row else None
+
+
+# -- the inputs a sweep was started with, for --resume ---------------------------------------------
+INPUTS_NAME = "sweep.json"
+
+
+def record_inputs(out_dir: Path, inputs: dict) -> None:
+    """DIR/sweep.json: the inputs a new sweep was started with (atomically)."""
+    write_json_atomic(Path(out_dir) / INPUTS_NAME, {"inputs": inputs})
+
+
+def check_resume(out_dir: Path, inputs: dict) -> None:
+    """ValueError naming the first field in which `inputs` differ from the recorded ones (a
+    resume must run the sweep that was started, or it mixes two sweeps' rows in one file)."""
+    path = Path(out_dir) / INPUTS_NAME
+    try:
+        recorded = json.loads(path.read_text())["inputs"]
+    except FileNotFoundError:
+        raise ValueError(f"--resume: {out_dir} has no {INPUTS_NAME} (the inputs of its sweep, written since "
+                         "cruise-dash checks them); its rows cannot be matched to these inputs: start a new "
+                         "--out") from None
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise ValueError(f"--resume: {path} is not a sweep's inputs record; start a new --out") from None
+    for k in sorted(set(recorded) | set(inputs)):
+        if recorded.get(k) != inputs.get(k):
+            raise ValueError(f"--resume: {k} {_short(inputs.get(k))} differs from the sweep in {out_dir} "
+                             f"({k} {_short(recorded.get(k))}, {path}); allowed: the same inputs, or another --out")
+
+
+def _short(v) -> str:
+    text = json.dumps(v)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 # -- plan tasks ---------------------------------------------------------------------------------
@@ -223,12 +359,42 @@ def flight_task(job: SweepFlightJob) -> dict:
 @dataclass
 class Task:
     """One unit of work: `fn(arg)` in a worker; `done(result)` in the driver gives the rows to
-    log and the follow-up tasks."""
+    log and the follow-up tasks (a TaskStream, or None)."""
 
     task_id: str
     fn: Callable
     arg: object
-    done: Callable[[object], tuple[list[dict], list["Task"]]]
+    done: Callable[[object], tuple[list[dict], "TaskStream | None"]]
+
+
+class TaskStream:
+    """`count` tasks made one at a time by `make` (an iterable, usually a generator: a sweep's
+    tasks are never all in memory); those whose id `finished` knows are passed over and counted
+    in `skipped`, with the skipped tasks of the streams it is made of (`parts`)."""
+
+    def __init__(self, count: int, make: Iterable[Task], finished: Callable[[str], bool] | None = None,
+                 skipped: int = 0, parts: Iterable[TaskStream] = ()) -> None:
+        self.count = count
+        self._make = make
+        self._finished = finished
+        self._skipped = skipped
+        self.parts = list(parts)
+
+    @property
+    def skipped(self) -> int:
+        return self._skipped + sum(p.skipped for p in self.parts)
+
+    def __iter__(self) -> Iterator[Task]:
+        for t in self._make:
+            if self._finished is not None and self._finished(t.task_id):
+                self._skipped += 1
+                continue
+            yield t
+
+    @classmethod
+    def chain(cls, streams: list[TaskStream]) -> TaskStream:
+        """One stream of several, in order."""
+        return cls(sum(st.count for st in streams), (t for st in streams for t in st), parts=streams)
 
 
 def _killed_worker_errors() -> tuple[type, ...]:
@@ -248,65 +414,82 @@ class SweepRun:
     wall_s: float = 0.0
 
 
-def run_tasks(pool, tasks: list[Task], log: ResultsLog, progress=None, skipped: int = 0) -> SweepRun:
-    """Run `tasks` and their follow-ups on `pool`, logging every row as its task finishes."""
+# Tasks in flight per worker: one running and one queued behind it, so that no worker waits for
+# the driver between tasks; the window bounds the driver's and the scheduler's memory
+TASKS_PER_WORKER = 2
+
+
+def run_tasks(pool, tasks: TaskStream, log: ResultsLog, progress=None, window: int | None = None) -> SweepRun:
+    """Run `tasks` and their follow-ups on `pool`, at most `window` at a time (default
+    TASKS_PER_WORKER per worker), logging every row as its task finishes; progress(done, total,
+    note) counts the tasks passed over as finished among the done ones."""
     t0 = time.perf_counter()
+    window = max(1, window or TASKS_PER_WORKER * pool.workers)
     killed = _killed_worker_errors()
-    pending = {}
-    for t in tasks:
-        pending[pool.submit(t.fn, t.arg, key=t.task_id)] = t
-    total, n = len(tasks), 0
-    while pending:
+    streams = [tasks]
+    queue = deque([iter(tasks)])       # follow-ups first: a plan's flights before the next plan
+    pending: dict = {}
+    total, n = tasks.count, 0
+    while True:
+        while len(pending) < window and queue:
+            t = next(queue[0], None)
+            if t is None:
+                queue.popleft()
+                continue
+            pending[pool.submit(t.fn, t.arg, key=t.task_id)] = t
+        if not pending:
+            break
         for f in pool.wait_first(pending, WAIT_TIMEOUT_S):
             t = pending.pop(f)
             try:
                 rows, new = t.done(f.result())
             except killed as e:   # Dask gave up after its allowed reruns on dying workers
                 rows, new = [{"task_id": t.task_id, "kind": "failed-task", "status": "failed",
-                              "failure_kind": "worker-died", "failure_reason": str(e).splitlines()[0]}], []
+                              "failure_kind": "worker-died", "failure_reason": str(e).splitlines()[0]}], None
             for r in rows:
                 log.append(r)
-            for nt in new:
-                pending[pool.submit(nt.fn, nt.arg, key=nt.task_id)] = nt
+            if new is not None:
+                streams.append(new)
+                queue.appendleft(iter(new))
+                total += new.count
             n += 1
-            total += len(new)
             if progress:
-                progress(n, total, t.task_id)
-    return SweepRun(n, skipped, time.perf_counter() - t0)
+                progress(n + sum(st.skipped for st in streams), total, t.task_id)
+    return SweepRun(n, sum(st.skipped for st in streams), time.perf_counter() - t0)
 
 
-def plan_then_fly(job: SweepPlanJob, flights_of: Callable[[list[dict]], list[SweepFlightJob]],
-                  finished: dict[str, dict]) -> tuple[list[Task], int]:
-    """The tasks of one plan and its flights, less what is finished: the saved plan is reused
-    when all its rows and profiles are on disk. Returns (tasks, number skipped)."""
-    def fly(flights: list[SweepFlightJob]) -> list[Task]:
-        return [Task(fj.task_id, flight_task, fj, lambda row: ([row], [])) for fj in flights
-                if fj.task_id not in finished]
-
-    plan_rows = [finished.get(job.row_id(m)) for m in job.methods]
+def plan_then_fly(job: SweepPlanJob, flights_of: Callable[[list[dict]], TaskStream], log: ResultsLog) -> TaskStream:
+    """The tasks of one plan and its flights, less what `log` has finished: the saved plan is
+    reused (counted as one skipped task) when all its rows and profiles are on disk."""
+    plan_rows = [log.plan_rows.get(job.row_id(m)) for m in job.methods]
     if all(r is not None for r in plan_rows) and all(Path(r["profile"]).exists() for r in plan_rows
                                                      if r.get("profile")):
         flights = flights_of(plan_rows)
-        tasks = fly(flights)
-        return tasks, len(plan_rows) + len(flights) - len(tasks)
+        return TaskStream(flights.count + 1, flights, skipped=1, parts=[flights])
 
-    def planned(rows: list[dict]) -> tuple[list[dict], list[Task]]:
-        return rows, fly(flights_of(rows))
+    def planned(rows: list[dict]) -> tuple[list[dict], TaskStream]:
+        return rows, flights_of(rows)
 
-    return [Task(job.task_prefix + "/plan", plan_task, job, planned)], 0
+    return TaskStream(1, [Task(job.task_prefix + "/plan", plan_task, job, planned)])
 
 
-def flights_per_profile(plan_rows: list[dict], sims: tuple[str, ...], out_dir: str,
-                        variants: list[tuple[str, FlightConditions | None, dict]]) -> list[SweepFlightJob]:
-    """Every flyable plan row x variant (id suffix, conditions, extra row fields) x simulator."""
-    out = []
-    for row in plan_rows:
-        if row.get("status") != "planned" or not row.get("profile"):
-            continue
-        pp = planned_from_row(row)
-        prefix = row["task_id"].replace("/plan/", "/")
+def flights_per_profile(plan_rows: list[dict], sims: tuple[str, ...], out_dir: str, variants,
+                        log: ResultsLog) -> TaskStream:
+    """Every variant (id suffix, conditions, extra row fields) x flyable plan row x simulator, as
+    flight tasks made one at a time, a variant's flights together (an interrupted Monte Carlo has
+    whole samples); `variants` is a sequence (len, and iterated afresh each time)."""
+    flyable = [r for r in plan_rows if r.get("status") == "planned" and r.get("profile")]
+
+    def make() -> Iterator[Task]:
+        planned = [(row["task_id"].replace("/plan/", "/"), row["profile"], planned_from_row(row)) for row in flyable]
         for suffix, cond, extra in variants:
-            for sim in sims:
-                out.append(SweepFlightJob(f"{prefix}{suffix}/{sim}", pp, sim, out_dir, row["profile"], cond,
-                                          dict(extra)))
-    return out
+            for prefix, path, pp in planned:
+                for sim in sims:
+                    fj = SweepFlightJob(f"{prefix}{suffix}/{sim}", pp, sim, out_dir, path, cond, dict(extra))
+                    yield Task(fj.task_id, flight_task, fj, _flight_done)
+
+    return TaskStream(len(flyable) * len(variants) * len(sims), make(), finished=log.ids.__contains__)
+
+
+def _flight_done(row: dict) -> tuple[list[dict], None]:
+    return [row], None

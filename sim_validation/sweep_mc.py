@@ -13,6 +13,7 @@ against the NOMINAL prediction, so it measures how far the plan's number survive
 """
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +26,7 @@ import numpy as np  # noqa: E402
 from planner.figures import save_figure  # noqa: E402
 
 from .conditions import FlightConditions  # noqa: E402
-from .sweep import SweepPlanJob, Task, flights_per_profile, plan_then_fly  # noqa: E402
+from .sweep import ResultsLog, SweepPlanJob, TaskStream, flights_per_profile, plan_then_fly  # noqa: E402
 from .sweep_theta import METHOD_COLOURS, plan_prefix  # noqa: E402
 
 WEIGHT_SPREAD = 0.10        # weight factor 1 +- this
@@ -45,9 +46,10 @@ def sample_conditions(seed: int, k: int) -> FlightConditions:
 
 @dataclass(frozen=True)
 class MonteCarlo:
-    """samples to fly (indices), seed, theta (N/s), aircraft, methods, simulators, quick, output."""
+    """samples to fly (indices: a range or a tuple), seed, theta (N/s), aircraft, methods,
+    simulators, quick, output."""
 
-    samples: tuple[int, ...]
+    samples: Sequence[int]
     seed: int
     theta_N_per_s: float
     aircraft: str
@@ -57,23 +59,30 @@ class MonteCarlo:
     out_dir: str
 
 
-def variants(mc: MonteCarlo) -> list[tuple[str, FlightConditions, dict]]:
-    """(task id suffix, conditions, row fields) of every sample."""
-    out = []
-    for k in mc.samples:
-        c = sample_conditions(mc.seed, k)
-        out.append((f"/mc-seed{mc.seed}-sample{k:05d}", c,
-                    {"seed": mc.seed, "sample": k, "sample_seed": {"entropy": mc.seed, "spawn_key": [k]},
-                     "perturbation": c.to_json(), **c.to_json()}))
-    return out
+class Variants:
+    """(task id suffix, conditions, row fields) of every sample, drawn as they are iterated (a
+    100,000-sample sweep never holds 100,000 of them)."""
+
+    def __init__(self, mc: MonteCarlo) -> None:
+        self.mc = mc
+
+    def __len__(self) -> int:
+        return len(self.mc.samples)
+
+    def __iter__(self) -> Iterator[tuple[str, FlightConditions, dict]]:
+        seed = self.mc.seed
+        for k in self.mc.samples:
+            c = sample_conditions(seed, k)
+            yield (f"/mc-seed{seed}-sample{k:05d}", c,
+                   {"seed": seed, "sample": k, "sample_seed": {"entropy": seed, "spawn_key": [k]},
+                    "perturbation": c.to_json(), **c.to_json()})
 
 
-def mc_tasks(mc: MonteCarlo, finished: dict[str, dict]) -> tuple[list[Task], int]:
-    """The plan (once) and every sample's flights not yet finished, and how many were skipped."""
+def mc_tasks(mc: MonteCarlo, log: ResultsLog) -> TaskStream:
+    """The plan (once) and every sample's flights that `log` has not finished."""
     job = SweepPlanJob(plan_prefix(mc.aircraft, mc.quick, mc.theta_N_per_s), mc.aircraft, mc.theta_N_per_s,
                        mc.methods, mc.quick, mc.out_dir)
-    v = variants(mc)
-    return plan_then_fly(job, lambda rows: flights_per_profile(rows, mc.sims, mc.out_dir, v), finished)
+    return plan_then_fly(job, lambda rows: flights_per_profile(rows, mc.sims, mc.out_dir, Variants(mc), log), log)
 
 
 def _ok(rows: list[dict]) -> list[dict]:

@@ -1,9 +1,11 @@
 """A sweep's report: report.json (every row, the summary, the figures) and report.md, written last."""
 from __future__ import annotations
 
+import json
+from collections.abc import Iterable
 from pathlib import Path
 
-from aircraft.fileio import strict_json, write_atomic, write_json_atomic
+from aircraft.fileio import atomic_path, strict_json, write_atomic
 
 from .report import _n
 
@@ -11,11 +13,15 @@ UNITS = ("costs in N/km (fuel weight + theta time per km of ground range); fuel 
          "in m/s; theta in N/s; gap % = (corrected - predicted) / predicted, the prediction the nominal plan's")
 
 
-def build_sweep_report(kind: str, inputs: dict, rows: list[dict], summary, figures: list[str],
+def build_sweep_report(kind: str, inputs: dict, rows: Iterable[dict], summary, figures: list[str],
                        wall_s: float, pool: str) -> dict:
-    """report.json's document: the rows sorted by task id (plan rows and flight rows)."""
-    return strict_json({"kind": kind, "inputs": inputs, "units": UNITS, "executor": pool, "wall_s": wall_s,
-                        "rows": sorted(rows, key=lambda r: r["task_id"]), "summary": summary, "figures": figures})
+    """report.json's document; `rows` (plan rows and flight rows) in task-id order, re-iterable and
+    left as given (`sweep.RowsByTaskId` streams them from results.jsonl: a large Monte Carlo's rows
+    are never all in memory)."""
+    doc = strict_json({"kind": kind, "inputs": inputs, "units": UNITS, "executor": pool, "wall_s": wall_s,
+                       "rows": [], "summary": summary, "figures": figures})
+    doc["rows"] = rows
+    return doc
 
 
 def _flight_line(r: dict) -> str:
@@ -52,12 +58,20 @@ def sweep_markdown(rep: dict) -> str:
 
 
 def _summary_text(summary) -> str:
-    import json
-
     return json.dumps(summary, indent=1)
 
 
 def write_sweep_report(out: Path, rep: dict) -> None:
-    """report.md then report.json into `out`, each atomically."""
+    """report.md then report.json into `out`, each atomically; the rows written one at a time."""
     write_atomic(out / "report.md", sweep_markdown(rep))
-    write_json_atomic(out / "report.json", rep)
+    with atomic_path(out / "report.json") as tmp, open(tmp, "w") as f:
+        for i, (k, v) in enumerate(rep.items()):
+            f.write(("{" if i == 0 else ",\n") + json.dumps(k) + ": ")
+            if k != "rows":
+                f.write(json.dumps(v, allow_nan=False))
+                continue
+            f.write("[")
+            for j, r in enumerate(v):
+                f.write(("\n" if j == 0 else ",\n") + json.dumps(strict_json(r), allow_nan=False))
+            f.write("]")
+        f.write("}\n")

@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 
 from planner.figures import save_figure  # noqa: E402
 
-from .sweep import SweepPlanJob, Task, flights_per_profile, plan_then_fly  # noqa: E402
+from .sweep import ResultsLog, SweepPlanJob, TaskStream, flights_per_profile, plan_then_fly  # noqa: E402
 
 METHOD_COLOURS = {"steady": "tab:blue", "chattering": "tab:gray", "relaxation": "tab:red",
                   "averaging": "tab:green", "periodic": "tab:purple"}
@@ -42,17 +42,15 @@ def plan_prefix(aircraft: str, quick: bool, theta_N_per_s: float) -> str:
     return f"{aircraft}/{'quick' if quick else 'full'}/theta{theta_N_per_s:.6g}"
 
 
-def theta_tasks(sweep: ThetaSweep, finished: dict[str, dict]) -> tuple[list[Task], int]:
-    """Every plan and flight of the sweep not yet finished, and how many were skipped."""
-    tasks, skipped = [], 0
+def theta_tasks(sweep: ThetaSweep, log: ResultsLog) -> TaskStream:
+    """Every plan and flight of the sweep that `log` has not finished."""
+    streams = []
     for th in sweep.thetas_N_per_s:
         job = SweepPlanJob(plan_prefix(sweep.aircraft, sweep.quick, th), sweep.aircraft, th, sweep.methods,
                            sweep.quick, sweep.out_dir)
-        t, s = plan_then_fly(job, lambda rows: flights_per_profile(rows, sweep.sims, sweep.out_dir, [("", None, {})]),
-                             finished)
-        tasks += t
-        skipped += s
-    return tasks, skipped
+        streams.append(plan_then_fly(
+            job, lambda rows: flights_per_profile(rows, sweep.sims, sweep.out_dir, [("", None, {})], log), log))
+    return TaskStream.chain(streams)
 
 
 def _series(rows: list[dict], method: str, kind: str, sim: str | None = None) -> list[dict]:

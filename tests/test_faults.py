@@ -16,6 +16,7 @@ import math
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 
@@ -190,11 +191,23 @@ def test_validate_refuses_before_work(argv, expect, tmp_path, capfd, monkeypatch
 # -- simulate: refused profiles, never flown ------------------------------------------------------
 @pytest.fixture(scope="session")
 def steady_doc(tmp_path_factory) -> dict:
-    """A valid quick steady profile of F4PM (60 km), as its JSON dict."""
-    path = tmp_path_factory.mktemp("profile") / "steady.json"
-    assert main(["plan", "--theta", "0", "--profile", "steady", "--methods", "none", "--steady-range-km", "60",
-                 "--out", str(path)]) == 0
-    return json.loads(path.read_text())
+    """A valid quick steady profile of F4PM (60 km), as its JSON dict; beside it (key "plan", popped
+    by `plan_doc`) the whole plan it was made from, as `plan --out` writes it: one plan, planned once
+    through a plan cache of its own (the suite's is off)."""
+    folder = tmp_path_factory.mktemp("profile")
+    cache = os.environ.get("CRUISE_DASH_CACHE")
+    os.environ["CRUISE_DASH_CACHE"] = str(folder / "cache")
+    try:
+        assert main(["plan", "--theta", "0", "--methods", "none", "--out", str(folder / "plan.json")]) == 0
+        assert main(["plan", "--theta", "0", "--profile", "steady", "--methods", "none", "--steady-range-km", "60",
+                     "--out", str(folder / "steady.json")]) == 0
+    finally:
+        os.environ["CRUISE_DASH_CACHE"] = cache if cache is not None else "off"
+    _PLANS["F4PM theta 0"] = json.loads((folder / "plan.json").read_text())
+    return json.loads((folder / "steady.json").read_text())
+
+
+_PLANS: dict[str, dict] = {}   # plans the session fixtures made, by what they are
 
 
 def _seg(d):
@@ -696,3 +709,384 @@ def test_progress_stages_restart_their_clock():
     lines = stream.getvalue().splitlines()
     assert [ln.split("] ")[1].split()[0] for ln in lines] == ["1/3", "3/3", "0/2", "2/2"]
     assert lines[0].endswith("relaxation transients") and lines[-1].endswith("averaging wavelengths")
+
+
+# -- issue 35: nothing lost, nothing run twice into one folder, names in any case -----------------
+@pytest.mark.parametrize("spelling", ["{p}", "{tmp}/./p.json", "{link}"], ids=["same", "dot", "symlink"])
+def test_simulate_out_onto_its_own_profile_is_refused(spelling, steady_doc, tmp_path, capfd, no_flight):
+    """`simulate p.json --out p.json` wrote the report over the profile (exit 0): refused, the
+    profile untouched, nothing else written."""
+    path = tmp_path / "p.json"
+    text = json.dumps(steady_doc)
+    path.write_text(text)
+    (tmp_path / "link.json").symlink_to(path)
+    out = spelling.format(p=path, tmp=tmp_path, link=tmp_path / "link.json")
+    assert main(["simulate", str(path), "--sim", "pointmass", "--out", out]) == 2
+    assert one_error_line(capfd) == (f"error: --out {out}: is the profile being flown, which the output would "
+                                     "overwrite; allowed: another path")
+    assert path.read_text() == text and leftovers(tmp_path) == ["link.json", "p.json"]
+
+
+@pytest.fixture(scope="session")
+def plan_doc(steady_doc) -> dict:
+    """The whole plan's JSON (`plan --out`) the steady profile was made from."""
+    return _PLANS["F4PM theta 0"]
+
+
+def test_a_plan_given_to_simulate_is_named_a_plan(plan_doc, tmp_path, capfd, no_flight):
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(plan_doc))
+    assert _simulate(path, capfd) == (f"error: profile {path}: this is a plan (the JSON of `cruise-dash plan --out`), "
+                                      "not a profile; write a profile with `cruise-dash plan --profile METHOD --out "
+                                      "FILE`")
+
+
+# every command that takes --aircraft, as far as its aircraft is read (each refuses or parses before work)
+AIRCRAFT_COMMANDS = {"identify": ["identify"], "plan": ["plan", "--theta", "0"], "validate": ["validate"],
+                     "sweep-theta": ["sweep", "theta", "--theta", "0"],
+                     "sweep-monte-carlo": ["sweep", "monte-carlo", "--samples", "1", "--seed", "1"]}
+
+
+@pytest.mark.parametrize("cmd", AIRCRAFT_COMMANDS)
+def test_aircraft_names_in_any_case_and_one_message(cmd, capfd):
+    """`--aircraft f4pm` was refused in three wordings: every command takes a registry name in any
+    case (all too, for validate) and refuses an unknown one with the same line."""
+    from sim_validation.cli import build_parser
+
+    argv = AIRCRAFT_COMMANDS[cmd]
+    for spelled, name in (("f4pm", "F4PM"), ("F4pm", "F4PM"), ("f4n", "F4N"), ("F4N", "F4N")):
+        assert build_parser().parse_args([*argv, "--aircraft", spelled]).aircraft == name
+    assert main([*argv, "--aircraft", "F16"]) == 2
+    allowed = "F4PM, F4N, all" if cmd == "validate" else "F4PM, F4N"
+    assert one_error_line(capfd) == f"error: --aircraft 'F16': unknown aircraft; allowed: {allowed} (in any case)"
+
+
+@pytest.mark.parametrize("argv,allowed", [(["simulate", "p.json"], "jsbsim, pointmass"),
+                                          (["sweep", "theta", "--theta", "0"], "both, jsbsim, pointmass")],
+                         ids=["simulate", "sweep"])
+def test_simulator_names_in_any_case_and_one_message(argv, allowed, capfd):
+    from sim_validation.cli import build_parser
+
+    for spelled, name in (("PointMass", "pointmass"), ("JSBSim", "jsbsim")):
+        assert build_parser().parse_args([*argv, "--sim", spelled]).sim == name
+    assert main([*argv, "--sim", "wind-tunnel"]) == 2
+    assert one_error_line(capfd) == f"error: --sim 'wind-tunnel': unknown simulator; allowed: {allowed} (in any case)"
+
+
+HOLDER = """
+import sys, time
+from pathlib import Path
+from sim_validation.folder_lock import folder_lock
+with folder_lock(Path(sys.argv[1]), "validate theta_N_per_s [15.69] (the first run)"):
+    print("held", flush=True)
+    time.sleep(120)
+"""
+
+
+@pytest.fixture
+def held_folder(tmp_path):
+    """A folder whose lock another process holds (as a running validate would): (folder, process)."""
+    out = tmp_path / "run"
+    out.mkdir()
+    p = subprocess.Popen([sys.executable, "-c", HOLDER, str(out)], env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                         stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "held"
+    yield out, p
+    p.kill()
+    p.wait(10)
+
+
+@pytest.mark.parametrize("argv", [["validate", "--quick", "--theta", "0"],
+                                  ["sweep", "monte-carlo", "--samples", "2", "--seed", "1", "--methods", "steady"]],
+                         ids=["validate", "sweep"])
+def test_a_second_run_into_a_busy_folder_is_refused(argv, held_folder, capfd, monkeypatch):
+    """Two validate runs at once wrote one folder (theta 0 recordings beside a theta 1.6-only
+    report): the second is refused with one line naming the first, and writes nothing."""
+    import sim_validation.cli.validate as cli_validate
+
+    out, holder = held_folder
+    monkeypatch.setattr(cli_validate, "run_pipeline", lambda *a, **k: pytest.fail("pipeline started"))
+    before = {f: f.read_bytes() for f in out.iterdir()}
+    assert main([*argv, "--out", str(out)]) == 2
+    line = one_error_line(capfd)
+    assert line.startswith(f"error: --out {out}: is being written by another cruise-dash run (pid {holder.pid}: "
+                           "validate theta_N_per_s [15.69] (the first run), started ")
+    assert line.endswith("; wait for it to finish or choose another folder")
+    assert {f: f.read_bytes() for f in out.iterdir()} == before   # the lock file alone, untouched
+
+
+def test_a_killed_runs_lock_is_free(held_folder):
+    """The kernel drops a dead holder's lock: its stale file is taken over and removed after."""
+    from sim_validation.folder_lock import LOCK_NAME, folder_lock
+
+    out, holder = held_folder
+    holder.kill()
+    holder.wait(10)
+    assert (out / LOCK_NAME).exists()
+    with folder_lock(out, "the next run"):
+        assert "the next run" in (out / LOCK_NAME).read_text()
+    assert leftovers(out) == []
+
+
+@pytest.fixture
+def recorded_sweep(tmp_path, monkeypatch):
+    """A Monte Carlo folder as a started sweep leaves it (its sweep.json through the CLI, one row),
+    the work stubbed: (argv of that sweep, folder, stub calls)."""
+    import sim_validation.cli.sweep as cli_sweep
+
+    calls = []
+    monkeypatch.setattr(cli_sweep, "_sweep", lambda *a: calls.append(a) or 0)
+    out = tmp_path / "mc"
+    argv = ["sweep", "monte-carlo", "--samples", "4", "--seed", "1", "--methods", "steady", "--sim", "pointmass",
+            "--quick", "--out", str(out)]
+    assert main(argv) == 0
+    (out / "results.jsonl").write_text(json.dumps({"task_id": "F4PM/quick/theta0/plan/steady", "kind": "plan"}) + "\n")
+    return argv, out, calls
+
+
+RESUME_CHANGES = [
+    ("seed", ["--seed", "2"]), ("samples", ["--samples", "5"]), ("sample", ["--sample", "2"]),
+    ("methods", ["--methods", "steady,relaxation"]), ("aircraft", ["--aircraft", "F4N"]), ("sims", ["--sim", "both"]),
+    ("theta_N_per_s", ["--theta", "1.6kg/s"]),
+]
+
+
+@pytest.mark.parametrize("field,change", [*RESUME_CHANGES, ("preset", None)],
+                         ids=[c[0] for c in RESUME_CHANGES] + ["preset"])
+def test_resume_under_other_inputs_is_refused(field, change, recorded_sweep, capfd):
+    """`--resume` with another --seed appended seed-2 rows to seed-1's results: a resume whose
+    inputs differ from the recorded ones is refused naming the field, nothing touched."""
+    argv, out, calls = recorded_sweep
+    capfd.readouterr()
+    before = {f.name: f.read_bytes() for f in out.iterdir()}
+    argv = [a for a in argv if a != "--quick"] if change is None else argv + change
+    assert main(argv + ["--resume"]) == 2
+    line = one_error_line(capfd)
+    assert line.startswith(f"error: --resume: {field} ") and f"differs from the sweep in {out} ({field} " in line
+    assert {f.name: f.read_bytes() for f in out.iterdir()} == before and len(calls) == 1
+
+
+@pytest.mark.parametrize("fn", ["planner_version", "tables_sha256"])
+def test_resume_under_another_plan_version_is_refused(fn, recorded_sweep, capfd, monkeypatch):
+    import sim_validation.cli.sweep as cli_sweep
+
+    argv, out, calls = recorded_sweep
+    capfd.readouterr()
+    monkeypatch.setattr(cli_sweep, fn, lambda *a: "0" * 64)
+    assert main(argv + ["--resume"]) == 2
+    line = one_error_line(capfd)
+    assert line.startswith(f"error: --resume: {fn} \"0000") and "differs from the sweep" in line
+    assert len(calls) == 1
+
+
+def test_resume_with_the_same_inputs_runs(recorded_sweep, capfd):
+    """The control: the same command with --resume passes the check (where it runs may differ)."""
+    argv, out, calls = recorded_sweep
+    assert main(argv + ["--resume", "--workers", "1"]) == 0 and len(calls) == 2
+
+
+def test_resume_of_a_folder_without_inputs_is_refused(recorded_sweep, capfd):
+    argv, out, calls = recorded_sweep
+    (out / "sweep.json").unlink()
+    capfd.readouterr()
+    assert main(argv + ["--resume"]) == 2
+    assert "has no sweep.json" in one_error_line(capfd) and len(calls) == 1
+
+
+# -- the schema-derived fault suite (issue 35) -------------------------------------------------------
+# Every field of the profile schema (the dataclasses of planner.profile, walked with
+# dataclasses.fields, and the JSON's format tag) on every law, mutated as a person mistypes it: a
+# wrong type, x10, x0.1, the slip its name's unit invites (ft for m, deg for rad, ...), a wrong
+# sign, and a value in a field its law leaves empty. Each mutation must be refused before anything
+# flies (a one-line ProfileError; a wrong type names the field), or be listed in HARMLESS with why
+# it is still an honest profile -- and then it must pass the check, so the list cannot rot. A field
+# added to the schema is mutated with the others: the suite fails until it is checked or listed.
+UNIT_SLIPS = {"m": ("ft", 1 / 0.3048), "rad": ("deg", 180 / math.pi), "N": ("lbf", 1 / 4.4482216152605),
+              "m/s": ("kt", 1 / 0.514444), "s": ("min", 1 / 60), "N/s": ("kg/s", 1 / G0), "N/m": ("kg/km", 1e3 / G0)}
+# (field, mutation) -> why the mutated profile is still an honest one
+HARMLESS = {
+    ("cycles_default", "x10"): "a free choice: more measured cycles (at most 50, the CLI's bound)",
+    ("notes.settling_range_m", "x10"): "a free choice: a longer settling hold before the measured pass",
+    ("notes.settling_range_m", "x0.1"): "a free choice: a shorter settling hold",
+    ("notes.settling_range_m", "ft for m"): "a free choice: a longer settling hold",
+}
+
+
+def _informational(key: str) -> bool:
+    """A note no code reads (the planner's record of how it made the profile): any value is harmless."""
+    from planner.profile import CYCLE_NOTES, NUMERIC_NOTES
+
+    return key not in NUMERIC_NOTES + CYCLE_NOTES
+
+
+def _mutations(name: str, v) -> list[tuple[str, object]]:
+    """(what, value) of every mistyping of field `name` holding `v` (JSON values); no-ops left out."""
+    from planner.profile import unit_of
+
+    out: list[tuple[str, object]] = []
+    number = isinstance(v, (int, float)) and not isinstance(v, bool)
+    numbers = isinstance(v, list) and bool(v) and all(isinstance(x, (int, float)) for x in v)
+    if v is None:
+        out += [("wrong type", "x"), ("set", 1.0)]
+    elif isinstance(v, str):
+        out.append(("wrong type", 5))
+    elif isinstance(v, dict):
+        out.append(("wrong type", "x"))
+    elif isinstance(v, list):
+        out.append(("wrong type", "x"))
+        if not v:
+            out.append(("set", [1.0, 2.0]))
+        elif numbers:
+            out.append(("wrong element type", [str(v[0]), *v[1:]]))
+    if number or numbers:
+        scale = (lambda f: v * f) if number else (lambda f: [x * f for x in v])
+        if number:
+            out.append(("wrong type", str(v)))
+        out += [("x10", scale(10)), ("x0.1", scale(0.1))]
+        unit = unit_of(name)
+        if unit in UNIT_SLIPS:
+            out.append((f"{UNIT_SLIPS[unit][0]} for {unit}", scale(UNIT_SLIPS[unit][1])))
+        out.append(("sign", scale(-1)))
+    return [(what, m) for what, m in out if m != v]
+
+
+def _schema_paths(doc: dict) -> list[tuple]:
+    """The path of every schema field in a profile JSON: its top-level fields (format included),
+    each segment's fields and those of its end and predicted, each note."""
+    from dataclasses import fields
+
+    from planner.profile import EndCondition, Prediction, Profile, Segment
+
+    paths = [("format",)] + [(f.name,) for f in fields(Profile)]
+    for i in range(len(doc["segments"])):
+        paths += [("segments", i, f.name) for f in fields(Segment)]
+        paths += [("segments", i, "end", f.name) for f in fields(EndCondition)]
+        paths += [("segments", i, "predicted", f.name) for f in fields(Prediction)]
+    return paths + [("notes", k) for k in doc["notes"]]
+
+
+def _label(path: tuple) -> str:
+    """The field's name as HARMLESS and the messages write it ("notes.settling_range_m", "end.range_m")."""
+    parts = [str(p) for p in path if not isinstance(p, int) and p != "segments"]
+    return ".".join(parts)
+
+
+def _refusal(doc: dict) -> str | None:
+    """The one line check_against refuses `doc` with, or None if it passes."""
+    from planner.profile import ProfileError
+
+    try:
+        check_against(Profile.from_dict(doc), f4pm())
+    except ProfileError as e:
+        return str(e)
+    return None
+
+
+def run_schema_suite(base: dict, paths: list[tuple]) -> tuple[int, list[str]]:
+    """Every mutation of every field at `paths` of `base`: (cases run, what went wrong)."""
+    n, wrong = 0, []
+    for path in paths:
+        *head, last = path
+        for what, value in _mutations(str(last), functools.reduce(lambda d, k: d[k], path, base)):
+            d = copy.deepcopy(base)
+            functools.reduce(lambda d, k: d[k], head, d)[last] = value
+            why = _refusal(d)
+            n += 1
+            label = _label(path)
+            case = f"{'/'.join(map(str, path))} {what} ({value!r:.40})"
+            harmless = (label, what) in HARMLESS or (len(path) == 2 and path[0] == "notes" and _informational(last))
+            if harmless:
+                if why is not None:
+                    wrong.append(f"{case}: listed harmless but refused: {why}")
+            elif why is None:
+                wrong.append(f"{case}: passed the check")
+            elif "\n" in why:
+                wrong.append(f"{case}: refused in more than one line: {why!r}")
+            elif what.startswith("wrong") and str(last) not in why:
+                wrong.append(f"{case}: refused without naming {last}: {why}")
+    return n, wrong
+
+
+def _at_theta(d: dict, theta_N_per_s: float) -> dict:
+    """The profile made for another theta (a hold is flyable at any): theta mutations then count."""
+    d["theta_N_per_s"] = theta_N_per_s
+    _recost(d)
+    return d
+
+
+THETA_16 = 1.6 * G0          # N/s: 1.6 kg/s
+# the fast tier's bases: the steady hold at theta 1.6 kg/s in each law's form; one segment each
+FAST_BASES = {"hold": lambda d: None, "command": _as_command, "track": _as_track,
+              "track-speed-table": lambda d: _as_track(d, speed_table=True, load_factor=True),
+              "relaxation-top": _as_relaxation()}
+
+
+@pytest.fixture(scope="session")
+def fast_bases(steady_doc) -> dict[str, dict]:
+    out = {}
+    for name, shape in FAST_BASES.items():
+        d = _at_theta(copy.deepcopy(steady_doc), THETA_16)
+        shape(d)
+        assert _refusal(d) is None, f"base {name} is not a valid profile: {_refusal(d)}"
+        out[name] = d
+    return out
+
+
+def test_schema_paths_cover_every_field(steady_doc):
+    """The walked paths are exactly the JSON's keys: no field of the schema escapes the suite."""
+    d = copy.deepcopy(steady_doc)
+    keys = {("format",)} | {(k,) for k in d} | {("segments", 0, k) for k in d["segments"][0]} | \
+        {("segments", 0, o, k) for o in ("end", "predicted") for k in d["segments"][0][o]} | \
+        {("notes", k) for k in d["notes"]}
+    assert set(_schema_paths(d)) == keys
+
+
+@pytest.fixture
+def hull_memo(monkeypatch):
+    """chattering_points (a pure function of the model, energies and theta) remembered across the
+    suite's cases: most mutations leave a relaxation's energies alone, and each hull costs ~0.5 s."""
+    import planner.hodograph as hodograph
+
+    real, memo = hodograph.chattering_points, {}
+
+    def remembered(model, energies_m, theta_N_per_s, *a, **k):
+        key = (id(model), tuple(float(e) for e in energies_m), float(theta_N_per_s), a, tuple(sorted(k.items())))
+        if key not in memo:
+            memo[key] = real(model, energies_m, theta_N_per_s, *a, **k)
+        return memo[key]
+    monkeypatch.setattr(hodograph, "chattering_points", remembered)
+
+
+@pytest.mark.parametrize("base", FAST_BASES)
+def test_schema_fault_suite(base, fast_bases, hull_memo):
+    """Fast tier: every field of every law's form of the steady profile; the top-level fields of a
+    relaxation profile on the dressed one (its segment fields are the hold's)."""
+    d = fast_bases[base]
+    paths = _schema_paths(d)
+    if base == "relaxation-top":
+        paths = [p for p in paths if p[0] != "segments"]
+    n, wrong = run_schema_suite(d, paths)
+    assert not wrong, f"{len(wrong)} of {n} mutations of the {base} base:\n" + "\n".join(wrong)
+
+
+@pytest.fixture(scope="session")
+def planned_profiles(tmp_path_factory) -> dict[str, dict]:
+    """Real quick profiles of the oscillation methods (F4PM): relaxation and averaging at theta
+    1.6 kg/s (theta mutations then count), the periodic optimum at theta 0 (where it beats steady)."""
+    folder = tmp_path_factory.mktemp("planned")
+    out = {}
+    for method, theta in (("relaxation", "1.6kg/s"), ("averaging", "1.6kg/s"), ("periodic", "0")):
+        path = folder / f"{method}.json"
+        assert main(["plan", "--theta", theta, "--quick", "--methods", method, "--profile", method,
+                     "--out", str(path)]) == 0
+        out[method] = json.loads(path.read_text())
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["relaxation", "averaging", "periodic"])
+def test_schema_fault_suite_on_planned_profiles(method, planned_profiles, hull_memo):
+    """test-all: the same suite on the planner's own profiles, every segment (relaxation D, A, B, C)."""
+    d = planned_profiles[method]
+    n, wrong = run_schema_suite(d, _schema_paths(d))
+    assert not wrong, f"{len(wrong)} of {n} mutations of the planned {method} profile:\n" + "\n".join(wrong)

@@ -50,13 +50,15 @@ def mc_run(tmp_path_factory):
 
 
 def serial_copy(src: Path, dst: Path) -> MonteCarlo:
-    """A folder holding only `src`'s plan rows (its saved profiles are reused), and the sweep."""
+    """A folder holding only `src`'s plan rows (its saved profiles are reused) and its inputs
+    record, and the sweep."""
     dst.mkdir()
     log = ResultsLog(dst)
     for r in rows_of(src).values():
         if r["kind"] == "plan":
             log.append(r)
-    return MonteCarlo((0, 1, 2), 11, 0.0, "F4PM", ("steady",), ("pointmass",), True, str(dst))
+    shutil.copy(src / "sweep.json", dst / "sweep.json")
+    return MonteCarlo(range(3), 11, 0.0, "F4PM", ("steady",), ("pointmass",), True, str(dst))
 
 
 @pytest.mark.slow
@@ -70,13 +72,13 @@ def test_cluster_results_identical_to_serial(mc_run, tmp_path):
         assert r["seed"] == 11 and r["perturbation"]["tailwind_m_s"] == r["tailwind_m_s"]
         assert r["cost_sim_N_per_km"] > 0 and r["gap_pct"] is not None
     mc = serial_copy(mc_run, tmp_path / "serial")
-    log = ResultsLog(tmp_path / "serial")
-    log.load()
-    tasks, _ = mc_tasks(mc, log.rows)
-    assert len(tasks) == 3   # the plan is reused, only the flights run
-    run_tasks(SerialPool(), tasks, log)
+    log = ResultsLog(tmp_path / "serial").load()
+    tasks = mc_tasks(mc, log)
+    res = run_tasks(SerialPool(), tasks, log)
+    assert (res.ran, res.skipped) == (3, 1)   # the plan is reused, only the flights run
+    serial = rows_of(tmp_path / "serial")
     for k, r in flights.items():
-        assert physics(log.rows[k]) == physics(r)
+        assert physics(serial[k]) == physics(r)
     rep = json.loads((mc_run / "report.json").read_text())
     assert rep["summary"]["steady/pointmass"]["ok"] == 3
     assert (mc_run / "figures" / "mc_gap_vs_perturbation.png").stat().st_size > 0
@@ -104,9 +106,8 @@ def test_resume_redoes_nothing_finished(mc_run, tmp_path, capsys):
 @pytest.mark.slow
 def test_killed_worker_loses_no_result(mc_run, tmp_path):
     mc = serial_copy(mc_run, tmp_path / "killed")
-    log = ResultsLog(tmp_path / "killed")
-    log.load()
-    tasks, _ = mc_tasks(mc, log.rows)
+    log = ResultsLog(tmp_path / "killed").load()
+    tasks = mc_tasks(mc, log)
     killed = []
 
     def kill_a_busy_worker(done, total, note):
@@ -127,7 +128,7 @@ def test_killed_worker_loses_no_result(mc_run, tmp_path):
     ids = [json.loads(line)["task_id"] for line in lines]
     assert len(ids) == len(set(ids)) == 4   # the plan row and three flights, each written once
     for k, r in rows_of(mc_run).items():
-        assert physics(log.rows[k]) == physics(r)
+        assert physics(rows_of(tmp_path / "killed")[k]) == physics(r)
 
 
 def free_port() -> int:
@@ -166,11 +167,15 @@ def test_sweep_through_hand_started_scheduler_and_worker(mc_run, tmp_path, capsy
     (["sweep", "theta", "--theta", "0:10:x"], "N in A:B:N must be an integer"),
     (["sweep", "theta", "--theta", "0,-1"], "--theta"),
     (["sweep", "theta", "--theta", "0", "--methods", "steady,warp"], "--methods"),
-    (["sweep", "theta", "--theta", "0", "--aircraft", "B747"], "--aircraft 'B747' unknown"),
+    (["sweep", "theta", "--theta", "0", "--aircraft", "B747"], "--aircraft 'B747': unknown aircraft; allowed: F4PM, "
+     "F4N (in any case)"),
+    (["sweep", "theta", "--theta", "0:20:1"], "N in A:B:N must be an integer from 2 to 1000 (one theta: give it "
+     "alone"),
     (["sweep", "theta", "--theta", "0", "--workers", "0"], "--workers must be >= 1"),
     (["sweep", "theta", "--theta", "0", "--workers", "2", "--scheduler", "tcp://h:1"], "not allowed with"),
     (["sweep", "theta", "--theta", "0", "--scheduler", "nowhere"], "--scheduler 'nowhere'"),
-    (["sweep", "theta", "--theta", "0", "--sim", "wind-tunnel"], "--sim"),
+    (["sweep", "theta", "--theta", "0", "--sim", "wind-tunnel"], "--sim 'wind-tunnel': unknown simulator; allowed: "
+     "both, jsbsim, pointmass (in any case)"),
     (["sweep", "monte-carlo", "--samples", "0", "--seed", "1"], "--samples 0"),
     (["sweep", "monte-carlo", "--samples", "4", "--seed", "-2"], "--seed"),
     (["sweep", "monte-carlo", "--samples", "4", "--seed", "1", "--sample", "4"], "--sample 4"),
@@ -239,10 +244,122 @@ def test_results_log_cuts_only_a_torn_last_line(tmp_path):
     good = [json.dumps({"task_id": f"t{i}", "status": "ok"}) + "\n" for i in range(3)]
     path = tmp_path / "results.jsonl"
     path.write_text("".join(good) + '{"task_id": "t3", "sta')
-    assert sorted(ResultsLog(tmp_path).load()) == ["t0", "t1", "t2"]
+    log = ResultsLog(tmp_path).load()
+    assert [r["task_id"] for r in log.rows()] == ["t0", "t1", "t2"] and "t2" in log.ids and "t3" not in log.ids
     assert path.read_text() == "".join(good)
     corrupt = good[0] + "not json\n" + good[1]
     path.write_text(corrupt)
     with pytest.raises(ValueError, match="line 2 is not a result row"):
         ResultsLog(tmp_path).load()
     assert path.read_text() == corrupt
+
+
+SOAK_ARGS = ["sweep", "monte-carlo", "--samples", "10", "--seed", "35", "--methods", "steady", "--sim", "pointmass",
+             "--quick", "--workers", "2"]
+
+
+def _worker_pids(driver: psutil.Process) -> list[int]:
+    """The LocalCluster's worker processes (children of the driver, not multiprocessing's tracker)."""
+    out = []
+    for c in driver.children():
+        try:
+            if "resource_tracker" not in " ".join(c.cmdline()):
+                out.append(c.pid)
+        except psutil.NoSuchProcess:
+            pass
+    return out
+
+
+def _soak_run(out: Path, actions: list[tuple[str, int]], rng, resume: bool) -> int:
+    """One sweep process; each action ("kill" a random worker or "interrupt" the driver, as a
+    terminal's Ctrl-C) when results.jsonl has grown by the given number of rows since the last.
+    The exit code."""
+    import signal
+    import time
+
+    from conftest import TERMINAL_CLI
+
+    def lines() -> int:
+        return len((out / "results.jsonl").read_text().splitlines()) if (out / "results.jsonl").exists() else 0
+    p = subprocess.Popen([*TERMINAL_CLI, *SOAK_ARGS, "--out", str(out), *(["--resume"] if resume else [])], cwd=ROOT,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    driver = psutil.Process(p.pid)
+    mark = lines()
+    for what, rows in actions:
+        while lines() < mark + rows:
+            assert p.poll() is None, f"the sweep ended before its {what} action"
+            time.sleep(0.05)
+        time.sleep(rng.uniform(0.0, 1.0))
+        mark = lines()
+        if what == "kill":
+            pids = _worker_pids(driver)
+            assert pids, "no worker to kill"
+            psutil.Process(rng.choice(pids)).kill()
+        else:
+            os.killpg(p.pid, signal.SIGINT)
+    return p.wait(timeout=900)
+
+
+@pytest.mark.slow
+def test_soak_killed_workers_and_interrupted_driver_lose_and_double_nothing(tmp_path):
+    """A worker killed at random three times, the driver interrupted (Ctrl-C) and resumed twice:
+    the rows that come out are those of one serial run, each exactly once."""
+    import random
+
+    rng = random.Random(35)
+    out = tmp_path / "soak"
+    assert _soak_run(out, [("kill", 2), ("interrupt", 2)], rng, resume=False) == 130
+    assert _soak_run(out, [("kill", 1), ("kill", 2), ("interrupt", 1)], rng, resume=True) == 130
+    assert _soak_run(out, [], rng, resume=True) == 0
+    ids = [json.loads(line)["task_id"] for line in (out / "results.jsonl").read_text().splitlines()]
+    assert len(ids) == len(set(ids)) == 11        # the plan and 10 flights, each once
+    # the reference: the same flights, serially in this process, from the same saved plan
+    ref = tmp_path / "serial"
+    ref.mkdir()
+    log = ResultsLog(ref)
+    for r in rows_of(out).values():
+        if r["kind"] == "plan":
+            log.append(r)
+    mc = MonteCarlo(range(10), 35, 0.0, "F4PM", ("steady",), ("pointmass",), True, str(ref))
+    run_tasks(SerialPool(), mc_tasks(mc, log.load()), log)
+    soak, serial = rows_of(out), rows_of(ref)
+    assert soak.keys() == serial.keys()
+    for k in serial:
+        assert physics(soak[k]) == physics(serial[k]), k
+        if soak[k]["kind"] == "flight":
+            assert Path(soak[k]["rrd"]).is_file()
+
+
+class _Reads(dict):
+    """A row that records which of its fields are read."""
+
+    seen: set = set()
+
+    def __getitem__(self, k):
+        _Reads.seen.add(k)
+        return super().__getitem__(k)
+
+    def get(self, k, default=None):
+        _Reads.seen.add(k)
+        return super().get(k, default)
+
+
+@pytest.mark.slow
+def test_the_report_reads_only_report_fields(mc_run, tmp_path):
+    """The report hands the summaries and figures only REPORT_FIELDS of each row: every field they
+    read of real rows is among them (a summary that began to read another would see it missing)."""
+    from sim_validation.sweep import REPORT_FIELDS
+    from sim_validation.sweep_mc import distribution_figure, mc_summary, scatter_figure
+    from sim_validation.sweep_theta import cost_figure, theta_summary, trade_figure
+
+    rows = [_Reads(r) for r in rows_of(mc_run).values()]
+    _Reads.seen = set()
+    mc_summary(rows, ("steady",), ("pointmass",))
+    theta_summary(rows, ("steady",))
+    distribution_figure(tmp_path / "a.png", rows, ("steady",), ("pointmass",), "F4PM")
+    scatter_figure(tmp_path / "b.png", rows, ("steady",), "F4PM")
+    trade_figure(tmp_path / "c.png", rows, ("steady",), "F4PM")
+    cost_figure(tmp_path / "d.png", rows, ("steady",), "F4PM")
+    assert _Reads.seen and _Reads.seen <= set(REPORT_FIELDS), _Reads.seen - set(REPORT_FIELDS)
+    rep = json.loads((mc_run / "report.json").read_text())   # streamed, yet one JSON document
+    assert [r["task_id"] for r in rep["rows"]] == sorted(rows_of(mc_run))

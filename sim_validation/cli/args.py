@@ -16,11 +16,46 @@ from planner.plan import METHODS
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.theta import parse_theta
+from sim_validation.folder_lock import FolderBusy, folder_lock
+from sim_validation.sweep import SIMULATORS
 
 from .errors import UsageError
 
 # "6,17": the default energy range as the command line writes it (km)
 DEFAULT_ENERGY_RANGE_KM = ",".join(f"{e / 1e3:g}" for e in DEFAULT_ENERGY_RANGE_M)
+
+
+def name_choice(text: str, option: str, allowed: tuple[str, ...], what: str) -> str:
+    """The one of `allowed` that `text` names, matched without regard to case where that is
+    unambiguous (an exact match first); else one UsageError line naming the choices."""
+    t = str(text).strip()
+    if t in allowed:
+        return t
+    hits = [a for a in allowed if a.casefold() == t.casefold()]
+    if len(hits) == 1:
+        return hits[0]
+    why = f"ambiguous {what} (it names {', '.join(hits)} without regard to case)" if hits else f"unknown {what}"
+    raise UsageError(f"{option} {text!r}: {why}; allowed: {', '.join(allowed)} (in any case)")
+
+
+def aircraft_name(text: str, option: str = "--aircraft") -> str:
+    """A registry aircraft's name (`name_choice`): `--aircraft` of every command, a profile's."""
+    return name_choice(text, option, AIRCRAFT_NAMES, "aircraft")
+
+
+def aircraft_or_all(text: str) -> str:
+    """`--aircraft` of a command that also takes `all` (every registry aircraft)."""
+    return name_choice(text, "--aircraft", (*AIRCRAFT_NAMES, "all"), "aircraft")
+
+
+def simulator(text: str) -> str:
+    """`--sim` of a command that flies one simulator."""
+    return name_choice(text, "--sim", SIMULATORS, "simulator")
+
+
+def simulators(text: str) -> str:
+    """`--sim` of a command that flies one or both (`both`)."""
+    return name_choice(text, "--sim", ("both", *SIMULATORS), "simulator")
 
 
 def theta_N_per_s(text: str) -> float:
@@ -57,8 +92,9 @@ def _writable_ancestor(out: Path, option: str, text: str) -> None:
         raise UsageError(f"{option} {text}: folder {parent} is not writable")
 
 
-def output_file(text: str | None, option: str = "--out") -> Path | None:
-    """A file to write (None when not given); its folder may be missing (`make_folders` makes it)."""
+def output_file(text: str | None, option: str = "--out", inputs: dict[str, str] | None = None) -> Path | None:
+    """A file to write (None when not given); its folder may be missing (`make_folders` makes it).
+    It must not be one of the command's `inputs` ({what: path}): writing it would destroy that."""
     if text is None:
         return None
     if not text.strip():
@@ -66,6 +102,10 @@ def output_file(text: str | None, option: str = "--out") -> Path | None:
     out = Path(text)
     if out.is_dir():
         raise UsageError(f"{option} {text}: is a folder; allowed: a file path")
+    for what, path in (inputs or {}).items():
+        if out.resolve() == Path(path).resolve() or (out.exists() and Path(path).exists()
+                                                     and os.path.samefile(out, path)):
+            raise UsageError(f"{option} {text}: is {what}, which the output would overwrite; allowed: another path")
     _writable_ancestor(out, option, text)
     if out.exists() and not os.access(out, os.W_OK):
         raise UsageError(f"{option} {text}: exists and is not writable")
@@ -94,6 +134,17 @@ def make_folders(*paths: Path | None, files: tuple[Path | None, ...] = ()) -> No
                 p.mkdir(parents=True, exist_ok=True)
             except OSError as e:
                 raise UsageError(f"cannot make folder {p}: {e.strerror}") from None
+
+
+@contextmanager
+def output_lock(folder: Path, what: str, option: str = "--out") -> Iterator[None]:
+    """Hold the output folder's lock (`sim_validation.folder_lock`) for the block; a folder another
+    run is writing is one UsageError line, before anything is written."""
+    try:
+        with folder_lock(folder, what):
+            yield
+    except FolderBusy as e:
+        raise UsageError(f"{option} {folder}: {e}") from None
 
 
 @contextmanager
@@ -143,10 +194,11 @@ def flyable_profile(text: str) -> tuple[Profile, AircraftModel]:
     (`planner.profile_check.check_against`) before anything flies; one UsageError line if not."""
     try:
         profile = Profile.load(text)
-    except ProfileError as e:
+    except ProfileError as e:   # "profile <path>: ..."
         raise UsageError(str(e).splitlines()[0]) from None
-    if profile.aircraft not in AIRCRAFT_NAMES:
-        raise UsageError(f"profile aircraft {profile.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
+    if profile.aircraft not in AIRCRAFT_NAMES:   # a file's name is exact: the planner wrote it
+        raise UsageError(f"profile {text}: aircraft {profile.aircraft!r}: unknown aircraft; allowed: "
+                         f"{', '.join(AIRCRAFT_NAMES)}")
     model = load_aircraft(profile.aircraft)
     try:
         check_against(profile, model)

@@ -9,6 +9,7 @@ from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from aircraft.tables import TABLES_DIR, RawTables, build_model, provenance_mismatches
 from sim_validation.progress import Progress
 
+from . import args as checks
 from .errors import UsageError
 
 # Trim points of --check: fewer than 25 give no useful error statistics (median and max of a
@@ -18,7 +19,8 @@ MIN_POINTS, MAX_POINTS = 25, 2000
 
 def add_arguments(p) -> None:
     """The options of `cruise-dash identify`."""
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, choices=AIRCRAFT_NAMES)
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, type=checks.aircraft_name,
+                   help=f"{', '.join(AIRCRAFT_NAMES)}, in any case (default {DEFAULT_AIRCRAFT})")
     p.add_argument("--force", action="store_true", help="re-identify even if stored tables match")
     p.add_argument("--check", action="store_true", help="compare the model with JSBSim trims")
     p.add_argument("--points", type=int, default=None,

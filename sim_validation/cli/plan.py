@@ -40,8 +40,9 @@ MAX_PROCESSES = 64
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `cruise-dash plan`."""
-    p.add_argument("--aircraft", choices=AIRCRAFT_NAMES, default=DEFAULT_AIRCRAFT,
-                   help=f"identified aircraft model (default {DEFAULT_AIRCRAFT})")
+    p.add_argument("--aircraft", type=checks.aircraft_name, default=DEFAULT_AIRCRAFT,
+                   help=f"identified aircraft model: {', '.join(AIRCRAFT_NAMES)}, in any case "
+                        f"(default {DEFAULT_AIRCRAFT})")
     p.add_argument("--theta", required=True,
                    help="time weight: 0, a bare number (N/s), 15.7N/s or 1.6kg/s")
     p.add_argument("--energy-range-km", default=None, metavar="A,B",

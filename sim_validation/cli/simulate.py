@@ -7,6 +7,7 @@ import sys
 from aircraft.fileio import write_json_atomic
 from sim_validation.measurement import energy_cost_at, measure
 from sim_validation.status import flight_status
+from sim_validation.sweep import SIMULATORS
 
 from . import args as checks
 
@@ -23,7 +24,8 @@ MEASURED_FIELDS = (
 def add_arguments(p) -> None:
     """The options of `cruise-dash simulate`."""
     p.add_argument("profile", help="profile JSON file (cruise-dash-profile/1)")
-    p.add_argument("--sim", choices=("jsbsim", "pointmass"), default="jsbsim")
+    p.add_argument("--sim", type=checks.simulator, default="jsbsim",
+                   help=f"{', '.join(SIMULATORS)}, in any case (default jsbsim)")
     p.add_argument("--cycles", default=None, help="measured cycles after the settling pass (default: the profile's)")
     p.add_argument("--burn-fuel", action="store_true", help="let the weight fall (JSBSim); default: tank refilled")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -36,7 +38,8 @@ def run(args) -> int:
     its reason one line on stderr."""
     profile, model = checks.flyable_profile(args.profile)  # refused before anything flies
     cycles = checks.cycles(args.cycles)
-    out = checks.output_file(args.out)  # checked before the flight, not after it
+    # checked before the flight, not after it; never the profile itself (the report would replace it)
+    out = checks.output_file(args.out, inputs={"the profile being flown": args.profile})
     checks.make_folders(files=(out,))
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
         from sim_validation.jsbsim_runner import fly_jsbsim

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import datetime as _dt
+import itertools
+import json
 import re
 import sys
 from pathlib import Path
@@ -9,27 +11,40 @@ from pathlib import Path
 import numpy as np
 
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
+from planner.profile_check import tables_sha256
 from sim_validation.executor import default_workers, open_pool
+from sim_validation.plan_cache import planner_version
 from sim_validation.progress import Progress
-from sim_validation.sweep import RESULTS_NAME, SIMULATORS, ResultsLog, SweepRun, run_tasks, sweep_methods
+from sim_validation.sweep import (
+    REPORT_FIELDS,
+    RESULTS_NAME,
+    SIMULATORS,
+    ResultsLog,
+    SweepRun,
+    TaskStream,
+    check_resume,
+    record_inputs,
+    run_tasks,
+    sweep_methods,
+)
 from sim_validation.sweep_mc import MonteCarlo, distribution_figure, mc_summary, mc_tasks, scatter_figure
 from sim_validation.sweep_report import build_sweep_report, write_sweep_report
-from sim_validation.sweep_theta import ThetaSweep, cost_figure, plan_prefix, theta_summary, theta_tasks, trade_figure
+from sim_validation.sweep_theta import ThetaSweep, cost_figure, theta_summary, theta_tasks, trade_figure
 
 from . import args as checks
 from .errors import Interrupted, UsageError
 
 MAX_THETAS = 1000
 MAX_SAMPLES = 100_000
-SIM_CHOICES = ("both",) + SIMULATORS
 
 
 def _common(p) -> None:
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT,
-                   help=f"{', '.join(AIRCRAFT_NAMES)} (default {DEFAULT_AIRCRAFT})")
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, type=checks.aircraft_name,
+                   help=f"{', '.join(AIRCRAFT_NAMES)}, in any case (default {DEFAULT_AIRCRAFT})")
     p.add_argument("--methods", default=",".join(sweep_methods()),
                    help=f"comma-separated subset of {','.join(sweep_methods())} (default all)")
-    p.add_argument("--sim", default="both", help="both (default), jsbsim or pointmass")
+    p.add_argument("--sim", default="both", type=checks.simulators,
+                   help=f"both (default), {' or '.join(SIMULATORS)}, in any case")
     p.add_argument("--quick", action="store_true", help="coarser plans, shorter steady flights")
     p.add_argument("--out", default=None, help="output folder (default logs/sweep-<kind>-<timestamp>)")
     who = p.add_mutually_exclusive_group()
@@ -44,8 +59,8 @@ def add_arguments(p) -> None:
     """`cruise-dash sweep theta ...` and `cruise-dash sweep monte-carlo ...`."""
     sub = p.add_subparsers(dest="sweep", required=True)
     t = sub.add_parser("theta", help="plan every method at each theta, fly each method's optimum")
-    t.add_argument("--theta", required=True, help="a list (0,5,1.6kg/s) or A:B:N (N values from A to B; N/s "
-                                                  "unless a unit is given)")
+    t.add_argument("--theta", required=True, help="a list (0,5,1.6kg/s) or A:B:N (N >= 2 values from A to B; "
+                                                  "N/s unless a unit is given)")
     _common(t)
     m = sub.add_parser("monte-carlo", help="fly the nominal plans under random weight, ISA offset and wind")
     m.add_argument("--samples", type=int, required=True, help=f"number of samples, 1 to {MAX_SAMPLES}")
@@ -60,9 +75,11 @@ def theta_values(text: str) -> tuple[float, ...]:
     parts = text.split(":")
     if len(parts) == 3:
         a, b = checks.theta_N_per_s(parts[0]), checks.theta_N_per_s(parts[1])
-        if not re.fullmatch(r"\d+", parts[2].strip()) or not 1 <= int(parts[2]) <= MAX_THETAS:
-            raise UsageError(f"--theta {text!r}: N in A:B:N must be an integer from 1 to {MAX_THETAS}")
-        if int(parts[2]) > 1 and not a < b:
+        # a range of one value would sweep A alone without a word: one theta is written alone
+        if not re.fullmatch(r"\d+", parts[2].strip()) or not 2 <= int(parts[2]) <= MAX_THETAS:
+            raise UsageError(f"--theta {text!r}: N in A:B:N must be an integer from 2 to {MAX_THETAS} "
+                             "(one theta: give it alone, e.g. --theta 0)")
+        if not a < b:
             raise UsageError(f"--theta {text!r}: need A < B in A:B:N")
         return tuple(float(x) for x in np.linspace(a, b, int(parts[2])))
     if len(parts) != 1 or not text.strip():
@@ -83,40 +100,44 @@ def _methods(text: str) -> tuple[str, ...]:
 
 
 def _checked(args) -> dict:
-    """Every check before any work; the settings of the run."""
-    if args.aircraft not in AIRCRAFT_NAMES:
-        raise UsageError(f"--aircraft {args.aircraft!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}")
-    if args.sim not in SIM_CHOICES:
-        raise UsageError(f"--sim {args.sim!r}; allowed: {', '.join(SIM_CHOICES)}")
+    """Every check of the arguments before any work; the settings of the run."""
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
-    checks.load_aircraft(args.aircraft)   # the stored tables exist
+    model = checks.load_aircraft(args.aircraft)   # the stored tables exist
     out = checks.output_folder(args.out, "--out") or Path(f"logs/sweep-{args.sweep}-{_dt.datetime.now():%Y%m%d-%H%M%S}")
-    if (out / RESULTS_NAME).exists() and not args.resume:
-        raise UsageError(f"--out {out}: holds {RESULTS_NAME} of an earlier sweep; "
-                         "add --resume or choose another folder")
     return {"methods": _methods(args.methods), "sims": SIMULATORS if args.sim == "both" else (args.sim,),
-            "out": out, "scheduler": checks.scheduler_address(args.scheduler)}
+            "out": out, "scheduler": checks.scheduler_address(args.scheduler), "model": model}
 
 
 def _spec(args, s: dict):
-    """The sweep asked for, and a test of which logged rows belong to it."""
+    """The sweep asked for (ThetaSweep or MonteCarlo)."""
     if args.sweep == "theta":
-        sweep = ThetaSweep(theta_values(args.theta), args.aircraft, s["methods"], s["sims"], args.quick, str(s["out"]))
-        prefixes = tuple(plan_prefix(args.aircraft, args.quick, th) + "/" for th in sweep.thetas_N_per_s)
-        return sweep, lambda r: r["task_id"].startswith(prefixes)
+        return ThetaSweep(theta_values(args.theta), args.aircraft, s["methods"], s["sims"], args.quick, str(s["out"]))
     checks.bounded_int(args.samples, "--samples", 1, MAX_SAMPLES)
     if args.seed < 0:
         raise UsageError(f"--seed must be an integer >= 0, got {args.seed}")
     if args.sample is not None:
         checks.bounded_int(args.sample, "--sample", 0, args.samples - 1, f" (--samples {args.samples})")
-    samples = (args.sample,) if args.sample is not None else tuple(range(args.samples))
-    mc = MonteCarlo(samples, args.seed, checks.theta_N_per_s(args.theta), args.aircraft, s["methods"], s["sims"],
-                    args.quick, str(s["out"]))
-    prefix = plan_prefix(args.aircraft, args.quick, mc.theta_N_per_s) + "/"
-    tags = {f"/mc-seed{args.seed}-sample{k:05d}/" for k in samples}
-    return mc, lambda r: r["task_id"].startswith(prefix) and (r.get("kind") == "plan" or any(t in r["task_id"]
-                                                                                            for t in tags))
+    samples = (args.sample,) if args.sample is not None else range(args.samples)
+    return MonteCarlo(samples, args.seed, checks.theta_N_per_s(args.theta), args.aircraft, s["methods"], s["sims"],
+                      args.quick, str(s["out"]))
+
+
+def _inputs(args, s: dict, spec) -> dict:
+    """What the sweep computes, as recorded in DIR/sweep.json for --resume (where it runs,
+    --workers or --scheduler, is not: it changes no row)."""
+    common = {"sweep": args.sweep, "aircraft": args.aircraft, "methods": list(s["methods"]), "sims": list(s["sims"]),
+              "preset": "quick" if args.quick else "full", "planner_version": planner_version(),
+              "tables_sha256": tables_sha256(s["model"])}
+    if args.sweep == "theta":
+        return {**common, "theta_N_per_s": list(spec.thetas_N_per_s)}
+    return {**common, "theta_N_per_s": spec.theta_N_per_s, "seed": spec.seed, "samples": args.samples,
+            "sample": args.sample}
+
+
+def _shown(inputs: dict) -> dict:
+    """The inputs as a report shows them: the versions' hashes stay in DIR/sweep.json."""
+    return {k: v for k, v in inputs.items() if k not in ("sweep", "planner_version", "tables_sha256")}
 
 
 def _figures(args, spec, rows: list[dict], out: Path) -> tuple[object, list[str]]:
@@ -130,21 +151,18 @@ def _figures(args, spec, rows: list[dict], out: Path) -> tuple[object, list[str]
         str(scatter_figure(fig / "mc_gap_vs_perturbation.png", rows, spec.methods, spec.aircraft))]
 
 
-def _run(args, s: dict, tasks: list, log: ResultsLog, skipped: int) -> tuple[SweepRun, str]:
+def _run(args, s: dict, tasks: TaskStream, log: ResultsLog) -> tuple[SweepRun, str]:
     """Run the tasks on the executor asked for; (what ran, the executor's description)."""
     try:
         pool = open_pool(args.workers, s["scheduler"], "dask")
     except (OSError, TimeoutError) as e:
         raise UsageError(f"--scheduler {s['scheduler']}: cannot connect: {str(e).splitlines()[0]}") from None
-    print(f"sweep {args.sweep}: {pool.describe()}; {len(tasks)} task(s) to start, {skipped} finished; "
-          f"results stream to {log.path}", file=sys.stderr)
+    print(f"sweep {args.sweep}: {pool.describe()}; {tasks.count} task(s) known so far (each plan adds its "
+          f"flights), {len(log.ids)} row(s) already in {log.path}; results stream there", file=sys.stderr)
     bar = Progress(f"sweep {args.sweep}")
-    try:
-        with pool:
-            res = run_tasks(pool, tasks, log, bar.update, skipped)
-        bar.done()
-    except KeyboardInterrupt:
-        raise Interrupted(f"{log.path} holds every finished task; --resume continues") from None
+    with pool:
+        res = run_tasks(pool, tasks, log, bar.update)
+    bar.done()
     return res, pool.describe()
 
 
@@ -152,26 +170,42 @@ def run(args) -> int:
     """Check the inputs, run the sweep's unfinished tasks on the executor, write the report; 0 when
     every task has its row (a flight's own status, failed included, is a result)."""
     s = _checked(args)
-    spec, mine = _spec(args, s)
+    spec = _spec(args, s)
+    inputs = _inputs(args, s, spec)
     out = s["out"]
     checks.make_folders(out)
-    log = ResultsLog(out)
-    try:
-        finished = log.load() if args.resume else {}
-    except ValueError as e:
-        raise UsageError(str(e)) from None
-    tasks, skipped = theta_tasks(spec, finished) if args.sweep == "theta" else mc_tasks(spec, finished)
-    if tasks:
-        res, where = _run(args, s, tasks, log, skipped)
-    else:   # nothing left to do: no cluster started
-        res, where = SweepRun(0, skipped, 0.0), "nothing run"
-    rows = [r for r in log.rows.values() if mine(r)]
-    summary, figures = _figures(args, spec, rows, out)
-    inputs = {"aircraft": args.aircraft, "methods": list(s["methods"]), "sims": list(s["sims"]), "quick": args.quick,
-              **({"theta_N_per_s": list(spec.thetas_N_per_s)} if args.sweep == "theta" else
-                 {"theta_N_per_s": spec.theta_N_per_s, "seed": spec.seed, "samples": list(spec.samples)})}
+    with checks.output_lock(out, f"sweep {args.sweep} {json.dumps(_shown(inputs))}"):
+        log = ResultsLog(out)
+        if not args.resume and log.path.exists():
+            raise UsageError(f"--out {out}: holds {RESULTS_NAME} of an earlier sweep; add --resume or choose "
+                             "another folder")
+        try:
+            if args.resume:
+                check_resume(out, inputs)
+                log.load()
+            else:
+                record_inputs(out, inputs)
+        except ValueError as e:
+            raise UsageError(str(e)) from None
+        try:
+            return _sweep(args, s, spec, inputs, log)
+        except KeyboardInterrupt:
+            raise Interrupted(f"{log.path} holds every finished task; --resume continues") from None
+
+
+def _sweep(args, s: dict, spec, inputs: dict, log: ResultsLog) -> int:
+    out = s["out"]
+    stream = theta_tasks(spec, log) if args.sweep == "theta" else mc_tasks(spec, log)
+    it = iter(stream)
+    first = next(it, None)           # is anything left to run? (no cluster is started for nothing)
+    if first is not None:
+        res, where = _run(args, s, TaskStream(stream.count, itertools.chain([first], it), parts=[stream]), log)
+    else:
+        res, where = SweepRun(0, stream.skipped, 0.0), "nothing run"
+    summary, figures = _figures(args, spec, list(log.rows(REPORT_FIELDS)), out)
+    rep = build_sweep_report(args.sweep, _shown(inputs), log.by_task_id(), summary, figures, res.wall_s, where)
     with checks.writing("--out", out):
-        write_sweep_report(out, build_sweep_report(args.sweep, inputs, rows, summary, figures, res.wall_s, where))
+        write_sweep_report(out, rep)
     print(f"sweep {args.sweep}: {res.ran} task(s) run in {res.wall_s:.1f} s, {res.skipped} skipped; "
           f"report: {out / 'report.md'}", file=sys.stderr)
     return 0

@@ -22,7 +22,8 @@ DEFAULT_THETAS = ("0", "1.6kg/s")
 def add_arguments(p) -> None:
     """The options of `cruise-dash validate`."""
     others = ", ".join(n for n in AIRCRAFT_NAMES if n != DEFAULT_AIRCRAFT)
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, help=f"{DEFAULT_AIRCRAFT} (default), {others} or all")
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, type=checks.aircraft_or_all,
+                   help=f"{DEFAULT_AIRCRAFT} (default), {others} or all, in any case")
     p.add_argument("--theta", action="append", default=None,
                    help="time weight with unit, repeatable (default: 0 and 1.6kg/s)")
     p.add_argument("--out", default=None, help="output folder (default logs/<timestamp>)")
@@ -50,9 +51,6 @@ def run(args) -> int:
     (status `failed`; a flight with a named status such as `engine-lag` or `off-plan` was measured
     and says what its number is, which is not a failure of the run)."""
     names = list(AIRCRAFT_NAMES) if args.aircraft == "all" else [args.aircraft]
-    for n in names:
-        if n not in AIRCRAFT_NAMES:
-            raise UsageError(f"--aircraft {n!r} unknown; allowed: {', '.join(AIRCRAFT_NAMES)}, all")
     thetas = [checks.theta_N_per_s(t) for t in args.theta or DEFAULT_THETAS]
     methods = checks.method_list(args.methods)
     if args.workers < 1:
@@ -62,21 +60,22 @@ def run(args) -> int:
     inputs = {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick, "methods": list(methods),
               "out": str(out)}
     checks.make_folders(out)
-    with checks.writing("--out", out):  # before any work: a folder without report.json says why
-        mark_incomplete(out, f"{_dt.datetime.now().astimezone():%Y-%m-%d %H:%M:%S %z}",
-                        " ".join(f"{k} {v}" for k, v in inputs.items() if k != "out"))
-    bar = Progress("validate", quiet=args.json)
-    try:
-        result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
-                              figures=not args.no_figures, scheduler=scheduler,
-                              engine="dask" if scheduler else "processes", use_cache=not args.no_cache,
-                              methods=methods)
-        bar.done()
-        rep = write_validation(out, result, inputs)  # removes the marker after report.json
-    except KeyboardInterrupt:
-        raise Interrupted(f"{out} is incomplete (marked by {out / INCOMPLETE_NAME})") from None
-    if args.record_baselines:
-        record(Path(args.record_baselines), rep)
+    asked = " ".join(f"{k} {v}" for k, v in inputs.items() if k != "out")
+    with checks.output_lock(out, f"validate {asked}"):   # one run at a time in the folder
+        with checks.writing("--out", out):  # before any work: a folder without report.json says why
+            mark_incomplete(out, f"{_dt.datetime.now().astimezone():%Y-%m-%d %H:%M:%S %z}", asked)
+        bar = Progress("validate", quiet=args.json)
+        try:
+            result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.update,
+                                  figures=not args.no_figures, scheduler=scheduler,
+                                  engine="dask" if scheduler else "processes", use_cache=not args.no_cache,
+                                  methods=methods)
+            bar.done()
+            rep = write_validation(out, result, inputs)  # removes the marker after report.json
+        except KeyboardInterrupt:
+            raise Interrupted(f"{out} is incomplete (marked by {out / INCOMPLETE_NAME})") from None
+        if args.record_baselines:
+            record(Path(args.record_baselines), rep)
     if args.json:
         print(json.dumps(rep, indent=1))
     else:
