@@ -21,8 +21,11 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable
+from contextlib import contextmanager
 
 import psutil
 
@@ -138,12 +141,16 @@ class ProcessPool(Pool):
 
 
 def _quiet_worker() -> None:
-    """In a worker process: stdout (JSBSim's prints) to /dev/null, Dask's logs to errors only."""
+    """In a worker process: stdout (JSBSim's prints) to /dev/null, Dask's logs to errors only, and
+    the terminal's Ctrl-C ignored: it reaches the whole process group, and a worker it interrupts
+    mid-task prints tracebacks while the driver is already stopping every worker in order."""
     null = os.open(os.devnull, os.O_WRONLY)
     os.dup2(null, 1)
     os.close(null)
     for name in ("distributed", "distributed.worker", "distributed.nanny", "distributed.core"):
         logging.getLogger(name).setLevel(logging.ERROR)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _quiet_plugin():
@@ -178,16 +185,22 @@ class DaskPool(Pool):
         else:
             n = workers or default_workers()
             try:
-                # no memory limit: the machine is shared, and Dask would pause or restart workers
-                # on other people's memory use; dashboard on a free port (":0")
-                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                             memory_limit=0, dashboard_address=":0", silence_logs=logging.ERROR,
-                                             host="127.0.0.1")
-                self._client = Client(self._cluster, set_as_default=False)
-                self._client.register_plugin(_quiet_plugin())
-            except BaseException:    # Ctrl-C while the cluster starts: none of its processes outlives us
+                with _ctrl_c_deferred() as interrupted:
+                    # no memory limit: the machine is shared, and Dask would pause or restart workers
+                    # on other people's memory use; dashboard on a free port (":0")
+                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                 memory_limit=0, dashboard_address=":0",
+                                                 silence_logs=logging.ERROR, host="127.0.0.1")
+                    self._client = Client(self._cluster, set_as_default=False)
+                    self._client.register_plugin(_quiet_plugin())
+                if interrupted:
+                    raise KeyboardInterrupt
+            except BaseException as e:   # Ctrl-C while the cluster starts: none of its processes outlives us
                 self.close(cancel=True)
-                raise
+                _forget_unstarted_clusters()
+                if interrupted:   # the workers got the terminal's Ctrl-C too: their failure is the interrupt
+                    raise KeyboardInterrupt from None
+                raise e
         info = self._client.scheduler_info(n_workers=-1)
         self.workers = len(info["workers"])
         link = self._client.dashboard_link
@@ -212,9 +225,10 @@ class DaskPool(Pool):
 
     def close(self, cancel: bool = False) -> None:
         """Close the client (and the LocalCluster); with `cancel` (an exception is unwinding, Ctrl-C
-        included) the tasks in flight are cancelled first and a shutdown that fails or times out
-        is passed over: what is left of our processes is stopped, and the exception that is
-        unwinding stays the one reported."""
+        included) the tasks in flight are cancelled first and a shutdown that fails is passed
+        over, so that the exception unwinding stays the one reported. A shutdown that times out
+        (CLOSE_TIMEOUT_S, a loaded machine) is passed over either way: what is left of our
+        processes is stopped after it."""
         procs = _children() if self._cluster is not None else []
         t0 = time.monotonic()
         steps = []
@@ -228,6 +242,8 @@ class DaskPool(Pool):
             for step in steps:
                 try:
                     step()
+                except TimeoutError:   # a loaded machine: the processes are stopped below all the same
+                    pass
                 except Exception:
                     if not cancel:
                         raise
@@ -236,6 +252,50 @@ class DaskPool(Pool):
             # once: whatever of our processes is left after the cluster's own shutdown is stopped
             _stop_children([p for p in procs if p.is_running()],
                            max(0.5, CLOSE_TIMEOUT_S - (time.monotonic() - t0)))
+
+
+class _Flag:
+    """Whether a deferred Ctrl-C came (truthy once it did)."""
+
+    def __init__(self) -> None:
+        self.set = False
+
+    def __bool__(self) -> bool:
+        return self.set
+
+
+@contextmanager
+def _ctrl_c_deferred():
+    """Ctrl-C held back for the block, which starts a LocalCluster: interrupted half-built, it
+    leaves Dask's exit handler a cluster it cannot close, and its worker processes, started with
+    SIGINT blocked (a thread's signal mask passes to the threads it starts and the processes they
+    spawn), print no tracebacks from the middle of Python's start. The block finishes, and the flag
+    says whether Ctrl-C came. Outside the main thread signals cannot be handled: no-op."""
+    flag = _Flag()
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def note(_sig, _frame) -> None:
+        flag.set = True
+    previous = signal.signal(signal.SIGINT, note)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield flag
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})   # a pending Ctrl-C runs `note` now
+        signal.signal(signal.SIGINT, previous)
+
+
+def _forget_unstarted_clusters() -> None:
+    """A LocalCluster whose start failed (its processes stopped by `close`): Dask's exit handler
+    would try to close it again and print an AssertionError; tell it not to."""
+    from distributed.core import Status
+    from distributed.deploy.spec import SpecCluster
+
+    for cluster in list(SpecCluster._instances):
+        if getattr(cluster, "status", None) != Status.running:
+            cluster.shutdown_on_close = False
 
 
 def _answers(url: str, timeout_s: float = 1.0) -> bool:

@@ -1071,11 +1071,12 @@ def test_schema_fault_suite(base, fast_bases, hull_memo):
 
 @pytest.fixture(scope="session")
 def planned_profiles(tmp_path_factory) -> dict[str, dict]:
-    """Real quick profiles of the oscillation methods (F4PM): relaxation and averaging at theta
-    1.6 kg/s (theta mutations then count), the periodic optimum at theta 0 (where it beats steady)."""
+    """Real quick profiles of F4PM: the relaxation cycle at theta 1.6 kg/s (theta mutations then
+    count; its A and C are frozen-energy tracks, as an averaging period is), the periodic optimum
+    at theta 0 (where it beats steady; a track with speed and load-factor tables)."""
     folder = tmp_path_factory.mktemp("planned")
     out = {}
-    for method, theta in (("relaxation", "1.6kg/s"), ("averaging", "1.6kg/s"), ("periodic", "0")):
+    for method, theta in (("relaxation", "1.6kg/s"), ("periodic", "0")):
         path = folder / f"{method}.json"
         assert main(["plan", "--theta", theta, "--quick", "--methods", method, "--profile", method,
                      "--out", str(path)]) == 0
@@ -1084,7 +1085,7 @@ def planned_profiles(tmp_path_factory) -> dict[str, dict]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("method", ["relaxation", "averaging", "periodic"])
+@pytest.mark.parametrize("method", ["relaxation", "periodic"])
 def test_schema_fault_suite_on_planned_profiles(method, planned_profiles, hull_memo):
     """test-all: the same suite on the planner's own profiles, every segment (relaxation D, A, B, C)."""
     d = planned_profiles[method]
