@@ -41,17 +41,17 @@ def flights_only(src: Path, dst: Path, mc_args: dict, workers: int) -> tuple[flo
         if r["kind"] == "plan":
             log.append(r)
     mc = MonteCarlo(out_dir=str(dst), **mc_args)
-    tasks, _ = mc_tasks(mc, log.rows)
+    tasks = mc_tasks(mc, log)
     with DaskPool(workers=workers) as pool:
         pool.submit(sum, [0]).result()   # the workers are up
         load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
-        run_tasks(pool, tasks, log)
+        res = run_tasks(pool, tasks, log)
         wall = time.perf_counter() - t0
-    loops = sum(r["flight_time_s"] * 120 / r["steps_per_s"] for r in log.rows.values() if r.get("steps_per_s"))
+    loops = sum(r["flight_time_s"] * 120 / r["steps_per_s"] for r in log.rows() if r.get("steps_per_s"))
     print(f"  {workers} worker(s): tasks {wall:.1f} s, flight loops {loops:.1f} s summed, load average "
           f"{load0:.2f} before / {os.getloadavg()[0]:.2f} after", flush=True)
-    return wall, len(tasks)
+    return wall, res.ran
 
 
 def main_() -> None:
