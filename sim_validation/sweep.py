@@ -422,7 +422,8 @@ TASKS_PER_WORKER = 2
 def run_tasks(pool, tasks: TaskStream, log: ResultsLog, progress=None, window: int | None = None) -> SweepRun:
     """Run `tasks` and their follow-ups on `pool`, at most `window` at a time (default
     TASKS_PER_WORKER per worker), logging every row as its task finishes; progress(done, total,
-    note) counts the tasks passed over as finished among the done ones."""
+    note) counts the tasks run of those to run (the ones passed over as finished are in neither,
+    so the ETA is that of the work left)."""
     t0 = time.perf_counter()
     window = max(1, window or TASKS_PER_WORKER * pool.workers)
     killed = _killed_worker_errors()
@@ -454,7 +455,7 @@ def run_tasks(pool, tasks: TaskStream, log: ResultsLog, progress=None, window: i
                 total += new.count
             n += 1
             if progress:
-                progress(n + sum(st.skipped for st in streams), total, t.task_id)
+                progress(n, total - sum(st.skipped for st in streams), t.task_id)
     return SweepRun(n, sum(st.skipped for st in streams), time.perf_counter() - t0)
 
 
