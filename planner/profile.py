@@ -33,9 +33,9 @@ gives them none, so the sum is the finite-transient estimate `predicted_finite_c
 the segment and the field. Each field's type is its annotation here (`float | None` a number or
 null, `list[float]` a list of numbers, `int` an integer, ...), checked for every field of every
 dataclass (`_check_types`), so a field added to the schema is type-checked with it; the unit is
-the field name's suffix (`UNIT_SUFFIXES`). A law's data fields are `LAW_FIELDS[law]`; a field of
-another law must stay empty (null or []), so a profile written for one law and labelled another
-is refused instead of flown with its data ignored.
+the field name's suffix (`UNIT_SUFFIXES`). A law's data fields are `LAW_FIELDS[law]` (required,
+optional); a field of another law must stay empty (null or []), so a profile written for one law
+and labelled another is refused instead of flown with its data ignored.
 """
 from __future__ import annotations
 
@@ -63,13 +63,19 @@ CYCLE_NOTES = ("E1_m", "E2_m", "dE_m")
 # The unit a field's name ends in (longest suffix first: "_m_s" before "_s" and "_m")
 UNIT_SUFFIXES = (("_N_per_s", "N/s"), ("_N_per_m", "N/m"), ("_m_s", "m/s"), ("_rad", "rad"), ("_m", "m"),
                  ("_N", "N"), ("_s", "s"))
-# The data each guidance law flies (module docstring); every other data field stays empty
+# The data each guidance law flies (module docstring): (required, optional) fields; every other
+# data field stays empty
 LAW_FIELDS = {
-    "hold": ("altitude_m", "mach", "thrust_fraction"),
-    "command": ("thrust_fraction", "energy_table_m", "altitude_table_m"),
-    "track": ("range_table_m", "altitude_track_m", "gamma_track_rad", "thrust_fraction_track",
-              "load_factor_track", "energy_m", "speed_track_m_s"),
+    "hold": (("altitude_m", "mach"), ("thrust_fraction",)),
+    "command": (("thrust_fraction", "energy_table_m", "altitude_table_m"), ()),
+    "track": (("range_table_m", "altitude_track_m", "gamma_track_rad", "thrust_fraction_track"),
+              ("load_factor_track", "energy_m", "speed_track_m_s")),
 }
+
+
+def law_data(law: str) -> tuple[str, ...]:
+    """Every data field of guidance law `law`, required and optional."""
+    return LAW_FIELDS[law][0] + LAW_FIELDS[law][1]
 
 
 class ProfileError(ValueError):
@@ -149,13 +155,13 @@ class Segment:
         """Raise ProfileError (prefixed with `where`) unless every field has its type, the law, its
         data, its end condition and a finite, non-negative prediction fit together, and the data
         fields of the other laws are empty."""
-        _check_types(self, where)
-        if self.law not in LAWS:
+        if not isinstance(self.law, str) or self.law not in LAWS:
             raise ProfileError(f"{where}: guidance law {self.law!r} unknown; allowed: {', '.join(LAWS)}")
-        for name in (n for law in LAWS for n in LAW_FIELDS[law] if n not in LAW_FIELDS[self.law]):
+        _check_types(self, where, required=LAW_FIELDS[self.law][0])
+        for name in (n for law in LAWS for n in law_data(law) if n not in law_data(self.law)):
             if getattr(self, name) not in (None, []):
                 raise ProfileError(f"{where}: {name} is not data of the {self.law} law (it flies "
-                                   f"{', '.join(LAW_FIELDS[self.law])}); leave it empty (null or [])")
+                                   f"{', '.join(law_data(self.law))}); leave it empty (null or [])")
         self.end.validate(where)
         if self.law == "hold":
             self._validate_hold(where)
@@ -390,11 +396,15 @@ def _kind(tp) -> tuple[typing.Callable, str]:
     return (lambda v: isinstance(v, tp)), f"an object ({tp.__name__})"
 
 
-def _check_types(obj, where: str, prefix: str = "") -> None:
-    """ProfileError unless every field of the dataclass `obj` holds a value of its annotated type."""
+def _check_types(obj, where: str, prefix: str = "", required: tuple[str, ...] = ()) -> None:
+    """ProfileError unless every field of the dataclass `obj` holds a value of its annotated type;
+    the `required` ones (a law's data) not null either."""
     hints = typing.get_type_hints(type(obj))
     for f in fields(obj):
-        ok, what = _kind(hints[f.name])
+        tp = hints[f.name]
+        if f.name in required and type(None) in typing.get_args(tp):
+            (tp,) = [a for a in typing.get_args(tp) if a is not type(None)]
+        ok, what = _kind(tp)
         v = getattr(obj, f.name)
         if not ok(v):
             raise ProfileError(f"{where}: {prefix}{f.name} must be {what}{_unit(f.name)}, got {v!r:.40}")

@@ -415,7 +415,7 @@ PROFILE_CASES = [
     ("end-missing", lambda d: _seg(d).pop("end"), "must be an object"),
     # a field of the wrong type names the field and the file (issue 35: "hold needs altitude_m > 0")
     ("altitude-string", _set((*SEG, "altitude_m"), "8921"), "bad.json: segment 0 (steady): altitude_m must be a "
-     "number or null (m), got '8921'"),
+     "number (m), got '8921'"),
     ("label-number", _set((*SEG, "label"), 3), "label must be a string"),
     ("cycles-float", _set(("cycles_default",), 1.0), "cycles_default must be an integer"),
     ("finite-cost-word", _set(("predicted_finite_cost_N_per_m",), "low"), "predicted_finite_cost_N_per_m must be"),
