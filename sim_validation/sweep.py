@@ -213,8 +213,9 @@ def record_inputs(out_dir: Path, inputs: dict) -> None:
 
 
 def check_resume(out_dir: Path, inputs: dict) -> None:
-    """ValueError naming the first field in which `inputs` differ from the recorded ones (a
-    resume must run the sweep that was started, or it mixes two sweeps' rows in one file)."""
+    """ValueError naming the first field (in `inputs`' order) in which `inputs` differ from the
+    recorded ones, and the others that differ (a resume must run the sweep that was started, or it
+    mixes two sweeps' rows in one file)."""
     path = Path(out_dir) / INPUTS_NAME
     try:
         recorded = json.loads(path.read_text())["inputs"]
@@ -224,13 +225,18 @@ def check_resume(out_dir: Path, inputs: dict) -> None:
                          "--out") from None
     except (json.JSONDecodeError, KeyError, TypeError):
         raise ValueError(f"--resume: {path} is not a sweep's inputs record; start a new --out") from None
-    for k in sorted(set(recorded) | set(inputs)):
-        if recorded.get(k) != inputs.get(k):
-            raise ValueError(f"--resume: {k} {_short(inputs.get(k))} differs from the sweep in {out_dir} "
-                             f"({k} {_short(recorded.get(k))}, {path}); allowed: the same inputs, or another --out")
+    differ = [k for k in [*inputs, *(k for k in recorded if k not in inputs)] if recorded.get(k) != inputs.get(k)]
+    if differ:
+        k = differ[0]
+        also = f"; {', '.join(differ[1:])} differ too" if differ[1:] else ""
+        raise ValueError(f"--resume: {k} {_short(inputs.get(k))} differs from the sweep in {out_dir} "
+                         f"({k} {_short(recorded.get(k))}, {path}){also}; allowed: the same inputs, or another --out")
 
 
 def _short(v) -> str:
+    """A recorded input as a message shows it (a hash by its first 12 digits)."""
+    if isinstance(v, str) and len(v) > 16:
+        return json.dumps(v[:12] + "...")
     text = json.dumps(v)
     return text if len(text) <= 60 else text[:57] + "..."
 

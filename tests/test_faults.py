@@ -863,6 +863,9 @@ def test_resume_under_other_inputs_is_refused(field, change, recorded_sweep, cap
     assert main(argv + ["--resume"]) == 2
     line = one_error_line(capfd)
     assert line.startswith(f"error: --resume: {field} ") and f"differs from the sweep in {out} ({field} " in line
+    # another aircraft is other identified tables too; every other change is that field alone
+    assert line.endswith(("; tables_sha256 differ too" if field == "aircraft" else "")
+                         + "; allowed: the same inputs, or another --out")
     assert {f.name: f.read_bytes() for f in out.iterdir()} == before and len(calls) == 1
 
 
@@ -874,8 +877,7 @@ def test_resume_under_another_plan_version_is_refused(fn, recorded_sweep, capfd,
     capfd.readouterr()
     monkeypatch.setattr(cli_sweep, fn, lambda *a: "0" * 64)
     assert main(argv + ["--resume"]) == 2
-    line = one_error_line(capfd)
-    assert line.startswith(f"error: --resume: {fn} \"0000") and "differs from the sweep" in line
+    assert one_error_line(capfd).startswith(f"error: --resume: {fn} \"000000000000...\" differs from the sweep")
     assert len(calls) == 1
 
 

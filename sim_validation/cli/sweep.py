@@ -127,12 +127,12 @@ def _inputs(args, s: dict, spec) -> dict:
     """What the sweep computes, as recorded in DIR/sweep.json for --resume (where it runs,
     --workers or --scheduler, is not: it changes no row)."""
     common = {"sweep": args.sweep, "aircraft": args.aircraft, "methods": list(s["methods"]), "sims": list(s["sims"]),
-              "preset": "quick" if args.quick else "full", "planner_version": planner_version(),
-              "tables_sha256": tables_sha256(s["model"])}
+              "preset": "quick" if args.quick else "full"}
+    versions = {"planner_version": planner_version(), "tables_sha256": tables_sha256(s["model"])}
     if args.sweep == "theta":
-        return {**common, "theta_N_per_s": list(spec.thetas_N_per_s)}
+        return {**common, "theta_N_per_s": list(spec.thetas_N_per_s), **versions}
     return {**common, "theta_N_per_s": spec.theta_N_per_s, "seed": spec.seed, "samples": args.samples,
-            "sample": args.sample}
+            "sample": args.sample, **versions}
 
 
 def _shown(inputs: dict) -> dict:
