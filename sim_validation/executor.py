@@ -25,12 +25,16 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterable
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
 import psutil
 
 ENGINES = ("dask", "processes", "serial")
 CLOSE_TIMEOUT_S = 5.0
+# The same when cancelling (Ctrl-C, an error): the processes left are stopped right after anyway
+CANCEL_CLOSE_TIMEOUT_S = 1.5
+# Longest wait for finished tasks during which a Ctrl-C is held back (`DaskPool.wait_first`)
+MAX_DEFERRED_WAIT_S = 2.0
 
 
 def default_workers() -> int:
@@ -197,7 +201,7 @@ class DaskPool(Pool):
                     raise KeyboardInterrupt
             except BaseException as e:   # Ctrl-C while the cluster starts: none of its processes outlives us
                 self.close(cancel=True)
-                _forget_unstarted_clusters()
+                _forget_unclosed_clusters()
                 if interrupted:   # the workers got the terminal's Ctrl-C too: their failure is the interrupt
                     raise KeyboardInterrupt from None
                 raise e
@@ -216,28 +220,34 @@ class DaskPool(Pool):
         from distributed.utils import TimeoutError as DaskTimeout
 
         futures = list(futures)
-        try:
-            with self._client.as_current():
-                done, _ = wait(futures, timeout=timeout_s, return_when="FIRST_COMPLETED")
-        except (DaskTimeout, TimeoutError):
-            return {f for f in futures if f.done()}
-        return set(done)
+        # a Ctrl-C is then at most timeout_s late (0.5 s in the sweeps); a long wait is not deferred
+        held = timeout_s is not None and timeout_s <= MAX_DEFERRED_WAIT_S
+        with _ctrl_c_deferred() if held else nullcontext(_Flag()) as interrupted:
+            try:
+                with self._client.as_current():
+                    done = set(wait(futures, timeout=timeout_s, return_when="FIRST_COMPLETED")[0])
+            except (DaskTimeout, TimeoutError):
+                done = {f for f in futures if f.done()}
+        if interrupted:
+            raise KeyboardInterrupt
+        return done
 
     def close(self, cancel: bool = False) -> None:
         """Close the client (and the LocalCluster); with `cancel` (an exception is unwinding, Ctrl-C
         included) the tasks in flight are cancelled first and a shutdown that fails is passed
         over, so that the exception unwinding stays the one reported. A shutdown that times out
-        (CLOSE_TIMEOUT_S, a loaded machine) is passed over either way: what is left of our
-        processes is stopped after it."""
+        (CLOSE_TIMEOUT_S, CANCEL_CLOSE_TIMEOUT_S when cancelling; a loaded machine) is passed over
+        either way: what is left of our processes is stopped after it."""
         procs = _children() if self._cluster is not None else []
         t0 = time.monotonic()
+        timeout_s = CANCEL_CLOSE_TIMEOUT_S if cancel else CLOSE_TIMEOUT_S
         steps = []
         if self._client is not None:
             if cancel:
                 steps.append(lambda: self._client.cancel(list(self._client.futures.values()), force=True))
-            steps.append(lambda: self._client.close(timeout=CLOSE_TIMEOUT_S))
+            steps.append(lambda: self._client.close(timeout=timeout_s))
         if self._cluster is not None:
-            steps.append(lambda: self._cluster.close(timeout=CLOSE_TIMEOUT_S))
+            steps.append(lambda: self._cluster.close(timeout=timeout_s))
         try:
             for step in steps:
                 try:
@@ -251,7 +261,9 @@ class DaskPool(Pool):
             # a worker busy in a JSBSim flight or an IPOPT solve does not answer the nanny at
             # once: whatever of our processes is left after the cluster's own shutdown is stopped
             _stop_children([p for p in procs if p.is_running()],
-                           max(0.5, CLOSE_TIMEOUT_S - (time.monotonic() - t0)))
+                           max(0.5, timeout_s - (time.monotonic() - t0)))
+            if self._cluster is not None:
+                _forget_unclosed_clusters()
 
 
 class _Flag:
@@ -266,11 +278,11 @@ class _Flag:
 
 @contextmanager
 def _ctrl_c_deferred():
-    """Ctrl-C held back for the block, which starts a LocalCluster: interrupted half-built, it
-    leaves Dask's exit handler a cluster it cannot close, and its worker processes, started with
-    SIGINT blocked (a thread's signal mask passes to the threads it starts and the processes they
-    spawn), print no tracebacks from the middle of Python's start. The block finishes, and the flag
-    says whether Ctrl-C came. Outside the main thread signals cannot be handled: no-op."""
+    """Ctrl-C held back for the block: it finishes, and the flag says whether Ctrl-C came. Dask's
+    blocking calls must not be interrupted inside: a LocalCluster interrupted half-built leaves
+    Dask's exit handler a cluster it cannot close (an AssertionError on stderr), and a wait
+    interrupted before its coroutine started makes Dask's cancel callback fail (a NameError
+    traceback on stderr). Outside the main thread signals cannot be handled: no-op."""
     flag = _Flag()
     if threading.current_thread() is not threading.main_thread():
         yield flag
@@ -279,22 +291,21 @@ def _ctrl_c_deferred():
     def note(_sig, _frame) -> None:
         flag.set = True
     previous = signal.signal(signal.SIGINT, note)
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield flag
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})   # a pending Ctrl-C runs `note` now
         signal.signal(signal.SIGINT, previous)
 
 
-def _forget_unstarted_clusters() -> None:
-    """A LocalCluster whose start failed (its processes stopped by `close`): Dask's exit handler
-    would try to close it again and print an AssertionError; tell it not to."""
+def _forget_unclosed_clusters() -> None:
+    """A LocalCluster whose start or close failed or timed out, its processes stopped by `close`:
+    Dask's exit handler would try to close it again (for up to 10 s, or printing an
+    AssertionError for one half-built); tell it not to."""
     from distributed.core import Status
     from distributed.deploy.spec import SpecCluster
 
     for cluster in list(SpecCluster._instances):
-        if getattr(cluster, "status", None) != Status.running:
+        if getattr(cluster, "status", None) not in (Status.running, Status.closed):
             cluster.shutdown_on_close = False
 
 

@@ -83,7 +83,7 @@ def test_sweep_ctrl_c_in_every_phase_within_seconds_memory_bounded(phase, tmp_pa
     stopped_s = time.monotonic() - t_int
     reader.join(timeout=5)
     assert p.returncode == 130, "".join(err)[-2000:]
-    assert stopped_s < 15.0, f"Ctrl-C took {stopped_s:.1f} s"
+    assert stopped_s < 10.0, f"Ctrl-C took {stopped_s:.1f} s"
     assert err[-1].strip() == f"interrupted: {results} holds every finished task; --resume continues"
     assert psutil.wait_procs(procs, timeout=5)[1] == [], "a process of the sweep outlived it"
     rows = [json.loads(ln) for ln in _lines(results)]      # every line whole
