@@ -50,7 +50,10 @@ RESULTS_NAME = "results.jsonl"
 REPORT_FIELDS = ("task_id", "kind", "status", "method", "sim", "theta_N_per_s", "sample",
                  "cost_pred_N_per_km", "cost_sim_corrected_N_per_km", "gap_pct", "weight_factor", "isa_offset_K",
                  "tailwind_m_s", "fuel_pred_N_per_km", "time_pred_s_per_km", "speed_pred_m_s", "fuel_sim_N_per_km",
-                 "time_sim_s_per_km", "speed_sim_m_s")
+                 "time_sim_s_per_km", "speed_sim_m_s",
+                 # the periodic family's plan rows and the crossover's (sweep_theta.theta_summary, _mark_family)
+                 "source", "gain_over_steady_pct", "checks_passed", "failed_checks", "cycle_cost_N_per_km",
+                 "crossover")
 SIMULATORS = ("jsbsim", "pointmass")
 # methods a sweep can ask for: steady state, the chattering bound (planned only: no profile),
 # and the planner's oscillation methods (periodic joins when the planner has it)
@@ -466,9 +469,17 @@ def run_tasks(pool, tasks: TaskStream, log: ResultsLog, progress=None, window: i
 
 
 def plan_then_fly(job: SweepPlanJob, flights_of: Callable[[list[dict]], TaskStream], log: ResultsLog) -> TaskStream:
-    """The tasks of one plan and its flights, less what `log` has finished: the saved plan is
-    reused (counted as one skipped task) when all its rows and profiles are on disk."""
-    plan_rows = [log.plan_rows.get(job.row_id(m)) for m in job.methods]
+    """The tasks of one plan and its flights, less what `log` has finished (`planned_then_fly`)."""
+    return planned_then_fly(Task(job.task_prefix + "/plan", plan_task, job, None),
+                            [job.row_id(m) for m in job.methods], flights_of, log)
+
+
+def planned_then_fly(plan: Task, row_ids: list[str], flights_of: Callable[[list[dict]], TaskStream],
+                     log: ResultsLog) -> TaskStream:
+    """A planning task (`plan`: its `done` is set here) whose rows are `row_ids`, then the flights
+    `flights_of` its rows, less what `log` has finished: the saved plan is reused (counted as one
+    skipped task) when all its rows and profiles are on disk."""
+    plan_rows = [log.plan_rows.get(i) for i in row_ids]
     if all(r is not None for r in plan_rows) and all(Path(r["profile"]).exists() for r in plan_rows
                                                      if r.get("profile")):
         flights = flights_of(plan_rows)
@@ -477,7 +488,7 @@ def plan_then_fly(job: SweepPlanJob, flights_of: Callable[[list[dict]], TaskStre
     def planned(rows: list[dict]) -> tuple[list[dict], TaskStream]:
         return rows, flights_of(rows)
 
-    return TaskStream(1, [Task(job.task_prefix + "/plan", plan_task, job, planned)])
+    return TaskStream(1, [Task(plan.task_id, plan.fn, plan.arg, planned)])
 
 
 def flights_per_profile(plan_rows: list[dict], sims: tuple[str, ...], out_dir: str, variants,

@@ -5,9 +5,9 @@ import json
 import sys
 
 from aircraft.fileio import write_json_atomic
+from planner.cycle_energies import planned_energies
 from sim_validation.measurement import energy_cost_at, measure
 from sim_validation.status import flight_status
-from sim_validation.sweep import SIMULATORS
 
 from . import args as checks
 
@@ -18,19 +18,25 @@ MEASURED_FIELDS = (
     "cost_sim_corrected_N_per_km", "cost_pred_N_per_km", "cost_pred_finite_N_per_km", "gap_pct",
     "gap_finite_pct", "gap_raw_pct", "cost_model_check_N_per_km", "altitude_err_rms_m", "altitude_err_max_m",
     "altitude_err_max_by_law_m", "energy_drift_per_cycle_m", "switch_energies_m", "cycle_costs_N_per_km",
+    "energy_span_planned_m", "energy_span_flown_m", "switch_energy_errors_m", "cycle_energy_error_m",
+    "cycle_energy_tolerance_m",
 )
 
 
 def add_arguments(p) -> None:
     """The options of `cruise-dash simulate`."""
-    p.add_argument("profile", help="profile JSON file (cruise-dash-profile/1)")
+    p.add_argument("profile", help="profile JSON file (cruise-dash-profile/1, from `cruise-dash plan --profile`)")
     p.add_argument("--sim", type=checks.simulator, default="jsbsim",
-                   help=f"{', '.join(SIMULATORS)}, in any case (default jsbsim)")
+                   help="the simulator, in any case: jsbsim (default; 6-DOF, the engine's dynamics) or pointmass "
+                        "(the planner's own point-mass model)")
     p.add_argument("--cycles", default=None, help="measured cycles after the settling pass (default: the profile's)")
     p.add_argument("--burn-fuel", action="store_true", help="let the weight fall (JSBSim); default: tank refilled")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.add_argument("--out", default=None, metavar="PATH",
-                   help="also write the report (the --json object) to PATH, atomically")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="also write the report (the --json object) to the file FILE, atomically")
+    p.add_argument("--rrd", default=None, metavar="FILE.rrd",
+                   help="also write the flight's Rerun recording to the file FILE.rrd (the layout of validate's "
+                        "flight recordings; open it with the printed command)")
 
 
 def run(args) -> int:
@@ -39,8 +45,10 @@ def run(args) -> int:
     profile, model = checks.flyable_profile(args.profile)  # refused before anything flies
     cycles = checks.cycles(args.cycles)
     # checked before the flight, not after it; never the profile itself (the report would replace it)
-    out = checks.output_file(args.out, inputs={"the profile being flown": args.profile})
-    checks.make_folders(files=(out,))
+    inputs = {"the profile being flown": args.profile}
+    out = checks.output_file(args.out, inputs=inputs)
+    rrd = checks.recording_file(args.rrd, "--rrd", inputs=inputs)
+    checks.make_folders(files=(out, rrd))
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
         from sim_validation.jsbsim_runner import fly_jsbsim
         result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
@@ -50,7 +58,7 @@ def run(args) -> int:
     # k from the hull at the flown mean energy (one energy): the profile file needs no planner
     # state, hand-made and older profiles are corrected the same way, and validate does the same
     k_errors: list[str] = []
-    m = measure(result, energy_cost_at(model, profile.theta_N_per_s, k_errors))
+    m = measure(result, energy_cost_at(model, profile.theta_N_per_s, k_errors), planned_energies(profile, model))
     report = {
         "status": result.status, "failure_kind": result.failure_kind, "failure_reason": result.failure_reason,
         "simulator": result.simulator,
@@ -70,6 +78,12 @@ def run(args) -> int:
     if out is not None:
         with checks.writing("--out", out):
             write_json_atomic(out, report)
+    if rrd is not None:
+        from sim_validation.recording import write_flight_recording
+
+        with checks.writing("--rrd", rrd):
+            write_flight_recording(rrd, profile, result, model)
+        report["rrd"] = str(rrd)
     if not result.ok:  # the table stays on stdout; why the flight failed is the error stream's
         reason = " ".join(str(result.failure_reason).split())  # one line, whatever the runner wrote
         print(f"flight failed: {result.failure_kind}: {reason}", file=sys.stderr)
@@ -77,6 +91,8 @@ def run(args) -> int:
         print(json.dumps(report, indent=1))
     else:
         _print(report)
+        if rrd is not None:
+            print(f"recording: {rrd}; open with {checks.viewer_command(rrd)}")
     return 0 if result.ok else 1
 
 
@@ -99,5 +115,9 @@ def _print(r: dict) -> None:
     print(f"  cost predicted            {_fmt(r['cost_pred_N_per_km'])} N/km   gap {_fmt(r['gap_pct'], '{:+.2f}')} % "
           f"(uncorrected {_fmt(r['gap_raw_pct'], '{:+.2f}')} %)")
     print(f"  model check (identified F along the flown states) {_fmt(r['cost_model_check_N_per_km'])} N/km")
+    spans = r.get("energy_span_flown_m") or []
+    print(f"  energy span planned {_fmt(r['energy_span_planned_m'], '{:.0f}')} m, flown "
+          f"{', '.join(_fmt(v, '{:.0f}') for v in spans) or '-'} m; flown cycle off the planned one by "
+          f"{_fmt(r['cycle_energy_error_m'], '{:.0f}')} m (bound {_fmt(r['cycle_energy_tolerance_m'], '{:.0f}')} m)")
     print(f"  altitude error RMS {_fmt(r['altitude_err_rms_m'], '{:.2f}')} m, "
           f"max {_fmt(r['altitude_err_max_m'], '{:.2f}')} m; {_fmt(r['steps_per_s'], '{:.0f}')} steps/s")
