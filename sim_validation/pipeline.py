@@ -35,9 +35,9 @@ from .method_table import segment_breakdown
 from .plan_cache import PlanKey, plan_cache
 from .progress import StageFile, read_stages
 from .recording import HodographCurves, PlanCurves, write_flight_recording
+from .simulators import SIMULATORS
 from .status import flight_status
 
-SIMULATORS = ("jsbsim", "pointmass")
 # hodographs drawn into plan.rrd per plan, spread over the energy range
 PLAN_RRD_HODOGRAPHS = 8
 QUICK_PLAN_RRD_HODOGRAPHS = 6

@@ -54,7 +54,6 @@ REPORT_FIELDS = ("task_id", "kind", "status", "method", "sim", "theta_N_per_s", 
                  # the periodic family's plan rows and the crossover's (sweep_theta.theta_summary, _mark_family)
                  "source", "gain_over_steady_pct", "checks_passed", "failed_checks", "cycle_cost_N_per_km",
                  "crossover")
-SIMULATORS = ("jsbsim", "pointmass")
 # methods a sweep can ask for: steady state, the chattering bound (planned only: no profile),
 # and the planner's oscillation methods (periodic joins when the planner has it)
 ALWAYS_PLANNED = ("steady", "chattering")

@@ -19,7 +19,7 @@ from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.theta import parse_theta
 from sim_validation.folder_lock import FolderBusy, folder_lock
-from sim_validation.sweep import SIMULATORS
+from sim_validation.simulators import SIMULATORS
 
 from .errors import UsageError
 

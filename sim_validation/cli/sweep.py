@@ -15,10 +15,10 @@ from planner.profile_check import tables_sha256
 from sim_validation.executor import default_workers, open_pool
 from sim_validation.plan_cache import planner_version
 from sim_validation.progress import Progress
+from sim_validation.simulators import SIMULATORS
 from sim_validation.sweep import (
     REPORT_FIELDS,
     RESULTS_NAME,
-    SIMULATORS,
     ResultsLog,
     SweepRun,
     TaskStream,
