@@ -84,6 +84,11 @@ def _theta_summary_lines(summary: list[dict]) -> list[str]:
          "| theta N/s | method | plan | predicted N/km | saving % | JSBSim N/km | saving % | point mass N/km | "
          "saving % |", "|---|---|---|---|---|---|---|---|---|"]
     for e in summary:
+        if "bracket_N_per_s" in e:   # the periodic crossover's entry: its bracket, no costs (theta None if none)
+            lo, hi = e["bracket_N_per_s"]
+            L.append(f"| {_n(e['theta_N_per_s'], '{:.2f}')} | {e['method']} | {e['plan_status']}: between "
+                     f"{_n(lo, '{:.3f}')} and {_n(hi, '{:.3f}')} N/s | - | - | - | - | - | - |")
+            continue
         L.append(f"| {e['theta_N_per_s']:.2f} | {e['method']} | {e['plan_status']} | {_n(e['cost_pred_N_per_km'])} | "
                  f"{_n(e['saving_pred_pct'], '{:+.2f}')} | {_n(e['jsbsim_cost_N_per_km'])} | "
                  f"{_n(e['jsbsim_saving_pct'], '{:+.2f}')} | {_n(e['pointmass_cost_N_per_km'])} | "

@@ -30,3 +30,29 @@ def test_monte_carlo_report_summarises_in_a_table_without_the_dashboard():
     assert cells[2] == "3" and cells[3] == "ok 3"
     assert cells[4].startswith("42.500 (") and cells[5].startswith("+3.00 (")
     assert cells[6].startswith(f"{100 * (1 - 42.5 / 43):+.2f} (") and cells[7] == "67 % of 3"
+
+
+def test_theta_report_with_the_periodic_crossover():
+    """A theta sweep of the periodic method: its crossover's summary entry has a bracket and no
+    costs, and the summary table shows it (bracketed, or without a bracket: theta None)."""
+    from sim_validation.sweep_theta import theta_summary
+
+    def crossover(low, high):
+        mid = None if low is None else 0.5 * (low + high)
+        return {"task_id": "F4PM/quick/theta0N_per_s/periodic-crossover-x", "kind": "plan", "sim": "plan",
+                "method": "periodic-crossover", "status": "bracketed" if low is not None else "no crossover",
+                "theta_N_per_s": mid, "cost_pred_N_per_km": None,
+                "crossover": {"estimate_N_per_s": mid, "low_N_per_s": low, "high_N_per_s": high,
+                              "width_N_per_s": None if low is None else high - low}}
+
+    plans = [{"task_id": f"F4PM/quick/theta0N_per_s/plan/{m}", "kind": "plan", "sim": "plan", "method": m,
+              "status": "planned", "theta_N_per_s": 0.0, "cost_pred_N_per_km": c}
+             for m, c in (("steady", 40.2), ("periodic", 39.97))]
+    for x, shown in ((crossover(15.86, 15.92), "| 15.89 | periodic-crossover | bracketed: between 15.860 and "
+                                               "15.920 N/s"),
+                     (crossover(None, None), "| - | periodic-crossover | no crossover: between - and - N/s")):
+        rows = plans + [x]
+        md = sweep_markdown(build_sweep_report("theta", {}, rows, theta_summary(rows, ("steady", "periodic")), [],
+                                               1.0, "serial: 1 worker"))
+        section = md.split("## Summary")[1]
+        assert shown in section and "| 0.00 | periodic | planned | 39.970 | +0.57 |" in section
