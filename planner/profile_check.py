@@ -26,6 +26,7 @@ from aircraft.units import G0_M_PER_S2
 
 from .dynamics import specific_energy_m
 from .profile import Prediction, Profile, ProfileError, Segment
+from .tolerances import switch_energy_tolerance_m
 
 # Relative tolerance of the top-level cost against its segments' sum: the planner writes both
 # from the same floats in repr precision, so only summation order differs (~1e-15); 1e-6 leaves
@@ -308,15 +309,25 @@ def _cumulative(y: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def _check_cycle_notes(profile: Profile, ends) -> None:
     """A relaxation profile's notes E1_m, E2_m (and dE_m) are its cycle's lowest and highest
-    energies at the segments' ends (the figures and the off-plan rule read them)."""
+    energies (the figures read them): at the segments' ends, and along every track's energies.
+
+    The command-law cycle switches at its segments' ends (its tracks A and C hold one energy
+    each). The realisable cycle (`planner.flyable.realisable_profile`) is one track over the whole
+    period: both its ends lie at the period's start energy, and E1, E2 are pinned inside it at the
+    thrust arc's ends, with every energy of the cycle within `switch_energy_tolerance_m(E2 - E1)`
+    of [E1, E2] (`planner.realisable.energy_window`): the allowed difference is that bound where
+    it is the larger (F4PM's optimum, dE 5.6 km: 278 m)."""
     e1, e2 = profile.notes.get("E1_m"), profile.notes.get("E2_m")
     if not (_is_number(e1) and _is_number(e2) and e1 < e2):
         raise ProfileError(f"relaxation profile notes need numbers E1_m < E2_m (m), got {e1!r:.30} and {e2!r:.30}")
     energies = [e for (_, e_start), (_, e_end) in ends for e in (e_start, e_end)]
+    energies += [float(e) for s in profile.segments if s.law == "track" for e in s.track_energies_m()]
     lo, hi = min(energies), max(energies)
-    if abs(e1 - lo) > CONTINUITY_TOL_M or abs(e2 - hi) > CONTINUITY_TOL_M:
+    allowed = max(CONTINUITY_TOL_M, switch_energy_tolerance_m(e2 - e1))
+    if abs(e1 - lo) > allowed or abs(e2 - hi) > allowed:
         raise ProfileError(f"profile notes E1_m {e1:.6g} m and E2_m {e2:.6g} m are not its cycle's energies "
-                           f"({lo:.0f} to {hi:.0f} m at the segments' ends); allowed: within {CONTINUITY_TOL_M:g} m")
+                           f"({lo:.0f} to {hi:.0f} m at the segments' ends and along its tracks); allowed: within "
+                           f"{allowed:.0f} m")
     de = profile.notes.get("dE_m")
     if de is not None and not (_is_number(de) and abs(de - (e2 - e1)) <= NOTES_SPAN_TOL_M):
         raise ProfileError(f"profile notes dE_m {de!r:.30} is not E2_m - E1_m ({e2 - e1:.6g} m); allowed: within "
