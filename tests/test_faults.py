@@ -1074,20 +1074,28 @@ def test_schema_fault_suite(base, fast_bases, hull_memo):
 @pytest.fixture(scope="session")
 def planned_profiles(tmp_path_factory) -> dict[str, dict]:
     """Real quick profiles of F4PM: the relaxation cycle at theta 1.6 kg/s (theta mutations then
-    count; its A and C are frozen-energy tracks, as an averaging period is), the periodic optimum
-    at theta 0 (where it beats steady; a track with speed and load-factor tables)."""
+    count; its A and C are frozen-energy tracks, as an averaging period is) and its realisable
+    cycle (one track over the period, from the same plan: a plan cache of its own), the periodic
+    optimum at theta 0 (where it beats steady; a track with speed and load-factor tables)."""
     folder = tmp_path_factory.mktemp("planned")
     out = {}
-    for method, theta in (("relaxation", "1.6kg/s"), ("periodic", "0")):
-        path = folder / f"{method}.json"
-        assert main(["plan", "--theta", theta, "--quick", "--methods", method, "--profile", method,
-                     "--out", str(path)]) == 0
-        out[method] = json.loads(path.read_text())
+    cache = os.environ.get("CRUISE_DASH_CACHE")
+    os.environ["CRUISE_DASH_CACHE"] = str(folder / "cache")
+    try:
+        for name, method, theta, law in (("relaxation", "relaxation", "1.6kg/s", []),
+                                         ("relaxation-realisable", "relaxation", "1.6kg/s", ["--law", "realisable"]),
+                                         ("periodic", "periodic", "0", [])):
+            path = folder / f"{name}.json"
+            assert main(["plan", "--theta", theta, "--quick", "--methods", method, "--profile", method, *law,
+                         "--out", str(path)]) == 0
+            out[name] = json.loads(path.read_text())
+    finally:
+        os.environ["CRUISE_DASH_CACHE"] = cache if cache is not None else "off"
     return out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("method", ["relaxation", "periodic"])
+@pytest.mark.parametrize("method", ["relaxation", "relaxation-realisable", "periodic"])
 def test_schema_fault_suite_on_planned_profiles(method, planned_profiles, hull_memo):
     """test-all: the same suite on the planner's own profiles, every segment (relaxation D, A, B, C)."""
     d = planned_profiles[method]
