@@ -363,3 +363,35 @@ def test_the_report_reads_only_report_fields(mc_run, tmp_path):
     assert _Reads.seen and _Reads.seen <= set(REPORT_FIELDS), _Reads.seen - set(REPORT_FIELDS)
     rep = json.loads((mc_run / "report.json").read_text())   # streamed, yet one JSON document
     assert [r["task_id"] for r in rep["rows"]] == sorted(rows_of(mc_run))
+
+
+def test_theta_sweep_plans_the_periodic_family_once_first_and_resumes_it(tmp_path, monkeypatch):
+    """sweep theta with periodic: the family is one task, run first (the longest task starts at
+    once in the bounded window), the other methods one plan per theta; a resume re-plans
+    nothing: the family's rows and the crossover's are found like a plan's (planner stubbed)."""
+    import sim_validation.sweep as sweep
+    import sim_validation.sweep_theta as st
+
+    calls = []
+
+    def plan(job):
+        calls.append(("plan", job.theta_N_per_s, job.methods))
+        return [{"task_id": job.row_id(m), "kind": "plan", "method": m, "status": "not-flown",
+                 "theta_N_per_s": job.theta_N_per_s} for m in job.methods]
+
+    def family(job):
+        calls.append(("family", job.thetas_N_per_s))
+        return [{"task_id": job.row_id(th), "kind": "plan", "method": st.PERIODIC, "status": "not-flown",
+                 "theta_N_per_s": th} for th in job.thetas_N_per_s] + [
+            {"task_id": job.crossover_id, "kind": "plan", "method": st.CROSSOVER, "status": "no crossover"}]
+
+    monkeypatch.setattr(sweep, "plan_task", plan)
+    monkeypatch.setattr(st, "periodic_family_task", family)
+    spec = st.ThetaSweep((0.0, 5.0), "F4PM", ("steady", "periodic"), ("pointmass",), True, str(tmp_path))
+    log = ResultsLog(tmp_path)
+    assert run_tasks(SerialPool(), st.theta_tasks(spec, log), log).ran == 3
+    assert calls == [("family", (0.0, 5.0)), ("plan", 0.0, ("steady",)), ("plan", 5.0, ("steady",))]
+    assert len(rows_of(tmp_path)) == 5          # steady and periodic at each theta, the crossover
+    calls.clear()
+    stream = st.theta_tasks(spec, ResultsLog(tmp_path).load())
+    assert list(stream) == [] and stream.skipped == 3 and calls == []
