@@ -21,13 +21,20 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable
+from contextlib import contextmanager, nullcontext
 
 import psutil
 
 ENGINES = ("dask", "processes", "serial")
 CLOSE_TIMEOUT_S = 5.0
+# The same when cancelling (Ctrl-C, an error): the processes left are stopped right after anyway
+CANCEL_CLOSE_TIMEOUT_S = 1.5
+# Longest wait for finished tasks during which a Ctrl-C is held back (`DaskPool.wait_first`)
+MAX_DEFERRED_WAIT_S = 2.0
 
 
 def default_workers() -> int:
@@ -139,12 +146,16 @@ class ProcessPool(Pool):
 
 
 def _quiet_worker() -> None:
-    """In a worker process: stdout (JSBSim's prints) to /dev/null, Dask's logs to errors only."""
+    """In a worker process: stdout (JSBSim's prints) to /dev/null, Dask's logs to errors only, and
+    the terminal's Ctrl-C ignored: it reaches the whole process group, and a worker it interrupts
+    mid-task prints tracebacks while the driver is already stopping every worker in order."""
     null = os.open(os.devnull, os.O_WRONLY)
     os.dup2(null, 1)
     os.close(null)
     for name in ("distributed", "distributed.worker", "distributed.nanny", "distributed.core"):
         logging.getLogger(name).setLevel(logging.ERROR)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _quiet_plugin():
@@ -172,18 +183,29 @@ class DaskPool(Pool):
         from distributed import Client, LocalCluster
 
         self._cluster = None
+        self._client = None
         if scheduler:
             self._client = Client(scheduler, timeout=connect_timeout_s, set_as_default=False)
             self.address = scheduler
         else:
             n = workers or default_workers()
-            # no memory limit: the machine is shared, and Dask would pause or restart workers
-            # on other people's memory use; dashboard on a free port (":0")
-            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                         memory_limit=0, dashboard_address=":0", silence_logs=logging.ERROR,
-                                         host="127.0.0.1")
-            self._client = Client(self._cluster, set_as_default=False)
-            self._client.register_plugin(_quiet_plugin())
+            try:
+                with _ctrl_c_deferred() as interrupted:
+                    # no memory limit: the machine is shared, and Dask would pause or restart workers
+                    # on other people's memory use; dashboard on a free port (":0")
+                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                 memory_limit=0, dashboard_address=":0",
+                                                 silence_logs=logging.ERROR, host="127.0.0.1")
+                    self._client = Client(self._cluster, set_as_default=False)
+                    self._client.register_plugin(_quiet_plugin())
+                if interrupted:
+                    raise KeyboardInterrupt
+            except BaseException as e:   # Ctrl-C while the cluster starts: none of its processes outlives us
+                self.close(cancel=True)
+                _forget_unclosed_clusters()
+                if interrupted:   # the workers got the terminal's Ctrl-C too: their failure is the interrupt
+                    raise KeyboardInterrupt from None
+                raise e
         info = self._client.scheduler_info(n_workers=-1)
         self.workers = len(info["workers"])
         link = self._client.dashboard_link
@@ -199,27 +221,93 @@ class DaskPool(Pool):
         from distributed.utils import TimeoutError as DaskTimeout
 
         futures = list(futures)
-        try:
-            with self._client.as_current():
-                done, _ = wait(futures, timeout=timeout_s, return_when="FIRST_COMPLETED")
-        except (DaskTimeout, TimeoutError):
-            return {f for f in futures if f.done()}
-        return set(done)
+        # a Ctrl-C is then at most timeout_s late (0.5 s in the sweeps); a long wait is not deferred
+        held = timeout_s is not None and timeout_s <= MAX_DEFERRED_WAIT_S
+        with _ctrl_c_deferred() if held else nullcontext(_Flag()) as interrupted:
+            try:
+                with self._client.as_current():
+                    done = set(wait(futures, timeout=timeout_s, return_when="FIRST_COMPLETED")[0])
+            except (DaskTimeout, TimeoutError):
+                done = {f for f in futures if f.done()}
+        if interrupted:
+            raise KeyboardInterrupt
+        return done
 
     def close(self, cancel: bool = False) -> None:
+        """Close the client (and the LocalCluster); with `cancel` (an exception is unwinding, Ctrl-C
+        included) the tasks in flight are cancelled first and a shutdown that fails is passed
+        over, so that the exception unwinding stays the one reported. A shutdown that times out
+        (CLOSE_TIMEOUT_S, CANCEL_CLOSE_TIMEOUT_S when cancelling; a loaded machine) is passed over
+        either way: what is left of our processes is stopped after it."""
         procs = _children() if self._cluster is not None else []
         t0 = time.monotonic()
-        try:
+        timeout_s = CANCEL_CLOSE_TIMEOUT_S if cancel else CLOSE_TIMEOUT_S
+        steps = []
+        if self._client is not None:
             if cancel:
-                self._client.cancel(list(self._client.futures.values()), force=True)
-            self._client.close(timeout=CLOSE_TIMEOUT_S)
-            if self._cluster is not None:
-                self._cluster.close(timeout=CLOSE_TIMEOUT_S)
+                steps.append(lambda: self._client.cancel(list(self._client.futures.values()), force=True))
+            steps.append(lambda: self._client.close(timeout=timeout_s))
+        if self._cluster is not None:
+            steps.append(lambda: self._cluster.close(timeout=timeout_s))
+        try:
+            for step in steps:
+                try:
+                    step()
+                except TimeoutError:   # a loaded machine: the processes are stopped below all the same
+                    pass
+                except Exception:
+                    if not cancel:
+                        raise
         finally:
             # a worker busy in a JSBSim flight or an IPOPT solve does not answer the nanny at
             # once: whatever of our processes is left after the cluster's own shutdown is stopped
             _stop_children([p for p in procs if p.is_running()],
-                           max(0.5, CLOSE_TIMEOUT_S - (time.monotonic() - t0)))
+                           max(0.5, timeout_s - (time.monotonic() - t0)))
+            if self._cluster is not None:
+                _forget_unclosed_clusters()
+
+
+class _Flag:
+    """Whether a deferred Ctrl-C came (truthy once it did)."""
+
+    def __init__(self) -> None:
+        self.set = False
+
+    def __bool__(self) -> bool:
+        return self.set
+
+
+@contextmanager
+def _ctrl_c_deferred():
+    """Ctrl-C held back for the block: it finishes, and the flag says whether Ctrl-C came. Dask's
+    blocking calls must not be interrupted inside: a LocalCluster interrupted half-built leaves
+    Dask's exit handler a cluster it cannot close (an AssertionError on stderr), and a wait
+    interrupted before its coroutine started makes Dask's cancel callback fail (a NameError
+    traceback on stderr). Outside the main thread signals cannot be handled: no-op."""
+    flag = _Flag()
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def note(_sig, _frame) -> None:
+        flag.set = True
+    previous = signal.signal(signal.SIGINT, note)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _forget_unclosed_clusters() -> None:
+    """A LocalCluster whose start or close failed or timed out, its processes stopped by `close`:
+    Dask's exit handler would try to close it again (for up to 10 s, or printing an
+    AssertionError for one half-built); tell it not to."""
+    from distributed.core import Status
+    from distributed.deploy.spec import SpecCluster
+
+    for cluster in list(SpecCluster._instances):
+        if getattr(cluster, "status", None) not in (Status.running, Status.closed):
+            cluster.shutdown_on_close = False
 
 
 def _answers(url: str, timeout_s: float = 1.0) -> bool:

@@ -29,12 +29,14 @@ from aircraft.units import G0_M_PER_S2  # noqa: E402
 from planner.figures import save_figure  # noqa: E402
 
 from .sweep import (  # noqa: E402
+    ResultsLog,
     SweepPlanJob,
     Task,
+    TaskStream,
     _predicted_per_km,
-    flight_task,
     flights_per_profile,
     plan_then_fly,
+    planned_then_fly,
     safe_name,
 )
 
@@ -64,25 +66,21 @@ def plan_prefix(aircraft: str, quick: bool, theta_N_per_s: float) -> str:
     return f"{aircraft}/{'quick' if quick else 'full'}/theta{theta_N_per_s:.6g}N_per_s"
 
 
-def theta_tasks(sweep: ThetaSweep, finished: dict[str, dict]) -> tuple[list[Task], int]:
-    """Every plan and flight of the sweep not yet finished, and how many were skipped: a plan per
-    theta of the methods but periodic, and the periodic family's one task (module docstring)."""
-    tasks, skipped = [], 0
+def theta_tasks(sweep: ThetaSweep, log: ResultsLog) -> TaskStream:
+    """Every plan and flight of the sweep that `log` has not finished: the periodic family's one
+    task (module docstring) first, then a plan per theta of the methods but periodic. The family
+    is the sweep's longest task: first, it starts at once instead of after every other plan has
+    entered the bounded window (`sweep.run_tasks`)."""
+    def flights(rows: list[dict]) -> TaskStream:
+        return flights_per_profile(rows, sweep.sims, sweep.out_dir, [("", None, {})], log)
 
-    def flights(rows):
-        return flights_per_profile(rows, sweep.sims, sweep.out_dir, [("", None, {})])
+    streams = [_family_tasks(sweep, flights, log)] if PERIODIC in sweep.methods else []
     others = tuple(m for m in sweep.methods if m != PERIODIC)
     for th in sweep.thetas_N_per_s if others else ():
         job = SweepPlanJob(plan_prefix(sweep.aircraft, sweep.quick, th), sweep.aircraft, th, others,
                            sweep.quick, sweep.out_dir)
-        t, s = plan_then_fly(job, flights, finished)
-        tasks += t
-        skipped += s
-    if PERIODIC in sweep.methods:
-        t, s = _family_tasks(sweep, flights, finished)
-        tasks += t
-        skipped += s
-    return tasks, skipped
+        streams.append(plan_then_fly(job, flights, log))
+    return TaskStream.chain(streams)
 
 
 @dataclass(frozen=True)
@@ -117,21 +115,12 @@ def _family_job(sweep: ThetaSweep) -> PeriodicFamilyJob:
                              sweep.quick, sweep.out_dir)
 
 
-def _family_tasks(sweep: ThetaSweep, flights, finished: dict[str, dict]) -> tuple[list[Task], int]:
+def _family_tasks(sweep: ThetaSweep, flights, log: ResultsLog) -> TaskStream:
     """The family task and its flights, or only the flights not finished when its rows are all
     there (their profiles on disk)."""
     job = _family_job(sweep)
     ids = [job.row_id(th) for th in job.thetas_N_per_s] + [job.crossover_id]
-    rows = [finished.get(i) for i in ids]
-    if all(r is not None for r in rows) and all(Path(r["profile"]).exists() for r in rows if r.get("profile")):
-        todo = [fj for fj in flights(rows) if fj.task_id not in finished]
-        tasks = [Task(fj.task_id, flight_task, fj, lambda row: ([row], [])) for fj in todo]
-        return tasks, len(rows) + len(flights(rows)) - len(tasks)
-
-    def planned(rows: list[dict]) -> tuple[list[dict], list[Task]]:
-        return rows, [Task(fj.task_id, flight_task, fj, lambda row: ([row], [])) for fj in flights(rows)
-                      if fj.task_id not in finished]
-    return [Task(job.task_id, periodic_family_task, job, planned)], 0
+    return planned_then_fly(Task(job.task_id, periodic_family_task, job, None), ids, flights, log)
 
 
 def periodic_family_task(job: PeriodicFamilyJob) -> list[dict]:

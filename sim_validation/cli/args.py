@@ -13,16 +13,57 @@ import numpy as np
 
 from aircraft import catalog, tables
 from aircraft.model import AircraftModel
-from aircraft.registry import DEFAULT_ENERGY_RANGE_M, UnknownAircraftError
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M, UnknownAircraftError
 from planner.plan import METHODS
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.theta import parse_theta
+from sim_validation.folder_lock import FolderBusy, folder_lock
+from sim_validation.simulators import SIMULATORS
 
 from .errors import UsageError
 
 # "6,17": the default energy range as the command line writes it (km)
 DEFAULT_ENERGY_RANGE_KM = ",".join(f"{e / 1e3:g}" for e in DEFAULT_ENERGY_RANGE_M)
+
+
+def name_choice(text: str, option: str, allowed: tuple[str, ...], what: str) -> str:
+    """The one of `allowed` that `text` names, matched without regard to case where that is
+    unambiguous (an exact match first); else one UsageError line naming the choices."""
+    t = str(text).strip()
+    if t in allowed:
+        return t
+    hits = [a for a in allowed if a.casefold() == t.casefold()]
+    if len(hits) == 1:
+        return hits[0]
+    why = f"ambiguous {what} (it names {', '.join(hits)} without regard to case)" if hits else f"unknown {what}"
+    raise UsageError(f"{option} {text!r}: {why}; allowed: {', '.join(allowed)} (in any case)")
+
+
+def aircraft_name(text: str, option: str = "--aircraft") -> str:
+    """The aircraft `text` names: a registered one in any case where that is unambiguous, else a
+    JSBSim aircraft or an aircraft folder's path (`aircraft.catalog.resolve`); one UsageError
+    line saying what is wrong and what is allowed otherwise."""
+    t = str(text).strip()
+    hits = [a for a in AIRCRAFT_NAMES if a.casefold() == t.casefold()]
+    if t in AIRCRAFT_NAMES or len(hits) == 1:
+        return t if t in AIRCRAFT_NAMES else hits[0]
+    return _catalog_aircraft(t, option)
+
+
+def aircraft_or_all(text: str) -> str:
+    """`--aircraft` of a command that also takes `all` (every registry aircraft), in any case."""
+    return "all" if str(text).strip().casefold() == "all" else aircraft_name(text)
+
+
+def simulator(text: str) -> str:
+    """`--sim` of a command that flies one simulator."""
+    return name_choice(text, "--sim", SIMULATORS, "simulator")
+
+
+def simulators(text: str) -> str:
+    """`--sim` of a command that flies one or both (`both`)."""
+    return name_choice(text, "--sim", ("both", *SIMULATORS), "simulator")
 
 
 def theta_N_per_s(text: str) -> float:
@@ -59,8 +100,9 @@ def _writable_ancestor(out: Path, option: str, text: str) -> None:
         raise UsageError(f"{option} {text}: folder {parent} is not writable")
 
 
-def output_file(text: str | None, option: str = "--out") -> Path | None:
-    """A file to write (None when not given); its folder may be missing (`make_folders` makes it)."""
+def output_file(text: str | None, option: str = "--out", inputs: dict[str, str] | None = None) -> Path | None:
+    """A file to write (None when not given); its folder may be missing (`make_folders` makes it).
+    It must not be one of the command's `inputs` ({what: path}): writing it would destroy that."""
     if text is None:
         return None
     if not text.strip():
@@ -68,16 +110,20 @@ def output_file(text: str | None, option: str = "--out") -> Path | None:
     out = Path(text)
     if out.is_dir():
         raise UsageError(f"{option} {text}: is a folder; allowed: a file path")
+    for what, path in (inputs or {}).items():
+        if out.resolve() == Path(path).resolve() or (out.exists() and Path(path).exists()
+                                                     and os.path.samefile(out, path)):
+            raise UsageError(f"{option} {text}: is {what}, which the output would overwrite; allowed: another path")
     _writable_ancestor(out, option, text)
     if out.exists() and not os.access(out, os.W_OK):
         raise UsageError(f"{option} {text}: exists and is not writable")
     return out
 
 
-def recording_file(text: str | None, option: str) -> Path | None:
+def recording_file(text: str | None, option: str, inputs: dict[str, str] | None = None) -> Path | None:
     """A Rerun recording to write (None when not given): a file path ending in .rrd (the viewer
-    opens files by their suffix)."""
-    out = output_file(text, option)
+    opens files by their suffix), not one of the command's `inputs` (`output_file`)."""
+    out = output_file(text, option, inputs)
     if out is not None and out.suffix != ".rrd":
         raise UsageError(f"{option} {text}: not a .rrd file name; allowed: a file path ending in .rrd")
     return out
@@ -112,6 +158,17 @@ def make_folders(*paths: Path | None, files: tuple[Path | None, ...] = ()) -> No
                 p.mkdir(parents=True, exist_ok=True)
             except OSError as e:
                 raise UsageError(f"cannot make folder {p}: {e.strerror}") from None
+
+
+@contextmanager
+def output_lock(folder: Path, what: str, option: str = "--out") -> Iterator[None]:
+    """Hold the output folder's lock (`sim_validation.folder_lock`) for the block; a folder another
+    run is writing is one UsageError line, before anything is written."""
+    try:
+        with folder_lock(folder, what):
+            yield
+    except FolderBusy as e:
+        raise UsageError(f"{option} {folder}: {e}") from None
 
 
 @contextmanager
@@ -161,9 +218,10 @@ def flyable_profile(text: str) -> tuple[Profile, AircraftModel]:
     (`planner.profile_check.check_against`) before anything flies; one UsageError line if not."""
     try:
         profile = Profile.load(text)
-    except ProfileError as e:
+    except ProfileError as e:   # "profile <path>: ..."
         raise UsageError(str(e).splitlines()[0]) from None
-    aircraft_name(profile.aircraft, f"profile {text}: aircraft")
+    if profile.aircraft not in AIRCRAFT_NAMES:   # a file's name is exact (the planner wrote it): no case folding
+        _catalog_aircraft(profile.aircraft, f"profile {text}: aircraft")
     model = load_aircraft(profile.aircraft)
     try:
         check_against(profile, model)
@@ -172,9 +230,9 @@ def flyable_profile(text: str) -> tuple[Profile, AircraftModel]:
     return profile, model
 
 
-def aircraft_name(text: str, option: str = "--aircraft") -> str:
-    """The aircraft `text` names (a JSBSim aircraft, a registered one, or a folder path:
-    `aircraft.catalog.resolve`), or one UsageError line saying what is wrong and what is allowed."""
+def _catalog_aircraft(text: str, option: str) -> str:
+    """The aircraft `text` names in the catalog (a JSBSim aircraft, a registered one, or a folder
+    path: `aircraft.catalog.resolve`), or one UsageError line saying what is wrong and what is allowed."""
     try:
         return catalog.resolve(text)
     except (UnknownAircraftError, catalog.UnsupportedAircraftError) as e:

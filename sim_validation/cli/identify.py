@@ -5,7 +5,7 @@ import json
 import sys
 import time
 
-from aircraft.registry import DEFAULT_AIRCRAFT
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from aircraft.tables import TABLES_DIR, RawTables, build_model, provenance_mismatches
 from sim_validation.progress import Progress
 
@@ -20,9 +20,11 @@ CHECK_SEED = 20261212
 
 def add_arguments(p) -> None:
     """The options of `cruise-dash identify`."""
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT,
-                   help=f"the JSBSim aircraft to identify: a name (`cruise-dash aircraft list`) or the path of an "
-                        f"aircraft folder NAME holding NAME.xml (default {DEFAULT_AIRCRAFT})")
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, type=checks.aircraft_name,
+                   help=f"the JSBSim aircraft to identify: {', '.join(AIRCRAFT_NAMES)} in any case, another JSBSim "
+                        "aircraft by name (`cruise-dash aircraft list`) or the path of an aircraft folder NAME "
+                        "holding NAME.xml "
+                        f"(default {DEFAULT_AIRCRAFT})")
     p.add_argument("--force", action="store_true", help="re-identify even if stored tables match")
     p.add_argument("--check", action="store_true", help="compare the model with JSBSim trims")
     p.add_argument("--points", type=int, default=None,

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from aircraft.fileio import write_json_atomic
 from aircraft.model import AircraftModel
-from aircraft.registry import DEFAULT_AIRCRAFT, facts
+from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts
 from planner import flyable
 from planner.errors import PlanningError
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, model_energy_range_m, plan_figures
@@ -45,8 +45,9 @@ PROFILE_METHODS = {"steady": (), "relaxation": ("relaxation",), "averaging": ("a
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `cruise-dash plan`."""
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT,
-                   help=f"identified aircraft model: a name (`cruise-dash aircraft list`) or an aircraft folder's path "
+    p.add_argument("--aircraft", type=checks.aircraft_name, default=DEFAULT_AIRCRAFT,
+                   help=f"identified aircraft model: {', '.join(AIRCRAFT_NAMES)} in any case, or any identified "
+                        "JSBSim aircraft by name (`cruise-dash aircraft list`) or folder path "
                         f"(default {DEFAULT_AIRCRAFT})")
     p.add_argument("--theta", required=True,
                    help="time weight: 0, a bare number (N/s), 15.7N/s or 1.6kg/s")

@@ -26,9 +26,9 @@ MEASURED_FIELDS = (
 def add_arguments(p) -> None:
     """The options of `cruise-dash simulate`."""
     p.add_argument("profile", help="profile JSON file (cruise-dash-profile/1, from `cruise-dash plan --profile`)")
-    p.add_argument("--sim", choices=("jsbsim", "pointmass"), default="jsbsim",
-                   help="the simulator: jsbsim (default; 6-DOF, the engine's dynamics) or pointmass (the planner's "
-                        "own point-mass model)")
+    p.add_argument("--sim", type=checks.simulator, default="jsbsim",
+                   help="the simulator, in any case: jsbsim (default; 6-DOF, the engine's dynamics) or pointmass "
+                        "(the planner's own point-mass model)")
     p.add_argument("--cycles", default=None, help="measured cycles after the settling pass (default: the profile's)")
     p.add_argument("--burn-fuel", action="store_true", help="let the weight fall (JSBSim); default: tank refilled")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -44,8 +44,10 @@ def run(args) -> int:
     its reason one line on stderr."""
     profile, model = checks.flyable_profile(args.profile)  # refused before anything flies
     cycles = checks.cycles(args.cycles)
-    out = checks.output_file(args.out)  # checked before the flight, not after it
-    rrd = checks.recording_file(args.rrd, "--rrd")
+    # checked before the flight, not after it; never the profile itself (the report would replace it)
+    inputs = {"the profile being flown": args.profile}
+    out = checks.output_file(args.out, inputs=inputs)
+    rrd = checks.recording_file(args.rrd, "--rrd", inputs=inputs)
     checks.make_folders(files=(out, rrd))
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
         from sim_validation.jsbsim_runner import fly_jsbsim

@@ -24,9 +24,9 @@ DEFAULT_THETAS = ("0", "1.6kg/s")
 def add_arguments(p) -> None:
     """The options of `cruise-dash validate`."""
     others = ", ".join(n for n in AIRCRAFT_NAMES if n != DEFAULT_AIRCRAFT)
-    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT,
-                   help=f"{DEFAULT_AIRCRAFT} (default), {others}, all (the two), or any identified JSBSim aircraft by "
-                        "name or folder path (`cruise-dash aircraft list`)")
+    p.add_argument("--aircraft", default=DEFAULT_AIRCRAFT, type=checks.aircraft_or_all,
+                   help=f"{DEFAULT_AIRCRAFT} (default), {others}, all (the two), in any case, or any identified "
+                        "JSBSim aircraft by name or folder path (`cruise-dash aircraft list`)")
     p.add_argument("--theta", action="append", default=None,
                    help="time weight with unit, repeatable (default: 0 and 1.6kg/s)")
     p.add_argument("--out", default=None, metavar="DIR",
@@ -69,23 +69,24 @@ def run(args) -> int:
     inputs = {"aircraft": names, "theta_N_per_s": thetas, "quick": args.quick, "methods": list(methods),
               "out": str(out)}
     checks.make_folders(out)
-    with checks.writing("--out", out):  # before any work: a folder without report.json says why
-        mark_incomplete(out, f"{_dt.datetime.now().astimezone():%Y-%m-%d %H:%M:%S %z}",
-                        " ".join(f"{k} {v}" for k, v in inputs.items() if k != "out"))
-    bar = Progress("validate", quiet=args.json)
-    try:
-        result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.status,
-                              figures=not args.no_figures, scheduler=scheduler,
-                              engine="dask" if scheduler else "processes", use_cache=not args.no_cache,
-                              methods=methods)
-        bar.done()
-        rep = write_validation(out, result, inputs)  # removes the marker after report.json
-    except KeyboardInterrupt:
-        raise Interrupted(f"{out} is incomplete (marked by {out / INCOMPLETE_NAME})") from None
-    if args.record_baselines:
-        moved = record(Path(args.record_baselines), rep)
-        print(f"baselines {args.record_baselines} re-recorded; {len(moved)} numbers moved" +
-              "".join(f"\n  {line.split('; re-record')[0]}" for line in moved), file=sys.stderr)
+    asked = " ".join(f"{k} {v}" for k, v in inputs.items() if k != "out")
+    with checks.output_lock(out, f"validate {asked}"):   # one run at a time in the folder
+        with checks.writing("--out", out):  # before any work: a folder without report.json says why
+            mark_incomplete(out, f"{_dt.datetime.now().astimezone():%Y-%m-%d %H:%M:%S %z}", asked)
+        bar = Progress("validate", quiet=args.json)
+        try:
+            result = run_pipeline(names, thetas, out, args.quick, workers=args.workers, progress=bar.status,
+                                  figures=not args.no_figures, scheduler=scheduler,
+                                  engine="dask" if scheduler else "processes", use_cache=not args.no_cache,
+                                  methods=methods)
+            bar.done()
+            rep = write_validation(out, result, inputs)  # removes the marker after report.json
+        except KeyboardInterrupt:
+            raise Interrupted(f"{out} is incomplete (marked by {out / INCOMPLETE_NAME})") from None
+        if args.record_baselines:
+            moved = record(Path(args.record_baselines), rep)
+            print(f"baselines {args.record_baselines} re-recorded; {len(moved)} numbers moved" +
+                  "".join(f"\n  {line.split('; re-record')[0]}" for line in moved), file=sys.stderr)
     if args.json:
         print(json.dumps(rep, indent=1))
     else:
