@@ -92,6 +92,7 @@ FAST_TIER_ELSEWHERE = {
     "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-33]": "F4PM's case",
     "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-241]": "F4PM's case",
     "test_bspline_c.py::test_compiled_tables_match_casadi_bspline[F4N-300]": "F4PM's case",
+    "test_bspline_c.py::test_compiled_tables_kept_chunks_never_answer_for_other_points[F4N]": "F4PM's case",
     "test_bspline_c.py::test_plan_records_how_its_tables_were_evaluated":
         "test_regression.py (the main job's plans record their table evaluation)",
     "test_periodic.py::test_nonconvex_aircraft_a_cycle_wins_above_the_chord":

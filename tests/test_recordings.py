@@ -25,6 +25,9 @@ from sim_validation.recording import (
     write_plan,
 )
 
+# one xdist worker for the module: its flight and plan.rrd fixtures are computed once
+pytestmark = pytest.mark.xdist_group("recordings")
+
 RECORD_HZ = {"jsbsim": DEFAULT_RECORD_HZ, "pointmass": 1.0 / DEFAULT_DT_S}   # the runners' row rates
 
 FLOWN = ["altitude/flown", "altitude/planned", "energy/flown", "mach/flown", "flight_path_angle/flown",
