@@ -27,7 +27,7 @@ lint: $(STAMP)
 # (xdist_group), so each is computed once. `test` is the fast tier CI runs: every test but
 # those marked slow (pyproject.toml). `test-all` adds them: the quick validation of both
 # aircraft against the regression baselines, full plans, the Dask cluster, Ctrl-C in IPOPT.
-PYTEST  := $(VPY) -m pytest -q -n 2 --dist loadgroup
+PYTEST  := $(VPY) -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder
 
 test: lint
 	$(PYTEST) -m "not slow" --durations=10

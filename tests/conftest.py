@@ -115,23 +115,59 @@ FAST_TIER_ELSEWHERE = {
 }
 
 
+# Tests that take 1-3 s here and have no stand-in in the fast tier, left to `make test-all` for
+# the 3-minute budget alone (the main job is ~70 % of the tier's CPU, and this shared machine's
+# speed varies by ~15 % from hour to hour): run `make test-all` before changing what they cover.
+FAST_TIER_BUDGET = (
+    "test_plan_cache.py",     # the plan cache (the suite itself runs with it off)
+    "test_parallel.py::test_map_forked_beside_a_running_child_solves_every_item",
+    "test_planner_core.py::test_chattering_never_above_steady_state[SYN-GENERIC-generic_aircraft-0.0]",
+    "test_planner_core.py::test_command_altitudes",
+    "test_planner_core.py::test_energies_beyond_the_tables_do_not_crash",
+    "test_bspline_c.py::test_transient_nlp_solves_alike_on_both_paths",
+    "test_flights.py::test_altitude_step_settles[F4PM]",
+    "test_flights.py::test_profile_json_round_trip[F4PM]",
+    "test_plan_methods.py::test_planner_imports_no_command_line",
+    "test_envelope.py::test_pointmass_runner_does_not_import_jsbsim",
+    "test_flight_figures.py::test_each_thread_draws_on_a_figure_of_its_own",
+)
+
+
+# The order xdist hands out its units in (the Makefile runs it with --no-loadscope-reorder): the
+# main job first, since it is the fast tier's critical path (about 150 s of its 2 cores) and every
+# other test should run beside it, not before it; the quick validation next (make test-all's).
+# xdist gives each worker two units at the start and a worker runs its second after its first, so
+# the next two units are modules of a fraction of a second: the one that waits behind the main job
+# costs nothing.
+FIRST_UNITS = ("main_job", "quick_validation", "test_cycle_energies.py", "test_f4pm_model.py")
+
+
+def _first_units(item) -> int:
+    """The item's place among FIRST_UNITS (len(FIRST_UNITS) for every other), for a stable sort."""
+    names = getattr(item, "fixturenames", ())
+    module = item.nodeid.split("::")[0].split("/")[-1]
+    return next((k for k, u in enumerate(FIRST_UNITS) if u in names or u == module), len(FIRST_UNITS))
+
+
 def pytest_collection_modifyitems(config, items):
     """The consumers of each shared session fixture run on one xdist worker, so it is computed
     once; the quick validation's are slow (it alone takes 3-5 minutes of that worker), and so
-    are the cases of FAST_TIER_ELSEWHERE."""
-    elsewhere = set(FAST_TIER_ELSEWHERE)
+    are the cases of FAST_TIER_ELSEWHERE and FAST_TIER_BUDGET."""
+    elsewhere = set(FAST_TIER_ELSEWHERE) | set(FAST_TIER_BUDGET)
     seen = set()
     for item in items:
         tail = item.nodeid.split("/")[-1]
-        if tail in elsewhere:
-            item.add_marker(pytest.mark.slow)
-            seen.add(tail)
+        for name in (tail, tail.split("::")[0]):   # a test or case, or a whole module
+            if name in elsewhere:
+                item.add_marker(pytest.mark.slow)
+                seen.add(name)
         names = getattr(item, "fixturenames", ())
         for shared in (f for f in SHARED_FIXTURES if f in names):
             item.add_marker(pytest.mark.xdist_group(shared))
         if "quick_validation" in names:
             item.add_marker(pytest.mark.slow)
 
+    items.sort(key=_first_units)
     # a renamed test or case would silently leave the fast tier: its entry must name a test
     missing = elsewhere - seen
     if missing and len(items) > 400:   # the whole suite was collected
