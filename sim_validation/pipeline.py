@@ -27,7 +27,7 @@ from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 from planner.theta import plan_tag, plan_title, theta_tag
 
-from .conditions import FlightConditions
+from .conditions import FlightConditions, conditioned_model
 from .envelope import planned_flight_time_s
 from .executor import open_pool
 from .measurement import energy_cost_at, measure, measured_switches
@@ -270,7 +270,9 @@ def fly_one(job: FlightJob) -> dict:
             from sim_validation.pointmass_runner import fly_pointmass
             res = fly_pointmass(prof, cycles=pp.cycles, model=model, conditions=job.conditions)
         k_errors: list[str] = []
-        m = measure(res, energy_cost_at(model, prof.theta_N_per_s, k_errors), planned_energies(prof, model))
+        # the plan's energies in the atmosphere flown: a hold at (h, M) under an ISA offset is another energy
+        flown_in = conditioned_model(model, job.conditions)
+        m = measure(res, energy_cost_at(model, prof.theta_N_per_s, k_errors), planned_energies(prof, flown_in))
         if k_errors:
             row["energy_cost_error"] = k_errors[0]
         row.update(status=res.status, failure_kind=res.failure_kind, failure_reason=res.failure_reason,
