@@ -130,6 +130,11 @@ FAST_TIER_BUDGET = (
     "test_plan_methods.py::test_planner_imports_no_command_line",
     "test_envelope.py::test_pointmass_runner_does_not_import_jsbsim",
     "test_flight_figures.py::test_each_thread_draws_on_a_figure_of_its_own",
+    "test_periodic.py::test_drag_rise_aircraft_cycle_has_a_singular_arc_that_an_independent_solve_confirms",
+    "test_recordings.py::test_plan_recording_opens_on_the_whole_energy_range",
+    "test_recordings.py::test_plan_hodographs_coloured_by_energy_with_their_tangency_points",
+    "test_flights.py::test_pointmass_conserves_energy_when_thrust_equals_drag[F4PM]",
+    "test_dynamics.py::test_full_ode_conserves_energy_without_excess",
 )
 
 
