@@ -341,17 +341,7 @@ class Session:
         f["fcs/elevator-cmd-norm"] = 0.0 if elevator_cmd_norm is None else elevator_cmd_norm
         self.refill()
         f["propulsion/set-running"] = -1
-        if settle_actuators:
-            f.set_trim_status(True)
-        try:
-            with jsbsim_prints_to_stderr():
-                ok = f.run_ic()
-        finally:
-            if settle_actuators:
-                f.set_trim_status(False)
-        if not ok:
-            raise RuntimeError(f"JSBSim run_ic failed at h={altitude_m} m, M={mach}")
-        self._gear_up()
+        self._run_ic(settle_actuators, f"h={altitude_m} m, M={mach}")
         self.last_ic = (altitude_m, mach)
 
     def set_attitude_ic(self, alpha_rad: float, elevator_cmd_norm: float, settle_actuators: bool = False) -> None:
@@ -362,6 +352,12 @@ class Session:
         f = self.fdm
         f["ic/alpha-rad"] = alpha_rad
         f["fcs/elevator-cmd-norm"] = elevator_cmd_norm
+        self._run_ic(settle_actuators, f"alpha {alpha_rad} rad, elevator {elevator_cmd_norm}")
+
+    def _run_ic(self, settle_actuators: bool, where: str) -> None:
+        """JSBSim's run_ic on the ICs set (with `settle_actuators` under trim status, so the
+        actuators start at their commands), then the gear up; RuntimeError naming `where` if it fails."""
+        f = self.fdm
         if settle_actuators:
             f.set_trim_status(True)
         try:
@@ -371,7 +367,7 @@ class Session:
             if settle_actuators:
                 f.set_trim_status(False)
         if not ok:
-            raise RuntimeError(f"JSBSim run_ic failed at alpha {alpha_rad} rad, elevator {elevator_cmd_norm}")
+            raise RuntimeError(f"JSBSim run_ic failed at {where}")
         self._gear_up()
 
     def _wind_ic(self, tailwind_m_s: float) -> None:
