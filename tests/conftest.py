@@ -82,7 +82,6 @@ FAST_TIER_ELSEWHERE = {
     "test_planner_core.py::test_curves_computed_in_two_processes_are_those_of_one[0.0]":
         "test_parallel.py (map_forked's order and results); the split of the curves in test-all",
     "test_planner_core.py::test_curves_computed_in_two_processes_are_those_of_one[15.69064]": "theta 0's case",
-    "test_planner_core.py::test_command_altitudes_stored_models[F4PM]": MAIN_JOB,
     "test_planner_core.py::test_command_altitudes_stored_models[F4N]": "F4PM's case",
     "test_planner_core.py::test_chattering_never_above_steady_state[SYN-GENERIC-generic_aircraft-15.69064]":
         "theta 0's case",
@@ -96,30 +95,29 @@ FAST_TIER_ELSEWHERE = {
     "test_bspline_c.py::test_plan_records_how_its_tables_were_evaluated":
         "test_regression.py (the main job's plans record their table evaluation)",
     "test_periodic.py::test_nonconvex_aircraft_a_cycle_wins_above_the_chord":
-        "the drag-rise aircraft's singular-arc cycle, and J* of the main job",
-    "test_relaxation.py::test_transition_tables_are_additive": MAIN_JOB,
-    "test_relaxation.py::test_transient_converges_and_reintegrates": MAIN_JOB,
-    "test_relaxation.py::test_mirror_c_equals_a": MAIN_JOB,
+        "J* of the main job at both theta (its cycles pinned against baselines)",
     "test_relaxation.py::test_failed_solve_is_reported_not_a_number": "test_transient_table.py",
     "test_relaxation.py::test_relaxation_not_below_chattering": MAIN_JOB,
     "test_relaxation.py::test_transients_on_two_processes_are_the_serial_ones": "test_parallel.py",
-    "test_relaxation.py::test_profile_round_trip_and_json": MAIN_JOB,
-    "test_cli_help.py::test_cache_info_lists_what_each_entry_holds": "test_plan_cache.py",
-    "test_plan_cache.py::test_no_cache_neither_reads_nor_writes": "the suite itself runs with the cache off",
-    "test_measurement.py::test_f4pm_flight_headline_equals_unlagged": MAIN_JOB,
-    "test_flight_figures.py::test_a_flights_figure_is_the_same_after_another_flight_as_on_its_own":
-        "test_each_thread_draws_on_a_figure_of_its_own",
     "test_parallel.py::test_map_forked_leaves_a_computing_beside_child_its_process":
-        "test_map_forked_beside_a_running_child_solves_every_item",
-    "test_averaging.py::test_one_wave_converges_reintegrates_and_lies_between_the_bounds": MAIN_JOB,
+        "test_parallel.py's other map_forked and beside tests",
 }
 
 
-# Tests that take 1-3 s here and have no stand-in in the fast tier, left to `make test-all` for
+# Tests that take 1-10 s here and have no stand-in in the fast tier, left to `make test-all` for
 # the 3-minute budget alone (the main job is ~70 % of the tier's CPU, and this shared machine's
 # speed varies by ~15 % from hour to hour): run `make test-all` before changing what they cover.
 FAST_TIER_BUDGET = (
     "test_plan_cache.py",     # the plan cache (the suite itself runs with it off)
+    "test_relaxation.py::test_transition_tables_are_additive",
+    "test_relaxation.py::test_transient_converges_and_reintegrates",
+    "test_relaxation.py::test_mirror_c_equals_a",
+    "test_relaxation.py::test_profile_round_trip_and_json",
+    "test_averaging.py::test_one_wave_converges_reintegrates_and_lies_between_the_bounds",
+    "test_planner_core.py::test_command_altitudes_stored_models[F4PM]",
+    "test_measurement.py::test_f4pm_flight_headline_equals_unlagged",
+    "test_cli_help.py::test_cache_info_lists_what_each_entry_holds",
+    "test_flight_figures.py::test_a_flights_figure_is_the_same_after_another_flight_as_on_its_own",
     "test_parallel.py::test_map_forked_beside_a_running_child_solves_every_item",
     "test_planner_core.py::test_chattering_never_above_steady_state[SYN-GENERIC-generic_aircraft-0.0]",
     "test_planner_core.py::test_command_altitudes",
