@@ -22,6 +22,10 @@ FRAME_MARGIN = 1.12          # the camera frames the box this much larger, so th
 AXIS_COLOUR = [160, 160, 160]
 GRID_COLOUR = [90, 90, 90, 110]
 TICK_FRACTION = 0.015        # the gap from the box to its tick labels, of the box's larger side
+# lines in one plane z-fight in the 3-D view's depth test (a planned path over the flown one shows
+# along part of the flight only): each layer lies this fraction of the box's larger side nearer
+# the camera than the one below it, far too little to shift it on screen
+LAYER_STEP = 2e-3
 
 
 def ui_points(r: float) -> float:
@@ -66,10 +70,13 @@ class PlanarPlot:
     x: Axis
     z: Axis
 
-    def scene(self, u, v) -> np.ndarray:
-        """(N, 3) scene points of data points (u, v)."""
+    def scene(self, u, v, layer: int = 0) -> np.ndarray:
+        """(N, 3) scene points of data points (u, v), `layer` steps (LAYER_STEP) in front of the
+        plot's plane: what is drawn over something else has a higher layer."""
         u, v = np.broadcast_arrays(np.asarray(u, float), np.asarray(v, float))
-        return np.column_stack([u.ravel() * self.x.scale, np.zeros(u.size), v.ravel() * self.z.scale])
+        size = max((self.x.hi - self.x.lo) * self.x.scale, (self.z.hi - self.z.lo) * self.z.scale)
+        return np.column_stack([u.ravel() * self.x.scale, np.full(u.size, -layer * LAYER_STEP * size),
+                                v.ravel() * self.z.scale])
 
     def log_axes(self, rec: rr.RecordingStream, origin: str) -> None:
         """z up at the view's `origin`, and static grid lines, ticks and their labels under

@@ -212,11 +212,11 @@ def _log_path(rec, plot: PlanarPlot, range_m, altitude_m, planned_m, marks: list
     plot.log_axes(rec, "/path")
     flown = plot.scene(range_m / 1e3, altitude_m / 1e3)
     ok = np.isfinite(planned_m)
-    rec.log("/path/planned", rr.LineStrips3D(_runs(plot.scene(range_m / 1e3, planned_m / 1e3), ok),
+    rec.log("/path/planned", rr.LineStrips3D(_runs(plot.scene(range_m / 1e3, planned_m / 1e3, layer=1), ok),
                                              colors=[PLANNED_COLOUR], radii=ui_points(1.0)), static=True)
     rec.log("/path/flown", rr.LineStrips3D([flown], colors=[FLOWN_COLOUR], radii=ui_points(1.5)), static=True)
     if marks:
-        at = plot.scene([m.range_m / 1e3 for m in marks], [m.altitude_m / 1e3 for m in marks])
+        at = plot.scene([m.range_m / 1e3 for m in marks], [m.altitude_m / 1e3 for m in marks], layer=2)
         rec.log("/path/switches", rr.Points3D(at, labels=[m.label for m in marks], show_labels=True,
                                               colors=[MARK_COLOUR], radii=ui_points(3.0)), static=True)
     if len(flown) == 0:
@@ -446,7 +446,7 @@ def write_periodic(rec, tag: str, ps: dict, plots: dict[str, PlanarPlot], colour
     E, h over one period in `colour`."""
     plot = plots["cycle"]
     base = f"/periodic_cycle/{tag}"
-    th, co = _arc_strips(plot.scene(ps["mach"], np.asarray(ps["altitude_m"], float) / 1e3),
+    th, co = _arc_strips(plot.scene(ps["mach"], np.asarray(ps["altitude_m"], float) / 1e3, layer=1),
                          np.asarray(ps["thrust"], bool))
     what = "periodic optimum" if ps["beats_steady"] else "best non-steady cycle (steady is the optimum)"
     for name, strips, c in (("thrust", th, THRUST_COLOUR), ("coast", co, COAST_COLOUR)):
@@ -458,7 +458,7 @@ def write_periodic(rec, tag: str, ps: dict, plots: dict[str, PlanarPlot], colour
             radii=ui_points(0.8), labels=[lab for lab, _, _ in ps["relaxation_cycle"]], show_labels=True), static=True)
     if ps["steady_point"] is not None:
         mach, h = ps["steady_point"]
-        rec.log(f"{base}/steady", rr.Points3D(plot.scene([mach], [h / 1e3]), colors=[PLANNED_COLOUR],
+        rec.log(f"{base}/steady", rr.Points3D(plot.scene([mach], [h / 1e3], layer=2), colors=[PLANNED_COLOUR],
                                               radii=ui_points(5.0), labels=[f"steady state {tag}"], show_labels=True),
                 static=True)
     _periodic_cost(rec, tag, ps, plots["cost"], colour)
