@@ -29,6 +29,7 @@ import os
 import platform
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 from pathlib import Path
@@ -153,6 +154,10 @@ def library() -> _Library | None:
     with _lock:
         if "library" not in _state:
             _state["library"], _state["reason"] = _load()
+            if _state["library"] is None and not _state["reason"].startswith(BACKEND_ENV):
+                # not asked for: say so, since the plain path can move F4N's optima
+                print(f"cruise-dash: the tables take the plain casadi.bspline path: {_state['reason']}",
+                      file=sys.stderr)
         return _state["library"]
 
 

@@ -273,6 +273,7 @@ def _sigint_sets_flag():
     finally:
         signal.signal(signal.SIGINT, previous)
 
+
 def checked_phases(phases: tuple[Phase, ...] | None, n_intervals: int | None) -> tuple[Phase, ...]:
     """The phases of a mesh (one uniform phase of `n_intervals` if None), each checked."""
     if phases is None:
@@ -296,18 +297,23 @@ def checked_phases(phases: tuple[Phase, ...] | None, n_intervals: int | None) ->
 def run_ipopt(solver, args: dict):
     """One IPOPT call under the Ctrl-C flag: (result or None, status, success, iterations, wall s).
 
-    A Ctrl-C during the solve raises KeyboardInterrupt after IPOPT has returned; an evaluation
-    error (RuntimeError from CasADi) is a failed solve with its first line as the status."""
+    A Ctrl-C during the solve raises KeyboardInterrupt after IPOPT has returned. IPOPT's own
+    failures, evaluation errors included (a NaN at the start point is Invalid_Number_Detected),
+    come back as its return status; a RuntimeError from CasADi is a malformed call (shapes,
+    options), a programming error, and propagates."""
     t0 = time.perf_counter()
     try:
         with _sigint_sets_flag():
             res = solver(**args)
-        stats = solver.stats()
-        status = str(stats.get("return_status", "unknown"))
-        ok = bool(stats.get("success", False)) and status in SUCCESS_STATUSES
-        iters = int(stats.get("iter_count", -1))
-    except RuntimeError as e:          # evaluation errors at the start point, etc.
-        res, status, ok, iters = None, f"error: {str(e).splitlines()[0][:200]}", False, -1
+    except RuntimeError as e:
+        if _StopFlag.requested:      # however CasADi reports the stop, it is the user's Ctrl-C
+            _StopFlag.requested = False
+            raise KeyboardInterrupt("interrupted inside an IPOPT solve") from e
+        raise
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    ok = bool(stats.get("success", False)) and status in SUCCESS_STATUSES
+    iters = int(stats.get("iter_count", -1))
     if _StopFlag.requested or status == USER_STOP_STATUS:
         _StopFlag.requested = False
         raise KeyboardInterrupt("interrupted inside an IPOPT solve")

@@ -148,9 +148,10 @@ def test_transient_nlp_solves_alike_on_both_paths(monkeypatch):
         assert abs(a.cost_N - b.cost_N) <= 1e-12 * abs(b.cost_N)
 
 
-def test_plain_path_when_asked_or_without_a_compiler(monkeypatch, tmp_path):
+def test_plain_path_when_asked_or_without_a_compiler(monkeypatch, tmp_path, capsys):
     """CRUISE_DASH_SPLINES=casadi, or a compiler that fails: no library, the reason in
-    `backend()` (which each plan records), and the tables evaluate through casadi.bspline."""
+    `backend()` (which each plan records), and the tables evaluate through casadi.bspline; the
+    path not asked for is said in one line on stderr, the one asked for is not."""
     grids = [np.linspace(0, 1, 6)]
     t = SmoothTable.from_grid("sq", ("x",), ("-",), grids, grids[0] ** 2 + 1, (0.1,))
     try:
@@ -158,6 +159,7 @@ def test_plain_path_when_asked_or_without_a_compiler(monkeypatch, tmp_path):
         bspline_c.reset()
         assert not bspline_c.available() and bspline_c.backend() == f"casadi.bspline ({bspline_c.BACKEND_ENV}=casadi)"
         assert bspline_c.table_id("k", t.knots, t.coeffs, 1) is None
+        assert capsys.readouterr().err == ""
 
         monkeypatch.delenv(bspline_c.BACKEND_ENV)
         monkeypatch.setenv("CC", shutil.which("false") or "/bin/false")
@@ -165,6 +167,8 @@ def test_plain_path_when_asked_or_without_a_compiler(monkeypatch, tmp_path):
         bspline_c.reset()
         assert not bspline_c.available()
         assert bspline_c.backend().startswith("casadi.bspline (the compiled tables could not be built:")
+        (line,) = capsys.readouterr().err.splitlines()
+        assert line.startswith("cruise-dash: the tables take the plain casadi.bspline path: the compiled tables")
         x = ca.MX.sym("x", 1, 3)
         f = ca.Function("f", [x], [TableGroup((t,)).call(t, x)])
         x_num = np.array([0.2, 0.5, 0.9])
