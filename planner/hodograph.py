@@ -299,11 +299,33 @@ class _TangentPolish:
         return x.reshape(-1, 2, 2), he.energy_rate_m_per_m.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
 
     def newton(self, todo, iterations: int) -> None:
-        """Move lambda of the rows `todo` until H_A = H_B (to 1e-13 of c) or A and B stop straddling r = 0."""
+        """Move lambda of the rows `todo` until H_A = H_B (to 1e-13 of c) or A and B stop straddling
+        r = 0: `iterations` steps whose local searches after the first are narrow, then, for the rows
+        still above the accepted residual (TANGENT_RESIDUAL_REL), as many again with wide ones. Where
+        H has a long flat valley at A or B (the 737's coast point at 12 km drifts along h and tau at
+        each step), the narrow searches crawl along it by half a grid cell per step and the wide
+        ones reach its floor; a row within the accepted residual keeps its first answer."""
+        todo = self._steps(todo, iterations, wide_after_first=False)
+        todo = todo[~self._accepted(todo)]
+        if todo.size:
+            self._steps(todo, iterations, wide_after_first=True)
+
+    def _accepted(self, rows) -> np.ndarray:
+        """Whether each row's residual is one `_chattering_point` accepts: |H_A - H_B| within
+        TANGENT_RESIDUAL_REL of the interpolated cost (rows whose A and B no longer straddle
+        r = 0 are judged there, not here)."""
+        r, c = self.r[rows], self.c[rows]
+        straddle = (r[:, 0] < 0) & (r[:, 1] > 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c_int = c[:, 0] + (c[:, 1] - c[:, 0]) * (-r[:, 0] / (r[:, 1] - r[:, 0]))
+        return ~straddle | (np.abs(self.g[rows]) <= TANGENT_RESIDUAL_REL * np.abs(c_int))
+
+    def _steps(self, todo, iterations: int, wide_after_first: bool):
+        """Up to `iterations` Newton steps on lambda of the rows `todo`; returns the rows not done."""
         for it in range(iterations):
             if todo.size == 0:
                 break
-            self.xs[todo], self.r[todo], self.c[todo] = self.local_minima(todo, it == 0)
+            self.xs[todo], self.r[todo], self.c[todo] = self.local_minima(todo, it == 0 or wide_after_first)
             H = self.c[todo] + self.la[todo, None] * self.r[todo]
             self.g[todo] = H[:, 0] - H[:, 1]
             straddle = (self.r[todo, 0] < 0) & (self.r[todo, 1] > 0)
@@ -311,6 +333,7 @@ class _TangentPolish:
             move = todo[~done]
             self.la[move] -= self.g[move] / (self.r[move, 0] - self.r[move, 1])
             todo = move
+        return todo
 
     def rows_below_tangent(self, ev_act, hgrid, tgrid, shape):
         """Rows where a grid point lies below the tangent c = H* - lambda r; their A or B is moved

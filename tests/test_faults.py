@@ -1106,3 +1106,21 @@ def test_schema_fault_suite_on_planned_profiles(method, planned_profiles, hull_m
     d = planned_profiles[method]
     n, wrong = run_schema_suite(d, _schema_paths(d))
     assert not wrong, f"{len(wrong)} of {n} mutations of the planned {method} profile:\n" + "\n".join(wrong)
+
+
+def test_a_plan_whose_curves_fail_is_one_line_and_exit_1(monkeypatch, tmp_path, capfd):
+    """A PlanningError in what every method needs (here the steady-state curve, as the 737's
+    chattering polish once failed) is a failed run: one line naming the aircraft, theta and the
+    planner's reason, exit 1, nothing written."""
+    import planner.plan
+    from planner.errors import SolverError
+
+    def fails(*args, **kwargs):
+        raise SolverError("hodograph at E = 12163.6 m: the tangent's Newton polish did not converge")
+
+    monkeypatch.setattr(planner.plan, "steady_state_curve", fails)
+    out = tmp_path / "plan.json"
+    assert main(["plan", "--theta", "0", "--quick", "--json", "--methods", "none", "--out", str(out)]) == 1
+    assert one_error_line(capfd) == ("error: plan F4PM at theta 0 N/s failed: hodograph at E = 12163.6 m: "
+                                     "the tangent's Newton polish did not converge")
+    assert leftovers(tmp_path) == []

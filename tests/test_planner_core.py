@@ -217,6 +217,24 @@ def test_hull_is_exact_against_a_finer_grid(name, factory):
                 assert q.cost_N_per_m + p.lambda_E * q.energy_rate_m_per_m == pytest.approx(Hstar, rel=1e-9)
 
 
+def test_a_tangent_the_narrow_steps_leave_unconverged_is_finished_by_wide_ones():
+    """Two narrow Newton steps leave F4PM's 8 km tangent at 2e-9 of c, above the accepted residual
+    (a flat valley at A, as the 737's at 12 km after all twelve): the wide steps that follow for
+    that energy alone finish it, at the hull that the default polish finds, and the energies the
+    narrow steps converged keep their answer bit for bit."""
+    from planner.hodograph import TANGENT_RESIDUAL_REL
+
+    m = _load("F4PM", None)
+    e = np.linspace(6000.0, 17000.0, 12)
+    ref = chattering_points(m, e, 0.0)
+    two = chattering_points(m, e, 0.0, newton_iterations=2)
+    for a, b in zip(two, ref, strict=True):
+        assert a.cost_N_per_m == pytest.approx(b.cost_N_per_m, rel=1e-10), a.energy_m
+        if not a.convex:
+            assert a.tangent_residual_N_per_m <= TANGENT_RESIDUAL_REL * a.cost_N_per_m
+    assert sum(a.cost_N_per_m == b.cost_N_per_m for a, b in zip(two, ref, strict=True)) >= 6
+
+
 def test_infeasible_energies_are_kept_not_dropped():
     ac = syn.generic_aircraft()
     weak = syn.SyntheticAircraft(**{**ac.__dict__, "thrust_mil_fn": lambda h, m: 1e3 + 0 * h * m,

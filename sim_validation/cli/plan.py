@@ -22,7 +22,7 @@ from sim_validation.plan_cache import PlanKey, plan_cache
 from sim_validation.progress import Progress
 
 from . import args as checks
-from .errors import UsageError
+from .errors import RunFailure, UsageError
 from .plan_table import format_table
 
 PROFILE_KINDS = ("steady", "relaxation", "averaging", "periodic")
@@ -212,8 +212,12 @@ def run(args) -> int:
     if args.profile and args.methods is None and cache.enabled:
         every = dataclasses.replace(key, methods=METHODS)   # a stored plan of every method holds the profile's
         key = every if cache.holds(model, every) else key
-    plan = cache.plan(model, key, progress=bar.stage("relaxation transients"),
-                      averaging_progress=bar.stage("averaging wavelengths"), processes=args.workers, stage=bar.begin)
+    try:
+        plan = cache.plan(model, key, progress=bar.stage("relaxation transients"),
+                          averaging_progress=bar.stage("averaging wavelengths"), processes=args.workers,
+                          stage=bar.begin)
+    except PlanningError as e:      # the curves every method needs (a method's own failure is in the plan)
+        raise RunFailure(f"plan {model.name} at theta {inp.theta_N_per_s:g} N/s failed: {e}") from None
     bar.done()
     if args.profile:
         _write_profile(_profile(args, inp, plan, model), inp.out, args.json)

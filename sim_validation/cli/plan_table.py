@@ -74,6 +74,8 @@ def _oscillations(doc: dict) -> list[str]:
                        f"{b['cost_N_per_km']:.3f} N/km ({b['cost_kg_per_km']:.4f} kg/km); with "
                        f"{_num(_km(ft.get('final_range_m')), '.0f')} km transients "
                        f"{_num(ft.get('cost_N_per_km'), '.3f')} N/km; solves {rx.get('solve_statuses')}")
+            if b.get("degenerate"):     # never flown: say so where the number is read
+                out.append(f"  degenerate, not a relaxation cycle (not flown): {'; '.join(b['degenerate_reasons'])}")
         else:
             out.append(f"relaxation: none ({rx.get('error') or '; '.join(rx.get('notes', []))})")
     av = doc.get("averaging")

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
+from planner.errors import PlanningError
 from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.steady_profile import DEFAULT_RANGE_M
 from sim_validation.baselines import record
@@ -16,7 +17,7 @@ from sim_validation.progress import Progress
 from sim_validation.report import INCOMPLETE_NAME, mark_incomplete, summary_table, write_validation
 
 from . import args as checks
-from .errors import Interrupted, UsageError
+from .errors import Interrupted, RunFailure, UsageError
 
 DEFAULT_THETAS = ("0", "1.6kg/s")
 
@@ -83,6 +84,8 @@ def run(args) -> int:
             rep = write_validation(out, result, inputs)  # removes the marker after report.json
         except KeyboardInterrupt:
             raise Interrupted(f"{out} is incomplete (marked by {out / INCOMPLETE_NAME})") from None
+        except PlanningError as e:  # a plan's curves, which every method and flight needs
+            raise RunFailure(f"a plan failed, {out} is incomplete (marked by {out / INCOMPLETE_NAME}): {e}") from None
         if args.record_baselines:
             moved = record(Path(args.record_baselines), rep)
             print(f"baselines {args.record_baselines} re-recorded; {len(moved)} numbers moved" +
