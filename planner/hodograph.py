@@ -46,6 +46,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import minimize
 
 from aircraft.fileio import strict_json
 from aircraft.model import AircraftModel
@@ -298,17 +299,41 @@ class _TangentPolish:
         he = hodograph_eval(self.model, e2, x[:, 0], x[:, 1], self.theta)
         return x.reshape(-1, 2, 2), he.energy_rate_m_per_m.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
 
+    def exact_minima(self, rows):
+        """Local minimisers of H near A and B of `rows` at their lambda to the optimiser's
+        tolerance: the wide zoom search, then L-BFGS-B in (h scaled to the box, tau) from its
+        answer. A stencil search crawls along a narrow valley that runs across both axes; the
+        quasi-Newton step follows it. Returns (xs, r, c) like `local_minima`."""
+        xs, _, _ = self.local_minima(rows, True)
+        for j, q in enumerate(rows):
+            span = self.hi[q] - self.lo[q]
+
+            def H(u, q=q, span=span):
+                he = hodograph_eval(self.model, self.e[q], self.lo[q] + u[0] * span, u[1], self.theta)
+                v = float(he.cost_N_per_m + self.la[q] * he.energy_rate_m_per_m)
+                return v if np.isfinite(v) else np.inf
+
+            for side in range(2):
+                u0 = np.array([(xs[j, side, 0] - self.lo[q]) / span, xs[j, side, 1]])
+                res = minimize(H, u0, method="L-BFGS-B", bounds=[(0.0, 1.0), (0.0, 1.0)],
+                               options={"ftol": 1e-15, "gtol": 1e-13, "maxiter": 200})
+                if np.isfinite(res.fun) and res.fun <= H(u0):
+                    xs[j, side] = self.lo[q] + res.x[0] * span, res.x[1]
+        e2 = np.repeat(self.e[rows], 2)
+        he = hodograph_eval(self.model, e2, xs[..., 0].ravel(), xs[..., 1].ravel(), self.theta)
+        return xs, he.energy_rate_m_per_m.reshape(-1, 2), he.cost_N_per_m.reshape(-1, 2)
+
     def newton(self, todo, iterations: int) -> None:
         """Move lambda of the rows `todo` until H_A = H_B (to 1e-13 of c) or A and B stop straddling
         r = 0: `iterations` steps whose local searches after the first are narrow, then, for the rows
-        still above the accepted residual (TANGENT_RESIDUAL_REL), as many again with wide ones. Where
-        H has a long flat valley at A or B (the 737's coast point at 12 km drifts along h and tau at
-        each step), the narrow searches crawl along it by half a grid cell per step and the wide
-        ones reach its floor; a row within the accepted residual keeps its first answer."""
-        todo = self._steps(todo, iterations, wide_after_first=False)
+        still above the accepted residual (TANGENT_RESIDUAL_REL), as many again with exact ones
+        (`exact_minima`). Where H has a narrow valley at A or B across both axes (the 737's coast
+        point at 12.2 km, the f16's at 8.9 km drift along h and tau together at each step), the
+        stencil searches crawl along it; a row within the accepted residual keeps its first answer."""
+        todo = self._steps(todo, iterations, exact=False)
         todo = todo[~self._accepted(todo)]
         if todo.size:
-            self._steps(todo, iterations, wide_after_first=True)
+            self._steps(todo, iterations, exact=True)
 
     def _accepted(self, rows) -> np.ndarray:
         """Whether each row's residual is one `_chattering_point` accepts: |H_A - H_B| within
@@ -320,12 +345,13 @@ class _TangentPolish:
             c_int = c[:, 0] + (c[:, 1] - c[:, 0]) * (-r[:, 0] / (r[:, 1] - r[:, 0]))
         return ~straddle | (np.abs(self.g[rows]) <= TANGENT_RESIDUAL_REL * np.abs(c_int))
 
-    def _steps(self, todo, iterations: int, wide_after_first: bool):
+    def _steps(self, todo, iterations: int, exact: bool):
         """Up to `iterations` Newton steps on lambda of the rows `todo`; returns the rows not done."""
         for it in range(iterations):
             if todo.size == 0:
                 break
-            self.xs[todo], self.r[todo], self.c[todo] = self.local_minima(todo, it == 0 or wide_after_first)
+            self.xs[todo], self.r[todo], self.c[todo] = (self.exact_minima(todo) if exact
+                                                         else self.local_minima(todo, it == 0))
             H = self.c[todo] + self.la[todo, None] * self.r[todo]
             self.g[todo] = H[:, 0] - H[:, 1]
             straddle = (self.r[todo, 0] < 0) & (self.r[todo, 1] > 0)

@@ -217,11 +217,13 @@ def test_hull_is_exact_against_a_finer_grid(name, factory):
                 assert q.cost_N_per_m + p.lambda_E * q.energy_rate_m_per_m == pytest.approx(Hstar, rel=1e-9)
 
 
-def test_a_tangent_the_narrow_steps_leave_unconverged_is_finished_by_wide_ones():
+def test_a_tangent_the_narrow_steps_leave_unconverged_is_finished_by_exact_steps():
     """Two narrow Newton steps leave F4PM's 8 km tangent at 2e-9 of c, above the accepted residual
-    (a flat valley at A, as the 737's at 12 km after all twelve): the wide steps that follow for
-    that energy alone finish it, at the hull that the default polish finds, and the energies the
+    (a narrow valley at A, as the 737's at 12.2 km and the f16's at 8.9 km after all twelve): the
+    exact steps that follow for that energy alone finish it, at the hull the default polish finds,
+    with A and B local minima of H = c + lambda r on a fine grid around them; the energies the
     narrow steps converged keep their answer bit for bit."""
+    from planner._eval import hodograph_eval
     from planner.hodograph import TANGENT_RESIDUAL_REL
 
     m = _load("F4PM", None)
@@ -230,8 +232,15 @@ def test_a_tangent_the_narrow_steps_leave_unconverged_is_finished_by_wide_ones()
     two = chattering_points(m, e, 0.0, newton_iterations=2)
     for a, b in zip(two, ref, strict=True):
         assert a.cost_N_per_m == pytest.approx(b.cost_N_per_m, rel=1e-10), a.energy_m
-        if not a.convex:
-            assert a.tangent_residual_N_per_m <= TANGENT_RESIDUAL_REL * a.cost_N_per_m
+        if a.convex:
+            continue
+        assert a.tangent_residual_N_per_m <= TANGENT_RESIDUAL_REL * a.cost_N_per_m
+        for q in (a.coast, a.thrust):
+            h = q.altitude_m + np.linspace(-20.0, 20.0, 41)[:, None]
+            t = np.clip(q.thrust_fraction + np.linspace(-2e-3, 2e-3, 41)[None, :], 0.0, 1.0)
+            ev = hodograph_eval(m, a.energy_m, h, t, 0.0)
+            H = ev.cost_N_per_m + a.lambda_E * ev.energy_rate_m_per_m
+            assert np.nanmin(H) >= a.cost_N_per_m * (1 - 1e-10), (a.energy_m, q)
     assert sum(a.cost_N_per_m == b.cost_N_per_m for a, b in zip(two, ref, strict=True)) >= 6
 
 
