@@ -251,6 +251,7 @@ class Measurement:
     altitude_err_rms_m: float
     altitude_err_max_m: float
     altitude_err_max_by_law_m: dict[str, float]
+    load_factor_err_rms_g: float      # RMS of n - n_cmd (the load-factor loop's error) over the window
     switch_energies_m: list[float]
     energy_drift_per_cycle_m: float
     cycle_costs_N_per_km: list[float]
@@ -282,6 +283,15 @@ def _altitude_errors(result: FlightResult, a: SwitchEvent, b: SwitchEvent) -> tu
     if not err.size:
         return math.nan, math.nan, by_law
     return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err))), by_law
+
+
+def _load_factor_error_rms(result: FlightResult, a: SwitchEvent, b: SwitchEvent) -> float:
+    """RMS of n - n_cmd (g) over the window: the inner loop's error, whatever the path does."""
+    h = result.history
+    win = (h["time_s"] >= a.time_s) & (h["time_s"] <= b.time_s)
+    err = (h["load_factor"] - h["load_factor_cmd"])[win]
+    err = err[np.isfinite(err)]
+    return float(np.sqrt(np.mean(err**2))) if err.size else math.nan
 
 
 def cycle_energy_check(result: FlightResult, planned: PlannedEnergies, n: int) -> dict:
@@ -361,6 +371,7 @@ def measure(result: FlightResult, energy_cost: Callable[[float], float],
         gap_pct=100 * (cc - jp) / jp, gap_finite_pct=None if jf is None else 100 * (cc - jf) / jf,
         gap_raw_pct=100 * (c - jp) / jp,
         altitude_err_rms_m=rms, altitude_err_max_m=emax, altitude_err_max_by_law_m=by_law,
+        load_factor_err_rms_g=_load_factor_error_rms(result, a, b),
         switch_energies_m=sw, energy_drift_per_cycle_m=d_e / n, cycle_costs_N_per_km=cyc,
         **(cycle_energy_check(result, planned, n) if planned is not None else {}))
 

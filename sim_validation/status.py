@@ -9,6 +9,11 @@ A report row (or `simulate`'s report) is `ok` only where the flight
   `planner.tolerances.switch_energy_tolerance_m` of the plan's (`planner.cycle_energies`; else
   `off-plan`, whatever its altitude error: a small altitude error on another cycle is no
   measurement of the plan);
+- flew its load factor: the RMS of n - n_cmd over the measured cycles within
+  `MAX_LOAD_FACTOR_ERROR_RMS_G` (else `pitch-loop`: a load-factor loop that oscillates about
+  its command, or misses it, pays induced drag the plan does not, and can do it with the
+  altitude held to metres: the 737's 8 km steady hold on F4PM-scaled gains, n -0.56 to 2.57 g,
+  +31 %);
 - has an energy correction (else `no-energy-cost`: the hull has no k at the flown energy);
 - is not dominated by the engine's fuel-flow lag: |lag share| <= `MAX_LAG_SHARE_PP` (else
   `engine-lag`: the gap is then mostly the fuel-flow lag of JSBSim's engine, named by its file).
@@ -33,9 +38,10 @@ OK = "ok"
 FAILED = "failed"
 OPEN_CYCLES = "open-cycles"
 OFF_PLAN = "off-plan"
+PITCH_LOOP = "pitch-loop"
 NO_ENERGY_COST = "no-energy-cost"
 ENGINE_LAG = "engine-lag"
-STATUSES = (OK, FAILED, OPEN_CYCLES, OFF_PLAN, NO_ENERGY_COST, ENGINE_LAG)
+STATUSES = (OK, FAILED, OPEN_CYCLES, OFF_PLAN, PITCH_LOOP, NO_ENERGY_COST, ENGINE_LAG)
 
 HOLD_MAX_ALTITUDE_ERROR_M = 10.0
 TRACK_MAX_ALTITUDE_ERROR_M = 150.0
@@ -43,6 +49,11 @@ COMMAND_MAX_ALTITUDE_ERROR_M = 150.0
 MAX_ALTITUDE_ERROR_M = {"hold": HOLD_MAX_ALTITUDE_ERROR_M, "track": TRACK_MAX_ALTITUDE_ERROR_M,
                         "command": COMMAND_MAX_ALTITUDE_ERROR_M}
 MAX_LAG_SHARE_PP = 2.0    # |headline - unlagged| / predicted beyond which the lag dominates
+# Induced drag goes with n^2, so an error of RMS s about the command adds about s^2 of the induced
+# drag, which is about half the drag near the cruise optimum: 0.14 g costs ~1 % of the number.
+# F4PM's tracked flights in JSBSim fly 0.02-0.05 g (the paper's 11.84 km realisable cycle 0.09 g,
+# at its switches), its command-law relaxation cycles (off-plan) 0.15-0.24 g.
+MAX_LOAD_FACTOR_ERROR_RMS_G = 0.14
 
 
 def _finite(v) -> bool:
@@ -104,6 +115,13 @@ def flight_status(row: dict) -> tuple[str, str | None]:
     elif err > tol:
         broken.append((OFF_PLAN, f"flown cycle differs from the planned one by {err:.0f} m of energy > {tol:.0f} m "
                                  f"({_cycle_difference(row)})"))
+    n_err = row.get("load_factor_err_rms_g")
+    if not _finite(n_err):
+        broken.append((PITCH_LOOP, "load-factor error not measured"))
+    elif n_err > MAX_LOAD_FACTOR_ERROR_RMS_G:
+        broken.append((PITCH_LOOP, f"load factor {n_err:.2f} g RMS about its command (> "
+                                   f"{MAX_LOAD_FACTOR_ERROR_RMS_G:g} g): the pitch loop oscillates or lags, and its "
+                                   "induced drag is in the number"))
     if not _finite(row.get("energy_cost_N_per_m")):
         broken.append((NO_ENERGY_COST, "no energy cost k at the flown mean energy: cost not corrected"))
     lag = row.get("lag_share_pp")

@@ -19,7 +19,7 @@ from planner.profile import Profile
 from sim_validation.guidance import SwitchEvent
 from sim_validation.jsbsim_runner import fly_jsbsim
 from sim_validation.measurement import CHANNELS, DERIVED, FlightResult, energy_cost_N_per_m, measure
-from sim_validation.status import ENGINE_LAG, FAILED, OFF_PLAN, OK, OPEN_CYCLES, flight_status
+from sim_validation.status import ENGINE_LAG, FAILED, OFF_PLAN, OK, OPEN_CYCLES, PITCH_LOOP, flight_status
 from sim_validation.unlagged_fuel import UnlaggedFuel
 
 # (altitude m, Mach, lever): cruise to full dry thrust, and (9 km, M 0.95, idle) where thrust x
@@ -133,7 +133,7 @@ CLEAN = {"status": "ok", "failure_reason": None, "cycles": 3, "cycles_completed"
          "altitude_err_max_by_law_m": {"command": 60.0, "track": 70.0}, "energy_cost_N_per_m": 0.4,
          "lag_share_pp": 0.3, "energy_span_planned_m": 3155.0, "energy_span_flown_m": [3160.0, 3150.0],
          "switch_energy_errors_m": {"segment 1 (A) start": 12.0}, "cycle_energy_error_m": 12.0,
-         "cycle_energy_tolerance_m": 157.75}
+         "cycle_energy_tolerance_m": 157.75, "load_factor_err_rms_g": 0.03}
 
 
 def test_a_flight_on_another_cycle_is_off_plan_whatever_its_altitude_error():
@@ -148,6 +148,45 @@ def test_a_flight_on_another_cycle_is_off_plan_whatever_its_altitude_error():
     assert "energy at segment 3 (C) start off by 570 m" in flight_status(switch)[1]
     unjudged = {k: v for k, v in CLEAN.items() if k != "cycle_energy_error_m"}
     assert flight_status(unjudged) == ("off-plan", "left its plan: flown cycle energies not compared with the plan's")
+
+
+def test_a_load_factor_loop_that_misses_its_command_is_named_whatever_its_altitude_error():
+    # the 737's steady hold on F4PM-scaled gains: the altitude within 6 m, n -0.56 to 2.57 g
+    status, reason = flight_status({**CLEAN, "altitude_err_max_by_law_m": {"hold": 6.0}, "load_factor_err_rms_g": 0.8})
+    assert status == PITCH_LOOP and "0.80 g RMS about its command (> 0.14 g)" in reason
+    both = flight_status({**CLEAN, "altitude_err_max_by_law_m": {"hold": 80.0}, "load_factor_err_rms_g": 0.8})
+    assert both[0] == OFF_PLAN and "0.80 g RMS" in both[1]
+    assert flight_status({**CLEAN, "load_factor_err_rms_g": None}) == (PITCH_LOOP,
+                                                                       "load-factor error not measured")
+
+
+def test_jsbsim_hold_on_hot_pitch_gains_oscillates_and_is_not_ok():
+    """JSBSim itself: F4PM's steady hold at 11 km, M 0.8, flown with its load-factor loop's gains
+    four times too high, holds its altitude within ~8 m while n swings about its command by
+    about 1 g RMS, and pays for it (the induced drag of n^2): not `ok`, and the reason says the
+    pitch loop oscillates. On its own gains the same hold is `ok`."""
+    import dataclasses
+
+    from aircraft.registry import facts
+    from planner.cycle_energies import planned_energies
+    from planner.steady_profile import steady_profile
+
+    model = load_model("F4PM")
+    prof = steady_profile(model, 0.0, 11000.0, 0.8, range_m=60e3, settling_range_m=30e3)
+    base = facts("F4PM").pitch_gains
+    rows = {}
+    for mult in (1.0, 4.0):
+        gains = dataclasses.replace(base, ki_n=base.ki_n * mult, kp_n=base.kp_n * mult)
+        res = fly_jsbsim(prof, pitch_gains=gains)
+        m = measure(res, lambda e: energy_cost_N_per_m(model, 0.0, e), planned_energies(prof, model))
+        rows[mult] = {"status": res.status, "failure_reason": res.failure_reason, "cycles": res.cycles,
+                      "cycles_completed": res.cycles_completed, **m.to_json()}
+    assert flight_status(rows[1.0]) == (OK, None) and rows[1.0]["load_factor_err_rms_g"] < 0.02
+    hot = rows[4.0]
+    assert hot["altitude_err_max_by_law_m"]["hold"] < 10.0 and hot["load_factor_err_rms_g"] > 0.5
+    status, reason = flight_status(hot)   # its energy swings ~110 m too: off-plan comes first
+    assert status != OK and "the pitch loop oscillates or lags" in reason
+    assert hot["gap_pct"] > rows[1.0]["gap_pct"] + 10.0
 
 
 def test_status_ok_for_a_clean_flight():

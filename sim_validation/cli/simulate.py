@@ -17,7 +17,8 @@ MEASURED_FIELDS = (
     "lag_share_pp", "mean_energy_m", "energy_change_m", "energy_cost_N_per_m", "energy_correction_pp",
     "cost_sim_corrected_N_per_km", "cost_pred_N_per_km", "cost_pred_finite_N_per_km", "gap_pct",
     "gap_finite_pct", "gap_raw_pct", "cost_model_check_N_per_km", "altitude_err_rms_m", "altitude_err_max_m",
-    "altitude_err_max_by_law_m", "energy_drift_per_cycle_m", "switch_energies_m", "cycle_costs_N_per_km",
+    "altitude_err_max_by_law_m", "load_factor_err_rms_g", "energy_drift_per_cycle_m", "switch_energies_m",
+    "cycle_costs_N_per_km",
     "energy_span_planned_m", "energy_span_flown_m", "switch_energy_errors_m", "cycle_energy_error_m",
     "cycle_energy_tolerance_m",
 )
