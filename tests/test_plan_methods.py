@@ -46,9 +46,11 @@ def test_plan_json_has_relaxation_and_averaging_sections(quick_validation):
 def test_paper_pair_profile(quick_validation):
     """The paper's theta = 0 cycle, flown from the plan's tables, as the four-segment profile."""
     e1, de = PAPER_PAIRS_M[0]
-    profs = [q for q in _profiles(quick_validation) if q.method == "relaxation" and q.aircraft == DEFAULT_AIRCRAFT
-             and q.theta_N_per_s == 0.0 and q.notes.get("E1_m") == pytest.approx(e1)]
-    assert len(profs) == 1
+    pair = [q for q in _profiles(quick_validation) if q.method == "relaxation" and q.aircraft == DEFAULT_AIRCRAFT
+            and q.theta_N_per_s == 0.0 and q.notes.get("E1_m") == pytest.approx(e1)]
+    # flown twice: on the paper's command altitudes, and as its realisable cycle (one track segment)
+    profs = [q for q in pair if q.notes.get("relaxation_law") != "realisable"]
+    assert len(profs) == 1 and len(pair) == 2
     prof = profs[0]
     assert [s.label for s in prof.segments] == ["D", "A", "B", "C"]
     assert prof.notes["E1_m"] == pytest.approx(11840.0) and prof.notes["dE_m"] == pytest.approx(3155.0)
