@@ -1,6 +1,6 @@
 """How the elevator command reaches the surface, and the pitch gains that follow from it, measured.
 
-The harness's load-factor loop writes `fcs/elevator-cmd-norm` (sim_validation.loop_system). What
+The harness's load-factor loop writes `fcs/elevator-cmd-norm` (sim_validation.flight.loop_system). What
 happens between that command and the surface is the aircraft's FCS, measured here on a frozen
 airframe through the pitching moment (the one quantity every aircraft's surface acts on, whatever
 it names its surface properties):

@@ -5,7 +5,7 @@ Per aircraft the same trimmed state (the steady-state best point at theta = 0), 
 interleaved (bare, loop, bare, loop, ...) so that machine load hits both alike; medians, and the
 median of the ratios of neighbouring pairs (the steadier figure on a shared machine), which is
 the figure judged. Bare is the strict reference: fdm.run() of the aircraft as JSBSim loads it,
-WITHOUT the flight's loop system (`sim_validation.loop_system`), whose C++ cost therefore counts
+WITHOUT the flight's loop system (`sim_validation.flight.loop_system`), whose C++ cost therefore counts
 against the loop. Beside it, labelled as such, the ratio against bare fdm.run() of the aircraft
 loaded WITH the loop system, engaged (the Python share of the loop alone).
 `--clock cpu` times both with this thread's CPU time instead of the wall
@@ -26,12 +26,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import sim_validation.jsbsim_runner as runner  # noqa: E402
+import sim_validation.flight.jsbsim_runner as runner  # noqa: E402
 from aircraft.session import Session  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.steady_profile import steady_profile  # noqa: E402
-from sim_validation import loop_system  # noqa: E402
-from sim_validation.jsbsim_runner import DEFAULT_CONTROL_EVERY, fly_jsbsim, loop_session  # noqa: E402
+from sim_validation.flight import loop_system  # noqa: E402
+from sim_validation.flight.jsbsim_runner import DEFAULT_CONTROL_EVERY, fly_jsbsim, loop_session  # noqa: E402
 
 POINTS = {"F4PM": (8850.0, 0.80), "F4N": (13450.0, 0.8925)}
 CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}

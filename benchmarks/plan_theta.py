@@ -30,7 +30,7 @@ from aircraft.registry import AIRCRAFT_NAMES, facts  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, compute_plan  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
-from sim_validation.executor import default_workers  # noqa: E402
+from sim_validation.runs.executor import default_workers  # noqa: E402
 
 TARGET_S = {"F4PM": 15.0, "F4N": 20.0}
 PERIODIC_ALONE_TARGET_S = {"F4PM": 12.0}

@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # run in the child: the flight task replaced by a copy of a real row (FAKE_ROW_FILE), then the CLI
 CHILD = """
 import json, os, sys
-import sim_validation.sweep as sweep
+import sim_validation.runs.sweep as sweep
 ROW = None
 def fake_flight(job):
     global ROW

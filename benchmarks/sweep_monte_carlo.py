@@ -25,9 +25,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from sim_validation.cli import main  # noqa: E402
-from sim_validation.executor import DaskPool  # noqa: E402
-from sim_validation.sweep import ResultsLog, run_tasks  # noqa: E402
-from sim_validation.sweep_mc import MonteCarlo, mc_tasks  # noqa: E402
+from sim_validation.runs.executor import DaskPool  # noqa: E402
+from sim_validation.runs.sweep import ResultsLog, run_tasks  # noqa: E402
+from sim_validation.runs.sweep_mc import MonteCarlo, mc_tasks  # noqa: E402
 
 
 def flights_only(src: Path, dst: Path, mc_args: dict, workers: int) -> tuple[float, int]:

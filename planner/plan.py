@@ -15,7 +15,6 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -429,32 +428,3 @@ def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | 
         except PlanningError as e:     # the periodic method's failure, raised where it is planned
             explored = e
     return result, failure, t_s, explored
-
-
-def plan_figures(plan: Plan, model: AircraftModel, folder: Path, hodograph_energy_m: float | None = None) -> list[Path]:
-    """Every PNG figure of the plan into `folder`: the curves, the hodograph (at
-    `hodograph_energy_m`, m; `planner.figures.write_figures`' default if None), then each method's."""
-    from .figures import write_figures  # matplotlib only when drawing
-
-    return (write_figures(folder, model, plan.steady, plan.chattering, hodograph_energy_m)
-            + method_figures(plan, model, folder))
-
-
-def method_figures(plan: Plan, model: AircraftModel, folder: Path) -> list[Path]:
-    """PNG figures of the oscillation methods into `folder` (after the paper's 2-4 and 6-14, and the
-    periodic optimum's: `planner.periodic_figures`)."""
-    out: list[Path] = []
-    if plan.relaxation is not None and plan.relaxation.feasible:
-        from .relaxation_figures import write_relaxation_figures  # matplotlib only when drawing
-
-        out += list(write_relaxation_figures(plan.relaxation, folder, model=model,
-                                             command_altitudes=plan.command))
-    if plan.averaging is not None:
-        from .averaging_figures import averaging_figures
-
-        out += list(averaging_figures(plan.averaging, folder).values())
-    if plan.periodic is not None:
-        from .periodic_figures import periodic_figures
-
-        out += periodic_figures(plan, model, folder)
-    return out

@@ -202,7 +202,7 @@ def test_profile_round_trip(f4pm, result, tmp_path):
 
 @pytest.mark.slow
 def test_figures(result, tmp_path):
-    from planner.averaging_figures import averaging_figures
+    from planner.plots.averaging_figures import averaging_figures
     out = averaging_figures(result, tmp_path)
     for path in out.values():
         assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

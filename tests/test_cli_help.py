@@ -62,7 +62,7 @@ def test_out_says_whether_it_is_a_file_or_a_folder(path, kind):
 
 def test_cache_info_lists_what_each_entry_holds(tmp_path, monkeypatch, capsys):
     from aircraft.tables import load_model
-    from sim_validation import plan_cache as pc
+    from sim_validation.runs import plan_cache as pc
 
     monkeypatch.setenv(pc.CACHE_ENV, str(tmp_path / "store"))
     key = pc.PlanKey(theta_N_per_s=15.69064, energy_range_m=(9e3, 13e3), n_energies=3, methods=(), quick=True,
@@ -84,8 +84,8 @@ def test_validate_status_shows_each_running_plans_stage(tmp_path):
     its stage file, and the flights known so far (a plan's flights are known once it is planned)."""
     from types import SimpleNamespace
 
-    from sim_validation.pipeline import PlanJob, run_status
-    from sim_validation.progress import StageFile, read_stages
+    from sim_validation.runs.pipeline import PlanJob, run_status
+    from sim_validation.runs.progress import StageFile, read_stages
 
     jobs = [PlanJob("F4PM", th, (6e3, 17e3), str(tmp_path), True) for th in (0.0, 15.69064, 30.0)]
     StageFile(str(tmp_path / "F4PM_theta0.00N_per_s.json")).counter("relaxation transients")(5, 12)
@@ -101,7 +101,7 @@ def test_validate_status_shows_each_running_plans_stage(tmp_path):
 def test_a_bar_before_its_first_step_shows_no_eta():
     import io
 
-    from sim_validation.progress import Progress
+    from sim_validation.runs.progress import Progress
 
     stream = io.StringIO()
     Progress("plan F4PM", stream=stream).update(0, 12, "relaxation transients")

@@ -171,7 +171,7 @@ def test_reintegrate_level_flight_hand_worked():
 
 
 def test_models_satisfy_the_protocols(model):
-    from sim_validation.fast_model import fast_model
+    from sim_validation.flight.fast_model import fast_model
 
     for ac in (model, syn.generic_aircraft(), syn.nonconvex_aircraft()):
         assert isinstance(ac, AircraftModelLike) and isinstance(ac, PointMassForces)
@@ -188,8 +188,8 @@ def test_models_satisfy_the_protocols(model):
 def test_pointmass_runner_flies_this_ode(model):
     """The runner integrates in time on the fast grids; divided by dR/dt = V cos(gamma) its rates
     are the dynamics' rates over range (dh/dR, dgamma/dR, dE/dR), to the grids' ~1e-5 accuracy."""
-    from sim_validation.fast_model import fast_model
-    from sim_validation.pointmass_runner import _PointMass
+    from sim_validation.flight.fast_model import fast_model
+    from sim_validation.flight.pointmass_runner import _PointMass
 
     pm_t = _PointMass(fast_model(model))
     for e, h, gamma, n, tau in zip(*_envelope_points(model, n=40, seed=9), strict=True):

@@ -12,7 +12,7 @@ import pytest
 
 from aircraft.tables import load_model
 from planner.steady_profile import steady_profile
-from sim_validation.envelope import FAILURE_KINDS, Envelope, initial_state_failure, time_limit_for
+from sim_validation.flight.envelope import FAILURE_KINDS, Envelope, initial_state_failure, time_limit_for
 
 ROOT = Path(__file__).resolve().parents[1]
 NAN = float("nan")
@@ -115,7 +115,7 @@ def test_time_limit_by_hand(f4pm):
 
 
 def test_pointmass_runner_does_not_import_jsbsim():
-    code = "import sys, sim_validation.pointmass_runner; assert 'jsbsim' not in sys.modules, 'jsbsim imported'"
+    code = "import sys, sim_validation.flight.pointmass_runner; assert 'jsbsim' not in sys.modules, 'jsbsim imported'"
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert r.returncode == 0, r.stderr

@@ -142,7 +142,7 @@ DISK_FULL_CASES = [
     ("out-json", ["--out", "{out}"], ("sim_validation.cli.plan", "write_json_atomic")),
     ("out-profile", ["--profile", "steady", "--steady-range-km", "60", "--out", "{out}"],
      ("planner.profile", "write_atomic")),
-    ("figures", ["--figures", "{tmp}/figs"], ("planner.figures", "write_figures")),
+    ("figures", ["--figures", "{tmp}/figs"], ("planner.plots.figures", "write_figures")),
 ]
 
 
@@ -441,8 +441,8 @@ PROFILE_CASES = [
 @pytest.fixture
 def no_flight(monkeypatch):
     """Any flight attempted fails the test."""
-    import sim_validation.jsbsim_runner as jr
-    import sim_validation.pointmass_runner as pr
+    import sim_validation.flight.jsbsim_runner as jr
+    import sim_validation.flight.pointmass_runner as pr
 
     monkeypatch.setattr(jr, "fly_jsbsim", lambda *a, **k: pytest.fail("a refused profile was flown"))
     monkeypatch.setattr(pr, "fly_pointmass", lambda *a, **k: pytest.fail("a refused profile was flown"))
@@ -506,7 +506,7 @@ def test_a_planned_profiles_refusal_is_checked_once_and_flown_nowhere(steady_doc
     """The planner checks each profile it makes (`flyable.refusal`, what `check_against` says);
     `fly_one` then refuses a refused one on that line without checking again, and checks a
     profile nobody checked (a saved file) itself."""
-    import sim_validation.pipeline as pl
+    import sim_validation.runs.pipeline as pl
     from aircraft.tables import load_model
     from planner.flyable import refusal
 
@@ -581,8 +581,8 @@ def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
 
 def test_cli_plan_module_is_the_patched_one():
     # the disk-full cases patch names looked up in these modules at call time (`plan_figures`
-    # imports write_figures from planner.figures when it draws)
-    assert hasattr(cli_plan, "write_json_atomic") and hasattr(importlib.import_module("planner.figures"),
+    # imports write_figures from planner.plots.figures when it draws)
+    assert hasattr(cli_plan, "write_json_atomic") and hasattr(importlib.import_module("planner.plots.figures"),
                                                               "write_figures")
 
 
@@ -617,7 +617,7 @@ def test_simulate_failed_flight_reason_on_stderr(steady_doc, tmp_path, capfd, mo
     the report (status failed) still written to --out."""
     import dataclasses
 
-    import sim_validation.pointmass_runner as pr
+    import sim_validation.flight.pointmass_runner as pr
 
     fly = pr.fly_pointmass
 
@@ -657,7 +657,7 @@ def test_validate_interrupted_leaves_the_incomplete_marker(tmp_path, capfd, monk
 
 def test_completed_validation_removes_the_marker(tmp_path, monkeypatch):
     """write_validation removes INCOMPLETE only after report.json (its writers stubbed: no flights)."""
-    import sim_validation.report as report
+    import sim_validation.report.report as report
 
     seen = []
     monkeypatch.setattr(report, "build_report", lambda result, inputs: {"runs": []})
@@ -702,7 +702,7 @@ def test_progress_stages_restart_their_clock():
     and end)."""
     import io
 
-    from sim_validation.progress import Progress
+    from sim_validation.runs.progress import Progress
 
     stream = io.StringIO()
     bar = Progress("plan F4PM", stream=stream)
@@ -781,7 +781,7 @@ def test_simulator_names_in_any_case_and_one_message(argv, allowed, capfd):
 HOLDER = """
 import sys, time
 from pathlib import Path
-from sim_validation.folder_lock import folder_lock
+from sim_validation.runs.folder_lock import folder_lock
 with folder_lock(Path(sys.argv[1]), "validate theta_N_per_s [15.69] (the first run)"):
     print("held", flush=True)
     time.sleep(120)
@@ -822,7 +822,7 @@ def test_a_second_run_into_a_busy_folder_is_refused(argv, held_folder, capfd, mo
 
 def test_a_killed_runs_lock_is_free(held_folder):
     """The kernel drops a dead holder's lock: its stale file is taken over and removed after."""
-    from sim_validation.folder_lock import LOCK_NAME, folder_lock
+    from sim_validation.runs.folder_lock import LOCK_NAME, folder_lock
 
     out, holder = held_folder
     holder.kill()

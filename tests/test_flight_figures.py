@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import matplotlib.image as mpimg
 import numpy as np
 
-import sim_validation.flight_figures as ff
+import sim_validation.report.flight_figures as ff
 
 
 def _flight(range_km: float, h_km: float, switches_km: list[float], status: str):

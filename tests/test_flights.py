@@ -18,12 +18,13 @@ from aircraft.units import G0_M_PER_S2 as g0
 from planner.hodograph import chattering_points
 from planner.profile import EndCondition, Prediction, Profile, Segment
 from planner.steady_profile import steady_profile
-from sim_validation.fast_model import fast_model
-from sim_validation.jsbsim_runner import fly_jsbsim
-from sim_validation.measurement import FlightResult, energy_cost_N_per_m
-from sim_validation.measurement import measure as measure_with
-from sim_validation.pipeline import FlightJob, PlannedProfile, add_splits, longest_first
-from sim_validation.pointmass_runner import fly_pointmass
+from sim_validation.flight.fast_model import fast_model
+from sim_validation.flight.flight_record import FlightResult
+from sim_validation.flight.jsbsim_runner import fly_jsbsim
+from sim_validation.flight.pointmass_runner import fly_pointmass
+from sim_validation.measure.measurement import energy_cost_N_per_m
+from sim_validation.measure.measurement import measure as measure_with
+from sim_validation.runs.pipeline import FlightJob, PlannedProfile, add_splits, longest_first
 
 ROOT = Path(__file__).resolve().parents[1]
 AIRCRAFT = [n for n in AIRCRAFT_NAMES if (ROOT / "aircraft" / "tables" / f"{n}.npz").is_file()]
@@ -340,7 +341,7 @@ def test_only_the_plan_whose_hodographs_plan_rrd_draws_computes_them(monkeypatch
     # F4N at the lower theta here, though it is not the first job made
     import contextlib
 
-    import sim_validation.pipeline as pl
+    import sim_validation.runs.pipeline as pl
 
     jobs = []
     monkeypatch.setattr(pl, "open_pool", lambda *a, **k: contextlib.nullcontext())

@@ -1,4 +1,4 @@
-"""The JSBSim loop system (sim_validation/loop_system.py) against an independent Python reference,
+"""The JSBSim loop system (sim_validation/flight/loop_system.py) against an independent Python reference,
 step by step, and the session changes that load it (weight, conditions, order in the FCS).
 
 Run from /work/main: `.venv/bin/python -m pytest -q tests/test_loop_system.py`.
@@ -13,10 +13,10 @@ from aircraft.registry import AIRCRAFT_NAMES, facts
 from aircraft.session import AircraftChanges, AircraftFiles, Session
 from aircraft.tables import load_model
 from aircraft.units import FT_TO_M, LBF_TO_N, PSF_TO_PA
-from sim_validation import loop_system as ls
-from sim_validation.conditions import FlightConditions
-from sim_validation.jsbsim_runner import N_SLEW_PER_S, loop_session
-from sim_validation.unlagged_fuel import UnlaggedFuel
+from sim_validation.flight import loop_system as ls
+from sim_validation.flight.conditions import FlightConditions
+from sim_validation.flight.jsbsim_runner import N_SLEW_PER_S, loop_session
+from sim_validation.flight.unlagged_fuel import UnlaggedFuel
 
 POINTS = {"F4PM": (8850.0, 0.80), "F4N": (13450.0, 0.8925)}
 

@@ -16,11 +16,12 @@ from aircraft.session import Session
 from aircraft.tables import load_model
 from planner.hodograph import chattering_points
 from planner.profile import Profile
-from sim_validation.guidance import SwitchEvent
-from sim_validation.jsbsim_runner import fly_jsbsim
-from sim_validation.measurement import CHANNELS, DERIVED, FlightResult, energy_cost_N_per_m, measure
-from sim_validation.status import ENGINE_LAG, FAILED, OFF_PLAN, OK, OPEN_CYCLES, flight_status
-from sim_validation.unlagged_fuel import UnlaggedFuel
+from sim_validation.flight.flight_record import CHANNELS, DERIVED, FlightResult
+from sim_validation.flight.guidance import SwitchEvent
+from sim_validation.flight.jsbsim_runner import fly_jsbsim
+from sim_validation.flight.unlagged_fuel import UnlaggedFuel
+from sim_validation.measure.measurement import energy_cost_N_per_m, measure
+from sim_validation.measure.status import ENGINE_LAG, FAILED, OFF_PLAN, OK, OPEN_CYCLES, flight_status
 
 # (altitude m, Mach, lever): cruise to full dry thrust, and (9 km, M 0.95, idle) where thrust x
 # tsfc falls below FGTurbine's idle fuel flow, so the floor decides the fuel there

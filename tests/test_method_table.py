@@ -1,4 +1,4 @@
-"""The methods side by side (sim_validation.method_table) on hand-made plans and flight rows: the
+"""The methods side by side (sim_validation.report.method_table) on hand-made plans and flight rows: the
 theory / realisation split against hand-worked percentages (it must add up to flown - J*), the
 statuses, a flown point that is not the planned one, no cycle beating steady flight; and the
 per-segment breakdown of a hand-made flight against hand-worked contributions. No planning."""
@@ -6,8 +6,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from sim_validation.guidance import SwitchEvent
-from sim_validation.method_table import (
+from sim_validation.flight.guidance import SwitchEvent
+from sim_validation.report.method_table import (
     BOUND_STATUS,
     flight_label,
     markdown_lines,

@@ -10,8 +10,15 @@ import rerun as rr
 from rerun.chunk import RrdReader
 from rrd_read import blueprint, static
 
-from planner.periodic_figures import thrust_arcs
-from sim_validation.recording import MACH_SCALE, PERIODIC_ALONG, PlanCurves, _arc_strips, periodic_plots, write_plan
+from planner.plots.periodic_figures import thrust_arcs
+from sim_validation.report.recording import (
+    MACH_SCALE,
+    PERIODIC_ALONG,
+    PlanCurves,
+    _arc_strips,
+    periodic_plots,
+    write_plan,
+)
 
 TAG = "F4PM_theta0.00N_per_s"
 

@@ -1,4 +1,4 @@
-"""The plan cache (sim_validation.plan_cache): an unchanged input hits, every changed part of the
+"""The plan cache (sim_validation.runs.plan_cache): an unchanged input hits, every changed part of the
 key misses, `cruise-dash cache clear` empties the store, `--no-cache` neither reads nor writes.
 
 Cheap: one plan of the stored F4PM model (steady state and chattering at 5 energies, no
@@ -14,8 +14,8 @@ import pytest
 
 import planner.plan as plan_mod
 from aircraft.tables import load_model
-from sim_validation import plan_cache as pc
 from sim_validation.cli import main
+from sim_validation.runs import plan_cache as pc
 
 pytestmark = pytest.mark.xdist_group("plan_cache")   # the module's store is filled once
 
@@ -138,7 +138,7 @@ def test_no_cache_neither_reads_nor_writes(filled, f4pm, tmp_path, monkeypatch, 
 
 def _drawn_figures(plan, model):
     """A `draw` for PlanCache.figures that draws the plan's own figures and counts its calls."""
-    from planner.plan import plan_figures
+    from planner.plots.plan_figures import plan_figures
 
     calls = []
 

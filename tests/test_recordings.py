@@ -14,10 +14,10 @@ from aircraft.tables import load_model
 from planner.hodograph import chattering_points
 from planner.plan import compute_plan
 from planner.steady_profile import steady_profile
-from sim_validation.jsbsim_runner import DEFAULT_RECORD_HZ
-from sim_validation.planar_view import FOV_Y_RAD
-from sim_validation.pointmass_runner import DEFAULT_DT_S, fly_pointmass
-from sim_validation.recording import (
+from sim_validation.flight.jsbsim_runner import DEFAULT_RECORD_HZ
+from sim_validation.flight.pointmass_runner import DEFAULT_DT_S, fly_pointmass
+from sim_validation.report.planar_view import FOV_Y_RAD
+from sim_validation.report.recording import (
     FLIGHT_PATH_ASPECT,
     FLIGHT_VIEWS,
     HODOGRAPH_ASPECT,
@@ -112,7 +112,7 @@ def test_flight_path_is_exaggerated_as_its_name_says_and_framed_whole(flight):
 def plan_rrd(tmp_path_factory):
     """plan.rrd of a small F4PM plan at theta = 0 (steady state and chattering on 9 energies,
     its hodographs) beside a made-up second plan with a relaxation span."""
-    from sim_validation.pipeline import plan_series
+    from sim_validation.runs.pipeline import plan_series
 
     model = load_model("F4PM")
     plan = compute_plan(model, 0.0, (6000.0, 17000.0), 9, methods=(), quick=True)

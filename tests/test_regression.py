@@ -1,4 +1,4 @@
-"""Regression on every number of the main job and of the quick validation (sim_validation.baselines).
+"""Regression on every number of the main job and of the quick validation (sim_validation.measure.baselines).
 
 The main job -- the full `cruise-dash validate` of F4PM at theta 0 and 1.6 kg/s, every method,
 both simulators, as `make validate` runs it -- is flown once by `make test` (the `main_job`
@@ -13,7 +13,7 @@ import math
 import pytest
 from conftest import ROOT
 
-from sim_validation.baselines import PLAN_FIELDS, RERECORD, baseline_doc, compare
+from sim_validation.measure.baselines import PLAN_FIELDS, RERECORD, baseline_doc, compare
 
 MAIN_JOB_BASELINE = ROOT / "tests" / "baselines" / "validate_F4PM.json"
 QUICK_BASELINE = ROOT / "tests" / "baselines" / "validate_quick.json"

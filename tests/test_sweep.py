@@ -20,10 +20,10 @@ from aircraft.check import trim_and_measure
 from aircraft.tables import load_model
 from aircraft.units import FT_TO_M, LBF_TO_N
 from sim_validation.cli import main
-from sim_validation.conditions import FlightConditions, conditioned_model, conditioned_session
-from sim_validation.executor import DaskPool, SerialPool
-from sim_validation.sweep import ResultsLog, run_tasks
-from sim_validation.sweep_mc import MonteCarlo, mc_tasks, sample_conditions
+from sim_validation.flight.conditions import FlightConditions, conditioned_model, conditioned_session
+from sim_validation.runs.executor import DaskPool, SerialPool
+from sim_validation.runs.sweep import ResultsLog, run_tasks
+from sim_validation.runs.sweep_mc import MonteCarlo, mc_tasks, sample_conditions
 
 pytestmark = pytest.mark.xdist_group("sweep")
 
@@ -220,8 +220,8 @@ def test_pointmass_tailwind_shortens_the_cost_per_ground_km(mc_run):
     """A steady hold at airspeed V in a tailwind w covers (V + w) per second of the same fuel: the
     cost per km of ground range is V / (V + w) of the still-air one, per km of air range the same."""
     from planner.profile import Profile
-    from sim_validation.measurement import energy_cost_at, measure
-    from sim_validation.pointmass_runner import fly_pointmass
+    from sim_validation.flight.pointmass_runner import fly_pointmass
+    from sim_validation.measure.measurement import energy_cost_at, measure
 
     row = next(r for r in rows_of(mc_run).values() if r["kind"] == "plan")
     prof = Profile.load(row["profile"])
@@ -259,7 +259,7 @@ def test_a_sweep_flies_relaxation_as_its_realisable_cycle():
     in its place under the method's name."""
     from types import SimpleNamespace
 
-    from sim_validation.sweep import _optimum
+    from sim_validation.runs.sweep import _optimum
 
     def pp(label):
         return SimpleNamespace(method="relaxation", label=label)
@@ -370,9 +370,9 @@ class _Reads(dict):
 def test_the_report_reads_only_report_fields(mc_run, tmp_path):
     """The report hands the summaries and figures only REPORT_FIELDS of each row: every field they
     read of real rows is among them (a summary that began to read another would see it missing)."""
-    from sim_validation.sweep import REPORT_FIELDS
-    from sim_validation.sweep_mc import distribution_figure, mc_summary, scatter_figure
-    from sim_validation.sweep_theta import cost_figure, theta_summary, trade_figure
+    from sim_validation.runs.sweep import REPORT_FIELDS
+    from sim_validation.runs.sweep_mc import distribution_figure, mc_summary, scatter_figure
+    from sim_validation.runs.sweep_theta import cost_figure, theta_summary, trade_figure
 
     rows = [_Reads(r) for r in rows_of(mc_run).values()]
     _Reads.seen = set()
@@ -391,8 +391,8 @@ def test_theta_sweep_plans_the_periodic_family_once_first_and_resumes_it(tmp_pat
     """sweep theta with periodic: the family is one task, run first (the longest task starts at
     once in the bounded window), the other methods one plan per theta; a resume re-plans
     nothing: the family's rows and the crossover's are found like a plan's (planner stubbed)."""
-    import sim_validation.sweep as sweep
-    import sim_validation.sweep_theta as st
+    import sim_validation.runs.sweep as sweep
+    import sim_validation.runs.sweep_theta as st
 
     calls = []
 

@@ -1,8 +1,8 @@
 """A sweep's report.md reads as a report: its summary a table (no raw JSON dump), and no address
 of a dashboard that ended with the sweep's cluster."""
-from sim_validation.executor import Pool
-from sim_validation.sweep_mc import mc_summary
-from sim_validation.sweep_report import build_sweep_report, sweep_markdown
+from sim_validation.report.sweep_report import build_sweep_report, sweep_markdown
+from sim_validation.runs.executor import Pool
+from sim_validation.runs.sweep_mc import mc_summary
 
 
 def _flight(method, sample, cost, gap):
@@ -35,7 +35,7 @@ def test_monte_carlo_report_summarises_in_a_table_without_the_dashboard():
 def test_theta_report_with_the_periodic_crossover():
     """A theta sweep of the periodic method: its crossover's summary entry has a bracket and no
     costs, and the summary table shows it (bracketed, or without a bracket: theta None)."""
-    from sim_validation.sweep_theta import theta_summary
+    from sim_validation.runs.sweep_theta import theta_summary
 
     def crossover(low, high):
         mid = None if low is None else 0.5 * (low + high)

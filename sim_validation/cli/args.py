@@ -18,8 +18,8 @@ from planner.plan import METHODS
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.theta import parse_theta
-from sim_validation.folder_lock import FolderBusy, folder_lock
-from sim_validation.simulators import SIMULATORS
+from sim_validation.flight.simulators import SIMULATORS
+from sim_validation.runs.folder_lock import FolderBusy, folder_lock
 
 from .errors import UsageError
 
@@ -162,7 +162,7 @@ def make_folders(*paths: Path | None, files: tuple[Path | None, ...] = ()) -> No
 
 @contextmanager
 def output_lock(folder: Path, what: str, option: str = "--out") -> Iterator[None]:
-    """Hold the output folder's lock (`sim_validation.folder_lock`) for the block; a folder another
+    """Hold the output folder's lock (`sim_validation.runs.folder_lock`) for the block; a folder another
     run is writing is one UsageError line, before anything is written."""
     try:
         with folder_lock(folder, what):

@@ -6,7 +6,7 @@ import argparse
 import time
 
 from aircraft.units import G0_M_PER_S2
-from sim_validation.plan_cache import CacheEntry, plan_cache
+from sim_validation.runs.plan_cache import CacheEntry, plan_cache
 
 ACTIONS = ("clear", "info")
 

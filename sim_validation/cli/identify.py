@@ -7,7 +7,7 @@ import time
 
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from aircraft.tables import TABLES_DIR, RawTables, build_model, provenance_mismatches
-from sim_validation.progress import Progress
+from sim_validation.runs.progress import Progress
 
 from . import args as checks
 from .errors import RunFailure, UsageError

@@ -14,12 +14,13 @@ from aircraft.model import AircraftModel
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts
 from planner import flyable
 from planner.errors import PlanningError
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, model_energy_range_m, plan_figures
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, model_energy_range_m
+from planner.plots.plan_figures import plan_figures
 from planner.profile import MAX_SEGMENT_RANGE_M, Profile
 from planner.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
-from sim_validation.executor import default_workers
-from sim_validation.plan_cache import PlanKey, plan_cache
-from sim_validation.progress import Progress
+from sim_validation.runs.executor import default_workers
+from sim_validation.runs.plan_cache import PlanKey, plan_cache
+from sim_validation.runs.progress import Progress
 
 from . import args as checks
 from .errors import UsageError

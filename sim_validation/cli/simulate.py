@@ -6,12 +6,12 @@ import sys
 
 from aircraft.fileio import write_json_atomic
 from planner.cycle_energies import planned_energies
-from sim_validation.measurement import energy_cost_at, measure
-from sim_validation.status import flight_status
+from sim_validation.measure.measurement import energy_cost_at, measure
+from sim_validation.measure.status import flight_status
 
 from . import args as checks
 
-# the measurement's fields in the report (units in their names; see sim_validation.measurement)
+# the measurement's fields in the report (units in their names; see sim_validation.measure.measurement)
 MEASURED_FIELDS = (
     "fuel_N", "unlagged_fuel_N", "time_s", "range_m", "cost_sim_N_per_km", "cost_sim_unlagged_N_per_km",
     "lag_share_pp", "mean_energy_m", "energy_change_m", "energy_cost_N_per_m", "energy_correction_pp",
@@ -50,10 +50,10 @@ def run(args) -> int:
     rrd = checks.recording_file(args.rrd, "--rrd", inputs=inputs)
     checks.make_folders(files=(out, rrd))
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
-        from sim_validation.jsbsim_runner import fly_jsbsim
+        from sim_validation.flight.jsbsim_runner import fly_jsbsim
         result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
     else:
-        from sim_validation.pointmass_runner import fly_pointmass
+        from sim_validation.flight.pointmass_runner import fly_pointmass
         result = fly_pointmass(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
     # k from the hull at the flown mean energy (one energy): the profile file needs no planner
     # state, hand-made and older profiles are corrected the same way, and validate does the same
@@ -79,7 +79,7 @@ def run(args) -> int:
         with checks.writing("--out", out):
             write_json_atomic(out, report)
     if rrd is not None:
-        from sim_validation.recording import write_flight_recording
+        from sim_validation.report.recording import write_flight_recording
 
         with checks.writing("--rrd", rrd):
             write_flight_recording(rrd, profile, result, model)

@@ -12,11 +12,12 @@ import numpy as np
 
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from planner.profile_check import tables_sha256
-from sim_validation.executor import default_workers, open_pool
-from sim_validation.plan_cache import planner_version
-from sim_validation.progress import Progress
-from sim_validation.simulators import SIMULATORS
-from sim_validation.sweep import (
+from sim_validation.flight.simulators import SIMULATORS
+from sim_validation.report.sweep_report import build_sweep_report, write_sweep_report
+from sim_validation.runs.executor import default_workers, open_pool
+from sim_validation.runs.plan_cache import planner_version
+from sim_validation.runs.progress import Progress
+from sim_validation.runs.sweep import (
     REPORT_FIELDS,
     RESULTS_NAME,
     ResultsLog,
@@ -27,9 +28,8 @@ from sim_validation.sweep import (
     run_tasks,
     sweep_methods,
 )
-from sim_validation.sweep_mc import MonteCarlo, distribution_figure, mc_summary, mc_tasks, scatter_figure
-from sim_validation.sweep_report import build_sweep_report, write_sweep_report
-from sim_validation.sweep_theta import ThetaSweep, cost_figure, theta_summary, theta_tasks, trade_figure
+from sim_validation.runs.sweep_mc import MonteCarlo, distribution_figure, mc_summary, mc_tasks, scatter_figure
+from sim_validation.runs.sweep_theta import ThetaSweep, cost_figure, theta_summary, theta_tasks, trade_figure
 
 from . import args as checks
 from .errors import Interrupted, UsageError

@@ -9,11 +9,11 @@ from pathlib import Path
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.steady_profile import DEFAULT_RANGE_M
-from sim_validation.baselines import record
-from sim_validation.executor import default_workers
-from sim_validation.pipeline import run_pipeline
-from sim_validation.progress import Progress
-from sim_validation.report import INCOMPLETE_NAME, mark_incomplete, summary_table, write_validation
+from sim_validation.measure.baselines import record
+from sim_validation.report.report import INCOMPLETE_NAME, mark_incomplete, summary_table, write_validation
+from sim_validation.runs.executor import default_workers
+from sim_validation.runs.pipeline import run_pipeline
+from sim_validation.runs.progress import Progress
 
 from . import args as checks
 from .errors import Interrupted, UsageError

@@ -3,7 +3,7 @@
 Each method is planned once at nominal conditions (theta given, the identified model's weight,
 JSBSim's standard atmosphere, still air) and its flyable optimum flown under per-sample
 perturbations, each uniform over its range: weight x (1 +- 10 %), ISA offset +-15 K, a steady
-head- or tailwind of up to 20 m/s along the flight heading (`sim_validation.conditions`).
+head- or tailwind of up to 20 m/s along the flight heading (`sim_validation.flight.conditions`).
 
 Sample k's draws come from `numpy.random.SeedSequence(seed).spawn(n)[k]`, which is
 `SeedSequence(seed, spawn_key=(k,))`: they depend on (seed, k) only, so `--sample K` re-flies
@@ -23,9 +23,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from planner.figures import save_figure  # noqa: E402
+from planner.plots.figures import save_figure  # noqa: E402
+from sim_validation.flight.conditions import FlightConditions  # noqa: E402
 
-from .conditions import FlightConditions  # noqa: E402
 from .sweep import ResultsLog, SweepPlanJob, TaskStream, flights_per_profile, plan_then_fly  # noqa: E402
 from .sweep_theta import METHOD_COLOURS, plan_prefix  # noqa: E402
 

@@ -20,9 +20,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ._eval import envelope_mask  # noqa: E402
+from planner._eval import envelope_mask  # noqa: E402
+from planner.periodic import SPLIT  # noqa: E402
+
 from .figures import _kg_axis, _save  # noqa: E402
-from .periodic import SPLIT  # noqa: E402
 from .relaxation_figures import _speed_axis  # noqa: E402
 
 THRUST_COLOUR, COAST_COLOUR = "tab:red", "tab:blue"

@@ -46,7 +46,7 @@ import numpy as np
 
 from aircraft import bspline_c
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CACHE_SUBDIR = Path("logs") / ".cache"    # under the working folder, as every default output
 PLANNER_DIR = ROOT / "planner"
 AIRCRAFT_DIR = ROOT / "aircraft"

@@ -13,7 +13,7 @@ differ only in what sits below the load-factor command):
     lever           lever = model.lever(tau) (dry: tau in [0, 1] -> lever in [0, lever_grid[-1]])   (Python)
     n-command slew, load-factor loop through the elevator (PI on n_c - n with pitch-rate damping,
     gain schedule q_ref / qbar, anti-windup) and wings leveller: JSBSim's own `<system>` at
-    40 Hz (every 3rd 120 Hz step), generated from the registry's `PitchGains` (`sim_validation.loop_system`).
+    40 Hz (every 3rd 120 Hz step), generated from the registry's `PitchGains` (`sim_validation.flight.loop_system`).
 
 n is measured against the model's apparent weight (`AircraftModel.apparent_weight_N`), as the
 model's `forces` and `level_flight` use it, so n = 1 is level flight in both simulators.

@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
 from aircraft.units import G0_M_PER_S2  # noqa: E402
-from planner.figures import save_figure  # noqa: E402
+from planner.plots.figures import save_figure  # noqa: E402
 
 # planned_vs_flown's margins (figure fractions): its labels are fixed strings and its ticks short
 # numbers, so fixed margins hold them, and the figure skips the two layout passes (tight_layout

@@ -15,7 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .averaging import AveragingResult  # noqa: E402
+from planner.averaging import AveragingResult  # noqa: E402
+
 from .figures import _kg_axis, _save  # noqa: E402
 
 

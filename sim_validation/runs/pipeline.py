@@ -1,7 +1,7 @@
 """The validate pipeline: plan every (aircraft, theta), fly every flyable profile in both
 simulators, record each flight, and gather the rows of the report.
 
-Work goes through the one executor interface (`sim_validation.executor`: local processes by
+Work goes through the one executor interface (`sim_validation.runs.executor`: local processes by
 default, a Dask cluster with `scheduler`, DESIGN 8). Each worker writes its own recording and
 closes it before returning, so no data are lost when the pool ends its processes.
 """
@@ -21,22 +21,23 @@ from aircraft.units import G0_M_PER_S2
 from planner.cycle_energies import hold_energy_m, planned_energies
 from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.hodograph import hodographs
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, plan_figures
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan
+from planner.plots.plan_figures import plan_figures
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 from planner.theta import plan_tag, plan_title, theta_tag
+from sim_validation.flight.conditions import FlightConditions, conditioned_model
+from sim_validation.flight.envelope import planned_flight_time_s
+from sim_validation.flight.simulators import SIMULATORS
+from sim_validation.measure.measurement import energy_cost_at, measure, measured_switches
+from sim_validation.measure.status import flight_status
+from sim_validation.report.method_table import segment_breakdown
+from sim_validation.report.recording import HodographCurves, PlanCurves, write_flight_recording
 
-from .conditions import FlightConditions, conditioned_model
-from .envelope import planned_flight_time_s
 from .executor import open_pool
-from .measurement import energy_cost_at, measure, measured_switches
-from .method_table import segment_breakdown
 from .plan_cache import PlanKey, plan_cache
 from .progress import StageFile, read_stages
-from .recording import HodographCurves, PlanCurves, write_flight_recording
-from .simulators import SIMULATORS
-from .status import flight_status
 
 # hodographs drawn into plan.rrd per plan, spread over the energy range
 PLAN_RRD_HODOGRAPHS = 8
@@ -61,7 +62,7 @@ class PlanJob:
     methods: tuple[str, ...] = METHODS   # the oscillation methods planned (planner.plan.METHODS)
     series: bool = True      # the arrays of plan.rrd (curves, periodic optimum); off where no plan.rrd is written
     hodographs: bool = True  # with them the hodographs, which plan.rrd draws for its first plan only
-    use_cache: bool = True   # the plan cache (sim_validation.plan_cache); False: plan afresh, store nothing
+    use_cache: bool = True   # the plan cache (sim_validation.runs.plan_cache); False: plan afresh, store nothing
     stage_file: str | None = None   # where the job says which stage it is in (progress.StageFile)
 
 
@@ -189,7 +190,7 @@ def periodic_series(model, plan: Plan) -> dict | None:
     flight): one period of the best cycle against range (m; Mach, altitude m, tau, gamma deg,
     E m, thrust arc mask), the relaxation cycle's segments as (Mach, altitude m) polylines, the
     steady point, the converged sweep (period m, J N/km) and the reference costs (N/km)."""
-    from planner.periodic_figures import reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
+    from planner.plots.periodic_figures import reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
 
     per = plan.periodic
     if per is None or per.best is None:
@@ -264,10 +265,10 @@ def fly_one(job: FlightJob) -> dict:
         row["cost_pred_finite_N_per_km"] = (prof.predicted_finite_cost_N_per_m * 1e3
                                             if prof.predicted_finite_cost_N_per_m is not None else None)
         if job.sim == "jsbsim":
-            from sim_validation.jsbsim_runner import fly_jsbsim
+            from sim_validation.flight.jsbsim_runner import fly_jsbsim
             res = fly_jsbsim(prof, cycles=pp.cycles, model=model, conditions=job.conditions)
         else:
-            from sim_validation.pointmass_runner import fly_pointmass
+            from sim_validation.flight.pointmass_runner import fly_pointmass
             res = fly_pointmass(prof, cycles=pp.cycles, model=model, conditions=job.conditions)
         k_errors: list[str] = []
         # the plan's energies in the atmosphere flown: a hold at (h, M) under an ISA offset is another energy
@@ -289,7 +290,7 @@ def fly_one(job: FlightJob) -> dict:
         write_flight_recording(Path(job.rrd_path), prof, res, model)
         row["rrd"] = job.rrd_path
         if job.figure_path:
-            from sim_validation.flight_figures import planned_vs_flown
+            from sim_validation.report.flight_figures import planned_vs_flown
 
             row["figure"] = str(planned_vs_flown(Path(job.figure_path), prof, res, m, row["status"]))
     except ProfileError as e:  # the planner made a profile the model cannot fly: refused, not flown

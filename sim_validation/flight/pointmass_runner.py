@@ -12,11 +12,11 @@ and g_app = g0 W_app / W, so n = 1, gamma = 0 is level flight here exactly as in
 `level_flight` and in JSBSim. With W_app = W this is the textbook dgamma/dt = (g0/V)(n - cos gamma).
 
 The guidance and the altitude/flight-path loops are those of the JSBSim flight
-(`sim_validation.controllers`); below them the point mass takes n and tau directly (no pitch
+(`sim_validation.flight.controllers`); below them the point mass takes n and tau directly (no pitch
 dynamics, no spool, no fuel-flow lag). RK4 with the commands held over each step of `dt_s`.
 Fuel is the model's steady fuel flow F(h, M, tau) integrated (trapezoid) along the flown states;
 with no engine dynamics that is also its unlagged fuel (lag share 0).
-The envelope (`sim_validation.envelope`) is the JSBSim flight's; nothing here imports JSBSim.
+The envelope (`sim_validation.flight.envelope`) is the JSBSim flight's; nothing here imports JSBSim.
 
 For speed the model's smooth tables are sampled once per aircraft on fine regular grids and
 read by pure-Python bilinear interpolation (`fast_model`, relative error ~1e-5 against the
@@ -44,8 +44,8 @@ from .envelope import (
     time_limit_for,
 )
 from .fast_model import FastModel, fast_model
+from .flight_record import FlightResult, Recorder, build_flight_result
 from .guidance import Guidance, interp
-from .measurement import FlightResult, Recorder, build_flight_result
 
 DEFAULT_DT_S = 0.1
 
@@ -117,7 +117,7 @@ def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | N
     Steps of `dt_s` (s), one history row per step; `max_altitude_error_m` (m) and `time_limit_s`
     (s, default `envelope.time_limit_for`) bound the flight. `burn_fuel` is accepted for symmetry
     with JSBSim; the point mass flies at the model's constant weight (noted in the result).
-    `conditions` (`sim_validation.conditions`): the model at that weight and in JSBSim's
+    `conditions` (`sim_validation.flight.conditions`): the model at that weight and in JSBSim's
     atmosphere under the ISA offset, and the tailwind added to the ground speed (range).
     """
     name = aircraft or profile.aircraft

@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 
 from aircraft.registry import facts  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
-from planner.figures import save_figure  # noqa: E402
+from planner.plots.figures import save_figure  # noqa: E402
 
 from .sweep import (  # noqa: E402
     ResultsLog,

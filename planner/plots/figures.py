@@ -17,10 +17,9 @@ import numpy as np  # noqa: E402
 
 from aircraft.fileio import write_with  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
-
-from ._eval import envelope_mask  # noqa: E402
-from .hodograph import ChatteringCurve, hodograph  # noqa: E402
-from .steady_state import SteadyStateCurve  # noqa: E402
+from planner._eval import envelope_mask  # noqa: E402
+from planner.hodograph import ChatteringCurve, hodograph  # noqa: E402
+from planner.steady_state import SteadyStateCurve  # noqa: E402
 
 
 def save_figure(fig, path: Path, laid_out: bool = False, close: bool = True) -> Path:

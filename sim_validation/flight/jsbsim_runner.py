@@ -1,7 +1,7 @@
 """Fly a Profile in JSBSim (F4PM default, F4N) at 120 Hz under the shared guidance (DESIGN 6).
 
 Two rates. JSBSim runs the fast loops itself at 40 Hz, in C++: the load-factor loop through
-the elevator, the n-command slew and the wings leveller (`sim_validation.loop_system`, a
+the elevator, the n-command slew and the wings leveller (`sim_validation.flight.loop_system`, a
 `<system>` loaded with the aircraft). Python wakes every
 `control_every` steps (5 Hz by default) and runs the rest: the guidance, the altitude and
 flight-path loops (which write the load-factor command), the autothrottle and lever, the
@@ -27,7 +27,7 @@ the engines' `fuel-flow-rate-pps` plus the tanks' external drain.
 Beside it JSBSim integrates the unlagged fuel it computes itself (`unlagged_fuel.UnlaggedFuelLaw`,
 in the loop system); the switches carry it as `unlagged_fuel_N`.
 
-Any divergence ends the flight as status "failed" with a named reason (`sim_validation.envelope`),
+Any divergence ends the flight as status "failed" with a named reason (`sim_validation.flight.envelope`),
 never an exception: trim failure, the envelope's checks (NaN, below 100 m, above the model's
 altitude tables, Mach out of its tables, stall, altitude error, time limit) and out of fuel.
 """
@@ -62,8 +62,8 @@ from .envelope import (
     trim_failure,
 )
 from .fast_model import ApparentWeight
+from .flight_record import FlightResult, Recorder, build_flight_result
 from .guidance import Guidance, interp
-from .measurement import FlightResult, Recorder, build_flight_result
 from .unlagged_fuel import UnlaggedFuelLaw
 
 N_SLEW_PER_S = 1.0            # load-factor command slew limit (g/s), applied by the loop system
@@ -169,7 +169,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     `max_altitude_error_m` (m) and `time_limit_s` (s, default
     `envelope.time_limit_for`) bound the flight. Never raises on a divergence: the result is
     "failed" with a named kind and reason. `conditions` (weight, ISA offset, wind;
-    `sim_validation.conditions`) are applied at set-up: the session's weight, atmosphere and IC
+    `sim_validation.flight.conditions`) are applied at set-up: the session's weight, atmosphere and IC
     wind, and the controllers' model at that weight and atmosphere. A `session` given must come
     from `loop_session` (with the same pitch gains) and not have flown.
     """
@@ -234,7 +234,7 @@ def _row(t: float, rng: float, h: float, energy: float, mach: float, v: float, g
          lever: float, tau: float, guid: Guidance, gamma_cmd: float, fuel_N: float, unl_pps: float, unl_lbs: float,
          wr: float, thrust_lbf: list[Callable[[], float]], drain_pps: list[Callable[[], float]],
          row_get: tuple[Callable[[], float], ...]) -> tuple:
-    """One history row in `measurement.CHANNELS` order (SI units): the state the wake read, and
+    """One history row in `flight_record.CHANNELS` order (SI units): the state the wake read, and
     the channels only a row needs read now (thrust, tank drain, n, the loop system's commands),
     and the unlagged fuel flow and integral (lb/s, lb) of the wake."""
     g_nz, g_ns, g_elev = row_get

@@ -40,8 +40,8 @@ from aircraft.registry import facts
 from aircraft.units import G0_M_PER_S2
 from planner.plan import METHODS
 from planner.profile import Profile
+from sim_validation.flight.conditions import FlightConditions
 
-from .conditions import FlightConditions
 from .pipeline import WAIT_TIMEOUT_S, FlightJob, PlanJob, PlannedProfile, fly_one, plan_one
 
 RESULTS_NAME = "results.jsonl"

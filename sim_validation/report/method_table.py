@@ -250,7 +250,7 @@ def segment_breakdown(profile, result) -> dict | None:
     prediction: the finite-transient one for relaxation) and R_flown the flown range of a cycle:
     the contributions add up to J_headline - J_pred exactly (sum C_pred = J_pred sum R_pred).
     None when no measured cycle was completed."""
-    from .measurement import measured_switches
+    from sim_validation.measure.measurement import measured_switches
 
     w = measured_switches(result)
     if w is None:

@@ -13,10 +13,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from aircraft.units import G0_M_PER_S2  # noqa: E402
+from planner.theta import plan_tag  # noqa: E402
+from planner.transients import linear_fit  # noqa: E402
 
 from .figures import save_figure  # noqa: E402
-from .theta import plan_tag  # noqa: E402
-from .transients import linear_fit  # noqa: E402
 
 
 def _save(fig, path: Path) -> Path:
