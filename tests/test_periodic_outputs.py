@@ -10,7 +10,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 from rrd_read import blueprint, static
 
-from planner.plots.periodic_figures import thrust_arcs
+from planner.plan_cycles import thrust_arcs
 from sim_validation.report.recording import (
     MACH_SCALE,
     PERIODIC_ALONG,

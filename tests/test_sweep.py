@@ -370,9 +370,10 @@ class _Reads(dict):
 def test_the_report_reads_only_report_fields(mc_run, tmp_path):
     """The report hands the summaries and figures only REPORT_FIELDS of each row: every field they
     read of real rows is among them (a summary that began to read another would see it missing)."""
+    from sim_validation.report.sweep_figures import cost_figure, distribution_figure, scatter_figure, trade_figure
     from sim_validation.runs.sweep import REPORT_FIELDS
-    from sim_validation.runs.sweep_mc import distribution_figure, mc_summary, scatter_figure
-    from sim_validation.runs.sweep_theta import cost_figure, theta_summary, trade_figure
+    from sim_validation.runs.sweep_mc import mc_summary
+    from sim_validation.runs.sweep_theta import theta_summary
 
     rows = [_Reads(r) for r in rows_of(mc_run).values()]
     _Reads.seen = set()

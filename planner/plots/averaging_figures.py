@@ -9,15 +9,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from planner.averaging import AveragingResult
 
-from planner.averaging import AveragingResult  # noqa: E402
-
-from .figures import _kg_axis, _save  # noqa: E402
+from .canvas import kg_axis, save_figure
 
 
 def _title(res: AveragingResult, what: str) -> str:
@@ -46,7 +43,7 @@ def _against_normalised_range(res: AveragingResult, path, value, ylabel: str, wh
     ax.set_title(_title(res, what), fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(title="wavelength R_f", fontsize=7, ncol=2)
-    return _save(fig, Path(path))
+    return save_figure(fig, Path(path))
 
 
 def figure_altitude(res: AveragingResult, path) -> Path:
@@ -81,11 +78,11 @@ def figure_cost(res: AveragingResult, path) -> Path:
         ax.axvline(f, color="tab:red", lw=0.6, alpha=0.6, label="not converged" if i == 0 else None)
     ax.set_xlabel("wavelength R_f (km)")
     ax.set_ylabel("cost (N/km)")
-    _kg_axis(ax)
+    kg_axis(ax)
     ax.set_title(_title(res, "cost and Hamiltonian"), fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    return _save(fig, Path(path))
+    return save_figure(fig, Path(path))
 
 
 def figure_hamiltonian(res: AveragingResult, path) -> Path:
@@ -111,7 +108,7 @@ def figure_hamiltonian(res: AveragingResult, path) -> Path:
     a2.set_xlabel("normalised range R / R_f (-); dotted: phase boundaries (throttle switches)")
     a2.grid(alpha=0.3)
     a1.set_title(_title(res, "Hamiltonian and switching function along the solutions"), fontsize=9)
-    return _save(fig, Path(path))
+    return save_figure(fig, Path(path))
 
 
 def averaging_figures(res: AveragingResult, out_dir, prefix: str = "averaging") -> dict[str, Path]:

@@ -9,39 +9,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from planner._eval import envelope_mask
+from planner.hodograph import ChatteringCurve, hodograph
+from planner.steady_state import SteadyStateCurve
 
-from aircraft.fileio import write_with  # noqa: E402
-from aircraft.units import G0_M_PER_S2  # noqa: E402
-from planner._eval import envelope_mask  # noqa: E402
-from planner.hodograph import ChatteringCurve, hodograph  # noqa: E402
-from planner.steady_state import SteadyStateCurve  # noqa: E402
-
-
-def save_figure(fig, path: Path, laid_out: bool = False, close: bool = True) -> Path:
-    """PNG written atomically (aircraft.fileio); the figure is closed either way, unless not
-    `close` (a figure redrawn for the next file).
-
-    The canvas is cropped to what is drawn (`bbox_inches="tight"`), unless `laid_out`: the
-    figure's own layout (tight_layout, fixed margins) already fills it, and the crop would only
-    add another full draw (about a fifth of a tight-laid-out flight figure's time)."""
-    crop = None if laid_out else "tight"
-    try:
-        return write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, bbox_inches=crop),
-                          suffix=".png.tmp")
-    finally:
-        if close:
-            plt.close(fig)
-
-
-def _kg_axis(ax):
-    sec = ax.secondary_yaxis("right", functions=(lambda n: n / G0_M_PER_S2, lambda k: k * G0_M_PER_S2))
-    sec.set_ylabel("cost (kg/km)")
-    return sec
+from .canvas import kg_axis, save_figure
 
 
 def figure_hodograph(model, energy_m: float, theta_N_per_s: float, path, title: str = "") -> Path:
@@ -74,7 +49,7 @@ def figure_hodograph(model, energy_m: float, theta_N_per_s: float, path, title: 
     ax.axvline(0, color="gray", lw=0.6)
     ax.set_xlabel("energy rate dE/dR (m/km)")
     ax.set_ylabel("cost (F + theta)/V (N/km)")
-    _kg_axis(ax)
+    kg_axis(ax)
     ax.set_title(title or f"{getattr(model, 'name', '')} hodograph at E = {energy_m / 1e3:.2f} km, "
                  f"theta = {theta_N_per_s:.3g} N/s")
     ax.legend(fontsize=8, loc="upper left")
@@ -101,7 +76,7 @@ def figure_costs(steady: SteadyStateCurve, chatter: ChatteringCurve, path, title
         ax.plot(e[infeas], np.zeros(infeas.sum()), "x", color="k", label="no level flight")
     ax.set_xlabel("specific energy E (km)")
     ax.set_ylabel("cost (N/km)")
-    _kg_axis(ax)
+    kg_axis(ax)
     ax.set_title(title or f"cost against energy, theta = {steady.theta_N_per_s:.3g} N/s")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
@@ -154,4 +129,3 @@ def write_figures(folder, model, steady: SteadyStateCurve, chatter: ChatteringCu
     ]
 
 
-_save = save_figure  # the name the other figure modules import

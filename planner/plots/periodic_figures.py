@@ -13,18 +13,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
 import matplotlib.ticker
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from planner._eval import envelope_mask
+from planner.periodic import SPLIT
+from planner.plan_cycles import mach_at, reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
 
-from planner._eval import envelope_mask  # noqa: E402
-from planner.periodic import SPLIT  # noqa: E402
-
-from .figures import _kg_axis, _save  # noqa: E402
-from .relaxation_figures import _speed_axis  # noqa: E402
+from .canvas import kg_axis, save_figure
 
 THRUST_COLOUR, COAST_COLOUR = "tab:red", "tab:blue"
 ENERGY_LINES_M = 1000.0       # spacing of the constant-energy lines on the (Mach, altitude) chart
@@ -34,49 +31,6 @@ def _title(plan, what: str) -> str:
     per = plan.periodic
     head = "periodic optimum" if per.beats_steady else "best non-steady cycle (steady flight is the optimum)"
     return f"{plan.aircraft}: {head}, {what}\nθ = {plan.theta_N_per_s:.3g} N/s"
-
-
-def mask_runs(mask) -> list[tuple[int, int, bool]]:
-    """The index runs [(i0, i1, value)] of consecutive equal values of a boolean array."""
-    mask = np.asarray(mask, bool)
-    cut = np.flatnonzero(np.diff(mask.astype(int)) != 0) + 1
-    edges = np.concatenate([[0], cut, [len(mask)]]) if len(mask) else np.zeros(1, int)
-    return [(int(a), int(b), bool(mask[a])) for a, b in zip(edges[:-1], edges[1:], strict=True)]
-
-
-def thrust_arcs(sol):
-    """(thrust mask, runs): the points on thrust arcs (tau > SPLIT) and the index runs
-    [(i0, i1, thrust?)] of consecutive points on one arc (a phase boundary's two points split
-    the runs)."""
-    thrust = np.asarray(sol.thrust_fraction) > SPLIT
-    return thrust, mask_runs(thrust)
-
-
-def relaxation_cycle_points(plan, model) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """The zeroth-order relaxation cycle of the plan as (segment label, Mach, altitude m) per
-    segment (the paper's figure 14); empty where the plan has no feasible cycle."""
-    rel = plan.relaxation
-    if rel is None or not rel.feasible or rel.profile is None:
-        return []
-    out = []
-    for seg in rel.profile.segments:
-        if seg.law == "command":
-            E, h = np.array(seg.energy_table_m, float), np.array(seg.altitude_table_m, float)
-        else:
-            E, h = np.full(len(seg.range_table_m), float(seg.energy_m)), np.array(seg.altitude_track_m, float)
-        out.append((seg.label, np.asarray(_speed_axis(model, E, h), float), h))
-    return out
-
-
-def reference_costs_N_per_m(plan) -> dict[str, float]:
-    """The costs J(P) is judged by (N/m), where the plan has them: steady state, chattering at its
-    energy, the global relaxed bound, the zeroth-order relaxation cycle."""
-    per, ch, gb, rel = plan.periodic, plan.chattering.best, plan.global_bound, plan.relaxation
-    c = {"steady state": per.steady_cost_N_per_m if per is not None else np.nan,
-         "chattering (at its energy)": ch.cost_N_per_m if ch is not None else np.nan,
-         "global relaxed bound": gb.cost_N_per_m if gb is not None else np.nan,
-         "relaxation, zeroth order": rel.cost_N_per_m if rel is not None and rel.feasible else np.nan}
-    return {k: float(v) for k, v in c.items() if np.isfinite(v)}
 
 
 def _plot_arcs(ax, x, y, sol, lw=2.2, labels=True):
@@ -138,7 +92,7 @@ def figure_cycle(plan, model, path) -> Path:
     for fn, name, col in ((plan.command.h_c0, "h_c0(E): coast", COAST_COLOUR),
                           (plan.command.h_c1, "h_c1(E): thrust", THRUST_COLOUR)):
         h = np.asarray(fn(ee), float)
-        ax.plot(_speed_axis(model, ee, h), h / 1e3, ":", color=col, lw=1.0, alpha=0.8, label=name)
+        ax.plot(mach_at(model, ee, h), h / 1e3, ":", color=col, lw=1.0, alpha=0.8, label=name)
     for k, (_, mach, h) in enumerate(relaxation_cycle_points(plan, model)):
         ax.plot(mach, h / 1e3, "--", color="0.3", lw=1.2,
                 label=f"relaxation, zeroth order ({rel.cost_N_per_m * 1e3:.2f} N/km)" if k == 0 else None)
@@ -160,7 +114,7 @@ def figure_cycle(plan, model, path) -> Path:
                               f"{sol.structure}"), fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))   # beside: the chart is full
-    return _save(fig, Path(path))
+    return save_figure(fig, Path(path))
 
 
 def figure_cost_vs_period(plan, path) -> Path:
@@ -194,11 +148,11 @@ def figure_cost_vs_period(plan, path) -> Path:
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("period P (km)")
     ax.set_ylabel("average cost J (N/km)")
-    _kg_axis(ax)
+    kg_axis(ax)
     ax.set_title(_title(plan, "cost against period"), fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
-    return _save(fig, Path(path))
+    return save_figure(fig, Path(path))
 
 
 def figure_along_range(plan, path) -> Path:
@@ -224,7 +178,7 @@ def figure_along_range(plan, path) -> Path:
     axes[-1].set_xlabel("range R over one period (km)")
     axes[0].set_title(_title(plan, f"one period ({sol.period_m / 1e3:.1f} km, {sol.structure}, "
                                    f"J = {sol.cost_N_per_m * 1e3:.3f} N/km)"), fontsize=9)
-    return _save(fig, Path(path))
+    return save_figure(fig, Path(path))
 
 
 def periodic_figures(plan, model, out_dir, prefix: str = "periodic") -> list[Path]:

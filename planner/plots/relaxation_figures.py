@@ -6,17 +6,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from planner.plan_cycles import mach_at, speed_at
+from planner.theta import plan_tag
+from planner.transients import linear_fit
 
-from aircraft.units import G0_M_PER_S2  # noqa: E402
-from planner.theta import plan_tag  # noqa: E402
-from planner.transients import linear_fit  # noqa: E402
-
-from .figures import save_figure  # noqa: E402
+from .canvas import save_figure
 
 
 def _save(fig, path: Path) -> Path:
@@ -121,8 +118,7 @@ def fig_cost_map(result, out: Path, tag: str) -> list[Path]:
 
 def _speed_axis(model, energy_m, altitude_m):
     """Mach where the model's atmosphere is at hand, else true airspeed (m/s)."""
-    v = np.sqrt(2 * G0_M_PER_S2 * np.maximum(np.asarray(energy_m) - altitude_m, 0.0))
-    return v if model is None else v / np.asarray(model.sound_speed_m_s(altitude_m), float)
+    return speed_at(energy_m, altitude_m) if model is None else mach_at(model, energy_m, altitude_m)
 
 
 def fig_best_cycle(result, out: Path, tag: str, model=None, command_altitudes=None) -> list[Path]:

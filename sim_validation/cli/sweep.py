@@ -13,6 +13,7 @@ import numpy as np
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from planner.profile_check import tables_sha256
 from sim_validation.flight.simulators import SIMULATORS
+from sim_validation.report.sweep_figures import cost_figure, distribution_figure, scatter_figure, trade_figure
 from sim_validation.report.sweep_report import build_sweep_report, write_sweep_report
 from sim_validation.runs.executor import default_workers, open_pool
 from sim_validation.runs.plan_cache import planner_version
@@ -28,8 +29,8 @@ from sim_validation.runs.sweep import (
     run_tasks,
     sweep_methods,
 )
-from sim_validation.runs.sweep_mc import MonteCarlo, distribution_figure, mc_summary, mc_tasks, scatter_figure
-from sim_validation.runs.sweep_theta import ThetaSweep, cost_figure, theta_summary, theta_tasks, trade_figure
+from sim_validation.runs.sweep_mc import MonteCarlo, mc_summary, mc_tasks
+from sim_validation.runs.sweep_theta import ThetaSweep, theta_summary, theta_tasks
 
 from . import args as checks
 from .errors import Interrupted, UsageError

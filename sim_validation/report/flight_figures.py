@@ -4,15 +4,12 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.collections import LineCollection
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-
-from aircraft.units import G0_M_PER_S2  # noqa: E402
-from planner.plots.figures import save_figure  # noqa: E402
+from aircraft.units import G0_M_PER_S2
+from planner.plots.canvas import save_figure
 
 # planned_vs_flown's margins (figure fractions): its labels are fixed strings and its ticks short
 # numbers, so fixed margins hold them, and the figure skips the two layout passes (tight_layout

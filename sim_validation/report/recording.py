@@ -22,6 +22,7 @@ import rerun.blueprint as rrb
 
 from aircraft.fileio import atomic_path
 from planner.cycle_energies import hold_energy_m
+from planner.plan_cycles import mask_runs
 from planner.profile import Profile
 
 from .planar_view import Axis, PlanarPlot, exaggeration, fitted, ui_points
@@ -229,8 +230,6 @@ def _log_path(rec, plot: PlanarPlot, range_m, altitude_m, planned_m, marks: list
 
 def _runs(points: np.ndarray, ok: np.ndarray) -> list[np.ndarray]:
     """The runs of consecutive `ok` rows of `points` (a planned altitude is NaN where not planned)."""
-    from planner.plots.periodic_figures import mask_runs
-
     return [points[a:b] for a, b, on in mask_runs(ok) if on and b - a >= 2]
 
 
@@ -472,8 +471,6 @@ def write_periodic(rec, tag: str, ps: dict, plots: dict[str, PlanarPlot], colour
 
 def _arc_strips(x: np.ndarray, thrust: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """The polyline x split into thrust and coast runs (each joined to the next point)."""
-    from planner.plots.periodic_figures import mask_runs
-
     th, co = [], []
     for a, b, on in mask_runs(thrust):
         (th if on else co).append(x[a:min(b + 1, len(x))])

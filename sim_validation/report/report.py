@@ -15,7 +15,8 @@ from .method_table import markdown_lines, method_table, segment_lines
 from .recording import write_plan
 
 
-def _n(v, fmt="{:.3f}"):
+def cell(v, fmt="{:.3f}"):
+    """A number as a table cell: `fmt` of it, "-" for None or NaN."""
     return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else fmt.format(v)
 
 
@@ -91,19 +92,19 @@ def markdown(rep: dict) -> str:
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rep["runs"]:
         sp = r.get("gap_split") or {}
-        split = (f"{_n(sp.get('pointmass_pct'), '{:+.2f}')} / {_n(sp.get('fuel_lag_pct'), '{:+.2f}')} / "
-                 f"{_n(sp.get('sixdof_rest_pct'), '{:+.2f}')}") if sp else "-"
+        split = (f"{cell(sp.get('pointmass_pct'), '{:+.2f}')} / {cell(sp.get('fuel_lag_pct'), '{:+.2f}')} / "
+                 f"{cell(sp.get('sixdof_rest_pct'), '{:+.2f}')}") if sp else "-"
         L.append(f"| {r['aircraft']} | {r['method']} | {r['label']} | {r['theta_N_per_s']:.2f} | {r['sim']} | "
                  f"{_status_text(r)} | "
-                 f"{_n(r.get('cost_pred_N_per_km'))} ({_n(r.get('cost_pred_kg_per_km'), '{:.4f}')}) | "
-                 f"{_n(r.get('cost_sim_N_per_km'))} | {_n(r.get('cost_sim_unlagged_N_per_km'))} | "
-                 f"{_n(r.get('lag_share_pp'), '{:+.2f}')} | {_n(r.get('energy_change_m'), '{:+.1f}')} | "
-                 f"{_n(r.get('energy_correction_pp'), '{:+.2f}')} | "
-                 f"{_n(r.get('cost_sim_corrected_N_per_km'))} "
-                 f"({_n(r.get('cost_sim_corrected_kg_per_km'), '{:.4f}')}) | "
-                 f"{_n(r.get('gap_pct'), '{:+.2f}')} | {_n(r.get('gap_finite_pct'), '{:+.2f}')} | {split} | "
-                 f"{_n(r.get('cost_model_check_N_per_km'))} | "
-                 f"{_n(r.get('altitude_err_rms_m'), '{:.1f}')} / {_n(r.get('altitude_err_max_m'), '{:.1f}')} |")
+                 f"{cell(r.get('cost_pred_N_per_km'))} ({cell(r.get('cost_pred_kg_per_km'), '{:.4f}')}) | "
+                 f"{cell(r.get('cost_sim_N_per_km'))} | {cell(r.get('cost_sim_unlagged_N_per_km'))} | "
+                 f"{cell(r.get('lag_share_pp'), '{:+.2f}')} | {cell(r.get('energy_change_m'), '{:+.1f}')} | "
+                 f"{cell(r.get('energy_correction_pp'), '{:+.2f}')} | "
+                 f"{cell(r.get('cost_sim_corrected_N_per_km'))} "
+                 f"({cell(r.get('cost_sim_corrected_kg_per_km'), '{:.4f}')}) | "
+                 f"{cell(r.get('gap_pct'), '{:+.2f}')} | {cell(r.get('gap_finite_pct'), '{:+.2f}')} | {split} | "
+                 f"{cell(r.get('cost_model_check_N_per_km'))} | "
+                 f"{cell(r.get('altitude_err_rms_m'), '{:.1f}')} / {cell(r.get('altitude_err_max_m'), '{:.1f}')} |")
     L += [""] + markdown_lines(rep.get("methods_side_by_side", [])) + segment_lines(rep["runs"])
     L += ["## Plans beside the paper's Table 1 (kg/km)", "",
           "| aircraft | theta kg/s | steady state | chattering | relaxation (E1, dE km) | "
@@ -115,12 +116,13 @@ def markdown(rep: dict) -> str:
         ss = p["steady_state_best"] or {}
         ch = p["chattering_best"] or {}
         rx = (p.get("relaxation") or {}).get("best") or {}
-        rx_s = (f"{_n(_kg(rx.get('cost_N_per_km')), '{:.4f}')} ({_n(rx.get('E1_m') and rx['E1_m'] / 1e3, '{:.2f}')}, "
-                f"{_n(rx.get('dE_m') and rx['dE_m'] / 1e3, '{:.3f}')})") if rx else "-"
-        e_ss = _n(ss.get("energy_m") and ss["energy_m"] / 1e3, "{:.2f}")
-        e_ch = _n(ch.get("energy_m") and ch["energy_m"] / 1e3, "{:.2f}")
-        L.append(f"| {p['aircraft']} | {th:.2f} | {_n(_kg(ss.get('cost_N_per_km')), '{:.4f}')} at E {e_ss} km | "
-                 f"{_n(_kg(ch.get('cost_N_per_km')), '{:.4f}')} at E {e_ch} km | {rx_s} | "
+        rx_s = (f"{cell(_kg(rx.get('cost_N_per_km')), '{:.4f}')} "
+                f"({cell(rx.get('E1_m') and rx['E1_m'] / 1e3, '{:.2f}')}, "
+                f"{cell(rx.get('dE_m') and rx['dE_m'] / 1e3, '{:.3f}')})") if rx else "-"
+        e_ss = cell(ss.get("energy_m") and ss["energy_m"] / 1e3, "{:.2f}")
+        e_ch = cell(ch.get("energy_m") and ch["energy_m"] / 1e3, "{:.2f}")
+        L.append(f"| {p['aircraft']} | {th:.2f} | {cell(_kg(ss.get('cost_N_per_km')), '{:.4f}')} at E {e_ss} km | "
+                 f"{cell(_kg(ch.get('cost_N_per_km')), '{:.4f}')} at E {e_ch} km | {rx_s} | "
                  f"{paper.cost_kg_per_km} ({paper.E1_km}, {paper.dE_km}) |")
         for s in p["skipped"]:
             L.append(f"|  | | not flown: {s['method']} {s['label']}: {s['reason']} | | | |")
@@ -141,11 +143,11 @@ def summary_table(rep: dict) -> str:
     for r in rep["runs"]:
         reason = r.get("status_reason") or r.get("failure_reason")
         L.append(f"{r['aircraft']:8} {r['method']:10} {r['label'][:24]:24} {r['theta_N_per_s']:6.2f} {r['sim']:9} "
-                 f"{r['status']:14} {_n(r.get('cost_pred_N_per_km'), '{:8.3f}'):>8} "
-                 f"{_n(r.get('cost_sim_N_per_km'), '{:8.3f}'):>8} "
-                 f"{_n(r.get('cost_sim_unlagged_N_per_km'), '{:8.3f}'):>8} "
-                 f"{_n(r.get('lag_share_pp'), '{:+7.2f}'):>7} {_n(r.get('energy_correction_pp'), '{:+7.2f}'):>7} "
-                 f"{_n(r.get('cost_sim_corrected_N_per_km'), '{:9.3f}'):>9} {_n(r.get('gap_pct'), '{:+7.2f}'):>7}"
+                 f"{r['status']:14} {cell(r.get('cost_pred_N_per_km'), '{:8.3f}'):>8} "
+                 f"{cell(r.get('cost_sim_N_per_km'), '{:8.3f}'):>8} "
+                 f"{cell(r.get('cost_sim_unlagged_N_per_km'), '{:8.3f}'):>8} "
+                 f"{cell(r.get('lag_share_pp'), '{:+7.2f}'):>7} {cell(r.get('energy_correction_pp'), '{:+7.2f}'):>7} "
+                 f"{cell(r.get('cost_sim_corrected_N_per_km'), '{:9.3f}'):>9} {cell(r.get('gap_pct'), '{:+7.2f}'):>7}"
                  + (f"  {reason}" if reason else ""))
     L += ["", "costs in N/km; " + COLUMNS_TEXT]
     return "\n".join(L)

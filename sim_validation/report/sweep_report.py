@@ -7,7 +7,7 @@ from pathlib import Path
 
 from aircraft.fileio import atomic_path, strict_json, write_atomic
 
-from .report import _n
+from .report import cell
 
 UNITS = ("costs in N/km (fuel weight + theta time per km of ground range); fuel in N/km, time in s/km, speed "
          "in m/s; theta in N/s; gap % = (corrected - predicted) / predicted, the prediction the nominal plan's")
@@ -28,11 +28,11 @@ def _flight_line(r: dict) -> str:
     reason = r.get("status_reason") or r.get("failure_reason")
     extra = (f"{r['sample']} | {r['weight_factor']:.3f} | {r['isa_offset_K']:+.1f} | {r['tailwind_m_s']:+.1f} | "
              if "sample" in r else "")
-    return (f"| {_n(r.get('theta_N_per_s'), '{:.2f}')} | {r.get('method')} | {r.get('sim')} | {extra}"
-            f"{r['status']}{': ' + reason if reason else ''} | {_n(r.get('cost_pred_N_per_km'))} | "
-            f"{_n(r.get('cost_sim_N_per_km'))} | {_n(r.get('cost_sim_corrected_N_per_km'))} | "
-            f"{_n(r.get('gap_pct'), '{:+.2f}')} | {_n(r.get('fuel_sim_N_per_km'))} | "
-            f"{_n(r.get('time_sim_s_per_km'), '{:.3f}')} |")
+    return (f"| {cell(r.get('theta_N_per_s'), '{:.2f}')} | {r.get('method')} | {r.get('sim')} | {extra}"
+            f"{r['status']}{': ' + reason if reason else ''} | {cell(r.get('cost_pred_N_per_km'))} | "
+            f"{cell(r.get('cost_sim_N_per_km'))} | {cell(r.get('cost_sim_corrected_N_per_km'))} | "
+            f"{cell(r.get('gap_pct'), '{:+.2f}')} | {cell(r.get('fuel_sim_N_per_km'))} | "
+            f"{cell(r.get('time_sim_s_per_km'), '{:.3f}')} |")
 
 
 def sweep_markdown(rep: dict) -> str:
@@ -44,10 +44,10 @@ def sweep_markdown(rep: dict) -> str:
          "| theta N/s | method | status | predicted N/km | fuel N/km | time s/km | speed m/s |",
          "|---|---|---|---|---|---|---|"]
     for r in (r for r in rep["rows"] if r.get("kind") == "plan"):
-        L.append(f"| {_n(r.get('theta_N_per_s'), '{:.2f}')} | {r['method']} | {r['status']}"
-                 f"{': ' + r['reason'] if r.get('reason') else ''} | {_n(r.get('cost_pred_N_per_km'))} | "
-                 f"{_n(r.get('fuel_pred_N_per_km'))} | {_n(r.get('time_pred_s_per_km'), '{:.3f}')} | "
-                 f"{_n(r.get('speed_pred_m_s'), '{:.1f}')} |")
+        L.append(f"| {cell(r.get('theta_N_per_s'), '{:.2f}')} | {r['method']} | {r['status']}"
+                 f"{': ' + r['reason'] if r.get('reason') else ''} | {cell(r.get('cost_pred_N_per_km'))} | "
+                 f"{cell(r.get('fuel_pred_N_per_km'))} | {cell(r.get('time_pred_s_per_km'), '{:.3f}')} | "
+                 f"{cell(r.get('speed_pred_m_s'), '{:.1f}')} |")
     head = "| theta N/s | method | sim | " + ("sample | weight x | ISA K | tailwind m/s | " if mc else "")
     L += ["", "## Flights", "", head + "status | predicted N/km | headline N/km | corrected N/km | gap % | "
           "fuel N/km | time s/km |", "|---" * (10 + (4 if mc else 0)) + "|"]
@@ -86,17 +86,17 @@ def _theta_summary_lines(summary: list[dict]) -> list[str]:
     for e in summary:
         if "bracket_N_per_s" in e:   # the periodic crossover's entry: its bracket, no costs (theta None if none)
             lo, hi = e["bracket_N_per_s"]
-            L.append(f"| {_n(e['theta_N_per_s'], '{:.2f}')} | {e['method']} | {e['plan_status']}: between "
-                     f"{_n(lo, '{:.3f}')} and {_n(hi, '{:.3f}')} N/s | - | - | - | - | - | - |")
+            L.append(f"| {cell(e['theta_N_per_s'], '{:.2f}')} | {e['method']} | {e['plan_status']}: between "
+                     f"{cell(lo, '{:.3f}')} and {cell(hi, '{:.3f}')} N/s | - | - | - | - | - | - |")
             continue
         what = e["method"] + (f": {e['label']}" if e.get("label") else "")
         if e.get("cost_zeroth_order_N_per_km") is not None:
             what += (f" (zeroth order {e['cost_zeroth_order_N_per_km']:.3f} N/km, "
-                     f"{_n(e.get('saving_zeroth_order_pct'), '{:+.2f}')} %)")
-        L.append(f"| {e['theta_N_per_s']:.2f} | {what} | {e['plan_status']} | {_n(e['cost_pred_N_per_km'])} | "
-                 f"{_n(e['saving_pred_pct'], '{:+.2f}')} | {_n(e['jsbsim_cost_N_per_km'])} | "
-                 f"{_n(e['jsbsim_saving_pct'], '{:+.2f}')} | {_n(e['pointmass_cost_N_per_km'])} | "
-                 f"{_n(e['pointmass_saving_pct'], '{:+.2f}')} |")
+                     f"{cell(e.get('saving_zeroth_order_pct'), '{:+.2f}')} %)")
+        L.append(f"| {e['theta_N_per_s']:.2f} | {what} | {e['plan_status']} | {cell(e['cost_pred_N_per_km'])} | "
+                 f"{cell(e['saving_pred_pct'], '{:+.2f}')} | {cell(e['jsbsim_cost_N_per_km'])} | "
+                 f"{cell(e['jsbsim_saving_pct'], '{:+.2f}')} | {cell(e['pointmass_cost_N_per_km'])} | "
+                 f"{cell(e['pointmass_saving_pct'], '{:+.2f}')} |")
     return L
 
 

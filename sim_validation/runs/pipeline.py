@@ -22,6 +22,7 @@ from planner.cycle_energies import hold_energy_m, planned_energies
 from planner.flyable import QUICK_STEADY_RANGE_M
 from planner.hodograph import hodographs
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan
+from planner.plan_cycles import reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
 from planner.plots.plan_figures import plan_figures
 from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
@@ -190,8 +191,6 @@ def periodic_series(model, plan: Plan) -> dict | None:
     flight): one period of the best cycle against range (m; Mach, altitude m, tau, gamma deg,
     E m, thrust arc mask), the relaxation cycle's segments as (Mach, altitude m) polylines, the
     steady point, the converged sweep (period m, J N/km) and the reference costs (N/km)."""
-    from planner.plots.periodic_figures import reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
-
     per = plan.periodic
     if per is None or per.best is None:
         return None

@@ -281,7 +281,7 @@ def _optimum(outcome, method: str) -> tuple[PlannedProfile | None, str | None]:
     return None, "; ".join(reasons) or f"no flyable profile{f' labelled {wanted!r}' if method in FLOWN_OPTIMUM else ''}"
 
 
-def _predicted_per_km(profile: Profile) -> dict:
+def predicted_per_km(profile: Profile) -> dict:
     """Planned fuel (N/km), time (s/km) and mean speed (m/s) of one cycle of a profile."""
     p = profile.cycle_prediction()
     return {"fuel_pred_N_per_km": 1e3 * p.fuel_N / p.range_m, "time_pred_s_per_km": 1e3 * p.time_s / p.range_m,
@@ -329,7 +329,7 @@ def plan_task(job: SweepPlanJob) -> list[dict]:
         path = Path(job.out_dir) / "profiles" / f"{safe_name(row['task_id'])}.json"
         prof.save(path)
         row.update(status="planned", label=pp.label, cycles=pp.cycles, profile=str(path),
-                   cost_pred_N_per_km=prof.predicted_cost_N_per_m * 1e3, **_predicted_per_km(prof))
+                   cost_pred_N_per_km=prof.predicted_cost_N_per_m * 1e3, **predicted_per_km(prof))
         if method == "relaxation":   # the paper's prediction of the same cycle beside the flown one's
             row["cost_zeroth_order_N_per_km"] = ((outcome.plan.get("relaxation") or {}).get("best") or {}).get(
                 "cost_N_per_km")

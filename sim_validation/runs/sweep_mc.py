@@ -15,25 +15,18 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from sim_validation.flight.conditions import FlightConditions
+from sim_validation.report.sweep_rows import ok_flights
 
-from planner.plots.figures import save_figure  # noqa: E402
-from sim_validation.flight.conditions import FlightConditions  # noqa: E402
-
-from .sweep import ResultsLog, SweepPlanJob, TaskStream, flights_per_profile, plan_then_fly  # noqa: E402
-from .sweep_theta import METHOD_COLOURS, plan_prefix  # noqa: E402
+from .sweep import ResultsLog, SweepPlanJob, TaskStream, flights_per_profile, plan_then_fly
+from .sweep_theta import plan_prefix
 
 WEIGHT_SPREAD = 0.10        # weight factor 1 +- this
 ISA_OFFSET_SPREAD_K = 15.0
 WIND_SPREAD_M_S = 20.0
-PERTURBATIONS = (("weight_factor", "weight / nominal"), ("isa_offset_K", "ISA offset (K)"),
-                 ("tailwind_m_s", "tailwind (m/s, - head)"))
 
 
 def sample_conditions(seed: int, k: int) -> FlightConditions:
@@ -85,17 +78,12 @@ def mc_tasks(mc: MonteCarlo, log: ResultsLog) -> TaskStream:
     return plan_then_fly(job, lambda rows: flights_per_profile(rows, mc.sims, mc.out_dir, Variants(mc), log), log)
 
 
-def _ok(rows: list[dict]) -> list[dict]:
-    return [r for r in rows if r.get("kind") == "flight" and r["status"] == "ok"
-            and r.get("cost_sim_corrected_N_per_km") is not None]
-
-
 def mc_summary(rows: list[dict], methods: tuple[str, ...], sims: tuple[str, ...]) -> dict:
     """Per method and simulator: flights by status, the flown corrected cost and gap (median, 5th
     and 95th percentiles over `ok` flights), and the share of samples where the method's flown
     saving over the steady flight of the same sample and simulator survives (> 0)."""
     flights = [r for r in rows if r.get("kind") == "flight"]
-    ok = _ok(rows)
+    ok = ok_flights(rows)
     out = {}
     for sim in sims:
         steady = {r["sample"]: r["cost_sim_corrected_N_per_km"] for r in ok if r["method"] == "steady"
@@ -128,49 +116,3 @@ def _percentiles(x: np.ndarray) -> dict | None:
     return {"median": float(p50), "p5": float(p5), "p95": float(p95), "n": int(x.size)}
 
 
-def distribution_figure(path: Path, rows: list[dict], methods: tuple[str, ...], sims: tuple[str, ...],
-                        aircraft: str) -> Path:
-    """Box plots per method and simulator of the flown corrected cost (N/km) and of the gap (%)."""
-    ok = _ok(rows)
-    fig, ax = plt.subplots(1, 2, figsize=(13, 5.5))
-    labels, costs, gaps, colours = [], [], [], []
-    for m in methods:
-        for sim in sims:
-            mine = [r for r in ok if r["method"] == m and r["sim"] == sim]
-            if mine:
-                labels.append(f"{m}\n{sim}")
-                costs.append([r["cost_sim_corrected_N_per_km"] for r in mine])
-                gaps.append([r["gap_pct"] for r in mine if r.get("gap_pct") is not None] or [np.nan])
-                colours.append(METHOD_COLOURS.get(m, "black"))
-    for a, data, what in ((ax[0], costs, "flown corrected cost (N/km)"), (ax[1], gaps, "gap to nominal plan (%)")):
-        if data:
-            b = a.boxplot(data, patch_artist=True)
-            a.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
-            for patch, c in zip(b["boxes"], colours, strict=True):
-                patch.set_facecolor(c)
-                patch.set_alpha(0.4)
-        a.set_ylabel(what)
-        a.grid(alpha=0.3)
-    ax[1].axhline(0.0, color="black", lw=0.8)
-    fig.suptitle(f"{aircraft}: Monte Carlo, ok flights only (weight +-10 %, ISA +-15 K, wind +-20 m/s)")
-    return save_figure(fig, path)
-
-
-def scatter_figure(path: Path, rows: list[dict], methods: tuple[str, ...], aircraft: str) -> Path:
-    """The gap (%) against each perturbation, per method (JSBSim filled, point mass hollow)."""
-    ok = _ok(rows)
-    fig, ax = plt.subplots(1, len(PERTURBATIONS), figsize=(15, 4.8), sharey=True)
-    for a, (key, label) in zip(ax, PERTURBATIONS, strict=True):
-        for m in methods:
-            for sim in ("jsbsim", "pointmass"):
-                mine = [r for r in ok if r["method"] == m and r["sim"] == sim and r.get("gap_pct") is not None]
-                if mine:
-                    c = METHOD_COLOURS.get(m, "black")
-                    a.plot([r[key] for r in mine], [r["gap_pct"] for r in mine], "o" if sim == "jsbsim" else "s",
-                           color=c, mfc=c if sim == "jsbsim" else "none", ms=4, label=f"{m} {sim}")
-        a.set_xlabel(label)
-        a.grid(alpha=0.3)
-    ax[0].set_ylabel("gap to nominal plan (%)")
-    ax[0].legend(fontsize=7)
-    fig.suptitle(f"{aircraft}: gap against each perturbation")
-    return save_figure(fig, path)

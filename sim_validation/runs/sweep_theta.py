@@ -18,34 +18,21 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+from aircraft.registry import facts
+from aircraft.units import G0_M_PER_S2
+from sim_validation.report.sweep_rows import CROSSOVER, PERIODIC, crossover_row
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from aircraft.registry import facts  # noqa: E402
-from aircraft.units import G0_M_PER_S2  # noqa: E402
-from planner.plots.figures import save_figure  # noqa: E402
-
-from .sweep import (  # noqa: E402
+from .sweep import (
     ResultsLog,
     SweepPlanJob,
     Task,
     TaskStream,
-    _predicted_per_km,
     flights_per_profile,
     plan_then_fly,
     planned_then_fly,
+    predicted_per_km,
     safe_name,
 )
-
-PERIODIC = "periodic"
-CROSSOVER = "periodic-crossover"
-
-METHOD_COLOURS = {"steady": "tab:blue", "chattering": "tab:gray", "relaxation": "tab:red",
-                  "averaging": "tab:green", "periodic": "tab:purple"}
-SIM_MARKERS = {"jsbsim": "o", "pointmass": "s"}
 
 
 @dataclass(frozen=True)
@@ -147,7 +134,7 @@ def periodic_family_task(job: PeriodicFamilyJob) -> list[dict]:
             prof.save(path)
             row.update(status="planned", label=periodic_label(p.result, prof), cycles=OSCILLATION_CYCLES,
                        profile=str(path), cost_pred_N_per_km=prof.predicted_cost_N_per_m * 1e3,
-                       **_predicted_per_km(prof))
+                       **predicted_per_km(prof))
         else:
             row.update(status="not-flown", cost_pred_N_per_km=None, reason=p.error or (
                 "no cycle beats steady flight" + (f" (best cycle {p.cycle.cost_N_per_m * 1e3:.3f} N/km)"
@@ -178,104 +165,6 @@ def _family_fields(p) -> dict:
             "failed_checks": j["failed_checks"], "cycle_cost_N_per_km": j["cycle_cost_N_per_km"],
             "throttle_arcs": j["throttle_arcs"],
             "steady_cost_N_per_km": j["steady_cost_N_per_km"]}
-
-
-def _series(rows: list[dict], method: str, kind: str, sim: str | None = None) -> list[dict]:
-    out = [r for r in rows if r.get("kind") == kind and r.get("method") == method and (sim is None or r["sim"] == sim)]
-    return sorted(out, key=lambda r: r["theta_N_per_s"])
-
-
-def _xy(rows: list[dict], x: str, y: str) -> tuple[np.ndarray, np.ndarray]:
-    pts = [(r[x], r[y]) for r in rows if r.get(x) is not None and r.get(y) is not None]
-    return (np.array([p[0] for p in pts]), np.array([p[1] for p in pts])) if pts else (np.zeros(0), np.zeros(0))
-
-
-def trade_figure(path: Path, rows: list[dict], methods: tuple[str, ...], aircraft: str) -> Path:
-    """Fuel per km against time per km and against speed, per method: planned lines (over theta),
-    flown points (JSBSim circles, point mass squares; `ok` flights filled, others hollow)."""
-    fig, ax = plt.subplots(1, 2, figsize=(13, 5.5))
-    for m in methods:
-        c = METHOD_COLOURS.get(m, "black")
-        plan = _series(rows, m, "plan")
-        for a, (x, scale) in zip(ax, (("time_pred_s_per_km", 1.0), ("speed_pred_m_s", 1.0)), strict=True):
-            xs, ys = _xy(plan, x, "fuel_pred_N_per_km")
-            a.plot(xs * scale, ys, color=c, lw=1.4, label=f"{m} planned",
-                   ls="--" if m == "chattering" else "-")
-        for sim, mk in SIM_MARKERS.items():
-            fl = _series(rows, m, "flight", sim)
-            for a, x in zip(ax, ("time_sim_s_per_km", "speed_sim_m_s"), strict=True):
-                for ok in (True, False):
-                    xs, ys = _xy([r for r in fl if (r["status"] == "ok") == ok], x, "fuel_sim_N_per_km")
-                    if xs.size:
-                        a.plot(xs, ys, mk, color=c, mfc=c if ok else "none", ms=6,
-                               label=f"{m} {sim}{'' if ok else ' (not ok)'}" if a is ax[0] else None)
-    x = _crossover_row(rows)
-    if x is not None and x.get("fuel_pred_N_per_km") is not None:
-        for a, key in zip(ax, ("time_pred_s_per_km", "speed_pred_m_s"), strict=True):
-            a.plot(x[key], x["fuel_pred_N_per_km"], "*", color=METHOD_COLOURS[PERIODIC], ms=14, mec="k",
-                   label=f"periodic crossover: theta {x['theta_N_per_s']:.2f} N/s" if a is ax[0] else None)
-    ax[0].set_xlabel("time per km (s/km)")
-    ax[1].set_xlabel("mean speed (m/s)")
-    for a in ax:
-        a.set_ylabel("fuel per km (N/km)")
-        a.grid(alpha=0.3)
-    ax[0].legend(fontsize=7, ncol=2)
-    fig.suptitle(f"{aircraft}: the fuel-time trade over theta (lines planned, points flown)")
-    return save_figure(fig, path)
-
-
-def cost_figure(path: Path, rows: list[dict], methods: tuple[str, ...], aircraft: str) -> Path:
-    """Cost (N/km) against theta (N/s) per method: planned lines, flown corrected costs as points;
-    and each method's cost relative to steady state (planned), where it pays and where not."""
-    fig, ax = plt.subplots(1, 2, figsize=(13, 5.5))
-    steady = {r["theta_N_per_s"]: r["cost_pred_N_per_km"] for r in _series(rows, "steady", "plan")
-              if r.get("cost_pred_N_per_km")}
-    for m in methods:
-        c = METHOD_COLOURS.get(m, "black")
-        plan = _series(rows, m, "plan")
-        xs, ys = _xy(plan, "theta_N_per_s", "cost_pred_N_per_km")
-        ax[0].plot(xs, ys, color=c, lw=1.4, ls="--" if m == "chattering" else "-", label=f"{m} planned")
-        rel = [(x, 100 * (y / steady[x] - 1)) for x, y in zip(xs, ys, strict=True) if x in steady]
-        if rel:
-            ax[1].plot(*zip(*rel, strict=True), color=c, ls="--" if m == "chattering" else "-", label=m)
-        for sim, mk in SIM_MARKERS.items():
-            fl = [r for r in _series(rows, m, "flight", sim) if r["status"] == "ok"]
-            xs, ys = _xy(fl, "theta_N_per_s", "cost_sim_corrected_N_per_km")
-            if xs.size:
-                ax[0].plot(xs, ys, mk, color=c, ms=6, mfc="none" if sim == "pointmass" else c,
-                           label=f"{m} {sim} (ok)")
-    _mark_family(ax, rows)
-    ax[0].set_ylabel("cost (N/km)")
-    ax[1].set_ylabel("planned cost against steady state (%)")
-    ax[1].axhline(0.0, color="black", lw=0.8)
-    for a in ax:
-        a.set_xlabel("theta (N/s)")
-        a.grid(alpha=0.3)
-        a.legend(fontsize=7)
-    fig.suptitle(f"{aircraft}: cost against theta")
-    return save_figure(fig, path)
-
-
-def _crossover_row(rows: list[dict]) -> dict | None:
-    return next((r for r in rows if r.get("method") == CROSSOVER), None)
-
-
-def _mark_family(ax, rows: list[dict]) -> None:
-    """On the cost figure: the periodic family's best cycle against steady state at every theta
-    (a cycle that does not pay included: its points above 0 %), and the crossover's bracket."""
-    fam = sorted((r for r in rows if r.get("method") == PERIODIC and r.get("kind") == "plan"
-                  and r.get("gain_over_steady_pct") is not None), key=lambda r: r["theta_N_per_s"])
-    if fam:
-        ax[1].plot([r["theta_N_per_s"] for r in fam], [-r["gain_over_steady_pct"] for r in fam], "x",
-                   color=METHOD_COLOURS[PERIODIC], ms=7, label="periodic: best cycle found")
-    x = _crossover_row(rows)
-    if x is None or not (x.get("crossover") or {}).get("estimate_N_per_s"):
-        return
-    c = x["crossover"]
-    for a in ax:
-        a.axvspan(c["low_N_per_s"], c["high_N_per_s"], color=METHOD_COLOURS[PERIODIC], alpha=0.25, lw=0)
-        a.axvline(c["estimate_N_per_s"], color=METHOD_COLOURS[PERIODIC], ls=":", lw=1.2,
-                  label=f"crossover {c['low_N_per_s']:.2f}-{c['high_N_per_s']:.2f} N/s" if a is ax[1] else None)
 
 
 def theta_summary(rows: list[dict], methods: tuple[str, ...]) -> list[dict]:
@@ -310,7 +199,7 @@ def theta_summary(rows: list[dict], methods: tuple[str, ...]) -> list[dict]:
                 entry.update({k: p.get(k) for k in ("source", "gain_over_steady_pct", "checks_passed",
                                                       "failed_checks", "cycle_cost_N_per_km")})
             out.append(entry)
-    x = _crossover_row(rows)
+    x = crossover_row(rows)
     if x is not None:
         c = x["crossover"]
         out.append({"method": CROSSOVER, "plan_status": x["status"], "theta_N_per_s": c["estimate_N_per_s"],
