@@ -503,9 +503,9 @@ def test_valid_profiles_pass_the_check(shape, steady_doc):
 
 
 def test_a_planned_profiles_refusal_is_checked_once_and_flown_nowhere(steady_doc, tmp_path, monkeypatch, no_flight):
-    """The planner checks each profile it makes (`flyable.refusal`, what `check_against` says);
-    `fly_one` then refuses a refused one on that line without checking again, and checks a
-    profile nobody checked (a saved file) itself."""
+    """The planner checks each profile it makes (`flyable.refusal`, what `check_against` says),
+    and a saved profile is checked when it becomes a flight's (`saved_planned_profile`); `fly_one`
+    then refuses a refused one on that line and checks nothing itself."""
     import sim_validation.runs.pipeline as pl
     from aircraft.tables import load_model
     from planner.flyable import refusal
@@ -516,17 +516,39 @@ def test_a_planned_profiles_refusal_is_checked_once_and_flown_nowhere(steady_doc
     d["tables_sha256"] = None
     why = refusal(Profile.from_dict(d), model)
     assert why is not None and "no tables_sha256" in why
+    pp = pl.saved_planned_profile(model, "steady", "tampered", 0.0, Profile.from_dict(d), 1)
+    assert (pp.refusal, pp.energy_cost) == (why, None)     # refused: no k computed for it
+    monkeypatch.setattr(pl, "refusal", lambda *a: pytest.fail("a flight checked its profile"))
+    row = pl.fly_one(pl.FlightJob(pp, "pointmass", str(tmp_path / "recordings" / "x_pointmass.rrd")))
+    assert (row["status"], row["failure_reason"]) == ("refused", why) and row["rrd"] is None
 
-    def job(checked: bool) -> pl.FlightJob:
-        pp = pl.PlannedProfile("F4PM", "steady", "tampered", 0.0, d, 1, checked=checked,
-                               refusal=why if checked else None)
-        return pl.FlightJob(pp, "pointmass", str(tmp_path / "recordings" / "x_pointmass.rrd"))
 
-    unchecked = pl.fly_one(job(False))
-    monkeypatch.setattr(pl, "check_against", lambda *a: pytest.fail("a checked profile was checked again"))
-    checked = pl.fly_one(job(True))
-    for row in (unchecked, checked):
-        assert (row["status"], row["failure_reason"]) == ("refused", why) and row["rrd"] is None
+def test_a_flight_is_handed_k_loads_the_model_once_and_computes_no_hodograph(steady_doc, tmp_path, monkeypatch):
+    """`fly_one` flies with the k its planned profile carries (computed once per plan, at the
+    planned mean energy): the flight loads its model once and never evaluates a hodograph."""
+    import planner.flight_brief as fb
+    import planner.hodograph as hg
+    import sim_validation.runs.pipeline as pl
+    from aircraft.tables import load_model
+
+    model = load_model("F4PM")
+    prof = Profile.from_dict(steady_doc)
+    pp = pl.saved_planned_profile(model, "steady", "handed", 0.0, prof, 1)
+    # a hold's planned mean energy is its energy in the model's atmosphere
+    seg = prof.segments[0]
+    v = seg.mach * float(model.sound_speed_m_s(seg.altitude_m))
+    assert pp.energy_cost.energy_m == pytest.approx(seg.altitude_m + v * v / (2 * G0), rel=1e-12)
+    assert pp.refusal is None and pp.energy_cost.energy_cost_N_per_m > 0
+    loads = []
+    monkeypatch.setattr(pl, "load_model", lambda name: loads.append(name) or model)
+    for mod in (hg, fb):
+        monkeypatch.setattr(mod, "chattering_points", lambda *a, **k: pytest.fail("a flight computed a hodograph"))
+    monkeypatch.setattr(hg, "hodographs", lambda *a, **k: pytest.fail("a flight computed a hodograph"))
+    row = pl.fly_one(pl.FlightJob(pp, "pointmass", str(tmp_path / "recordings" / "x_pointmass.rrd")))
+    assert row["status"] == "ok", row.get("status_reason")
+    assert loads == ["F4PM"]
+    assert (row["energy_cost_N_per_m"], row["energy_cost_energy_m"]) == (pp.energy_cost.energy_cost_N_per_m,
+                                                                         pp.energy_cost.energy_m)
 
 
 # -- JSBSim prints and Ctrl-C -------------------------------------------------------------------

@@ -15,6 +15,7 @@ import pytest
 from aircraft.registry import AIRCRAFT_NAMES
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2 as g0
+from planner.flight_brief import EnergyCost, energy_costs
 from planner.hodograph import chattering_points
 from planner.profile import EndCondition, Prediction, Profile, Segment
 from planner.steady_profile import steady_profile
@@ -22,7 +23,7 @@ from sim_validation.flight.fast_model import fast_model
 from sim_validation.flight.flight_record import FlightResult
 from sim_validation.flight.jsbsim_runner import fly_jsbsim
 from sim_validation.flight.pointmass_runner import fly_pointmass
-from sim_validation.measure.measurement import energy_cost_N_per_m
+from sim_validation.measure.measurement import flown_mean_energy_m
 from sim_validation.measure.measurement import measure as measure_with
 from sim_validation.runs.pipeline import FlightJob, PlannedProfile, add_splits, longest_first
 
@@ -102,9 +103,12 @@ def relaxation_like(model, e1=11000.0, e2=12500.0, h1=(6000.0, 6500.0), h0=(7500
 
 
 def measure(r: FlightResult):
-    """The flight's measurement, with k from the hull of its aircraft's model at its theta."""
-    model = load_model(r.aircraft)
-    return measure_with(r, lambda e: energy_cost_N_per_m(model, r.theta_N_per_s, e))
+    """The flight's measurement, with k from the hull of its aircraft's model at its theta, at
+    the energy it flew (these flights are hand-made, no plan's)."""
+    e = flown_mean_energy_m(r)
+    if not math.isfinite(e):    # no measured cycle
+        return measure_with(r, EnergyCost(energy_m=e, energy_cost_N_per_m=math.nan))
+    return measure_with(r, energy_costs(load_model(r.aircraft), r.theta_N_per_s, [e])[0])
 
 
 def _measured_window(r: FlightResult):
@@ -330,7 +334,8 @@ def test_flights_are_submitted_longest_first():
     jobs = []
     for rng_m in (30e3, 300e3):
         prof = steady_profile(m, 0.0, 9000.0, 0.8, range_m=rng_m)
-        pp = PlannedProfile("F4PM", "steady", f"{rng_m / 1e3:.0f} km", 0.0, prof.to_dict(), 1)
+        pp = PlannedProfile(aircraft="F4PM", method="steady", label=f"{rng_m / 1e3:.0f} km", theta_N_per_s=0.0,
+                            profile=prof.to_dict(), cycles=1, refusal=None, energy_cost=None)
         jobs += [FlightJob(pp, sim, f"/nowhere/{sim}.rrd") for sim in ("pointmass", "jsbsim")]
     order = [(j.planned.label, j.sim) for j in longest_first(jobs)]
     assert order == [("300 km", "jsbsim"), ("300 km", "pointmass"), ("30 km", "jsbsim"), ("30 km", "pointmass")]

@@ -14,13 +14,14 @@ from test_flights import RELAX_LINES, relaxation_like
 
 from aircraft.session import Session
 from aircraft.tables import load_model
+from planner.flight_brief import EnergyCost, energy_costs, profile_energy_costs
 from planner.hodograph import chattering_points
 from planner.profile import Profile
 from sim_validation.flight.flight_record import CHANNELS, DERIVED, FlightResult
 from sim_validation.flight.guidance import SwitchEvent
 from sim_validation.flight.jsbsim_runner import fly_jsbsim
 from sim_validation.flight.unlagged_fuel import UnlaggedFuel
-from sim_validation.measure.measurement import energy_cost_N_per_m, measure
+from sim_validation.measure.measurement import measure
 from sim_validation.measure.status import ENGINE_LAG, FAILED, OFF_PLAN, OK, OPEN_CYCLES, flight_status
 
 # (altitude m, Mach, lever): cruise to full dry thrust, and (9 km, M 0.95, idle) where thrust x
@@ -80,16 +81,12 @@ def _synthetic_result(theta_N_per_s: float, predicted_N_per_m: float) -> FlightR
 
 
 def test_energy_correction_by_hand():
-    asked = []
-
-    def k_of(energy_m):
-        asked.append(energy_m)
-        return 0.5                                             # N per m of energy
-
-    m = measure(_synthetic_result(theta_N_per_s=10.0, predicted_N_per_m=0.1), k_of)
+    k = EnergyCost(energy_m=10000.0, energy_cost_N_per_m=0.5)  # N per m of energy, at the planned energy
+    m = measure(_synthetic_result(theta_N_per_s=10.0, predicted_N_per_m=0.1), k)
     # window 20 -> 60 km: fuel 3100 - 1000 = 2100 N, time 200 s, range 40 km, dE = +30 m
     assert m.cycles == 2 and m.fuel_N == 2100.0 and m.time_s == 200.0 and m.range_m == 40e3
-    assert asked == [pytest.approx(10015.0)]                   # the range-weighted mean energy
+    assert m.mean_energy_m == pytest.approx(10015.0)           # the flown range-weighted mean energy
+    assert (m.energy_cost_N_per_m, m.energy_cost_energy_m) == (0.5, 10000.0)   # k as handed, where planned
     assert m.energy_change_m == pytest.approx(30.0)
     assert m.cost_sim_N_per_km == pytest.approx(1e3 * (2100 + 10 * 200) / 40e3)            # 102.5
     # it gained 30 m of energy, worth 0.5 N/m: credited 15 N -> (4100 - 15) / 40 km = 102.125
@@ -114,7 +111,7 @@ def test_energy_cost_is_the_slope_of_the_supporting_line():
         energy = 11000.0
         p = chattering_points(model, [energy], theta)[0]
         assert not p.convex
-        k = energy_cost_N_per_m(model, theta, energy)
+        k = energy_costs(model, theta, [energy])[0].energy_cost_N_per_m
         assert k > 0
         h = rng.uniform(p.thrust.altitude_m - 3000.0, p.coast.altitude_m + 3000.0, 20000)
         # the tangency points sit on the throttle's bounds (bang-bang), so sample those too
@@ -186,7 +183,7 @@ def test_f4pm_flight_headline_equals_unlagged():
     p: Profile = relaxation_like(model, h1=RELAX_LINES["F4PM"][0], h0=RELAX_LINES["F4PM"][1])
     r = fly_jsbsim(p, model=model)
     assert r.ok, r.failure_reason
-    m = measure(r, lambda e: energy_cost_N_per_m(model, p.theta_N_per_s, e))
+    m = measure(r, profile_energy_costs(model, p.theta_N_per_s, [p])[0])
     assert m.cost_sim_unlagged_N_per_km == pytest.approx(m.cost_sim_N_per_km, rel=3e-3)
     assert abs(m.lag_share_pp) < 0.3
     # and the recorded fuel-flow channel is the tanks' loss, not the engines' (near-zero) burn

@@ -219,9 +219,10 @@ def test_conditioned_model_against_jsbsim_trims(name):
 def test_pointmass_tailwind_shortens_the_cost_per_ground_km(mc_run):
     """A steady hold at airspeed V in a tailwind w covers (V + w) per second of the same fuel: the
     cost per km of ground range is V / (V + w) of the still-air one, per km of air range the same."""
+    from planner.flight_brief import profile_energy_costs
     from planner.profile import Profile
     from sim_validation.flight.pointmass_runner import fly_pointmass
-    from sim_validation.measure.measurement import energy_cost_at, measure
+    from sim_validation.measure.measurement import measure
 
     row = next(r for r in rows_of(mc_run).values() if r["kind"] == "plan")
     prof = Profile.load(row["profile"])
@@ -229,7 +230,7 @@ def test_pointmass_tailwind_shortens_the_cost_per_ground_km(mc_run):
     costs = {}
     for w in (0.0, 15.0):
         res = fly_pointmass(prof, model=model, conditions=FlightConditions(tailwind_m_s=w))
-        costs[w] = (measure(res, energy_cost_at(model, 0.0, [])), res)
+        costs[w] = (measure(res, profile_energy_costs(model, 0.0, [prof])[0]), res)
     m0, m1 = costs[0.0][0], costs[15.0][0]
     v = row["speed_pred_m_s"]
     assert m1.cost_sim_N_per_km == pytest.approx(m0.cost_sim_N_per_km * v / (v + 15.0), rel=2e-3)

@@ -6,7 +6,8 @@ import sys
 
 from aircraft.fileio import write_json_atomic
 from planner.cycle_energies import planned_energies
-from sim_validation.measure.measurement import energy_cost_at, measure
+from planner.flight_brief import profile_energy_costs
+from sim_validation.measure.measurement import measure
 from sim_validation.measure.status import flight_status
 
 from . import args as checks
@@ -14,7 +15,8 @@ from . import args as checks
 # the measurement's fields in the report (units in their names; see sim_validation.measure.measurement)
 MEASURED_FIELDS = (
     "fuel_N", "unlagged_fuel_N", "time_s", "range_m", "cost_sim_N_per_km", "cost_sim_unlagged_N_per_km",
-    "lag_share_pp", "mean_energy_m", "energy_change_m", "energy_cost_N_per_m", "energy_correction_pp",
+    "lag_share_pp", "mean_energy_m", "energy_change_m", "energy_cost_N_per_m", "energy_cost_energy_m",
+    "energy_correction_pp",
     "cost_sim_corrected_N_per_km", "cost_pred_N_per_km", "cost_pred_finite_N_per_km", "gap_pct",
     "gap_finite_pct", "gap_raw_pct", "cost_model_check_N_per_km", "altitude_err_rms_m", "altitude_err_max_m",
     "altitude_err_max_by_law_m", "energy_drift_per_cycle_m", "switch_energies_m", "cycle_costs_N_per_km",
@@ -49,16 +51,16 @@ def run(args) -> int:
     out = checks.output_file(args.out, inputs=inputs)
     rrd = checks.recording_file(args.rrd, "--rrd", inputs=inputs)
     checks.make_folders(files=(out, rrd))
+    # k at the profile's planned mean energy, as validate hands its flights (planner.flight_brief):
+    # the profile file needs no planner state beyond itself
+    energy_cost = profile_energy_costs(model, profile.theta_N_per_s, [profile])[0]
     if args.sim == "jsbsim":  # each runner is imported only when it flies (JSBSim loads slowly)
         from sim_validation.flight.jsbsim_runner import fly_jsbsim
-        result = fly_jsbsim(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
+        result = fly_jsbsim(profile, model, cycles=cycles, burn_fuel=args.burn_fuel)
     else:
         from sim_validation.flight.pointmass_runner import fly_pointmass
-        result = fly_pointmass(profile, cycles=cycles, burn_fuel=args.burn_fuel, model=model)
-    # k from the hull at the flown mean energy (one energy): the profile file needs no planner
-    # state, hand-made and older profiles are corrected the same way, and validate does the same
-    k_errors: list[str] = []
-    m = measure(result, energy_cost_at(model, profile.theta_N_per_s, k_errors), planned_energies(profile, model))
+        result = fly_pointmass(profile, model, cycles=cycles, burn_fuel=args.burn_fuel)
+    m = measure(result, energy_cost, planned_energies(profile, model))
     report = {
         "status": result.status, "failure_kind": result.failure_kind, "failure_reason": result.failure_reason,
         "simulator": result.simulator,
@@ -67,8 +69,8 @@ def run(args) -> int:
         "flight_time_s": result.time_s, "steps_per_s": result.steps_per_s,
         "control_hz": result.control_hz, "record_hz": result.record_hz,
     }
-    if k_errors:
-        report["energy_cost_error"] = k_errors[0]
+    if energy_cost.error:
+        report["energy_cost_error"] = energy_cost.error
     mj = m.to_json() if m is not None else {}
     for k in MEASURED_FIELDS:
         report[k] = mj.get(k)

@@ -42,9 +42,9 @@ from typing import Callable
 
 import numpy as np
 
+from aircraft.model import AircraftModel
 from aircraft.registry import PitchGains, facts
 from aircraft.session import DT_S, AircraftFiles, Session
-from aircraft.tables import load_model
 from aircraft.units import FT_TO_M, G0_M_PER_S2, LBF_TO_N, PPS_TO_N_PER_S, PSF_TO_PA
 from planner.profile import Profile
 
@@ -155,14 +155,15 @@ class _Loops:
     path_q_ref_Pa: float      # below this qbar the path loops slow with sqrt(qbar / path_q_ref_Pa)
 
 
-def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None = None,
+def fly_jsbsim(profile: Profile, model: AircraftModel, *, cycles: int | None = None,
                burn_fuel: bool = False, control_every: int = DEFAULT_CONTROL_EVERY,
                record_hz: float = DEFAULT_RECORD_HZ,
-               max_altitude_error_m: float = DEFAULT_MAX_ALTITUDE_ERROR_M, model=None,
+               max_altitude_error_m: float = DEFAULT_MAX_ALTITUDE_ERROR_M,
                path_gains: PathGains | None = None, pitch_gains: PitchGains | None = None,
                time_limit_s: float | None = None, session: Session | None = None,
                conditions: FlightConditions | None = None) -> FlightResult:
-    """Fly `profile` in JSBSim: the settling pass and `cycles` measured cycles (profile's default).
+    """Fly `profile` in JSBSim, its controllers on `model` (the nominal identified model, loaded
+    once by the caller): the settling pass and `cycles` measured cycles (profile's default).
 
     `control_every` is the JSBSim steps per control update; `record_hz` (1/s) is rounded to a
     whole number of JSBSim steps (a row between updates wakes Python for the row only);
@@ -173,11 +174,11 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     wind, and the controllers' model at that weight and atmosphere. A `session` given must come
     from `loop_session` (with the same pitch gains) and not have flown.
     """
-    name = aircraft or profile.aircraft
-    nominal = model or load_model(name)
-    model = conditioned_model(nominal, conditions)
+    name = profile.aircraft
+    registered = facts(name)
+    nominal, model = model, conditioned_model(model, conditions)
     guid = Guidance(profile, cycles)
-    pg = pitch_gains or facts(name).pitch_gains
+    pg = pitch_gains or registered.pitch_gains
     sess = session or loop_session(name, nominal.weight_N, conditions, pg)
     dt = sess.dt_s
     control_every = max(1, int(control_every))
@@ -203,7 +204,7 @@ def fly_jsbsim(profile: Profile, aircraft: str | None = None, cycles: int | None
     loops = _Loops(path=PathController(path_gains), throttle=AutoThrottle(autothrottle_authority(model, h0, m0), tau0),
                    lever=lever_of, tau0=tau0, w_app=ApparentWeight(model), path_q_ref_Pa=pg.path_q_ref_Pa)
     ls.engage(sess, _weight_ratio(loops.w_app, sess.altitude_m(), sess["velocities/vt-fps"] * FT_TO_M),
-              facts(name).elevator_limits)
+              registered.elevator_limits)
     with _gc_paused():
         failure, steps, wall_s = _fly(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_steps)
     return result(failure, rec, steps, wall_s)

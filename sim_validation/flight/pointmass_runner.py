@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from aircraft.tables import load_model
+from aircraft.model import AircraftModel
 from aircraft.units import G0_M_PER_S2
 from planner.profile import Profile
 
@@ -107,12 +107,28 @@ class _PointMassInWind(_PointMass):
         return (r[0] + self.tailwind_m_s, r[1], r[2], r[3]), v, mach, alpha, thrust
 
 
-def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | None = None,
+def initial_thrust_fraction(model: AircraftModel, altitude_m: float, mach: float) -> tuple[float, dict]:
+    """The thrust fraction the flight starts at, level flight at (h m, Mach), and a note: where
+    level flight there is infeasible (tau outside [0, 1], or more lift than CL_max) the flight
+    starts at tau clipped to [0, 1] and the note `initial_level_flight` says so (the aircraft
+    then leaves level flight from its first step: its guidance and the envelope take over)."""
+    lf = model.level_flight(altitude_m, mach)
+    tau = float(lf.thrust_fraction)
+    start = float(np.clip(tau, 0.0, 1.0))
+    if bool(lf.feasible):
+        return start, {}
+    why = (f"infeasible at h={altitude_m:.0f} m, M={mach:.3f}: needs tau {tau:.4f}, "
+           f"CL {float(lf.lift_coefficient):.4f}; started at tau {start:.4f}")
+    return start, {"initial_level_flight": why}
+
+
+def fly_pointmass(profile: Profile, model: AircraftModel, *, cycles: int | None = None,
                   burn_fuel: bool = False, dt_s: float = DEFAULT_DT_S,
-                  max_altitude_error_m: float = DEFAULT_MAX_ALTITUDE_ERROR_M, model=None,
+                  max_altitude_error_m: float = DEFAULT_MAX_ALTITUDE_ERROR_M,
                   path_gains: PathGains | None = None, time_limit_s: float | None = None,
                   conditions: FlightConditions | None = None) -> FlightResult:
-    """Fly `profile` on the point mass: the settling pass and `cycles` measured cycles.
+    """Fly `profile` on the point mass of `model` (the nominal identified model, loaded once by
+    the caller): the settling pass and `cycles` measured cycles.
 
     Steps of `dt_s` (s), one history row per step; `max_altitude_error_m` (m) and `time_limit_s`
     (s, default `envelope.time_limit_for`) bound the flight. `burn_fuel` is accepted for symmetry
@@ -120,18 +136,18 @@ def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | N
     `conditions` (`sim_validation.flight.conditions`): the model at that weight and in JSBSim's
     atmosphere under the ISA offset, and the tailwind added to the ground speed (range).
     """
-    name = aircraft or profile.aircraft
-    model = conditioned_model(model or load_model(name), conditions)
+    name = profile.aircraft
+    model = conditioned_model(model, conditions)
     guid = Guidance(profile, cycles)
     h, m0 = float(profile.initial_altitude_m), float(profile.initial_mach)
     failure = initial_state_failure(model, h, m0)
-    rec, steps, wall_s = Recorder(), 0, 0.0
+    rec, steps, wall_s, start_note = Recorder(), 0, 0.0, {}
     if failure is None:
         t_limit = time_limit_s if time_limit_s is not None else time_limit_for(profile, guid.cycles, model)
         env = Envelope(model, max_altitude_error_m=max_altitude_error_m, time_limit_s=t_limit)
         rec = Recorder()
         fm = fast_model(model)
-        tau = float(np.clip(model.level_flight(h, m0).thrust_fraction, 0.0, 1.0))
+        tau, start_note = initial_thrust_fraction(model, h, m0)
         v = m0 * fm.a(h)
         energy = h + v * v / (2 * G0_M_PER_S2)
         guid.start(0.0, 0.0, energy, h)
@@ -144,7 +160,7 @@ def fly_pointmass(profile: Profile, aircraft: str | None = None, cycles: int | N
     result = build_flight_result(simulator="pointmass", aircraft=name, profile=profile, guidance=guid, model=model,
                                  history=rec.history(), failure=failure, burn_fuel=False, steps=steps, dt_s=dt_s,
                                  wall_s=wall_s, control_hz=1.0 / dt_s, record_hz=1.0 / dt_s,
-                                 notes={"burn_fuel_ignored": bool(burn_fuel)})
+                                 notes={"burn_fuel_ignored": bool(burn_fuel), **start_note})
     # the point mass burns the model's steady fuel flow: its own fuel is the derived one, and
     # with no engine dynamics its unlagged fuel is the same fuel
     hist = result.history

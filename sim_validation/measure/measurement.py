@@ -2,7 +2,7 @@
 
 The flight record it reads (`FlightResult`, `CHANNELS`) is `sim_validation.flight.flight_record`.
 
-`measure(result, energy_cost)` takes whole measured cycles (after the settling pass, cycle 0):
+`measure(result, energy_cost, planned)` takes whole measured cycles (after the settling pass, cycle 0):
 - headline `cost_sim_N_per_km` = (fuel + theta t) / range with the fuel the simulator's tanks
   lost: JSBSim's own tank drain on both aircraft (F4N: its J79s' lagged fuel flow; F4PM: its
   fuel system's thrust / Isp drain, no lag), the point mass: the model's steady fuel flow;
@@ -13,22 +13,16 @@ The flight record it reads (`FlightResult`, `CHANNELS`) is `sim_validation.fligh
 - `lag_share_pp` = 100 (headline - unlagged) / predicted: what the engine's fuel-flow lag
   alone moves the cost by, in percentage points of the prediction;
 - the energy-drift correction: `energy_change_m` = E(end) - E(start) of the measured cycles,
-  `energy_cost_N_per_m` = k = dc/dr of the plan's hull at r = 0 at the flown mean energy
-  (= -lambda_E, `energy_cost_N_per_m`), corrected cost (fuel + theta t - k dE) / range, and
-  `energy_correction_pp` = 100 (corrected - headline) / predicted;
+  `energy_cost_N_per_m` = k = dc/dr of the plan's hull at r = 0 at the profile's planned mean
+  energy `energy_cost_energy_m` (`planner.flight_brief`, computed once per plan, which also says
+  why k = dc/dr), corrected cost (fuel + theta t - k dE) / range, and `energy_correction_pp` =
+  100 (corrected - headline) / predicted; `mean_energy_m` is the flown mean energy beside it;
 - `gap_pct` (`gap_finite_pct`) = corrected headline against the zeroth-order (finite-transient)
   prediction; `gap_raw_pct` the uncorrected headline's gap;
 - `cost_model_check_N_per_km`: the identified model's steady fuel flow along the flown states (a
   check of the model against the flight, never the flight's cost);
 - tracking: RMS and max altitude error over the measured cycles, the max per guidance law, the
   energy at each switch and the energy drift per cycle.
-
-Why k = dc/dr: over a range R flown with a net energy change dE the mean energy rate is
-r = dE / R, and near r = 0 the cheapest cost per metre at that r is the hull,
-c(r) = c(0) + (dc/dr) r. The flight's cost at r = 0, what the plan predicts, is therefore
-c - (dc/dr) dE / R. planner.hodograph states the hull slope at r = 0 as -lambda_E, so
-k = -lambda_E (positive where thrusting costs more than coasting): a flight that gained energy
-(dE > 0) stored fuel and is credited k dE.
 
 The split of a JSBSim gap into its point-mass and 6-DOF/engine parts is `pipeline.add_splits`;
 the status of a measured flight is `status.flight_status`.
@@ -37,14 +31,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Callable
 
 import numpy as np
 
 from aircraft.fileio import strict_json
 from planner.cycle_energies import PlannedEnergies
-from planner.errors import PlanningError
-from planner.hodograph import chattering_points
+from planner.flight_brief import EnergyCost
 from planner.tolerances import switch_energy_tolerance_m
 from sim_validation.flight.flight_record import FlightResult
 from sim_validation.flight.guidance import SwitchEvent
@@ -52,29 +44,6 @@ from sim_validation.flight.guidance import SwitchEvent
 
 def _cum_at(history: dict[str, np.ndarray], key: str, t: float) -> float:
     return float(np.interp(t, history["time_s"], history[key]))
-
-
-def energy_cost_N_per_m(model, theta_N_per_s: float, energy_m: float) -> float:
-    """k = dc/dr (N per m of energy) of the lower convex hull of the hodograph at r = 0, at one
-    energy (m): the plan's marginal cost of energy, -lambda_E of `planner.hodograph` (module
-    docstring: why). NaN where the hull does not reach r = 0 there. 0.25-0.37 s a call here
-    (2026-12-20; half of it the steady state at that energy, which decides the convex case)."""
-    p = chattering_points(model, [float(energy_m)], theta_N_per_s)[0]
-    return -p.lambda_E if p.feasible else math.nan
-
-
-def energy_cost_at(model, theta_N_per_s: float, errors: list[str]) -> Callable[[float], float]:
-    """`energy_cost(E)` for `measure`: k at energy E (m), NaN where the planner cannot give one
-    (its named error appended to `errors`), so that the flight's status says `no-energy-cost`
-    with the reason instead of losing the measured flight."""
-    def energy_cost(energy_m: float) -> float:
-        try:
-            return energy_cost_N_per_m(model, theta_N_per_s, energy_m)
-        except PlanningError as e:
-            errors.append(f"{type(e).__name__}: {e}".splitlines()[0])
-            return math.nan
-
-    return energy_cost
 
 
 def cycle_starts(result: FlightResult) -> list[SwitchEvent]:
@@ -93,8 +62,7 @@ def measured_switches(result: FlightResult) -> tuple[SwitchEvent, SwitchEvent, i
 
 
 def flown_mean_energy_m(result: FlightResult) -> float:
-    """The range-weighted mean specific energy (m) over the measured cycles (NaN if none): where
-    the energy correction takes its k."""
+    """The range-weighted mean specific energy (m) over the measured cycles (NaN if none)."""
     w = measured_switches(result)
     if w is None:
         return math.nan
@@ -124,7 +92,8 @@ class Measurement:
     range_m: float
     mean_energy_m: float
     energy_change_m: float            # E at the last measured switch - E at the first
-    energy_cost_N_per_m: float        # k = dc/dr of the hull at r = 0 at mean_energy_m
+    energy_cost_N_per_m: float        # k = dc/dr of the hull at r = 0 at energy_cost_energy_m
+    energy_cost_energy_m: float       # the profile's planned mean energy, where k is taken
     cost_sim_N_per_km: float          # headline: (fuel + theta t) / range
     cost_sim_unlagged_N_per_km: float
     cost_sim_corrected_N_per_km: float
@@ -205,13 +174,13 @@ def cycle_energy_check(result: FlightResult, planned: PlannedEnergies, n: int) -
             "cycle_energy_error_m": worst, "cycle_energy_tolerance_m": switch_energy_tolerance_m(planned.span_m)}
 
 
-def measure(result: FlightResult, energy_cost: Callable[[float], float],
+def measure(result: FlightResult, energy_cost: EnergyCost,
             planned: PlannedEnergies | None = None) -> Measurement | None:
     """The flight's `Measurement` (units there); None when no measured cycle was completed.
 
-    `energy_cost(E)`: k (N per m of energy) at energy E (m), e.g.
-    `lambda E: energy_cost_N_per_m(model, theta, E)`; called once, at the flown mean energy.
-    `planned`: the profile's planned cycle energies, which the flown cycle is checked against.
+    `energy_cost`: k (N per m of energy) at the profile's planned mean energy
+    (`planner.flight_brief.profile_energy_costs`). `planned`: the profile's planned cycle
+    energies, which the flown cycle is checked against.
     """
     w = measured_switches(result)
     if w is None:
@@ -225,7 +194,7 @@ def measure(result: FlightResult, energy_cost: Callable[[float], float],
     th = result.theta_N_per_s
     e_mean = flown_mean_energy_m(result)
     d_e = b.energy_m - a.energy_m
-    k = float(energy_cost(e_mean))
+    k = energy_cost.energy_cost_N_per_m
     c = (fuel + th * time_s) / range_m
     cu = (unlagged + th * time_s) / range_m
     cc = (fuel + th * time_s - k * d_e) / range_m
@@ -242,6 +211,7 @@ def measure(result: FlightResult, energy_cost: Callable[[float], float],
     return Measurement(
         cycles=n, fuel_N=fuel, unlagged_fuel_N=unlagged, model_check_fuel_N=check, time_s=time_s,
         range_m=range_m, mean_energy_m=e_mean, energy_change_m=d_e, energy_cost_N_per_m=k,
+        energy_cost_energy_m=energy_cost.energy_m,
         cost_sim_N_per_km=1e3 * c, cost_sim_unlagged_N_per_km=1e3 * cu, cost_sim_corrected_N_per_km=1e3 * cc,
         cost_model_check_N_per_km=1e3 * cm,
         cost_pred_N_per_km=1e3 * jp, cost_pred_finite_N_per_km=None if jf is None else 1e3 * jf,

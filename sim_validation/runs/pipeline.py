@@ -9,29 +9,31 @@ from __future__ import annotations
 
 import shutil
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from aircraft.fileio import strict_json, write_atomic
+from aircraft.model import AircraftModel
 from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
 from planner.cycle_energies import hold_energy_m, planned_energies
-from planner.flyable import QUICK_STEADY_RANGE_M
+from planner.flight_brief import EnergyCost, profile_energy_costs
+from planner.flyable import QUICK_STEADY_RANGE_M, FlyableProfile, refusal
 from planner.hodograph import hodographs
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan
 from planner.plan_cycles import reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
 from planner.plots.plan_figures import plan_figures
 from planner.profile import Profile, ProfileError
-from planner.profile_check import check_against
 from planner.steady_profile import DEFAULT_RANGE_M
 from planner.theta import plan_tag, plan_title, theta_tag
 from sim_validation.flight.conditions import FlightConditions, conditioned_model
 from sim_validation.flight.envelope import planned_flight_time_s
 from sim_validation.flight.simulators import SIMULATORS
-from sim_validation.measure.measurement import energy_cost_at, measure, measured_switches
+from sim_validation.measure.measurement import measure, measured_switches
 from sim_validation.measure.status import flight_status
 from sim_validation.report.method_table import segment_breakdown
 from sim_validation.report.recording import HodographCurves, PlanCurves, write_flight_recording
@@ -69,7 +71,8 @@ class PlanJob:
 
 @dataclass
 class PlannedProfile:
-    """A profile to fly, as plain data for the worker processes."""
+    """A profile to fly, as plain data for the worker processes, with what the planner computed
+    for its flights once per plan (`planned_profiles`): the check's outcome and k."""
 
     aircraft: str
     method: str          # steady | relaxation | averaging
@@ -77,11 +80,29 @@ class PlannedProfile:
     theta_N_per_s: float
     profile: dict        # Profile.to_dict()
     cycles: int
-    # `check_against` done by the planner on this aircraft's model (`FlyableProfile.refusal`):
-    # `refusal` is then its outcome, and the flights do not check again; a profile from anywhere
-    # else (a saved file) is checked before it flies
-    checked: bool = False
-    refusal: str | None = None
+    # `check_against` on this aircraft's model: None where the profile passes, else its one line
+    # (the flights are refused with it)
+    refusal: str | None
+    energy_cost: EnergyCost | None   # k at the planned mean energy; None for a refused profile
+
+
+def planned_profiles(model: AircraftModel, theta_N_per_s: float,
+                     flights: Sequence[FlyableProfile]) -> list[PlannedProfile]:
+    """The flyable profiles of one plan (each checked against `model`: `FlyableProfile.refusal`)
+    with k at each one's planned mean energy, all in one hodograph computation."""
+    flown = [f for f in flights if f.refusal is None]
+    k = dict(zip((id(f) for f in flown), profile_energy_costs(model, theta_N_per_s, [f.profile for f in flown]),
+                 strict=True))
+    return [PlannedProfile(aircraft=model.name, method=f.method, label=f.label, theta_N_per_s=theta_N_per_s,
+                           profile=f.profile.to_dict(), cycles=f.cycles, refusal=f.refusal,
+                           energy_cost=k.get(id(f))) for f in flights]
+
+
+def saved_planned_profile(model: AircraftModel, method: str, label: str, theta_N_per_s: float, profile: Profile,
+                          cycles: int) -> PlannedProfile:
+    """A profile from a file as a `PlannedProfile`: checked against `model` here, before it flies."""
+    return planned_profiles(model, theta_N_per_s,
+                            [FlyableProfile(method, label, profile, cycles, refusal=refusal(profile, model))])[0]
 
 
 @dataclass
@@ -116,8 +137,7 @@ def plan_one(job: PlanJob) -> PlanOutcome:
         averaging_progress=sf and sf.counter("averaging wavelengths"), stage=sf and sf.stage)
     if sf:
         sf.stage("figures and recordings' series")
-    profiles = [PlannedProfile(job.aircraft, f.method, f.label, job.theta_N_per_s, f.profile.to_dict(), f.cycles,
-                               checked=True, refusal=f.refusal) for f in flights]
+    profiles = planned_profiles(model, job.theta_N_per_s, flights)
     skipped = [{"method": n.method, "label": n.label, "reason": n.reason} for n in not_flown]
     fig_dir = Path(job.out_dir) / "figures" / plan_tag(job.aircraft, job.theta_N_per_s)
     figures = []
@@ -239,22 +259,18 @@ class FlightJob:
 def fly_one(job: FlightJob) -> dict:
     """Fly, measure and record one profile; the row of the report (no big arrays).
 
-    The energy correction's k is computed here from the hull at the flown mean energy, with the
-    plan's model and theta (`measurement.energy_cost_N_per_m`, one energy, ~0.3 s): the same k the
-    plan's chattering curve holds at its sampled energies, but at the energy actually flown rather
-    than interpolated between plan energies, and the same code `simulate` uses for a profile file.
-    A profile the planner checked (`PlannedProfile.checked`) is not checked again.
+    The flight is handed what the planner computed once per plan (`planned_profiles`): whether
+    the profile passed its check, and the energy correction's k at its planned mean energy. It
+    loads the model once and computes no hodograph.
     """
     pp = job.planned
     row = {"aircraft": pp.aircraft, "method": pp.method, "label": pp.label, "theta_N_per_s": pp.theta_N_per_s,
            "theta_kg_per_s": pp.theta_N_per_s / G0_M_PER_S2, "sim": job.sim, "rrd": None}
     try:
+        if pp.refusal is not None:
+            raise ProfileError(pp.refusal)
         prof = Profile.from_dict(pp.profile)
         model = load_model(prof.aircraft)
-        if not pp.checked:
-            check_against(prof, model)   # the same refusal `simulate` applies, before anything flies
-        elif pp.refusal is not None:
-            raise ProfileError(pp.refusal)
         name = Path(job.rrd_path).name.replace(f"_{job.sim}.rrd", ".json")
         ppath = Path(job.profile_path) if job.profile_path else Path(job.rrd_path).parent.parent / "profiles" / name
         if job.sim == "jsbsim" and not job.profile_path:  # one file per profile, flown by both simulators
@@ -269,12 +285,11 @@ def fly_one(job: FlightJob) -> dict:
         else:
             from sim_validation.flight.pointmass_runner import fly_pointmass
             res = fly_pointmass(prof, cycles=pp.cycles, model=model, conditions=job.conditions)
-        k_errors: list[str] = []
         # the plan's energies in the atmosphere flown: a hold at (h, M) under an ISA offset is another energy
         flown_in = conditioned_model(model, job.conditions)
-        m = measure(res, energy_cost_at(model, prof.theta_N_per_s, k_errors), planned_energies(prof, flown_in))
-        if k_errors:
-            row["energy_cost_error"] = k_errors[0]
+        m = measure(res, pp.energy_cost, planned_energies(prof, flown_in))
+        if pp.energy_cost.error:
+            row["energy_cost_error"] = pp.energy_cost.error
         row.update(status=res.status, failure_kind=res.failure_kind, failure_reason=res.failure_reason,
                    steps_per_s=res.steps_per_s,
                    cycles=res.cycles, cycles_completed=res.cycles_completed, flight_time_s=res.time_s)

@@ -37,12 +37,14 @@ import numpy as np
 
 from aircraft.fileio import strict_json, write_json_atomic
 from aircraft.registry import facts
+from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
+from planner.flight_brief import EnergyCost
 from planner.plan import METHODS
 from planner.profile import Profile
 from sim_validation.flight.conditions import FlightConditions
 
-from .pipeline import WAIT_TIMEOUT_S, FlightJob, PlanJob, PlannedProfile, fly_one, plan_one
+from .pipeline import WAIT_TIMEOUT_S, FlightJob, PlanJob, PlannedProfile, fly_one, plan_one, saved_planned_profile
 
 RESULTS_NAME = "results.jsonl"
 # The fields of a row the sweeps' summaries and figures read (sweep_mc, sweep_theta): the report
@@ -328,7 +330,8 @@ def plan_task(job: SweepPlanJob) -> list[dict]:
         prof = Profile.from_dict(pp.profile)
         path = Path(job.out_dir) / "profiles" / f"{safe_name(row['task_id'])}.json"
         prof.save(path)
-        row.update(status="planned", label=pp.label, cycles=pp.cycles, profile=str(path),
+        row.update(status="planned", label=pp.label, cycles=pp.cycles, profile=str(path), refusal=pp.refusal,
+                   energy_cost=pp.energy_cost.to_json() if pp.energy_cost else None,
                    cost_pred_N_per_km=prof.predicted_cost_N_per_m * 1e3, **predicted_per_km(prof))
         if method == "relaxation":   # the paper's prediction of the same cycle beside the flown one's
             row["cost_zeroth_order_N_per_km"] = ((outcome.plan.get("relaxation") or {}).get("best") or {}).get(
@@ -338,10 +341,17 @@ def plan_task(job: SweepPlanJob) -> list[dict]:
 
 
 def planned_from_row(row: dict) -> PlannedProfile:
-    """The PlannedProfile of a plan row whose profile was saved (resume: no re-planning)."""
+    """The PlannedProfile of a plan row whose profile was saved (resume: no re-planning), with the
+    check's outcome and k its plan task computed; a row without them (written by a version that
+    did not store them) has its profile checked and its k computed here."""
     prof = Profile.load(row["profile"])
-    return PlannedProfile(row["aircraft"], row["method"], row["label"], row["theta_N_per_s"], prof.to_dict(),
-                          int(row["cycles"]))
+    if "refusal" not in row:
+        return saved_planned_profile(load_model(row["aircraft"]), row["method"], row["label"], row["theta_N_per_s"],
+                                     prof, int(row["cycles"]))
+    k = row.get("energy_cost")
+    return PlannedProfile(aircraft=row["aircraft"], method=row["method"], label=row["label"],
+                          theta_N_per_s=row["theta_N_per_s"], profile=prof.to_dict(), cycles=int(row["cycles"]),
+                          refusal=row["refusal"], energy_cost=EnergyCost.from_json(k) if k else None)
 
 
 # -- flight tasks -------------------------------------------------------------------------------
