@@ -27,6 +27,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import sim_validation.flight.jsbsim_runner as runner  # noqa: E402
+from aircraft.registry import facts  # noqa: E402
 from aircraft.session import Session  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.steady_profile import steady_profile  # noqa: E402
@@ -42,7 +43,7 @@ def bare_rate(name: str, h: float, mach: float, steps: int, with_loops: bool = F
     """JSBSim steps/s of bare fdm.run() from a trim at (h in m, Mach): the aircraft as JSBSim loads
     it, or (`with_loops`) loaded with the flight's loop system, engaged at level flight."""
     model = load_model(name)
-    s = loop_session(name, model.weight_N) if with_loops else Session(name)
+    s = loop_session(name, model.weight_N, facts(name).pitch_gains) if with_loops else Session(name)
     lf = model.level_flight(h, mach)
     s.set_ic(h, mach, alpha_rad=float(lf.alpha_rad), lever=float(lf.lever))
     s.trim()

@@ -185,16 +185,43 @@ def test_models_satisfy_the_protocols(model):
                                   rel=1e-5)
 
 
-def test_pointmass_runner_flies_this_ode(model):
-    """The runner integrates in time on the fast grids; divided by dR/dt = V cos(gamma) its rates
-    are the dynamics' rates over range (dh/dR, dgamma/dR, dE/dR), to the grids' ~1e-5 accuracy."""
-    from sim_validation.flight.fast_model import fast_model
-    from sim_validation.flight.pointmass_runner import _PointMass
+class _FastForces:
+    """The runner's fast model seen through `planner.dynamics.PointMass`: the same forces, and the
+    smooth model's fuel flow (which the rates do not read)."""
 
-    pm_t = _PointMass(fast_model(model))
+    def __init__(self, fm, model) -> None:
+        self.fm, self.model = fm, model
+        self.weight_N, self.wing_area_m2 = fm.weight_N, fm.wing_area_m2
+
+    def sound_speed_m_s(self, h):
+        return self.fm.sound_speed_m_s(float(h))
+
+    def apparent_weight_N(self, h, v):
+        return self.fm.apparent_weight_N(float(h), float(v))
+
+    def forces(self, h, mach, tau, n):
+        return self.fm.forces(float(h), float(mach), float(tau), float(n))[:4]
+
+    def fuel_flow_N_per_s(self, h, mach, tau):
+        return self.model.fuel_flow_N_per_s(h, mach, tau)
+
+
+def test_pointmass_runner_flies_this_ode(model):
+    """The runner integrates in time; divided by dR/dt = V cos(gamma) its rates are the dynamics'
+    rates over range (dh/dR, dgamma/dR, dE/dR) on the same forces to 1e-8 (rounding: the two
+    write the same ODE in time and in range), and on the smooth model to the grids' ~1e-5."""
+    from sim_validation.flight.fast_model import fast_model
+    from sim_validation.flight.pointmass_runner import PointMassODE
+
+    fm = fast_model(model)
+    pm_t, same_forces = PointMassODE(fm), _FastForces(fm, model)
     for e, h, gamma, n, tau in zip(*_envelope_points(model, n=40, seed=9), strict=True):
         (dR_dt, dh_dt, dg_dt, dE_dt), *_ = pm_t.rates(float(h), float(gamma), float(e), float(n), float(tau))
-        pm = PointMass(model, h, float(np.sqrt(2 * G0_M_PER_S2 * (e - h))), gamma, n, tau)
-        assert dh_dt / dR_dt == pytest.approx(float(pm.altitude_rate), rel=1e-12)
-        assert dg_dt / dR_dt == pytest.approx(float(pm.gamma_rate_rad_per_m), rel=2e-4, abs=1e-10)
-        assert dE_dt / dR_dt == pytest.approx(float(pm.energy_rate_m_per_m), rel=2e-3, abs=2e-6)
+        v = float(np.sqrt(2 * G0_M_PER_S2 * (e - h)))
+        exact = PointMass(same_forces, float(h), v, float(gamma), float(n), float(tau))
+        assert dh_dt / dR_dt == pytest.approx(float(exact.altitude_rate), rel=1e-12)
+        assert dg_dt / dR_dt == pytest.approx(float(exact.gamma_rate_rad_per_m), rel=1e-8, abs=1e-14)
+        assert dE_dt / dR_dt == pytest.approx(float(exact.energy_rate_m_per_m), rel=1e-8, abs=1e-14)
+        smooth = PointMass(model, h, v, gamma, n, tau)
+        assert dg_dt / dR_dt == pytest.approx(float(smooth.gamma_rate_rad_per_m), rel=2e-4, abs=1e-10)
+        assert dE_dt / dR_dt == pytest.approx(float(smooth.energy_rate_m_per_m), rel=2e-3, abs=2e-6)

@@ -51,7 +51,7 @@ class ReferencePitchLoop:
 def _trimmed(name: str) -> Session:
     model = load_model(name)
     h, m = POINTS[name]
-    sess = loop_session(name, model.weight_N)
+    sess = loop_session(name, model.weight_N, facts(name).pitch_gains)
     lf = model.level_flight(h, m)
     sess.set_ic(h, m, alpha_rad=float(lf.alpha_rad), lever=float(lf.lever))
     sess.trim()
@@ -195,7 +195,7 @@ def test_conditions_apply_with_the_loop_system(name):
     """Weight, ISA offset and wind reach JSBSim in a session that also carries the loop system."""
     model = load_model(name)
     cond = FlightConditions(weight_factor=1.06, isa_offset_K=12.0, tailwind_m_s=-25.0)
-    sess = loop_session(name, model.weight_N, cond)
+    sess = loop_session(name, model.weight_N, facts(name).pitch_gains, cond)
     plain = Session(name)
     h, m = POINTS[name]
     for s in (sess, plain):

@@ -1,7 +1,7 @@
 """The aircraft model's forces on fine regular grids, read by scalar pure Python.
 
 The point-mass runner calls the forces thousands of times per simulated minute with scalars;
-the smooth CasADi-backed tables cost ~50 us a call there, these grids ~2 us. The tables are
+a scalar call of the smooth CasADi-backed tables costs tens of times these grids'. The tables are
 sampled once per aircraft (10 m in altitude for the atmosphere, 50 m x 0.0025 Mach for thrust,
 0.0025 Mach x 0.0025 CL for the polar): relative error ~1e-5 against the splines.
 """
@@ -63,7 +63,7 @@ class ApparentWeight:
     """`AircraftModel.apparent_weight_N` on the atmosphere's grid, scalar pure Python: N from
     altitude (m) and airspeed (m/s). Gravity and Earth's radius at altitude are smooth to 1e-12
     between 10 m samples (1.9e-12 relative on 2000 random points); the JSBSim runner's weight
-    ratio reads it (a scalar call of the tables costs 50-70 us, this 5 us)."""
+    ratio reads it (a tenth of a scalar call of the tables)."""
 
     def __init__(self, model) -> None:
         h0, h1 = model.table_altitude_range_m
@@ -132,25 +132,7 @@ class FastModel:
         `_bilinear` inline, the thrust-lift fixed point of `aircraft.model.thrust_lift_fixed_point`
         unrolled over its THRUST_LIFT_PASSES): the same arithmetic in the same order as the grids'
         own interpolations, so the same numbers, at half the calls."""
-        atm = self.a
-        f = (h - atm.x0) / atm.dx
-        i = int(f)
-        if i < 0:
-            i, t = 0, 0.0
-        elif i >= atm.n - 1:
-            i, t = atm.n - 2, 1.0
-        else:
-            t = f - i
-        av = atm.v
-        a = av[i] + (av[i + 1] - av[i]) * t
-        if speed_m_s is not None:
-            mach = speed_m_s / a
-        v = mach * a
-        rv, gv, radv = self.rho.v, self.g.v, self.r.v
-        qs = 0.5 * (rv[i] + (rv[i + 1] - rv[i]) * t) * v * v * self.S
-        g = gv[i] + (gv[i + 1] - gv[i]) * t
-        radius = radv[i] + (radv[i + 1] - radv[i]) * t
-        w_app = self.weight_N * (g - v * v / radius) / G0_M_PER_S2
+        mach, qs, w_app = self._air(h, mach, speed_m_s)
         eng = self.ti
         f = (h - eng.x0) / eng.dx
         i = int(f)
@@ -205,6 +187,29 @@ class FastModel:
         lo = d0[j] + (d0[j + 1] - d0[j]) * ty
         drag = qs * (lo + (d1[j] + (d1[j + 1] - d1[j]) * ty - lo) * tx)
         return mach, thrust, drag, thrust * math.cos(alpha) - drag, alpha, w_app
+
+    def _air(self, h: float, mach: float, speed_m_s: float | None) -> tuple[float, float, float]:
+        """(Mach, q S in N, apparent weight in N) at altitude h (m) and Mach, or at `speed_m_s`
+        (Mach = V / a(h) then): `state_forces`' atmosphere, its grid reads written out."""
+        atm = self.a
+        f = (h - atm.x0) / atm.dx
+        i = int(f)
+        if i < 0:
+            i, t = 0, 0.0
+        elif i >= atm.n - 1:
+            i, t = atm.n - 2, 1.0
+        else:
+            t = f - i
+        av = atm.v
+        a = av[i] + (av[i + 1] - av[i]) * t
+        if speed_m_s is not None:
+            mach = speed_m_s / a
+        v = mach * a
+        rv, gv, radv = self.rho.v, self.g.v, self.r.v
+        qs = 0.5 * (rv[i] + (rv[i + 1] - rv[i]) * t) * v * v * self.S
+        g = gv[i] + (gv[i + 1] - gv[i]) * t
+        radius = radv[i] + (radv[i + 1] - radv[i]) * t
+        return mach, qs, self.weight_N * (g - v * v / radius) / G0_M_PER_S2
 
 
 def _bilinear(v, i, tx, j, ty):

@@ -10,7 +10,7 @@ Commands (attributes of `Guidance`, updated by `update`):
 - `gamma_ff_rad`: the flight-path angle the command moves with (feed-forward);
 - `thrust_fraction_cmd`: the fixed thrust fraction, or NaN when `mach_cmd` is to be held
   (autothrottle);
-- `mach_cmd`: the Mach to hold (NaN unless the segment is a "hold");
+- `mach_cmd`: the Mach to hold by autothrottle, None unless the segment is a "hold";
 - `load_factor_ff`: a track segment's planned load factor (NaN if the profile has none);
 - `gamma_rate_ff_rad_s`: a track segment's planned d(gamma)/dt = (d gamma / dR) V (0 otherwise).
 
@@ -121,7 +121,7 @@ class Guidance:
         self.altitude_cmd_m = NAN
         self.gamma_ff_rad = 0.0
         self.thrust_fraction_cmd = NAN
-        self.mach_cmd = NAN
+        self.mach_cmd: float | None = None
         self.load_factor_ff = NAN
         self.gamma_rate_ff_rad_s = 0.0
         self._planned_dE_dR = 0.0   # command law: planned energy change per metre of range (m/m)
@@ -149,7 +149,7 @@ class Guidance:
         else:
             self._range_end_m = s.end.range_m if s.end.type == "range" else None
         self._end_energy_m, self._end_rising = s.end.energy_m, s.end.direction > 0
-        self.mach_cmd = NAN
+        self.mach_cmd = None
         self.load_factor_ff = NAN
         self.gamma_rate_ff_rad_s = 0.0
         if s.law == "hold":

@@ -71,7 +71,7 @@ N_SLEW_PER_S = 1.0            # load-factor command slew limit (g/s), applied by
 # (0.65 rad/s) and the autothrottle's 0.12 rad/s, both far below 5 Hz; the n loop runs in JSBSim
 DEFAULT_CONTROL_EVERY = 24
 # history rows (a whole number of JSBSim steps apart): at the control rate, so that a row never
-# wakes Python on its own (a wake costs ~5 us of Python, more than a bare JSBSim step of F4PM);
+# wakes Python on its own (a wake's Python costs more than a bare JSBSim step of F4PM);
 # 5 Hz still samples the pitch loop's few rad/s ten times a period
 DEFAULT_RECORD_HZ = 1.0 / (DEFAULT_CONTROL_EVERY * DT_S)
 MIN_PATH_GAIN_SCALE = 0.4     # the path loops slow with sqrt(qbar / q_ref), to this share at most
@@ -116,12 +116,12 @@ def _bind(sess: Session) -> _Nodes:
         lever=nd("fcs/throttle-cmd-norm[0]").get_double_value())
 
 
-def loop_session(name: str, nominal_weight_N: float, conditions: FlightConditions | None = None,
-                 pitch_gains: PitchGains | None = None) -> Session:
+def loop_session(name: str, nominal_weight_N: float, pitch_gains: PitchGains,
+                 conditions: FlightConditions | None = None) -> Session:
     """A JSBSim session of aircraft `name` under `conditions`, loaded with the loop system
-    (`loop_system`) built from `pitch_gains` (the registry's by default): one flight's session."""
-    xml = ls.loop_system_xml(pitch_gains or facts(name).pitch_gains, UnlaggedFuelLaw.of(AircraftFiles.find(name)),
-                             N_SLEW_PER_S)
+    (`loop_system`) built from `pitch_gains` (the registry's: `facts(name).pitch_gains`): one
+    flight's session."""
+    xml = ls.loop_system_xml(pitch_gains, UnlaggedFuelLaw.of(AircraftFiles.find(name)), N_SLEW_PER_S)
     return conditioned_session(name, nominal_weight_N, conditions, systems=(xml,))
 
 
@@ -179,7 +179,7 @@ def fly_jsbsim(profile: Profile, model: AircraftModel, *, cycles: int | None = N
     nominal, model = model, conditioned_model(model, conditions)
     guid = Guidance(profile, cycles)
     pg = pitch_gains or registered.pitch_gains
-    sess = session or loop_session(name, nominal.weight_N, conditions, pg)
+    sess = session or loop_session(name, nominal.weight_N, pg, conditions)
     dt = sess.dt_s
     control_every = max(1, int(control_every))
     dt_u = control_every * dt
@@ -238,10 +238,11 @@ def _row(t: float, rng: float, h: float, energy: float, mach: float, v: float, g
     """One history row in `flight_record.CHANNELS` order (SI units): the state the wake read, and
     the channels only a row needs read now (thrust, tank drain, n, the loop system's commands),
     and the unlagged fuel flow and integral (lb/s, lb) of the wake."""
-    g_nz, g_ns, g_elev = row_get
+    nz, load_factor_cmd, elevator_cmd = row_get   # _ROW's order
     return (t, rng, h, energy, mach, v, gam, alpha, _sum_of(thrust_lbf) * LBF_TO_N, lever,
             _sum_of(drain_pps) * PPS_TO_N_PER_S, unl_pps * PPS_TO_N_PER_S, guid.altitude_cmd_m, gamma_cmd, tau,
-            guid.mach_cmd, g_ns(), g_nz() * wr, g_elev(), guid.segment, guid.cycle, fuel_N, unl_lbs * LBF_TO_N)
+            math.nan if guid.mach_cmd is None else guid.mach_cmd, load_factor_cmd(), nz() * wr, elevator_cmd(),
+            guid.segment, guid.cycle, fuel_N, unl_lbs * LBF_TO_N)
 
 
 def _weight_ratio(w_app: ApparentWeight, h: float, v: float) -> float:
@@ -253,162 +254,251 @@ def _fly(sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec
          burn_fuel: bool, control_every: int, rec_steps: int) -> tuple[Failure | None, int, float]:
     """The Python loop: (failure or None, JSBSim steps, wall time of the loop in s).
 
-    Between wakes JSBSim runs alone (the fast loops are its own system). Per wake the loop reads
-    only the properties the guidance, the path loops, the autothrottle, the envelope and the
-    fuel count need, each once, into fast locals (no closure: a nested function would turn the
-    loop's variables into cells); a history row reads what it adds (`_row`). Everything the loop
-    touches is bound to a local first.
+    Between wakes JSBSim runs alone (the fast loops are its own system); each wake is the named
+    steps of `_Wake`, in order: read the state, count the fuel, check the envelope, follow the
+    guidance (segment switches), check the tracking, then at their rates the control update and
+    the history row, the time limit, and when to wake next.
     """
-    g = nodes.get
-    g_h, g_vt, g_mach = g["position/h-sl-ft"], g["velocities/vt-fps"], g["velocities/mach"]
-    g_gam, g_alpha = g["flight-path/gamma-rad"], g["aero/alpha-rad"]
-    g_qbar, g_vg = g["aero/qbar-psf"], g["velocities/vg-fps"]
-    row_get = tuple(g[k] for k in _ROW)
-    g_unl_pps, g_unl_lbs = g[ls.UNLAGGED_FLOW_PPS], g[ls.UNLAGGED_LBS]
-    unlagged_lbs = ls.unlagged_lbs
-    g_thr, tanks = nodes.thrust_lbf, nodes.tanks
-    g_drain = nodes.fuel_flow_pps + [lambda f=f: -f() for f in nodes.external_flow_pps]   # what the tanks lose, lb/s
-    full_total = sum(full for full, _, _ in tanks)
-    s_ncmd, s_wr, s_thr = nodes.n_cmd, nodes.weight_ratio, nodes.throttles
+    wake = _Wake(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_steps)
     run = sess.fdm.run
-    dt = sess.dt_s
-    path, at, lever_of, w_app = loops.path, loops.throttle, loops.lever, loops.w_app
-    load_factor, at_update, guid_update, to_end = path.load_factor, at.update, guid.update, guid.time_to_end_s
-    add_row = rec.add
-    q_ref = loops.path_q_ref_Pa
-    mach_l, clt_l = env.mach_grid, env.cl_top
-    n_av_k = N_AVAILABLE_CL_SHARE * model.wing_area_m2 / model.weight_N
-    h_floor, h_top, m_lo, m_hi = env.min_altitude_m, env.max_altitude_m, env.mach_min, env.mach_max
-    a_lo_safe, a_hi_safe = env.alpha_lo_safe_rad, env.alpha_hi_safe_rad
-    max_err = env.max_altitude_error_m
-    max_steps = env.max_steps(dt)
-    lbf_n, ft_m, two_g0 = LBF_TO_N, FT_TO_M, 2 * G0_M_PER_S2
-    wr_steps = rec_steps * max(1, round(WEIGHT_RATIO_EVERY_S / (rec_steps * dt)))
-
-    h = g_h() * ft_m
-    v = g_vt() * ft_m
-    energy = h + v * v / two_g0
-    wr = _weight_ratio(w_app, h, v)
-    rng = 0.0
-    vg_prev = g_vg() * ft_m
-    fuel = 0.0
-    steps = 0
-    n_run = min(control_every, rec_steps)
-    next_ctrl = control_every
-    last_ctrl = 0            # the step of the last control update (the autothrottle's interval)
-    next_row = rec_steps
-    next_wr = wr_steps
-    lever_cmd = nodes.lever
-    tau = loops.tau0
-    tau_of_lever = None      # the tau lever_cmd was computed for (a fixed tau is mapped once)
-    guid.start(0.0, 0.0, energy, h)
-    switches = guid.switches   # start() makes the list; the guidance appends to it
-    switches[0].fuel_N, switches[0].unlagged_fuel_N = 0.0, 0.0
-    nsw = 1
-    gam = 0.0
-    mach = g_mach()
-    alpha = g_alpha()
-
+    n_run = wake.first_run()
     failure = None
     wall0 = time.perf_counter()
     while True:
         for _ in range(n_run):
             run()
-        steps += n_run
-        dt_w = n_run * dt
-        t = steps * dt
-        h = g_h() * ft_m
-        v = g_vt() * ft_m
-        vg = g_vg() * ft_m
-        rng += 0.5 * (vg + vg_prev) * dt_w
-        vg_prev = vg
-        e_prev = energy
-        energy = h + v * v / two_g0
-        unl_pps = g_unl_pps()
-        unl_lbs = unlagged_lbs(g_unl_lbs(), unl_pps, steps, dt)
-        # fuel: JSBSim's own, from the tanks (then topped up unless burning)
-        if burn_fuel:
-            left = 0.0
-            for _, get, _ in tanks:
-                left += get()
-            fuel = (full_total - left) * lbf_n
-            if left < FUEL_RESERVE_SHARE * full_total:
-                failure = out_of_fuel(t)
-                break
-        else:
-            used = 0.0
-            for full, get, put in tanks:
-                used += full - get()
-                put(full)
-            fuel += used * lbf_n
-        mach = g_mach()
-        alpha = g_alpha()
-        # one chained test for the common case; NaN fails it (JSBSim's Mach is NaN with V)
-        if not (h_floor <= h <= h_top and m_lo <= mach <= m_hi and a_lo_safe < alpha < a_hi_safe):
-            failure = env.state_failure(t, rng, h, energy, mach, alpha)
-            if failure is not None:
-                break
-        if guid_update(t, rng, h, energy, v):
-            sw = switches[-1]
-            sw.fuel_N, sw.unlagged_fuel_N = fuel, unl_lbs * lbf_n
-            sw.row = add_row(_row(t, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid,
-                                  path.gamma_cmd_rad, fuel, unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
+        wake.read_state(n_run)
+        failure = wake.count_fuel() or wake.check_envelope()
+        if failure is not None or wake.follow_guidance():
             break
-        if len(switches) > nsw:
-            unl = unl_lbs * lbf_n
-            for sw in switches[nsw:]:
-                sw.fuel_N, sw.unlagged_fuel_N = fuel, unl
-            nsw = len(switches)
-            wr = _weight_ratio(w_app, h, v)
-            s_wr(wr)
-            if guid.mach_cmd == guid.mach_cmd:
-                at.reset(tau)
-            switches[-1].row = add_row(_row(t, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid,
-                                            path.gamma_cmd_rad, fuel, unl_pps, unl_lbs, wr, g_thr, g_drain,
-                                            row_get))
-        h_cmd = guid.altitude_cmd_m
-        if abs(h - h_cmd) > max_err:
-            failure = env.altitude_error_failure(t, h, h_cmd, guid.segment, guid.cycle)
+        failure = wake.check_tracking()
+        if failure is not None:
             break
-        gam = g_gam()
-        if steps >= next_ctrl:
-            # a row-only wake (rows run at twice the control rate) leaves the commands alone
-            next_ctrl = steps + control_every
-            qbar = g_qbar() * PSF_TO_PA
-            n_av = n_av_k * interp(mach, mach_l, clt_l) * qbar
-            # the airframe's pitch response slows with sqrt(qbar): below q_ref the path loops slow
-            # with it, or they outrun the inner loop (a growing 5 s oscillation at 13 km on F4PM)
-            gs = (qbar / q_ref) ** 0.5 if qbar < q_ref else 1.0
-            s_ncmd(load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, h, gam, v,
-                               n_av, gs if gs > MIN_PATH_GAIN_SCALE else MIN_PATH_GAIN_SCALE))
-            mc = guid.mach_cmd
-            tau = at_update(mc, mach, (steps - last_ctrl) * dt) if mc == mc else guid.thrust_fraction_cmd
-            last_ctrl = steps
-            if tau != tau_of_lever:
-                tau_of_lever = tau
-                lv = lever_of(tau)
-                if lv != lever_cmd:
-                    lever_cmd = lv
-                    for s in s_thr:
-                        s(lv)
-        if steps >= next_row:
-            next_row += rec_steps
-            add_row(_row(t, rng, h, energy, mach, v, gam, alpha, lever_cmd, tau, guid, path.gamma_cmd_rad, fuel,
-                         unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
-            if steps >= next_wr:
-                next_wr += wr_steps
-                wr = _weight_ratio(w_app, h, v)
-                s_wr(wr)
-        if steps >= max_steps:
-            failure = env.time_limit_failure(steps, dt, guid.segment, guid.cycle)
+        if wake.steps >= wake.next_control_step:
+            wake.control()
+        if wake.steps >= wake.next_row_step:
+            wake.record()
+        failure = wake.check_time_limit()
+        if failure is not None:
             break
-        # wake for the next control update or row, or early where the segment's end falls before
-        n_run = min(next_ctrl, next_row) - steps
-        t_end = to_end(rng, energy, vg, (energy - e_prev) / dt_w)
-        if t_end < n_run * dt:
-            n_run = max(1, math.ceil(t_end / dt))
+        n_run = wake.steps_to_next_wake()
     wall = time.perf_counter() - wall0
     if failure is not None:
-        add_row(_row(steps * dt, rng, h, energy, mach, v, g_gam(), alpha, lever_cmd, tau, guid, path.gamma_cmd_rad,
-                     fuel, unl_pps, unl_lbs, wr, g_thr, g_drain, row_get))
-    return failure, steps, wall
+        wake.add_row()
+    return failure, wake.steps, wall
+
+
+class _Wake:
+    """One JSBSim flight's Python side: the state a wake reads, and the steps it takes.
+
+    A wake is a few attribute reads and method calls on top of JSBSim's steps between wakes
+    (`benchmarks/flight_loop.py` holds the loop at >= 90 % of bare `fdm.run()`): every property
+    getter and setter is bound once here, the state is plain floats in slots, and each step
+    reads only what it needs. Units: SI inside (m, m/s, s, N), JSBSim's at its nodes (ft, fps,
+    lbf, lb/s, psf), converted where read.
+    """
+
+    __slots__ = (
+        "guid", "env", "rec", "path", "throttle", "lever_of", "w_app", "burn_fuel", "dt_s", "control_every",
+        "rec_steps", "weight_ratio_steps", "max_steps", "path_q_ref_Pa", "n_available_per_Pa",
+        "mach_grid", "cl_top", "limits", "tanks", "full_tanks_lbs", "switches",
+        "get_altitude_ft", "get_true_airspeed_fps", "get_ground_speed_fps", "get_mach", "get_gamma_rad",
+        "get_alpha_rad", "get_qbar_psf", "get_unlagged_flow_pps", "get_unlagged_lbs", "row_getters",
+        "thrust_getters", "drain_getters", "set_load_factor_cmd", "set_weight_ratio", "throttle_setters",
+        "steps", "time_s", "range_m", "altitude_m", "speed_m_s", "ground_speed_m_s", "energy_m", "energy_rate_m_s",
+        "mach", "alpha_rad", "gamma_rad", "fuel_N", "unlagged_flow_pps", "unlagged_lbs", "weight_ratio",
+        "lever_cmd", "thrust_fraction", "thrust_fraction_of_lever", "next_control_step", "last_control_step",
+        "next_row_step", "next_weight_ratio_step", "switches_booked",
+    )
+
+    def __init__(self, sess: Session, nodes: _Nodes, model, guid: Guidance, env: Envelope, rec: Recorder,
+                 loops: _Loops, burn_fuel: bool, control_every: int, rec_steps: int) -> None:
+        self.guid, self.env, self.rec = guid, env, rec
+        self.path, self.throttle, self.lever_of, self.w_app = loops.path, loops.throttle, loops.lever, loops.w_app
+        self.burn_fuel, self.dt_s, self.control_every, self.rec_steps = burn_fuel, sess.dt_s, control_every, rec_steps
+        self.weight_ratio_steps = rec_steps * max(1, round(WEIGHT_RATIO_EVERY_S / (rec_steps * sess.dt_s)))
+        self.max_steps = env.max_steps(sess.dt_s)
+        self.path_q_ref_Pa = loops.path_q_ref_Pa
+        self.n_available_per_Pa = N_AVAILABLE_CL_SHARE * model.wing_area_m2 / model.weight_N
+        self.mach_grid, self.cl_top = env.mach_grid, env.cl_top
+        # the common case (well inside) is one chained comparison of these
+        self.limits = (env.min_altitude_m, env.max_altitude_m, env.mach_min, env.mach_max, env.alpha_lo_safe_rad,
+                       env.alpha_hi_safe_rad, env.max_altitude_error_m)
+        self.tanks = nodes.tanks
+        self.full_tanks_lbs = sum(full for full, _, _ in nodes.tanks)
+        self._bind(nodes)
+        self._start(nodes.lever, loops.tau0)
+
+    def _bind(self, nodes: _Nodes) -> None:
+        get = nodes.get
+        self.get_altitude_ft, self.get_true_airspeed_fps = get["position/h-sl-ft"], get["velocities/vt-fps"]
+        self.get_ground_speed_fps, self.get_mach = get["velocities/vg-fps"], get["velocities/mach"]
+        self.get_gamma_rad, self.get_alpha_rad = get["flight-path/gamma-rad"], get["aero/alpha-rad"]
+        self.get_qbar_psf = get["aero/qbar-psf"]
+        self.get_unlagged_flow_pps, self.get_unlagged_lbs = get[ls.UNLAGGED_FLOW_PPS], get[ls.UNLAGGED_LBS]
+        self.row_getters = tuple(get[k] for k in _ROW)
+        self.thrust_getters = nodes.thrust_lbf
+        # what the tanks lose, lb/s: the engines' burn and the tanks' external drain (JSBSim's sign: into the tank)
+        self.drain_getters = nodes.fuel_flow_pps + [lambda f=f: -f() for f in nodes.external_flow_pps]
+        self.set_load_factor_cmd, self.set_weight_ratio = nodes.n_cmd, nodes.weight_ratio
+        self.throttle_setters = nodes.throttles
+
+    def _start(self, lever: float, thrust_fraction: float) -> None:
+        """The state at the trimmed start, and the guidance's first segment entered there."""
+        self.steps, self.time_s, self.range_m, self.fuel_N = 0, 0.0, 0.0, 0.0
+        self.altitude_m = self.get_altitude_ft() * FT_TO_M
+        self.speed_m_s = self.get_true_airspeed_fps() * FT_TO_M
+        self.energy_m = self.altitude_m + self.speed_m_s * self.speed_m_s / (2 * G0_M_PER_S2)
+        self.energy_rate_m_s = 0.0
+        self.weight_ratio = _weight_ratio(self.w_app, self.altitude_m, self.speed_m_s)
+        self.ground_speed_m_s = self.get_ground_speed_fps() * FT_TO_M
+        self.unlagged_flow_pps, self.unlagged_lbs = 0.0, 0.0
+        self.next_control_step, self.last_control_step = self.control_every, 0
+        self.next_row_step, self.next_weight_ratio_step = self.rec_steps, self.weight_ratio_steps
+        self.lever_cmd, self.thrust_fraction = lever, thrust_fraction
+        self.thrust_fraction_of_lever = None     # the tau lever_cmd was mapped from (a fixed tau is mapped once)
+        self.guid.start(0.0, 0.0, self.energy_m, self.altitude_m)
+        self.switches = self.guid.switches       # start() makes the list; the guidance appends to it
+        self.switches[0].fuel_N, self.switches[0].unlagged_fuel_N = 0.0, 0.0
+        self.switches_booked = 1
+        self.gamma_rad = 0.0
+        self.mach, self.alpha_rad = self.get_mach(), self.get_alpha_rad()
+
+    def first_run(self) -> int:
+        """JSBSim steps before the first wake: the first control update or row."""
+        return min(self.control_every, self.rec_steps)
+
+    def read_state(self, n_run: int) -> None:
+        """After `n_run` more steps: time, altitude, speeds, range (trapezoid of ground speed),
+        energy and its rate over the run, Mach, alpha, gamma and the unlagged fuel count."""
+        self.steps += n_run
+        dt_run = n_run * self.dt_s
+        self.time_s = self.steps * self.dt_s
+        h = self.altitude_m = self.get_altitude_ft() * FT_TO_M
+        v = self.speed_m_s = self.get_true_airspeed_fps() * FT_TO_M
+        vg = self.get_ground_speed_fps() * FT_TO_M
+        self.range_m += 0.5 * (vg + self.ground_speed_m_s) * dt_run
+        self.ground_speed_m_s = vg
+        e_prev = self.energy_m
+        self.energy_m = h + v * v / (2 * G0_M_PER_S2)
+        self.energy_rate_m_s = (self.energy_m - e_prev) / dt_run
+        self.unlagged_flow_pps = flow = self.get_unlagged_flow_pps()
+        self.unlagged_lbs = ls.unlagged_lbs(self.get_unlagged_lbs(), flow, self.steps, self.dt_s)
+        self.mach, self.alpha_rad = self.get_mach(), self.get_alpha_rad()
+        self.gamma_rad = self.get_gamma_rad()
+
+    def count_fuel(self) -> Failure | None:
+        """JSBSim's own fuel, from the tanks: what they lost since the last wake, topped up again;
+        burning fuel, what they lost since the start ("out-of-fuel" below the reserve)."""
+        if self.burn_fuel:
+            left = 0.0
+            for _, get, _ in self.tanks:
+                left += get()
+            self.fuel_N = (self.full_tanks_lbs - left) * LBF_TO_N
+            return out_of_fuel(self.time_s) if left < FUEL_RESERVE_SHARE * self.full_tanks_lbs else None
+        used = 0.0
+        for full, get, put in self.tanks:
+            used += full - get()
+            put(full)
+        self.fuel_N += used * LBF_TO_N
+        return None
+
+    def check_envelope(self) -> Failure | None:
+        """The envelope's state checks: one chained test for the common case (NaN fails it:
+        JSBSim's Mach is NaN with V), the named failure only near an edge."""
+        h, mach, alpha = self.altitude_m, self.mach, self.alpha_rad
+        h_floor, h_top, m_lo, m_hi, a_lo, a_hi, _ = self.limits
+        if h_floor <= h <= h_top and m_lo <= mach <= m_hi and a_lo < alpha < a_hi:
+            return None
+        return self.env.state_failure(self.time_s, self.range_m, h, self.energy_m, mach, alpha)
+
+    def follow_guidance(self) -> bool:
+        """The guidance's update at this state; True when the flight is done (its last switch
+        recorded). A switch gets the fuel counts, a fresh weight ratio, an autothrottle reset
+        (holding Mach) and a history row."""
+        guid = self.guid
+        if guid.update(self.time_s, self.range_m, self.altitude_m, self.energy_m, self.speed_m_s):
+            last = self.switches[-1]
+            last.fuel_N, last.unlagged_fuel_N = self.fuel_N, self.unlagged_lbs * LBF_TO_N
+            last.row = self.add_row()
+            return True
+        if len(self.switches) > self.switches_booked:
+            unlagged_N = self.unlagged_lbs * LBF_TO_N
+            for sw in self.switches[self.switches_booked:]:
+                sw.fuel_N, sw.unlagged_fuel_N = self.fuel_N, unlagged_N
+            self.switches_booked = len(self.switches)
+            self._refresh_weight_ratio()
+            if guid.mach_cmd is not None:
+                self.throttle.reset(self.thrust_fraction)
+            self.switches[-1].row = self.add_row()
+        return False
+
+    def check_tracking(self) -> Failure | None:
+        """"altitude-error" beyond the flight's bound, else None."""
+        h_cmd = self.guid.altitude_cmd_m
+        if abs(self.altitude_m - h_cmd) > self.limits[6]:
+            return self.env.altitude_error_failure(self.time_s, self.altitude_m, h_cmd, self.guid.segment,
+                                                   self.guid.cycle)
+        return None
+
+    def control(self) -> None:
+        """The path loops' load-factor command (their gains slowed with sqrt(qbar) below q_ref,
+        or they outrun the airframe's pitch response: a growing 5 s oscillation at 13 km on F4PM),
+        and the thrust fraction (autothrottle holding Mach, else the guidance's) as a lever."""
+        guid = self.guid
+        steps = self.steps
+        self.next_control_step = steps + self.control_every
+        qbar = self.get_qbar_psf() * PSF_TO_PA
+        n_available = self.n_available_per_Pa * interp(self.mach, self.mach_grid, self.cl_top) * qbar
+        scale = (qbar / self.path_q_ref_Pa) ** 0.5 if qbar < self.path_q_ref_Pa else 1.0
+        self.set_load_factor_cmd(self.path.load_factor(
+            guid.altitude_cmd_m, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff, self.altitude_m,
+            self.gamma_rad, self.speed_m_s, n_available, scale if scale > MIN_PATH_GAIN_SCALE else MIN_PATH_GAIN_SCALE))
+        mach_cmd = guid.mach_cmd
+        if mach_cmd is not None:
+            tau = self.throttle.update(mach_cmd, self.mach, (steps - self.last_control_step) * self.dt_s)
+        else:
+            tau = guid.thrust_fraction_cmd
+        self.thrust_fraction = tau
+        self.last_control_step = steps
+        if tau != self.thrust_fraction_of_lever:
+            self.thrust_fraction_of_lever = tau
+            new_lever = self.lever_of(tau)
+            if new_lever != self.lever_cmd:
+                self.lever_cmd = new_lever
+                for set_throttle in self.throttle_setters:
+                    set_throttle(new_lever)
+
+    def record(self) -> None:
+        """A history row, and the apparent-weight ratio refreshed at its own (slower) rate."""
+        self.next_row_step += self.rec_steps
+        self.add_row()
+        if self.steps >= self.next_weight_ratio_step:
+            self.next_weight_ratio_step += self.weight_ratio_steps
+            self._refresh_weight_ratio()
+
+    def _refresh_weight_ratio(self) -> None:
+        self.weight_ratio = _weight_ratio(self.w_app, self.altitude_m, self.speed_m_s)
+        self.set_weight_ratio(self.weight_ratio)
+
+    def check_time_limit(self) -> Failure | None:
+        """"time-limit" once the steps reach the flight's limit, else None."""
+        if self.steps >= self.max_steps:
+            return self.env.time_limit_failure(self.steps, self.dt_s, self.guid.segment, self.guid.cycle)
+        return None
+
+    def steps_to_next_wake(self) -> int:
+        """Steps to the next control update or row, or fewer where the segment's end (by range at
+        the ground speed, or by energy at its rate) falls before: a switch lands within a step."""
+        n_run = min(self.next_control_step, self.next_row_step) - self.steps
+        t_end = self.guid.time_to_end_s(self.range_m, self.energy_m, self.ground_speed_m_s, self.energy_rate_m_s)
+        if t_end < n_run * self.dt_s:
+            n_run = max(1, math.ceil(t_end / self.dt_s))
+        return n_run
+
+    def add_row(self) -> int:
+        """One history row (`_row`) of this wake's state; its index."""
+        return self.rec.add(_row(self.time_s, self.range_m, self.altitude_m, self.energy_m, self.mach, self.speed_m_s,
+                                 self.gamma_rad, self.alpha_rad, self.lever_cmd, self.thrust_fraction, self.guid,
+                                 self.path.gamma_cmd_rad, self.fuel_N, self.unlagged_flow_pps, self.unlagged_lbs,
+                                 self.weight_ratio, self.thrust_getters, self.drain_getters, self.row_getters))

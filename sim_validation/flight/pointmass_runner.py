@@ -60,8 +60,10 @@ class _Diverged(Exception):
         self.altitude_m, self.energy_m = altitude_m, energy_m
 
 
-class _PointMass:
-    """The ODE of the module docstring on the fast model's forces, and its RK4 step."""
+class PointMassODE:
+    """The ODE of the module docstring on the fast model's forces, and its RK4 step: the same ODE as
+    `planner.dynamics.PointMass` written in time (tests/test_dynamics.py holds the two to 1e-8 on
+    the same forces)."""
 
     def __init__(self, fm: FastModel) -> None:
         self.fm = fm
@@ -93,7 +95,7 @@ class _PointMass:
                 energy + s6 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3]))
 
 
-class _PointMassInWind(_PointMass):
+class _PointMassInWind(PointMassODE):
     """The point mass in a steady wind along its track: the ground speed is V cos(gamma) plus the
     tailwind (m/s); everything else is air-relative and unchanged."""
 
@@ -154,7 +156,7 @@ def fly_pointmass(profile: Profile, model: AircraftModel, *, cycles: int | None 
         at = AutoThrottle(autothrottle_authority(model, h, m0), tau)
         wall0 = time.perf_counter()
         wind = conditions.tailwind_m_s if conditions is not None else 0.0
-        pm = _PointMassInWind(fm, wind) if wind else _PointMass(fm)
+        pm = _PointMassInWind(fm, wind) if wind else PointMassODE(fm)
         failure, steps = _fly(pm, guid, env, rec, PathController(path_gains), at, h, energy, tau, dt_s)
         wall_s = time.perf_counter() - wall0
     result = build_flight_result(simulator="pointmass", aircraft=name, profile=profile, guidance=guid, model=model,
@@ -174,15 +176,15 @@ def fly_pointmass(profile: Profile, model: AircraftModel, *, cycles: int | None 
     return result
 
 
-def _fly(pm: _PointMass, guid: Guidance, env: Envelope, rec: Recorder, path: PathController, at: AutoThrottle,
+def _fly(pm: PointMassODE, guid: Guidance, env: Envelope, rec: Recorder, path: PathController, at: AutoThrottle,
          h: float, energy: float, tau: float, dt_s: float) -> tuple[Failure | None, int]:
     """The point-mass loop from level flight at (h, E in m) and thrust fraction `tau`: (failure, steps).
 
     Each row holds the state at t and the commands applied over [t, t + dt].
     """
     fm = pm.fm
-    mach_l, clt_l = env.mach_grid, env.cl_top
-    n_av_k = N_AVAILABLE_CL_SHARE * fm.S / fm.weight_N
+    mach_grid, cl_top = env.mach_grid, env.cl_top
+    n_available_per_Pa = N_AVAILABLE_CL_SHARE * fm.S / fm.weight_N
     max_steps = env.max_steps(dt_s)
     gamma = rng = 0.0
     n_cmd = 1.0
@@ -205,7 +207,7 @@ def _fly(pm: _PointMass, guid: Guidance, env: Envelope, rec: Recorder, path: Pat
                 break
             nsw = len(guid.switches)
             done = guid.update(t, rng, h, energy, v)
-            if len(guid.switches) > nsw and guid.mach_cmd == guid.mach_cmd:
+            if len(guid.switches) > nsw and guid.mach_cmd is not None:
                 at.reset(tau)
             h_cmd = guid.altitude_cmd_m
             if not done:
@@ -213,17 +215,18 @@ def _fly(pm: _PointMass, guid: Guidance, env: Envelope, rec: Recorder, path: Pat
                 if failure is not None:
                     break
             qbar = 0.5 * fm.rho(h) * v * v
-            n_av = n_av_k * interp(mach, mach_l, clt_l) * qbar
+            n_available = n_available_per_Pa * interp(mach, mach_grid, cl_top) * qbar
             n_cmd = path.load_factor(h_cmd, guid.gamma_ff_rad, guid.gamma_rate_ff_rad_s, guid.load_factor_ff,
-                                     h, gamma, v, n_av)
-            mc = guid.mach_cmd
-            tau = at.update(mc, mach, dt_s) if mc == mc else guid.thrust_fraction_cmd
+                                     h, gamma, v, n_available)
+            mach_cmd = guid.mach_cmd
+            tau = at.update(mach_cmd, mach, dt_s) if mach_cmd is not None else guid.thrust_fraction_cmd
             d0, _, _, alpha, thrust = pm.rates(h, gamma, energy, n_cmd, tau)
             failure = env.stall_failure(t, mach, alpha)
             if failure is not None:
                 break
             r_i = rec.add((t, rng, h, energy, mach, v, gamma, alpha, thrust, math.nan, math.nan, math.nan,
-                           h_cmd, path.gamma_cmd_rad, tau, mc, n_cmd, n_cmd, math.nan, guid.segment,
+                           h_cmd, path.gamma_cmd_rad, tau, math.nan if mach_cmd is None else mach_cmd, n_cmd, n_cmd,
+                           math.nan, guid.segment,
                            guid.cycle, math.nan, math.nan))
             for sw in guid.switches[nsw:]:
                 sw.row = r_i
