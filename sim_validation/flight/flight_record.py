@@ -34,16 +34,17 @@ CHANNELS = (
     "load_factor", "elevator_cmd_norm", "segment", "cycle", "fuel_N", "unlagged_fuel_N",
 )
 # derived after the flight (vectorised through the model): thrust_fraction (what the engine
-# produced), model_fuel_flow_N_per_s (the model's steady F there), model_fuel_N (cumulative):
-# the model check, never the flight's fuel
-DERIVED = ("thrust_fraction", "model_fuel_flow_N_per_s", "model_fuel_N")
+# produced), model_thrust_fraction (the one the model's fuel flow is taken at: the produced one
+# clipped to [0, 1]), model_fuel_flow_N_per_s (the model's steady F there), model_fuel_N
+# (cumulative): the model check, never the flight's fuel
+DERIVED = ("thrust_fraction", "model_thrust_fraction", "model_fuel_flow_N_per_s", "model_fuel_N")
 
 
 class Recorder:
     """History rows (`CHANNELS`, SI units as named), appended as tuples.
 
     A tuple appended to a list is the cheapest store inside the flight loops (writing a numpy
-    row from a tuple costs about 0.7 us); every `RECORDER_CHUNK_ROWS` rows the tuples become one
+    row from a tuple costs more); every `RECORDER_CHUNK_ROWS` rows the tuples become one
     array, so a long flight holds 8 bytes per value rather than a Python float object each."""
 
     def __init__(self) -> None:
@@ -128,9 +129,10 @@ def build_flight_result(*, simulator: str, aircraft: str, profile: Profile, guid
 
 
 def derive_model_channels(history: dict, model) -> None:
-    """Fill thrust_fraction (-), model_fuel_flow_N_per_s (N/s) and model_fuel_N (N, cumulative
-    trapezoid) in place, from the recorded altitude, Mach and thrust through the model; NaN on
-    rows outside the model's tables or its thrust span (and the cumulative fuel from there on)."""
+    """Fill thrust_fraction (-, produced), model_thrust_fraction (-, where the model's fuel is
+    taken), model_fuel_flow_N_per_s (N/s) and model_fuel_N (N, cumulative trapezoid) in place,
+    from the recorded altitude, Mach and thrust through the model; NaN on rows outside the
+    model's tables or its thrust span (and the cumulative fuel from there on)."""
     n = len(history["time_s"])
     if n == 0:
         for k in DERIVED:
@@ -150,10 +152,12 @@ def derive_model_channels(history: dict, model) -> None:
     # the model has no fuel flow beyond its thrust span: a row produced beyond it by more than the
     # identification's own error (an afterburner, a spool overshoot) gets none rather than the
     # fuel at the bound beside a thrust fraction that is not there
-    inside = (tau >= -MODEL_TAU_TOLERANCE) & (tau <= 1.0 + MODEL_TAU_TOLERANCE)
-    ff = np.where(valid & inside, model.fuel_flow_N_per_s(hh, mm, np.clip(np.nan_to_num(tau), 0.0, 1.0)), np.nan)
+    inside = valid & (tau >= -MODEL_TAU_TOLERANCE) & (tau <= 1.0 + MODEL_TAU_TOLERANCE)
+    tau_fuel = np.clip(np.nan_to_num(tau), 0.0, 1.0)
+    ff = np.where(inside, model.fuel_flow_N_per_s(hh, mm, tau_fuel), np.nan)
     t = history["time_s"]
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (ff[1:] + ff[:-1]) * np.diff(t))])
     history["thrust_fraction"] = tau
+    history["model_thrust_fraction"] = np.where(inside, tau_fuel, np.nan)
     history["model_fuel_flow_N_per_s"] = ff
     history["model_fuel_N"] = cum
