@@ -51,9 +51,6 @@ AERO_ALTITUDE_M = 9000.0
 
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
-# the data file F4PM was written from, kept beside its XML (a copy of ../shared/data/)
-DATA_FILE_REL = "aircraft/F4PM/f4-bryson-1969.json"
-DATA_FILE = (PROJECT_ROOT / DATA_FILE_REL).resolve()
 
 
 class IdentificationError(RuntimeError):
@@ -463,14 +460,25 @@ def identify(name: str, workers: int = 2, progress=None) -> RawTables:
         "tau_of_lever_spread_max": float(np.max(arrays["eng_tau_spread"])),
         "domain": domain.as_dict(),
     }
-    if name == "F4PM" and DATA_FILE.is_file():
-        prov["data_file"] = {"path": DATA_FILE_REL, "sha256": sha256_file(DATA_FILE)}
+    data_file = AIRCRAFT[name].data_file if name in AIRCRAFT else None
+    if data_file is not None:
+        prov["data_file"] = {"path": data_file, "sha256": sha256_file(_source_data(name, data_file))}
     t1 = time.time()
     prov.update(_measured_envelope_and_pitch(name, RawTables(arrays, prov), trimmed, path))
     stages["envelope and gains"] = time.time() - t1
     prov["identification_s"] = round(time.time() - t0, 2)
     prov["identification_stages_s"] = {k: round(v, 2) for k, v in stages.items()}
     return RawTables(arrays, prov)
+
+
+def _source_data(name: str, data_file: str) -> Path:
+    """The registry's source data file of `name` (`AircraftFacts.data_file`); IdentificationError
+    if it is missing: its hash belongs in the tables' provenance."""
+    path = (PROJECT_ROOT / data_file).resolve()
+    if not path.is_file():
+        raise IdentificationError(f"{name}'s source data {data_file} is missing (the registry names it); "
+                                  "restore it from the repository")
+    return path
 
 
 def _grids_record(arrays: dict, grids: Grids) -> dict:

@@ -73,6 +73,9 @@ class AircraftFacts:
     # the range of fcs/elevator-cmd-norm + fcs/pitch-trim-cmd-norm the surface follows (where the
     # FCS clips it); None: measured (aircraft.pitch_path)
     elevator_limits: tuple[float, float] | None = None
+    # the published data its JSBSim files were written from, relative to the project's root (its
+    # hash goes into the identification's provenance); None: JSBSim's own files are the source
+    data_file: str | None = None
 
 
 AIRCRAFT: dict[str, AircraftFacts] = {
@@ -86,6 +89,7 @@ AIRCRAFT: dict[str, AircraftFacts] = {
         pitch_gains=PitchGains(),
         pitch_path="direct",
         elevator_limits=(-1.0, 1.0),   # its FCS clips command + trim at +-1
+        data_file="aircraft/F4PM/f4-bryson-1969.json",   # kept beside its XML (a copy of ../shared/data/)
     ),
     "F4N": AircraftFacts(
         name="F4N",
