@@ -105,7 +105,7 @@ def flight_status(row: dict) -> tuple[str, str | None]:
         broken.append((OFF_PLAN, f"flown cycle differs from the planned one by {err:.0f} m of energy > {tol:.0f} m "
                                  f"({_cycle_difference(row)})"))
     if not _finite(row.get("energy_cost_N_per_m")):
-        broken.append((NO_ENERGY_COST, "no energy cost k at the flown mean energy: cost not corrected"))
+        broken.append((NO_ENERGY_COST, "no energy cost k at the planned mean energy: cost not corrected"))
     lag = row.get("lag_share_pp")
     if not _finite(lag):
         broken.append((ENGINE_LAG, "no unlagged fuel measured"))

@@ -63,7 +63,7 @@ COLUMNS_TEXT = (
     "idle fuel flow; F4PM: thrust / Isp; point mass: its own fuel); "
     "lag pp: (headline - unlagged) / predicted, the engine's fuel-flow lag in percentage points; "
     "corrected: the headline corrected for the net energy change dE over the measured cycles, "
-    "(fuel + theta t - k dE) / range with k the hull's marginal cost of energy at the flown mean energy "
+    "(fuel + theta t - k dE) / range with k the hull's marginal cost of energy at the planned mean energy "
     "(correction pp in percentage points of the prediction); "
     "gap %: corrected against the zeroth-order prediction.")
 
