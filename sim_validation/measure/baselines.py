@@ -1,6 +1,6 @@
-"""Regression baselines of the main job and of the quick validation (DESIGN 6, "Regression").
+"""Regression baselines of the main job and of the quick validation (design §9).
 
-A baseline file pins every number a validate report gives, predictions included:
+A baseline file pins the numbers a validate report is judged by, predictions included:
 
 - per flight (aircraft|method|label|theta N/s|simulator): its status, its prediction
   (`cost_pred_N_per_km`, relative PREDICTION_REL), its energy-corrected flown cost and its gap
@@ -12,10 +12,11 @@ A baseline file pins every number a validate report gives, predictions included:
   costs, whether it is degenerate), the averaging sweep's best, the periodic optimum J* and its
   period (`PLAN_FIELDS`, each with its tolerance and why).
 
-`compare(baseline, report)` returns one line per number that moved, naming the row, the field,
-the recorded and the new value, the tolerance, and how to re-record on purpose (`make
-baselines`); `record(path, report)` writes a new file and returns the same lines against the old
-one, so that a re-recording shows every number it moves.
+`compare(baseline, report)` returns one line per number outside its tolerance (naming the row,
+the field, the recorded and the new value, the tolerance), per status changed, per row or plan
+missing or new, or one line for a file of another format, each saying how to re-record on
+purpose (`make baselines`); `record(path, report)` writes a new file and returns the same lines
+against the old one, so that a re-recording shows every number it moves.
 
 Files: tests/baselines/validate_F4PM.json (the full `cruise-dash validate` of F4PM at both
 theta: the main job, checked by `make test`) and tests/baselines/validate_quick.json (the quick

@@ -13,16 +13,15 @@ from planner.plots.canvas import save_figure
 
 # planned_vs_flown's margins (figure fractions): its labels are fixed strings and its ticks short
 # numbers, so fixed margins hold them, and the figure skips the two layout passes (tight_layout
-# and the crop: a full draw each, half of its time: 0.62 s instead of 1.1-1.3 s on 2026-12-19)
+# and the crop, a full draw each: about half of the figure's time)
 FLIGHT_FIGURE_MARGINS = dict(left=0.08, right=0.985, bottom=0.065, top=0.935, hspace=0.1)
 
 
 class _FlightFigure:
     """planned_vs_flown's figure, built once per thread and redrawn for every flight: its three
     panels with their ticks and legends are built once, and each flight only sets the data, the
-    limits and the title. Building them was about half of a fresh figure's time (a relaxation
-    flight: 0.62-0.78 s fresh, 0.33-0.52 s redrawn, 2026-12-20). A flight gets the PNG a figure
-    built for it alone gives (`tests/test_flight_figures.py`)."""
+    limits and the title (building them is about half of a fresh figure's time). A flight gets
+    the PNG a figure built for it alone gives (`tests/test_flight_figures.py`)."""
 
     def __init__(self) -> None:
         fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)

@@ -161,8 +161,8 @@ class PlanKey:
 # `processes`, which change how a plan is computed, not what). The model's own hash and the
 # planner version are arguments so that they are part of the key; they are checked, not trusted.
 # Each returns one pickle: joblib would store the plan's objects with its own pickler, which it
-# reads back with Python's pure-Python unpickler: 0.9-1.1 s for a full F4PM plan against 0.02 s
-# for these bytes (2026-12-20).
+# reads back with Python's pure-Python unpickler, tens of times slower for a full plan than
+# unpickling these bytes.
 def _checked(model, model_hash: str, version: str) -> None:
     if model_sha256(model) != model_hash or planner_version() != version:
         raise RuntimeError("plan cache: the model or the planner changed between keying and computing")
