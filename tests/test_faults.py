@@ -142,7 +142,7 @@ DISK_FULL_CASES = [
     ("out-json", ["--out", "{out}"], ("sim_validation.cli.plan", "write_json_atomic")),
     ("out-profile", ["--profile", "steady", "--steady-range-km", "60", "--out", "{out}"],
      ("planner.profile", "write_atomic")),
-    ("figures", ["--figures", "{tmp}/figs"], ("planner.figures", "write_figures")),
+    ("figures", ["--figures", "{tmp}/figs"], ("planner.plots.figures", "write_figures")),
 ]
 
 
@@ -441,8 +441,8 @@ PROFILE_CASES = [
 @pytest.fixture
 def no_flight(monkeypatch):
     """Any flight attempted fails the test."""
-    import sim_validation.jsbsim_runner as jr
-    import sim_validation.pointmass_runner as pr
+    import sim_validation.flight.jsbsim_runner as jr
+    import sim_validation.flight.pointmass_runner as pr
 
     monkeypatch.setattr(jr, "fly_jsbsim", lambda *a, **k: pytest.fail("a refused profile was flown"))
     monkeypatch.setattr(pr, "fly_pointmass", lambda *a, **k: pytest.fail("a refused profile was flown"))
@@ -503,10 +503,10 @@ def test_valid_profiles_pass_the_check(shape, steady_doc):
 
 
 def test_a_planned_profiles_refusal_is_checked_once_and_flown_nowhere(steady_doc, tmp_path, monkeypatch, no_flight):
-    """The planner checks each profile it makes (`flyable.refusal`, what `check_against` says);
-    `fly_one` then refuses a refused one on that line without checking again, and checks a
-    profile nobody checked (a saved file) itself."""
-    import sim_validation.pipeline as pl
+    """The planner checks each profile it makes (`flyable.refusal`, what `check_against` says),
+    and a saved profile is checked when it becomes a flight's (`saved_planned_profile`); `fly_one`
+    then refuses a refused one on that line and checks nothing itself."""
+    import sim_validation.runs.pipeline as pl
     from aircraft.tables import load_model
     from planner.flyable import refusal
 
@@ -516,17 +516,39 @@ def test_a_planned_profiles_refusal_is_checked_once_and_flown_nowhere(steady_doc
     d["tables_sha256"] = None
     why = refusal(Profile.from_dict(d), model)
     assert why is not None and "no tables_sha256" in why
+    pp = pl.saved_planned_profile(model, "steady", "tampered", 0.0, Profile.from_dict(d), 1)
+    assert (pp.refusal, pp.energy_cost) == (why, None)     # refused: no k computed for it
+    monkeypatch.setattr(pl, "refusal", lambda *a: pytest.fail("a flight checked its profile"))
+    row = pl.fly_one(pl.FlightJob(pp, "pointmass", str(tmp_path / "recordings" / "x_pointmass.rrd")))
+    assert (row["status"], row["failure_reason"]) == ("refused", why) and row["rrd"] is None
 
-    def job(checked: bool) -> pl.FlightJob:
-        pp = pl.PlannedProfile("F4PM", "steady", "tampered", 0.0, d, 1, checked=checked,
-                               refusal=why if checked else None)
-        return pl.FlightJob(pp, "pointmass", str(tmp_path / "recordings" / "x_pointmass.rrd"))
 
-    unchecked = pl.fly_one(job(False))
-    monkeypatch.setattr(pl, "check_against", lambda *a: pytest.fail("a checked profile was checked again"))
-    checked = pl.fly_one(job(True))
-    for row in (unchecked, checked):
-        assert (row["status"], row["failure_reason"]) == ("refused", why) and row["rrd"] is None
+def test_a_flight_is_handed_k_loads_the_model_once_and_computes_no_hodograph(steady_doc, tmp_path, monkeypatch):
+    """`fly_one` flies with the k its planned profile carries (computed once per plan, at the
+    planned mean energy): the flight loads its model once and never evaluates a hodograph."""
+    import planner.flight_brief as fb
+    import planner.hodograph as hg
+    import sim_validation.runs.pipeline as pl
+    from aircraft.tables import load_model
+
+    model = load_model("F4PM")
+    prof = Profile.from_dict(steady_doc)
+    pp = pl.saved_planned_profile(model, "steady", "handed", 0.0, prof, 1)
+    # a hold's planned mean energy is its energy in the model's atmosphere
+    seg = prof.segments[0]
+    v = seg.mach * float(model.sound_speed_m_s(seg.altitude_m))
+    assert pp.energy_cost.energy_m == pytest.approx(seg.altitude_m + v * v / (2 * G0), rel=1e-12)
+    assert pp.refusal is None and pp.energy_cost.energy_cost_N_per_m > 0
+    loads = []
+    monkeypatch.setattr(pl, "load_model", lambda name: loads.append(name) or model)
+    for mod in (hg, fb):
+        monkeypatch.setattr(mod, "chattering_points", lambda *a, **k: pytest.fail("a flight computed a hodograph"))
+    monkeypatch.setattr(hg, "hodographs", lambda *a, **k: pytest.fail("a flight computed a hodograph"))
+    row = pl.fly_one(pl.FlightJob(pp, "pointmass", str(tmp_path / "recordings" / "x_pointmass.rrd")))
+    assert row["status"] == "ok", row.get("status_reason")
+    assert loads == ["F4PM"]
+    assert (row["energy_cost_N_per_m"], row["energy_cost_energy_m"]) == (pp.energy_cost.energy_cost_N_per_m,
+                                                                         pp.energy_cost.energy_m)
 
 
 # -- JSBSim prints and Ctrl-C -------------------------------------------------------------------
@@ -581,8 +603,8 @@ def test_ctrl_c_inside_ipopt_exits_130_quickly(tmp_path):
 
 def test_cli_plan_module_is_the_patched_one():
     # the disk-full cases patch names looked up in these modules at call time (`plan_figures`
-    # imports write_figures from planner.figures when it draws)
-    assert hasattr(cli_plan, "write_json_atomic") and hasattr(importlib.import_module("planner.figures"),
+    # imports write_figures from planner.plots.figures when it draws)
+    assert hasattr(cli_plan, "write_json_atomic") and hasattr(importlib.import_module("planner.plots.figures"),
                                                               "write_figures")
 
 
@@ -617,7 +639,7 @@ def test_simulate_failed_flight_reason_on_stderr(steady_doc, tmp_path, capfd, mo
     the report (status failed) still written to --out."""
     import dataclasses
 
-    import sim_validation.pointmass_runner as pr
+    import sim_validation.flight.pointmass_runner as pr
 
     fly = pr.fly_pointmass
 
@@ -657,7 +679,7 @@ def test_validate_interrupted_leaves_the_incomplete_marker(tmp_path, capfd, monk
 
 def test_completed_validation_removes_the_marker(tmp_path, monkeypatch):
     """write_validation removes INCOMPLETE only after report.json (its writers stubbed: no flights)."""
-    import sim_validation.report as report
+    import sim_validation.report.report as report
 
     seen = []
     monkeypatch.setattr(report, "build_report", lambda result, inputs: {"runs": []})
@@ -702,7 +724,7 @@ def test_progress_stages_restart_their_clock():
     and end)."""
     import io
 
-    from sim_validation.progress import Progress
+    from sim_validation.runs.progress import Progress
 
     stream = io.StringIO()
     bar = Progress("plan F4PM", stream=stream)
@@ -781,7 +803,7 @@ def test_simulator_names_in_any_case_and_one_message(argv, allowed, capfd):
 HOLDER = """
 import sys, time
 from pathlib import Path
-from sim_validation.folder_lock import folder_lock
+from sim_validation.runs.folder_lock import folder_lock
 with folder_lock(Path(sys.argv[1]), "validate theta_N_per_s [15.69] (the first run)"):
     print("held", flush=True)
     time.sleep(120)
@@ -822,7 +844,7 @@ def test_a_second_run_into_a_busy_folder_is_refused(argv, held_folder, capfd, mo
 
 def test_a_killed_runs_lock_is_free(held_folder):
     """The kernel drops a dead holder's lock: its stale file is taken over and removed after."""
-    from sim_validation.folder_lock import LOCK_NAME, folder_lock
+    from sim_validation.runs.folder_lock import LOCK_NAME, folder_lock
 
     out, holder = held_folder
     holder.kill()

@@ -1,4 +1,4 @@
-"""The JSBSim loop system (sim_validation/loop_system.py) against an independent Python reference,
+"""The JSBSim loop system (sim_validation/flight/loop_system.py) against an independent Python reference,
 step by step, and the session changes that load it (weight, conditions, order in the FCS).
 
 Run from /work/main: `.venv/bin/python -m pytest -q tests/test_loop_system.py`.
@@ -13,10 +13,10 @@ from aircraft.registry import AIRCRAFT_NAMES, facts
 from aircraft.session import AircraftChanges, AircraftFiles, Session
 from aircraft.tables import load_model
 from aircraft.units import FT_TO_M, LBF_TO_N, PSF_TO_PA
-from sim_validation import loop_system as ls
-from sim_validation.conditions import FlightConditions
-from sim_validation.jsbsim_runner import N_SLEW_PER_S, loop_session
-from sim_validation.unlagged_fuel import UnlaggedFuel
+from sim_validation.flight import loop_system as ls
+from sim_validation.flight.conditions import FlightConditions
+from sim_validation.flight.jsbsim_runner import N_SLEW_PER_S, loop_session
+from sim_validation.flight.unlagged_fuel import UnlaggedFuel
 
 POINTS = {"F4PM": (8850.0, 0.80), "F4N": (13450.0, 0.8925)}
 
@@ -51,7 +51,7 @@ class ReferencePitchLoop:
 def _trimmed(name: str) -> Session:
     model = load_model(name)
     h, m = POINTS[name]
-    sess = loop_session(name, model.weight_N)
+    sess = loop_session(name, model.weight_N, facts(name).pitch_gains)
     lf = model.level_flight(h, m)
     sess.set_ic(h, m, alpha_rad=float(lf.alpha_rad), lever=float(lf.lever))
     sess.trim()
@@ -195,7 +195,7 @@ def test_conditions_apply_with_the_loop_system(name):
     """Weight, ISA offset and wind reach JSBSim in a session that also carries the loop system."""
     model = load_model(name)
     cond = FlightConditions(weight_factor=1.06, isa_offset_K=12.0, tailwind_m_s=-25.0)
-    sess = loop_session(name, model.weight_N, cond)
+    sess = loop_session(name, model.weight_N, facts(name).pitch_gains, cond)
     plain = Session(name)
     h, m = POINTS[name]
     for s in (sess, plain):

@@ -123,7 +123,7 @@ def flight_status(row: dict) -> tuple[str, str | None]:
                                    f"{MAX_LOAD_FACTOR_ERROR_RMS_G:g} g): the pitch loop oscillates or lags, and its "
                                    "induced drag is in the number"))
     if not _finite(row.get("energy_cost_N_per_m")):
-        broken.append((NO_ENERGY_COST, "no energy cost k at the flown mean energy: cost not corrected"))
+        broken.append((NO_ENERGY_COST, "no energy cost k at the planned mean energy: cost not corrected"))
     lag = row.get("lag_share_pp")
     if not _finite(lag):
         broken.append((ENGINE_LAG, "no unlagged fuel measured"))
