@@ -11,6 +11,8 @@ forces in N, fuel flow as a weight flow in N/s, angles in rad.
 """
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Callable
@@ -310,3 +312,14 @@ class AircraftModel:
         weight = self.apparent_weight_N(h, mach * self.sound_speed_m_s(h))
         return solve_level_flight(self, h, mach, qs, weight,
                                   lambda cl: qs * self.drag_coefficient(mach, cl))
+
+
+def tables_sha256(model: AircraftModel) -> str:
+    """sha256 (hex) of the model's identification provenance, canonical JSON (sorted keys).
+
+    The provenance holds the hashes of the XML files and data the tables were identified from,
+    the jsbsim version, the grids and the identification time: a re-identification or another
+    aircraft gives another hash."""
+    text = json.dumps(model.provenance, sort_keys=True, separators=(",", ":"))   # strict: a value JSON
+    # cannot hold would hash as its str() and make two different provenances equal
+    return hashlib.sha256(text.encode()).hexdigest()

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aircraft.fileio import finite_or_none
+from aircraft.model import tables_sha256
 from aircraft.units import G0_M_PER_S2
 
 from . import switching
@@ -51,7 +52,6 @@ from .dynamics import FrozenEnergyPointMass
 from .errors import InfeasibleError, SolverError
 from .hodograph import ChatteringPoint, chattering_curve, chattering_points
 from .profile import EndCondition, Prediction, Profile, Segment
-from .profile_check import tables_sha256
 
 DEFAULT_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3, 160e3, 320e3, 500e3)
 NEAR_BAND_M = 100.0            # "near h_c0 / h_c1": within this altitude band

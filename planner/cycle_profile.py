@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from aircraft.model import tables_sha256
+
 from .periodic_ocp import CycleSolution
 from .profile import EndCondition, Prediction, Profile, Segment
-from .profile_check import tables_sha256
 
 PROFILE_STEP_M = 0.01          # a throttle switch in the flown table: a step over 1 cm
 

@@ -16,12 +16,9 @@ Units as in `planner.profile`: m, s, N (fuel as weight), N/m costs.
 """
 from __future__ import annotations
 
-import hashlib
-import json
-
 import numpy as np
 
-from aircraft.model import AircraftModel
+from aircraft.model import AircraftModel, tables_sha256
 from aircraft.units import G0_M_PER_S2
 
 from .dynamics import specific_energy_m
@@ -107,17 +104,6 @@ GAMMA_ALTITUDE_TOL_SHARE = 0.01
 # (rad): planned tracks depart by <= 0.0025 rad on a 0.68 rad span.
 LOAD_FACTOR_GAMMA_TOL_RAD = 0.01
 LOAD_FACTOR_GAMMA_TOL_SHARE = 0.02
-
-
-def tables_sha256(model: AircraftModel) -> str:
-    """sha256 (hex) of the model's identification provenance, canonical JSON (sorted keys).
-
-    The provenance holds the hashes of the XML files and data the tables were identified from,
-    the jsbsim version, the grids and the identification time: a re-identification or another
-    aircraft gives another hash."""
-    text = json.dumps(model.provenance, sort_keys=True, separators=(",", ":"))   # strict: a value JSON
-    # cannot hold would hash as its str() and make two different provenances equal
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def check_against(profile: Profile, model: AircraftModel) -> Profile:

@@ -40,12 +40,12 @@ import numpy as np
 from scipy.optimize import minimize
 
 from aircraft.fileio import finite_or_none
+from aircraft.model import tables_sha256
 from aircraft.units import G0_M_PER_S2
 
 from .collocation import CollocationSolution
 from .errors import InfeasibleError, SolverError
 from .profile import EndCondition, Prediction, Profile, Segment
-from .profile_check import tables_sha256
 from .realisable import RealisableCycle, realisable_cycle
 from .tolerances import MIN_DELTA_E_M
 from .transients import (

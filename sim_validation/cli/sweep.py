@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from aircraft.model import tables_sha256
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
-from planner.profile_check import tables_sha256
 from sim_validation.flight.simulators import SIMULATORS
 from sim_validation.report.sweep_figures import cost_figure, distribution_figure, scatter_figure, trade_figure
 from sim_validation.report.sweep_report import build_sweep_report, write_sweep_report
