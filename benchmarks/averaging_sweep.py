@@ -14,7 +14,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aircraft.tables import load_model  # noqa: E402
-from planner.averaging import plan_averaging  # noqa: E402
+from planner.methods.averaging import plan_averaging  # noqa: E402
 
 
 def main() -> int:

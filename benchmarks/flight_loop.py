@@ -30,7 +30,7 @@ import sim_validation.flight.jsbsim_runner as runner  # noqa: E402
 from aircraft.registry import facts  # noqa: E402
 from aircraft.session import Session  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
-from planner.steady_profile import steady_profile  # noqa: E402
+from planner.profiles.steady_profile import steady_profile  # noqa: E402
 from sim_validation.flight import loop_system  # noqa: E402
 from sim_validation.flight.jsbsim_runner import DEFAULT_CONTROL_EVERY, fly_jsbsim, loop_session  # noqa: E402
 

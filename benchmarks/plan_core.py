@@ -13,8 +13,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aircraft.registry import AIRCRAFT_NAMES  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
-from planner.hodograph import chattering_curve  # noqa: E402
-from planner.steady_state import steady_state_curve  # noqa: E402
+from planner.methods.hodograph import chattering_curve  # noqa: E402
+from planner.methods.steady_state import steady_state_curve  # noqa: E402
 
 
 def main() -> None:

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aircraft.registry import AIRCRAFT_NAMES  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
-from planner import periodic  # noqa: E402
+from planner.methods import periodic  # noqa: E402
 from planner.plan import compute_plan  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 

@@ -14,8 +14,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT, facts  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
-from planner.command_altitudes import command_altitudes  # noqa: E402
-from planner.relaxation import plan_relaxation  # noqa: E402
+from planner.methods.command_altitudes import command_altitudes  # noqa: E402
+from planner.methods.relaxation import plan_relaxation  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import planner.collocation as collocation  # noqa: E402
+import planner.ocp.collocation as collocation  # noqa: E402
 from aircraft.registry import AIRCRAFT_NAMES, facts  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, compute_plan  # noqa: E402

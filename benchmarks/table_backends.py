@@ -1,6 +1,6 @@
 """The tables' two symbolic paths side by side: compiled C (`aircraft.bspline_c`) and casadi.bspline.
 
-Per aircraft, the transient NLP (`planner.collocation.FrozenEnergyOCP`, one phase) at 40 and 120
+Per aircraft, the transient NLP (`planner.ocp.collocation.FrozenEnergyOCP`, one phase) at 40 and 120
 intervals: the median wall time of its exact Hessian of the Lagrangian and of its constraint
 Jacobian, each at a new point every call (near the default guess: the library keeps the chunks
 it evaluated, so a call at the same point again would cost nothing), and of everything IPOPT
@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from aircraft import bspline_c  # noqa: E402
 from aircraft.registry import AIRCRAFT_NAMES, facts  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
-from planner.collocation import CollocationSolver, FrozenEnergyOCP  # noqa: E402
+from planner.ocp.collocation import CollocationSolver, FrozenEnergyOCP  # noqa: E402
 
 SOLVES = ((20e3,), (60e3,))
 

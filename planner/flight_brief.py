@@ -3,7 +3,7 @@ profile's planned mean energy and the energy cost k there (design §6).
 
 A flight measures its cost over whole cycles and corrects it for the net energy change dE of
 those cycles with the hull's marginal cost of energy, k = dc/dr of the lower convex hull of the
-hodograph at r = 0 (`planner.hodograph`: the hull's slope there is -lambda_E, so k = -lambda_E):
+hodograph at r = 0 (`planner.methods.hodograph`: the hull's slope there is -lambda_E, so k = -lambda_E):
 the corrected cost is (fuel + theta t - k dE) / range. Why k = dc/dr: over a range R flown with
 a net energy change dE the mean energy rate is r = dE / R, and near r = 0 the cheapest cost per
 metre at that r is the hull, c(r) = c(0) + (dc/dr) r; the flight's cost at r = 0, what the plan
@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cycle_energies import hold_energy_m
-from .errors import PlanningError
-from .hodograph import chattering_points
-from .profile import Profile, Segment
+from planner.errors import PlanningError
+from planner.methods.hodograph import chattering_points
+from planner.profiles.cycle_energies import hold_energy_m
+from planner.profiles.profile import Profile, Segment
 
 
 @dataclass(frozen=True)

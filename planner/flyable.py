@@ -25,19 +25,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from aircraft.model import AircraftModel
-
-from .averaging import AveragingResult, averaging_profile
-from .cycle_profile import cycle_profile
-from .dynamics import energy_rate_per_m
-from .errors import InfeasibleError, PlanningError
-from .paper import PAPER_PAIRS_M
-from .periodic import periodic_profile
-from .plan import Plan
-from .profile import Profile, ProfileError
-from .profile_check import check_against
-from .realisable import RealisableCycle
-from .relaxation import DEFAULT_FINITE_RANGE_M, Cycle, cycle_at
-from .steady_profile import DEFAULT_RANGE_M, steady_profile
+from planner.errors import InfeasibleError, PlanningError
+from planner.methods.averaging import AveragingResult, averaging_profile
+from planner.methods.periodic import periodic_profile
+from planner.methods.realisable import RealisableCycle
+from planner.methods.relaxation import DEFAULT_FINITE_RANGE_M, Cycle, cycle_at
+from planner.ocp.dynamics import energy_rate_per_m
+from planner.paper import PAPER_PAIRS_M
+from planner.plan import Plan
+from planner.profile_check import check_against
+from planner.profiles.cycle_profile import cycle_profile
+from planner.profiles.profile import Profile, ProfileError
+from planner.profiles.steady_profile import DEFAULT_RANGE_M, steady_profile
 
 # Peak-to-peak energy (m) a flown averaging period may gain and lose. The frozen-energy solution
 # is only a prediction of the flight while the energy stays near the frozen one: at 1.5 km the
@@ -158,7 +157,7 @@ def relaxation_flyable(model: AircraftModel, plan: Plan, law: str = "command",
                        cycles: int = OSCILLATION_CYCLES) -> Profile:
     """The profile of the planner's optimum relaxation cycle, flown by `law`: "command" (the
     paper's command altitudes with the transients between them) or REALISABLE (the same cycle on
-    the full point mass, `planner.realisable`, tracked). Raises InfeasibleError naming why there
+    the full point mass, `planner.methods.realisable`, tracked). Raises InfeasibleError naming why there
     is none (the planning failure, a degenerate optimum, the cycle's notes)."""
     rel = plan.relaxation
     if rel is None:
@@ -174,7 +173,7 @@ def relaxation_flyable(model: AircraftModel, plan: Plan, law: str = "command",
 
 def realisable_profile(model: AircraftModel, rc: RealisableCycle | None, cost_N_per_m: float,
                        finite_cost_N_per_m: float, cycles: int = OSCILLATION_CYCLES) -> Profile:
-    """The realisable cycle's profile (`planner.cycle_profile`), the zeroth-order and
+    """The realisable cycle's profile (`planner.profiles.cycle_profile`), the zeroth-order and
     finite-transient costs (N/m) of its relaxation cycle in its notes; InfeasibleError where
     it did not converge or failed a check."""
     if rc is None:

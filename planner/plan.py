@@ -23,13 +23,10 @@ from aircraft.fileio import finite_or_none, strict_json
 from aircraft.model import AircraftModel
 from aircraft.registry import DEFAULT_ENERGY_RANGE_M
 from aircraft.units import G0_M_PER_S2
-
-from .averaging import DEFAULT_WAVELENGTHS_M, AveragingResult, plan_averaging
-from .collocation import MESH_STEP_M
-from .command_altitudes import CommandAltitudes, command_altitudes_from_curve
-from .dynamics import specific_energy_m
-from .errors import InfeasibleError, PlanningError
-from .hodograph import (
+from planner.errors import InfeasibleError, PlanningError
+from planner.methods.averaging import DEFAULT_WAVELENGTHS_M, AveragingResult, plan_averaging
+from planner.methods.command_altitudes import CommandAltitudes, command_altitudes_from_curve
+from planner.methods.hodograph import (
     ChatteringCurve,
     GlobalBound,
     chattering_curve,
@@ -37,8 +34,7 @@ from .hodograph import (
     global_relaxed_bound,
     joined_points,
 )
-from .parallel import beside
-from .periodic import (
+from planner.methods.periodic import (
     DEFAULT_PERIODS_M,
     QUICK_PERIODS_M,
     QUICK_START_CLASSES,
@@ -49,9 +45,12 @@ from .periodic import (
     plan_periodic,
     start_inputs,
 )
-from .relaxation import RelaxationResult, plan_relaxation
-from .steady_state import SteadyStateCurve, default_energies, steady_state_curve, steady_state_points
-from .transients import DEFAULT_EXTRA_RANGES_M, DEFAULT_FIT_RANGES_M, TransientSolver
+from planner.methods.relaxation import RelaxationResult, plan_relaxation
+from planner.methods.steady_state import SteadyStateCurve, default_energies, steady_state_curve, steady_state_points
+from planner.methods.transients import DEFAULT_EXTRA_RANGES_M, DEFAULT_FIT_RANGES_M, TransientSolver
+from planner.ocp.collocation import MESH_STEP_M
+from planner.ocp.dynamics import specific_energy_m
+from planner.parallel import beside
 
 METHODS = ("relaxation", "averaging", "periodic")
 DEFAULT_N_ENERGIES = 111
@@ -61,7 +60,7 @@ CHATTERING_SPLIT = 0.7
 # The quick preset (tests, `validate --quick`): a coarser energy grid for validate, coarser
 # transient tables on a 1 km mesh (the full plan's is 500 m), a short wavelength sweep; the
 # periodic optimum from the steady start only, a two-period sweep and no mesh-doubling check
-# (planner.periodic.QUICK_*). The coarser transient mesh moves the quick relaxation costs by
+# (planner.methods.periodic.QUICK_*). The coarser transient mesh moves the quick relaxation costs by
 # 0.003-0.02 % (F4PM, F4N at both theta) and takes 30-65 % off their planning time.
 QUICK_N_ENERGIES = 45
 QUICK_RELAXATION = {"n_transient_energies": 6, "fit_ranges_m": (20e3, 30e3, 40e3, 60e3)}

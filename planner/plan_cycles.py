@@ -3,15 +3,14 @@ periodic solution, the zeroth-order relaxation cycle in (Mach, altitude), and th
 cycle is judged by. Computed here once, drawn by `planner.plots` and recorded by
 `sim_validation.report.recording`.
 
-Thrust arcs are where tau > `planner.periodic.SPLIT`; energies and altitudes in m, costs in N/m.
+Thrust arcs are where tau > `planner.methods.periodic.SPLIT`; energies and altitudes in m, costs in N/m.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from aircraft.units import G0_M_PER_S2
-
-from .periodic import SPLIT
+from planner.methods.periodic import SPLIT
 
 
 def speed_at(energy_m, altitude_m):

@@ -12,7 +12,7 @@ angle and load factor must obey dh/dR = tan gamma and dgamma/dR = g0 / V^2 (n / 
 `check_against(profile, model)` raises one `ProfileError` line naming what is wrong and what is
 allowed; the simulator calls it once, before anything flies.
 
-Units as in `planner.profile`: m, s, N (fuel as weight), N/m costs.
+Units as in `planner.profiles.profile`: m, s, N (fuel as weight), N/m costs.
 """
 from __future__ import annotations
 
@@ -20,10 +20,9 @@ import numpy as np
 
 from aircraft.model import AircraftModel, tables_sha256
 from aircraft.units import G0_M_PER_S2
-
-from .dynamics import specific_energy_m
-from .profile import Prediction, Profile, ProfileError, Segment
-from .tolerances import switch_energy_tolerance_m
+from planner.ocp.dynamics import specific_energy_m
+from planner.profiles.profile import Prediction, Profile, ProfileError, Segment
+from planner.tolerances import switch_energy_tolerance_m
 
 # Relative tolerance of the top-level cost against its segments' sum: the planner writes both
 # from the same floats in repr precision, so only summation order differs (~1e-15); 1e-6 leaves
@@ -196,7 +195,7 @@ def law_prediction(where: str, s: Segment, model: AircraftModel) -> Prediction:
 
 def _command_law(where: str, s: Segment, model: AircraftModel) -> Prediction:
     """Level flight along h_c(E) at the segment's fixed tau from its start energy to end.energy_m:
-    dR/dE = W / |T cos(alpha) - D|, dt = dR / V, dfuel = F dt (planner.transitions' law)."""
+    dR/dE = W / |T cos(alpha) - D|, dt = dR / V, dfuel = F dt (planner.methods.transitions' law)."""
     es, hs = np.asarray(s.energy_table_m, float), np.asarray(s.altitude_table_m, float)
     e_from = es[0] if s.end.direction > 0 else es[-1]
     e = np.linspace(e_from, s.end.energy_m, COMMAND_LAW_POINTS)
@@ -301,7 +300,7 @@ def _check_cycle_notes(profile: Profile, ends) -> None:
     each). The realisable cycle (`planner.flyable.realisable_profile`) is one track over the whole
     period: both its ends lie at the period's start energy, and E1, E2 are pinned inside it at the
     thrust arc's ends, with every energy of the cycle within `switch_energy_tolerance_m(E2 - E1)`
-    of [E1, E2] (`planner.realisable.energy_window`): the allowed difference is that bound where
+    of [E1, E2] (`planner.methods.realisable.energy_window`): the allowed difference is that bound where
     it is the larger (F4PM's optimum, dE 5.6 km: 278 m)."""
     e1, e2 = profile.notes.get("E1_m"), profile.notes.get("E2_m")
     if not (_is_number(e1) and _is_number(e2) and e1 < e2):
@@ -323,7 +322,7 @@ def _check_cycle_notes(profile: Profile, ends) -> None:
 def _check_zeroth_order(profile: Profile, model: AircraftModel) -> None:
     """A relaxation profile's zeroth-order cost between min c_ch over its cycle's energies (a
     closed cycle cannot beat the chattering bound) and ZEROTH_ORDER_MAX_RATIO x its finite cost."""
-    from .hodograph import chattering_points  # the hull is loaded only for relaxation profiles
+    from planner.methods.hodograph import chattering_points  # the hull is loaded only for relaxation profiles
 
     e1, e2 = profile.notes["E1_m"], profile.notes["E2_m"]   # numbers E1_m < E2_m (_check_cycle_notes)
     j, finite = profile.predicted_cost_N_per_m, profile.predicted_finite_cost_N_per_m

@@ -1,4 +1,4 @@
-"""Averaging oscillations at frozen energy (planner.averaging on planner.collocation).
+"""Averaging oscillations at frozen energy (planner.methods.averaging on planner.ocp.collocation).
 
 F4PM at theta = 0 and E = 6 km (the largest chattering gain, 23.8 %): one sweep shared by the tests.
 """
@@ -26,13 +26,13 @@ def f4pm():
 
 @pytest.fixture(scope="module")
 def solver(f4pm):
-    from planner.averaging import AveragingSolver
+    from planner.methods.averaging import AveragingSolver
     return AveragingSolver(f4pm)
 
 
 @pytest.fixture(scope="module")
 def result(f4pm, solver):
-    from planner.averaging import plan_averaging
+    from planner.methods.averaging import plan_averaging
     return plan_averaging(f4pm, 0.0, energy_m=E_M, solver=solver)
 
 
@@ -40,7 +40,7 @@ def test_one_wave_converges_reintegrates_and_lies_between_the_bounds(f4pm, solve
     """The fast tier's averaging check (the sweep's tests are slow): one 40 km wave at E = 6 km
     converges, the re-integrated ODE closes it, keeps its balance and gives its cost, and the cost
     lies between the hodograph's chattering bound and its steady state (both without collocation)."""
-    from planner.averaging import plan_averaging
+    from planner.methods.averaging import plan_averaging
     res = plan_averaging(f4pm, 0.0, energy_m=E_M, wavelengths_m=(40e3,), solver=solver)
     (w,) = res.wavelengths
     assert w.converged, w.status
@@ -129,7 +129,7 @@ def test_mesh_converged(f4pm, result, solver):
 @pytest.mark.slow
 def test_profile_steps_at_switches(f4pm, result):
     """The flown table increases strictly and the throttle steps at the planned switches."""
-    from planner.averaging import averaging_profile
+    from planner.methods.averaging import averaging_profile
     w = result.wavelengths[3]
     seg = averaging_profile(f4pm, result, w.wavelength_m).segments[0]
     r = np.array(seg.range_table_m)
@@ -149,7 +149,7 @@ def test_reintegration(f4pm, result, index):
 def _assert_reintegrates(f4pm, w):
     """The wave re-integrated by the ODE closes (altitude, gamma), keeps its energy balance and
     gives the collocation's cost."""
-    from planner.averaging import check_solution
+    from planner.methods.averaging import check_solution
     c = check_solution(f4pm, w)
     assert abs(c["altitude_closure_m"]) <= 1.0, c
     assert abs(c["gamma_closure_rad"]) <= 1e-3, c
@@ -159,7 +159,7 @@ def _assert_reintegrates(f4pm, w):
 
 @pytest.mark.slow
 def test_failed_solve_reported(f4pm, result):
-    from planner.averaging import AveragingSolver
+    from planner.methods.averaging import AveragingSolver
     s = AveragingSolver(f4pm, ipopt_options={"max_iter": 2})
     w = s.solve(result.chattering, 20e3, 0.0, None)
     assert not w.converged
@@ -185,8 +185,8 @@ def test_json(result):
 
 @pytest.mark.slow
 def test_profile_round_trip(f4pm, result, tmp_path):
-    from planner.averaging import averaging_profile
-    from planner.profile import Profile
+    from planner.methods.averaging import averaging_profile
+    from planner.profiles.profile import Profile
     w = result.wavelengths[3]
     p = averaging_profile(f4pm, result, w.wavelength_m, cycles=4)
     assert p.cycles_default == 4 and p.method == "averaging" and len(p.segments) == 1

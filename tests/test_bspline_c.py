@@ -129,7 +129,7 @@ def test_transient_nlp_solves_alike_on_both_paths(monkeypatch):
     differences can send IPOPT down another path on a badly conditioned transient, as any change
     of rounding can: these two are well conditioned.)"""
     from aircraft.tables import load_model
-    from planner.collocation import CollocationSolver
+    from planner.ocp.collocation import CollocationSolver
 
     cases = ((13000.0, 9000.0, 11000.0), (12000.0, 8000.0, 10000.0))   # E, h0, hf in m
     sols = {}

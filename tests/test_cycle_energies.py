@@ -1,10 +1,10 @@
-"""A profile's planned cycle energies (planner.cycle_energies), hand-worked on small profiles."""
+"""A profile's planned cycle energies (planner.profiles.cycle_energies), hand-worked on small profiles."""
 import numpy as np
 import pytest
 
 from aircraft.units import G0_M_PER_S2
-from planner.cycle_energies import planned_energies
-from planner.profile import EndCondition, Prediction, Profile, Segment
+from planner.profiles.cycle_energies import planned_energies
+from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
 from planner.tolerances import MIN_DELTA_E_M, switch_energy_tolerance_m
 
 

@@ -1,4 +1,4 @@
-"""The one point-mass ODE (planner.dynamics): identities, conservation, equilibrium, numerics."""
+"""The one point-mass ODE (planner.ocp.dynamics): identities, conservation, equilibrium, numerics."""
 import math
 
 import casadi as ca
@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 
 from aircraft.protocol import AircraftModelLike, PointMassForces
 from aircraft.units import G0_M_PER_S2
-from planner.dynamics import FrozenEnergyPointMass, PointMass, energy_rate_per_m, specific_energy_m
+from planner.ocp.dynamics import FrozenEnergyPointMass, PointMass, energy_rate_per_m, specific_energy_m
 
 
 def _envelope_points(model, n=100, seed=5):
@@ -150,7 +150,7 @@ def test_reintegrate_level_flight_hand_worked():
     """A 'solution' holding level flight: reintegration keeps h and gamma, balances energy and
     costs (F + theta) / V per metre, the hand-worked cost of steady flight."""
     from aircraft.tables import load_model
-    from planner.collocation import CollocationSolution, reintegrate
+    from planner.ocp.collocation import CollocationSolution, reintegrate
 
     model = load_model("F4PM")
     h, mach, theta, rf, n_int = 8000.0, 0.85, 15.7, 10e3, 10
@@ -186,7 +186,7 @@ def test_models_satisfy_the_protocols(model):
 
 
 class _FastForces:
-    """The runner's fast model seen through `planner.dynamics.PointMass`: the same forces, and the
+    """The runner's fast model seen through `planner.ocp.dynamics.PointMass`: the same forces, and the
     smooth model's fuel flow (which the rates do not read)."""
 
     def __init__(self, fm, model) -> None:

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from aircraft.tables import load_model
-from planner.steady_profile import steady_profile
+from planner.profiles.steady_profile import steady_profile
 from sim_validation.flight.envelope import FAILURE_KINDS, Envelope, initial_state_failure, time_limit_for
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -26,8 +26,8 @@ from conftest import ROOT, TERMINAL_CLI
 from scipy.integrate import quad
 
 import sim_validation.cli.plan as cli_plan
-from planner.profile import Profile
 from planner.profile_check import check_against
+from planner.profiles.profile import Profile
 from sim_validation.cli import main
 
 G0 = 9.80665   # m/s^2, standard gravity (DESIGN 3)
@@ -141,7 +141,7 @@ def _disk_full(*_args, **_kw):
 DISK_FULL_CASES = [
     ("out-json", ["--out", "{out}"], ("sim_validation.cli.plan", "write_json_atomic")),
     ("out-profile", ["--profile", "steady", "--steady-range-km", "60", "--out", "{out}"],
-     ("planner.profile", "write_atomic")),
+     ("planner.profiles.profile", "write_atomic")),
     ("figures", ["--figures", "{tmp}/figs"], ("planner.plots.figures", "write_figures")),
 ]
 
@@ -527,7 +527,7 @@ def test_a_flight_is_handed_k_loads_the_model_once_and_computes_no_hodograph(ste
     """`fly_one` flies with the k its planned profile carries (computed once per plan, at the
     planned mean energy): the flight loads its model once and never evaluates a hodograph."""
     import planner.flight_brief as fb
-    import planner.hodograph as hg
+    import planner.methods.hodograph as hg
     import sim_validation.runs.pipeline as pl
     from aircraft.tables import load_model
 
@@ -701,8 +701,8 @@ def test_averaging_sweep_reports_progress(monkeypatch):
     from types import SimpleNamespace
 
     from aircraft.tables import load_model
-    from planner.averaging import AveragingSolver, plan_averaging
     from planner.errors import SolverError
+    from planner.methods.averaging import AveragingSolver, plan_averaging
 
     model = load_model("F4PM")
     solver = AveragingSolver(model)
@@ -923,7 +923,7 @@ def test_resume_of_a_folder_without_inputs_is_refused(recorded_sweep, capfd):
 
 
 # -- the schema-derived fault suite (issue 35) -------------------------------------------------------
-# Every field of the profile schema (the dataclasses of planner.profile, walked with
+# Every field of the profile schema (the dataclasses of planner.profiles.profile, walked with
 # dataclasses.fields, and the JSON's format tag) on every law, mutated as a person mistypes it: a
 # wrong type, x10, x0.1, the slip its name's unit invites (ft for m, deg for rad, ...), a wrong
 # sign, and a value in a field its law leaves empty. Each mutation must be refused before anything
@@ -943,14 +943,14 @@ HARMLESS = {
 
 def _informational(key: str) -> bool:
     """A note no code reads (the planner's record of how it made the profile): any value is harmless."""
-    from planner.profile import CYCLE_NOTES, NUMERIC_NOTES
+    from planner.profiles.profile import CYCLE_NOTES, NUMERIC_NOTES
 
     return key not in NUMERIC_NOTES + CYCLE_NOTES
 
 
 def _mutations(name: str, v) -> list[tuple[str, object]]:
     """(what, value) of every mistyping of field `name` holding `v` (JSON values); no-ops left out."""
-    from planner.profile import unit_of
+    from planner.profiles.profile import unit_of
 
     out: list[tuple[str, object]] = []
     number = isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -984,7 +984,7 @@ def _schema_paths(doc: dict) -> list[tuple]:
     each segment's fields and those of its end and predicted, each note."""
     from dataclasses import fields
 
-    from planner.profile import EndCondition, Prediction, Profile, Segment
+    from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
 
     paths = [("format",)] + [(f.name,) for f in fields(Profile)]
     for i in range(len(doc["segments"])):
@@ -1002,7 +1002,7 @@ def _label(path: tuple) -> str:
 
 def _refusal(doc: dict) -> str | None:
     """The one line check_against refuses `doc` with, or None if it passes."""
-    from planner.profile import ProfileError
+    from planner.profiles.profile import ProfileError
 
     try:
         check_against(Profile.from_dict(doc), f4pm())
@@ -1074,7 +1074,7 @@ def test_schema_paths_cover_every_field(steady_doc):
 def hull_memo(monkeypatch):
     """chattering_points (a pure function of the model, energies and theta) remembered across the
     suite's cases: most mutations leave a relaxation's energies alone, and each hull costs ~0.5 s."""
-    import planner.hodograph as hodograph
+    import planner.methods.hodograph as hodograph
 
     real, memo = hodograph.chattering_points, {}
 

@@ -16,9 +16,9 @@ from aircraft.registry import AIRCRAFT_NAMES
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2 as g0
 from planner.flight_brief import EnergyCost, energy_costs
-from planner.hodograph import chattering_points
-from planner.profile import EndCondition, Prediction, Profile, Segment
-from planner.steady_profile import steady_profile
+from planner.methods.hodograph import chattering_points
+from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
+from planner.profiles.steady_profile import steady_profile
 from sim_validation.flight.fast_model import fast_model
 from sim_validation.flight.flight_record import FlightResult
 from sim_validation.flight.jsbsim_runner import fly_jsbsim

@@ -15,8 +15,8 @@ from test_flights import RELAX_LINES, relaxation_like
 from aircraft.session import Session
 from aircraft.tables import load_model
 from planner.flight_brief import EnergyCost, energy_costs, profile_energy_costs
-from planner.hodograph import chattering_points
-from planner.profile import Profile
+from planner.methods.hodograph import chattering_points
+from planner.profiles.profile import Profile
 from sim_validation.flight.flight_record import CHANNELS, DERIVED, FlightResult
 from sim_validation.flight.guidance import SwitchEvent
 from sim_validation.flight.jsbsim_runner import fly_jsbsim
@@ -103,7 +103,7 @@ def test_energy_cost_is_the_slope_of_the_supporting_line():
     saw: on 20,000 random level-flight states (h, tau; half of them at tau = 0 or 1) at the same
     energy, no point lies below the line c = c_ch + k r, and points come within 0.1 % of it on
     both sides of r = 0 (a wrong k, or its sign, puts points below the line on one side)."""
-    from planner._eval import hodograph_eval
+    from planner.methods.level_eval import hodograph_eval
 
     model = load_model("F4PM")
     rng = np.random.default_rng(3)
@@ -166,8 +166,8 @@ def test_jsbsim_hold_on_hot_pitch_gains_oscillates_and_is_not_ok():
     import dataclasses
 
     from aircraft.registry import facts
-    from planner.cycle_energies import planned_energies
-    from planner.steady_profile import steady_profile
+    from planner.profiles.cycle_energies import planned_energies
+    from planner.profiles.steady_profile import steady_profile
 
     model = load_model("F4PM")
     prof = steady_profile(model, 0.0, 11000.0, 0.8, range_m=60e3, settling_range_m=30e3)

@@ -1,4 +1,4 @@
-"""planner.periodic: the exact periodic optimum, on synthetic aircraft with hand-worked hulls.
+"""planner.methods.periodic: the exact periodic optimum, on synthetic aircraft with hand-worked hulls.
 
 The NLP needs CasADi evaluation, so the two synthetic aircraft of `synthetic_aircraft.py` (no
 thrust lift, constant thrust, zero idle thrust) are given symbolic forms of the same formulas here.
@@ -15,8 +15,8 @@ import pytest
 import synthetic_aircraft as syn
 
 from aircraft.splines import is_symbolic
-from planner import periodic
-from planner.steady_state import SteadyStatePoint
+from planner.methods import periodic
+from planner.methods.steady_state import SteadyStatePoint
 
 
 class SymbolicSynthetic(syn.SyntheticAircraft):
@@ -123,9 +123,9 @@ def test_nonconvex_aircraft_a_cycle_wins_above_the_chord():
 def f4pm_theta_16():
     """F4PM at theta = 1.6 kg/s: every start class, from the plan's curves (no period sweep)."""
     from aircraft.tables import load_model
-    from planner.command_altitudes import command_altitudes_from_curve
-    from planner.hodograph import chattering_curve
-    from planner.steady_state import steady_state_curve
+    from planner.methods.command_altitudes import command_altitudes_from_curve
+    from planner.methods.hodograph import chattering_curve
+    from planner.methods.steady_state import steady_state_curve
     from planner.theta import parse_theta
 
     model = load_model("F4PM")
@@ -156,7 +156,7 @@ def test_f4pm_theta_16_a_cycle_carried_up_in_theta_still_pays(f4pm_theta_16):
 def test_global_bound_from_the_chattering_grid_hulls_is_the_bound_of_every_grid_point():
     """The bound reuses each energy's grid lower-hull vertices and polishes in a window round its
     vertices; brute force (every grid point, the fine grid everywhere) must give the same hull."""
-    from planner import hodograph
+    from planner.methods import hodograph
 
     ac = syn.nonconvex_aircraft()
     e = np.linspace(9200.0, 14000.0, 13)
@@ -184,7 +184,7 @@ def test_thrust_arcs_counted_cyclically():
     """A thrust arc that wraps around the period's end is one arc, not two."""
     from types import SimpleNamespace
 
-    from planner.periodic import thrust_arcs
+    from planner.methods.periodic import thrust_arcs
     tau = np.array([1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0])   # arcs: [0-1 + 7-8 wrapped], [4]
     assert thrust_arcs(SimpleNamespace(thrust_fraction=tau)) == 2
     assert thrust_arcs(SimpleNamespace(thrust_fraction=np.zeros(5))) == 0
@@ -262,7 +262,7 @@ def test_drag_rise_aircraft_cycle_has_a_singular_arc_that_an_independent_solve_c
     its periodic optimum at theta = 0 beats steady flight with a partial-throttle (singular) arc
     climbing just below the drag rise. An independent solve (the equations written out in
     `_trapezoid_reference`, another transcription) confirms the cost and the arc."""
-    from planner.steady_state import steady_state_curve
+    from planner.methods.steady_state import steady_state_curve
 
     ac = _symbolic(syn.drag_rise_aircraft)
     ss = steady_state_curve(ac, 0.0, energy_range_m=(11e3, 16e3), n_energies=21)
@@ -295,9 +295,9 @@ PROTOTYPE_N_PER_KM = {0.0: 39.9736, 12.5: 90.658}
 def f4pm_theta_12_5():
     """F4PM at theta = 12.5 N/s: the periodic method from its own starts (no period sweep)."""
     from aircraft.tables import load_model
-    from planner.command_altitudes import command_altitudes_from_curve
-    from planner.hodograph import chattering_curve
-    from planner.steady_state import steady_state_curve
+    from planner.methods.command_altitudes import command_altitudes_from_curve
+    from planner.methods.hodograph import chattering_curve
+    from planner.methods.steady_state import steady_state_curve
 
     model = load_model("F4PM")
     ss = steady_state_curve(model, 12.5, n_energies=45)

@@ -1,4 +1,4 @@
-"""planner.periodic_theta: continuation in theta and the crossover's march, on a hand-made
+"""planner.methods.periodic_theta: continuation in theta and the crossover's march, on a hand-made
 family (no solves): a cycle pays below THETA_X; the plan's own starts find it only up to
 OWN_UP_TO; continuation from a neighbour's cycle carries it at most STEP_OK of theta."""
 from types import SimpleNamespace
@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from planner import periodic_theta as pt
+from planner.methods import periodic_theta as pt
 
 THETA_X, OWN_UP_TO, STEP_OK = 15.9, 13.0, 1.0
 MODEL = SimpleNamespace(name="HAND")

@@ -106,7 +106,7 @@ def test_a_changed_model_or_planner_misses(filled, f4pm):
 
 def test_the_version_reads_the_planner_and_the_aircraft_code_it_imports_only():
     rel = {p.relative_to(pc.ROOT).as_posix() for p in pc.planner_sources()}
-    assert {"planner/plan.py", "planner/collocation.py", "aircraft/model.py", "aircraft/splines.py",
+    assert {"planner/plan.py", "planner/ocp/collocation.py", "aircraft/model.py", "aircraft/splines.py",
             "aircraft/units.py"} <= rel
     # identification, JSBSim sessions and the simulators are not the planner: a changed
     # controller re-flies a cached plan

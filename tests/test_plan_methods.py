@@ -12,7 +12,7 @@ from conftest import ROOT, stored_aircraft
 from aircraft.registry import DEFAULT_AIRCRAFT
 from planner.flyable import MAX_FLOWN_EXCURSION_M
 from planner.paper import PAPER_PAIRS_M
-from planner.profile import Profile
+from planner.profiles.profile import Profile
 
 
 def _plan(quick_validation, aircraft: str, theta_N_per_s: float) -> dict:

@@ -22,8 +22,8 @@ import synthetic_aircraft as syn  # noqa: E402
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M  # noqa: E402
 from aircraft.tables import TABLES_DIR  # noqa: E402
 from aircraft.units import G0_M_PER_S2  # noqa: E402
-from planner.command_altitudes import command_altitudes_from_curve  # noqa: E402
-from planner.hodograph import (  # noqa: E402
+from planner.methods.command_altitudes import command_altitudes_from_curve  # noqa: E402
+from planner.methods.hodograph import (  # noqa: E402
     chattering_curve,
     chattering_points,
     hodograph,
@@ -31,7 +31,7 @@ from planner.hodograph import (  # noqa: E402
     lower_hull,
     lower_hull_monotone,
 )
-from planner.steady_state import steady_state_curve, steady_state_points  # noqa: E402
+from planner.methods.steady_state import steady_state_curve, steady_state_points  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 
 STORED = [n for n in AIRCRAFT_NAMES if (TABLES_DIR / f"{n}.npz").is_file()]
@@ -197,7 +197,7 @@ def test_chattering_never_above_steady_state(name, factory, theta):
 @pytest.mark.parametrize("name, factory", _models())
 def test_hull_is_exact_against_a_finer_grid(name, factory):
     """No point of a 4x finer (h, tau) grid lies below the polished tangent line."""
-    from planner._eval import altitude_bounds, hodograph_eval
+    from planner.methods.level_eval import altitude_bounds, hodograph_eval
 
     m = _load(name, factory)
     energies = np.array([7000.0, 10000.0, 13000.0, 16000.0])
@@ -223,8 +223,8 @@ def test_a_tangent_the_narrow_steps_leave_unconverged_is_finished_by_exact_steps
     exact steps that follow for that energy alone finish it, at the hull the default polish finds,
     with A and B local minima of H = c + lambda r on a fine grid around them; the energies the
     narrow steps converged keep their answer bit for bit."""
-    from planner._eval import hodograph_eval
-    from planner.hodograph import TANGENT_RESIDUAL_REL
+    from planner.methods.hodograph import TANGENT_RESIDUAL_REL
+    from planner.methods.level_eval import hodograph_eval
 
     m = _load("F4PM", None)
     e = np.linspace(6000.0, 17000.0, 12)

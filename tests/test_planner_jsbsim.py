@@ -63,7 +63,7 @@ def _scan_altitudes(planned_altitudes_m, energy_m, altitude_range_m):
 def test_steady_state_cost_matches_jsbsim_trims(name):
     from aircraft.session import Session
     from aircraft.tables import load_model
-    from planner.steady_state import steady_state_points
+    from planner.methods.steady_state import steady_state_points
 
     model = load_model(name)
     session = Session(name)

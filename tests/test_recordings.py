@@ -11,9 +11,9 @@ from rrd_read import blueprint, scalars, static
 from test_flights import RELAX_LINES, relaxation_like
 
 from aircraft.tables import load_model
-from planner.hodograph import chattering_points
+from planner.methods.hodograph import chattering_points
 from planner.plan import compute_plan
-from planner.steady_profile import steady_profile
+from planner.profiles.steady_profile import steady_profile
 from sim_validation.flight.jsbsim_runner import DEFAULT_RECORD_HZ
 from sim_validation.flight.pointmass_runner import DEFAULT_DT_S, fly_pointmass
 from sim_validation.report.planar_view import FOV_Y_RAD

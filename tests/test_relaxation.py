@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from aircraft.tables import load_model
-from planner.collocation import reintegrate
-from planner.command_altitudes import command_altitudes
-from planner.profile import Profile
-from planner.relaxation import plan_relaxation, splice_cost
-from planner.transients import TransientSolver
-from planner.transitions import energy_transitions
+from planner.methods.command_altitudes import command_altitudes
+from planner.methods.relaxation import plan_relaxation, splice_cost
+from planner.methods.transients import TransientSolver
+from planner.methods.transitions import energy_transitions
+from planner.ocp.collocation import reintegrate
+from planner.profiles.profile import Profile
 
 E_TEST = 10000.0
 

@@ -220,7 +220,7 @@ def test_pointmass_tailwind_shortens_the_cost_per_ground_km(mc_run):
     """A steady hold at airspeed V in a tailwind w covers (V + w) per second of the same fuel: the
     cost per km of ground range is V / (V + w) of the still-air one, per km of air range the same."""
     from planner.flight_brief import profile_energy_costs
-    from planner.profile import Profile
+    from planner.profiles.profile import Profile
     from sim_validation.flight.pointmass_runner import fly_pointmass
     from sim_validation.measure.measurement import measure
 

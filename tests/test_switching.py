@@ -1,10 +1,10 @@
-"""planner.switching: switching structures and their repair from a switching function (synthetic
+"""planner.ocp.switching: switching structures and their repair from a switching function (synthetic
 solutions: the cases the real sweeps rarely produce)."""
 import numpy as np
 import pytest
 
-from planner.collocation import CollocationSolution, Phase
-from planner.switching import COAST, THRUST, Structure, from_guess, phases, refine
+from planner.ocp.collocation import CollocationSolution, Phase
+from planner.ocp.switching import COAST, THRUST, Structure, from_guess, phases, refine
 
 
 def _solution(kinds, shares, n_per_phase=10, tau=None):
@@ -103,7 +103,7 @@ def _cycle(tau_of_s, n=200, period_m=1000.0):
 
 
 def test_cycle_phases_start_at_the_switch_onto_thrust():
-    from planner.switching import cycle_phases
+    from planner.ocp.switching import cycle_phases
 
     # coast 0-0.3, thrust 0.3-0.5, coast 0.5-1: the coast at R = 0 wraps round the period's end
     sol = _cycle(lambda s: np.where((s > 0.3) & (s < 0.5), 1.0, 0.0))
@@ -122,7 +122,7 @@ def test_cycle_phases_start_at_the_switch_onto_thrust():
 
 
 def test_cycle_phases_merge_a_phase_squeezed_to_nothing():
-    from planner.switching import SQUEEZED_SHARE, cycle_phases
+    from planner.ocp.switching import SQUEEZED_SHARE, cycle_phases
 
     # thrust 0-0.2, a coast sliver of 0.002, thrust again to 0.3, coast to the end
     sol = _cycle(lambda s: np.where((s < 0.2) | ((s > 0.202) & (s < 0.3)), 1.0, 0.0), n=2000)
@@ -132,7 +132,7 @@ def test_cycle_phases_merge_a_phase_squeezed_to_nothing():
 
 
 def test_cycle_arcs_read_full_partial_and_idle_throttle():
-    from planner.switching import SINGULAR, cycle_arcs
+    from planner.ocp.switching import SINGULAR, cycle_arcs
 
     # full 0-0.1, partial 0.63 over 0.1-0.38 (28 %: the F4PM theta 12.5 N/s arc), idle to 0.95, full
     sol = _cycle(lambda s: np.where(s < 0.1, 1.0, np.where(s < 0.38, 0.63, np.where(s < 0.95, 0.0, 1.0))))

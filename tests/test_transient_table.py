@@ -1,5 +1,5 @@
 """The transient table's multi-start, outlier and clipping rules, on stand-in solvers whose local
-optima are known by construction (planner.transients; the real NLPs: tests/test_relaxation.py)."""
+optima are known by construction (planner.methods.transients; the real NLPs: tests/test_relaxation.py)."""
 import math
 from types import SimpleNamespace
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from planner.errors import SolverError
-from planner.transients import DEFAULT_START, fit_outliers, transient_table
+from planner.methods.transients import DEFAULT_START, fit_outliers, transient_table
 
 ENERGIES_M = np.linspace(6000.0, 17000.0, 12)
 RANGES_M = np.array([20e3, 30e3, 40e3, 50e3, 60e3])

@@ -12,7 +12,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from planner.averaging import AveragingResult
+from planner.methods.averaging import AveragingResult
 
 from .canvas import kg_axis, save_figure
 

@@ -12,9 +12,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from planner._eval import envelope_mask
-from planner.hodograph import ChatteringCurve, hodograph
-from planner.steady_state import SteadyStateCurve
+from planner.methods.hodograph import ChatteringCurve, hodograph
+from planner.methods.level_eval import envelope_mask
+from planner.methods.steady_state import SteadyStateCurve
 
 from .canvas import kg_axis, save_figure
 

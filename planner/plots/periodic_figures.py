@@ -6,7 +6,7 @@
   global-relaxed-bound and relaxation costs as lines;
 - thrust fraction, flight-path angle, specific energy and altitude against range over one period.
 
-Thrust arcs (tau above `planner.periodic.SPLIT`) are drawn red, coast arcs blue, on every figure.
+Thrust arcs (tau above `planner.methods.periodic.SPLIT`) are drawn red, coast arcs blue, on every figure.
 Where no cycle beats steady flight the best non-steady cycle is drawn, and the titles say so.
 """
 from __future__ import annotations
@@ -17,8 +17,8 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 
-from planner._eval import envelope_mask
-from planner.periodic import SPLIT
+from planner.methods.level_eval import envelope_mask
+from planner.methods.periodic import SPLIT
 from planner.plan_cycles import mach_at, reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
 
 from .canvas import kg_axis, save_figure

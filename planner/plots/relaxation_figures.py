@@ -9,9 +9,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from planner.methods.transients import linear_fit
 from planner.plan_cycles import mach_at, speed_at
 from planner.theta import plan_tag
-from planner.transients import linear_fit
 
 from .canvas import save_figure
 

@@ -15,8 +15,8 @@ from aircraft import catalog, tables
 from aircraft.model import AircraftModel
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_ENERGY_RANGE_M, UnknownAircraftError
 from planner.plan import METHODS
-from planner.profile import Profile, ProfileError
 from planner.profile_check import check_against
+from planner.profiles.profile import Profile, ProfileError
 from planner.theta import parse_theta
 from sim_validation.flight.simulators import SIMULATORS
 from sim_validation.runs.folder_lock import FolderBusy, folder_lock

@@ -16,8 +16,8 @@ from planner import flyable
 from planner.errors import PlanningError
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan, model_energy_range_m
 from planner.plots.plan_figures import plan_figures
-from planner.profile import MAX_SEGMENT_RANGE_M, Profile
-from planner.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
+from planner.profiles.profile import MAX_SEGMENT_RANGE_M, Profile
+from planner.profiles.steady_profile import DEFAULT_RANGE_M, DEFAULT_SETTLING_RANGE_M
 from sim_validation.runs.executor import default_workers
 from sim_validation.runs.plan_cache import PlanKey, plan_cache
 from sim_validation.runs.progress import Progress
@@ -34,7 +34,7 @@ MAX_N_ENERGIES = 1001
 # Longest --steady-range-km (km): beyond the F-4s' ~3,000 km on one tank; a simulation of more is
 # hours of JSBSim time for the same steady cost.
 MAX_STEADY_RANGE_KM = 5000.0
-# Longest --wavelength-km (km): a period is one profile segment (planner.profile.MAX_SEGMENT_RANGE_M)
+# Longest --wavelength-km (km): a period is one profile segment (planner.profiles.profile.MAX_SEGMENT_RANGE_M)
 MAX_WAVELENGTH_KM = MAX_SEGMENT_RANGE_M / 1e3
 # Most --workers, against typos (a plan's 12 transient energies keep at most 12 busy)
 MAX_WORKERS = 64

@@ -5,8 +5,8 @@ import json
 import sys
 
 from aircraft.fileio import write_json_atomic
-from planner.cycle_energies import planned_energies
 from planner.flight_brief import profile_energy_costs
+from planner.profiles.cycle_energies import planned_energies
 from sim_validation.measure.measurement import measure
 from sim_validation.measure.status import flight_status
 

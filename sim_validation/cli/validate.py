@@ -9,7 +9,7 @@ from pathlib import Path
 from aircraft.registry import AIRCRAFT_NAMES, DEFAULT_AIRCRAFT
 from planner.errors import PlanningError
 from planner.flyable import QUICK_STEADY_RANGE_M
-from planner.steady_profile import DEFAULT_RANGE_M
+from planner.profiles.steady_profile import DEFAULT_RANGE_M
 from sim_validation.measure.baselines import record
 from sim_validation.report.report import INCOMPLETE_NAME, mark_incomplete, summary_table, write_validation
 from sim_validation.runs.executor import default_workers

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.profile import Profile
+from planner.profiles.profile import Profile
 
 from .guidance import interp
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.profile import Profile
+from planner.profiles.profile import Profile
 
 from .envelope import Failure
 from .guidance import Guidance, SwitchEvent

@@ -32,7 +32,7 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass
 
-from planner.profile import Profile, Segment
+from planner.profiles.profile import Profile, Segment
 
 NAN = float("nan")
 _MIN_SPEED_M_S = 1.0   # guards the climb-angle division at (unflyable) zero speed

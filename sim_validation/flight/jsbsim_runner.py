@@ -46,7 +46,7 @@ from aircraft.model import AircraftModel
 from aircraft.registry import PitchGains, facts
 from aircraft.session import DT_S, AircraftFiles, Session
 from aircraft.units import FT_TO_M, G0_M_PER_S2, LBF_TO_N, PPS_TO_N_PER_S, PSF_TO_PA
-from planner.profile import Profile
+from planner.profiles.profile import Profile
 
 from . import loop_system as ls
 from .conditions import FlightConditions, conditioned_model, conditioned_session

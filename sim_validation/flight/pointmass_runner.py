@@ -31,7 +31,7 @@ import numpy as np
 
 from aircraft.model import AircraftModel
 from aircraft.units import G0_M_PER_S2
-from planner.profile import Profile
+from planner.profiles.profile import Profile
 
 from .conditions import FlightConditions, conditioned_model
 from .controllers import AutoThrottle, PathController, PathGains, autothrottle_authority
@@ -62,7 +62,7 @@ class _Diverged(Exception):
 
 class PointMassODE:
     """The ODE of the module docstring on the fast model's forces, and its RK4 step: the same ODE as
-    `planner.dynamics.PointMass` written in time (tests/test_dynamics.py holds the two to 1e-8 on
+    `planner.ocp.dynamics.PointMass` written in time (tests/test_dynamics.py holds the two to 1e-8 on
     the same forces)."""
 
     def __init__(self, fm: FastModel) -> None:

@@ -35,8 +35,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from aircraft.fileio import strict_json
-from planner.cycle_energies import PlannedEnergies
 from planner.flight_brief import EnergyCost
+from planner.profiles.cycle_energies import PlannedEnergies
 from planner.tolerances import switch_energy_tolerance_m
 from sim_validation.flight.flight_record import FlightResult
 from sim_validation.flight.guidance import SwitchEvent
@@ -152,7 +152,7 @@ def _load_factor_error_rms(result: FlightResult, a: SwitchEvent, b: SwitchEvent)
 
 
 def cycle_energy_check(result: FlightResult, planned: PlannedEnergies, n: int) -> dict:
-    """The flown energies of measured cycles 1..n against the plan's (`planner.cycle_energies`):
+    """The flown energies of measured cycles 1..n against the plan's (`planner.profiles.cycle_energies`):
     each cycle's span (max - min of the recorded energy, and of the switches' exact energies), the
     energy at each planned switch (a segment start: the switch event's; inside a track: the energy
     at its range from the segment's start), the largest deviation and its bound (m)."""

@@ -6,7 +6,7 @@ A report row (or `simulate`'s report) is `ok` only where the flight
 - tracked its plan: the largest |h - h_cmd| over the measured cycles stays within the bound of
   each guidance law flown (else `off-plan`, with the error found);
 - flew its plan's cycle: its energy span and its energies at the planned switches within
-  `planner.tolerances.switch_energy_tolerance_m` of the plan's (`planner.cycle_energies`; else
+  `planner.tolerances.switch_energy_tolerance_m` of the plan's (`planner.profiles.cycle_energies`; else
   `off-plan`, whatever its altitude error: a small altitude error on another cycle is no
   measurement of the plan);
 - flew its load factor: the RMS of n - n_cmd over the measured cycles within

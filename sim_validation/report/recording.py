@@ -21,9 +21,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from aircraft.fileio import atomic_path
-from planner.cycle_energies import hold_energy_m
 from planner.plan_cycles import mask_runs
-from planner.profile import Profile
+from planner.profiles.cycle_energies import hold_energy_m
+from planner.profiles.profile import Profile
 
 from .planar_view import Axis, PlanarPlot, exaggeration, fitted, ui_points
 

@@ -20,15 +20,15 @@ from aircraft.model import AircraftModel
 from aircraft.registry import facts
 from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
-from planner.cycle_energies import hold_energy_m, planned_energies
 from planner.flight_brief import EnergyCost, profile_energy_costs
 from planner.flyable import QUICK_STEADY_RANGE_M, FlyableProfile, refusal
-from planner.hodograph import hodographs
+from planner.methods.hodograph import hodographs
 from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, Plan
 from planner.plan_cycles import reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
 from planner.plots.plan_figures import plan_figures
-from planner.profile import Profile, ProfileError
-from planner.steady_profile import DEFAULT_RANGE_M
+from planner.profiles.cycle_energies import hold_energy_m, planned_energies
+from planner.profiles.profile import Profile, ProfileError
+from planner.profiles.steady_profile import DEFAULT_RANGE_M
 from planner.theta import plan_tag, plan_title, theta_tag
 from sim_validation.flight.conditions import FlightConditions, conditioned_model
 from sim_validation.flight.envelope import planned_flight_time_s

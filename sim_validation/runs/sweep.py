@@ -41,7 +41,7 @@ from aircraft.tables import load_model
 from aircraft.units import G0_M_PER_S2
 from planner.flight_brief import EnergyCost
 from planner.plan import METHODS
-from planner.profile import Profile
+from planner.profiles.profile import Profile
 from sim_validation.flight.conditions import FlightConditions
 
 from .pipeline import WAIT_TIMEOUT_S, FlightJob, PlanJob, PlannedProfile, fly_one, plan_one, saved_planned_profile
@@ -264,7 +264,7 @@ class SweepPlanJob:
 
 
 # The profile a sweep flies for a method, by label: relaxation's optimum as the point mass can fly
-# it (the realisable cycle, planner.realisable); its command-altitude flight leaves its plan by
+# it (the realisable cycle, planner.methods.realisable); its command-altitude flight leaves its plan by
 # hundreds of metres (validate flies both), so its cost would not be the method's
 FLOWN_OPTIMUM = {"relaxation": "optimum, realisable"}
 

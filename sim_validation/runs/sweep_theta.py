@@ -6,7 +6,7 @@ planned points of each method joined over theta as a line, the flown ones as poi
 against theta per method.
 
 The periodic method is planned over the whole family in one task (`periodic_family_task`:
-`planner.periodic_theta`, each theta warm-started from its neighbours' cycles in both
+`planner.methods.periodic_theta`, each theta warm-started from its neighbours' cycles in both
 directions, the best kept), which also brackets the crossover, the theta where the best cycle's
 gain over steady flight reaches 0, to 0.1 N/s: a plan row of method "periodic-crossover" (theta
 its bracket's middle), marked on both figures.
@@ -116,8 +116,8 @@ def periodic_family_task(job: PeriodicFamilyJob) -> list[dict]:
     crossover's row."""
     from aircraft.tables import load_model
     from planner.flyable import OSCILLATION_CYCLES, periodic_label
-    from planner.periodic import periodic_profile
-    from planner.periodic_theta import periodic_family
+    from planner.methods.periodic import periodic_profile
+    from planner.methods.periodic_theta import periodic_family
 
     t0 = time.perf_counter()
     model = load_model(job.aircraft)

@@ -50,10 +50,9 @@ from scipy.optimize import minimize
 
 from aircraft.fileio import strict_json
 from aircraft.model import AircraftModel
-
-from ._eval import altitude_bounds, hodograph_eval, zoom_search
-from .errors import SolverError
-from .steady_state import (
+from planner.errors import SolverError
+from planner.methods.level_eval import altitude_bounds, hodograph_eval, zoom_search
+from planner.methods.steady_state import (
     DEFAULT_ENERGY_RANGE_M,
     DEFAULT_N_ENERGIES,
     CostUnits,

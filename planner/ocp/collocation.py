@@ -8,7 +8,7 @@ At a fixed specific energy E, with range R as the independent variable:
     cost      = integral of (F + theta) / (V cos gamma) dR          (total, N; or / R_f: average, N/m)
     balance   = integral of excess / (W cos gamma) dR = Delta E     (isoperimetric, Delta E = 0 here)
 
-The dynamics and integrands are `planner.dynamics.FrozenEnergyPointMass` (the one point-mass
+The dynamics and integrands are `planner.ocp.dynamics.FrozenEnergyPointMass` (the one point-mass
 ODE), evaluated on the CasADi symbols here and, through one CasADi function, in `reintegrate`.
 
 Boundary conditions: "endpoints" (h(0) = h0, h(R_f) = hf, gamma = 0 at both ends: the
@@ -26,7 +26,7 @@ tau, and a free share of R_f (a decision variable); the states are linked across
 boundaries and the controls may jump there. A bang-bang throttle then switches exactly where a
 phase ends instead of being smeared over the mesh interval that holds the switch (on one uniform
 mesh the Hamiltonian of the averaging oscillation jumps by 4-18 % at the switches; see
-`planner.averaging`). One phase (the default) is the plain uniform mesh, which is exactly
+`planner.methods.averaging`). One phase (the default) is the plain uniform mesh, which is exactly
 mirror-symmetric: the reversed, gamma-negated solution of A solves C with the same cost (paper,
 "Constant Energy Transient").
 
@@ -51,9 +51,8 @@ import casadi as ca
 import numpy as np
 
 from aircraft.fileio import finite_or_none
-
-from .dynamics import FrozenEnergyPointMass
-from .errors import SolverError
+from planner.errors import SolverError
+from planner.ocp.dynamics import FrozenEnergyPointMass
 
 BOUNDARY_MODES = ("endpoints", "periodic")
 OBJECTIVES = ("total", "average")
@@ -102,7 +101,7 @@ class Phase:
     curvature, and the local error grows with the interval there. a = 0 is the uniform mesh.
 
     nodes: the N + 1 node positions on the phase's normalised range (0 first, 1 last, increasing)
-    instead of the graded ones: a mesh refined locally (`planner.periodic` bisects the intervals
+    instead of the graded ones: a mesh refined locally (`planner.methods.periodic` bisects the intervals
     where the minimum-principle check fails).
     """
     n_intervals: int
@@ -808,7 +807,7 @@ def integrate_controls(rhs_of, y0: np.ndarray, sol, rtol: float, atol: float) ->
 
 
 def reintegrate(model, sol: CollocationSolution, rtol: float = 1e-9, atol: float = 1e-9) -> Reintegration:
-    """Simulate the frozen-energy ODE (`planner.dynamics`) under the solution's controls.
+    """Simulate the frozen-energy ODE (`planner.ocp.dynamics`) under the solution's controls.
 
     The controls are linear per interval, as the transcription assumes; the integration runs
     interval by interval with DOP853 (the controls have kinks at the nodes and may jump at phase

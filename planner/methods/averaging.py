@@ -7,11 +7,11 @@ made periodic over a wavelength R_f:
     minimise  J = (1/R_f) integral (F + theta) / (V cos gamma) dR
     subject to  integral excess / (W cos gamma) dR = 0,  h(R_f) = h(0),  gamma(R_f) = gamma(0) = 0
 
-The transcription is `planner.collocation` (boundary "periodic", objective "average") and the
-dynamics `planner.dynamics`; nothing here writes another one. This module adds what is specific
+The transcription is `planner.ocp.collocation` (boundary "periodic", objective "average") and the
+dynamics `planner.ocp.dynamics`; nothing here writes another one. This module adds what is specific
 to the averaging oscillation:
 
-- the phase mesh (`planner.switching`): thrust, coast, thrust (R = 0 in the thrust dwell, where
+- the phase mesh (`planner.ocp.switching`): thrust, coast, thrust (R = 0 in the thrust dwell, where
   gamma = 0 fixes the phase), the throttle bounded above / below the split between the hull's
   two vertices, free phase lengths, nodes graded toward the phase ends. The switches are then
   phase boundaries, not smeared over a mesh interval: on one uniform mesh H jumped there by
@@ -45,13 +45,12 @@ import numpy as np
 from aircraft.fileio import finite_or_none
 from aircraft.model import tables_sha256
 from aircraft.units import G0_M_PER_S2
-
-from . import switching
-from .collocation import CollocationSolution, CollocationSolver, reintegrate
-from .dynamics import FrozenEnergyPointMass
-from .errors import InfeasibleError, SolverError
-from .hodograph import ChatteringPoint, chattering_curve, chattering_points
-from .profile import EndCondition, Prediction, Profile, Segment
+from planner.errors import InfeasibleError, SolverError
+from planner.methods.hodograph import ChatteringPoint, chattering_curve, chattering_points
+from planner.ocp import switching
+from planner.ocp.collocation import CollocationSolution, CollocationSolver, reintegrate
+from planner.ocp.dynamics import FrozenEnergyPointMass
+from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
 
 DEFAULT_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3, 160e3, 320e3, 500e3)
 NEAR_BAND_M = 100.0            # "near h_c0 / h_c1": within this altitude band
@@ -63,7 +62,7 @@ GUESS_TRANSITION_SHARE = 0.3   # chattering guess: climbs and dives over this sh
 GUESS_TRANSITION_MAX_M = 20e3  # ... but no longer than this
 HAMILTONIAN_SPREAD_LIMIT_PCT = 1.0
 TAU_CHECK_POINTS = 51          # throttle grid of the minimum-principle check
-TAU_VIOLATION_LIMIT_PCT = 0.1  # above it the switching structure is refined (planner.switching)
+TAU_VIOLATION_LIMIT_PCT = 0.1  # above it the switching structure is refined (planner.ocp.switching)
 MAX_STRUCTURE_CHANGES = 3
 PROFILE_STEP_M = 0.01          # a throttle switch in the flown table: a step over 1 cm
 FREE_WAVELENGTH_TOL = 0.005    # |H - J| / J under which H = J is said to hold
@@ -338,7 +337,7 @@ def _pointwise(model, sol: CollocationSolution, tau=None):
 def hamiltonian(model, sol: CollocationSolution, split: float | None = None) -> HamiltonianEstimate:
     """H of the paper's eq. (7) along a converged periodic solution, from the NLP's multipliers.
 
-    planner.collocation gives the costates of the total-cost problem (constant per interval to
+    planner.ocp.collocation gives the costates of the total-cost problem (constant per interval to
     the order of Hermite-Simpson) and the balance multiplier mu, so H is evaluated at the interval
     midpoints (states there and the mean of the node controls). It is the Hamiltonian of the
     total-cost problem, so the free-wavelength condition reads H = J (paper).
@@ -393,7 +392,7 @@ class AveragingSolver:
 
     def solve(self, cp: ChatteringPoint, final_range_m: float, theta_N_per_s: float,
               guess: CollocationSolution | None, n_intervals: int | None = None) -> WavelengthSolution:
-        """One wavelength on a phase mesh (`planner.switching`), warm-started from `guess`
+        """One wavelength on a phase mesh (`planner.ocp.switching`), warm-started from `guess`
         (rescaled) or from the chattering guess (thrust-coast-thrust).
 
         A converged solution is accepted when its throttle passes the minimum-principle check

@@ -32,9 +32,8 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from aircraft.fileio import finite_or_none, strict_json
-
-from ._eval import envelope_mask
-from .errors import InfeasibleError
+from planner.errors import InfeasibleError
+from planner.methods.level_eval import envelope_mask
 
 R_MIN = 1e-4                 # |dE/dR| (m/m) below this is no transition (range per metre of energy > 10 km)
 DEFAULT_N_ENERGIES = 1101    # 10 m steps over the default 6-17 km

@@ -1,19 +1,18 @@
 """The checks a solved cycle of the periodic problem passes before it is called a cycle: its
 controls flown again through the ODE, and the tolerances of that and of mesh doubling.
 
-Shared by the exact periodic optimum (`planner.periodic`) and the realisable relaxation cycle
-(`planner.realisable`), which solve the same transcription (`planner.periodic_ocp`).
+Shared by the exact periodic optimum (`planner.methods.periodic`) and the realisable relaxation cycle
+(`planner.methods.realisable`), which solve the same transcription (`planner.ocp.periodic_ocp`).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from aircraft.units import G0_M_PER_S2
-
-from .collocation import integrate_controls
-from .dynamics import PointMass
-from .errors import SolverError
-from .periodic_ocp import CycleSolution
+from planner.errors import SolverError
+from planner.ocp.collocation import integrate_controls
+from planner.ocp.dynamics import PointMass
+from planner.ocp.periodic_ocp import CycleSolution
 
 MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relative)
 REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
@@ -21,7 +20,7 @@ REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (re
 
 def point_mass_rhs(model, theta_N_per_s: float):
     """(h, V, gamma, n, tau) -> (dh, dV, dgamma, cost, fuel, time per metre) as one CasADi
-    function: `planner.dynamics.PointMass`, the NLP's ODE, for the re-integration."""
+    function: `planner.ocp.dynamics.PointMass`, the NLP's ODE, for the re-integration."""
     import casadi as ca
 
     h, v, gam, n, tau = (ca.MX.sym(s) for s in ("h", "V", "gamma", "n", "tau"))

@@ -5,7 +5,7 @@ theta, usually converge to that theta's cycle where its own starts collapse to s
 (F4PM above ~12 N/s: the basin of the cycle shrinks as the gain does). `periodic_family`:
 
 1. upward: each theta in increasing order planned by the periodic method (its own starts from
-   the theta's curves, `planner.periodic.plan_periodic`) plus a seed, the best cycle of the
+   the theta's curves, `planner.methods.periodic.plan_periodic`) plus a seed, the best cycle of the
    theta below it. Where a theta's cycle does not pay but the one below it does, the pass
    marches (`march`): continuation from the paying cycle in steps halved where the continued
    cycle stops paying, each step retried from nearer once the one below it pays. Either the
@@ -30,11 +30,10 @@ from dataclasses import dataclass, field
 
 from aircraft.fileio import finite_or_none
 from aircraft.registry import DEFAULT_ENERGY_RANGE_M
-
-from .command_altitudes import command_altitudes_from_curve
-from .errors import PlanningError
-from .hodograph import chattering_curve
-from .periodic import (
+from planner.errors import PlanningError
+from planner.methods.command_altitudes import command_altitudes_from_curve
+from planner.methods.hodograph import chattering_curve
+from planner.methods.periodic import (
     BEAT_REL_TOL,
     START_CLASSES,
     PeriodicResult,
@@ -43,9 +42,9 @@ from .periodic import (
     plan_periodic,
     start_inputs,
 )
-from .periodic_ocp import CycleSolution
-from .steady_state import steady_state_curve
-from .switching import cycle_arcs
+from planner.methods.steady_state import steady_state_curve
+from planner.ocp.periodic_ocp import CycleSolution
+from planner.ocp.switching import cycle_arcs
 
 CROSSOVER_TOL_N_PER_S = 0.1
 MAX_BISECTIONS = 12

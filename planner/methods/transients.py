@@ -59,10 +59,9 @@ from scipy.interpolate import PchipInterpolator
 
 from aircraft.fileio import finite_or_none
 from aircraft.splines import LinearInterpolant
-
-from .collocation import MESH_STEP_M, CollocationSolution, CollocationSolver, Phase, intervals_for_range
-from .errors import SolverError
-from .parallel import map_forked
+from planner.errors import SolverError
+from planner.ocp.collocation import MESH_STEP_M, CollocationSolution, CollocationSolver, Phase, intervals_for_range
+from planner.parallel import map_forked
 
 DEFAULT_FIT_RANGES_M = (20e3, 30e3, 40e3, 50e3, 60e3)   # final ranges R_f the line is fitted to
 DEFAULT_EXTRA_RANGES_M = ()     # e.g. (10e3,): solved and reported, not fitted (below the linear part)

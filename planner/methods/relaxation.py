@@ -42,13 +42,9 @@ from scipy.optimize import minimize
 from aircraft.fileio import finite_or_none
 from aircraft.model import tables_sha256
 from aircraft.units import G0_M_PER_S2
-
-from .collocation import CollocationSolution
-from .errors import InfeasibleError, SolverError
-from .profile import EndCondition, Prediction, Profile, Segment
-from .realisable import RealisableCycle, realisable_cycle
-from .tolerances import MIN_DELTA_E_M
-from .transients import (
+from planner.errors import InfeasibleError, SolverError
+from planner.methods.realisable import RealisableCycle, realisable_cycle
+from planner.methods.transients import (
     DEFAULT_EXTRA_RANGES_M,
     DEFAULT_FIT_RANGES_M,
     DEFAULT_N_TRANSIENT_ENERGIES,
@@ -56,7 +52,10 @@ from .transients import (
     TransientTable,
     transient_table,
 )
-from .transitions import Transitions, energy_transitions
+from planner.methods.transitions import Transitions, energy_transitions
+from planner.ocp.collocation import CollocationSolution
+from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
+from planner.tolerances import MIN_DELTA_E_M
 
 DEFAULT_FINITE_RANGE_M = 20e3   # R_f of each transient in the finite-transient prediction (m)
 MAP_E1_STEP_M = 100.0           # cost-map grid steps (m)
@@ -402,7 +401,7 @@ def cycle_at(model, theta_N_per_s, command_altitudes, tr: Transitions, tt: Trans
              cost_N_per_m: float | None = None, realisable: bool = False) -> Cycle:
     """The cycle at a given (E1, dE) from the plan's tables: finite transients A at E2 and C at
     E1 (multi-started: `_finite_transient`), the finite-transient cost and the flyable profile,
-    and, `realisable`, the same cycle on the full point mass (`planner.realisable`). Infeasible
+    and, `realisable`, the same cycle on the full point mass (`planner.methods.realisable`). Infeasible
     parts give NaN costs with the reason, never a number. `solver` None (a plan from the plan
     cache keeps none) builds one."""
     nan = float("nan")

@@ -26,8 +26,7 @@ import numpy as np
 from aircraft.fileio import strict_json
 from aircraft.registry import DEFAULT_ENERGY_RANGE_M
 from aircraft.units import G0_M_PER_S2
-
-from ._eval import altitude_bounds, level_eval, zoom_search
+from planner.methods.level_eval import altitude_bounds, level_eval, zoom_search
 
 DEFAULT_N_ENERGIES = 111      # 100 m steps over the default 6-17 km energy range
 DEFAULT_N_ALTITUDES = 241     # altitude grid per energy before the polish

@@ -1,6 +1,6 @@
 """The exact periodic optimum on the point mass (DESIGN 5.5; method `periodic`).
 
-The NLP is `planner.periodic_ocp.PeriodicOCP` (states h, V, gamma over range, controls n, tau,
+The NLP is `planner.ocp.periodic_ocp.PeriodicOCP` (states h, V, gamma over range, controls n, tau,
 period P fixed or free, minimise (fuel + theta time) / P) on the one transcription. This module
 finds its optimum:
 
@@ -11,12 +11,12 @@ finds its optimum:
    relaxation cycle about the best chattering energy ("relaxation": energy rising along h_c1(E)
    over the thrust arc's share of the period, falling along h_c0(E), smoothstep climbs and dives
    between); the long-wavelength averaging wave at that energy ("averaging": dwells at the hull's
-   two altitudes in their range shares); and, in a theta continuation (`planner.periodic_theta`),
+   two altitudes in their range shares); and, in a theta continuation (`planner.methods.periodic_theta`),
    the cycles of neighbouring thetas ("seeds");
 2. per start (`PeriodicSolver.optimise`, on the coarser exploration mesh EXPLORE_*): one
    single-phase solve at the start's period (phase condition gamma(0) = 0), cut to its
    fundamental period if it repeats, its phases read off its throttle
-   (`planner.switching.cycle_phases`: thrust and coast phases split at its bang-bang switches,
+   (`planner.ocp.switching.cycle_phases`: thrust and coast phases split at its bang-bang switches,
    a partial throttle -- a singular arc -- free inside them), then one solve on those phases
    with the period free, the period starting at the switch onto thrust (that fixes the phase:
    gamma(0) = 0 held where the solver had to add a level-off in mid-glide cost F4PM's theta 0
@@ -29,7 +29,7 @@ finds its optimum:
    more can be done: its phases re-read after each solve, the intervals where the check fails
    bisected (`bisected`), the arcs its switching function still asks for inserted (kept where J
    falls or the check improves), up to MAX_REFINEMENTS solves and MAX_ANSWER_INTERVALS. The
-   answer's arcs (`planner.switching.cycle_arcs`: full, partial, idle) are reported beside its
+   answer's arcs (`planner.ocp.switching.cycle_arcs`: full, partial, idle) are reported beside its
    phases;
 4. its checks (`checks`): DOP853 re-integration of the full ODE under its controls (closure of h,
    V, gamma and the cost against the NLP's), every interval bisected (J must move < MESH_TOL), the
@@ -60,19 +60,18 @@ import numpy as np
 
 from aircraft.fileio import finite_or_none
 from aircraft.units import G0_M_PER_S2
-
-from . import switching
-from .averaging import HamiltonianEstimate
-from .collocation import Phase
-from .cycle_checks import MESH_TOL, reintegration_check
-from .cycle_profile import cycle_profile
-from .dynamics import PointMass
-from .errors import InfeasibleError
-from .parallel import map_forked
-from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
-from .profile import Profile
-from .realisable import relaxation_guess
-from .transitions import energy_transitions
+from planner.errors import InfeasibleError
+from planner.methods.averaging import HamiltonianEstimate
+from planner.methods.realisable import relaxation_guess
+from planner.methods.transitions import energy_transitions
+from planner.ocp import switching
+from planner.ocp.collocation import Phase
+from planner.ocp.cycle_checks import MESH_TOL, reintegration_check
+from planner.ocp.dynamics import PointMass
+from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
+from planner.parallel import map_forked
+from planner.profiles.cycle_profile import cycle_profile
+from planner.profiles.profile import Profile
 
 SPLIT = 0.5                    # tau above it: a thrust phase, below: a coast phase (and the figures' colours)
 MESH_STEP_M = 1500.0           # about one interval per MESH_STEP_M of period ...
@@ -443,7 +442,7 @@ def steady_start(model, theta_N_per_s: float, steady_point, period_m: float = ST
 
 def relaxation_start(model, theta_N_per_s: float, relaxation, command) -> tuple:
     """(guess, period [m]) of a relaxation method's cycle (`E1_m`, `dE_m`, its `transitions`):
-    `planner.realisable.relaxation_guess` at its energies, R = 0 mid-thrust."""
+    `planner.methods.realisable.relaxation_guess` at its energies, R = 0 mid-thrust."""
     return relaxation_guess(model, theta_N_per_s, relaxation.E1_m, relaxation.E1_m + relaxation.dE_m,
                             relaxation.transitions, command)
 
@@ -912,7 +911,7 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
     """The periodic optimum at theta [N/s] (module docstring) from `inputs` (`start_inputs`).
     `mesh_check_on` False (the quick preset): no refinement of the best and no mesh doubling
     (the mesh check is then reported as skipped and the checks as not passed). `seeds`: cycles
-    of other thetas to start from too, by name (`planner.periodic_theta`); `continuation`: where
+    of other thetas to start from too, by name (`planner.methods.periodic_theta`); `continuation`: where
     none of the starts beats steady flight, the CONTINUATION start as well (at theta > 0). The starts are
     independent and run on `processes` forked processes (`planner.parallel`; the same
     outcomes), and so do the period sweep's two chains beside the checks; `explored` holds starts
@@ -1002,7 +1001,7 @@ def _timed(job) -> tuple:
 
 # -- the flyable profile -------------------------------------------------------------------------
 def periodic_profile(model, result: PeriodicResult, cycles: int = 3) -> Profile:
-    """One "track" period of the best cycle (`planner.cycle_profile`) flown `cycles` times after
+    """One "track" period of the best cycle (`planner.profiles.cycle_profile`) flown `cycles` times after
     a settling period. InfeasibleError where no cycle beats steady flight: the optimum is then
     the steady profile, flown as such."""
     if not result.beats_steady or result.best is None:

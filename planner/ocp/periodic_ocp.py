@@ -1,7 +1,7 @@
 """The periodic point-mass NLP (DESIGN 5.5) on the one Hermite-Simpson transcription.
 
 States h [m], V [m/s], gamma [rad] over range R, controls n and tau, the ODE of
-`planner.dynamics.PointMass` (apparent gravity in the path equation, as the flights):
+`planner.ocp.dynamics.PointMass` (apparent gravity in the path equation, as the flights):
 
     minimise  J = (1 / P) integral_0^P (F + theta) / (V cos gamma) dR          [N/m]
     subject to  h, V, gamma periodic over P,  gamma(0) = 0 or a switch at R = 0 (fixes the phase),
@@ -10,7 +10,7 @@ States h [m], V [m/s], gamma [rad] over range R, controls n and tau, the ODE of
                 E = h + V^2 / (2 g0) inside the plan's energy range.
 
 The mesh, its phases (free shares of P, controls jumping at phase boundaries), the defects, the
-envelope and the IPOPT call are `planner.collocation.PhaseMeshNLP`'s; this module only lists the
+envelope and the IPOPT call are `planner.ocp.collocation.PhaseMeshNLP`'s; this module only lists the
 states and their scales and adds the period as a decision variable (fixed by equal bounds for a
 point of the period sweep, free for the free-period optimum), so one NLP per mesh serves both.
 Scaling inside x: h in km, V in 100 m/s, P in 100 km; objective J in N/km / 10 (as averaging).
@@ -27,8 +27,7 @@ import numpy as np
 
 from aircraft.fileio import finite_or_none
 from aircraft.units import G0_M_PER_S2
-
-from .collocation import (
+from planner.ocp.collocation import (
     _AVERAGE_SCALE,
     _H_SCALE,
     GAMMA_MAX_RAD,
@@ -39,7 +38,7 @@ from .collocation import (
     equality_appender,
     run_ipopt,
 )
-from .dynamics import PointMass, specific_energy_m
+from planner.ocp.dynamics import PointMass, specific_energy_m
 
 V_SCALE = 100.0          # V is a decision variable in 100 m/s
 PERIOD_SCALE = 1e5       # the period in 100 km
@@ -84,7 +83,7 @@ class CycleSolution:
 
     @property
     def final_range_m(self) -> float:
-        """The period P [m] (the name `planner.switching` reads)."""
+        """The period P [m] (the name `planner.ocp.switching` reads)."""
         return self.period_m
 
     @property

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamics import specific_energy_m
-from .profile import Profile, Segment
+from planner.ocp.dynamics import specific_energy_m
+from planner.profiles.profile import Profile, Segment
 
 THROTTLE_SPLIT = 0.5     # a track's throttle switch: where its tau crosses this
 

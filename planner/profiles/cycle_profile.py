@@ -1,8 +1,8 @@
 """A periodic point-mass cycle as a flyable profile: one "track" segment per period (DESIGN 5.6).
 
-What the exact periodic optimum (`planner.periodic`) and the realisable relaxation cycle
-(`planner.realisable`) fly: h, gamma, tau, n and V against range over one period of a
-`planner.periodic_ocp.CycleSolution`, so that the flown E(R) is the planned one too, flown
+What the exact periodic optimum (`planner.methods.periodic`) and the realisable relaxation cycle
+(`planner.methods.realisable`) fly: h, gamma, tau, n and V against range over one period of a
+`planner.ocp.periodic_ocp.CycleSolution`, so that the flown E(R) is the planned one too, flown
 `cycles` times after a settling period.
 """
 from __future__ import annotations
@@ -10,9 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from aircraft.model import tables_sha256
-
-from .periodic_ocp import CycleSolution
-from .profile import EndCondition, Prediction, Profile, Segment
+from planner.ocp.periodic_ocp import CycleSolution
+from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
 
 PROFILE_STEP_M = 0.01          # a throttle switch in the flown table: a step over 1 cm
 

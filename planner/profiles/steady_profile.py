@@ -7,8 +7,7 @@ first, then `cycles_default` (1) measured pass of `range_m`.
 from __future__ import annotations
 
 from aircraft.model import AircraftModel, tables_sha256
-
-from .profile import EndCondition, Prediction, Profile, ProfileError, Segment
+from planner.profiles.profile import EndCondition, Prediction, Profile, ProfileError, Segment
 
 DEFAULT_RANGE_M = 150e3          # measured range of a steady profile (m)
 DEFAULT_SETTLING_RANGE_M = 30e3  # hold flown before it so that the trim transient has settled (m)

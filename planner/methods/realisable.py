@@ -1,10 +1,10 @@
 """The relaxation cycle made dynamically consistent on the full point mass (DESIGN 5.4, "Flying it").
 
-The zeroth-order cycle (E1, dE) of `planner.relaxation` splices level-flight transitions along
+The zeroth-order cycle (E1, dE) of `planner.methods.relaxation` splices level-flight transitions along
 the command altitudes with constant-energy transients of zero range: it has corners (C_L jumps
 at the switches, the paper's figure 14), and its finite transients swing 1-2 km of energy inside
 a "constant-energy" climb, so a flight of its command altitudes leaves it. The realisable cycle
-is the same cycle as the point mass can fly it: the periodic NLP of `planner.periodic_ocp`
+is the same cycle as the point mass can fly it: the periodic NLP of `planner.ocp.periodic_ocp`
 (states h, V, gamma; controls n, tau; the exact ODE of the flights), started from the
 zeroth-order cycle and kept on its structure and its energies:
 
@@ -35,14 +35,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aircraft.fileio import finite_or_none
-
-from . import switching
-from .collocation import Phase
-from .cycle_checks import MESH_TOL, reintegration_check
-from .errors import InfeasibleError
-from .periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess
-from .tolerances import switch_energy_tolerance_m
-from .transitions import Transitions
+from planner.errors import InfeasibleError
+from planner.methods.transitions import Transitions
+from planner.ocp import switching
+from planner.ocp.collocation import Phase
+from planner.ocp.cycle_checks import MESH_TOL, reintegration_check
+from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess
+from planner.tolerances import switch_energy_tolerance_m
 
 RELAXATION_TRANSIENT_SHARE = 0.12   # the guess's climb and dive each over this share of the period
 SPLIT = 0.5                         # tau above it: the thrust arc

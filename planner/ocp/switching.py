@@ -2,10 +2,10 @@
 
 The averaging oscillation is bang-bang in the throttle (or nearly so: the hull's two vertices),
 so it is transcribed on phases with the throttle bounded above or below a split value
-(`planner.collocation.Phase`), alternating thrust and coast, starting and ending on thrust
+(`planner.ocp.collocation.Phase`), alternating thrust and coast, starting and ending on thrust
 (R = 0 in the thrust dwell, where gamma = 0 fixes the phase). The number of switches is not
 known in advance: two per period on F4PM, but F4N's short waves add a thrust blip at the top.
-`refine` reads the switching function of a solved structure (from `planner.averaging.hamiltonian`)
+`refine` reads the switching function of a solved structure (from `planner.methods.averaging.hamiltonian`)
 and returns a better one: a phase holding a run of midpoints where the other throttle would
 lower H gets that run cut out as a phase of the other kind; a phase squeezed to nothing, or
 wrong over its whole length, is merged away. This is the structure detection of the
@@ -16,7 +16,7 @@ is the switching function, (least H with tau above the split) - (least H with ta
 each collocation midpoint: negative where thrust minimises H. Phase lengths are shares of the
 wavelength R_f (dimensionless, summing to 1).
 
-The exact periodic cycle (`planner.periodic`) has a third kind of arc, SINGULAR: a partial
+The exact periodic cycle (`planner.methods.periodic`) has a third kind of arc, SINGULAR: a partial
 throttle held over a stretch, where the switching function vanishes identically (at higher theta
 F4PM's optimum is full, then partial, then idle thrust). `cycle_arcs` reads the arcs of any
 solution off its throttle (full, idle, partial); `cycle_phases` gives the phases of its
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .collocation import MIN_PHASE_SHARE, CollocationSolution, Phase
+from planner.ocp.collocation import MIN_PHASE_SHARE, CollocationSolution, Phase
 
 THRUST, COAST, SINGULAR = "thrust", "coast", "singular"
 KINDS = (THRUST, COAST, SINGULAR)
@@ -47,7 +47,7 @@ class Structure:
     """Kinds and shares of R_f of the phases, in order, neighbours of different kinds (ValueError
     otherwise). `wraps`: the same kind first and last, the arc that holds R = 0 split across the
     range's ends (the averaging oscillation: thrust first and last); not `wraps`: the period starts
-    at a switch, so first and last differ (a periodic cycle, `planner.periodic`: the switch onto
+    at a switch, so first and last differ (a periodic cycle, `planner.methods.periodic`: the switch onto
     thrust at R = 0). One phase is a range without a switch."""
     kinds: tuple[str, ...]        # THRUST, COAST or SINGULAR
     shares: tuple[float, ...]     # fraction of R_f per phase (-)

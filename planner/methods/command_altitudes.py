@@ -27,10 +27,9 @@ import numpy as np
 from scipy.interpolate import make_smoothing_spline
 
 from aircraft.splines import LinearInterpolant
-
-from .errors import InfeasibleError
-from .hodograph import ChatteringCurve, chattering_curve
-from .steady_state import DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES
+from planner.errors import InfeasibleError
+from planner.methods.hodograph import ChatteringCurve, chattering_curve
+from planner.methods.steady_state import DEFAULT_ENERGY_RANGE_M, DEFAULT_N_ENERGIES
 
 
 def _spline(x, y):
