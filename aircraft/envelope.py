@@ -1,6 +1,6 @@
 """Where an aircraft's identified model holds, measured: the identification domain and the envelope.
 
-Two stages (DESIGN 4; issue 33):
+Two stages (docs/design.md §4):
 
 - before the sweeps, `identification_domain`: the Mach numbers and altitudes the aircraft's own
   tables cover, read from the XML files JSBSim loads. Above its last Mach breakpoint a JSBSim

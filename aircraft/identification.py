@@ -1,6 +1,6 @@
 """Identification sweeps: measure atmosphere, trimmed polar and engine of a JSBSim aircraft.
 
-Every number the planner uses comes from JSBSim itself (DESIGN 4):
+Every number the planner uses comes from JSBSim itself (docs/design.md §4):
 - atmosphere: JSBSim's standard atmosphere against altitude;
 - aerodynamics: lift and drag against angle of attack and Mach with the elevator set so the
   pitching moment (aerodynamic plus the thrust moment of level flight, T = D / cos(alpha)) is

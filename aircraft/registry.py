@@ -23,7 +23,7 @@ FLIGHT_LATITUDE_DEG = 0.0
 FLIGHT_LONGITUDE_DEG = 0.0
 FLIGHT_HEADING_DEG = 0.0
 
-# The paper's energy range (DESIGN 3), used by both aircraft.
+# The paper's energy range (docs/design.md §3), used by both aircraft.
 DEFAULT_ENERGY_RANGE_M = (6000.0, 17000.0)
 
 

@@ -133,8 +133,8 @@ class SmoothTable:
 
     def _scalar(self, args) -> float:
         """One point given as Python floats: the same check, clip and evaluation as the array
-        path (so the same number), with plain comparisons instead of numpy's per-call overhead
-        (26 us -> 5 us for a 1-D table: the flight loops call these)."""
+        path (so the same number), with plain comparisons instead of numpy's per-call overhead,
+        which dominates a one-point call (the flight loops make these)."""
         xs = []
         for a, n, u, lo, hi in zip(args, self.names, self.units, self.lows, self.highs, strict=True):
             if not math.isfinite(a):

@@ -1,5 +1,5 @@
 """The whole JSBSim flight loop's steps/s beside bare fdm.run() in the same process, for both
-F-4s in one run (DESIGN 8: the loop keeps >= 90 % of the bare rate).
+F-4s in one run (docs/design.md §10: the loop keeps >= 90 % of the bare rate).
 
 Per aircraft the same trimmed state (the steady-state best point at theta = 0), repeats
 interleaved (bare, loop, bare, loop, ...) so that machine load hits both alike; medians, and the
@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  pair ratio, system in bare     {pair_sys:10.3f}   (loop / bare WITH the loop system: not judged)")
         print(f"  loop system alone              {bs / b:10.3f}   (bare with / without it, medians)")
         summary.append(f"{name} {pair:.3f} (system in bare: {pair_sys:.3f})")
-    print(f"flight loop / bare fdm.run() (strict pair ratio; DESIGN 8 asks >= 0.90): {', '.join(summary)}")
+    print(f"flight loop / bare fdm.run() (strict pair ratio; docs/design.md §10 asks >= 0.90): {', '.join(summary)}")
     return 0
 
 

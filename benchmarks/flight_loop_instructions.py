@@ -1,5 +1,5 @@
 """The flight loop against bare fdm.run() in machine instructions instead of seconds: the ratio of
-benchmarks/flight_loop.py without the noise of a shared machine (DESIGN 8).
+benchmarks/flight_loop.py without the noise of a shared machine (docs/design.md §10).
 
 Per aircraft, valgrind's callgrind counts the instructions of a whole process that flies the
 benchmark's flight loop, and of one that runs bare fdm.run() (the aircraft as JSBSim loads it,
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         ratio = per_step["bare"] / per_step["loop"]
         print(f"{name}: flight loop keeps {ratio:.3f} of bare fdm.run() in instructions")
         summary.append(f"{name} {ratio:.3f}")
-    print(f"flight loop / bare fdm.run() in instructions (DESIGN 8 asks >= 0.90 in time): {', '.join(summary)}")
+    print(f"flight loop / bare fdm.run() in instructions (docs/design.md §10: >= 0.90 in time): {', '.join(summary)}")
     return 0
 
 

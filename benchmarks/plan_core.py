@@ -1,7 +1,7 @@
 """Steady-state and chattering curves at theta = 0 over 6-17 km: median of repeated runs.
 
     .venv/bin/python benchmarks/plan_core.py [--repeats 3]
-Target (issue 4): both curves <= 10 s.
+Target: both curves <= 10 s.
 """
 import argparse
 import statistics

@@ -1,4 +1,4 @@
-"""Planning one theta with every method (DESIGN 8: <= 15 s F4PM, <= 20 s F4N): median wall time.
+"""Planning one theta with every method (docs/design.md §10: <= 15 s F4PM, <= 20 s F4N): median wall time.
 
 The whole `compute_plan` of `cruise-dash plan` (steady state, chattering, command altitudes and
 every method of `planner.plan.METHODS`, the full preset unless --quick) on both F-4s, uncached,

@@ -1,4 +1,4 @@
-"""The Monte Carlo driver's memory against --samples (issue 35): its peak RSS while the tasks run
+"""The Monte Carlo driver's memory against --samples: its peak RSS while the tasks run
 and over the whole command (the report included), on a LocalCluster of 2 workers.
 
 Each measurement runs `cruise-dash sweep monte-carlo --methods steady --quick --out <tmp>` as a

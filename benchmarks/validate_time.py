@@ -1,4 +1,4 @@
-"""`make validate` end to end, cold and warm plan cache (DESIGN 8: <= 60 s cold, <= 20 s warm).
+"""`make validate` end to end, cold and warm plan cache (docs/design.md §10: <= 60 s cold, <= 20 s warm).
 
 Runs `cruise-dash validate` (default: the full validation of `make validate`, F4PM, both theta,
 every method, both simulators, figures) as a subprocess twice, on an empty plan cache of its own

@@ -1,5 +1,5 @@
 """A whole plan at one theta: steady state, chattering, command altitudes, the oscillations, and
-its JSON (DESIGN 5, 7).
+its JSON (docs/design.md §5, §11).
 
 `compute_plan` runs every method from explicit inputs; it is what `cruise-dash plan` prints and
 what `validate` flies (through `planner.flyable`). A method that cannot be planned raises one of

@@ -1,7 +1,7 @@
 """A profile checked against itself and the aircraft model it will be flown on, before flying.
 
 `Profile.validate` checks each segment's form; this module checks what only the whole profile
-and the model can say (DESIGN 5.6): that the profile was planned for this aircraft and these
+and the model can say (docs/design.md §5.6): that the profile was planned for this aircraft and these
 identified tables, that its predictions are consistent with each other and physically possible,
 that every target lies in the model's envelope, that each segment starts where the previous
 one ended (the first where the initial altitude and Mach put it), and that each segment's

@@ -1,4 +1,4 @@
-"""Averaging oscillations at frozen energy (DESIGN 5.3; paper, "Averaging Oscillations").
+"""Averaging oscillations at frozen energy (docs/design.md §5.3; paper, "Averaging Oscillations").
 
 At a fixed specific energy E the fast motion h, gamma (controls n, tau, range R independent) is
 made periodic over a wavelength R_f:

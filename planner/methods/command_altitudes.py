@@ -1,4 +1,4 @@
-"""Command altitudes of the relaxation oscillation (DESIGN 5.2/5.4, paper "Command Altitudes").
+"""Command altitudes of the relaxation oscillation (docs/design.md §5.2, §5.4, paper "Command Altitudes").
 
 At each specific energy E (m) the lower convex hull of the level-flight hodograph (r, c), with
 r = dE/dR (m/m) and c = (F + theta) / V (N/m), touches the hodograph at two points on either

@@ -1,4 +1,4 @@
-"""Energy hodograph, its exact lower convex hull, and the chattering bound (DESIGN 5.2).
+"""Energy hodograph, its exact lower convex hull, and the chattering bound (docs/design.md §5.2).
 
 At a specific energy E (m) the hodograph is the set of level-flight (gamma = 0, n = 1) points
 

@@ -1,4 +1,4 @@
-"""The exact periodic optimum on the point mass (DESIGN 5.5; method `periodic`).
+"""The exact periodic optimum on the point mass (docs/design.md §5.5; method `periodic`).
 
 The NLP is `planner.ocp.periodic_ocp.PeriodicOCP` (states h, V, gamma over range, controls n, tau,
 period P fixed or free, minimise (fuel + theta time) / P) on the one transcription. This module

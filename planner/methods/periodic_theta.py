@@ -1,4 +1,4 @@
-"""The periodic optimum over theta (DESIGN 5.5): continuation in theta and the crossover.
+"""The periodic optimum over theta (docs/design.md §5.5): continuation in theta and the crossover.
 
 A cycle found at one theta is a start at its neighbours: the same arcs, costed at the other
 theta, usually converge to that theta's cycle where its own starts collapse to steady flight

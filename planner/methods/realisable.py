@@ -1,4 +1,4 @@
-"""The relaxation cycle made dynamically consistent on the full point mass (DESIGN 5.4, "Flying it").
+"""The relaxation cycle made dynamically consistent on the full point mass (docs/design.md §5.4, "Flying it").
 
 The zeroth-order cycle (E1, dE) of `planner.methods.relaxation` splices level-flight transitions along
 the command altitudes with constant-energy transients of zero range: it has corners (C_L jumps

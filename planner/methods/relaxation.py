@@ -1,6 +1,6 @@
 """Relaxation oscillations: the splice of A, B, C, D and its best cycle.
 
-(DESIGN 5.4, paper "The Best Relaxation Maneuver".) A zeroth-order relaxation cycle between two
+(docs/design.md §5.4, paper "The Best Relaxation Maneuver".) A zeroth-order relaxation cycle between two
 specific energies E1 < E2 = E1 + dE (m) is four segments, flown in the order D, A, B, C:
 
 - D, thrust: level flight along the thrusting command altitude h_c1(E) at tau_c1, E1 up to E2;

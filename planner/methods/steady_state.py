@@ -1,6 +1,6 @@
-"""Steady-state cruise (DESIGN 5.1): the best level flight at each specific energy.
+"""Steady-state cruise (docs/design.md §5.1): the best level flight at each specific energy.
 
-Units are SI throughout (DESIGN 3): specific energy E = h + V^2 / (2 g0) in m, g0 = 9.80665 m/s^2,
+Units are SI throughout (docs/design.md §3): specific energy E = h + V^2 / (2 g0) in m, g0 = 9.80665 m/s^2,
 so at an altitude h the speed is fixed, V = sqrt(2 g0 (E - h)). Fuel flow F is a weight flow in
 N/s and the time weight theta is in N/s as well, so that (F + theta) / V is a cost per metre of
 range in N/m (reports show N/km and kg/km = N/km / g0). Steady state is level, unaccelerated
@@ -40,7 +40,7 @@ def default_energies(energy_range_m=DEFAULT_ENERGY_RANGE_M, n: int = DEFAULT_N_E
 class CostUnits:
     """Mixin for planner points with a `cost_N_per_m` field: the same cost in report units.
 
-    kg/km is the fuel-mass reading of a weight cost: N/km divided by g0 (DESIGN 3)."""
+    kg/km is the fuel-mass reading of a weight cost: N/km divided by g0 (docs/design.md §3)."""
 
     @property
     def cost_N_per_km(self) -> float:

@@ -1,4 +1,4 @@
-"""Constant-energy transients A and C (DESIGN 5.4, paper "Constant Energy Transient").
+"""Constant-energy transients A and C (docs/design.md §5.4, paper "Constant Energy Transient").
 
 A at a frozen specific energy E (m): states h (m) and gamma (rad), controls load factor n and
 thrust fraction tau, range R (m) the independent variable, V = sqrt(2 g0 (E - h)):

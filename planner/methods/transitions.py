@@ -1,6 +1,6 @@
 """Energy transitions B (coast) and D (thrust) of the relaxation oscillation.
 
-(DESIGN 5.4, paper "Energy Transition".) Level flight (gamma = 0, n = 1) at the command altitude
+(docs/design.md §5.4, paper "Energy Transition".) Level flight (gamma = 0, n = 1) at the command altitude
 h_c(E) with the fixed thrust fraction of that command point; specific energy E (m) is the
 independent variable. With excess = T cos(alpha) - D (N; DESIGN writes T - D), weight W (N),
 V = sqrt(2 g0 (E - h_c(E))) (m/s), fuel weight flow F and time weight theta (N/s), the energy

@@ -1,4 +1,4 @@
-"""Frozen-energy fast dynamics by Hermite-Simpson collocation (DESIGN 5.3, 5.4): the ONE transcription.
+"""Frozen-energy fast dynamics by Hermite-Simpson collocation (docs/design.md §5.3, §5.4): the ONE transcription.
 
 At a fixed specific energy E, with range R as the independent variable:
 
@@ -67,10 +67,10 @@ MIN_KINETIC_HEIGHT_M = 150.0  # h stays this far below E: V >= sqrt(2 g0 150 m) 
 
 GAMMA_MAX_RAD = 0.7
 LOAD_FACTOR_RANGE = (-0.5, 3.0)
-_H_SCALE = 1000.0          # h is a decision variable in km
+H_SCALE = 1000.0          # h is a decision variable in km
 _COST_SCALE = 1000.0       # objective in kN (total) -- IPOPT sees O(1) numbers
 _BAL_SCALE = 1000.0        # energy balance in km
-_AVERAGE_SCALE = 1e3 / 10.0  # "average" objective: J / R_f * 1e3 / 10, N/km / 10
+AVERAGE_SCALE = 1e3 / 10.0  # "average" objective: J / R_f * 1e3 / 10, N/km / 10
 
 IPOPT_OPTIONS = {
     "tol": 1e-8,
@@ -218,8 +218,8 @@ class CollocationSolution:
 
 # -- Ctrl-C inside IPOPT ------------------------------------------------------------------------
 # IPOPT runs in C++: Python's default SIGINT handler only marks the signal, and CasADi swallows the
-# KeyboardInterrupt raised inside its callbacks, so a Ctrl-C used to be ignored until the whole plan
-# ended (~50 s). During a solve a handler only sets a flag; IPOPT's intermediate callback (once per
+# KeyboardInterrupt raised inside its callbacks, so without more a Ctrl-C would wait for the whole
+# plan to end. During a solve a handler only sets a flag; IPOPT's intermediate callback (once per
 # iteration, a few ms to 0.1 s) returns 1 on the flag, IPOPT stops with User_Requested_Stop, and
 # `solve` raises KeyboardInterrupt after the solver returns: never a "failed solve" number.
 USER_STOP_STATUS = "User_Requested_Stop"
@@ -467,7 +467,7 @@ class PhaseMeshNLP:
 
     def _guess_columns(self, sol) -> tuple:
         """The state columns of x (scaled, on the points) and the controls n, tau of `sol`."""
-        return (sol.altitude_m / _H_SCALE, sol.gamma_rad, sol.load_factor, sol.thrust_fraction)
+        return (sol.altitude_m / H_SCALE, sol.gamma_rad, sol.load_factor, sol.thrust_fraction)
 
     def _guess_tail(self, sol) -> list:
         """Entries of x after the controls and shares (none here)."""
@@ -552,18 +552,18 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         o = 2 * P + 2 * K + nz
         mid_n, mid_tau = x[o:o + N], x[o + N:o + 2 * N]
         n, tau, dR = self._layout(x, Rf, z, (mid_n, mid_tau))
-        pm = FrozenEnergyPointMass(model, E, hk * _H_SCALE, gam, n, tau, theta, clamp_to_tables=True)
+        pm = FrozenEnergyPointMass(model, E, hk * H_SCALE, gam, n, tau, theta, clamp_to_tables=True)
         simpson = self._simpson(dR)
         g, lbg, ubg = [], [], []
         eq = equality_appender(g, lbg, ubg)
-        self._defects(eq, dR, ((pm.altitude_m, pm.altitude_rate, _H_SCALE), (gam, pm.gamma_rate_rad_per_m, 1.0)))
+        self._defects(eq, dR, ((pm.altitude_m, pm.altitude_rate, H_SCALE), (gam, pm.gamma_rate_rad_per_m, 1.0)))
         eq((simpson(pm.energy_rate_m_per_m) - dE) / _BAL_SCALE)
         self._i_bal = sum(e.numel() for e in g) - 1
         h = pm.altitude_m
         if self.boundary == "endpoints":
-            eq(ca.vertcat((h[0] - h0) / _H_SCALE, (h[-1] - hf) / _H_SCALE, gam[0], gam[-1]))
+            eq(ca.vertcat((h[0] - h0) / H_SCALE, (h[-1] - hf) / H_SCALE, gam[0], gam[-1]))
         else:
-            eq(ca.vertcat((h[-1] - h[0]) / _H_SCALE, gam[0], gam[-1]))
+            eq(ca.vertcat((h[-1] - h[0]) / H_SCALE, gam[0], gam[-1]))
         if Np > 1:
             self._phase_links(eq, (hk, gam), z)
         self._envelope(pm, g, lbg, ubg)
@@ -571,8 +571,8 @@ class FrozenEnergyOCP(PhaseMeshNLP):
 
         J = simpson(pm.cost_N_per_m)
         self._objective_scale = (lambda Rf_: 1.0 / _COST_SCALE) if self.objective == "total" else (
-            lambda Rf_: _AVERAGE_SCALE / Rf_)
-        f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * _AVERAGE_SCALE
+            lambda Rf_: AVERAGE_SCALE / Rf_)
+        f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * AVERAGE_SCALE
         self._make_solver("frozen_energy", x, p, f_obj, g, extra_opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self._outputs = ca.Function("outputs", [x, p], [
@@ -586,8 +586,8 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         hlo, hhi = m.altitude_range_m
         hhi = min(hhi, energy_m - MIN_KINETIC_HEIGHT_M)
         clo, chi = self.control_bounds()
-        lo = [np.full(P, hlo / _H_SCALE), np.full(P, -GAMMA_MAX_RAD)] + clo
-        hi = [np.full(P, hhi / _H_SCALE), np.full(P, GAMMA_MAX_RAD)] + chi
+        lo = [np.full(P, hlo / H_SCALE), np.full(P, -GAMMA_MAX_RAD)] + clo
+        hi = [np.full(P, hhi / H_SCALE), np.full(P, GAMMA_MAX_RAD)] + chi
         if len(self.phases) > 1:
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
@@ -618,9 +618,9 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         if len(self.phases) == 1:
             sk = np.linspace(0.0, 1.0, self.K)
             tau = np.where(sk < 0.5, tau0, tauf).astype(float)
-            return self._with_midpoints(np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau]))
+            return self._with_midpoints(np.concatenate([h / H_SCALE, gam, np.ones(self.K), tau]))
         tau = np.concatenate([np.full(ph.n_intervals + 1, 0.5 * sum(ph.tau_range)) for ph in self.phases])
-        return self._with_midpoints(np.concatenate([h / _H_SCALE, gam, np.ones(self.K), tau, self._z(shares)]))
+        return self._with_midpoints(np.concatenate([h / H_SCALE, gam, np.ones(self.K), tau, self._z(shares)]))
 
     def solve(self, energy_m, final_range_m, h0_m, hf_m, theta_N_per_s, x0=None, energy_change_m=0.0,
               lam_x0=None, lam_g0=None) -> CollocationSolution:
@@ -659,10 +659,10 @@ class FrozenEnergyOCP(PhaseMeshNLP):
             converged=ok, cost_N=float(J[0]) if ok else nan, fuel_N=float(fuel[0]) if ok else nan,
             time_s=float(tim[0]) if ok else nan, energy_balance_m=float(bal[0]),
             abs_excess_integral_m=float(absx[0]), energy_multiplier=float(lam_g[self._i_bal]),
-            range_m=self.point_shares(shares) * final_range_m, altitude_m=xs[:P] * _H_SCALE,
+            range_m=self.point_shares(shares) * final_range_m, altitude_m=xs[:P] * H_SCALE,
             gamma_rad=xs[P:2 * P], load_factor=n_all, thrust_fraction=tau_all, mach=M, x_raw=xs,
             interval_start=self.interval_start.copy(), phase_shares=np.asarray(shares, float).copy(),
-            lambda_h=-lam_g[0:N] / (sf * _H_SCALE), lambda_gamma=-lam_g[2 * N:3 * N] / sf,
+            lambda_h=-lam_g[0:N] / (sf * H_SCALE), lambda_gamma=-lam_g[2 * N:3 * N] / sf,
             mu_balance=float(lam_g[self._i_bal] / (sf * _BAL_SCALE)), **base)
         if self.boundary == "periodic":
             sol.h_start_m = sol.h_end_m = float(sol.altitude_m[0])

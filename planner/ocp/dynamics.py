@@ -17,7 +17,7 @@ Conventions the flights share: the specific energy is measured with g0, so it ch
 excess force; the path equation balances n W_app against W_app cos(gamma), so its gravity is the
 apparent one, g = g0 W_app / W (the point-mass runner flies exactly this, in time).
 
-The frozen-energy form (DESIGN 5.3, 5.4; collocation, averaging, the energy excursion) holds E
+The frozen-energy form (docs/design.md §5.3, §5.4; collocation, averaging, the energy excursion) holds E
 fixed, takes V = sqrt(2 g0 (E - h)) and keeps the h and gamma rows; dE/dR becomes the energy
 balance integrand. It takes g = g0 in the path equation, as the planner always has: the apparent
 weight still sets the lift and the drag, only the path curvature misses its 0.4-0.8 % relief

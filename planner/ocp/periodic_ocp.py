@@ -1,4 +1,4 @@
-"""The periodic point-mass NLP (DESIGN 5.5) on the one Hermite-Simpson transcription.
+"""The periodic point-mass NLP (docs/design.md §5.5) on the one Hermite-Simpson transcription.
 
 States h [m], V [m/s], gamma [rad] over range R, controls n and tau, the ODE of
 `planner.ocp.dynamics.PointMass` (apparent gravity in the path equation, as the flights):
@@ -28,9 +28,9 @@ import numpy as np
 from aircraft.fileio import finite_or_none
 from aircraft.units import G0_M_PER_S2
 from planner.ocp.collocation import (
-    _AVERAGE_SCALE,
-    _H_SCALE,
+    AVERAGE_SCALE,
     GAMMA_MAX_RAD,
+    H_SCALE,
     MIN_PHASE_SHARE,
     Phase,
     PhaseMeshNLP,
@@ -166,11 +166,11 @@ class PeriodicOCP(PhaseMeshNLP):
         mid_n, mid_tau = x[o:o + N], x[o + N:o + 2 * N]
         Rf = x[-1] * PERIOD_SCALE
         n, tau, dR = self._layout(x, Rf, z, (mid_n, mid_tau))
-        pm = PointMass(model, hk * _H_SCALE, vk * V_SCALE, gam, n, tau, theta, clamp_to_tables=True)
+        pm = PointMass(model, hk * H_SCALE, vk * V_SCALE, gam, n, tau, theta, clamp_to_tables=True)
         simpson = self._simpson(dR)
         g, lbg, ubg = [], [], []
         eq = equality_appender(g, lbg, ubg)
-        self._defects(eq, dR, ((pm.altitude_m, pm.altitude_rate, _H_SCALE),
+        self._defects(eq, dR, ((pm.altitude_m, pm.altitude_rate, H_SCALE),
                                (pm.speed_m_s, pm.speed_rate_per_s, V_SCALE),
                                (gam, pm.gamma_rate_rad_per_m, 1.0)))
         eq(ca.vertcat(hk[-1] - hk[0], vk[-1] - vk[0], gam[-1] - gam[0]))
@@ -180,12 +180,12 @@ class PeriodicOCP(PhaseMeshNLP):
             self._phase_links(eq, (hk, vk, gam), z)
         self._envelope(pm, g, lbg, ubg)
         self._i_energy = sum(e.numel() for e in g)
-        g.append(specific_energy_m(pm.altitude_m, pm.speed_m_s) / _H_SCALE)    # E in km, bounds at solve
+        g.append(specific_energy_m(pm.altitude_m, pm.speed_m_s) / H_SCALE)    # E in km, bounds at solve
         lbg.extend([0.0] * P)
         ubg.extend([0.0] * P)
         self._midpoint_rows(eq, x[3 * P:3 * P + K], x[3 * P + K:3 * P + 2 * K], mid_n, mid_tau)
         J = simpson(pm.cost_N_per_m)
-        self._make_solver("periodic_point_mass", x, theta, J / Rf * _AVERAGE_SCALE, g, extra_opts)
+        self._make_solver("periodic_point_mass", x, theta, J / Rf * AVERAGE_SCALE, g, extra_opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self._outputs = ca.Function("outputs", [x, theta], [J, simpson(pm.fuel_N_per_m), simpson(pm.time_s_per_m),
                                                             pm.mach, n, tau])
@@ -197,8 +197,8 @@ class PeriodicOCP(PhaseMeshNLP):
         P = self.P
         hlo, hhi = self.model.altitude_range_m
         clo, chi = self.control_bounds()
-        lo = [np.full(P, hlo / _H_SCALE), np.full(P, SPEED_RANGE_M_S[0] / V_SCALE), np.full(P, -GAMMA_MAX_RAD)] + clo
-        hi = [np.full(P, hhi / _H_SCALE), np.full(P, SPEED_RANGE_M_S[1] / V_SCALE), np.full(P, GAMMA_MAX_RAD)] + chi
+        lo = [np.full(P, hlo / H_SCALE), np.full(P, SPEED_RANGE_M_S[0] / V_SCALE), np.full(P, -GAMMA_MAX_RAD)] + clo
+        hi = [np.full(P, hhi / H_SCALE), np.full(P, SPEED_RANGE_M_S[1] / V_SCALE), np.full(P, GAMMA_MAX_RAD)] + chi
         if len(self.phases) > 1:
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
@@ -211,7 +211,7 @@ class PeriodicOCP(PhaseMeshNLP):
         return np.concatenate(lo), np.concatenate(hi)
 
     def _guess_columns(self, sol) -> tuple:
-        return (sol.altitude_m / _H_SCALE, sol.speed_m_s / V_SCALE, sol.gamma_rad, sol.load_factor,
+        return (sol.altitude_m / H_SCALE, sol.speed_m_s / V_SCALE, sol.gamma_rad, sol.load_factor,
                 sol.thrust_fraction)
 
     def _guess_tail(self, sol) -> list:
@@ -237,8 +237,8 @@ class PeriodicOCP(PhaseMeshNLP):
         x0 = np.clip(x0, lbx, ubx)
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         lo, hi = energy_bounds_m if energy_bounds_m is not None else energy_range_m
-        lbg[self._i_energy:self._i_energy + self.P] = np.broadcast_to(np.asarray(lo, float), (self.P,)) / _H_SCALE
-        ubg[self._i_energy:self._i_energy + self.P] = np.broadcast_to(np.asarray(hi, float), (self.P,)) / _H_SCALE
+        lbg[self._i_energy:self._i_energy + self.P] = np.broadcast_to(np.asarray(lo, float), (self.P,)) / H_SCALE
+        ubg[self._i_energy:self._i_energy + self.P] = np.broadcast_to(np.asarray(hi, float), (self.P,)) / H_SCALE
         res, status, ok, iters, dt = run_ipopt(self.solver, dict(x0=x0, p=float(theta_N_per_s), lbx=lbx, ubx=ubx,
                                                                  lbg=lbg, ubg=ubg))
         nan = float("nan")
@@ -256,15 +256,15 @@ class PeriodicOCP(PhaseMeshNLP):
         J, fuel, tim, M, n_all, tau_all = (np.asarray(v).ravel() for v in self._outputs(xs, theta))
         Rf = float(xs[-1] * PERIOD_SCALE)
         shares = xs[3 * P + 2 * K:][self.first_interval] if len(self.phases) > 1 else np.ones(1)
-        sf = _AVERAGE_SCALE / Rf
+        sf = AVERAGE_SCALE / Rf
         nan = float("nan")
         return CycleSolution(
             converged=ok, period_m=Rf, cost_N=float(J[0]) if ok else nan, fuel_N=float(fuel[0]) if ok else nan,
             time_s=float(tim[0]) if ok else nan, range_m=self.point_shares(shares) * Rf,
-            altitude_m=xs[:P] * _H_SCALE, speed_m_s=xs[P:2 * P] * V_SCALE, gamma_rad=xs[2 * P:3 * P],
+            altitude_m=xs[:P] * H_SCALE, speed_m_s=xs[P:2 * P] * V_SCALE, gamma_rad=xs[2 * P:3 * P],
             load_factor=n_all, thrust_fraction=tau_all, mach=M, interval_start=self.interval_start.copy(),
             phase_shares=np.asarray(shares, float).copy(),
-            lambda_h=-lam_g[0:N] / (sf * _H_SCALE), lambda_V=-lam_g[2 * N:3 * N] / (sf * V_SCALE),
+            lambda_h=-lam_g[0:N] / (sf * H_SCALE), lambda_V=-lam_g[2 * N:3 * N] / (sf * V_SCALE),
             lambda_gamma=-lam_g[4 * N:5 * N] / sf, **base)
 
 

@@ -1,4 +1,4 @@
-"""Figures of the exact periodic optimum (DESIGN 5.5; matplotlib Agg, PNG):
+"""Figures of the exact periodic optimum (docs/design.md §5.5; matplotlib Agg, PNG):
 
 - the cycle in (Mach, altitude) over the zeroth-order relaxation cycle of the paper's figure 14,
   the command-altitude loci, lines of constant energy and the steady-state point;

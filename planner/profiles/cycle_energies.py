@@ -1,5 +1,5 @@
 """The energies a profile's cycle passes through, as planned: what a flight must match to be a
-measurement of that plan (DESIGN 6; the bound: `planner.tolerances`).
+measurement of that plan (docs/design.md §5.6; the bound: `planner.tolerances`).
 
 A flight can track its altitude commands and still fly another cycle: the command altitudes of a
 relaxation cycle whose transients lose energy carry the aircraft through a larger energy swing

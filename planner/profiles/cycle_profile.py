@@ -1,4 +1,4 @@
-"""A periodic point-mass cycle as a flyable profile: one "track" segment per period (DESIGN 5.6).
+"""A periodic point-mass cycle as a flyable profile: one "track" segment per period (docs/design.md §5.6).
 
 What the exact periodic optimum (`planner.methods.periodic`) and the realisable relaxation cycle
 (`planner.methods.realisable`) fly: h, gamma, tau, n and V against range over one period of a

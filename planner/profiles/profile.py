@@ -1,11 +1,11 @@
-"""Flyable profiles: what every planner method emits and every simulator flies (DESIGN 5.6).
+"""Flyable profiles: what every planner method emits and every simulator flies (docs/design.md §5.6).
 
 A profile is an ordered list of segments, flown once as a settling pass and then repeated for
 the measured cycles. Each segment carries its guidance law, its end condition and the
 predicted fuel, time and range, so the predicted cost of the whole profile follows from its
 segments. JSON round-trips without loss (floats are written with repr precision).
 
-Units are SI (DESIGN 3): altitudes, specific energies E = h + V^2 / (2 g0) and ranges in m,
+Units are SI (docs/design.md §3): altitudes, specific energies E = h + V^2 / (2 g0) and ranges in m,
 flight-path angle in rad, fuel as weight in N, time in s, the time weight theta in N/s, costs
 per metre of range in N/m; thrust fraction tau and load factor n are dimensionless.
 

@@ -1,4 +1,4 @@
-"""Flight conditions off the nominal ones: weight, ISA temperature offset, steady wind (DESIGN 8).
+"""Flight conditions off the nominal ones: weight, ISA temperature offset, steady wind (docs/design.md §12).
 
 A plan is made at nominal conditions (the identified model: its weight, JSBSim's standard
 atmosphere, still air). `FlightConditions` says how a flight differs, and both runners apply it

@@ -1,4 +1,4 @@
-"""Controllers: guidance commands -> load factor, thrust fraction, elevator and lever (DESIGN 6).
+"""Controllers: guidance commands -> load factor, thrust fraction, elevator and lever (docs/design.md §6).
 
 Structure (both simulators share the first two loops, so the point-mass and the JSBSim flights
 differ only in what sits below the load-factor command):

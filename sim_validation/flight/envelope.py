@@ -1,4 +1,4 @@
-"""The flight envelope both runners enforce, and the named reasons a flight fails (DESIGN 6).
+"""The flight envelope both runners enforce, and the named reasons a flight fails (docs/design.md §6).
 
 A flight that leaves the envelope ends as status "failed" with a `Failure`: a short, stable
 `kind` (one of `FAILURE_KINDS`, for statuses and tests to branch on) and the human `reason`

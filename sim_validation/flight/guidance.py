@@ -1,4 +1,4 @@
-"""Guidance shared by both simulators: profile + aircraft state -> commands (DESIGN 5.6, 6).
+"""Guidance shared by both simulators: profile + aircraft state -> commands (docs/design.md §5.6, §6).
 
 The guidance walks a `Profile`'s segments in order, switching on their end conditions, and
 counts cycles: pass 0 is the settling pass, passes 1..N are the measured cycles. For a profile

@@ -1,4 +1,4 @@
-"""Fly a Profile in JSBSim (F4PM default, F4N) at 120 Hz under the shared guidance (DESIGN 6).
+"""Fly a Profile in JSBSim (F4PM default, F4N) at 120 Hz under the shared guidance (docs/design.md §6).
 
 Two rates. JSBSim runs the fast loops itself at 40 Hz, in C++: the load-factor loop through
 the elevator, the n-command slew and the wings leveller (`sim_validation.flight.loop_system`, a

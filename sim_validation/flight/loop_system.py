@@ -1,4 +1,4 @@
-"""The JSBSim flight's fast loops as a JSBSim `<system>`, run in C++ between the Python wakes (DESIGN 6).
+"""The JSBSim flight's fast loops as a JSBSim `<system>`, run in C++ between the Python wakes (docs/design.md §6).
 
 What runs here every FAST_LOOPS_EVERY_STEPS JSBSim steps (40 Hz of the 120 Hz), in this order,
 before the aircraft's own systems and flight control (so the commands reach the surfaces in the
@@ -28,7 +28,7 @@ flow's total variation between two reads (for a smooth flow, dt times its net ch
 whole cycle returns to zero).
 
 Why 40 Hz: the load-factor loop's crossover is a few rad/s (the F-4's short period), where a
-zero-order hold at 40 Hz lags by a few degrees. Its cost counts against the flight loop (DESIGN 8,
+zero-order hold at 40 Hz lags by a few degrees. Its cost counts against the flight loop (docs/design.md §10,
 `benchmarks/flight_loop.py`): in instructions inside FGFDMExec::Run (callgrind, 8000 steps of
 F4PM's trimmed benchmark flight) bare JSBSim takes 42,400 a step, with this system 44,700
 (+5.4 %); the same loops and the unlagged fuel at every step took 47,070 (+11 %).

@@ -1,4 +1,4 @@
-"""Fly a Profile on the aircraft model itself: the flat-earth point mass (DESIGN 6).
+"""Fly a Profile on the aircraft model itself: the flat-earth point mass (docs/design.md §6).
 
 States range R, altitude h, flight-path angle gamma and specific energy E = h + V^2 / (2 g0):
 

@@ -1,5 +1,5 @@
 """The fuel JSBSim's engines would burn with no fuel-flow lag: the law, read from the engine XMLs
-JSBSim loads, and its evaluation from a session's properties (DESIGN 6, honest fuel).
+JSBSim loads, and its evaluation from a session's properties (docs/design.md §6, honest fuel).
 
 One law, two evaluations: `UnlaggedFuelLaw.xml_function` for the loop system, which integrates
 it inside JSBSim beside the tanks' own drain (`loop_system`; `lag_share_pp` is the difference of

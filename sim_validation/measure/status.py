@@ -1,4 +1,4 @@
-"""The status of a measured flight: `ok` only when its number measures the plan (DESIGN 6).
+"""The status of a measured flight: `ok` only when its number measures the plan (docs/design.md §7).
 
 A report row (or `simulate`'s report) is `ok` only where the flight
 - flew inside the envelope (else `failed`, with the runner's failure kind and reason);
@@ -20,7 +20,7 @@ A report row (or `simulate`'s report) is `ok` only where the flight
 The first rule broken names the status; the reason lists every rule broken.
 
 Altitude-error bounds (m), per guidance law, over the measured cycles, chosen from the quick
-validation of both aircraft (issue 13) with margin over the flights that fly their plan:
+validation of both aircraft with margin over the flights that fly their plan:
 - hold: steady holds stay within 0.6 m (JSBSim and point mass); 10 m still means "holding";
 - track: averaging tracks follow their h(R) within 10 m, relaxation tracks A/C within 110 m
   (F4N optimum, F4PM paper 15.54 km cycle); 150 m;

@@ -1,4 +1,4 @@
-"""What each prediction is worth (DESIGN 5.5): per (aircraft, theta) one table of the methods side
+"""What each prediction is worth (docs/design.md §5.5): per (aircraft, theta) one table of the methods side
 by side -- steady state, chattering (at its energy), the global relaxed bound, relaxation (zeroth
 order), averaging, the exact periodic optimum -- each planned and, where it is flyable, flown in
 both simulators; and, per flown segment, where a flight loses against its plan.

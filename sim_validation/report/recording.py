@@ -1,4 +1,4 @@
-"""Rerun recordings: one `.rrd` per flight and one for the plan (DESIGN 7, notes/rerun.md).
+"""Rerun recordings: one `.rrd` per flight and one for the plan (docs/design.md §11, notes/rerun.md).
 
 Everything is logged as whole arrays with `send_columns` on the flight's two timelines, `time`
 (s, a duration) and `range_m` (integer metres, a sequence), or the plan's `energy_m`. Each

@@ -126,7 +126,7 @@ def markdown(rep: dict) -> str:
                  f"{paper.cost_kg_per_km} ({paper.E1_km}, {paper.dE_km}) |")
         for s in p["skipped"]:
             L.append(f"|  | | not flown: {s['method']} {s['label']}: {s['reason']} | | | |")
-    L += ["", "The paper's costs are read as kg/km (DESIGN 3); the literature F-4 data burn about twice "
+    L += ["", "The paper's costs are read as kg/km (docs/design.md §3); the literature F-4 data burn about twice "
           "the paper's fuel (Isp 1600 s), so compare trends and ratios, not absolute values.", "",
           "## Files", ""]
     for r in rep["runs"]:

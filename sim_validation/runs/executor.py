@@ -1,4 +1,4 @@
-"""The one interface through which work is distributed (DESIGN 8): Dask `distributed` or local processes.
+"""The one interface through which work is distributed (docs/design.md §12): Dask `distributed` or local processes.
 
 `open_pool(workers=..., scheduler=..., engine=...)` gives a `Pool`:
 - `DaskPool`: a `distributed.LocalCluster` on this machine (`workers` processes, one thread each,

@@ -2,7 +2,7 @@
 simulators, record each flight, and gather the rows of the report.
 
 Work goes through the one executor interface (`sim_validation.runs.executor`: local processes by
-default, a Dask cluster with `scheduler`, DESIGN 8). Each worker writes its own recording and
+default, a Dask cluster with `scheduler`, docs/design.md §12). Each worker writes its own recording and
 closes it before returning, so no data are lost when the pool ends its processes.
 """
 from __future__ import annotations

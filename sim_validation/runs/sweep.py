@@ -1,4 +1,4 @@
-"""Sweeps over many plans and flights on the executor (DESIGN 8): the tasks, the results stream, resume.
+"""Sweeps over many plans and flights on the executor (docs/design.md §12): the tasks, the results stream, resume.
 
 A sweep is plan tasks and flight tasks with deterministic ids:
 - a plan task plans one (aircraft, theta) with the methods asked for (`pipeline.plan_one`, so the

@@ -1,4 +1,4 @@
-"""Monte Carlo robustness: the nominal plans flown under random weight, ISA offset and wind (DESIGN 8).
+"""Monte Carlo robustness: the nominal plans flown under random weight, ISA offset and wind (docs/design.md §12).
 
 Each method is planned once at nominal conditions (theta given, the identified model's weight,
 JSBSim's standard atmosphere, still air) and its flyable optimum flown under per-sample

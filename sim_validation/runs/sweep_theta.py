@@ -1,4 +1,4 @@
-"""The theta sweep: the fuel-time trade of every method, planned and flown (DESIGN 8).
+"""The theta sweep: the fuel-time trade of every method, planned and flown (docs/design.md §12).
 
 theta (N/s) is the price of time: at each theta every method is planned and its flyable optimum
 flown in both simulators. The trade is fuel per km against time per km (and against speed): the
