@@ -30,6 +30,7 @@ from scipy.optimize import root_scalar
 
 from .envelope import Domain, identification_domain, measure_envelope, reference_point
 from .pitch_path import PitchPath, gains_from_static_gain, measure_path, static_gain_g_per_unit
+from .pitch_response import gains_within_response, measure_short_period
 from .registry import AIRCRAFT, facts
 from .session import Session, sha256_file
 from .tables import RawTables
@@ -531,14 +532,18 @@ def _measured_envelope_and_pitch(name: str, raw: RawTables, trimmed: TrimmedSwee
     try:
         env = measure_envelope(model, trimmed.alpha_range_deg())
         ref = reference_point(model, env["plan_altitude_max_m"])
-        env["jsbsim_trim"] = jsbsim_trim_limit(Session(name), model, ref)
+        session = Session(name)
+        env["jsbsim_trim"] = jsbsim_trim_limit(session, model, ref)
         k = static_gain_g_per_unit(model, trimmed, ref)
-        gains = gains_from_static_gain(k, ref["dynamic_pressure_Pa"])
+        short_period = measure_short_period(session, model, ref)
+        gains = gains_within_response(gains_from_static_gain(k, ref["dynamic_pressure_Pa"]), short_period)
     except ValueError as e:
         raise IdentificationError(name, "the envelope and pitch gains", "the identified model", str(e)) from None
     kind = "surface" if facts(name).pitch_path == "surface" else "direct"
     pitch = {"path": kind, "fcs_settings": [list(x) for x in facts(name).fcs_settings], **path.as_dict(),
-             "reference_point": ref, "g_per_unit_command": k, "gains": dataclasses.asdict(gains),
+             "reference_point": ref, "g_per_unit_command": k, "short_period": short_period.as_dict(),
+             "gains": dataclasses.asdict(gains),
              "how": "static gain of the trimmed polar at the reference point (best theta = 0 level flight), "
-                    "F4PM's gains scaled to it (aircraft.pitch_path)"}
+                    "F4PM's gains scaled to it (aircraft.pitch_path), the integral gain capped by the "
+                    "measured elevator step response there (aircraft.pitch_response)"}
     return {"envelope": env, "pitch": pitch}

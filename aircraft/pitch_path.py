@@ -22,7 +22,9 @@ coefficient per unit of command at the reference Mach, times q S / W, is the loa
 of command holds in a steady pull-up (g per unit). The registry's hand-tuned F4PM gains put the
 load-factor loop near 2 rad/s on F4PM's 9 g per unit at 14 kPa (aircraft.registry.PitchGains);
 another aircraft gets the same loop: its gains are F4PM's scaled by 9 g / its g per unit, at its
-own dynamic pressure, and the gain schedule (q_ref / qbar) carries them across the envelope.
+own dynamic pressure, and the gain schedule (q_ref / qbar) carries them across the envelope. The
+integral gain is then capped by the airframe's measured elevator step response
+(`aircraft.pitch_response`): the same loop on a slower, lightly damped short period oscillates.
 """
 from __future__ import annotations
 
