@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from aircraft.registry import AIRCRAFT_NAMES  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
 from planner.methods import periodic  # noqa: E402
-from planner.plan import compute_plan  # noqa: E402
+from planner.plan import PlanRequest, compute_plan  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 
 CASES = (("F4PM", "0"), ("F4PM", "1.6kg/s"), ("F4N", "0"))
@@ -64,7 +64,7 @@ def main() -> None:
     for name, theta_text in cases:
         theta = parse_theta(theta_text)
         model = load_model(name)
-        plan = compute_plan(model, theta, methods=())
+        plan = compute_plan(model, PlanRequest(theta_N_per_s=theta, methods=()))
         model.prepare_symbolic()
         for quick in modes:
             wall, cpu = [], []

@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aircraft.registry import AIRCRAFT_NAMES, facts  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, compute_plan  # noqa: E402
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, PlanRequest, compute_plan  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 from sim_validation.runs.executor import default_workers  # noqa: E402
 
@@ -60,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(max(1, a.repeats)):
         for n in names:
             t0 = time.perf_counter()
-            plan = compute_plan(models[n], theta, facts(n).energy_range_m, n_e, methods, a.quick,
+            plan = compute_plan(models[n], PlanRequest(theta_N_per_s=theta, energy_range_m=facts(n).energy_range_m,
+                                                       n_energies=n_e, methods=methods, quick=a.quick),
                                 processes=a.workers)
             runs[n].append(time.perf_counter() - t0)
             for k, v in plan.timings_s.items():

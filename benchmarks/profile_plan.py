@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import planner.ocp.collocation as collocation  # noqa: E402
 from aircraft.registry import AIRCRAFT_NAMES, facts  # noqa: E402
 from aircraft.tables import load_model  # noqa: E402
-from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, compute_plan  # noqa: E402
+from planner.plan import DEFAULT_N_ENERGIES, METHODS, QUICK_N_ENERGIES, PlanRequest, compute_plan  # noqa: E402
 from planner.theta import parse_theta  # noqa: E402
 
 EVALUATIONS = ("nlp_hess_l", "nlp_jac_g", "nlp_grad_f", "nlp_g", "nlp_f")
@@ -62,8 +62,10 @@ def main(argv: list[str] | None = None) -> int:
     prof = cProfile.Profile()
     t0 = time.perf_counter()
     prof.enable()
-    plan = compute_plan(model, parse_theta(a.theta), facts(a.aircraft).energy_range_m,
-                        QUICK_N_ENERGIES if a.quick else DEFAULT_N_ENERGIES, METHODS, a.quick)
+    plan = compute_plan(model, PlanRequest(theta_N_per_s=parse_theta(a.theta),
+                                           energy_range_m=facts(a.aircraft).energy_range_m,
+                                           n_energies=QUICK_N_ENERGIES if a.quick else DEFAULT_N_ENERGIES,
+                                           methods=METHODS, quick=a.quick))
     prof.disable()
     wall = time.perf_counter() - t0
     print(f"{a.aircraft} theta {a.theta}{' (quick)' if a.quick else ''}: {wall:.1f} s; stages (s): "

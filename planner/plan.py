@@ -13,7 +13,7 @@ in N/km with kg/km (= N/km / g0) beside them.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,62 +23,30 @@ from aircraft.fileio import finite_or_none, strict_json
 from aircraft.model import AircraftModel
 from aircraft.registry import DEFAULT_ENERGY_RANGE_M
 from aircraft.units import G0_M_PER_S2
-from planner.errors import InfeasibleError, PlanningError
-from planner.methods.averaging import DEFAULT_WAVELENGTHS_M, AveragingResult, plan_averaging
+from planner import stages
+from planner.methods.averaging import AveragingResult
 from planner.methods.command_altitudes import CommandAltitudes, command_altitudes_from_curve
 from planner.methods.hodograph import (
     ChatteringCurve,
     GlobalBound,
-    chattering_curve,
-    chattering_points,
-    global_relaxed_bound,
-    joined_points,
 )
 from planner.methods.periodic import (
-    DEFAULT_PERIODS_M,
-    QUICK_PERIODS_M,
-    QUICK_START_CLASSES,
-    START_CLASSES,
     PeriodicResult,
-    StartInputs,
-    explore_starts,
-    plan_periodic,
     start_inputs,
 )
-from planner.methods.relaxation import RelaxationResult, plan_relaxation
-from planner.methods.steady_state import SteadyStateCurve, default_energies, steady_state_curve, steady_state_points
-from planner.methods.transients import DEFAULT_EXTRA_RANGES_M, DEFAULT_FIT_RANGES_M, TransientSolver
+from planner.methods.relaxation import RelaxationResult
+from planner.methods.steady_state import SteadyStateCurve
+from planner.methods.transients import TransientSolver
 from planner.ocp.collocation import MESH_STEP_M
 from planner.ocp.dynamics import specific_energy_m
 from planner.parallel import beside
+from planner.stages import MethodFailure
 
 METHODS = ("relaxation", "averaging", "periodic")
 DEFAULT_N_ENERGIES = 111
-# the share of the energies whose chattering points a forked process computes while this one
-# polishes the steady-state optimum, computes the rest and builds the transient NLPs
-CHATTERING_SPLIT = 0.7
-# The quick preset (tests, `validate --quick`): a coarser energy grid for validate, coarser
-# transient tables on a 1 km mesh (the full plan's is 500 m), a short wavelength sweep; the
-# periodic optimum from the steady start only, a two-period sweep and no mesh-doubling check
-# (planner.methods.periodic.QUICK_*). The coarser transient mesh moves the quick relaxation costs by
-# 0.003-0.02 % (F4PM, F4N at both theta) and takes 30-65 % off their planning time.
+# The quick preset (tests, `validate --quick`): a coarser energy grid for validate; the methods'
+# quick presets are `planner.stages`'.
 QUICK_N_ENERGIES = 45
-QUICK_RELAXATION = {"n_transient_energies": 6, "fit_ranges_m": (20e3, 30e3, 40e3, 60e3)}
-QUICK_TRANSIENT_MESH_STEP_M = 1000.0
-QUICK_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3)
-
-
-@dataclass(frozen=True)
-class MethodFailure:
-    """Why a method has no result: the planner's named error and its first line."""
-
-    error: str       # class name: InfeasibleError, SolverError, ...
-    message: str
-
-    @classmethod
-    def of(cls, e: PlanningError) -> MethodFailure:
-        """The failure recorded for a raised planning error."""
-        return cls(error=type(e).__name__, message=(str(e).splitlines() or [""])[0])
 
 
 @dataclass
@@ -192,152 +160,127 @@ def model_energy_range_m(model: AircraftModel) -> tuple[float, float]:
     return e_lo, e_hi
 
 
-def compute_plan(model: AircraftModel, theta_N_per_s: float,
-                 energy_range_m: tuple[float, float] = DEFAULT_ENERGY_RANGE_M,
-                 n_energies: int = DEFAULT_N_ENERGIES, methods: Sequence[str] = METHODS, quick: bool = False,
-                 E1_m: float | None = None, dE_m: float | None = None,
-                 averaging_energy_m: float | None = None, wavelength_m: float | None = None,
-                 progress=None, averaging_progress=None, processes: int = 1, stage=None) -> Plan:
-    """Plan every method at theta (N/s) over `energy_range_m` (m) sampled at `n_energies`.
+@dataclass(frozen=True)
+class PlanRequest:
+    """What a plan is asked: its inputs, the whole of its cache key with the model. How it is
+    computed (`processes`, the progress callbacks) is not here: it changes the time, not the plan.
 
     `methods`: the oscillations beside steady state and chattering (a subset of METHODS).
-    `quick`: the quick preset (QUICK_RELAXATION, QUICK_WAVELENGTHS_M). Relaxation: E1_m and dE_m
-    (m) evaluate that cycle instead of the optimum. Averaging: the frozen energy (m; default
-    where chattering gains most) and an extra wavelength (m) added to the sweep. `progress(done,
-    total)`: called as the relaxation transients are solved (the long part of a plan);
-    `averaging_progress(done, total)`: as the averaging wavelengths are solved. `processes`
+    `quick`: the quick preset (`planner.stages`: QUICK_RELAXATION, QUICK_WAVELENGTHS_M, ...).
+    Relaxation: E1_m and dE_m (m) evaluate that cycle instead of the optimum. Averaging: the
+    frozen energy (m; default where chattering gains most) and an extra wavelength (m) added to
+    the sweep."""
+
+    theta_N_per_s: float
+    energy_range_m: tuple[float, float] = DEFAULT_ENERGY_RANGE_M
+    n_energies: int = DEFAULT_N_ENERGIES
+    methods: tuple[str, ...] = METHODS
+    quick: bool = False
+    E1_m: float | None = None
+    dE_m: float | None = None
+    averaging_energy_m: float | None = None
+    wavelength_m: float | None = None
+
+    def __post_init__(self):
+        unknown = [m for m in self.methods if m not in METHODS]
+        if unknown:
+            raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
+        object.__setattr__(self, "methods", tuple(self.methods))
+        object.__setattr__(self, "energy_range_m", (float(self.energy_range_m[0]), float(self.energy_range_m[1])))
+
+
+@dataclass(frozen=True)
+class PlanProgress:
+    """A progress display's callbacks, each optional: `transients(done, total)` as the
+    relaxation's transients are solved (the long part of a plan), `averaging(done, total)` as the
+    averaging wavelengths are, `stage(name)` as each stage starts."""
+
+    transients: Callable[[int, int], None] | None = None
+    averaging: Callable[[int, int], None] | None = None
+    stage: Callable[[str], None] | None = None
+
+    def begin(self, name: str) -> None:
+        if self.stage:
+            self.stage(name)
+
+
+def compute_plan(model: AircraftModel, request: PlanRequest, processes: int = 1,
+                 progress: PlanProgress = PlanProgress()) -> Plan:
+    """Plan `request` on `model`: the schedule of the stages (`planner.stages`) on `processes`
     (`planner.parallel`; the same plan for any number; more than 1 only where the caller is not
-    itself a pool's worker): the relaxation's transient sweeps, the periodic starts and the two
-    chains of its period sweep run on this many forked processes; most energies' chattering
-    points beside the rest and the transient NLPs' builds, and the averaging sweep and the
-    periodic starts beside the relaxation, in one more. Each stage's timing
-    is its own wall time, so on more than one process those overlap (`periodic_<class>_start`:
-    the starts explored beside the relaxation). `stage(name)`: called as each stage starts
-    ("steady state and chattering", then the methods' stages), for a progress display."""
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown:
-        raise ValueError(f"methods {unknown} unknown; allowed: {', '.join(METHODS)}")
+    itself a pool's worker):
+
+    1. the curves: steady state and chattering, most energies' chattering points in a forked
+       process while this one builds the relaxation's transient NLPs;
+    2. the relaxation, its transient sweeps on `processes`, beside the averaging sweep and then
+       the periodic starts in one more forked process (neither needs the relaxation);
+    3. the global relaxed bound;
+    4. the periodic optimum from the starts explored in 2, its sweep chains and checks on
+       `processes`.
+
+    Each stage's timing is its own wall time, so on more than one process those overlap
+    (`periodic_<class>_start`: the starts explored beside the relaxation)."""
+    r = request
     tp = time.perf_counter()
-    if stage:
-        stage("steady state and chattering")
-    transients = _transient_solver(model, quick) if "relaxation" in methods else None
-    ss, ch, t0, ss_s, ch_s = _curves(model, theta_N_per_s, energy_range_m, n_energies, bool(methods), processes,
-                                     transients.build_all if transients else None)
-    t2 = time.perf_counter()
-    cmd = command_altitudes_from_curve(ch)
-    _note_edge_optimum("steady state", ss, energy_range_m, n_energies)
-    _note_edge_optimum("chattering", ch, energy_range_m, n_energies)
-    plan = Plan(aircraft=model.name, theta_N_per_s=theta_N_per_s, weight_N=float(model.weight_N),
-                energy_range_m=(float(energy_range_m[0]), float(energy_range_m[1])), steady=ss,
-                chattering=ch, command=cmd, methods=tuple(methods),
-                timings_s={"table_derivatives": t0 - tp, "steady_state": ss_s, "chattering": ch_s,
-                           "command_altitudes": time.perf_counter() - t2},
-                model_warnings=list(getattr(model, "warnings", [])),
-                table_evaluation=bspline_c.backend() if methods else "no NLP (no method planned)")
-    if stage and {"relaxation", "averaging"} & set(methods):
-        stage(" and ".join(m for m in ("relaxation", "averaging") if m in methods))
-    inputs = (start_inputs(model, theta_N_per_s, plan.energy_range_m, ss.best, ch, cmd)
-              if "periodic" in methods and ss.best is not None else None)
-    explored = _relaxation_beside_averaging(model, plan, methods, quick, E1_m, dE_m, averaging_energy_m,
-                                            wavelength_m, progress, averaging_progress, processes, transients,
-                                            inputs)
-    _plan_global_bound(model, plan)
-    if "periodic" in methods:
-        if stage:
-            stage("periodic optimum")
-        _plan_periodic(model, plan, quick, processes, explored, inputs)
-    return plan
-
-
-def _curves(model: AircraftModel, theta_N_per_s: float, energy_range_m: tuple[float, float],
-            n_energies: int, symbolic: bool, processes: int, prepare=None) -> tuple:
-    """(steady-state curve, chattering curve, the time the tables' derivatives were done, the
-    curves' wall times in s). The tables' CasADi derivatives, which the NLPs of the plan need in
-    this process, are prepared first (where `symbolic`); the curves are numpy, vectorised energy
-    by energy: on more than one process the upper CHATTERING_SPLIT of the energies' chattering
-    points are computed in a forked process while this one polishes the steady-state optimum,
-    computes the lower energies' points and calls `prepare()` (the NLP builds the methods will
-    need), and the curves are those of one process (`hodograph.joined_points`)."""
-    if symbolic:     # the methods' NLPs differentiate the tables
-        model.prepare_symbolic()
-    t0 = time.perf_counter()
-    e = default_energies(energy_range_m, n_energies)
-    steady_points = steady_state_points(model, e, theta_N_per_s)
-    k = max(1, int(round(len(e) * (1.0 - CHATTERING_SPLIT)))) if processes > 1 else len(e)
-    with beside(lambda _: chattering_points(model, e[k:], theta_N_per_s, steady=steady_points[k:],
-                                            return_grid=True), processes if k < len(e) else 1) as upper:
-        ss = steady_state_curve(model, theta_N_per_s, energies_m=e, points=steady_points)
-        t1 = time.perf_counter()
-        parts = [chattering_points(model, e[:k], theta_N_per_s, steady=steady_points[:k], return_grid=True)]
-        if prepare is not None:
-            prepare()
-        if k < len(e):
-            parts.append(upper.result())
-        ch = chattering_curve(model, theta_N_per_s, energies_m=e, steady=steady_points, points=joined_points(parts))
-    return ss, ch, t0, t1 - t0, time.perf_counter() - t1
-
-
-def _relaxation_beside_averaging(model: AircraftModel, plan: Plan, methods, quick: bool, E1_m, dE_m,
-                                 averaging_energy_m, wavelength_m, progress, averaging_progress, processes: int,
-                                 transients: _RelaxationSolver | None = None,
-                                 periodic_inputs: StartInputs | None = None):
-    """The relaxation and the averaging into `plan`; returns the periodic starts explored on the
-    way (`_averaging`) or None. The averaging sweep needs nothing of the relaxation, and the
-    periodic starts need neither (`periodic_inputs`, None where periodic is not planned): on more
-    than one process they are solved beside the relaxation's transients, in a forked process of
-    their own, the averaging sweep first."""
-    beside_relaxation = "relaxation" in methods and "averaging" in methods and processes > 1
-    explore = _start_classes(quick) if beside_relaxation and periodic_inputs is not None else ()
-    with beside(lambda prog: _averaging(model, plan, quick, averaging_energy_m, wavelength_m, prog, explore,
-                                        periodic_inputs),
-                processes if beside_relaxation else 1) as averaging:
-        if "relaxation" in methods:
-            _plan_relaxation(model, plan, quick, E1_m, dE_m, progress, processes, transients)
-        if "averaging" not in methods:
-            return None
-        plan.averaging, failure, plan.timings_s["averaging"], explored = averaging.result(averaging_progress)
-    if failure is not None:
-        plan.failures["averaging"] = failure
+    progress.begin("steady state and chattering")
+    transients = stages.relaxation_solver(model, r.quick) if "relaxation" in r.methods else None
+    cv = stages.curves(model, r.theta_N_per_s, r.energy_range_m, r.n_energies, bool(r.methods), processes,
+                       transients.build_all if transients else None)
+    plan = _plan_of_curves(model, r, cv, tp)
+    if {"relaxation", "averaging"} & set(r.methods):
+        progress.begin(" and ".join(m for m in ("relaxation", "averaging") if m in r.methods))
+    inputs = (start_inputs(model, r.theta_N_per_s, plan.energy_range_m, cv.steady.best, cv.chattering, plan.command)
+              if "periodic" in r.methods and cv.steady.best is not None else None)
+    # the averaging sweep, then the periodic starts, on a process of their own beside the relaxation
+    beside_relaxation = "relaxation" in r.methods and "averaging" in r.methods and processes > 1
+    explore = stages.start_classes(r.quick) if beside_relaxation and inputs is not None else ()
+    with beside(lambda prog: (stages.averaging(model, r.theta_N_per_s, r.quick, r.averaging_energy_m, r.wavelength_m,
+                                               plan.steady.energy_m, plan.chattering, prog),
+                              stages.periodic_starts(model, r.theta_N_per_s, plan.energy_range_m, inputs, explore)),
+                processes if beside_relaxation else 1) as side:
+        if "relaxation" in r.methods:
+            plan.transient_mesh_step_m = transients.solver.collocation.mesh_step_m
+            _record(plan, "relaxation", stages.relaxation(model, r.theta_N_per_s, plan.energy_range_m, plan.command,
+                                                          transients, r.E1_m, r.dE_m, progress.transients,
+                                                          processes))
+            plan.relaxation_solver = transients.solver if plan.relaxation is not None else None
+        explored = None
+        if "averaging" in r.methods:
+            averaging, explored = side.result(progress.averaging)
+            _record(plan, "averaging", averaging)
     for c, outcome in (explored.items() if isinstance(explored, dict) else ()):
         if not isinstance(outcome, str):
             plan.timings_s[f"periodic_{c}_start"] = outcome.solve_time_s
-    return explored
+    _record(plan, "global_bound", stages.global_bound(model, r.theta_N_per_s, plan.steady.energy_m, plan.chattering))
+    if "periodic" in r.methods:
+        progress.begin("periodic optimum")
+        _record(plan, "periodic", stages.periodic(model, r.theta_N_per_s, plan.energy_range_m, r.quick, inputs,
+                                                  processes, explored))
+    return plan
 
 
-def _plan_global_bound(model: AircraftModel, plan: Plan) -> None:
-    t0 = time.perf_counter()
-    try:
-        plan.global_bound = global_relaxed_bound(model, plan.theta_N_per_s, plan.steady.energy_m,
-                                                 chattering=plan.chattering)
-    except PlanningError as e:
-        plan.failures["global_bound"] = MethodFailure.of(e)
-    plan.timings_s["global_bound"] = time.perf_counter() - t0
+def _plan_of_curves(model: AircraftModel, r: PlanRequest, cv: stages.Curves, tp: float) -> Plan:
+    """The plan of the curves alone (steady state, chattering, command altitudes), with their
+    timings and edge notes; `tp` is when the plan began (perf_counter)."""
+    t2 = time.perf_counter()
+    cmd = command_altitudes_from_curve(cv.chattering)
+    _note_edge_optimum("steady state", cv.steady, r.energy_range_m, r.n_energies)
+    _note_edge_optimum("chattering", cv.chattering, r.energy_range_m, r.n_energies)
+    return Plan(aircraft=model.name, theta_N_per_s=r.theta_N_per_s, weight_N=float(model.weight_N),
+                energy_range_m=r.energy_range_m, steady=cv.steady, chattering=cv.chattering, command=cmd,
+                methods=r.methods,
+                timings_s={"table_derivatives": cv.derivatives_done - tp, "steady_state": cv.steady_s,
+                           "chattering": cv.chattering_s, "command_altitudes": time.perf_counter() - t2},
+                model_warnings=list(getattr(model, "warnings", [])),
+                table_evaluation=bspline_c.backend() if r.methods else "no NLP (no method planned)")
 
 
-def _start_classes(quick: bool) -> tuple[str, ...]:
-    """The periodic method's start classes of the quick or the full preset."""
-    return QUICK_START_CLASSES if quick else START_CLASSES
-
-
-def _plan_periodic(model: AircraftModel, plan: Plan, quick: bool, processes: int = 1, explored=None,
-                   inputs: StartInputs | None = None) -> None:
-    """The periodic optimum, started from this plan's curves only (`inputs`: its steady optimum,
-    chattering bound and command altitudes), never from the other methods' results, so that the
-    answer is the same whichever of them ran; `explored`: starts explored already (`_averaging`),
-    or the PlanningError exploring raised."""
-    t0 = time.perf_counter()
-    try:
-        if inputs is None:
-            raise InfeasibleError("periodic: no steady state to start from")
-        if isinstance(explored, PlanningError):
-            raise explored
-        plan.periodic = plan_periodic(model, plan.theta_N_per_s, plan.energy_range_m, inputs,
-                                      periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
-                                      start_classes=_start_classes(quick),
-                                      mesh_check_on=not quick, processes=processes, explored=explored)
-    except PlanningError as e:
-        plan.failures["periodic"] = MethodFailure.of(e)
-    plan.timings_s["periodic"] = time.perf_counter() - t0
+def _record(plan: Plan, name: str, st: stages.Stage) -> None:
+    """A stage's outcome into the plan: its result (attribute `name`), failure and time."""
+    setattr(plan, name, st.result)
+    if st.failure is not None:
+        plan.failures[name] = st.failure
+    plan.timings_s[name] = st.seconds
 
 
 def _note_edge_optimum(what: str, curve, energy_range_m: tuple[float, float], n_energies: int) -> None:
@@ -353,77 +296,3 @@ def _note_edge_optimum(what: str, curve, energy_range_m: tuple[float, float], n_
         curve.notes.append(f"{what}: best energy {e / 1e3:.3f} km is at the {end} edge of the range "
                            f"{lo / 1e3:g} to {hi / 1e3:g} km; the optimum may lie beyond it (widen "
                            "--energy-range-km)")
-
-
-@dataclass
-class _RelaxationSolver:
-    """The relaxation's transient solver on its preset's mesh, and the keyword arguments of
-    `plan_relaxation` that preset takes."""
-
-    solver: TransientSolver
-    options: dict
-
-    def build_all(self) -> None:
-        """Build the NLPs of every final range the transient sweeps solve (before they start)."""
-        self.solver.build((*self.options.get("fit_ranges_m", DEFAULT_FIT_RANGES_M),
-                           *self.options.get("extra_ranges_m", DEFAULT_EXTRA_RANGES_M)))
-
-
-def _transient_solver(model: AircraftModel, quick: bool) -> _RelaxationSolver:
-    """The relaxation's transient solver of the quick or the full preset."""
-    step = QUICK_TRANSIENT_MESH_STEP_M if quick else MESH_STEP_M
-    return _RelaxationSolver(TransientSolver(model, mesh_step_m=step), dict(QUICK_RELAXATION if quick else {}))
-
-
-def _plan_relaxation(model: AircraftModel, plan: Plan, quick: bool, E1_m: float | None,
-                     dE_m: float | None, progress=None, processes: int = 1,
-                     transients: _RelaxationSolver | None = None) -> None:
-    t0 = time.perf_counter()
-    rs = transients or _transient_solver(model, quick)
-    plan.transient_mesh_step_m = rs.solver.collocation.mesh_step_m
-    try:
-        plan.relaxation = plan_relaxation(model, plan.theta_N_per_s, plan.energy_range_m, plan.command,
-                                          E1_m=E1_m, dE_m=dE_m, solver=rs.solver, progress=progress,
-                                          processes=processes, **rs.options)
-        plan.relaxation_solver = rs.solver
-    except PlanningError as e:
-        plan.failures["relaxation"] = MethodFailure.of(e)
-    plan.timings_s["relaxation"] = time.perf_counter() - t0
-
-
-def averaging_wavelengths_m(quick: bool, wavelength_m: float | None = None) -> tuple[float, ...] | None:
-    """The wavelength sweep (m): the quick preset or None (the planner's default), with
-    `wavelength_m` added when given."""
-    wl = QUICK_WAVELENGTHS_M if quick else None
-    if wavelength_m is not None:
-        wl = tuple(sorted(set((wl or DEFAULT_WAVELENGTHS_M) + (float(wavelength_m),))))
-    return wl
-
-
-def _averaging(model: AircraftModel, plan: Plan, quick: bool, energy_m: float | None, wavelength_m: float | None,
-               progress=None, explore_starts_of: tuple[str, ...] = (),
-               periodic_inputs: StartInputs | None = None) -> tuple:
-    """(the averaging sweep or None, its failure or None, its wall time in s, the periodic starts
-    of the classes `explore_starts_of` explored after it from `periodic_inputs`: `explore_starts`'
-    dict, the PlanningError it raised, or None where there are none) at this plan's theta."""
-    t0 = time.perf_counter()
-    # on the default energy grid the plan's chattering curve is the one plan_averaging would
-    # compute to choose its energy (the same candidates): reuse it, a hodograph sweep less
-    curve = plan.chattering if np.array_equal(plan.steady.energy_m, default_energies()) else None
-    try:
-        result = plan_averaging(model, plan.theta_N_per_s, energy_m=energy_m,
-                                wavelengths_m=averaging_wavelengths_m(quick, wavelength_m),
-                                curve=curve, progress=progress)
-    except PlanningError as e:
-        result, failure = None, MethodFailure.of(e)
-    else:
-        failure = None
-    t_s = time.perf_counter() - t0
-    explored = None
-    if explore_starts_of:
-        try:
-            explored = explore_starts(model, plan.theta_N_per_s, plan.energy_range_m, periodic_inputs,
-                                      classes=explore_starts_of)
-        except PlanningError as e:     # the periodic method's failure, raised where it is planned
-            explored = e
-    return result, failure, t_s, explored

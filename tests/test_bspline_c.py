@@ -183,15 +183,17 @@ def test_plan_records_how_its_tables_were_evaluated(monkeypatch):
     method says it solved none."""
     import planner.plan as plan_mod
     from aircraft.tables import load_model
+    from planner import stages
     from planner.errors import InfeasibleError
 
     def infeasible(*a, **k):
         raise InfeasibleError("no energy interval where both transitions are possible")
 
-    monkeypatch.setattr(plan_mod, "plan_relaxation", infeasible)
+    monkeypatch.setattr(stages, "plan_relaxation", infeasible)
     model = load_model("F4PM")
-    doc = plan_mod.compute_plan(model, 0.0, n_energies=9, methods=("relaxation",)).to_json()
+    ask = plan_mod.PlanRequest(theta_N_per_s=0.0, n_energies=9, methods=("relaxation",))
+    doc = plan_mod.compute_plan(model, ask).to_json()
     assert doc["table_evaluation"] == bspline_c.backend()
     assert doc["table_evaluation"].startswith("compiled C" if HAVE_COMPILER else "casadi.bspline")
-    assert plan_mod.compute_plan(model, 0.0, n_energies=9, methods=()).to_json()["table_evaluation"] == \
-        "no NLP (no method planned)"
+    none = plan_mod.PlanRequest(theta_N_per_s=0.0, n_energies=9, methods=())
+    assert plan_mod.compute_plan(model, none).to_json()["table_evaluation"] == "no NLP (no method planned)"

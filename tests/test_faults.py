@@ -1134,13 +1134,13 @@ def test_a_plan_whose_curves_fail_is_one_line_and_exit_1(monkeypatch, tmp_path, 
     """A PlanningError in what every method needs (here the steady-state curve, as the 737's
     chattering polish once failed) is a failed run: one line naming the aircraft, theta and the
     planner's reason, exit 1, nothing written."""
-    import planner.plan
+    import planner.stages
     from planner.errors import SolverError
 
     def fails(*args, **kwargs):
         raise SolverError("hodograph at E = 12163.6 m: the tangent's Newton polish did not converge")
 
-    monkeypatch.setattr(planner.plan, "steady_state_curve", fails)
+    monkeypatch.setattr(planner.stages, "steady_state_curve", fails)
     out = tmp_path / "plan.json"
     assert main(["plan", "--theta", "0", "--quick", "--json", "--methods", "none", "--out", str(out)]) == 1
     assert one_error_line(capfd) == ("error: plan F4PM at theta 0 N/s failed: hodograph at E = 12163.6 m: "

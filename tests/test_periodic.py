@@ -332,11 +332,11 @@ def test_f4pm_theta_0_the_same_answer_with_or_without_the_other_methods():
     """`plan --methods periodic` and a plan of every method give the same periodic optimum: its
     starts are made of the plan's curves only."""
     from aircraft.tables import load_model
-    from planner.plan import METHODS, compute_plan
+    from planner.plan import METHODS, PlanRequest, compute_plan
 
     model = load_model("F4PM")
-    alone = compute_plan(model, 0.0, methods=("periodic",), processes=2).periodic
-    every = compute_plan(model, 0.0, methods=METHODS, processes=2).periodic
+    alone = compute_plan(model, PlanRequest(theta_N_per_s=0.0, methods=("periodic",)), processes=2).periodic
+    every = compute_plan(model, PlanRequest(theta_N_per_s=0.0, methods=METHODS), processes=2).periodic
     assert alone.checks_passed and every.checks_passed
     assert alone.best.cost_N_per_m == every.best.cost_N_per_m
     assert alone.best.period_m == every.best.period_m

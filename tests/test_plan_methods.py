@@ -151,6 +151,7 @@ def test_only_named_planning_errors_become_outcomes(monkeypatch):
     (here a TypeError) propagates instead of becoming a skipped method."""
     import planner.plan as plan_mod
     from aircraft.tables import load_model
+    from planner import stages
     from planner.errors import InfeasibleError
 
     model = load_model(stored_aircraft()[0])
@@ -158,8 +159,8 @@ def test_only_named_planning_errors_become_outcomes(monkeypatch):
     def infeasible(*a, **k):
         raise InfeasibleError("no energy interval where both transitions are possible")
 
-    monkeypatch.setattr(plan_mod, "plan_relaxation", infeasible)
-    plan = plan_mod.compute_plan(model, 0.0, n_energies=12, methods=("relaxation",))
+    monkeypatch.setattr(stages, "plan_relaxation", infeasible)
+    plan = plan_mod.compute_plan(model, plan_mod.PlanRequest(theta_N_per_s=0.0, n_energies=12, methods=("relaxation",)))
     assert plan.failures["relaxation"].error == "InfeasibleError"
     assert plan.to_json()["relaxation"] == {"feasible": False,
                                             "error": "no energy interval where both transitions are possible"}
@@ -167,6 +168,6 @@ def test_only_named_planning_errors_become_outcomes(monkeypatch):
     def bug(*a, **k):
         raise TypeError("a programming error")
 
-    monkeypatch.setattr(plan_mod, "plan_relaxation", bug)
+    monkeypatch.setattr(stages, "plan_relaxation", bug)
     with pytest.raises(TypeError):
-        plan_mod.compute_plan(model, 0.0, n_energies=12, methods=("relaxation",))
+        plan_mod.compute_plan(model, plan_mod.PlanRequest(theta_N_per_s=0.0, n_energies=12, methods=("relaxation",)))

@@ -137,15 +137,16 @@ def test_hodographs_over_energies_are_each_energys_own():
 @pytest.mark.parametrize("theta", [0.0, THETA_16])
 def test_curves_computed_in_two_processes_are_those_of_one(theta):
     """A plan on two processes computes most energies' chattering points in a forked process
-    (`planner.plan.CHATTERING_SPLIT`) and joins them to its own: every number of both curves
+    (`planner.stages.CHATTERING_SPLIT`) and joins them to its own: every number of both curves
     (points, hull grid, polished optima, command altitudes) is the one process's."""
     from aircraft.tables import load_model
-    from planner.plan import compute_plan
+    from planner.plan import PlanRequest, compute_plan
 
     model = load_model("F4PM")
 
     def curves(processes):
-        doc = compute_plan(model, theta, DEFAULT_ENERGY_RANGE_M, 23, methods=(), processes=processes).to_json()
+        ask = PlanRequest(theta_N_per_s=theta, energy_range_m=DEFAULT_ENERGY_RANGE_M, n_energies=23, methods=())
+        doc = compute_plan(model, ask, processes=processes).to_json()
         return {k: doc[k] for k in ("steady_state", "chattering", "command_altitudes")}
 
     one, two = curves(1), curves(2)

@@ -12,7 +12,7 @@ from test_flights import RELAX_LINES, relaxation_like
 
 from aircraft.tables import load_model
 from planner.methods.hodograph import chattering_points
-from planner.plan import compute_plan
+from planner.plan import PlanRequest, compute_plan
 from planner.profiles.steady_profile import steady_profile
 from sim_validation.flight.jsbsim_runner import DEFAULT_RECORD_HZ
 from sim_validation.flight.pointmass_runner import DEFAULT_DT_S, fly_pointmass
@@ -115,7 +115,8 @@ def plan_rrd(tmp_path_factory):
     from sim_validation.runs.pipeline import plan_series
 
     model = load_model("F4PM")
-    plan = compute_plan(model, 0.0, (6000.0, 17000.0), 9, methods=(), quick=True)
+    plan = compute_plan(model, PlanRequest(theta_N_per_s=0.0, energy_range_m=(6000.0, 17000.0), n_energies=9,
+                                           methods=(), quick=True))
     s = plan_series(model, plan, quick=True)
     other = plan_series(model, plan, quick=True, with_hodographs=False)["curves"]
     other.tag, other.title = "F4PM_theta15.69N_per_s", "F4PM, made up"

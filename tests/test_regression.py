@@ -209,11 +209,12 @@ QUICK_RELAXATION_KM = 0.3
 @pytest.mark.slow
 def test_the_quick_preset_agrees_with_the_full_one(main_job):
     from aircraft.tables import load_model
-    from planner.plan import QUICK_N_ENERGIES, compute_plan
+    from planner.plan import QUICK_N_ENERGIES, PlanRequest, compute_plan
 
     model = load_model("F4PM")
     for p in main_job["report"]["plans"]:
-        quick = compute_plan(model, p["theta_N_per_s"], n_energies=QUICK_N_ENERGIES, quick=True).to_json()
+        ask = PlanRequest(theta_N_per_s=p["theta_N_per_s"], n_energies=QUICK_N_ENERGIES, quick=True)
+        quick = compute_plan(model, ask).to_json()
         full = {"steady_state": {"best": p["steady_state_best"]}, "chattering": {"best": p["chattering_best"]},
                 "relaxation": p["relaxation"], "periodic": p["periodic"]}
         for path, rel in QUICK_AGREES.items():

@@ -39,7 +39,7 @@ MAX_WAVELENGTH_KM = MAX_SEGMENT_RANGE_M / 1e3
 # Most --workers, against typos (a plan's 12 transient energies keep at most 12 busy)
 MAX_WORKERS = 64
 # The oscillation methods a --profile needs planned (without --methods): the periodic optimum
-# starts from the relaxation cycle and the averaging waves (planner.plan._plan_periodic), so it
+# starts from the relaxation cycle and the averaging waves (planner.stages.periodic), so it
 # needs them all to be the optimum the full plan finds
 PROFILE_METHODS = {"steady": (), "relaxation": ("relaxation",), "averaging": ("averaging",), "periodic": METHODS}
 

@@ -146,13 +146,13 @@ class PlanKey:
     wavelength_m: float | None = None
     steady_range_m: float | None = None    # validate: the steady profile's range flown (None: the plan only)
 
-    def plan_args(self) -> dict:
-        """The keyword arguments of `compute_plan` besides the model."""
+    def request(self):
+        """The `planner.plan.PlanRequest` of this key (all of it but the steady range)."""
+        from planner.plan import PlanRequest
+
         d = dataclasses.asdict(self)
         d.pop("steady_range_m")
-        d["energy_range_m"] = tuple(d["energy_range_m"])
-        d["methods"] = tuple(d["methods"])
-        return d
+        return PlanRequest(**d)
 
 
 # -- the store ----------------------------------------------------------------------------------
@@ -171,11 +171,11 @@ def _checked(model, model_hash: str, version: str) -> None:
 def _compute(model, key: dict, model_hash: str, version: str, progress=None, averaging_progress=None,
              processes: int = 1, stage=None):
     """The plan of `key` (a PlanKey without its steady range), its solvers dropped."""
-    from planner.plan import compute_plan
+    from planner.plan import PlanProgress, compute_plan
 
     _checked(model, model_hash, version)
-    plan = compute_plan(model, **PlanKey(**key).plan_args(), progress=progress, averaging_progress=averaging_progress,
-                        processes=processes, stage=stage)
+    plan = compute_plan(model, PlanKey(**key).request(), processes=processes,
+                        progress=PlanProgress(transients=progress, averaging=averaging_progress, stage=stage))
     plan.relaxation_solver = None   # CasADi solvers are rebuilt where needed, never stored
     return plan
 
