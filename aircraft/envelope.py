@@ -34,6 +34,7 @@ ALTITUDE_VARIABLES = ("atmosphere/density-altitude", "position/h-sl-ft")
 # plans stay this far below the top of the tables, so that a flight of the plan's highest point
 # (tracking errors of metres, a cycle's overshoot of tens of metres) stays inside them
 PLAN_TOP_MARGIN_M = 500.0
+PLAN_MACH_TOP_MARGIN = 0.02       # plans keep this much Mach below the tables' top Mach
 # the plan's energies span from this share of the envelope's top energy to the top (less its margin):
 # below it a jet's steady cost rises steeply with falling altitude and no cruise-dash optimum lies
 PLAN_ENERGY_LOW_SHARE = 1.0 / 3.0
@@ -189,12 +190,14 @@ def measure_envelope(model, alpha_trim_deg: tuple[float, float] | None = None,
         "plan_altitude_max_m": plan_top,
         "plan_top_margin_m": PLAN_TOP_MARGIN_M,
         "mach_range": [float(x) for x in model.mach_range],
+        "plan_mach_max": float(model.mach_range[1]) - PLAN_MACH_TOP_MARGIN,
         "level_flight_energy_max_m": e_top,
         "energy_range_m": [float(lo), float(hi)],
         "how": (f"level flight (T_mil >= D, CL <= CL_max) of the identified model on a "
                 f"{altitude_step_m:g} m x {mach_step:g} Mach grid from {MIN_PLAN_ALTITUDE_M:g} m; "
                 "the ceiling is its highest altitude; "
-                f"plans stay below min(ceiling, table top - {PLAN_TOP_MARGIN_M:g} m); their energies span "
+                f"plans stay below min(ceiling, table top - {PLAN_TOP_MARGIN_M:g} m) and "
+                f"{PLAN_MACH_TOP_MARGIN:g} below the top Mach; their energies span "
                 f"{PLAN_ENERGY_LOW_SHARE:.3g} to {1 - PLAN_ENERGY_TOP_MARGIN:g} of the highest level-flight energy "
                 f"below that, rounded to {PLAN_ENERGY_ROUND_M:g} m"),
     }

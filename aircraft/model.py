@@ -186,6 +186,15 @@ class AircraftModel:
         return max(t.lows[1], a.lows[0]), min(t.highs[1], a.highs[0])
 
     @property
+    def plan_mach_range(self) -> tuple[float, float]:
+        """Mach numbers a plan may use: the tables', below the measured envelope's
+        `plan_mach_max` where the identification recorded one (aircraft.envelope: a margin below
+        the tables' top Mach, so that a flight of the plan's fastest point stays inside them)."""
+        lo, hi = self.mach_range
+        cap = (self.provenance.get("envelope") or {}).get("plan_mach_max")
+        return lo, hi if cap is None else min(hi, float(cap))
+
+    @property
     def cl_range(self) -> tuple[float, float]:
         """Lift coefficients covered by the polar."""
         a = self.tables["cd"]

@@ -68,6 +68,11 @@ class AircraftModelLike(PointMassForces, Protocol):
         """Mach numbers every table covers."""
 
     @property
+    def plan_mach_range(self) -> tuple[float, float]:
+        """Mach numbers a plan may use: inside every table (AircraftModel: below the measured
+        envelope's plan Mach cap where one is recorded)."""
+
+    @property
     def cl_range(self) -> tuple[float, float]:
         """Lift coefficients the polar covers."""
 

@@ -120,7 +120,7 @@ def flyable_steady_point(model: AircraftModel, theta_N_per_s: float, energy_m: f
     hs = np.linspace(h0, min(h1, energy_m - 1.0), n_altitudes)
     v = model.speed_from_energy_m_s(energy_m, hs)
     m = v / model.sound_speed_m_s(hs)
-    lo, hi = model.mach_range
+    lo, hi = model.plan_mach_range
     ok = (m >= lo) & (m <= hi)
     hs, v, m = hs[ok], v[ok], m[ok]
     cand = model.level_flight(hs, m)

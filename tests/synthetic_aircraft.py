@@ -90,6 +90,11 @@ class SyntheticAircraft:
         return tuple(map(float, self.mach_limits))
 
     @property
+    def plan_mach_range(self):
+        """Mach limits a plan may use: the tables' (no measured envelope)."""
+        return self.mach_range
+
+    @property
     def cl_range(self):
         """Lift-coefficient limits of the polar."""
         return tuple(map(float, self.cl_limits))

@@ -119,3 +119,24 @@ def test_pointmass_runner_does_not_import_jsbsim():
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60,
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert r.returncode == 0, r.stderr
+
+
+def test_plans_keep_below_a_recorded_plan_mach_cap_and_flights_keep_the_tables():
+    """A measured envelope's `plan_mach_max` bounds what a plan may use (the f16's steady optimum
+    at 1.6 kg/s sat on its tables' 1.2 and left them at t = 0.2 s), while a flight's envelope stays
+    the tables'. F4PM's steady optimum at 16-17 km and 15.69 N/s flies above M 0.9; capped at 0.9
+    it is the best level flight at or below 0.9, dearer than without the cap."""
+    import copy
+
+    from planner.methods.steady_state import steady_state_points
+
+    model = load_model("F4PM")
+    free = steady_state_points(model, [16000.0, 17000.0], 15.69)
+    capped_model = copy.copy(model)
+    capped_model.provenance = {**model.provenance, "envelope": {**(model.provenance.get("envelope") or {}),
+                                                                 "plan_mach_max": 0.9}}
+    capped = steady_state_points(capped_model, [16000.0, 17000.0], 15.69)
+    assert all(p.mach > 0.905 for p in free)
+    assert all(p.mach <= 0.9 + 1e-9 and p.cost_N_per_m > q.cost_N_per_m for p, q in zip(capped, free, strict=True))
+    assert capped_model.plan_mach_range == (model.mach_range[0], 0.9) and capped_model.mach_range == model.mach_range
+    assert Envelope(capped_model, max_altitude_error_m=100.0, time_limit_s=60.0).mach_max == model.mach_range[1]

@@ -45,7 +45,7 @@ def envelope_mask(model, energy_m, altitude_m):
     if np.any(ok):
         v[ok] = np.sqrt(2.0 * G0_M_PER_S2 * (e[ok] - h[ok]))
         mach[ok] = v[ok] / model.sound_speed_m_s(h[ok])
-    mlo, mhi = model.mach_range
+    mlo, mhi = model.plan_mach_range
     with np.errstate(invalid="ignore"):
         ok &= (mach >= mlo) & (mach <= mhi)
     if np.any(ok):

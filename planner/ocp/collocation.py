@@ -418,7 +418,7 @@ class PhaseMeshNLP:
         """Path constraints: Mach inside the tables, the lift coefficient inside the polar and
         below CL_max (the dynamics read the tables clamped; these make the clamps inactive)."""
         model, P = self.model, self.P
-        mlo, mhi = model.mach_range
+        mlo, mhi = model.plan_mach_range
         cllo, clhi = model.cl_range
         g.append(pm.mach)
         lbg.extend([mlo] * P)
