@@ -1,4 +1,31 @@
-"""Tolerances shared by the planner and the flights that judge its plans, each with its reason.
+"""The acceptance thresholds: what decides that a plan's answer is checked and that a flight is
+`ok`, each with its reason. The modules that apply them import them from here.
+
+**Cycles the planner hands on** (`planner.ocp.cycle_checks`, `planner.methods.periodic`,
+`planner.methods.relaxation`):
+- a cycle is refined until mesh doubling moves J by less than MESH_TOL and the re-integrated
+  cycle's cost lies within REINTEGRATION_TOL of the NLP's: 5e-4 is a twentieth of the smallest
+  gain the flights resolve (a periodic cycle flies within 0.05 % on the point mass);
+- the minimum principle holds where tau minimises H within TAU_VIOLATION_LIMIT_PCT and H is flat
+  within H_SPREAD_LIMIT_PCT of |mean H| (the transcription's own error is ~0.01-0.1 %), and H = J
+  at the free period within H_MINUS_J_LIMIT_PCT;
+- a cycle beats steady flight when it is BEAT_REL_TOL cheaper (a hundredth of a percent, below
+  which no flight tells them apart);
+- a relaxation optimum within ON_BOUND_M of the dE bound, or within DEGENERATE_REL of the
+  chattering cost at E1, is chattering in disguise, not a cycle;
+- the hodograph's tangent is verified where |H_A - H_B| is within TANGENT_RESIDUAL_REL of c (the
+  polish reaches ~1e-15; beyond this lambda_E is not verified).
+
+**Flights** (`sim_validation.measure.status`), bounds over the measured cycles:
+- altitude error per guidance law: hold 10 m (steady holds stay within 0.6 m), track and command
+  150 m (tracked and command-line cycles that fly their plan stay within 110 and 85 m);
+- engine-lag when the fuel-flow lag moves the cost by more than MAX_LAG_SHARE_PP;
+- pitch-loop when n misses its command by more than MAX_LOAD_FACTOR_ERROR_RMS_G: an error of RMS
+  s adds about s^2 of the induced drag, about half the drag near the cruise optimum, so 0.14 g is
+  ~1 % of the number (F4PM's tracked JSBSim flights fly 0.02-0.09 g, its command-law relaxation
+  cycles, off-plan anyway, 0.15-0.24 g);
+- and the switch energies below.
+
 
 A flight measures its plan only where it flew the plan's cycle: its energies at the cycle's
 switches and its energy span within
@@ -26,3 +53,24 @@ def switch_energy_tolerance_m(planned_span_m: float) -> float:
     """The bound (m) on a flown switch energy's or energy span's difference from the plan's, for
     a cycle whose planned energy span is `planned_span_m` (m)."""
     return max(SWITCH_ENERGY_TOLERANCE_M, SWITCH_ENERGY_SHARE * abs(float(planned_span_m)))
+
+
+# -- cycles the planner hands on
+MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relative)
+REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
+TAU_VIOLATION_LIMIT_PCT = 0.1  # tau minimises H within this (% of |mean H|)
+H_SPREAD_LIMIT_PCT = 0.5       # H flat within this (max - min, % of |mean H|)
+H_MINUS_J_LIMIT_PCT = 0.1      # the free period's H = J within this (% of J)
+BEAT_REL_TOL = 1e-4            # a cycle beats steady flight when it is this much cheaper
+ON_BOUND_M = 5.0               # a relaxation optimum within this of the dE bound rests on it
+DEGENERATE_REL = 1e-3          # ... or within this share of the chattering cost at E1
+TANGENT_RESIDUAL_REL = 1e-9    # |H_A - H_B| / c accepted after the hodograph's polish
+
+# -- flights
+HOLD_MAX_ALTITUDE_ERROR_M = 10.0
+TRACK_MAX_ALTITUDE_ERROR_M = 150.0
+COMMAND_MAX_ALTITUDE_ERROR_M = 150.0
+MAX_ALTITUDE_ERROR_M = {"hold": HOLD_MAX_ALTITUDE_ERROR_M, "track": TRACK_MAX_ALTITUDE_ERROR_M,
+                        "command": COMMAND_MAX_ALTITUDE_ERROR_M}
+MAX_LAG_SHARE_PP = 2.0          # |headline - unlagged| / predicted beyond which the lag dominates
+MAX_LOAD_FACTOR_ERROR_RMS_G = 0.14

@@ -224,8 +224,8 @@ def test_a_tangent_the_narrow_steps_leave_unconverged_is_finished_by_exact_steps
     exact steps that follow for that energy alone finish it, at the hull the default polish finds,
     with A and B local minima of H = c + lambda r on a fine grid around them; the energies the
     narrow steps converged keep their answer bit for bit."""
-    from planner.methods.hodograph import TANGENT_RESIDUAL_REL
     from planner.methods.level_eval import hodograph_eval
+    from planner.tolerances import TANGENT_RESIDUAL_REL
 
     m = _load("F4PM", None)
     e = np.linspace(6000.0, 17000.0, 12)

@@ -61,10 +61,8 @@ from planner.methods.steady_state import (
     default_energies,
     steady_state_points,
 )
+from planner.tolerances import TANGENT_RESIDUAL_REL
 
-# |H_A - H_B| / c accepted after the Newton polish on lambda (it reaches ~1e-15 on both aircraft;
-# the loop itself stops at 1e-13): beyond this the tangent, and so lambda_E, is not verified
-TANGENT_RESIDUAL_REL = 1e-9
 DEFAULT_N_ALT = 121     # altitude grid points per energy (from the lowest altitude to min(ceiling, E))
 DEFAULT_N_TAU = 21      # thrust-fraction grid points on [0, 1]
 # relative tolerance under which chattering is said to gain nothing (convex at r = 0)

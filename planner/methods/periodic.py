@@ -66,12 +66,13 @@ from planner.methods.realisable import relaxation_guess
 from planner.methods.transitions import energy_transitions
 from planner.ocp import switching
 from planner.ocp.collocation import Phase
-from planner.ocp.cycle_checks import MESH_TOL, reintegration_check
+from planner.ocp.cycle_checks import reintegration_check
 from planner.ocp.dynamics import PointMass
 from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
 from planner.parallel import map_forked
 from planner.profiles.cycle_profile import cycle_profile
 from planner.profiles.profile import Profile
+from planner.tolerances import BEAT_REL_TOL, H_MINUS_J_LIMIT_PCT, H_SPREAD_LIMIT_PCT, MESH_TOL, TAU_VIOLATION_LIMIT_PCT
 
 SPLIT = 0.5                    # tau above it: a thrust phase, below: a coast phase (and the figures' colours)
 MESH_STEP_M = 1500.0           # about one interval per MESH_STEP_M of period ...
@@ -111,12 +112,8 @@ AVERAGING_TRANSIENT_SHARE = 0.1     # averaging start: each change of altitude o
 # iterations, not 123 to 149). A solve from the same cycle on a coarser mesh (polish, mesh check)
 # converges in ~10 adaptive iterations and is slower this way.
 WARM_START_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6}
-BEAT_REL_TOL = 1e-4            # a cycle beats steady flight when it is this much cheaper
 MIN_CYCLE_SPAN_M = 5.0         # below this energy + altitude span a "cycle" is steady flight
 TAU_CHECK_POINTS = 51
-TAU_VIOLATION_LIMIT_PCT = 0.1  # tau minimises H within this (% of |mean H|)
-H_SPREAD_LIMIT_PCT = 0.5       # H flat within this (max - min, % of |mean H|)
-H_MINUS_J_LIMIT_PCT = 0.1      # the free period's H = J within this (% of J)
 SINGULAR_LIMIT_PCT = 0.1       # |switching function| along a singular arc within this (% of |mean H|)
 SWITCH_LIMIT = 0.05            # |switching function| at a switch, of its largest |value| on the period
 MAX_REFINEMENTS = 8            # solves of the polish after its first (phases re-read, arcs inserted, mesh bisected)

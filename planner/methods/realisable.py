@@ -39,9 +39,9 @@ from planner.errors import InfeasibleError
 from planner.methods.transitions import Transitions
 from planner.ocp import switching
 from planner.ocp.collocation import Phase
-from planner.ocp.cycle_checks import MESH_TOL, reintegration_check
+from planner.ocp.cycle_checks import reintegration_check
 from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess
-from planner.tolerances import switch_energy_tolerance_m
+from planner.tolerances import MESH_TOL, switch_energy_tolerance_m
 
 RELAXATION_TRANSIENT_SHARE = 0.12   # the guess's climb and dive each over this share of the period
 SPLIT = 0.5                         # tau above it: the thrust arc

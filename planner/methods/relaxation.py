@@ -55,7 +55,7 @@ from planner.methods.transients import (
 from planner.methods.transitions import Transitions, energy_transitions
 from planner.ocp.collocation import CollocationSolution
 from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
-from planner.tolerances import MIN_DELTA_E_M
+from planner.tolerances import DEGENERATE_REL, MIN_DELTA_E_M, ON_BOUND_M
 
 DEFAULT_FINITE_RANGE_M = 20e3   # R_f of each transient in the finite-transient prediction (m)
 MAP_E1_STEP_M = 100.0           # cost-map grid steps (m)
@@ -147,8 +147,6 @@ def _fixed_cost_line(transitions, transients, cmap: CostMap, hi: float, E1_m, dE
 
 
 POLISH_XATOL_M = 1.0            # the polish resolves E1 and dE to 1 m
-ON_BOUND_M = 5.0                # an optimum within this of the dE bound rests on it (a few polish tolerances)
-DEGENERATE_REL = 1e-3           # ... or within this share of the chattering cost at E1
 POLISH_FATOL_N_PER_KM = 1e-6
 POLISH_STARTS = 3               # the best grid points the polish starts from
 

@@ -13,9 +13,7 @@ from planner.errors import SolverError
 from planner.ocp.collocation import integrate_controls
 from planner.ocp.dynamics import PointMass
 from planner.ocp.periodic_ocp import CycleSolution
-
-MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relative)
-REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
+from planner.tolerances import REINTEGRATION_TOL
 
 
 def point_mass_rhs(model, theta_N_per_s: float):

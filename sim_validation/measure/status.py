@@ -34,6 +34,15 @@ from __future__ import annotations
 
 import math
 
+from planner.tolerances import (  # noqa: F401  (the bounds, with their reasons; importers read them here too)
+    COMMAND_MAX_ALTITUDE_ERROR_M,
+    HOLD_MAX_ALTITUDE_ERROR_M,
+    MAX_ALTITUDE_ERROR_M,
+    MAX_LAG_SHARE_PP,
+    MAX_LOAD_FACTOR_ERROR_RMS_G,
+    TRACK_MAX_ALTITUDE_ERROR_M,
+)
+
 OK = "ok"
 FAILED = "failed"
 OPEN_CYCLES = "open-cycles"
@@ -43,17 +52,6 @@ NO_ENERGY_COST = "no-energy-cost"
 ENGINE_LAG = "engine-lag"
 STATUSES = (OK, FAILED, OPEN_CYCLES, OFF_PLAN, PITCH_LOOP, NO_ENERGY_COST, ENGINE_LAG)
 
-HOLD_MAX_ALTITUDE_ERROR_M = 10.0
-TRACK_MAX_ALTITUDE_ERROR_M = 150.0
-COMMAND_MAX_ALTITUDE_ERROR_M = 150.0
-MAX_ALTITUDE_ERROR_M = {"hold": HOLD_MAX_ALTITUDE_ERROR_M, "track": TRACK_MAX_ALTITUDE_ERROR_M,
-                        "command": COMMAND_MAX_ALTITUDE_ERROR_M}
-MAX_LAG_SHARE_PP = 2.0    # |headline - unlagged| / predicted beyond which the lag dominates
-# Induced drag goes with n^2, so an error of RMS s about the command adds about s^2 of the induced
-# drag, which is about half the drag near the cruise optimum: 0.14 g costs ~1 % of the number.
-# F4PM's tracked flights in JSBSim fly 0.02-0.05 g (the paper's 11.84 km realisable cycle 0.09 g,
-# at its switches), its command-law relaxation cycles (off-plan) 0.15-0.24 g.
-MAX_LOAD_FACTOR_ERROR_RMS_G = 0.14
 
 
 def _finite(v) -> bool:
