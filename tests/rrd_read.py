@@ -93,3 +93,17 @@ def scalars(path, entity: str, timeline: str) -> tuple[np.ndarray, np.ndarray]:
     t, v = np.concatenate(ts), np.concatenate(vs)
     o = np.argsort(t, kind="stable")
     return t[o], v[o]
+
+
+WHOLE = (("Infinite", None), ("Infinite", None))   # a view range open at both ends
+
+
+def assert_opens_on_the_whole_energy_range(series: list, panels: dict) -> None:
+    """plan.rrd's time series views show their whole `energy_m` timeline, with the time panel
+    expanded on it and the side panels collapsed."""
+    for v in series:
+        assert v.properties["TimeAxis"]["view_range"] == WHOLE, v.name
+        assert v.properties["VisibleTimeRanges"]["ranges"] == [{"timeline": "energy_m",
+                                                                "range": {"start": None, "end": None}}]
+    assert panels["time_panel"]["state"] == "expanded" and panels["time_panel"]["timeline"] == "energy_m"
+    assert panels["blueprint_panel"]["state"] == "collapsed" and panels["selection_panel"]["state"] == "collapsed"

@@ -3,9 +3,7 @@ opens on each plan's whole energy range with its hodographs coloured by energy, 
 recording opens on its whole flight. The layouts of hand-made recordings are checked in detail in
 test_recordings.py; these hold the main job's own files to the same layout at no extra flight."""
 import numpy as np
-from rrd_read import blueprint, scalars, static
-
-WHOLE = (("Infinite", None), ("Infinite", None))
+from rrd_read import WHOLE, assert_opens_on_the_whole_energy_range, blueprint, scalars, static
 
 
 def _plan_tags(report: dict) -> list[str]:
@@ -19,12 +17,7 @@ def test_the_main_jobs_plan_recording_opens_on_the_whole_energy_range(main_job):
     series = [v for v in views.values() if v.kind == "TimeSeries"]
     assert sorted(v.origin for v in series) == sorted([f"/command_altitude/{t}" for t in tags]
                                                       + [f"/cost/{t}" for t in tags])
-    for v in series:
-        assert v.properties["TimeAxis"]["view_range"] == WHOLE, v.name
-        assert v.properties["VisibleTimeRanges"]["ranges"] == [{"timeline": "energy_m",
-                                                                "range": {"start": None, "end": None}}]
-    assert panels["time_panel"]["state"] == "expanded" and panels["time_panel"]["timeline"] == "energy_m"
-    assert panels["blueprint_panel"]["state"] == "collapsed" and panels["selection_panel"]["state"] == "collapsed"
+    assert_opens_on_the_whole_energy_range(series, panels)
     for t in tags:      # the curves over the validate's whole energy range, 6 to 17 km
         e, c = scalars(path, f"/cost/{t}/steady_state", "energy_m")
         assert e[0] == 6000 and e[-1] == 17000 and np.all(np.isfinite(c))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
-from rrd_read import blueprint, scalars, static
+from rrd_read import WHOLE, assert_opens_on_the_whole_energy_range, blueprint, scalars, static
 from test_flights import RELAX_LINES, relaxation_like
 
 from aircraft.tables import load_model
@@ -33,7 +33,6 @@ RECORD_HZ = {"jsbsim": DEFAULT_RECORD_HZ, "pointmass": 1.0 / DEFAULT_DT_S}   # t
 FLOWN = ["altitude/flown", "altitude/planned", "energy/flown", "mach/flown", "flight_path_angle/flown",
          "thrust_fraction/flown", "thrust_fraction/planned", "lever/flown", "fuel_flow/flown", "fuel_flow/unlagged",
          "cumulative_cost/flown", "tracking_error/altitude", "speed/flown"]
-WHOLE = (("Infinite", None), ("Infinite", None))
 
 
 def _scalars(path, entity):
@@ -133,12 +132,7 @@ def test_plan_recording_opens_on_the_whole_energy_range(plan_rrd):
     assert sorted(v.origin for v in series) == ["/command_altitude/F4PM_theta0.00N_per_s",
                                                 "/command_altitude/F4PM_theta15.69N_per_s",
                                                 "/cost/F4PM_theta0.00N_per_s", "/cost/F4PM_theta15.69N_per_s"]
-    for v in series:
-        assert v.properties["TimeAxis"]["view_range"] == WHOLE, v.name
-        assert v.properties["VisibleTimeRanges"]["ranges"] == [{"timeline": "energy_m",
-                                                                "range": {"start": None, "end": None}}]
-    assert panels["time_panel"]["state"] == "expanded" and panels["time_panel"]["timeline"] == "energy_m"
-    assert panels["blueprint_panel"]["state"] == "collapsed" and panels["selection_panel"]["state"] == "collapsed"
+    assert_opens_on_the_whole_energy_range(series, panels)
     e, c = scalars(path, "/cost/F4PM_theta0.00N_per_s/steady_state", "energy_m")
     assert e[0] == 6000 and e[-1] == 17000 and len(e) == 9
     e, c = scalars(path, "/cost/F4PM_theta15.69N_per_s/relaxation_cycle_E1_to_E2__zeroth_order", "energy_m")

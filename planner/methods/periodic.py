@@ -68,7 +68,7 @@ from planner.ocp import switching
 from planner.ocp.collocation import Phase
 from planner.ocp.cycle_checks import reintegration_check
 from planner.ocp.dynamics import PointMass
-from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, guess_solution
+from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, cycle_intervals, guess_solution
 from planner.parallel import map_forked
 from planner.profiles.cycle_profile import cycle_profile
 from planner.profiles.profile import Profile
@@ -122,13 +122,6 @@ MAX_ANSWER_INTERVALS = 320     # the bisection stops short of this many interval
 REFINE_SHARE_OF_LIMIT = 0.5    # an interval is bisected where its H or tau is off by this share of a limit
 STALLED_SHARE = 0.7            # a bisection that leaves this share of the tau violation has stalled
 MIN_INSERT_RUN = 3             # midpoints of wrong sign in a row before an arc is inserted there
-
-
-def periodic_intervals(period_m: float, step_m: float = MESH_STEP_M, min_intervals: int = MIN_INTERVALS,
-                       max_intervals: int = MAX_INTERVALS) -> int:
-    """Mesh size for a period [m]: one interval per `step_m`, multiple of 4, bounded."""
-    n = int(math.ceil(period_m / step_m / 4.0) * 4)
-    return int(min(max(n, min_intervals), max_intervals))
 
 
 # -- results ----------------------------------------------------------------------------------
@@ -611,7 +604,7 @@ class PeriodicSolver:
         single-phase solve at its period, its fundamental period, an extremum first, its phases,
         then one solve on them with the period free."""
         attempts: list[str] = []
-        n1 = periodic_intervals(period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
+        n1 = cycle_intervals(period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         t0 = time.perf_counter()
         sol1 = self.solve(guess, period_m, theta_N_per_s, (Phase(n1),), False)
         attempts.append(f"N={n1} single phase, P {period_m / 1e3:.1f} km: " + _said(sol1))
@@ -630,7 +623,7 @@ class PeriodicSolver:
         phases with the period free (no switch: one free phase); the cheaper of the two."""
         structure, turn = switching.cycle_phases(sol1, SPLIT)
         guess = turned(sol1, turn) if len(structure.kinds) > 1 else turned_to_extremum(sol1)
-        n = periodic_intervals(sol1.period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
+        n = cycle_intervals(sol1.period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         sol = self.solve_arcs(guess, structure, n, theta_N_per_s, sol1.period_m, True)
         attempts.append(f"N={sol.n_intervals} {structure.name}, period free: " + _said(sol))
         return sol if sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1 + 1e-9) else sol1
@@ -639,7 +632,7 @@ class PeriodicSolver:
         """A start from another theta's solved cycle (a continuation in theta): one solve on its
         arcs at this theta, period free, on the exploration mesh."""
         t0 = time.perf_counter()
-        n = periodic_intervals(cycle.period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
+        n = cycle_intervals(cycle.period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         structure = structure_of(cycle)
         attempts = []
         for warm in (True, False):     # near its solution first (as the period sweep); cold if that fails
@@ -691,7 +684,7 @@ class PeriodicSolver:
         keep = sol1.range_m <= P * (1.0 + 1e-9)
         g = guess_solution(theta_N_per_s, P, sol1.range_m[keep], sol1.altitude_m[keep], sol1.speed_m_s[keep],
                            sol1.gamma_rad[keep], sol1.load_factor[keep], sol1.thrust_fraction[keep])
-        n = periodic_intervals(P, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
+        n = cycle_intervals(P, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         sol = self.solve(g, P, theta_N_per_s, (Phase(n),), False)
         ok = sol.converged and sol.cost_N_per_m <= sol1.cost_N_per_m * (1.0 + MESH_TOL)
         attempts.append(f"{k} thrust arcs: fundamental period {P / 1e3:.1f} km, N={n}: " + _said(sol)
@@ -734,7 +727,7 @@ class PeriodicSolver:
 
     @staticmethod
     def _answer_mesh(structure: switching.Structure, period_m: float) -> tuple[Phase, ...]:
-        return mesh_phases(structure, periodic_intervals(period_m))
+        return mesh_phases(structure, cycle_intervals(period_m, MESH_STEP_M, MIN_INTERVALS, MAX_INTERVALS))
 
     def _next_step(self, sol: CycleSolution, H, inserted: set, attempts: list[str], stalled: bool = False):
         """(kind, structure, phases, turn of the guess) of the polish's next solve, or None when
@@ -801,7 +794,7 @@ class PeriodicSolver:
         (or `best`), rescaled (`rescaled`), on its arcs, with IPOPT's WARM_START_OPTIONS."""
         out, last = [], best
         for p in periods_m:
-            n = periodic_intervals(p, SWEEP_STEP_M, SWEEP_MIN_INTERVALS, SWEEP_MAX_INTERVALS)
+            n = cycle_intervals(p, SWEEP_STEP_M, SWEEP_MIN_INTERVALS, SWEEP_MAX_INTERVALS)
             sol = self.solve_arcs(rescaled(last, p, self.energy_range_m), structure_of(last), n, theta_N_per_s, p,
                                   False, warm=True)
             H = hamiltonian(self.model, sol) if sol.converged else None

@@ -40,7 +40,7 @@ from planner.methods.transitions import Transitions
 from planner.ocp import switching
 from planner.ocp.collocation import Phase
 from planner.ocp.cycle_checks import reintegration_check
-from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess
+from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, cycle_intervals
 from planner.tolerances import MESH_TOL, switch_energy_tolerance_m
 
 RELAXATION_TRANSIENT_SHARE = 0.12   # the guess's climb and dive each over this share of the period
@@ -80,9 +80,8 @@ def relaxation_guess(model, theta_N_per_s: float, E1_m: float, E2_m: float, tran
 
 
 def intervals(period_m: float) -> int:
-    """The mesh size for a period (m): one interval per MESH_STEP_M, a multiple of 4, bounded."""
-    n = int(np.ceil(period_m / MESH_STEP_M / 4.0) * 4)
-    return int(min(max(n, MIN_INTERVALS), MAX_INTERVALS))
+    """The mesh size for a period (m) at this cycle's MESH_STEP_M and bounds."""
+    return cycle_intervals(period_m, MESH_STEP_M, MIN_INTERVALS, MAX_INTERVALS)
 
 
 @dataclass

@@ -20,6 +20,7 @@ Costates of the total-cost problem from the defect multipliers (lambda_x = -nu /
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -49,6 +50,13 @@ PERIOD_RANGE_M = (5e3, 800e3)     # where a free period may go
 # so the solver cannot hold a level-off where the phase condition falls)
 PHASE_CONDITIONS = ("gamma", "switch")
 
+
+
+def cycle_intervals(period_m: float, step_m: float, min_intervals: int, max_intervals: int) -> int:
+    """Mesh size for a cycle of period `period_m` (m): one interval per `step_m` (m), a multiple of
+    4, within [min_intervals, max_intervals]."""
+    n = int(math.ceil(period_m / step_m / 4.0) * 4)
+    return int(min(max(n, min_intervals), max_intervals))
 
 @dataclass
 class CycleSolution:
