@@ -17,8 +17,16 @@
   polish reaches ~1e-15; beyond this lambda_E is not verified).
 
 **Flights** (`sim_validation.measure.status`), bounds over the measured cycles:
-- altitude error per guidance law: hold 10 m (steady holds stay within 0.6 m), track and command
-  150 m (tracked and command-line cycles that fly their plan stay within 110 and 85 m);
+- Altitude-error bounds (m), per guidance law, over the measured cycles, chosen from the quick
+  validation of both aircraft with margin over the flights that fly their plan:
+  - hold: steady holds stay within 0.6 m (JSBSim and point mass); 10 m still means "holding";
+  - track: averaging tracks follow their h(R) within 10 m, relaxation tracks A/C within 110 m
+    (F4N optimum, F4PM paper 15.54 km cycle); 150 m;
+  - command: the command-altitude lines of the relaxation cycles that fly as planned are followed
+    within 85 m (F4N optimum 46 m, F4PM paper 15.54 km cycle 85 m); 150 m.
+  The F4PM relaxation optimum (E1 8.2 km, dE 5.5 km) and the paper's 11.84 km cycle leave their
+  command lines by 220-790 m in both simulators (the same guidance cannot turn onto the lines at
+  the switches): what they measure is not the planned cycle, so they are `off-plan`.
 - engine-lag when the fuel-flow lag moves the cost by more than MAX_LAG_SHARE_PP;
 - pitch-loop when n misses its command by more than MAX_LOAD_FACTOR_ERROR_RMS_G: an error of RMS
   s adds about s^2 of the induced drag, about half the drag near the cruise optimum, so 0.14 g is

@@ -314,6 +314,9 @@ class _TangentPolish:
                 u0 = np.array([(xs[j, side, 0] - self.lo[q]) / span, xs[j, side, 1]])
                 res = minimize(H, u0, method="L-BFGS-B", bounds=[(0.0, 1.0), (0.0, 1.0)],
                                options={"ftol": 1e-15, "gtol": 1e-13, "maxiter": 200})
+                # at a 1e-15 ftol L-BFGS-B often ends in a line-search stop at the floor: its step is
+                # kept where it lowers H, and the tangent's residual (`_accepted`, then
+                # `_chattering_point`) is what accepts or refuses the row
                 if np.isfinite(res.fun) and res.fun <= H(u0):
                     xs[j, side] = self.lo[q] + res.x[0] * span, res.x[1]
         e2 = np.repeat(self.e[rows], 2)

@@ -14,34 +14,18 @@ A report row (or `simulate`'s report) is `ok` only where the flight
   its command, or misses it, pays induced drag the plan does not, and can do it with the
   altitude held to metres: the 737's 8 km steady hold on F4PM-scaled gains, n -0.56 to 2.57 g,
   +31 %);
-- has an energy correction (else `no-energy-cost`: the hull has no k at the flown energy);
+- has an energy correction (else `no-energy-cost`: the hull has no k at the planned mean energy);
 - is not dominated by the engine's fuel-flow lag: |lag share| <= `MAX_LAG_SHARE_PP` (else
   `engine-lag`: the gap is then mostly the fuel-flow lag of JSBSim's engine, named by its file).
 The first rule broken names the status; the reason lists every rule broken.
 
-Altitude-error bounds (m), per guidance law, over the measured cycles, chosen from the quick
-validation of both aircraft with margin over the flights that fly their plan:
-- hold: steady holds stay within 0.6 m (JSBSim and point mass); 10 m still means "holding";
-- track: averaging tracks follow their h(R) within 10 m, relaxation tracks A/C within 110 m
-  (F4N optimum, F4PM paper 15.54 km cycle); 150 m;
-- command: the command-altitude lines of the relaxation cycles that fly as planned are followed
-  within 85 m (F4N optimum 46 m, F4PM paper 15.54 km cycle 85 m); 150 m.
-The F4PM relaxation optimum (E1 8.2 km, dE 5.5 km) and the paper's 11.84 km cycle leave their
-command lines by 220-790 m in both simulators (the same guidance cannot turn onto the lines at
-the switches): what they measure is not the planned cycle, so they are `off-plan`.
+The bounds and their reasons are in `planner.tolerances`.
 """
 from __future__ import annotations
 
 import math
 
-from planner.tolerances import (  # noqa: F401  (the bounds, with their reasons; importers read them here too)
-    COMMAND_MAX_ALTITUDE_ERROR_M,
-    HOLD_MAX_ALTITUDE_ERROR_M,
-    MAX_ALTITUDE_ERROR_M,
-    MAX_LAG_SHARE_PP,
-    MAX_LOAD_FACTOR_ERROR_RMS_G,
-    TRACK_MAX_ALTITUDE_ERROR_M,
-)
+from planner.tolerances import MAX_ALTITUDE_ERROR_M, MAX_LAG_SHARE_PP, MAX_LOAD_FACTOR_ERROR_RMS_G
 
 OK = "ok"
 FAILED = "failed"
