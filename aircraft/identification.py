@@ -28,6 +28,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import root_scalar
 
+from . import sweep_curves
 from .envelope import Domain, identification_domain, measure_envelope, reference_point
 from .pitch_path import PitchPath, gains_from_static_gain, measure_path, static_gain_g_per_unit
 from .pitch_response import gains_within_response, measure_short_period
@@ -45,10 +46,18 @@ ENG_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.05), 4)
 # fuel is T / Isp plus a 5.9e-5 lb/s floor: straight, the points do no harm)
 ENG_TAU = np.round(np.concatenate([[0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.0625, 0.075, 0.0875],
                                    np.arange(0.1, 1.0 + 1e-9, 0.05)]), 4)
+# the fuel table's thrust fractions of an aircraft the registry does not hold (aircraft.sweep_curves):
+# ENG_TAU's bottom, then 0.0125 steps, where the monotone cubic through the measured points
+# follows the thrust x TSFC curve the linear interpolant cut short
+ENG_TAU_FINE = np.round(np.concatenate([ENG_TAU[ENG_TAU < 0.1], np.arange(0.1, 1.0 + 1e-9, 0.0125)]), 4)
 AERO_MACH = np.round(np.arange(0.2, 2.0 + 1e-9, 0.01), 4)
 AERO_ALPHA_DEG = np.arange(-12.0, 30.0 + 1e-9, 0.5)
 AERO_CL = np.round(np.arange(-0.8, 1.6 + 1e-9, 0.01), 4)
 AERO_ALTITUDE_M = 9000.0
+# the polar's lift coefficients of an aircraft the registry does not hold: a trimmed polar can
+# have a corner (the F-16's CD is a V in alpha and elevator about 0), which the smooth model
+# rounds over about two CL steps (0.94 % of the F-16's drag at 0.01 steps)
+AERO_CL_FINE = np.round(np.arange(-0.8, 1.6 + 1e-9, 0.005), 4)
 
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
@@ -223,7 +232,7 @@ class TrimmedSweep:
 
 
 def _trimmed_at_mach(s: Session, mach: float, arm_ft: float, path: PitchPath, stage: str, light: bool):
-    """(CL, CD, alpha, elevator) arrays of the trimmable alphas at one Mach, rising branch of CL."""
+    """(CL, CD, alpha, elevator) arrays of the trimmable alphas at one Mach, increasing alpha."""
     cls, cds, als, els = [], [], [], []
     misses = 0
     if light:
@@ -247,38 +256,73 @@ def _trimmed_at_mach(s: Session, mach: float, arm_ft: float, path: PitchPath, st
     return map(np.array, (cls, cds, als, els))
 
 
+def _refined_at_corners(s: Session, mach: float, arm_ft: float, path: PitchPath, stage: str, light: bool,
+                        samples, threshold: float):
+    """The samples (CL, CD, alpha, elevator arrays, increasing alpha) with the intervals at the
+    polar's corners (turns above `threshold`, on the rising branch of CL) halved
+    sweep_curves.REFINE_ROUNDS times."""
+    cls, cds, als, els = samples
+    for _ in range(sweep_curves.REFINE_ROUNDS):
+        k = int(np.argmax(cls))
+        rows = [(cls, cds, als, els)]
+        for a in sweep_curves.refine_near_corners(als[:k + 1], cls[:k + 1], cds[:k + 1], threshold):
+            try:
+                r = trimmed_point(s, mach, float(a), arm_ft, path, light)
+            except TrimError as e:
+                raise IdentificationError(s.name, stage, f"M {mach:.3f}, alpha {math.degrees(a):.3f} deg",
+                                          str(e)) from None
+            if r is not None:
+                rows.append(tuple(np.array([v]) for v in (r[0], r[1], a, r[2])))
+        if len(rows) == 1:
+            break
+        cls, cds, als, els = (np.concatenate(col) for col in zip(*rows, strict=True))
+        order = np.argsort(als)
+        cls, cds, als, els = cls[order], cds[order], als[order], els[order]
+    return cls, cds, als, els
+
+
 def sweep_aero(s: Session, arm_ft: float, mach_grid: np.ndarray | None = None, path: PitchPath = DIRECT,
                trimmed: TrimmedSweep | None = None, light: bool = False) -> dict[str, np.ndarray]:
     """The trimmed polar on `mach_grid` (default: the registry's, `aero_mach`); `trimmed`, when
     given, receives what each Mach trimmed; `light`: the light ICs (`_aero_point`)."""
-    n_cl = len(AERO_CL)
+    refine = s.name not in AIRCRAFT      # the registry's F-4s: as their stored tables were made
+    cl_grid = AERO_CL_FINE if refine else AERO_CL
+    n_cl = len(cl_grid)
     mach_grid = aero_mach(s.name) if mach_grid is None else mach_grid
     cd_tab = np.full((len(mach_grid), n_cl), np.nan)
     al_tab = np.full_like(cd_tab, np.nan)
     cl_max = np.zeros(len(mach_grid))
     for i, mach in enumerate(mach_grid):
         cls, cds, als, els = _trimmed_at_mach(s, float(mach), arm_ft, path, "the trimmed polar", light)
+        threshold = None
+        if refine:
+            threshold = sweep_curves.corner_threshold(cls[:int(np.argmax(cls)) + 1], cds[:int(np.argmax(cls)) + 1])
+            cls, cds, als, els = _refined_at_corners(s, float(mach), arm_ft, path, "the trimmed polar", light,
+                                                     (cls, cds, als, els), threshold)
         # keep the rising branch of CL(alpha): past the stall the polar is not a function of CL
         k = int(np.argmax(cls))
-        rising = np.concatenate([[True], np.diff(cls[:k + 1]) > 0])
+        # (each point above every one before it: a dip and a partial recovery, as on the A320,
+        # would leave a polar that folds back)
+        head = cls[:k + 1]
+        rising = head > np.maximum.accumulate(np.concatenate([[-np.inf], head[:-1]]))
         cls, cds, als, els = (x[:k + 1][rising] for x in (cls, cds, als, els))
         if trimmed is not None:
             trimmed.alpha_rad.append(als)
             trimmed.cl.append(cls)
             trimmed.elevator.append(els)
         cl_max[i] = cls[-1]
-        inside = (AERO_CL >= cls[0]) & (AERO_CL <= cls[-1])
-        # shape-preserving cubic, not chords: CD is convex in CL, and chords over the alpha
-        # samples (CL steps of ~0.03) would put the polar 0.2 % high
-        cd_tab[i, inside] = PchipInterpolator(cls, cds)(AERO_CL[inside])
-        al_tab[i, inside] = PchipInterpolator(cls, als)(AERO_CL[inside])
+        inside = (cl_grid >= cls[0]) & (cl_grid <= cls[-1])
+        # shape-preserving cubic, chords at the polar's corners (aircraft.sweep_curves)
+        cd_tab[i, inside] = sweep_curves.polar_on_grid(cl_grid[inside], cls, cds, corners=refine,
+                                                       corners_threshold=threshold)
+        al_tab[i, inside] = PchipInterpolator(cls, als)(cl_grid[inside])
     # rectangular table: CL range common to all Mach numbers
     full = ~np.any(np.isnan(cd_tab), axis=0)
     if not full.any():
         raise IdentificationError(s.name, "the trimmed polar", f"M {mach_grid[0]:.2f} to {mach_grid[-1]:.2f}",
                                   "no lift-coefficient range is trimmable at every Mach number")
     j0, j1 = np.flatnonzero(full)[[0, -1]]
-    return {"aero_mach": mach_grid.astype(float), "aero_cl": AERO_CL[j0:j1 + 1].astype(float),
+    return {"aero_mach": mach_grid.astype(float), "aero_cl": cl_grid[j0:j1 + 1].astype(float),
             "aero_cd": cd_tab[:, j0:j1 + 1], "aero_alpha_rad": al_tab[:, j0:j1 + 1],
             "aero_cl_max": cl_max}
 
@@ -389,22 +433,38 @@ def sweep_engines(name: str, workers: int = 2, progress=None, grids: Grids | Non
         i, j, _ = np.argwhere(np.diff(tau_meas, axis=-1) <= 0)[0]
         raise IdentificationError(name, "the engine sweep", f"h {grids.engine_altitude_ft[i] * FT_TO_M:.0f} m, "
                                   f"M {grids.engine_mach[j]:.2f}", "thrust does not rise with the lever")
-    # fuel flow onto the uniform tau grid, per (h, M) point, through the measured tau
-    ff_tau = np.empty_like(ff)
-    for idx in np.ndindex(*ff.shape[:2]):
-        ff_tau[idx] = np.interp(ENG_TAU, tau_meas[idx], ff[idx])
+    fuel = fuel_on_tau(name, ff, tau_meas, grids)
     tau_of_lever = tau_meas.reshape(-1, len(levers)).mean(axis=0)
     tau_of_lever[0], tau_of_lever[-1] = 0.0, 1.0
     out = {
         "eng_altitude_m": grids.engine_altitude_ft * FT_TO_M, "eng_mach": grids.engine_mach.astype(float),
-        "eng_tau": ENG_TAU.astype(float), "eng_thrust_idle_N": t_idle, "eng_thrust_mil_N": t_mil,
-        "eng_fuel_flow_N_per_s": ff_tau, "eng_lever": levers, "eng_tau_of_lever": tau_of_lever,
+        **fuel, "eng_thrust_idle_N": t_idle, "eng_thrust_mil_N": t_mil, "eng_lever": levers,
+        "eng_tau_of_lever": tau_of_lever,
         "eng_tau_spread": tau_meas.reshape(-1, len(levers)).std(axis=0),
         "eng_thrust_N_raw": thr, "eng_fuel_flow_N_per_s_raw": ff,
     }
     if top < 1.0:
         out["eng_thrust_ab_N"] = np.stack([r.ab_thrust_lbf for r in rows]) * LBF_TO_N
         out["eng_fuel_flow_ab_N_per_s"] = np.stack([r.ab_fuel_pps for r in rows]) * PPS_TO_N_PER_S
+    return out
+
+
+def fuel_on_tau(name: str, ff: np.ndarray, tau_meas: np.ndarray, grids: Grids) -> dict[str, np.ndarray]:
+    """The fuel table's arrays from the sweep's fuel flow `ff` at its measured thrust fractions
+    (both (h, M, lever)): the registry's F-4s linear onto ENG_TAU; any other aircraft its rising
+    part on ENG_TAU_FINE, and its idle fuel floor where the engines have one (aircraft.sweep_curves)."""
+    if name in AIRCRAFT:
+        table = np.empty_like(ff)
+        for idx in np.ndindex(*ff.shape[:2]):
+            table[idx] = sweep_curves.linear_on_grid(ENG_TAU, tau_meas[idx], ff[idx])
+        return {"eng_tau": ENG_TAU.astype(float), "eng_fuel_flow_N_per_s": table}
+    floor = sweep_curves.common_floor_N_per_s(ff.reshape(-1, ff.shape[-1]))
+    table = np.empty(ff.shape[:2] + (len(ENG_TAU_FINE),))
+    for idx in np.ndindex(*ff.shape[:2]):
+        table[idx] = sweep_curves.rising_on_grid(ENG_TAU_FINE, tau_meas[idx], ff[idx], on_floor=floor is not None)
+    out = {"eng_tau": ENG_TAU_FINE.astype(float), "eng_fuel_flow_N_per_s": table}
+    if floor is not None:
+        out["eng_fuel_floor_N_per_s"] = np.array(floor)
     return out
 
 
@@ -459,6 +519,8 @@ def identify(name: str, workers: int = 2, progress=None) -> RawTables:
         "date_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "grids": _grids_record(arrays, grids),
         "tau_of_lever_spread_max": float(np.max(arrays["eng_tau_spread"])),
+        "fuel_floor_N_per_s": (float(arrays["eng_fuel_floor_N_per_s"]) if "eng_fuel_floor_N_per_s" in arrays
+                               else None),
         "domain": domain.as_dict(),
     }
     data_file = AIRCRAFT[name].data_file if name in AIRCRAFT else None
@@ -489,7 +551,7 @@ def _grids_record(arrays: dict, grids: Grids) -> dict:
                                   len(ATM_ALTITUDE_FT)],
         "engine_altitude_m": [float(alt[0]), float(alt[-1]), len(alt)],
         "engine_mach": [float(arrays["eng_mach"][0]), float(arrays["eng_mach"][-1]), len(arrays["eng_mach"])],
-        "engine_thrust_fraction": [0.0, 1.0, len(ENG_TAU)],
+        "engine_thrust_fraction": [0.0, 1.0, len(arrays["eng_tau"])],
         "aero_mach": [float(arrays["aero_mach"][0]), float(arrays["aero_mach"][-1]), len(arrays["aero_mach"])],
         "aero_alpha_deg": [float(AERO_ALPHA_DEG[0]), float(AERO_ALPHA_DEG[-1]), len(AERO_ALPHA_DEG)],
         "aero_cl": [float(arrays["aero_cl"][0]), float(arrays["aero_cl"][-1]), len(arrays["aero_cl"])],
@@ -498,6 +560,32 @@ def _grids_record(arrays: dict, grids: Grids) -> dict:
 
 
 TRIM_LIMIT_MACH_STEP = 0.01
+TRIM_REFERENCE_TRIES = 4
+
+
+def trimmable_reference(s: Session, model, ref: dict) -> dict:
+    """The reference point `ref` (envelope.reference_point), or the first of the next
+    TRIM_REFERENCE_TRIES - 1 Mach steps below it where JSBSim's full trim succeeds, with
+    "moved_from_mach" saying so. JSBSim's trimmer steps on finite differences and fails on a
+    breakpoint of its tables, and the best level flight of a polar made of straight pieces lies
+    on one (the F-16's alpha 5 deg at M 0.915). ValueError where none trims."""
+    h = ref["altitude_m"]
+    for step in range(TRIM_REFERENCE_TRIES):
+        mach = ref["mach"] - step * TRIM_LIMIT_MACH_STEP
+        lf = model.level_flight(h, mach)
+        s.set_ic(h, float(mach), alpha_rad=float(lf.alpha_rad), lever=float(lf.lever))
+        try:
+            s.trim()
+        except RuntimeError:
+            continue
+        if step == 0:
+            return ref
+        return {"altitude_m": h, "mach": float(mach), "lift_coefficient": float(lf.lift_coefficient),
+                "dynamic_pressure_Pa": float(model.dynamic_pressure_Pa(h, mach)),
+                "fuel_per_distance_N_per_km": float(1e3 * lf.fuel_flow_N_per_s / lf.speed_m_s),
+                "moved_from_mach": float(ref["mach"])}
+    raise ValueError(f"{model.name}: JSBSim's trim fails at h {h:.0f} m from M {ref['mach']:.3f} down to "
+                     f"M {ref['mach'] - (TRIM_REFERENCE_TRIES - 1) * TRIM_LIMIT_MACH_STEP:.3f} (the reference point)")
 
 
 def jsbsim_trim_limit(s: Session, model, ref: dict) -> dict:
@@ -531,8 +619,8 @@ def _measured_envelope_and_pitch(name: str, raw: RawTables, trimmed: TrimmedSwee
     model = build_model(raw, name)
     try:
         env = measure_envelope(model, trimmed.alpha_range_deg())
-        ref = reference_point(model, env["plan_altitude_max_m"])
         session = Session(name)
+        ref = trimmable_reference(session, model, reference_point(model, env["plan_altitude_max_m"]))
         env["jsbsim_trim"] = jsbsim_trim_limit(session, model, ref)
         k = static_gain_g_per_unit(model, trimmed, ref)
         short_period = measure_short_period(session, model, ref)

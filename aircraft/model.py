@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from .splines import SmoothTable, TableGroup, is_symbolic, table_groups
+from .sweep_curves import FLOOR_SMOOTHING_REL, smooth_max
 from .units import G0_M_PER_S2
 
 # Fixed-point passes for the thrust component of lift: T sin(alpha) is ~1 % of W at cruise, so
@@ -136,6 +137,9 @@ class AircraftModel:
     tau_of_lever_grid: np.ndarray   # thrust fraction at those levers, increasing from 0 to 1
     provenance: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    # the engines' idle fuel floor [N/s] where the identification found one (aircraft.sweep_curves);
+    # the fuel table is then the rising part alone
+    fuel_floor_N_per_s: float | None = None
 
     # -- table lookups ------------------------------------------------------------------------
     @cached_property
@@ -256,8 +260,13 @@ class AircraftModel:
         return ti + thrust_fraction * (self.thrust_mil_N(altitude_m, mach) - ti)
 
     def fuel_flow_N_per_s(self, altitude_m, mach, thrust_fraction):
-        """Fuel flow as a weight flow [N/s]."""
-        return self.table("fuel_flow_N_per_s", altitude_m, mach, thrust_fraction)
+        """Fuel flow as a weight flow [N/s]: the table, or, where the engines have an idle fuel
+        floor, the smooth maximum of the table's rising part and the floor (aircraft.sweep_curves)."""
+        ff = self.table("fuel_flow_N_per_s", altitude_m, mach, thrust_fraction)
+        floor = self.fuel_floor_N_per_s
+        if floor is None:
+            return ff
+        return smooth_max(ff, floor, FLOOR_SMOOTHING_REL * floor)
 
     def lever(self, thrust_fraction):
         """JSBSim throttle lever for a thrust fraction (monotone and invertible, numeric only).

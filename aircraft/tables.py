@@ -104,9 +104,11 @@ def build_model(raw: RawTables, name: str) -> AircraftModel:
         "fuel_flow_N_per_s", ("altitude_m", "mach", "thrust_fraction"), ("m", "", ""),
         [eh, em, etau], a["eng_fuel_flow_N_per_s"], [hs, s["mach_engine"], s["tau"]])
     p = raw.provenance
+    floor = float(a["eng_fuel_floor_N_per_s"]) if "eng_fuel_floor_N_per_s" in a else None
     return AircraftModel(name=name, weight_N=float(p["weight_N"]), wing_area_m2=float(p["wing_area_m2"]),
                          tables=t, lever_grid=np.asarray(a["eng_lever"], float),
-                         tau_of_lever_grid=np.asarray(a["eng_tau_of_lever"], float), provenance=p)
+                         tau_of_lever_grid=np.asarray(a["eng_tau_of_lever"], float), provenance=p,
+                         fuel_floor_N_per_s=floor)
 
 
 def provenance_mismatches(provenance: dict, name: str) -> list[str]:
