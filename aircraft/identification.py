@@ -19,6 +19,7 @@ import math
 import re
 import time
 import warnings
+import xml.etree.ElementTree as ET
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -131,20 +132,42 @@ def thrust_pitch_arm_ft(s: Session) -> float:
     return arm
 
 
-def alphadot_moment_props(s: Session) -> list[str]:
-    """Pitching-moment terms in the angle-of-attack rate.
+@dataclass(frozen=True)
+class AlphadotTerms:
+    """The aerodynamic functions (property names) of the PITCH and LIFT axes that read the angle
+    of attack's rate (aero/alphadot-*): their values (lbf ft, lbf) are taken out of an IC's moment
+    and lift."""
+
+    pitch: tuple[str, ...]
+    lift: tuple[str, ...]
+
+
+_ALPHADOT: dict[Path, AlphadotTerms] = {}
+
+
+def alphadot_terms(s: Session) -> AlphadotTerms:
+    """The alpha-dot terms of the session's aircraft, read from the aircraft XML JSBSim loads.
 
     An IC at an arbitrary alpha is not in force balance, so JSBSim derives a spurious alpha-dot
     from the unbalanced lift and the Cm_alphadot term pollutes the moment (2 % at M 0.5 on the
-    F4N). Level flight has alpha-dot = 0, so these terms are taken out of the trim.
-    """
-    cat = s.fdm.query_property_catalog("aero/coefficient/").split("\n")
-    return [c.split(" ")[0] for c in cat if c.startswith("aero/coefficient/Cm") and "adot" in c]
+    F4N; the Global 5000's, named aero/moment/Pitch_alphadot, made its trimmed drag depend on
+    altitude by 0.5 %), a CL_alphadot term (the F-15's) the lift. Level flight has alpha-dot = 0,
+    so these terms are taken out of the trim."""
+    xml = s.files.aircraft_xml
+    if xml not in _ALPHADOT:
+        axes: dict[str, list[str]] = {"PITCH": [], "LIFT": []}
+        aero = ET.parse(xml).getroot().find("aerodynamics")
+        for axis in aero.iter("axis") if aero is not None else ():
+            for fn in axis.findall("function"):
+                if axis.get("name") in axes and any("aero/alphadot" in (e.text or "") for e in fn.iter()):
+                    axes[axis.get("name")].append(fn.get("name"))
+        _ALPHADOT[xml] = AlphadotTerms(tuple(axes["PITCH"]), tuple(axes["LIFT"]))
+    return _ALPHADOT[xml]
 
 
-def _aero_point(s: Session, mach: float, alpha_rad: float, elevator: float, adot_props=(),
-                settle_actuators: bool = False, light: bool = False):
-    """(CL, CD, pitching moment less its alpha-dot terms [lbf ft], drag [lbf]) in an IC at
+def _aero_point(s: Session, mach: float, alpha_rad: float, elevator: float,
+                adot: AlphadotTerms = AlphadotTerms((), ()), settle_actuators: bool = False, light: bool = False):
+    """(CL and the pitching moment [lbf ft] less their alpha-dot terms `adot`, CD, drag [lbf]) in an IC at
     AERO_ALTITUDE_M. `light`: through `Session.set_attitude_ic` where the last IC was at this
     Mach (the same numbers to rounding, a fifth of the cost)."""
     if light and s.last_ic == (AERO_ALTITUDE_M, mach):
@@ -153,8 +176,9 @@ def _aero_point(s: Session, mach: float, alpha_rad: float, elevator: float, adot
         s.set_ic(AERO_ALTITUDE_M, mach, alpha_rad=alpha_rad, elevator_cmd_norm=elevator,
                  settle_actuators=settle_actuators)
     qs = s["aero/qbar-psf"] * s["metrics/Sw-sqft"]
-    m = s["moments/m-aero-lbsft"] - sum(s[p] for p in adot_props)
-    return (s["forces/fwz-aero-lbs"] / qs, s["forces/fwx-aero-lbs"] / qs, m, s["forces/fwx-aero-lbs"])
+    m = s["moments/m-aero-lbsft"] - sum(s[p] for p in adot.pitch)
+    lift = s["forces/fwz-aero-lbs"] - sum(s[p] for p in adot.lift)
+    return (lift / qs, s["forces/fwx-aero-lbs"] / qs, m, s["forces/fwx-aero-lbs"])
 
 
 class TrimError(RuntimeError):
@@ -180,7 +204,7 @@ def trimmed_point(s: Session, mach: float, alpha_rad: float, arm_ft: float, path
     trim is bracketed on BRACKET_POINTS commands inside the limits (the sign change nearest 0)
     and found by Brent's method; no sign change inside them is untrimmable. A bracketed solve
     that does not converge raises TrimError. `light`: the ICs of `_aero_point`'s light path."""
-    adot = alphadot_moment_props(s)
+    adot = alphadot_terms(s)
     lo, hi = path.command_limits
 
     def moment(e: float) -> float:

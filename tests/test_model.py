@@ -161,11 +161,11 @@ def test_level_flight_balances_forces(model):
 
 def test_trimmed_point_zeroes_the_pitching_moment(model):
     """The trim's elevator is a root of the total moment, evaluated apart by JSBSim at that elevator."""
-    from aircraft.identification import _aero_point, alphadot_moment_props
+    from aircraft.identification import _aero_point, alphadot_terms
 
     s = Session(model.name)
     arm = thrust_pitch_arm_ft(s)
-    adot = alphadot_moment_props(s)
+    adot = alphadot_terms(s)
     for mach, alpha_deg in ((0.6, 2.0), (0.9, 5.0), (1.3, 1.0)):
         alpha = math.radians(alpha_deg)
         cl, cd, e = trimmed_point(s, mach, alpha, arm)

@@ -107,3 +107,17 @@ def test_jsbsims_idle_fuel_floor_is_fgturbines_idleff():
     idle_ff = 2 * 107.0 * 2050.0 ** 0.2 / 3600.0 * LBF_TO_N     # lb/h -> lb/s, pounds of fuel as lbf
     assert sc.floor_points(np.array(ff)) >= 10
     assert sc.common_floor_N_per_s(np.array([ff])) == pytest.approx(idle_ff, rel=1e-4)
+
+
+@pytest.mark.parametrize("name, pitch, lift", [
+    ("F4N", ("aero/coefficient/Cmadot",), ()),
+    ("global5000", ("aero/moment/Pitch_alphadot",), ()),     # not under aero/coefficient/
+    ("f15", ("aero/coefficient/Cmadot",), ("aero/coefficient/CLadot",)),
+])
+def test_alphadot_terms_are_read_from_the_aircrafts_own_axes(name, pitch, lift):
+    """The alpha-dot terms the identification's ICs take out: every PITCH and LIFT function of
+    the aircraft XML that reads aero/alphadot, whatever it is named."""
+    from aircraft.identification import alphadot_terms
+
+    t = alphadot_terms(Session(name))
+    assert (t.pitch, t.lift) == (pitch, lift)
