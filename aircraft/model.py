@@ -262,11 +262,14 @@ class AircraftModel:
     def fuel_flow_N_per_s(self, altitude_m, mach, thrust_fraction):
         """Fuel flow as a weight flow [N/s]: the table, or, where the engines have an idle fuel
         floor, the smooth maximum of the table's rising part and the floor (aircraft.sweep_curves)."""
-        ff = self.table("fuel_flow_N_per_s", altitude_m, mach, thrust_fraction)
+        return self.with_fuel_floor(self.table("fuel_flow_N_per_s", altitude_m, mach, thrust_fraction))
+
+    def with_fuel_floor(self, fuel_flow_N_per_s):
+        """The fuel table's value (N/s) raised to the engines' idle fuel floor, where they have one."""
         floor = self.fuel_floor_N_per_s
         if floor is None:
-            return ff
-        return smooth_max(ff, floor, FLOOR_SMOOTHING_REL * floor)
+            return fuel_flow_N_per_s
+        return smooth_max(fuel_flow_N_per_s, floor, FLOOR_SMOOTHING_REL * floor)
 
     def lever(self, thrust_fraction):
         """JSBSim throttle lever for a thrust fraction (monotone and invertible, numeric only).

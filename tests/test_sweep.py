@@ -419,3 +419,21 @@ def test_theta_sweep_plans_the_periodic_family_once_first_and_resumes_it(tmp_pat
     calls.clear()
     stream = st.theta_tasks(spec, ResultsLog(tmp_path).load())
     assert list(stream) == [] and stream.skipped == 3 and calls == []
+
+
+def test_a_hot_day_scales_the_burn_not_the_idle_floor():
+    """FGTurbine's temperature factor multiplies thrust x TSFC, and its idle floor (IdleFF) is a
+    constant: under ISA +15 K a model with a floor (F4N's tables, given a floor at its
+    mid-throttle fuel flow) burns the floor where the scaled burn is below it, the scaled burn above."""
+    import dataclasses
+
+    base = load_model("F4N")
+    h, mach = 9000.0, 0.85
+    floor = float(base.fuel_flow_N_per_s(h, mach, 0.5))
+    hot = FlightConditions(isa_offset_K=15.0)
+    plain = conditioned_model(base, hot)
+    floored = conditioned_model(dataclasses.replace(base, fuel_floor_N_per_s=floor), hot)
+    low, high = float(plain.fuel_flow_N_per_s(h, mach, 0.1)), float(plain.fuel_flow_N_per_s(h, mach, 0.95))
+    assert low < 0.8 * floor and high > 1.2 * floor
+    assert float(floored.fuel_flow_N_per_s(h, mach, 0.1)) == pytest.approx(floor, rel=1e-6)
+    assert float(floored.fuel_flow_N_per_s(h, mach, 0.95)) == pytest.approx(high, rel=1e-6)

@@ -190,12 +190,13 @@ class ConditionedModel(AircraftModel):
         return self.base.thrust_mil_N(self.engine_altitude_m(altitude_m), mach)
 
     def fuel_flow_N_per_s(self, altitude_m, mach, thrust_fraction):
+        # FGTurbine's temperature factor scales thrust x TSFC, not its idle floor (IdleFF, a constant)
         h_e = self.engine_altitude_m(altitude_m)
-        ff = self.base.fuel_flow_N_per_s(h_e, mach, thrust_fraction)
-        if not self.engine.tsfc_temperature_exponent or self.atmosphere is None:
-            return ff
-        ratio = self.temperature_K(altitude_m) / self.base.temperature_K(h_e)
-        return ff * ratio ** self.engine.tsfc_temperature_exponent
+        ff = self.base.table("fuel_flow_N_per_s", h_e, mach, thrust_fraction)
+        if self.engine.tsfc_temperature_exponent and self.atmosphere is not None:
+            ratio = self.temperature_K(altitude_m) / self.base.temperature_K(h_e)
+            ff = ff * ratio ** self.engine.tsfc_temperature_exponent
+        return self.base.with_fuel_floor(ff)
 
 
 def conditioned_model(model: AircraftModel, conditions: FlightConditions | None) -> AircraftModel:
