@@ -165,7 +165,7 @@ def alphadot_terms(s: Session) -> AlphadotTerms:
     return _ALPHADOT[xml]
 
 
-def _aero_point(s: Session, mach: float, alpha_rad: float, elevator: float,
+def aero_point(s: Session, mach: float, alpha_rad: float, elevator: float,
                 adot: AlphadotTerms = AlphadotTerms((), ()), settle_actuators: bool = False, light: bool = False):
     """(CL and the pitching moment [lbf ft] less their alpha-dot terms `adot`, CD, drag [lbf]) in an IC at
     AERO_ALTITUDE_M. `light`: through `Session.set_attitude_ic` where the last IC was at this
@@ -203,12 +203,12 @@ def trimmed_point(s: Session, mach: float, alpha_rad: float, arm_ft: float, path
     inside them flattens the moment, an elevator whose effect reverses at large deflection), the
     trim is bracketed on BRACKET_POINTS commands inside the limits (the sign change nearest 0)
     and found by Brent's method; no sign change inside them is untrimmable. A bracketed solve
-    that does not converge raises TrimError. `light`: the ICs of `_aero_point`'s light path."""
+    that does not converge raises TrimError. `light`: the ICs of `aero_point`'s light path."""
     adot = alphadot_terms(s)
     lo, hi = path.command_limits
 
     def moment(e: float) -> float:
-        cl, cd, m, d = _aero_point(s, mach, alpha_rad, e, adot, path.settle_in_ic, light)
+        cl, cd, m, d = aero_point(s, mach, alpha_rad, e, adot, path.settle_in_ic, light)
         return m + arm_ft * d / math.cos(alpha_rad)
 
     with warnings.catch_warnings():   # a secant run onto a clip's flat diverges; its flag says so
@@ -222,7 +222,7 @@ def trimmed_point(s: Session, mach: float, alpha_rad: float, arm_ft: float, path
         if not sol.converged:
             raise TrimError(f"{s.name}: elevator trim at M {mach:.3f}, alpha {math.degrees(alpha_rad):.2f} deg "
                             f"did not converge: {sol.flag}")
-    cl, cd, _, _ = _aero_point(s, mach, alpha_rad, sol.root, adot, path.settle_in_ic, light)
+    cl, cd, _, _ = aero_point(s, mach, alpha_rad, sol.root, adot, path.settle_in_ic, light)
     return cl, cd, sol.root
 
 
@@ -308,7 +308,7 @@ def _refined_at_corners(s: Session, mach: float, arm_ft: float, path: PitchPath,
 def sweep_aero(s: Session, arm_ft: float, mach_grid: np.ndarray | None = None, path: PitchPath = DIRECT,
                trimmed: TrimmedSweep | None = None, light: bool = False) -> dict[str, np.ndarray]:
     """The trimmed polar on `mach_grid` (default: the registry's, `aero_mach`); `trimmed`, when
-    given, receives what each Mach trimmed; `light`: the light ICs (`_aero_point`)."""
+    given, receives what each Mach trimmed; `light`: the light ICs (`aero_point`)."""
     refine = s.name not in AIRCRAFT      # the registry's F-4s: as their stored tables were made
     cl_grid = AERO_CL_FINE if refine else AERO_CL
     n_cl = len(cl_grid)

@@ -161,7 +161,7 @@ def test_level_flight_balances_forces(model):
 
 def test_trimmed_point_zeroes_the_pitching_moment(model):
     """The trim's elevator is a root of the total moment, evaluated apart by JSBSim at that elevator."""
-    from aircraft.identification import _aero_point, alphadot_terms
+    from aircraft.identification import aero_point, alphadot_terms
 
     s = Session(model.name)
     arm = thrust_pitch_arm_ft(s)
@@ -169,8 +169,8 @@ def test_trimmed_point_zeroes_the_pitching_moment(model):
     for mach, alpha_deg in ((0.6, 2.0), (0.9, 5.0), (1.3, 1.0)):
         alpha = math.radians(alpha_deg)
         cl, cd, e = trimmed_point(s, mach, alpha, arm)
-        _, _, m, d = _aero_point(s, mach, alpha, e, adot)
-        _, _, m_off, d_off = _aero_point(s, mach, alpha, e + 0.01, adot)
+        _, _, m, d = aero_point(s, mach, alpha, e, adot)
+        _, _, m_off, d_off = aero_point(s, mach, alpha, e + 0.01, adot)
         total, total_off = m + arm * d / math.cos(alpha), m_off + arm * d_off / math.cos(alpha)
         # the residual moment is what 1e-5 of elevator would change it by, or less
         assert abs(total) < 1e-3 * abs(total_off - total), (mach, alpha_deg, total, total_off)

@@ -260,21 +260,21 @@ def test_a_sweep_flies_relaxation_as_its_realisable_cycle():
     in its place under the method's name."""
     from types import SimpleNamespace
 
-    from sim_validation.runs.sweep import _optimum
+    from sim_validation.runs.sweep import swept_optimum
 
     def pp(label):
         return SimpleNamespace(method="relaxation", label=label)
 
     both = SimpleNamespace(profiles=[pp("optimum"), pp("optimum, realisable"), pp("paper (11.84, 3.155) km")],
                            skipped=[])
-    assert _optimum(both, "relaxation")[0].label == "optimum, realisable"
+    assert swept_optimum(both, "relaxation")[0].label == "optimum, realisable"
     refused = SimpleNamespace(profiles=[pp("optimum")], skipped=[
         {"method": "relaxation", "label": "optimum, realisable", "reason": "its re-integration does not close"}])
-    assert _optimum(refused, "relaxation") == (None, "its re-integration does not close")
-    assert _optimum(SimpleNamespace(profiles=[pp("optimum")], skipped=[]), "relaxation") == (
+    assert swept_optimum(refused, "relaxation") == (None, "its re-integration does not close")
+    assert swept_optimum(SimpleNamespace(profiles=[pp("optimum")], skipped=[]), "relaxation") == (
         None, "no flyable profile labelled 'optimum, realisable'")
     steady = SimpleNamespace(profiles=[SimpleNamespace(method="steady", label="best energy")], skipped=[])
-    assert _optimum(steady, "steady")[0].label == "best energy"
+    assert swept_optimum(steady, "steady")[0].label == "best energy"
 
 
 SOAK_ARGS = ["sweep", "monte-carlo", "--samples", "10", "--seed", "35", "--methods", "steady", "--sim", "pointmass",

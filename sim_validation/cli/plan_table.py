@@ -16,7 +16,7 @@ def format_table(doc: dict, every: int = 5) -> str:
     ss, ch = doc["steady_state"]["curve"], doc["chattering"]["curve"]
     for i in list(range(0, len(ss), every)) + ([len(ss) - 1] if (len(ss) - 1) % every else []):
         out.append(_curve_row(ss[i], ch[i]))
-    out += _oscillations(doc)
+    out += oscillation_lines(doc)
     notes = doc["steady_state"]["notes"] + doc["chattering"]["notes"] + doc["model_warnings"]
     out += [f"note: {n}" for n in notes]
     out.append("time: " + ", ".join(f"{k} {v:.2f} s" for k, v in doc["timing_s"].items()))
@@ -62,7 +62,8 @@ def _curve_row(s: dict, q: dict) -> str:
             + (" (no level flight)" if not s["feasible"] else ""))
 
 
-def _oscillations(doc: dict) -> list[str]:
+def oscillation_lines(doc: dict) -> list[str]:
+    """The plan table's lines of the oscillation methods of a plan's JSON `doc`."""
     out = []
     rx = doc.get("relaxation")
     if rx:

@@ -269,7 +269,7 @@ class SweepPlanJob:
 FLOWN_OPTIMUM = {"relaxation": "optimum, realisable"}
 
 
-def _optimum(outcome, method: str) -> tuple[PlannedProfile | None, str | None]:
+def swept_optimum(outcome, method: str) -> tuple[PlannedProfile | None, str | None]:
     """A method's flyable optimum from a plan outcome: its FLOWN_OPTIMUM or "optimum" profile
     where it has one (relaxation also flies the paper's cycles and its command-altitude flight in
     validate: not here), else its first profile; or None and why it is not flown."""
@@ -322,7 +322,7 @@ def plan_task(job: SweepPlanJob) -> list[dict]:
                        **_chattering_per_km(best, job.theta_N_per_s))
             rows.append(row)
             continue
-        pp, why = _optimum(outcome, method)
+        pp, why = swept_optimum(outcome, method)
         if pp is None:
             row.update(status="not-flown", reason=why, cost_pred_N_per_km=None)
             rows.append(row)
