@@ -305,41 +305,75 @@ def _refined_at_corners(s: Session, mach: float, arm_ft: float, path: PitchPath,
     return cls, cds, als, els
 
 
+@dataclass
+class _MachSamples:
+    """The trimmed samples of one Mach on the rising branch of CL (increasing alpha and CL), and
+    the turn above which a sample is a corner of the polar (None: the registry's plain PCHIP)."""
+
+    cl: np.ndarray
+    cd: np.ndarray
+    alpha_rad: np.ndarray
+    elevator: np.ndarray
+    threshold: float | None
+
+
+def _samples_at_mach(s: Session, mach: float, arm_ft: float, path: PitchPath, light: bool,
+                     refine: bool) -> _MachSamples:
+    """One Mach's trimmed samples: the alpha sweep, its corners refined where `refine`, the rising
+    branch of CL(alpha) kept (past the stall the polar is not a function of CL)."""
+    cls, cds, als, els = _trimmed_at_mach(s, mach, arm_ft, path, "the trimmed polar", light)
+    threshold = None
+    if refine:
+        k = int(np.argmax(cls))
+        threshold = sweep_curves.corner_threshold(cls[:k + 1], cds[:k + 1])
+        cls, cds, als, els = _refined_at_corners(s, mach, arm_ft, path, "the trimmed polar", light,
+                                                 (cls, cds, als, els), threshold)
+    k = int(np.argmax(cls))
+    # each point above every one before it: a dip and a partial recovery, as on the A320, would
+    # leave a polar that folds back
+    head = cls[:k + 1]
+    rising = head > np.maximum.accumulate(np.concatenate([[-np.inf], head[:-1]]))
+    cls, cds, als, els = (x[:k + 1][rising] for x in (cls, cds, als, els))
+    return _MachSamples(cls, cds, als, els, threshold)
+
+
+def _samples_of_machs(args) -> list[_MachSamples]:
+    """A worker of the polar sweep: its Mach numbers' samples on a session of its own."""
+    name, machs, arm_ft, path, light, refine = args
+    s = Session(name)
+    return [_samples_at_mach(s, float(m), arm_ft, path, light, refine) for m in machs]
+
+
 def sweep_aero(s: Session, arm_ft: float, mach_grid: np.ndarray | None = None, path: PitchPath = DIRECT,
-               trimmed: TrimmedSweep | None = None, light: bool = False) -> dict[str, np.ndarray]:
+               trimmed: TrimmedSweep | None = None, light: bool = False, workers: int = 1) -> dict[str, np.ndarray]:
     """The trimmed polar on `mach_grid` (default: the registry's, `aero_mach`); `trimmed`, when
-    given, receives what each Mach trimmed; `light`: the light ICs (`aero_point`)."""
-    refine = s.name not in AIRCRAFT      # the registry's F-4s: as their stored tables were made
+    given, receives what each Mach trimmed; `light`: the light ICs (`aero_point`). An aircraft the
+    registry does not hold is swept on `workers` processes (every Mach is its own sweep from its
+    own IC); the registry's F-4s on `s`, in order, as their stored tables were made."""
+    refine = s.name not in AIRCRAFT
     cl_grid = AERO_CL_FINE if refine else AERO_CL
-    n_cl = len(cl_grid)
     mach_grid = aero_mach(s.name) if mach_grid is None else mach_grid
-    cd_tab = np.full((len(mach_grid), n_cl), np.nan)
+    if refine and workers > 1:
+        jobs = [(s.name, mach_grid[w::workers], arm_ft, path, light, refine) for w in range(workers)]
+        with ProcessPoolExecutor(max_workers=workers) as ex:
+            parts = list(ex.map(_samples_of_machs, jobs))
+        samples = [parts[i % workers][i // workers] for i in range(len(mach_grid))]
+    else:
+        samples = [_samples_at_mach(s, float(m), arm_ft, path, light, refine) for m in mach_grid]
+    cd_tab = np.full((len(mach_grid), len(cl_grid)), np.nan)
     al_tab = np.full_like(cd_tab, np.nan)
     cl_max = np.zeros(len(mach_grid))
-    for i, mach in enumerate(mach_grid):
-        cls, cds, als, els = _trimmed_at_mach(s, float(mach), arm_ft, path, "the trimmed polar", light)
-        threshold = None
-        if refine:
-            threshold = sweep_curves.corner_threshold(cls[:int(np.argmax(cls)) + 1], cds[:int(np.argmax(cls)) + 1])
-            cls, cds, als, els = _refined_at_corners(s, float(mach), arm_ft, path, "the trimmed polar", light,
-                                                     (cls, cds, als, els), threshold)
-        # keep the rising branch of CL(alpha): past the stall the polar is not a function of CL
-        k = int(np.argmax(cls))
-        # (each point above every one before it: a dip and a partial recovery, as on the A320,
-        # would leave a polar that folds back)
-        head = cls[:k + 1]
-        rising = head > np.maximum.accumulate(np.concatenate([[-np.inf], head[:-1]]))
-        cls, cds, als, els = (x[:k + 1][rising] for x in (cls, cds, als, els))
+    for i, smp in enumerate(samples):
         if trimmed is not None:
-            trimmed.alpha_rad.append(als)
-            trimmed.cl.append(cls)
-            trimmed.elevator.append(els)
-        cl_max[i] = cls[-1]
-        inside = (cl_grid >= cls[0]) & (cl_grid <= cls[-1])
+            trimmed.alpha_rad.append(smp.alpha_rad)
+            trimmed.cl.append(smp.cl)
+            trimmed.elevator.append(smp.elevator)
+        cl_max[i] = smp.cl[-1]
+        inside = (cl_grid >= smp.cl[0]) & (cl_grid <= smp.cl[-1])
         # shape-preserving cubic, chords at the polar's corners (aircraft.sweep_curves)
-        cd_tab[i, inside] = sweep_curves.polar_on_grid(cl_grid[inside], cls, cds, corners=refine,
-                                                       corners_threshold=threshold)
-        al_tab[i, inside] = PchipInterpolator(cls, als)(cl_grid[inside])
+        cd_tab[i, inside] = sweep_curves.polar_on_grid(cl_grid[inside], smp.cl, smp.cd, corners=refine,
+                                                       corners_threshold=smp.threshold)
+        al_tab[i, inside] = PchipInterpolator(smp.cl, smp.alpha_rad)(cl_grid[inside])
     # rectangular table: CL range common to all Mach numbers
     full = ~np.any(np.isnan(cd_tab), axis=0)
     if not full.any():
@@ -524,7 +558,7 @@ def identify(name: str, workers: int = 2, progress=None) -> RawTables:
     t1 = time.time()
     # the registry's F-4s keep a full IC at every point: their stored tables were made so, and the
     # light IC moves their numbers by rounding
-    arrays.update(sweep_aero(s, arm, grids.aero_mach, path, trimmed, light=name not in AIRCRAFT))
+    arrays.update(sweep_aero(s, arm, grids.aero_mach, path, trimmed, light=name not in AIRCRAFT, workers=workers))
     stages["trimmed polar"] = time.time() - t1
     t1 = time.time()
     arrays.update(sweep_engines(name, workers=workers, progress=progress, grids=grids, top=top))
