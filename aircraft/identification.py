@@ -541,10 +541,22 @@ def measured_pitch_path(s: Session, domain: Domain) -> PitchPath:
                                   str(e).split(": ", 1)[-1]) from None
 
 
+def _first_ic(s: Session) -> None:
+    """JSBSim's first IC of the aircraft, or IdentificationError where JSBSim cannot run it as it
+    is (the stock f104's radar system reads a property nothing defines)."""
+    try:
+        s.set_ic(AERO_ALTITUDE_M, 0.6)
+    except jsbsim.BaseError as e:
+        first = (str(e).splitlines() or [type(e).__name__])[0]
+        raise IdentificationError(s.name, "loading the aircraft", f"its first IC (h {AERO_ALTITUDE_M:.0f} m, M 0.6)",
+                                  f"JSBSim cannot run it as its files are: {first}") from None
+
+
 def identify(name: str, workers: int = 2, progress=None) -> RawTables:
     """Identify aircraft `name` from JSBSim: its tables and their provenance (module docstring)."""
     t0 = time.time()
     s = Session(name)
+    _first_ic(s)
     domain = domain_of(s)
     grids = Grids.inside(domain)
     # measured on sessions of their own: the sweeps' session sees the same JSBSim history as ever

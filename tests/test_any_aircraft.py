@@ -255,3 +255,14 @@ def test_aircraft_list_says_what_is_known(capsys):
 
 
 # -- FGTurbine's idle floor ------------------------------------------------------------------------
+
+
+def test_an_aircraft_jsbsim_cannot_run_fails_identification_in_one_line(capfd):
+    """The stock f104's radar system reads a property nothing defines: JSBSim raises at its first
+    IC; identify says so in one line naming the aircraft and the stage, exit 1, nothing written."""
+    assert main(["identify", "--aircraft", "f104", "--force"]) == 1
+    err = [ln for ln in capfd.readouterr().err.splitlines() if ln.startswith("error:")]
+    assert err == ["error: f104: identification failed in loading the aircraft at its first IC (h 9000 m, M 0.6): "
+                   "JSBSim cannot run it as its files are: FGPropertyValue::GetValue() The property "
+                   "systems/radar/range does not exist"]
+    assert not (TABLES_DIR / "f104.npz").exists()
