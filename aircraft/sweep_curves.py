@@ -78,8 +78,12 @@ def rising_on_grid(tau_grid: np.ndarray, tau_measured: np.ndarray, ff: np.ndarra
     above the floor (all of them when not `on_floor`), continued linearly below its first point
     along its slope there (the floor points are left out: the model's maximum puts them back)."""
     n = floor_points(ff) if on_floor else 1
-    # fewer than 3 points above the floor (low Mach at the ceiling) make no curve of their own:
-    # the curve through every point, floor included, which the maximum leaves as it is
+    if n >= 2 and len(ff) - n == 2:
+        # two points above the floor (the T-37 near full thrust): the straight line through them
+        slope = (ff[-1] - ff[-2]) / (tau_measured[-1] - tau_measured[-2])
+        return ff[-2] + slope * (tau_grid - tau_measured[-2])
+    # fewer (low Mach at the ceiling) make no curve of their own: the curve through every point,
+    # floor included, which the maximum leaves as it is
     j = n if n >= 2 and len(ff) - n >= 3 else 0
     curve = PchipInterpolator(tau_measured[j:], ff[j:], extrapolate=False)
     t0 = tau_measured[j]

@@ -121,3 +121,17 @@ def test_alphadot_terms_are_read_from_the_aircrafts_own_axes(name, pitch, lift):
 
     t = alphadot_terms(Session(name))
     assert (t.pitch, t.lift) == (pitch, lift)
+
+
+def test_two_points_above_the_floor_make_the_line_through_them():
+    """The T-37 near full thrust: the floor up to tau 0.9, a straight burn above it through the last
+    two points; the rising part is that line, and the maximum with the floor rebuilds the corner
+    inside the last interval within the maximum's half width."""
+    tau_m = ENG_TAU.astype(float)
+    ff = np.maximum(FLOOR, FLOOR + 2.0 * (tau_m - 0.92))
+    assert len(ff) - sc.floor_points(ff) == 2
+    rising = sc.rising_on_grid(ENG_TAU_FINE, tau_m, ff, on_floor=True)
+    np.testing.assert_allclose(rising, FLOOR + 2.0 * (ENG_TAU_FINE - 0.92), rtol=1e-12)
+    model = sc.smooth_max(rising, FLOOR, sc.FLOOR_SMOOTHING_REL * FLOOR)
+    true = np.maximum(FLOOR, FLOOR + 2.0 * (ENG_TAU_FINE - 0.92))
+    assert np.max(np.abs(model / true - 1)) <= 0.5 * sc.FLOOR_SMOOTHING_REL + 1e-12
