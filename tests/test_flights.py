@@ -354,3 +354,45 @@ def test_only_the_plan_whose_hodographs_plan_rrd_draws_computes_them(monkeypatch
     pl.run_pipeline(["F4N", "F4PM"], [15.69, 0.0], tmp_path, True)
     assert [(j.aircraft, j.theta_N_per_s) for j in jobs if j.hodographs] == [("F4N", 0.0)]
     assert len(jobs) == 4
+
+
+class _BreakpointSession:
+    """A session whose JSBSim trim fails at the Mach numbers in `fails` (a table breakpoint)."""
+
+    def __init__(self, fails):
+        self.fails, self.mach, self.tried = fails, None, []
+
+    def set_ic(self, altitude_m, mach, alpha_rad, lever):
+        self.mach = mach
+        self.tried.append(round(mach, 6))
+
+    def trim(self):
+        if any(abs(self.mach - m) < 1e-9 for m in self.fails):
+            raise RuntimeError("Trim Failed")
+
+    def refill(self):
+        pass
+
+    def freeze(self, frozen=True):
+        pass
+
+    def settle_engines(self):
+        pass
+
+
+def test_a_start_jsbsim_cannot_trim_moves_to_the_nearest_mach_that_trims():
+    """JSBSim's trim failing at the profile's start (the F-16's best cruise on its alpha = 5 deg
+    breakpoint) starts the flight at the nearest Mach offset that trims, below first, with a
+    note; where none does, the flight is the named trim failure at the profile's own state."""
+    from sim_validation.flight.jsbsim_runner import _trim
+
+    model = load_model("F4PM")
+    s = _BreakpointSession([0.918, 0.916])
+    failure, note = _trim(s, model, 9000.0, 0.918)
+    assert failure is None and s.tried == [0.918, 0.916, 0.92]
+    assert "started trimmed at M 0.920" in note
+    assert _trim(_BreakpointSession([]), model, 9000.0, 0.85) == (None, None)
+    everywhere = _BreakpointSession([0.8 + dm for dm in (0.0, -0.002, 0.002, -0.004, 0.004, -0.006, 0.006,
+                                                          -0.008, 0.008, -0.01, 0.01)])
+    failure, note = _trim(everywhere, model, 9000.0, 0.8)
+    assert note is None and failure.kind == "trim-failed" and "M=0.8" in failure.reason.replace(" ", "")

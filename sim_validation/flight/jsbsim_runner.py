@@ -125,8 +125,33 @@ def loop_session(name: str, nominal_weight_N: float, pitch_gains: PitchGains,
     return conditioned_session(name, nominal_weight_N, conditions, systems=(xml,))
 
 
-def _trim(sess: Session, model, altitude_m: float, mach: float) -> Failure | None:
-    """Trim at (h in m, Mach) with the engines settled; a "trim-failed" Failure if JSBSim cannot."""
+# JSBSim's trimmer steps on finite differences and fails where the trimmed state sits on a
+# breakpoint of the aircraft's tables (the F-16's best level flight at theta 0 lies on its alpha
+# = 5 deg breakpoint, which an exact polar puts it on): the flight then starts trimmed at the
+# nearest of these Mach offsets that trims, and its hold flies it to the profile's own state
+TRIM_MACH_OFFSETS = (-0.002, 0.002, -0.004, 0.004, -0.006, 0.006, -0.008, 0.008, -0.01, 0.01)
+
+
+def _trim(sess: Session, model, altitude_m: float, mach: float) -> tuple[Failure | None, str | None]:
+    """Trim at (h in m, Mach) with the engines settled, or at the nearest Mach of
+    TRIM_MACH_OFFSETS that JSBSim trims (the note says so); a "trim-failed" Failure if none."""
+    try:
+        _trim_at(sess, model, altitude_m, mach)
+        return None, None
+    except RuntimeError as e:
+        first = e
+    for dm in TRIM_MACH_OFFSETS:
+        try:
+            _trim_at(sess, model, altitude_m, mach + dm)
+        except RuntimeError:
+            continue
+        return None, (f"JSBSim's trim fails at M {mach:.3f} (a breakpoint of its tables); started trimmed at "
+                      f"M {mach + dm:.3f}, the hold flies it to the profile's state")
+    return trim_failure(altitude_m, mach, first), None
+
+
+def _trim_at(sess: Session, model, altitude_m: float, mach: float) -> None:
+    """JSBSim's full trim at (h in m, Mach), then the engines settled; RuntimeError if it fails."""
     lf = model.level_flight(altitude_m, mach)
     try:
         sess.set_ic(altitude_m, mach, alpha_rad=float(lf.alpha_rad),
@@ -137,10 +162,9 @@ def _trim(sess: Session, model, altitude_m: float, mach: float) -> Failure | Non
         sess.settle_engines()
         sess.freeze(False)
         sess.refill()
-    except RuntimeError as e:
+    except RuntimeError:
         sess.freeze(False)
-        return trim_failure(altitude_m, mach, e)
-    return None
+        raise
 
 
 @dataclass
@@ -192,7 +216,9 @@ def fly_jsbsim(profile: Profile, model: AircraftModel, *, cycles: int | None = N
                                    dt_s=dt, wall_s=wall_s, control_hz=1.0 / dt_u, record_hz=record_hz)
 
     h0, m0 = float(profile.initial_altitude_m), float(profile.initial_mach)
-    failure = initial_state_failure(model, h0, m0) or _trim(sess, model, h0, m0)
+    failure, trim_note = initial_state_failure(model, h0, m0), None
+    if failure is None:
+        failure, trim_note = _trim(sess, model, h0, m0)
     if failure is not None:
         return result(failure, Recorder())
     t_limit = time_limit_s if time_limit_s is not None else time_limit_for(profile, guid.cycles, model)
@@ -207,7 +233,10 @@ def fly_jsbsim(profile: Profile, model: AircraftModel, *, cycles: int | None = N
               registered.elevator_limits)
     with _gc_paused():
         failure, steps, wall_s = _fly(sess, nodes, model, guid, env, rec, loops, burn_fuel, control_every, rec_steps)
-    return result(failure, rec, steps, wall_s)
+    res = result(failure, rec, steps, wall_s)
+    if trim_note:
+        res.notes["start_trim"] = trim_note
+    return res
 
 
 @contextmanager
