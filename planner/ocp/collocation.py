@@ -76,7 +76,10 @@ IPOPT_OPTIONS = {
     "tol": 1e-8,
     "acceptable_tol": 1e-6,
     "acceptable_iter": 10,
-    "max_iter": 800,
+    # a cap, not a tuning: no solve of either F-4's plans and flown profiles (full and quick
+    # presets, both theta) takes more than 262; the F-16's steady periodic start, on its polar's
+    # corner at alpha 5 deg, converges past 800
+    "max_iter": 3000,
     "print_level": 0,
     "sb": "yes",
     "mu_strategy": "adaptive",

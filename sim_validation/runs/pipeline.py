@@ -290,8 +290,8 @@ def fly_one(job: FlightJob) -> dict:
         m = measure(res, pp.energy_cost, planned_energies(prof, flown_in))
         if pp.energy_cost.error:
             row["energy_cost_error"] = pp.energy_cost.error
-        if res.notes:       # what the runner had to do to fly it (JSBSim's trim moved off a breakpoint)
-            row["flight_notes"] = dict(res.notes)
+        if "start_trim" in res.notes:      # JSBSim's start trim moved off a breakpoint of its tables
+            row["start_trim"] = res.notes["start_trim"]
         row.update(status=res.status, failure_kind=res.failure_kind, failure_reason=res.failure_reason,
                    steps_per_s=res.steps_per_s,
                    cycles=res.cycles, cycles_completed=res.cycles_completed, flight_time_s=res.time_s)
