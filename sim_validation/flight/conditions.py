@@ -127,6 +127,7 @@ class EngineLookup:
     tsfc_temperature_exponent: float
 
 
+@lru_cache(maxsize=32)
 def engine_lookup(aircraft: str) -> EngineLookup:
     """What the aircraft's engine XML (the file JSBSim loads) keys its thrust on, and whether its
     fuel flow carries FGTurbine's temperature factor (a plain-number <tsfc>). ValueError if the
