@@ -31,6 +31,10 @@ DEGREE = 3
 RANGE_TOLERANCE = 1e-9
 
 
+class OutsideTableError(ValueError):
+    """A query outside a table's box (its variable, value and range named)."""
+
+
 def _knots(grid: np.ndarray, spacing: float) -> np.ndarray:
     """The raw breakpoints, each interval cut into pieces no longer than `spacing`.
 
@@ -128,7 +132,7 @@ class SmoothTable:
                 self._outside(n, u, lo, hi, a[bad].flat[0])
 
     def _outside(self, name: str, unit: str, lo: float, hi: float, value: float):
-        raise ValueError(f"{self.name}: {name} = {value:.6g} {unit} is outside the table, "
+        raise OutsideTableError(f"{self.name}: {name} = {value:.6g} {unit} is outside the table, "
                          f"valid range {lo:.6g} to {hi:.6g} {unit}")
 
     def _scalar(self, args) -> float:

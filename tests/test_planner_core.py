@@ -387,3 +387,32 @@ def test_cli_missing_tables_is_one_error_line(monkeypatch, capsys, tmp_path):
     code, stdout, stderr = _cli(["plan", "--theta", "0", "--out", str(out)], capsys)
     assert code == 2 and stdout == "" and not out.exists()
     assert len(stderr.strip().splitlines()) == 1 and "identify" in stderr and "F4PM" in stderr
+
+
+def test_hodograph_points_beyond_the_polar_are_infeasible_not_an_error():
+    """A level flight whose lift coefficient leaves the polar (the F-16 at tau = 0: its negative
+    idle thrust tilted by alpha asks the wing for more than W / q S) is an infeasible hodograph
+    point, as one outside the envelope mask is; every other point is what it is alone."""
+    from aircraft.splines import OutsideTableError
+    from aircraft.tables import load_model
+    from planner.methods.level_eval import hodograph_eval
+
+    model = load_model("F4PM")
+
+    class PolarEndsEarly:
+        def __getattr__(self, name):
+            return getattr(model, name)
+
+        def forces(self, h, mach, tau, n):
+            if np.any(np.asarray(tau) == 0.0):
+                raise OutsideTableError("drag_coefficient: lift_coefficient is outside the table")
+            return model.forces(h, mach, tau, n)
+
+    h = np.array([7000.0, 8000.0, 9000.0, 10000.0])
+    tau = np.array([0.0, 0.4, 0.0, 0.8])
+    got = hodograph_eval(PolarEndsEarly(), 12000.0, h, tau, 0.0)
+    want = hodograph_eval(model, 12000.0, h, tau, 0.0)
+    assert list(got.feasible) == [False, True, False, True]
+    assert np.all(np.isnan(got.cost_N_per_m[[0, 2]])) and np.all(np.isnan(got.energy_rate_m_per_m[[0, 2]]))
+    np.testing.assert_array_equal(got.cost_N_per_m[[1, 3]], want.cost_N_per_m[[1, 3]])
+    np.testing.assert_array_equal(got.energy_rate_m_per_m[[1, 3]], want.energy_rate_m_per_m[[1, 3]])

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aircraft.splines import OutsideTableError
 from aircraft.units import G0_M_PER_S2
 
 
@@ -113,10 +114,30 @@ def hodograph_eval(model, energy_m, altitude_m, thrust_fraction, theta_N_per_s: 
     c = np.full(e.shape, np.nan)
     if np.any(ok):
         hh, mm, tt = h[ok], mach[ok], t[ok]
-        _, _, excess, _ = model.forces(hh, mm, tt, 1.0)
+        try:
+            _, _, excess, _ = model.forces(hh, mm, tt, 1.0)
+        except OutsideTableError:
+            excess = _excess_inside_tables(model, hh, mm, tt)
+            inside = np.isfinite(excess)
+            ok = np.array(ok)             # a writable array, 0-d included
+            ok[ok] = inside
+            hh, mm, tt, excess = hh[inside], mm[inside], tt[inside], excess[inside]
         r[ok] = np.asarray(excess) / model.weight_N
         c[ok] = (np.asarray(model.fuel_flow_N_per_s(hh, mm, tt)) + theta_N_per_s) / v[ok]
     return HodographEval(r, c, ok, mach, v)
+
+
+def _excess_inside_tables(model, h, mach, tau) -> np.ndarray:
+    """Level flight's excess thrust (N) point by point, NaN where it needs a lift coefficient
+    beyond the polar: the envelope mask bounds W / (q S), and a negative idle thrust (ram drag at
+    high Mach) tilted by alpha asks the wing for more than that (the F-16 at tau = 0)."""
+    out = np.full(np.shape(h), np.nan)
+    for i in range(out.size):
+        try:
+            out.flat[i] = float(model.forces(h.flat[i], mach.flat[i], tau.flat[i], 1.0)[2])
+        except OutsideTableError:
+            pass
+    return out
 
 
 def zoom_search(fun, x0, lo, hi, width, levels: int = 30, points: int = 5, shrink: float = 0.5):
