@@ -5,7 +5,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from aircraft.pitch_response import fit_short_period, measure_short_period, step_response
+from aircraft.pitch_response import (
+    INTEGRAL_MARGIN,
+    ShortPeriod,
+    fit_short_period,
+    measure_short_period,
+    step_response,
+)
 from aircraft.registry import facts
 from aircraft.session import Session
 from aircraft.tables import load_model
@@ -26,6 +32,42 @@ def test_the_fit_recovers_a_second_order_step(K, omega, zeta, tau):
         np.testing.assert_allclose(dn, ref, atol=1e-12)
     got = fit_short_period(t, dn + 1e-4 * np.sin(37 * t), 0.02)
     np.testing.assert_allclose(got[:3], (K, omega, zeta), rtol=2e-2)
+
+
+def test_a_tail_first_dip_is_fitted_with_its_right_half_plane_zero():
+    """K w^2 (1 - T s) / (s^2 + 2 z w s + w^2): the step's zero term is -T times the plain step's
+    slope (finite differences), n first moves against the command at -K d T w^2 g/s (the plain
+    step's second derivative at t' = 0+ is w^2), and where the plain step misses the record by
+    more than 5 % of its peak the fit with the zero recovers every parameter."""
+    K, w, z, tau, T, d = 4.7, 3.1, 0.49, 0.02, 0.4, 0.02
+    t = np.arange(1, 481) / 120.0
+    dn = step_response(t, K, w, z, tau, d, zero_s=T)
+    plain = step_response(t, K, w, z, tau, d)
+    slope = np.gradient(plain, t)
+    past = t > tau + 2 / 120.0        # central differences, away from the dead time's kink
+    np.testing.assert_allclose((dn - plain)[past], -T * slope[past], atol=2e-4 * np.max(np.abs(dn)))
+    tt = np.array([1e-4, 2e-4])
+    early = step_response(tt + tau, K, w, z, tau, d, zero_s=T)
+    assert (early[1] - early[0]) / 1e-4 == pytest.approx(-K * d * T * w**2, rel=2e-3)
+    assert dn.min() < -0.25 * dn.max()      # a tail-first dip of a quarter of the rise and more
+    got = fit_short_period(t, dn + 1e-4 * np.sin(37 * t), d)
+    np.testing.assert_allclose([got[0], got[1], got[2], got[5]], (K, w, z, T), rtol=2e-2)
+    assert got[4] < 1e-3 * np.max(np.abs(dn))
+
+
+@pytest.mark.parametrize("T", [0.0, 0.15])
+def test_the_integral_gain_limit_is_the_routh_boundary_halved(T):
+    """ki K w^2 (1 - T s) closed on s (s^2 + 2 z w s + w^2): at twice the limit a root pair sits on
+    the imaginary axis (numpy's roots of the cubic), below it every root is in the left half plane."""
+    sp = ShortPeriod(altitude_m=0.0, mach=0.5, dynamic_pressure_Pa=1e4, g_per_unit=4.0, omega_rad_s=3.0,
+                     damping=0.5, dead_time_s=0.0, fit_rms_g=0.0, zero_time_s=T)
+    K, w, z = 4.0, 3.0, 0.5
+
+    def roots(ki):
+        return np.roots([1.0, 2 * z * w, w**2 * (1 - ki * K * T), ki * K * w**2])
+    boundary = sp.integral_gain_limit / INTEGRAL_MARGIN
+    assert np.max(roots(boundary).real) == pytest.approx(0.0, abs=1e-9)
+    assert np.max(roots(0.99 * boundary).real) < 0 < np.max(roots(1.01 * boundary).real)
 
 
 def test_a_record_that_is_no_second_order_step_is_refused():
