@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/identify_and_load.py [--aircraft F4PM|737,f16,T38,MD11] [--repeats 3]
 
-Targets: the registry's F-4s 90 s (docs/design.md §10), any other JSBSim jet 60 s (identified
+Targets (docs/design.md §10): the registry's F-4s 30 s, any other JSBSim jet 60 s (identified
 with its own sweeps, `aircraft.sweep_curves`). Identification writes nothing here (tables are
 built in memory); the load is timed where tables are stored. One line per aircraft.
 """
@@ -18,7 +18,7 @@ from aircraft.identification import identify  # noqa: E402
 from aircraft.registry import AIRCRAFT, TABLES_DIR  # noqa: E402
 from aircraft.tables import RawTables, build_model  # noqa: E402
 
-TARGET_REGISTERED_S = 90.0
+TARGET_REGISTERED_S = 30.0
 TARGET_OTHER_S = 60.0
 
 
