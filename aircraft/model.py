@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Callable
 
@@ -263,6 +263,16 @@ class AircraftModel:
         """Fuel flow as a weight flow [N/s]: the table, or, where the engines have an idle fuel
         floor, the smooth maximum of the table's rising part and the floor (aircraft.sweep_curves)."""
         return self.with_fuel_floor(self.table("fuel_flow_N_per_s", altitude_m, mach, thrust_fraction))
+
+    @cached_property
+    def without_fuel_floor(self) -> AircraftModel:
+        """This model with the fuel table's rising part alone (no idle floor), on the same tables:
+        what the NLPs that hold the floor as an epigraph read (planner.ocp.collocation)."""
+        if self.fuel_floor_N_per_s is None:
+            return self
+        rising = replace(self, fuel_floor_N_per_s=None)
+        rising.__dict__["_groups"] = self._groups       # the same splines, not built again
+        return rising
 
     def with_fuel_floor(self, fuel_flow_N_per_s):
         """The fuel table's value (N/s) raised to the engines' idle fuel floor, where they have one."""

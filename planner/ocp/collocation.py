@@ -529,14 +529,16 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         self._build(ipopt_options or {})
         self.build_time_s = time.perf_counter() - t0
 
-    # layout of x: [h_km (P), gamma (P), n (K), tau (K), z (N, if > 1 phase), n_mid (N), tau_mid (N)];
+    # layout of x: [h_km (P), gamma (P), n (K), tau (K), z (N, if > 1 phase), n_mid (N), tau_mid (N),
+    # s (P, where the engines have an idle fuel floor: `_floor_epigraph`)];
     # P = sum(2 N_p + 1) points, K = sum(N_p + 1) nodes, z the share of R_f of each interval's
     # phase, n_mid and tau_mid the midpoint controls, held to the mean of their nodes by linear
     # rows: the same NLP as the mean written in, but each point's dynamics then read that
     # point's variables only and the Hessian colours with 4 directions instead of 8 (-30 % per
     # Hessian, -35 % per Jacobian at N = 80; `PhaseMeshNLP._layout`). Constraints:
     # [h Simpson (N), h midpoint (N), gamma Simpson (N), gamma midpoint (N), balance, boundary,
-    # phase links, z equal within each phase, shares sum to 1, path, midpoint controls].
+    # phase links, z equal within each phase, shares sum to 1, path, midpoint controls, and
+    # s >= rising fuel - floor where there is a floor].
     # z is one variable per interval, chained, rather than one per phase: a phase share that
     # entered every defect of its phase would be a dense Jacobian column beside the dense balance
     # row, and CasADi's colouring then needs a sweep per variable (2 s per Jacobian at N = 464).
@@ -547,7 +549,10 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         self.K = K = sum(ph.n_intervals + 1 for ph in phases)
         N = self.N
         nz = N if Np > 1 else 0
-        x = ca.MX.sym("x", 2 * P + 2 * K + nz + 2 * N)
+        floor = model.fuel_floor_N_per_s
+        self.n_plain = 2 * P + 2 * K + nz + 2 * N
+        self.n_slack = P if floor is not None else 0
+        x = ca.MX.sym("x", self.n_plain + self.n_slack)
         p = ca.MX.sym("p", 6)          # E, R_f, h0, hf, theta, Delta E
         E, Rf, h0, hf, theta, dE = (p[i] for i in range(6))
         hk, gam = x[:P], x[P:2 * P]
@@ -555,7 +560,8 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         o = 2 * P + 2 * K + nz
         mid_n, mid_tau = x[o:o + N], x[o + N:o + 2 * N]
         n, tau, dR = self._layout(x, Rf, z, (mid_n, mid_tau))
-        pm = FrozenEnergyPointMass(model, E, hk * H_SCALE, gam, n, tau, theta, clamp_to_tables=True)
+        pm = FrozenEnergyPointMass(model.without_fuel_floor, E, hk * H_SCALE, gam, n, tau, theta,
+                                   clamp_to_tables=True)
         simpson = self._simpson(dR)
         g, lbg, ubg = [], [], []
         eq = equality_appender(g, lbg, ubg)
@@ -571,16 +577,40 @@ class FrozenEnergyOCP(PhaseMeshNLP):
             self._phase_links(eq, (hk, gam), z)
         self._envelope(pm, g, lbg, ubg)
         self._midpoint_rows(eq, x[2 * P:2 * P + K], x[2 * P + K:2 * P + 2 * K], mid_n, mid_tau)
+        cost_per_m, fuel_per_m = pm.cost_N_per_m, pm.fuel_N_per_m
+        if floor is not None:
+            cost_per_m, fuel_per_m = self._floor_epigraph(pm, x, p, floor, g, lbg, ubg)
 
-        J = simpson(pm.cost_N_per_m)
+        J = simpson(cost_per_m)
         self._objective_scale = (lambda Rf_: 1.0 / _COST_SCALE) if self.objective == "total" else (
             lambda Rf_: AVERAGE_SCALE / Rf_)
         f_obj = J / _COST_SCALE if self.objective == "total" else J / Rf * AVERAGE_SCALE
         self._make_solver("frozen_energy", x, p, f_obj, g, extra_opts)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self._outputs = ca.Function("outputs", [x, p], [
-            J, simpson(pm.fuel_N_per_m), simpson(pm.time_s_per_m), simpson(pm.energy_rate_m_per_m),
+            J, simpson(fuel_per_m), simpson(pm.time_s_per_m), simpson(pm.energy_rate_m_per_m),
             simpson(pm.abs_excess_per_weight(smooth=True)), pm.mach, n, tau])
+
+    def _floor_epigraph(self, pm, x, p, floor: float, g: list, lbg: list, ubg: list):
+        """The idle fuel floor as an epigraph (docs/design.md §4): the fuel flow is floor + s, one
+        slack s >= 0 per point (its bounds) with s >= rising - floor (these rows, scaled by the
+        floor). The cost rises with the fuel flow, so at the optimum s = max(rising - floor, 0):
+        the exact max(rising, floor), where the model's smooth maximum is a corner of curvature
+        1 / width that the averaging NLPs crawl through. (cost, fuel) per metre [N/m]; `pm` reads
+        the rising part alone (`AircraftModel.without_fuel_floor`)."""
+        s = x[self.n_plain:]
+        excess = pm.fuel_flow_N_per_s - floor
+        g.append((s - excess) / floor)
+        lbg.extend([0.0] * self.P)
+        ubg.extend([np.inf] * self.P)
+        self._floor_excess = ca.Function("floor_excess", [x, p], [excess])
+        fuel_per_m = (floor + s) * pm.time_s_per_m
+        return fuel_per_m + pm.theta_N_per_s * pm.time_s_per_m, fuel_per_m
+
+    def _with_slack(self, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """x0 without the floor's slacks -> with them, each max(rising - floor, 0) at x0."""
+        padded = np.concatenate([x0, np.zeros(self.n_slack)])
+        return np.concatenate([x0, np.maximum(np.asarray(self._floor_excess(padded, p)).ravel(), 0.0)])
 
     def bounds(self, energy_m: float):
         """(lbx, ubx) at energy E [m]: h in the tables and MIN_KINETIC_HEIGHT_M below E (in km
@@ -595,7 +625,8 @@ class FrozenEnergyOCP(PhaseMeshNLP):
             lo.append(np.full(self.N, MIN_PHASE_SHARE))
             hi.append(np.ones(self.N))
         mlo, mhi = self._midpoint_bounds()
-        return np.concatenate(lo + mlo), np.concatenate(hi + mhi)
+        slack = ([np.zeros(self.n_slack)], [np.full(self.n_slack, np.inf)])
+        return np.concatenate(lo + mlo + slack[0]), np.concatenate(hi + mhi + slack[1])
 
     def _with_midpoints(self, x: np.ndarray) -> np.ndarray:
         """x without the midpoint controls -> x with them (their nodes' means)."""
@@ -633,7 +664,10 @@ class FrozenEnergyOCP(PhaseMeshNLP):
         lbx, ubx = self.bounds(energy_m)
         if x0 is None:
             x0 = self.initial_guess(h0_m, hf_m, final_range_m)
-        x0 = np.clip(np.asarray(x0, float), lbx, ubx)
+        x0 = np.asarray(x0, float)
+        if self.n_slack and x0.size == self.n_plain:
+            x0 = self._with_slack(x0, p)
+        x0 = np.clip(x0, lbx, ubx)
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
         if lam_x0 is not None and lam_g0 is not None:
             args.update(lam_x0=lam_x0, lam_g0=lam_g0)
