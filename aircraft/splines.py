@@ -32,7 +32,12 @@ RANGE_TOLERANCE = 1e-9
 
 
 class OutsideTableError(ValueError):
-    """A query outside a table's box (its variable, value and range named)."""
+    """A query outside a table's box (its variable, value and range named); `variable` is the
+    name of the input that left it."""
+
+    def __init__(self, message: str, variable: str = ""):
+        super().__init__(message)
+        self.variable = variable
 
 
 def _knots(grid: np.ndarray, spacing: float) -> np.ndarray:
@@ -133,7 +138,7 @@ class SmoothTable:
 
     def _outside(self, name: str, unit: str, lo: float, hi: float, value: float):
         raise OutsideTableError(f"{self.name}: {name} = {value:.6g} {unit} is outside the table, "
-                         f"valid range {lo:.6g} to {hi:.6g} {unit}")
+                                f"valid range {lo:.6g} to {hi:.6g} {unit}", variable=name)
 
     def _scalar(self, args) -> float:
         """One point given as Python floats: the same check, clip and evaluation as the array

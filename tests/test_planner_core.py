@@ -405,7 +405,8 @@ def test_hodograph_points_beyond_the_polar_are_infeasible_not_an_error():
 
         def forces(self, h, mach, tau, n):
             if np.any(np.asarray(tau) == 0.0):
-                raise OutsideTableError("drag_coefficient: lift_coefficient is outside the table")
+                raise OutsideTableError("drag_coefficient: lift_coefficient is outside the table",
+                                        variable="lift_coefficient")
             return model.forces(h, mach, tau, n)
 
     h = np.array([7000.0, 8000.0, 9000.0, 10000.0])
@@ -416,3 +417,10 @@ def test_hodograph_points_beyond_the_polar_are_infeasible_not_an_error():
     assert np.all(np.isnan(got.cost_N_per_m[[0, 2]])) and np.all(np.isnan(got.energy_rate_m_per_m[[0, 2]]))
     np.testing.assert_array_equal(got.cost_N_per_m[[1, 3]], want.cost_N_per_m[[1, 3]])
     np.testing.assert_array_equal(got.energy_rate_m_per_m[[1, 3]], want.energy_rate_m_per_m[[1, 3]])
+
+    class MachLeaves(PolarEndsEarly):
+        def forces(self, h, mach, tau, n):
+            raise OutsideTableError("thrust_mil: mach is outside the table", variable="mach")
+
+    with pytest.raises(OutsideTableError, match="mach"):     # the mask keeps Mach inside: a bug, loud
+        hodograph_eval(MachLeaves(), 12000.0, h, tau, 0.0)

@@ -16,6 +16,8 @@ import numpy as np
 from aircraft.splines import OutsideTableError
 from aircraft.units import G0_M_PER_S2
 
+POLAR_VARIABLE = "lift_coefficient"   # the input of the polar's tables that may leave them (aircraft.tables)
+
 
 def altitude_bounds(model, energy_m):
     """Altitude box (m) at each energy E (m): ([h_lo], [min(h_hi, E)]) as two arrays shaped like E.
@@ -116,7 +118,9 @@ def hodograph_eval(model, energy_m, altitude_m, thrust_fraction, theta_N_per_s: 
         hh, mm, tt = h[ok], mach[ok], t[ok]
         try:
             _, _, excess, _ = model.forces(hh, mm, tt, 1.0)
-        except OutsideTableError:
+        except OutsideTableError as e:
+            if e.variable != POLAR_VARIABLE:     # the mask keeps altitude and Mach inside: a bug
+                raise
             excess = _excess_inside_tables(model, hh, mm, tt)
             inside = np.isfinite(excess)
             ok = np.array(ok)             # a writable array, 0-d included
@@ -135,8 +139,9 @@ def _excess_inside_tables(model, h, mach, tau) -> np.ndarray:
     for i in range(out.size):
         try:
             out.flat[i] = float(model.forces(h.flat[i], mach.flat[i], tau.flat[i], 1.0)[2])
-        except OutsideTableError:
-            pass
+        except OutsideTableError as e:
+            if e.variable != POLAR_VARIABLE:
+                raise
     return out
 
 
