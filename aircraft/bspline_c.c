@@ -18,7 +18,7 @@
  * CasADi's virtual machine; here one call evaluates the basis functions and their derivatives
  * once per point and contracts them with the coefficients dimension by dimension. And IPOPT
  * evaluates the constraints, their Jacobian and the Hessian at the same iterate, each asking
- * for the tables at the same points: the last chunks evaluated are kept per thread (`lookup`),
+ * for the tables at the same points: the chunks evaluated lately are kept per thread (`lookup`),
  * so a table's value, Jacobian and second derivatives are computed once per iterate.
  */
 #include <pthread.h>
@@ -227,10 +227,17 @@ static void fill(const Table* t, int n_pts, const double* x, int order, double* 
   }
 }
 
-/* Per thread, the last chunks evaluated: CasADi asks for the value, the Jacobian (twice) and
-   the second derivatives of a chunk at the same points within one Hessian evaluation. A
-   derivative request computes value, Jacobian and second derivatives together. */
-#define N_ENTRIES 96
+/* Per thread, the chunks evaluated lately: CasADi asks for the value, the Jacobian (twice) and
+   the second derivatives of a chunk at the same points within one Hessian evaluation, and an
+   NLP's constraints, Jacobian and Hessian at the same iterate. A derivative request computes
+   value, Jacobian and second derivatives together. Set-associative (a chunk's hash picks its
+   set, the least recently used way of the set is replaced), so that every chunk of the largest
+   NLPs (a 500 km averaging wave: ~7 table groups of 46 chunks of 32 points) stays while one
+   iterate is evaluated: the 96 entries scanned in turn that this replaced then missed on
+   nearly every call. A hit returns what a fresh evaluation would: the numbers do not depend
+   on the cache. */
+#define N_SETS 128
+#define N_WAYS 8
 typedef struct {
   int id, n_pts, order;           /* order 0: values only; 2: all three */
   unsigned long stamp;
@@ -240,25 +247,44 @@ typedef struct {
 static __thread Entry* entries;
 static __thread unsigned long now;
 
+static unsigned long long chunk_hash(int id, int n_pts, const double* x, size_t nx) {
+  unsigned long long h = 1469598103934665603ULL ^ (unsigned long long)id ^ ((unsigned long long)n_pts << 32);
+  size_t i;
+  for (i = 0; i < nx; ++i) {
+    unsigned long long u;
+    memcpy(&u, x + i, sizeof u);
+    h = (h ^ u) * 1099511628211ULL;
+  }
+  return h ^ (h >> 29);
+}
+
 static Entry* lookup(int id, int n_pts, int d, int m, const double* x, int order, double** y, double** J, double** H) {
-  int k, victim = 0;
+  int k, victim = -1;
   size_t nx = (size_t)d * n_pts, ny = (size_t)m * n_pts, nJ = ny * d, nH = nJ * d, need = nx + ny + nJ + nH;
-  Entry* e;
+  Entry *set, *e;
   if (!entries) {
-    entries = calloc(N_ENTRIES, sizeof(Entry));
+    entries = calloc((size_t)N_SETS * N_WAYS, sizeof(Entry));
     if (!entries) return 0;
   }
   ++now;
-  for (k = 0; k < N_ENTRIES; ++k) {
-    e = &entries[k];
-    if (e->buf && e->id == id && e->n_pts == n_pts && e->order >= order && !memcmp(e->buf, x, sizeof(double) * nx)) {
-      e->stamp = now;
-      *y = e->buf + nx; *J = *y + ny; *H = *J + nJ;
-      return e;
+  set = entries + (chunk_hash(id, n_pts, x, nx) % N_SETS) * N_WAYS;
+  for (k = 0; k < N_WAYS; ++k) {
+    e = &set[k];
+    if (e->buf && e->id == id && e->n_pts == n_pts && !memcmp(e->buf, x, sizeof(double) * nx)) {
+      if (e->order >= order) {
+        e->stamp = now;
+        *y = e->buf + nx; *J = *y + ny; *H = *J + nJ;
+        return e;
+      }
+      victim = k;     /* the same points at a lower order: refilled in place */
+      break;
     }
-    if (e->stamp < entries[victim].stamp) victim = k;
   }
-  e = &entries[victim];
+  if (victim < 0) {
+    victim = 0;
+    for (k = 1; k < N_WAYS; ++k) if (set[k].stamp < set[victim].stamp) victim = k;
+  }
+  e = &set[victim];
   if (e->cap < need) {
     double* b = realloc(e->buf, sizeof(double) * need);
     if (!b) return 0;

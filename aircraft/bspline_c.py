@@ -5,10 +5,11 @@ B-spline into other B-splines, evaluated point by point through CasADi's virtual
 exact Hessian of F4PM's 120-interval transient NLP: about 10 ms, two thirds of it in the tables).
 The C functions here evaluate the basis functions and their first and second derivatives once
 per point and contract them with the coefficients in one call for a chunk of points, and keep
-the last chunks (IPOPT asks at the same iterate for the constraints, their Jacobian and the
-Hessian): the same piecewise polynomial (values agree to rounding, derivatives to ~1e-12
-relative); that Hessian about 2.7 ms, everything one iterate evaluates 14.4 -> 4.2 ms, a
-transient solve 2 times faster (`benchmarks/table_backends.py`).
+the chunks evaluated lately in a set-associative cache per thread (IPOPT asks at the same
+iterate for the constraints, their Jacobian and the Hessian): the same piecewise polynomial
+(values agree to rounding, derivatives to ~1e-12 relative); that Hessian about 2.7 ms,
+everything one iterate evaluates 14.4 -> 4.2 ms, a transient solve 2 times faster
+(`benchmarks/table_backends.py`).
 
 A table group (`aircraft.splines.TableGroup`) is registered once per process (its knots and
 coefficients copied into the library) and called as `evaluate` on a d x n MX matrix of
