@@ -31,6 +31,7 @@ from planner.methods.hodograph import (
     GlobalBound,
 )
 from planner.methods.periodic import (
+    PeriodicBest,
     PeriodicResult,
     start_inputs,
 )
@@ -213,13 +214,14 @@ def compute_plan(model: AircraftModel, request: PlanRequest, processes: int = 1,
     1. the curves: steady state and chattering, most energies' chattering points in a forked
        process while this one builds the relaxation's transient NLPs;
     2. the relaxation, its transient sweeps on `processes`, beside the averaging sweep and then
-       the periodic starts in one more forked process (neither needs the relaxation);
+       the periodic method up to its best cycle (the starts, the polish) in one more forked
+       process (neither needs the relaxation);
     3. the global relaxed bound;
-    4. the periodic optimum from the starts explored in 2, its sweep chains and checks on
+    4. the periodic optimum: the best cycle of 2 checked beside the period sweep, on
        `processes`.
 
     Each stage's timing is its own wall time, so on more than one process those overlap
-    (`periodic_<class>_start`: the starts explored beside the relaxation)."""
+    (`periodic_<class>_start`, `periodic_polish`: the parts found beside the relaxation)."""
     r = request
     tp = time.perf_counter()
     progress.begin("steady state and chattering")
@@ -231,12 +233,14 @@ def compute_plan(model: AircraftModel, request: PlanRequest, processes: int = 1,
         progress.begin(" and ".join(m for m in ("relaxation", "averaging") if m in r.methods))
     inputs = (start_inputs(model, r.theta_N_per_s, plan.energy_range_m, cv.steady.best, cv.chattering, plan.command)
               if "periodic" in r.methods and cv.steady.best is not None else None)
-    # the averaging sweep, then the periodic starts, on a process of their own beside the relaxation
+    # the averaging sweep, then the periodic method up to its best cycle, on a process of their
+    # own beside the relaxation; the periodic checks and sweep after both, on every process
     beside_relaxation = "relaxation" in r.methods and "averaging" in r.methods and processes > 1
-    explore = stages.start_classes(r.quick) if beside_relaxation and inputs is not None else ()
+    periodic_beside = beside_relaxation and "periodic" in r.methods
     with beside(lambda prog: (stages.averaging(model, r.theta_N_per_s, r.quick, r.averaging_energy_m, r.wavelength_m,
                                                plan.steady.energy_m, plan.chattering, prog),
-                              stages.periodic_starts(model, r.theta_N_per_s, plan.energy_range_m, inputs, explore)),
+                              stages.periodic_best(model, r.theta_N_per_s, plan.energy_range_m, r.quick, inputs)
+                              if periodic_beside else None),
                 processes if beside_relaxation else 1) as side:
         if "relaxation" in r.methods:
             plan.transient_mesh_step_m = transients.solver.collocation.mesh_step_m
@@ -244,18 +248,19 @@ def compute_plan(model: AircraftModel, request: PlanRequest, processes: int = 1,
                                                           transients, r.E1_m, r.dE_m, progress.transients,
                                                           processes))
             plan.relaxation_solver = transients.solver if plan.relaxation is not None else None
-        explored = None
+        best = None
         if "averaging" in r.methods:
-            averaging, explored = side.result(progress.averaging)
+            averaging, best = side.result(progress.averaging)
             _record(plan, "averaging", averaging)
-    for c, outcome in (explored.items() if isinstance(explored, dict) else ()):
-        if not isinstance(outcome, str):
-            plan.timings_s[f"periodic_{c}_start"] = outcome.solve_time_s
+    if isinstance(best, PeriodicBest):
+        for o in best.outcomes:
+            plan.timings_s[f"periodic_{o.start}_start"] = o.solve_time_s
+        plan.timings_s["periodic_polish"] = best.timings.get("polish", 0.0)
     _record(plan, "global_bound", stages.global_bound(model, r.theta_N_per_s, plan.steady.energy_m, plan.chattering))
     if "periodic" in r.methods:
         progress.begin("periodic optimum")
         _record(plan, "periodic", stages.periodic(model, r.theta_N_per_s, plan.energy_range_m, r.quick, inputs,
-                                                  processes, explored))
+                                                  processes, best))
     return plan
 
 

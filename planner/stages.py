@@ -24,9 +24,11 @@ from planner.methods.periodic import (
     QUICK_PERIODS_M,
     QUICK_START_CLASSES,
     START_CLASSES,
+    PeriodicBest,
+    PeriodicSolver,
     StartInputs,
-    explore_starts,
-    plan_periodic,
+    best_periodic,
+    checked_periodic,
 )
 from planner.methods.relaxation import plan_relaxation
 from planner.methods.steady_state import default_energies, steady_state_curve, steady_state_points
@@ -171,15 +173,17 @@ def start_classes(quick: bool) -> tuple[str, ...]:
     return QUICK_START_CLASSES if quick else START_CLASSES
 
 
-def periodic_starts(model: AircraftModel, theta_N_per_s: float, energy_range_m, inputs: StartInputs | None,
-                    classes: tuple[str, ...]):
-    """The periodic starts of `classes` explored from the plan's curves (`inputs`): their dict,
-    the PlanningError exploring raised (the periodic method's failure, raised where it is
-    planned), or None where there are none to explore."""
-    if not classes:
+def periodic_best(model: AircraftModel, theta_N_per_s: float, energy_range_m, quick: bool,
+                  inputs: StartInputs | None):
+    """The periodic method up to its best cycle polished (`planner.methods.periodic.best_periodic`,
+    its starts on this process), started from the plan's curves only (`inputs`): a PeriodicBest,
+    the PlanningError it raised (the periodic method's failure, raised where it is recorded), or
+    None where there is no steady state to start from."""
+    if inputs is None:
         return None
     try:
-        return explore_starts(model, theta_N_per_s, energy_range_m, inputs, classes=classes)
+        return best_periodic(model, theta_N_per_s, energy_range_m, inputs, start_classes(quick),
+                             mesh_check_on=not quick)
     except PlanningError as e:
         return e
 
@@ -190,18 +194,21 @@ def global_bound(model: AircraftModel, theta_N_per_s: float, energies_m, chatter
 
 
 def periodic(model: AircraftModel, theta_N_per_s: float, energy_range_m, quick: bool, inputs: StartInputs | None,
-             processes: int = 1, explored=None) -> Stage:
+             processes: int = 1, best: PeriodicBest | PlanningError | None = None) -> Stage:
     """The periodic optimum, started from the plan's curves only (`inputs`: its steady optimum,
     chattering bound and command altitudes), never from the other methods' results, so that the
-    answer is the same whichever of them ran; `explored`: starts explored already
-    (`periodic_starts`), or the PlanningError exploring raised."""
+    answer is the same whichever of them ran; `best`: its best cycle found already
+    (`periodic_best`, beside other work), or the PlanningError finding it raised; else found
+    here, its starts on `processes`. The checks and the period sweep run on `processes`."""
     def solve():
         if inputs is None:
             raise InfeasibleError("periodic: no steady state to start from")
-        if isinstance(explored, PlanningError):
-            raise explored
-        return plan_periodic(model, theta_N_per_s, energy_range_m, inputs,
-                             periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
-                             start_classes=start_classes(quick), mesh_check_on=not quick, processes=processes,
-                             explored=explored)
+        if isinstance(best, PlanningError):
+            raise best
+        solver = PeriodicSolver(model, energy_range_m)
+        pb = best if best is not None else best_periodic(model, theta_N_per_s, energy_range_m, inputs,
+                                                         start_classes(quick), solver, not quick, processes)
+        return checked_periodic(model, theta_N_per_s, inputs, pb, solver,
+                                periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
+                                mesh_check_on=not quick, processes=processes)
     return run_stage(solve)

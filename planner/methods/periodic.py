@@ -894,19 +894,31 @@ def explore_starts(model, theta_N_per_s: float, energy_range_m, inputs: StartInp
     return out
 
 
-def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInputs, periods_m=DEFAULT_PERIODS_M,
-                  start_classes=START_CLASSES, solver: PeriodicSolver | None = None, mesh_check_on: bool = True,
-                  processes: int = 1, explored: dict[str, StartOutcome | str] | None = None,
-                  seeds: dict[str, CycleSolution] | None = None, continuation: bool = True) -> PeriodicResult:
-    """The periodic optimum at theta [N/s] (module docstring) from `inputs` (`start_inputs`).
-    `mesh_check_on` False (the quick preset): no refinement of the best and no mesh doubling
-    (the mesh check is then reported as skipped and the checks as not passed). `seeds`: cycles
-    of other thetas to start from too, by name (`planner.methods.periodic_theta`); `continuation`: where
-    none of the starts beats steady flight, the CONTINUATION start as well (at theta > 0). The starts are
-    independent and run on `processes` forked processes (`planner.parallel`; the same
-    outcomes), and so do the period sweep's two chains beside the checks; `explored` holds starts
-    already explored (`explore_starts`), which are not explored again. Raises InfeasibleError if
-    no start converges."""
+@dataclass
+class PeriodicBest:
+    """The periodic method up to its best cycle (`best_periodic`): every start's outcome, the
+    best cycle polished on the answer's mesh and its Hamiltonian estimate (None where every
+    start collapsed to steady flight), the notes and timings (s) so far, and when it began
+    (perf_counter: the same clock in a forked process)."""
+
+    outcomes: list[StartOutcome]
+    notes: list[str]
+    timings: dict[str, float]
+    best_start: StartOutcome | None
+    best: CycleSolution | None
+    H: HamiltonianEstimate | None
+    best_attempts: list[str]
+    began: float
+
+
+def best_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInputs, start_classes=START_CLASSES,
+                  solver: PeriodicSolver | None = None, mesh_check_on: bool = True, processes: int = 1,
+                  explored: dict[str, StartOutcome | str] | None = None,
+                  seeds: dict[str, CycleSolution] | None = None, continuation: bool = True) -> PeriodicBest:
+    """Steps 1-3 of the method (module docstring): the starts (those not in `explored`), the
+    continuation start where none beats steady flight, and the best cycle polished (refined
+    where `mesh_check_on`). Arguments as `plan_periodic`'s. Raises InfeasibleError if no start
+    converges."""
     t0 = time.perf_counter()
     solver = solver or PeriodicSolver(model, energy_range_m)
     explored = dict(explored or {})
@@ -926,7 +938,7 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
         timings["continuation"] = outcomes[-1].solve_time_s
     cycles = [o for o in outcomes if o.is_cycle]
     best_start = min(cycles, key=lambda o: o.cost_N_per_m) if cycles else None
-    best, checks, H, sweep, best_attempts = None, {}, None, [], []
+    best, H, best_attempts = None, None, []
     if best_start is not None:
         t1 = time.perf_counter()
         best, H, best_attempts = solver.polish(best_start.solution, theta_N_per_s, refine=mesh_check_on)
@@ -935,19 +947,54 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
                          f"({best.status}): its exploration solution is reported and checked")
             best, H = best_start.solution, hamiltonian(model, best_start.solution)
         timings["polish"] = time.perf_counter() - t1
-        checks, sweep = _checks_beside_sweep(model, solver, best, H, theta_N_per_s, periods_m, mesh_check_on,
-                                             processes, timings)
     else:
         notes.append("every start collapsed to steady flight: no cycle to check")
+    timings["build"] = solver.build_time_s
+    return PeriodicBest(outcomes=outcomes, notes=notes, timings=timings, best_start=best_start, best=best, H=H,
+                        best_attempts=best_attempts, began=t0)
+
+
+def checked_periodic(model, theta_N_per_s: float, inputs: StartInputs, pb: PeriodicBest,
+                     solver: PeriodicSolver, periods_m=DEFAULT_PERIODS_M, mesh_check_on: bool = True,
+                     processes: int = 1) -> PeriodicResult:
+    """Step 4 (module docstring): the best cycle of `pb` checked beside the period sweep, on
+    `processes`, and the result."""
+    best, H, notes, timings = pb.best, pb.H, list(pb.notes), dict(pb.timings)
+    checks, sweep = {}, []
+    built_before = solver.build_time_s
+    if best is not None:
+        checks, sweep = _checks_beside_sweep(model, solver, best, H, theta_N_per_s, periods_m, mesh_check_on,
+                                             processes, timings)
+    timings["build"] += solver.build_time_s - built_before
+    ss_cost = float(inputs.steady_point.cost_N_per_m)
     beats = bool(best is not None and best.cost_N_per_m < ss_cost * (1.0 - BEAT_REL_TOL))
     if best is not None and not beats:
         notes.append(f"the best cycle ({best.cost_N_per_m * 1e3:.4f} N/km) does not beat steady flight "
                      f"({ss_cost * 1e3:.4f} N/km): the optimum is the steady state")
-    timings["build"] = solver.build_time_s
-    timings["total"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - pb.began
     return PeriodicResult(model.name, float(theta_N_per_s), ss_cost, float(inputs.steady_point.energy_m), best, beats,
-                          checks, H, outcomes, sweep, timings, notes,
-                          best_start.start if best_start is not None else None, best_attempts)
+                          checks, H, pb.outcomes, sweep, timings, notes,
+                          pb.best_start.start if pb.best_start is not None else None, pb.best_attempts)
+
+
+def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInputs, periods_m=DEFAULT_PERIODS_M,
+                  start_classes=START_CLASSES, solver: PeriodicSolver | None = None, mesh_check_on: bool = True,
+                  processes: int = 1, explored: dict[str, StartOutcome | str] | None = None,
+                  seeds: dict[str, CycleSolution] | None = None, continuation: bool = True) -> PeriodicResult:
+    """The periodic optimum at theta [N/s] (module docstring) from `inputs` (`start_inputs`):
+    `best_periodic`, then `checked_periodic`. `mesh_check_on` False (the quick preset): no
+    refinement of the best and no mesh doubling (the mesh check is then reported as skipped and
+    the checks as not passed). `seeds`: cycles of other thetas to start from too, by name
+    (`planner.methods.periodic_theta`); `continuation`: where none of the starts beats steady
+    flight, the CONTINUATION start as well (at theta > 0). The starts are independent and run
+    on `processes` forked processes (`planner.parallel`; the same outcomes), and so do the
+    period sweep's two chains beside the checks; `explored` holds starts already explored
+    (`explore_starts`), which are not explored again. Raises InfeasibleError if no start
+    converges."""
+    solver = solver or PeriodicSolver(model, energy_range_m)
+    pb = best_periodic(model, theta_N_per_s, energy_range_m, inputs, start_classes, solver, mesh_check_on, processes,
+                       explored, seeds, continuation)
+    return checked_periodic(model, theta_N_per_s, inputs, pb, solver, periods_m, mesh_check_on, processes)
 
 
 def _continuation_start(model, theta_N_per_s: float, inputs: StartInputs, solver: PeriodicSolver) -> StartOutcome:
