@@ -424,3 +424,26 @@ def test_hodograph_points_beyond_the_polar_are_infeasible_not_an_error():
 
     with pytest.raises(OutsideTableError, match="mach"):     # the mask keeps Mach inside: a bug, loud
         hodograph_eval(MachLeaves(), 12000.0, h, tau, 0.0)
+
+
+def test_energy_polish_finds_a_known_minimum_and_evaluates_each_energy_once():
+    """best_energy on c(E) = 1 + (E - E*)^2 sampled every 1 km: the stencil halved 9 times lands
+    within a grid step / 2^9 of E* (hand-worked: 1000 m / 512 < 2 m), and no energy is evaluated
+    twice although each stencil shares its centre and two points with the one before."""
+    from types import SimpleNamespace
+
+    from planner.methods.steady_state import best_energy
+
+    e_star = 11_337.0
+    calls: list[float] = []
+
+    def points(ee):
+        calls.extend(float(x) for x in ee)
+        return [SimpleNamespace(feasible=True, energy_m=float(x), cost_N_per_m=1.0 + ((x - e_star) / 1e3) ** 2)
+                for x in ee]
+
+    grid = np.arange(6e3, 17e3 + 1.0, 1e3)
+    best = best_energy(points, grid, 1.0 + ((grid - e_star) / 1e3) ** 2, levels=9)
+    assert abs(best.energy_m - e_star) < 1e3 / 2**9
+    assert len(calls) == len(set(calls))
+    assert len(calls) < 5 * 9

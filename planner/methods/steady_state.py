@@ -157,10 +157,13 @@ def best_energy(points_fn, energies_m: np.ndarray, costs: np.ndarray, levels: in
     de = (energies_m[1] - energies_m[0]) if len(energies_m) > 1 else 0.0
     best_e, best_p = float(energies_m[i]), None
     w = de
+    seen: dict[float, object] = {}   # a stencil shares its centre and two points with the one before
     for _ in range(levels if de > 0 else 1):
         cand = np.clip(best_e + w * np.linspace(-1, 1, 5), e_lo, e_hi)
-        pts = points_fn(cand)
-        for p in pts:
+        new = np.array(sorted({float(x) for x in cand} - set(seen)))
+        if len(new):
+            seen.update(zip(new.tolist(), points_fn(new), strict=True))
+        for p in (seen[float(x)] for x in cand):
             if p.feasible and np.isfinite(p.cost_N_per_m) and (best_p is None or p.cost_N_per_m < best_p.cost_N_per_m):
                 best_p = p
         if best_p is not None:
