@@ -150,3 +150,31 @@ def test_leaving_beside_on_an_error_ends_its_child():
         child = job._proc
         raise RuntimeError("the relaxation failed")
     assert not child.is_alive() and child.exitcode is not None
+
+
+def _without_timings(doc):
+    """A plan's JSON without what depends on the clock."""
+    if isinstance(doc, dict):
+        return {k: _without_timings(v) for k, v in doc.items()
+                if "time" not in k and "timing" not in k and k not in ("solve_s", "build")}
+    if isinstance(doc, list):
+        return [_without_timings(v) for v in doc]
+    return doc
+
+
+@pytest.mark.slow     # two quick plans: 30 s
+def test_a_plan_on_two_processes_is_the_plan_of_one():
+    """compute_plan's schedule (the averaging sweep and the periodic method up to its best cycle
+    beside the relaxation, the periodic checks beside its sweep, the curves split) changes the
+    time, not the plan: the quick plan of every method, F4PM at theta 0, is the same on 1 and 2
+    processes, number for number."""
+    from aircraft.registry import facts
+    from aircraft.tables import load_model
+    from planner.plan import QUICK_N_ENERGIES, PlanRequest, compute_plan
+
+    model = load_model("F4PM")
+    req = PlanRequest(theta_N_per_s=0.0, energy_range_m=facts("F4PM").energy_range_m, quick=True,
+                      n_energies=QUICK_N_ENERGIES)
+    one, two = (compute_plan(model, req, processes=n) for n in (1, 2))
+    assert one.periodic is not None and one.relaxation is not None and one.averaging is not None
+    assert _without_timings(one.to_json()) == _without_timings(two.to_json())
