@@ -8,7 +8,9 @@ points, the relaxation transients, the averaging sweep and the periodic starts a
 first run loads the compiled tables, `aircraft.bspline_c`, and registers them, the
 `table_derivatives` stage, which a `cruise-dash plan` pays every time: ~0.03 s once the
 library is built); the median per aircraft is the figure judged, with the plan's own per-stage
-timings (median) beside it.
+timings (median) beside it, and the CPU the plan took (this process and its forked children) with
+the schedule's utilisation CPU / (workers x wall): host contention slows CPU and wall alike, so
+the utilisation says how well the stages fill the cores where the wall time alone is noise.
 
     .venv/bin/python benchmarks/plan_theta.py [--aircraft all|F4PM|F4N] [--theta 0] [--repeats 3] [--quick]
                                               [--workers N] [--methods periodic]
@@ -19,6 +21,7 @@ timings (median) beside it.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -56,14 +59,16 @@ def main(argv: list[str] | None = None) -> int:
     models = {n: load_model(n) for n in names}
     n_e = QUICK_N_ENERGIES if a.quick else DEFAULT_N_ENERGIES
     runs = {n: [] for n in names}
+    cpu = {n: [] for n in names}
     stages = {n: {} for n in names}
     for _ in range(max(1, a.repeats)):
         for n in names:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _cpu_s()
             plan = compute_plan(models[n], PlanRequest(theta_N_per_s=theta, energy_range_m=facts(n).energy_range_m,
                                                        n_energies=n_e, methods=methods, quick=a.quick),
                                 processes=a.workers)
             runs[n].append(time.perf_counter() - t0)
+            cpu[n].append(_cpu_s() - c0)
             for k, v in plan.timings_s.items():
                 stages[n].setdefault(k, []).append(v)
     for n in names:
@@ -74,7 +79,17 @@ def main(argv: list[str] | None = None) -> int:
               f"median {med:.1f} s of {len(runs[n])} (runs {', '.join(f'{x:.1f}' for x in runs[n])}); "
               f"target {targets.get(n, float('nan')):g} s, ratio {med / targets.get(n, float('nan')):.2f}")
         print(f"  stages (median s): {st}")
+        util = [c / (a.workers * w) for c, w in zip(cpu[n], runs[n], strict=True)]
+        print(f"  CPU (this process and its children) median {statistics.median(cpu[n]):.1f} s; the schedule's "
+              f"utilisation CPU / ({a.workers} x wall) median {statistics.median(util):.2f} "
+              f"(runs {', '.join(f'{u:.2f}' for u in util)}): on a shared machine the steadier figure of the schedule")
     return 0
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and its waited-for children (the forked planning processes)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 if __name__ == "__main__":
