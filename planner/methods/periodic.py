@@ -957,8 +957,8 @@ def best_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
 def checked_periodic(model, theta_N_per_s: float, inputs: StartInputs, pb: PeriodicBest,
                      solver: PeriodicSolver, periods_m=DEFAULT_PERIODS_M, mesh_check_on: bool = True,
                      processes: int = 1) -> PeriodicResult:
-    """Step 4 (module docstring): the best cycle of `pb` checked beside the period sweep, on
-    `processes`, and the result."""
+    """Steps 4 and 5 (module docstring): the best cycle of `pb` checked beside the period sweep,
+    on `processes`, and the result."""
     best, H, notes, timings = pb.best, pb.H, list(pb.notes), dict(pb.timings)
     checks, sweep = {}, []
     built_before = solver.build_time_s
