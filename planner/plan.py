@@ -255,7 +255,8 @@ def compute_plan(model: AircraftModel, request: PlanRequest, processes: int = 1,
     if isinstance(best, PeriodicBest):
         for o in best.outcomes:
             plan.timings_s[f"periodic_{o.start}_start"] = o.solve_time_s
-        plan.timings_s["periodic_polish"] = best.timings.get("polish", 0.0)
+        if "polish" in best.timings:
+            plan.timings_s["periodic_polish"] = best.timings["polish"]
     _record(plan, "global_bound", stages.global_bound(model, r.theta_N_per_s, plan.steady.energy_m, plan.chattering))
     if "periodic" in r.methods:
         progress.begin("periodic optimum")

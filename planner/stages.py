@@ -173,6 +173,13 @@ def start_classes(quick: bool) -> tuple[str, ...]:
     return QUICK_START_CLASSES if quick else START_CLASSES
 
 
+def _best_periodic(model: AircraftModel, theta_N_per_s: float, energy_range_m, quick: bool, inputs: StartInputs,
+                   solver: PeriodicSolver | None = None, processes: int = 1) -> PeriodicBest:
+    """`best_periodic` on the quick or the full preset (its start classes; refined unless quick)."""
+    return best_periodic(model, theta_N_per_s, energy_range_m, inputs, start_classes(quick), solver,
+                         mesh_check_on=not quick, processes=processes)
+
+
 def periodic_best(model: AircraftModel, theta_N_per_s: float, energy_range_m, quick: bool,
                   inputs: StartInputs | None):
     """The periodic method up to its best cycle polished (`planner.methods.periodic.best_periodic`,
@@ -182,8 +189,7 @@ def periodic_best(model: AircraftModel, theta_N_per_s: float, energy_range_m, qu
     if inputs is None:
         return None
     try:
-        return best_periodic(model, theta_N_per_s, energy_range_m, inputs, start_classes(quick),
-                             mesh_check_on=not quick)
+        return _best_periodic(model, theta_N_per_s, energy_range_m, quick, inputs)
     except PlanningError as e:
         return e
 
@@ -206,8 +212,8 @@ def periodic(model: AircraftModel, theta_N_per_s: float, energy_range_m, quick: 
         if isinstance(best, PlanningError):
             raise best
         solver = PeriodicSolver(model, energy_range_m)
-        pb = best if best is not None else best_periodic(model, theta_N_per_s, energy_range_m, inputs,
-                                                         start_classes(quick), solver, not quick, processes)
+        pb = best if best is not None else _best_periodic(model, theta_N_per_s, energy_range_m, quick, inputs,
+                                                          solver, processes)
         return checked_periodic(model, theta_N_per_s, inputs, pb, solver,
                                 periods_m=QUICK_PERIODS_M if quick else DEFAULT_PERIODS_M,
                                 mesh_check_on=not quick, processes=processes)
