@@ -9,13 +9,15 @@ monotone table stays monotone, a convex one convex, and nothing overshoots betwe
 notes/numerics.md). It reproduces linear data exactly; near a kink it rounds the corner over
 about two knot spacings, so the spacing sets the worst error against the raw table.
 
-numpy side: scipy's B-spline evaluator. CasADi side: `casadi.bspline` with the same knots and
-coefficients, wrapped in a Function and mapped over vector arguments. Both evaluate the same
-piecewise polynomial, so they agree to rounding.
+numpy side: scipy's B-spline evaluator (its C routine called directly, `_DirectEvaluator`).
+CasADi side: `casadi.bspline` with the same knots and coefficients, wrapped in a Function and
+mapped over vector arguments. Both evaluate the same piecewise polynomial, so they agree to
+rounding.
 """
 from __future__ import annotations
 
 import math
+import sys
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
@@ -24,11 +26,19 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import BSpline, NdBSpline, RegularGridInterpolator
 
+try:    # the C routines behind BSpline.__call__ and NdBSpline.__call__ (scipy >= 1.15)
+    from scipy.interpolate import _dierckx
+except ImportError:
+    _dierckx = None
+
 from . import bspline_c
 
 DEGREE = 3
 # relative slack of the out-of-table check: a query off by rounding is inside, and is clipped
 RANGE_TOLERANCE = 1e-9
+# arrays up to this size are range-checked through Python floats (numpy's reductions cost ~5 us
+# a call, more than the comparisons themselves)
+SMALL_ARRAY = 16
 
 
 class OutsideTableError(ValueError):
@@ -79,6 +89,53 @@ class LinearInterpolant:
         return np.interp(e, self.x, self.y)
 
 
+class _DirectEvaluator:
+    """scipy's B-spline evaluation called directly: the C routine behind BSpline.__call__ and
+    NdBSpline.__call__, with the arguments those wrappers derive from the spline on every call
+    derived once. The same routine on the same numbers gives the same values, bit for bit; the
+    planner's numpy side makes ~40 000 table calls of a few points each a plan, where the wrappers'
+    preparation cost more than the evaluation. `of` checks it against the public call first."""
+
+    def __init__(self, spline: BSpline | NdBSpline):
+        if isinstance(spline, NdBSpline):
+            c1 = spline._c.reshape(spline._c.shape[:spline._t.shape[0]] + (-1,))
+            strides = np.asarray([s // c1.dtype.itemsize for s in c1.strides], dtype=np.int64)
+            self._args = (spline._t, spline._len_t, spline._k, np.zeros(spline._t.shape[0], dtype=np.int64), False,
+                          c1.ravel(), c1.shape[-1], strides, spline._indices_k1d)
+            self._call = lambda xi: _dierckx.evaluate_ndbspline(xi, *self._args)[:, 0]
+        else:
+            cc = spline._c.reshape(spline._c.shape[0], -1)
+            self._args = (spline._t, cc, spline.k)
+            self._call = lambda xi: _dierckx.evaluate_spline(self._args[0], self._args[1], self._args[2],
+                                                             xi[:, 0], 0, False)[:, 0]
+
+    def __call__(self, xi: np.ndarray) -> np.ndarray:
+        """Values (n,) at the points xi (n, d), C-contiguous float64."""
+        return self._call(xi)
+
+    @classmethod
+    def of(cls, spline: BSpline | NdBSpline, name: str, probe: np.ndarray) -> _DirectEvaluator | None:
+        """The direct evaluator of `spline` if it gives the public call's values bit for bit at
+        `probe` (n, d); else None, said once on stderr (another scipy: the public call stays, slower)."""
+        try:
+            direct = cls(spline)
+            got = direct(probe)
+        except (AttributeError, TypeError, ValueError) as e:    # scipy's private signature moved
+            got, why = None, f"{type(e).__name__}: {e}"
+        else:
+            why = "values differ from the public call"
+        want = spline(probe) if probe.shape[1] > 1 else spline(probe[:, 0])
+        if got is not None and np.array_equal(got, want):
+            return direct
+        if not _DirectEvaluator._warned:
+            _DirectEvaluator._warned = True
+            print(f"aircraft.splines: scipy's B-spline routine is not called directly ({name}: {why}); "
+                  "tables are evaluated through scipy's public splines (the same values, slower)", file=sys.stderr)
+        return None
+
+    _warned = False
+
+
 @dataclass(frozen=True)
 class SmoothTable:
     """A smooth function of `len(names)` variables over a box.
@@ -122,6 +179,22 @@ class SmoothTable:
         return NdBSpline(self.knots, self.coeffs, DEGREE, extrapolate=False)
 
     @cached_property
+    def _evaluate(self):
+        """points (n, d) -> values (n,): scipy's routine called directly where it is the one
+        `_DirectEvaluator` knows, else through the public spline."""
+        direct = _DirectEvaluator.of(self._np, self.name, self._probe_points())
+        if direct is not None:
+            return direct
+        return (lambda xi: self._np(xi[:, 0])) if len(self.knots) == 1 else self._np
+
+    def _probe_points(self) -> np.ndarray:
+        """Points (n, d) across the box, its corners included: where the direct evaluation is
+        checked against the public one."""
+        grids = [np.linspace(lo, hi, 7) for lo, hi in zip(self.lows, self.highs, strict=True)]
+        mesh = np.meshgrid(*grids, indexing="ij")
+        return np.ascontiguousarray(np.stack([m.ravel() for m in mesh], axis=-1))
+
+    @cached_property
     def function(self) -> ca.Function:
         """The CasADi B-spline of one point (a column of the inputs)."""
         return _bspline_function(self.name, self.knots, [self.coeffs])
@@ -151,8 +224,7 @@ class SmoothTable:
             if a < lo - RANGE_TOLERANCE * max(1.0, abs(lo)) or a > hi + RANGE_TOLERANCE * max(1.0, abs(hi)):
                 self._outside(n, u, lo, hi, a)
             xs.append(lo if a < lo else (hi if a > hi else float(a)))
-        y = self._np(np.array(xs[:1])) if len(xs) == 1 else self._np(np.array([xs]))
-        return float(y[0])
+        return float(self._evaluate(np.array([xs]))[0])
 
     @staticmethod
     def _inside(x: np.ndarray, lo: float, hi: float) -> np.ndarray | None:
@@ -161,7 +233,13 @@ class SmoothTable:
         max instead of `check`'s masks: the planner calls these on small arrays thousands of times."""
         if x.size == 0:
             return x
-        mn, mx = float(x.min()), float(x.max())   # Python floats: numpy scalar comparisons cost ~1 us each
+        if x.size <= SMALL_ARRAY:
+            v = x.tolist()
+            mn, mx, total = min(v), max(v), sum(v)
+            if total != total:      # a NaN (Python's min and max may step over one)
+                return None
+        else:
+            mn, mx = float(x.min()), float(x.max())   # Python floats: numpy scalar comparisons cost ~1 us each
         if not (mn >= lo - RANGE_TOLERANCE * max(1.0, abs(lo)) and mx <= hi + RANGE_TOLERANCE * max(1.0, abs(hi))):
             return None
         return np.clip(x, lo, hi) if (mn < lo or mx > hi) else x
@@ -175,17 +253,16 @@ class SmoothTable:
         if is_symbolic(*args):
             return self._call_casadi(*args)
         b = [np.asarray(a, float) for a in args]
-        if len(b) > 1:
+        if any(x.shape != b[0].shape for x in b[1:]):
             b = np.broadcast_arrays(*b)
         shape = b[0].shape
         cols = [self._inside(x.ravel(), lo, hi) for x, lo, hi in zip(b, self.lows, self.highs, strict=True)]
         if any(c is None for c in cols):
             self.check(*args)     # raises, naming the variable and the range
-        if len(cols) == 1:
-            y = self._np(cols[0])
-        else:
-            y = self._np(np.stack(cols, axis=-1))
-        y = np.asarray(y, float).reshape(shape)
+        xi = np.empty((cols[0].size, len(cols)))
+        for j, c in enumerate(cols):
+            xi[:, j] = c
+        y = self._evaluate(xi).reshape(shape)
         return y if shape else float(y)
 
     def _call_casadi(self, *args):

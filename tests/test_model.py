@@ -102,6 +102,32 @@ def test_numpy_and_casadi_agree(model):
         assert np.max(np.abs(sym - num) / scale) < 1e-9
 
 
+def test_numpy_tables_are_scipys_public_splines_bit_for_bit(model):
+    """Every table's numpy call (scipy's routine called directly, on every array size and on
+    Python floats, edges clipped) gives the public BSpline/NdBSpline values exactly; NaN and
+    out-of-box points are refused on both the small-array and the large-array checks."""
+    from aircraft.splines import SMALL_ARRAY, _DirectEvaluator
+
+    rng = np.random.default_rng(7)
+    for name, t in model.tables.items():
+        assert isinstance(t._evaluate, _DirectEvaluator), f"{name}: the public path on this scipy"
+        lo, hi = np.array(t.lows), np.array(t.highs)
+        for n in (1, 3, SMALL_ARRAY, SMALL_ARRAY + 1, 200):
+            pts = lo + (hi - lo) * rng.uniform(0.0, 1.0, (n, len(lo)))
+            pts[0] = hi + 1e-12 * np.maximum(1.0, np.abs(hi))      # a rounding past the closed end: clipped
+            public = t._np(np.clip(pts, lo, hi)) if len(lo) > 1 else t._np(np.clip(pts[:, 0], lo[0], hi[0]))
+            assert np.array_equal(t(*pts.T), public), f"{name}, {n} points"
+            if n > 1:   # Python floats: the scalar path
+                assert t(*[float(v) for v in pts[1]]) == public[1], f"{name}: one point as floats"
+            bad = pts.copy()
+            bad[-1, 0] = np.nan
+            with pytest.raises(ValueError, match="not finite"):
+                t(*bad.T)
+            bad[-1, 0] = hi[0] + 0.01 * (hi[0] - lo[0])
+            with pytest.raises(ValueError, match="outside the table"):
+                t(*bad.T)
+
+
 def test_casadi_gradients_finite_over_the_envelope(model):
     """Derivatives of every model output are finite on a dense grid including the table edges."""
     (h0, h1), (m0, m1) = model.altitude_range_m, model.mach_range
