@@ -250,7 +250,7 @@ def compute_plan(model: AircraftModel, request: PlanRequest, processes: int = 1,
             plan.relaxation_solver = transients.solver if plan.relaxation is not None else None
         best = None
         if "averaging" in r.methods:
-            averaging, best = side.result(progress.averaging)
+            averaging, best = side.result(_then_periodic_starts(progress) if periodic_beside else progress.averaging)
             _record(plan, "averaging", averaging)
     if isinstance(best, PeriodicBest):
         for o in best.outcomes:
@@ -263,6 +263,21 @@ def compute_plan(model: AircraftModel, request: PlanRequest, processes: int = 1,
         _record(plan, "periodic", stages.periodic(model, r.theta_N_per_s, plan.energy_range_m, r.quick, inputs,
                                                   processes, best))
     return plan
+
+
+def _then_periodic_starts(progress: PlanProgress) -> Callable[[int, int], None]:
+    """The averaging counter of the process beside the relaxation, which goes on from the
+    averaging sweep to the periodic method's starts and polish: once the sweep's count is complete
+    the display says where the process is (its starts report no count)."""
+    entered = []
+
+    def update(done: int, total: int) -> None:
+        if progress.averaging:
+            progress.averaging(done, total)
+        if done >= total > 0 and not entered:
+            entered.append(True)
+            progress.begin("periodic optimum: starts and polish (beside)")
+    return update
 
 
 def _plan_of_curves(model: AircraftModel, r: PlanRequest, cv: stages.Curves, tp: float) -> Plan:

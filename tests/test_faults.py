@@ -738,6 +738,20 @@ def test_progress_stages_restart_their_clock():
     assert lines[0].endswith("relaxation transients") and lines[-1].endswith("averaging wavelengths")
 
 
+def test_the_process_beside_the_relaxation_says_when_it_goes_on_to_the_periodic_starts():
+    """The averaging count of the process beside the relaxation is relayed as it is; once it is
+    complete, one stage line says the process is at the periodic method's starts (they report no
+    count of their own), not a count that sits at 8/8."""
+    from planner.plan import PlanProgress, _then_periodic_starts
+
+    seen = []
+    progress = PlanProgress(averaging=lambda d, t: seen.append((d, t)), stage=lambda name: seen.append(name))
+    update = _then_periodic_starts(progress)
+    for d in (0, 3, 8, 8):
+        update(d, 8)
+    assert seen == [(0, 8), (3, 8), (8, 8), "periodic optimum: starts and polish (beside)", (8, 8)]
+
+
 # -- issue 35: nothing lost, nothing run twice into one folder, names in any case -----------------
 @pytest.mark.parametrize("spelling", ["{p}", "{tmp}/./p.json", "{link}"], ids=["same", "dot", "symlink"])
 def test_simulate_out_onto_its_own_profile_is_refused(spelling, steady_doc, tmp_path, capfd, no_flight):
