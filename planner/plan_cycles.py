@@ -3,14 +3,14 @@ periodic solution, the zeroth-order relaxation cycle in (Mach, altitude), and th
 cycle is judged by. Computed here once, drawn by `planner.plots` and recorded by
 `sim_validation.report.recording`.
 
-Thrust arcs are where tau > `planner.methods.periodic.SPLIT`; energies and altitudes in m, costs in N/m.
+Thrust arcs are where tau > `planner.ocp.switching.THRUST_SPLIT`; energies and altitudes in m, costs in N/m.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from aircraft.units import G0_M_PER_S2
-from planner.methods.periodic import SPLIT
+from planner.ocp.switching import THRUST_SPLIT
 
 
 def speed_at(energy_m, altitude_m):
@@ -32,10 +32,10 @@ def mask_runs(mask) -> list[tuple[int, int, bool]]:
 
 
 def thrust_arcs(sol):
-    """(thrust mask, runs): the points on thrust arcs (tau > SPLIT) and the index runs
+    """(thrust mask, runs): the points on thrust arcs (tau > THRUST_SPLIT) and the index runs
     [(i0, i1, thrust?)] of consecutive points on one arc (a phase boundary's two points split
     the runs)."""
-    thrust = np.asarray(sol.thrust_fraction) > SPLIT
+    thrust = np.asarray(sol.thrust_fraction) > THRUST_SPLIT
     return thrust, mask_runs(thrust)
 
 

@@ -8,7 +8,10 @@
   gain the flights resolve (a periodic cycle flies within 0.05 % on the point mass);
 - the minimum principle holds where tau minimises H within TAU_VIOLATION_LIMIT_PCT and H is flat
   within H_SPREAD_LIMIT_PCT of |mean H| (the transcription's own error is ~0.01-0.1 %), and H = J
-  at the free period within H_MINUS_J_LIMIT_PCT;
+  at the free period within H_MINUS_J_LIMIT_PCT; the switching function is ~0 at the bang-bang
+  switches (SWITCH_LIMIT of its largest value: a switch falls between two midpoints, where it
+  changes sign) and along the singular arcs (SINGULAR_LIMIT_PCT, the tau condition's own bound:
+  on a singular arc tau minimises H only where the switching function vanishes);
 - a cycle beats steady flight when it is BEAT_REL_TOL cheaper (a hundredth of a percent, below
   which no flight tells them apart);
 - a relaxation optimum within ON_BOUND_M of the dE bound, or within DEGENERATE_REL of the
@@ -67,6 +70,9 @@ def switch_energy_tolerance_m(planned_span_m: float) -> float:
 MESH_TOL = 5e-4                # mesh doubling moves J by less than this (relative)
 REINTEGRATION_TOL = 5e-4       # re-integrated cost within this of the NLP's (relative)
 TAU_VIOLATION_LIMIT_PCT = 0.1  # tau minimises H within this (% of |mean H|)
+TAU_CHECK_POINTS = 51          # ... on a grid of this many throttles over [0, 1] (a 2 % step: finer than BANG_TOL)
+SWITCH_LIMIT = 0.05            # |switching function| at a bang-bang switch, of its largest |value| on the period
+SINGULAR_LIMIT_PCT = 0.1       # |switching function| along a singular arc within this (% of |mean H|), as tau's
 H_SPREAD_LIMIT_PCT = 0.5       # H flat within this (max - min, % of |mean H|)
 H_MINUS_J_LIMIT_PCT = 0.1      # the free period's H = J within this (% of J)
 BEAT_REL_TOL = 1e-4            # a cycle beats steady flight when it is this much cheaper

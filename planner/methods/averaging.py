@@ -51,6 +51,7 @@ from planner.ocp import switching
 from planner.ocp.collocation import CollocationSolution, CollocationSolver, reintegrate
 from planner.ocp.dynamics import FrozenEnergyPointMass
 from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
+from planner.tolerances import TAU_CHECK_POINTS, TAU_VIOLATION_LIMIT_PCT
 
 DEFAULT_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3, 160e3, 320e3, 500e3)
 NEAR_BAND_M = 100.0            # "near h_c0 / h_c1": within this altitude band
@@ -61,8 +62,6 @@ MESH_ROUND = 20                # ... rounded up to a multiple of this
 GUESS_TRANSITION_SHARE = 0.3   # chattering guess: climbs and dives over this share of R_f ...
 GUESS_TRANSITION_MAX_M = 20e3  # ... but no longer than this
 HAMILTONIAN_SPREAD_LIMIT_PCT = 1.0
-TAU_CHECK_POINTS = 51          # throttle grid of the minimum-principle check
-TAU_VIOLATION_LIMIT_PCT = 0.1  # above it the switching structure is refined (planner.ocp.switching)
 MAX_STRUCTURE_CHANGES = 3
 PROFILE_STEP_M = 0.01          # a throttle switch in the flown table: a step over 1 cm
 FREE_WAVELENGTH_TOL = 0.005    # |H - J| / J under which H = J is said to hold

@@ -27,14 +27,16 @@ finds its optimum:
 3. the best start's cycle is polished (`PeriodicSolver.polish`) on the answer's mesh (MESH_*,
    phases ~ share^SHARE_POWER) and refined until its minimum-principle check passes or nothing
    more can be done: its phases re-read after each solve, the intervals where the check fails
-   bisected (`bisected`), the arcs its switching function still asks for inserted (kept where J
-   falls or the check improves), up to MAX_REFINEMENTS solves and MAX_ANSWER_INTERVALS. The
+   bisected (`planner.methods.minimum_principle.bisected`), the arcs its switching function
+   still asks for inserted (kept where J falls or the check improves), up to MAX_REFINEMENTS
+   solves and MAX_ANSWER_INTERVALS. The
    answer's arcs (`planner.ocp.switching.cycle_arcs`: full, partial, idle) are reported beside its
    phases;
 4. its checks (`checks`): DOP853 re-integration of the full ODE under its controls (closure of h,
    V, gamma and the cost against the NLP's), every interval bisected (J must move < MESH_TOL), the
-   minimum principle (`minimum_principle`: H flat, tau minimising H pointwise, the switching
-   function ~0 at the switches and along the singular arcs, H = J at the free period). An answer
+   minimum principle (`planner.methods.minimum_principle`: H flat, tau minimising H pointwise,
+   the switching function ~0 at the switches and along the singular arcs, H = J at the free
+   period). An answer
    that fails one is reported with `checks_passed` false and the failing checks: the best found,
    never "the optimum";
 5. the period sweep: fixed periods from the best one outward, each warm-started from its
@@ -62,19 +64,25 @@ from aircraft.fileio import finite_or_none
 from aircraft.units import G0_M_PER_S2
 from planner.errors import InfeasibleError
 from planner.methods.averaging import HamiltonianEstimate
+from planner.methods.minimum_principle import (
+    bisected,
+    hamiltonian,
+    intervals_to_bisect,
+    minimum_principle,
+    minimum_principle_holds,
+)
 from planner.methods.realisable import relaxation_guess
 from planner.methods.transitions import energy_transitions
 from planner.ocp import switching
 from planner.ocp.collocation import Phase
 from planner.ocp.cycle_checks import reintegration_check
-from planner.ocp.dynamics import PointMass
 from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, cycle_intervals, guess_solution
+from planner.ocp.switching import THRUST_SPLIT
 from planner.parallel import map_forked
 from planner.profiles.cycle_profile import cycle_profile
 from planner.profiles.profile import Profile
-from planner.tolerances import BEAT_REL_TOL, H_MINUS_J_LIMIT_PCT, H_SPREAD_LIMIT_PCT, MESH_TOL, TAU_VIOLATION_LIMIT_PCT
+from planner.tolerances import BEAT_REL_TOL, MESH_TOL
 
-SPLIT = 0.5                    # tau above it: a thrust phase, below: a coast phase (and the figures' colours)
 MESH_STEP_M = 1500.0           # about one interval per MESH_STEP_M of period ...
 MIN_INTERVALS = 48             # ... between these
 MAX_INTERVALS = 120
@@ -113,13 +121,9 @@ AVERAGING_TRANSIENT_SHARE = 0.1     # averaging start: each change of altitude o
 # converges in ~10 adaptive iterations and is slower this way.
 WARM_START_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6}
 MIN_CYCLE_SPAN_M = 5.0         # below this energy + altitude span a "cycle" is steady flight
-TAU_CHECK_POINTS = 51
-SINGULAR_LIMIT_PCT = 0.1       # |switching function| along a singular arc within this (% of |mean H|)
-SWITCH_LIMIT = 0.05            # |switching function| at a switch, of its largest |value| on the period
 MAX_REFINEMENTS = 8            # solves of the polish after its first (phases re-read, arcs inserted, mesh bisected)
 GAIN_REL_TOL = 1e-6            # inserted arcs that lower J by this (relative) are kept
 MAX_ANSWER_INTERVALS = 320     # the bisection stops short of this many intervals
-REFINE_SHARE_OF_LIMIT = 0.5    # an interval is bisected where its H or tau is off by this share of a limit
 STALLED_SHARE = 0.7            # a bisection that leaves this share of the tau violation has stalled
 MIN_INSERT_RUN = 3             # midpoints of wrong sign in a row before an arc is inserted there
 
@@ -247,152 +251,6 @@ def _cycle_json(b: CycleSolution, checks: dict, failed: list[str]) -> dict:
 def cycle_span_m(sol: CycleSolution) -> float:
     """Peak-to-peak energy plus altitude along a solution [m]: ~0 for steady flight."""
     return float(np.ptp(sol.energy_m) + np.ptp(sol.altitude_m))
-
-
-# -- the Hamiltonian from the multipliers --------------------------------------------------------
-def _at_midpoints(model, sol: CycleSolution, tau=None) -> PointMass:
-    mid = np.asarray(sol.interval_start) + 1
-    t = sol.thrust_fraction[mid] if tau is None else np.full(len(mid), float(tau))
-    return PointMass(model, sol.altitude_m[mid], sol.speed_m_s[mid], sol.gamma_rad[mid], sol.load_factor[mid], t,
-                     sol.theta_N_per_s)
-
-
-def _hamiltonian_on_tau_grid(model, sol: CycleSolution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(H at the solved throttle per midpoint, the tau grid, H over it per midpoint) [N/m]: H =
-    c + lambda_h dh/dR + lambda_V dV/dR + lambda_gamma dgamma/dR, the states and n held."""
-    def h_of(pm):
-        return (pm.cost_N_per_m + sol.lambda_h * pm.altitude_rate + sol.lambda_V * pm.speed_rate_per_s
-                + sol.lambda_gamma * pm.gamma_rate_rad_per_m)
-    grid = np.linspace(0.0, 1.0, TAU_CHECK_POINTS)
-    return h_of(_at_midpoints(model, sol)), grid, np.array([h_of(_at_midpoints(model, sol, t)) for t in grid])
-
-
-def hamiltonian(model, sol: CycleSolution, split: float = SPLIT) -> HamiltonianEstimate:
-    """H at the interval midpoints (N/m, `_hamiltonian_on_tau_grid`) from the costates of the
-    total-cost problem; the throttle checked against it over a tau grid, and the switching
-    function (least H above `split` minus least H below it: < 0 where thrust minimises H). At a
-    free period H = J."""
-    if not sol.converged or sol.lambda_h is None:
-        return HamiltonianEstimate.nan()
-    Hm, grid, h_grid = _hamiltonian_on_tau_grid(model, sol)
-    mean = float(np.mean(Hm))
-    sw = np.min(h_grid[grid > split], axis=0) - np.min(h_grid[grid <= split], axis=0)
-    mid = np.asarray(sol.interval_start) + 1
-    return HamiltonianEstimate(sol.range_m[mid], Hm, sol.lambda_h, sol.lambda_gamma, math.nan, mean,
-                               float(np.ptp(Hm) / abs(mean) * 100.0), float(np.std(Hm) / abs(mean) * 100.0),
-                               switching_N_per_m=sw,
-                               tau_violation_pct=float(np.max(_tau_violation(Hm, h_grid)) / abs(mean) * 100.0))
-
-
-def _tau_violation(Hm: np.ndarray, h_grid: np.ndarray) -> np.ndarray:
-    """H at the solved throttle less its least value over the grid (the solved one included) [N/m]."""
-    return Hm - np.minimum(h_grid.min(axis=0), Hm)
-
-
-def tau_violation_pct(model, sol: CycleSolution, H: HamiltonianEstimate) -> np.ndarray:
-    """Per interval midpoint: H at the solved tau less its least value over tau in [0, 1], in %
-    of |mean H| (`hamiltonian`'s tau_violation_pct is the largest)."""
-    Hm, _, h_grid = _hamiltonian_on_tau_grid(model, sol)
-    return _tau_violation(Hm, h_grid) / abs(H.mean_N_per_m) * 100.0
-
-
-def switching_at_switches(sol: CycleSolution, H: HamiltonianEstimate) -> float:
-    """Largest, over the bang-bang switches, of the smaller |switching function| at the two
-    midpoints beside the switch, as a share of its largest |value| on the period (0 if there is
-    no switch; a junction with a singular arc is checked along the arc, `singular_switching_pct`)."""
-    if len(sol.phase_intervals) < 2 or H.switching_N_per_m.size == 0:
-        return 0.0
-    sw = np.abs(H.switching_N_per_m)
-    first = np.cumsum([0] + list(sol.phase_intervals))
-    labels = sol.phase_labels
-    vals = [min(sw[first[p] - 1], sw[first[p]]) for p in range(1, len(sol.phase_intervals))
-            if switching.SINGULAR not in (labels[p - 1], labels[p])]
-    return float(max(vals) / max(sw.max(), 1e-300)) if vals else 0.0
-
-
-def singular_switching_pct(sol: CycleSolution, H: HamiltonianEstimate) -> float:
-    """Largest |switching function| along the singular arcs, % of |mean H| (0 if none): at the
-    midpoints whose throttle is partial, inside its phase's bounds (at a bound, the split of a
-    thrust or coast phase included, the throttle must minimise H instead: `tau_violation_pct`)."""
-    on = singular_midpoints(sol)
-    if not np.any(on) or H.switching_N_per_m.size == 0:
-        return 0.0
-    return float(np.max(np.abs(H.switching_N_per_m[on])) / abs(H.mean_N_per_m) * 100.0)
-
-
-def singular_midpoints(sol: CycleSolution) -> np.ndarray:
-    """Per interval: its midpoint's throttle is partial (switching.BANG_TOL from 0 and 1) and
-    inside its phase's bounds by as much."""
-    mid = np.asarray(sol.thrust_fraction)[np.asarray(sol.interval_start) + 1]
-    lo = np.repeat([ph.tau_range[0] for ph in sol.mesh], sol.phase_intervals)
-    hi = np.repeat([ph.tau_range[1] for ph in sol.mesh], sol.phase_intervals)
-    tol = switching.BANG_TOL
-    return (mid > np.maximum(lo, 0.0) + tol) & (mid < np.minimum(hi, 1.0) - tol)
-
-
-def minimum_principle(sol: CycleSolution, H: HamiltonianEstimate) -> dict:
-    """The minimum-principle check as JSON: H flat (spread within H_SPREAD_LIMIT_PCT), tau
-    minimising H at every midpoint (within TAU_VIOLATION_LIMIT_PCT), the switching function ~0
-    at the bang-bang switches (SWITCH_LIMIT) and along the singular arcs (SINGULAR_LIMIT_PCT),
-    and, at a free period, H = J (H_MINUS_J_LIMIT_PCT)."""
-    J = sol.cost_N_per_m
-    h_minus_j = (H.mean_N_per_m - J) / J * 100.0
-    parts = {"hamiltonian_flat": H.spread_pct <= H_SPREAD_LIMIT_PCT,
-             "tau_minimises_hamiltonian": H.tau_violation_pct <= TAU_VIOLATION_LIMIT_PCT,
-             "switching_zero_at_switches": switching_at_switches(sol, H) <= SWITCH_LIMIT,
-             "switching_zero_on_singular_arcs": singular_switching_pct(sol, H) <= SINGULAR_LIMIT_PCT,
-             "hamiltonian_equals_cost": (not sol.period_free) or abs(h_minus_j) <= H_MINUS_J_LIMIT_PCT}
-    return {"ok": bool(all(parts.values())), "failed": [k for k, v in parts.items() if not v],
-            "evaluated_on_n_intervals": int(sol.n_intervals),
-            "hamiltonian_mean_N_per_km": finite_or_none(H.mean_N_per_m, 1e3),
-            "hamiltonian_spread_pct": finite_or_none(H.spread_pct),
-            "hamiltonian_minus_cost_pct": finite_or_none(h_minus_j),
-            "tau_violation_pct": finite_or_none(H.tau_violation_pct),
-            "switching_at_switches_rel": finite_or_none(switching_at_switches(sol, H)),
-            "singular_switching_pct": finite_or_none(singular_switching_pct(sol, H)),
-            "limits": {"spread_pct": H_SPREAD_LIMIT_PCT, "tau_violation_pct": TAU_VIOLATION_LIMIT_PCT,
-                       "switching_at_switches_rel": SWITCH_LIMIT, "singular_switching_pct": SINGULAR_LIMIT_PCT,
-                       "hamiltonian_minus_cost_pct": H_MINUS_J_LIMIT_PCT}}
-
-
-def _mp_ok(sol: CycleSolution, H: HamiltonianEstimate) -> bool:
-    return bool(sol.converged and minimum_principle(sol, H)["ok"])
-
-
-def intervals_to_bisect(model, sol: CycleSolution, H: HamiltonianEstimate) -> np.ndarray:
-    """The intervals where the minimum-principle check is off by REFINE_SHARE_OF_LIMIT of a
-    limit: tau further from minimising H than that, H that far from its median, or a switching
-    function that far from 0 on a singular arc."""
-    tol = REFINE_SHARE_OF_LIMIT
-    scale = 100.0 / abs(H.mean_N_per_m)
-    off_h = np.abs(H.value_N_per_m - np.median(H.value_N_per_m)) * scale
-    off_singular = np.where(singular_midpoints(sol), np.abs(H.switching_N_per_m) * scale, 0.0)
-    bad = ((tau_violation_pct(model, sol, H) > tol * TAU_VIOLATION_LIMIT_PCT) | (off_h > tol * H_SPREAD_LIMIT_PCT)
-           | (off_singular > tol * SINGULAR_LIMIT_PCT))
-    return np.nonzero(bad)[0]
-
-
-def bisected(phases: tuple[Phase, ...], intervals, pad: int = 1) -> tuple[Phase, ...]:
-    """The mesh with the given intervals (indices over all phases) and `pad` neighbours either
-    side (within their phase) cut in two; `intervals` "all" cuts every one (the mesh check)."""
-    out, first = [], 0
-    for ph in phases:
-        u = ph.node_positions()
-        n = ph.n_intervals
-        if isinstance(intervals, str):
-            marked = set(range(n))
-        else:
-            marked = {j for i in intervals if first <= i < first + n
-                      for j in range(i - first - pad, i - first + pad + 1) if 0 <= j < n}
-        nodes = [0.0]
-        for j in range(n):
-            if j in marked:
-                nodes.append(0.5 * (u[j] + u[j + 1]))
-            nodes.append(float(u[j + 1]))
-        nodes[-1] = 1.0
-        out.append(Phase(len(nodes) - 1, ph.tau_range, ph.label, ph.grading, tuple(float(v) for v in nodes)))
-        first += n
-    return tuple(out)
 
 
 # -- starts ------------------------------------------------------------------------------------
@@ -524,13 +382,13 @@ def turned(sol: CycleSolution, share: float) -> CycleSolution:
 
 def turned_to_extremum(sol: CycleSolution) -> CycleSolution:
     """A single-phase solution turned (a guess) so that R = 0 is its lowest or its highest node,
-    whichever lies further from a switch (tau crossing SPLIT): gamma = 0 there at a true
+    whichever lies further from a switch (tau crossing THRUST_SPLIT): gamma = 0 there at a true
     extremum of h, so the phase condition gamma(0) = 0 costs nothing (held at a level-off in
     mid-glide it cost F4PM's theta = 0 cycle 0.05 %), and the arc holding R = 0 is no sliver (a
     switch pinned at R = 0 spoilt the theta = 14 N/s cycle's minimum principle)."""
     r, P = np.asarray(sol.range_m, float)[:-1], sol.period_m
     h_nodes = np.asarray(sol.altitude_m, float)[:-1:2]
-    switches = r[::2][np.nonzero(np.diff((np.asarray(sol.thrust_fraction)[::2] > SPLIT).astype(int)))[0]]
+    switches = r[::2][np.nonzero(np.diff((np.asarray(sol.thrust_fraction)[::2] > THRUST_SPLIT).astype(int)))[0]]
 
     def clearance(i: int) -> float:
         d = np.abs(switches - r[i]) if switches.size else np.array([P])
@@ -548,7 +406,7 @@ def turned_to_extremum(sol: CycleSolution) -> CycleSolution:
 def mesh_phases(structure: switching.Structure, n_intervals: int) -> tuple[Phase, ...]:
     """The transcription's phases of a structure (`switching.cycle_phases`), about `n_intervals`
     in all, intervals ~ share^SHARE_POWER."""
-    return switching.phases(structure, n_intervals, SPLIT, share_power=SHARE_POWER)
+    return switching.phases(structure, n_intervals, THRUST_SPLIT, share_power=SHARE_POWER)
 
 
 def structure_of(sol: CycleSolution) -> switching.Structure:
@@ -556,7 +414,7 @@ def structure_of(sol: CycleSolution) -> switching.Structure:
     labels = tuple(sol.phase_labels)
     if len(labels) > 1 or (labels and labels[0]):
         return switching.Structure(labels, tuple(float(v) for v in sol.phase_shares), wraps=labels[0] == labels[-1])
-    return switching.cycle_phases(sol, SPLIT)[0]
+    return switching.cycle_phases(sol, THRUST_SPLIT)[0]
 
 
 # -- the solver --------------------------------------------------------------------------------
@@ -621,7 +479,7 @@ class PeriodicSolver:
     def explored(self, sol1: CycleSolution, theta_N_per_s: float, attempts: list[str]) -> CycleSolution:
         """A solved single-phase cycle, an extremum first (`turned_to_extremum`), re-solved on its
         phases with the period free (no switch: one free phase); the cheaper of the two."""
-        structure, turn = switching.cycle_phases(sol1, SPLIT)
+        structure, turn = switching.cycle_phases(sol1, THRUST_SPLIT)
         guess = turned(sol1, turn) if len(structure.kinds) > 1 else turned_to_extremum(sol1)
         n = cycle_intervals(sol1.period_m, EXPLORE_STEP_M, EXPLORE_MIN_INTERVALS, EXPLORE_MAX_INTERVALS)
         sol = self.solve_arcs(guess, structure, n, theta_N_per_s, sol1.period_m, True)
@@ -698,7 +556,7 @@ class PeriodicSolver:
         MAX_REFINEMENTS more solves). Returns (solution, H or None if the first solve failed,
         attempts)."""
         attempts: list[str] = []
-        structure, turn = switching.cycle_phases(sol, SPLIT)
+        structure, turn = switching.cycle_phases(sol, THRUST_SPLIT)
         step = ("phases", structure, self._answer_mesh(structure, sol.period_m), turn)
         cur, H, inserted, stalled = None, None, set(), False
         for _ in range(1 + (MAX_REFINEMENTS if refine else 0)):
@@ -739,11 +597,11 @@ class PeriodicSolver:
         F4PM's climb touches the switching function at the drag-rise Mach); "mesh", the
         intervals where the check fails bisected (while the mesh stays under
         MAX_ANSWER_INTERVALS)."""
-        read, turn = switching.cycle_phases(sol, SPLIT)
+        read, turn = switching.cycle_phases(sol, THRUST_SPLIT)
         if read.kinds != sol.phase_labels:
             attempts.append(f"phases read off the throttle: {sol.structure} -> {read.name}")
             return "phases", read, self._answer_mesh(read, sol.period_m), turn
-        if _mp_ok(sol, H):
+        if minimum_principle_holds(sol, H):
             return None
         asks = stalled and switching.longest_wrong_run(sol, H.switching_N_per_m, H.mean_N_per_m) >= MIN_INSERT_RUN
         ins = switching.refine(sol, H.switching_N_per_m, H.mean_N_per_m) if asks and len(sol.phase_labels) > 1 else None
@@ -800,7 +658,7 @@ class PeriodicSolver:
             H = hamiltonian(self.model, sol) if sol.converged else None
             ok = sol.converged
             out.append(SweepPoint(p, ok, sol.status, sol.cost_N_per_m if ok else math.nan,
-                                  sol.structure if ok else "none", bool(ok and _mp_ok(sol, H)),
+                                  sol.structure if ok else "none", bool(ok and minimum_principle_holds(sol, H)),
                                   sol if ok else None))
             if ok:
                 last = sol
@@ -840,7 +698,7 @@ def _said(sol: CycleSolution) -> str:
 
 
 # -- checks ------------------------------------------------------------------------------------
-def thrust_arcs(sol: CycleSolution, split: float = SPLIT) -> int:
+def thrust_arcs(sol: CycleSolution, split: float = THRUST_SPLIT) -> int:
     """How many thrust arcs (tau above `split`) one period holds, counted cyclically."""
     above = np.asarray(sol.thrust_fraction, float) > split
     return int(np.count_nonzero(above & ~np.roll(above, 1)))

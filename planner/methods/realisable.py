@@ -41,10 +41,10 @@ from planner.ocp import switching
 from planner.ocp.collocation import Phase
 from planner.ocp.cycle_checks import reintegration_check
 from planner.ocp.periodic_ocp import CycleSolution, PeriodicOCP, consistent_guess, cycle_intervals
+from planner.ocp.switching import THRUST_SPLIT
 from planner.tolerances import MESH_TOL, switch_energy_tolerance_m
 
 RELAXATION_TRANSIENT_SHARE = 0.12   # the guess's climb and dive each over this share of the period
-SPLIT = 0.5                         # tau above it: the thrust arc
 MESH_STEP_M = 1500.0                # about one interval per so many metres of period ...
 MIN_INTERVALS, MAX_INTERVALS = 48, 144
 SHARE_POWER = 0.75                  # the short thrust arc gets more than its share of the intervals
@@ -138,7 +138,7 @@ def arc_phases(structure: switching.Structure, n_intervals: int, throttle: dict[
                factor: int = 1) -> tuple[Phase, ...]:
     """The structure's phases on about `n_intervals` (times `factor`), each arc's throttle inside
     its `throttle` bounds."""
-    sized = switching.phases(structure, n_intervals, SPLIT, share_power=SHARE_POWER)
+    sized = switching.phases(structure, n_intervals, THRUST_SPLIT, share_power=SHARE_POWER)
     return tuple(Phase(factor * ph.n_intervals, throttle[ph.label], ph.label, ph.grading) for ph in sized)
 
 
@@ -190,7 +190,7 @@ def realisable_cycle(model, theta_N_per_s: float, E1_m: float, dE_m: float, tran
     except InfeasibleError as e:
         out.reason = str(e)
         return out
-    structure = switching.from_guess(guess, SPLIT, coast_first=True)
+    structure = switching.from_guess(guess, THRUST_SPLIT, coast_first=True)
     throttle = arc_throttle(command, E1, E2)
     n = intervals(period)
     sol = _solve_on(model, guess, arc_phases(structure, n, throttle), theta_N_per_s, E1, E2, period, structure.shares)
@@ -198,7 +198,7 @@ def realisable_cycle(model, theta_N_per_s: float, E1_m: float, dE_m: float, tran
         f"J {sol.cost_N_per_m * 1e3:.4f} N/km, P {sol.period_m / 1e3:.1f} km" if sol.converged else sol.status))
     if sol.converged and intervals(sol.period_m) > n:
         # the period grew past the mesh's resolution: once more on the mesh its period asks for
-        st = switching.from_guess(sol, SPLIT, True)
+        st = switching.from_guess(sol, THRUST_SPLIT, True)
         finer = _solve_on(model, sol, arc_phases(st, intervals(sol.period_m), throttle), theta_N_per_s, E1, E2,
                           sol.period_m, st.shares)
         out.attempts.append(f"N={finer.n_intervals}: " + (

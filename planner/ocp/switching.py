@@ -36,6 +36,7 @@ KINDS = (THRUST, COAST, SINGULAR)
 MIN_PHASE_INTERVALS = 12
 PHASE_GRADING = 0.6            # nodes graded toward the phase ends (see collocation.Phase)
 WRONG_SIGN_TOL = 1e-4          # of |mean H|: below it the switching function counts as zero
+THRUST_SPLIT = 0.5             # tau above it: on a thrust arc (or phase); at or below it: coasting
 BANG_TOL = 0.02                # a node's tau within this of 1 (0) is full (idle) thrust
 MIN_SINGULAR_SHARE = 0.01      # a partial-throttle run shorter than this share of the period ...
 MIN_SINGULAR_NODES = 3         # ... or with fewer nodes is a switch smeared over the mesh, no arc

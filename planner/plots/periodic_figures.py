@@ -6,7 +6,7 @@
   global-relaxed-bound and relaxation costs as lines;
 - thrust fraction, flight-path angle, specific energy and altitude against range over one period.
 
-Thrust arcs (tau above `planner.methods.periodic.SPLIT`) are drawn red, coast arcs blue, on every figure.
+Thrust arcs (tau above `planner.ocp.switching.THRUST_SPLIT`) are drawn red, coast arcs blue, on every figure.
 Where no cycle beats steady flight the best non-steady cycle is drawn, and the titles say so.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ import matplotlib.ticker
 import numpy as np
 
 from planner.methods.level_eval import envelope_mask
-from planner.methods.periodic import SPLIT
+from planner.ocp.switching import THRUST_SPLIT
 from planner.plan_cycles import mach_at, reference_costs_N_per_m, relaxation_cycle_points, thrust_arcs
 
 from .canvas import kg_axis, save_figure
@@ -42,7 +42,7 @@ def _plot_arcs(ax, x, y, sol, lw=2.2, labels=True):
         stop = min(b + 1, len(x))
         lab = None
         if labels and th not in seen:
-            lab = f"periodic: thrust (τ > {SPLIT})" if th else f"periodic: coast (τ ≤ {SPLIT})"
+            lab = f"periodic: thrust (τ > {THRUST_SPLIT})" if th else f"periodic: coast (τ ≤ {THRUST_SPLIT})"
             seen.add(th)
         ax.plot(x[a:stop], y[a:stop], "-", color=THRUST_COLOUR if th else COAST_COLOUR, lw=lw, label=lab)
 

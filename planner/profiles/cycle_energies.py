@@ -10,7 +10,7 @@ from the profile itself:
   atmosphere; a command segment starts at the energy the previous one ends on (the profile's
   initial state for the first); a track at its first point (h, V) where it has a speed table,
   else at its frozen energy;
-- inside a track with a speed table, at every throttle switch (tau crossing THROTTLE_SPLIT):
+- inside a track with a speed table, at every throttle switch (tau crossing THRUST_SPLIT):
   the energy there, at its range from the segment's start;
 - the span: from the lowest to the highest planned energy of one cycle, a frozen-energy track
   widened by the energy excursion its flight is planned to swing through (an averaging profile's
@@ -25,9 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.ocp.dynamics import specific_energy_m
+from planner.ocp.switching import THRUST_SPLIT
 from planner.profiles.profile import Profile, Segment
-
-THROTTLE_SPLIT = 0.5     # a track's throttle switch: where its tau crosses this
 
 
 @dataclass(frozen=True)
@@ -69,9 +68,9 @@ def hold_energy_m(model, altitude_m: float, mach: float) -> float:
 
 
 def _throttle_switches(s: Segment, e: np.ndarray) -> list[tuple[float, float]]:
-    """(range from the segment's start m, energy m) where the track's tau crosses THROTTLE_SPLIT."""
+    """(range from the segment's start m, energy m) where the track's tau crosses THRUST_SPLIT."""
     r = np.asarray(s.range_table_m, float)
-    above = np.asarray(s.thrust_fraction_track, float) > THROTTLE_SPLIT
+    above = np.asarray(s.thrust_fraction_track, float) > THRUST_SPLIT
     flips = np.nonzero(above[1:] != above[:-1])[0]
     return [(float(0.5 * (r[k] + r[k + 1]) - r[0]), float(0.5 * (e[k] + e[k + 1]))) for k in flips]
 
