@@ -12,6 +12,11 @@
   switches (SWITCH_LIMIT of its largest value: a switch falls between two midpoints, where it
   changes sign) and along the singular arcs (SINGULAR_LIMIT_PCT, the tau condition's own bound:
   on a singular arc tau minimises H only where the switching function vanishes);
+- an averaging wave (the paper's frozen-energy method, checked for its throttle but not refined)
+  passes its minimum-principle check with H flat within AVERAGING_H_SPREAD_LIMIT_PCT, twice the
+  cycle's: its spread is 0.0002-0.23 % on both F-4s at both theta, so the bound only catches a
+  wave whose costates are wrong; a sweep's free wavelength is where H = J within
+  FREE_WAVELENGTH_TOL (the paper's figure 4: J falls toward the chattering bound as H -> J);
 - a cycle beats steady flight when it is BEAT_REL_TOL cheaper (a hundredth of a percent, below
   which no flight tells them apart);
 - a relaxation optimum within ON_BOUND_M of the dE bound, or within DEGENERATE_REL of the
@@ -75,6 +80,8 @@ SWITCH_LIMIT = 0.05            # |switching function| at a bang-bang switch, of 
 SINGULAR_LIMIT_PCT = 0.1       # |switching function| along a singular arc within this (% of |mean H|), as tau's
 H_SPREAD_LIMIT_PCT = 0.5       # H flat within this (max - min, % of |mean H|)
 H_MINUS_J_LIMIT_PCT = 0.1      # the free period's H = J within this (% of J)
+AVERAGING_H_SPREAD_LIMIT_PCT = 1.0   # an averaging wave's H flat within this (% of |mean H|) ...
+FREE_WAVELENGTH_TOL = 0.005    # ... and its H = J said to hold within this (relative): the free wavelength
 BEAT_REL_TOL = 1e-4            # a cycle beats steady flight when it is this much cheaper
 ON_BOUND_M = 5.0               # a relaxation optimum within this of the dE bound rests on it
 DEGENERATE_REL = 1e-3          # ... or within this share of the chattering cost at E1

@@ -51,7 +51,12 @@ from planner.ocp import switching
 from planner.ocp.collocation import CollocationSolution, CollocationSolver, reintegrate
 from planner.ocp.dynamics import FrozenEnergyPointMass
 from planner.profiles.profile import EndCondition, Prediction, Profile, Segment
-from planner.tolerances import TAU_CHECK_POINTS, TAU_VIOLATION_LIMIT_PCT
+from planner.tolerances import (
+    AVERAGING_H_SPREAD_LIMIT_PCT,
+    FREE_WAVELENGTH_TOL,
+    TAU_CHECK_POINTS,
+    TAU_VIOLATION_LIMIT_PCT,
+)
 
 DEFAULT_WAVELENGTHS_M = (5e3, 10e3, 20e3, 40e3, 80e3, 160e3, 320e3, 500e3)
 NEAR_BAND_M = 100.0            # "near h_c0 / h_c1": within this altitude band
@@ -61,10 +66,8 @@ MAX_INTERVALS = 800
 MESH_ROUND = 20                # ... rounded up to a multiple of this
 GUESS_TRANSITION_SHARE = 0.3   # chattering guess: climbs and dives over this share of R_f ...
 GUESS_TRANSITION_MAX_M = 20e3  # ... but no longer than this
-HAMILTONIAN_SPREAD_LIMIT_PCT = 1.0
 MAX_STRUCTURE_CHANGES = 3
 PROFILE_STEP_M = 0.01          # a throttle switch in the flown table: a step over 1 cm
-FREE_WAVELENGTH_TOL = 0.005    # |H - J| / J under which H = J is said to hold
 SUCCESS = ("Solve_Succeeded",)
 
 
@@ -127,7 +130,7 @@ class WavelengthSolution:
     def minimum_principle_ok(self) -> bool:
         """The throttle minimises H within TAU_VIOLATION_LIMIT_PCT and H is flat within the spread limit."""
         return bool(self.converged and self.hamiltonian.tau_violation_pct <= TAU_VIOLATION_LIMIT_PCT
-                    and self.hamiltonian.spread_pct <= HAMILTONIAN_SPREAD_LIMIT_PCT)
+                    and self.hamiltonian.spread_pct <= AVERAGING_H_SPREAD_LIMIT_PCT)
 
     @property
     def cost_N_per_km(self) -> float:
