@@ -30,7 +30,7 @@ from planner.profile_check import check_against
 from planner.profiles.profile import Profile
 from sim_validation.cli import main
 
-G0 = 9.80665   # m/s^2, standard gravity (DESIGN 3)
+G0 = 9.80665   # m/s^2, standard gravity (docs/design.md §3)
 
 
 @functools.lru_cache(maxsize=1)

@@ -1,4 +1,4 @@
-"""Relaxation oscillations: transitions, transients (collocation), splice, profile (DESIGN 5.4)."""
+"""Relaxation oscillations: transitions, transients (collocation), splice, profile (docs/design.md §5.4)."""
 import json
 import math
 
