@@ -93,25 +93,26 @@ class _DirectEvaluator:
     """scipy's B-spline evaluation called directly: the C routine behind BSpline.__call__ and
     NdBSpline.__call__, with the arguments those wrappers derive from the spline on every call
     derived once. The same routine on the same numbers gives the same values, bit for bit; the
-    planner's numpy side makes ~40 000 table calls of a few points each a plan, where the wrappers'
-    preparation cost more than the evaluation. `of` checks it against the public call first."""
+    planner's numpy side makes tens of thousands of table calls a plan, many of a few points,
+    where the wrappers' preparation cost more than the evaluation. `of` checks it against the
+    public call first. Plain data (it pickles with its table)."""
 
     def __init__(self, spline: BSpline | NdBSpline):
-        if isinstance(spline, NdBSpline):
+        self._nd = isinstance(spline, NdBSpline)
+        if self._nd:
             c1 = spline._c.reshape(spline._c.shape[:spline._t.shape[0]] + (-1,))
             strides = np.asarray([s // c1.dtype.itemsize for s in c1.strides], dtype=np.int64)
             self._args = (spline._t, spline._len_t, spline._k, np.zeros(spline._t.shape[0], dtype=np.int64), False,
                           c1.ravel(), c1.shape[-1], strides, spline._indices_k1d)
-            self._call = lambda xi: _dierckx.evaluate_ndbspline(xi, *self._args)[:, 0]
         else:
-            cc = spline._c.reshape(spline._c.shape[0], -1)
-            self._args = (spline._t, cc, spline.k)
-            self._call = lambda xi: _dierckx.evaluate_spline(self._args[0], self._args[1], self._args[2],
-                                                             xi[:, 0], 0, False)[:, 0]
+            self._args = (spline._t, spline._c.reshape(spline._c.shape[0], -1), spline.k)
 
     def __call__(self, xi: np.ndarray) -> np.ndarray:
         """Values (n,) at the points xi (n, d), C-contiguous float64."""
-        return self._call(xi)
+        if self._nd:
+            return _dierckx.evaluate_ndbspline(xi, *self._args)[:, 0]
+        t, c, k = self._args
+        return _dierckx.evaluate_spline(t, c, k, xi[:, 0], 0, False)[:, 0]
 
     @classmethod
     def of(cls, spline: BSpline | NdBSpline, name: str, probe: np.ndarray) -> _DirectEvaluator | None:
@@ -183,9 +184,11 @@ class SmoothTable:
         """points (n, d) -> values (n,): scipy's routine called directly where it is the one
         `_DirectEvaluator` knows, else through the public spline."""
         direct = _DirectEvaluator.of(self._np, self.name, self._probe_points())
-        if direct is not None:
-            return direct
-        return (lambda xi: self._np(xi[:, 0])) if len(self.knots) == 1 else self._np
+        return direct if direct is not None else self._public
+
+    def _public(self, xi: np.ndarray) -> np.ndarray:
+        """points (n, d) -> values (n,) through scipy's public spline."""
+        return self._np(xi[:, 0]) if len(self.knots) == 1 else self._np(xi)
 
     def _probe_points(self) -> np.ndarray:
         """Points (n, d) across the box, its corners included: where the direct evaluation is

@@ -128,6 +128,37 @@ def test_numpy_tables_are_scipys_public_splines_bit_for_bit(model):
                 t(*bad.T)
 
 
+def test_a_model_whose_tables_were_evaluated_pickles(model):
+    """The evaluators the tables keep after a call travel with the model (pool and Dask workers
+    get it by pickle) and give the same values there."""
+    import pickle
+
+    h, m, tau = _envelope_points(model)
+    before = model.fuel_flow_N_per_s(h, m, tau)
+    again = pickle.loads(pickle.dumps(model))
+    assert np.array_equal(again.fuel_flow_N_per_s(h, m, tau), before)
+
+
+def test_tables_keep_scipys_public_call_where_its_routine_is_not_the_one_known(monkeypatch, capsys):
+    """Where scipy's private routine is missing (another scipy), a table says so once on stderr
+    and evaluates through the public spline: the same values."""
+    from aircraft import splines
+
+    def fresh():
+        grid_x, grid_y = np.linspace(0, 1, 4), np.linspace(0, 2, 3)
+        return (splines.SmoothTable.from_grid("t1", ("x",), ("-",), [grid_x], grid_x ** 2, [0.1]),
+                splines.SmoothTable.from_grid("t2", ("x", "y"), ("-", "-"), [grid_x, grid_y],
+                                              np.arange(12.0).reshape(4, 3) ** 1.5, [0.2, 0.5]))
+    x, y = np.linspace(0, 1, 9), np.linspace(0, 2, 9)
+    want = [t(*args) for t, args in zip(fresh(), ((x,), (x, y)), strict=True)]
+    monkeypatch.setattr(splines, "_dierckx", None)
+    monkeypatch.setattr(splines._DirectEvaluator, "_warned", False)
+    got = [t(*args) for t, args in zip(fresh(), ((x,), (x, y)), strict=True)]
+    assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "public splines (the same values, slower)" in err[0]
+
+
 def test_casadi_gradients_finite_over_the_envelope(model):
     """Derivatives of every model output are finite on a dense grid including the table edges."""
     (h0, h1), (m0, m1) = model.altitude_range_m, model.mach_range
