@@ -149,9 +149,14 @@ DISK_FULL_CASES = [
 @pytest.mark.slow
 @pytest.mark.parametrize("argv,target", [c[1:] for c in DISK_FULL_CASES], ids=[c[0] for c in DISK_FULL_CASES])
 def test_plan_disk_full_is_one_line(argv, target, tmp_path, capfd, monkeypatch):
+    """A disk that fills while the plan is written is found only then, after the plan's progress
+    lines: the error is one line after them, nothing else on stderr."""
     monkeypatch.setattr(importlib.import_module(target[0]), target[1], _disk_full)
     assert main(["plan", "--theta", "0", "--methods", "none", "--n-energies", "11", *_fill(argv, tmp_path)]) == 2
-    assert "No space left on device" in one_error_line(capfd)
+    out, err = capfd.readouterr()
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert out == "" and all(ln.startswith("plan F4PM") for ln in lines[:-1]), err
+    assert lines[-1].startswith("error: ") and "No space left on device" in lines[-1], err
     assert not (tmp_path / "out.json").exists()
     assert list((tmp_path / "figs").glob("*.png")) == [] if (tmp_path / "figs").exists() else True
 
