@@ -192,18 +192,24 @@ def test_thrust_arcs_counted_cyclically():
 
 
 @pytest.mark.slow
-def test_a_start_explored_beforehand_gives_the_same_plan():
-    # planner.plan explores the starts beside the relaxation and hands them to plan_periodic: the
-    # same outcome, reported in the class order, and the same optimum as exploring it there
+def test_the_best_cycle_found_in_another_process_gives_the_same_plan():
+    # planner.plan finds the best cycle (best_periodic) in the process beside the relaxation and
+    # checks it (checked_periodic) in the main one, with a solver of its own: handed over by
+    # pickle, the outcome is the plan found in one go, start by start and number for number
+    import pickle
+
     ac, _, ss = _nonconvex_steady()
-    kw = dict(periods_m=(), start_classes=("steady", "relaxation"), mesh_check_on=False)
-    plain = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss), **kw)
-    early = periodic.explore_starts(ac, 0.0, (6e3, 17e3), _inputs(ss), classes=("steady",))
-    later = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss), explored=early, **kw)
-    assert later.starts[0] is early["steady"]
+    kw = dict(start_classes=("steady", "relaxation"), mesh_check_on=False)
+    plain = periodic.plan_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss), periods_m=(40e3,), **kw)
+    found = periodic.best_periodic(ac, 0.0, (6e3, 17e3), _inputs(ss), **kw)
+    handed = pickle.loads(pickle.dumps(found))
+    later = periodic.checked_periodic(ac, 0.0, _inputs(ss), handed, periodic.PeriodicSolver(ac, (6e3, 17e3)),
+                                      periods_m=(40e3,), mesh_check_on=False)
     assert [s.cost_N_per_m for s in later.starts] == [s.cost_N_per_m for s in plain.starts]
     assert later.notes == plain.notes and any("start relaxation" in n for n in later.notes)
     assert later.best.cost_N_per_m == plain.best.cost_N_per_m
+    assert [p.cost_N_per_m for p in later.sweep] == [p.cost_N_per_m for p in plain.sweep]
+    assert later.checks == plain.checks
 
 
 def _trapezoid_reference(ac, theta, guess, n_intervals=240):

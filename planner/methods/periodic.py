@@ -734,8 +734,7 @@ def explore_starts(model, theta_N_per_s: float, energy_range_m, inputs: StartInp
                    seeds: dict[str, CycleSolution] | None = None) -> dict[str, StartOutcome | str]:
     """Each start class's outcome on the exploration mesh (`PeriodicSolver.optimise`), or why it
     cannot be made (a note), and each seed's (`PeriodicSolver.seeded`, by its name). The starts
-    are independent: they run on `processes` forked processes, and a plan may explore them
-    beside its other methods (`planner.plan`)."""
+    are independent: they run on `processes` forked processes."""
     solver = solver or PeriodicSolver(model, energy_range_m)
     out: dict[str, StartOutcome | str] = {}
     jobs = []
@@ -771,19 +770,14 @@ class PeriodicBest:
 
 def best_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInputs, start_classes=START_CLASSES,
                   solver: PeriodicSolver | None = None, mesh_check_on: bool = True, processes: int = 1,
-                  explored: dict[str, StartOutcome | str] | None = None,
                   seeds: dict[str, CycleSolution] | None = None, continuation: bool = True) -> PeriodicBest:
-    """Steps 1-3 of the method (module docstring): the starts (those not in `explored`), the
-    continuation start where none beats steady flight, and the best cycle polished (refined
-    where `mesh_check_on`). Arguments as `plan_periodic`'s. Raises InfeasibleError if no start
-    converges."""
+    """Steps 1-3 of the method (module docstring): the starts, the continuation start where
+    none beats steady flight, and the best cycle polished (refined where `mesh_check_on`).
+    Arguments as `plan_periodic`'s. Raises InfeasibleError if no start converges."""
     t0 = time.perf_counter()
     solver = solver or PeriodicSolver(model, energy_range_m)
-    explored = dict(explored or {})
+    explored = explore_starts(model, theta_N_per_s, energy_range_m, inputs, start_classes, solver, processes, seeds)
     names = list(start_classes) + list(seeds or {})
-    explored.update(explore_starts(model, theta_N_per_s, energy_range_m, inputs,
-                                   [c for c in start_classes if c not in explored], solver, processes,
-                                   {k: v for k, v in (seeds or {}).items() if k not in explored}))
     outcomes = [explored[c] for c in names if isinstance(explored[c], StartOutcome)]
     notes = [explored[c] for c in names if isinstance(explored[c], str)]
     timings = {"starts": time.perf_counter() - t0}
@@ -837,8 +831,8 @@ def checked_periodic(model, theta_N_per_s: float, inputs: StartInputs, pb: Perio
 
 def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInputs, periods_m=DEFAULT_PERIODS_M,
                   start_classes=START_CLASSES, solver: PeriodicSolver | None = None, mesh_check_on: bool = True,
-                  processes: int = 1, explored: dict[str, StartOutcome | str] | None = None,
-                  seeds: dict[str, CycleSolution] | None = None, continuation: bool = True) -> PeriodicResult:
+                  processes: int = 1, seeds: dict[str, CycleSolution] | None = None,
+                  continuation: bool = True) -> PeriodicResult:
     """The periodic optimum at theta [N/s] (module docstring) from `inputs` (`start_inputs`):
     `best_periodic`, then `checked_periodic`. `mesh_check_on` False (the quick preset): no
     refinement of the best and no mesh doubling (the mesh check is then reported as skipped and
@@ -846,12 +840,12 @@ def plan_periodic(model, theta_N_per_s: float, energy_range_m, inputs: StartInpu
     (`planner.methods.periodic_theta`); `continuation`: where none of the starts beats steady
     flight, the CONTINUATION start as well (at theta > 0). The starts are independent and run
     on `processes` forked processes (`planner.parallel`; the same outcomes), and so do the
-    period sweep's two chains beside the checks; `explored` holds starts already explored
-    (`explore_starts`), which are not explored again. Raises InfeasibleError if no start
-    converges."""
+    period sweep's two chains beside the checks. `planner.plan` runs the two halves on
+    different processes (`best_periodic` beside the relaxation). Raises InfeasibleError if no
+    start converges."""
     solver = solver or PeriodicSolver(model, energy_range_m)
     pb = best_periodic(model, theta_N_per_s, energy_range_m, inputs, start_classes, solver, mesh_check_on, processes,
-                       explored, seeds, continuation)
+                       seeds, continuation)
     return checked_periodic(model, theta_N_per_s, inputs, pb, solver, periods_m, mesh_check_on, processes)
 
 
