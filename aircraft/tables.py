@@ -20,6 +20,8 @@ from .registry import DEFAULT_AIRCRAFT, FLIGHT_LATITUDE_DEG, TABLES_DIR, facts
 from .splines import SmoothTable
 
 EARTH_ROTATION_RAD_S = 7.292115e-5  # JSBSim's (WGS84) rotation rate
+# the polar tables' input that a level-flight query may take off them (the envelope keeps the others inside)
+POLAR_VARIABLE = "lift_coefficient"
 
 # Fine knot spacings of the smooth model. Kinks of the raw tables are rounded over about two
 # spacings, so these set the worst local error against the raw (linear) tables.
@@ -89,9 +91,9 @@ def build_model(raw: RawTables, name: str) -> AircraftModel:
     t["radius_m"] = SmoothTable.from_grid("radius_m", ("altitude_m",), ("m",),
                                           [a["atm_altitude_m"]], a["atm_radius_m"], [hs])
     am, acl = a["aero_mach"], a["aero_cl"]
-    t["cd"] = SmoothTable.from_grid("drag_coefficient", ("mach", "lift_coefficient"), ("", ""),
+    t["cd"] = SmoothTable.from_grid("drag_coefficient", ("mach", POLAR_VARIABLE), ("", ""),
                                     [am, acl], a["aero_cd"], [s["mach_aero"], s["cl"]])
-    t["alpha_rad"] = SmoothTable.from_grid("alpha_rad", ("mach", "lift_coefficient"), ("", ""),
+    t["alpha_rad"] = SmoothTable.from_grid("alpha_rad", ("mach", POLAR_VARIABLE), ("", ""),
                                            [am, acl], a["aero_alpha_rad"], [s["mach_aero"], s["cl"]])
     t["cl_max"] = SmoothTable.from_grid("cl_max", ("mach",), ("",), [am], a["aero_cl_max"],
                                         [s["mach_aero"]])

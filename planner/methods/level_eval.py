@@ -14,9 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from aircraft.splines import OutsideTableError
+from aircraft.tables import POLAR_VARIABLE
 from aircraft.units import G0_M_PER_S2
-
-POLAR_VARIABLE = "lift_coefficient"   # the input of the polar's tables that may leave them (aircraft.tables)
 
 
 def altitude_bounds(model, energy_m):
