@@ -233,9 +233,8 @@ static void fill(const Table* t, int n_pts, const double* x, int order, double* 
    value, Jacobian and second derivatives together. Set-associative (a chunk's hash picks its
    set, the least recently used way of the set is replaced), so that every chunk of the largest
    NLPs (a 500 km averaging wave: ~7 table groups of 46 chunks of 32 points) stays while one
-   iterate is evaluated: the 96 entries scanned in turn that this replaced then missed on
-   nearly every call. A hit returns what a fresh evaluation would: the numbers do not depend
-   on the cache. */
+   iterate is evaluated, and a lookup reads one set, not every entry. A hit returns what a fresh
+   evaluation would: the numbers do not depend on the cache. */
 #define N_SETS 128
 #define N_WAYS 8
 typedef struct {
